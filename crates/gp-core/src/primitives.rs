@@ -1,0 +1,211 @@
+//! Primitive sets: which functions and terminals a run may use, and how likely each is.
+//!
+//! Run-level constants of a system (the crane's `m`, `g`, `1/l`, `ts`) are ordinary variables
+//! whose column happens to be constant within a run; nothing here treats them specially.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::TreeError;
+use crate::tree::Symbol;
+
+/// A named input variable (one data column).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Variable {
+    /// Name as printed in infix text and accepted by the parser, e.g. `u(k-1)` or `x0`.
+    pub name: String,
+    /// Name as printed in LaTeX, e.g. `u(k-1)` or `\frac{1}{l}`; `None` uses `name`.
+    pub latex: Option<String>,
+    /// Relative probability of drawing this variable among the terminals.
+    pub weight: f64,
+}
+
+/// Ephemeral random constants: when and how terminals become numbers.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ConstantSpec {
+    /// Relative probability of drawing a constant among the terminals (against the sum of
+    /// the variables' weights).
+    pub weight: f64,
+    /// Constants are drawn uniformly from `[low, high)`.
+    pub low: f64,
+    /// Upper end of the uniform range.
+    pub high: f64,
+}
+
+/// The functions and terminals in play, each with a relative probability.
+///
+/// # Examples
+/// ```
+/// use gp_core::{PrimitiveSet, Symbol};
+/// let ps = PrimitiveSet::new(["x", "y"]).with_functions(&[Symbol::Add, Symbol::Mul, Symbol::Aq]);
+/// ps.validate().unwrap();
+/// assert_eq!(ps.variables().len(), 2);
+/// assert_eq!(ps.index_of("y"), Some(1));
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PrimitiveSet {
+    functions: Vec<(Symbol, f64)>,
+    variables: Vec<Variable>,
+    constants: Option<ConstantSpec>,
+}
+
+impl PrimitiveSet {
+    /// The paper's function set `+ − × aq`, each equally likely.
+    pub const PAPER_FUNCTIONS: [Symbol; 4] = [Symbol::Add, Symbol::Sub, Symbol::Mul, Symbol::Aq];
+
+    /// A set over the named variables (all equally likely) with the paper's functions
+    /// `+ − × aq` and no constants.
+    pub fn new<I, S>(names: I) -> PrimitiveSet
+    where
+        I: IntoIterator<Item = S>,
+        S: Into<String>,
+    {
+        PrimitiveSet {
+            functions: Self::PAPER_FUNCTIONS.iter().map(|&f| (f, 1.0)).collect(),
+            variables: names
+                .into_iter()
+                .map(|n| Variable {
+                    name: n.into(),
+                    latex: None,
+                    weight: 1.0,
+                })
+                .collect(),
+            constants: None,
+        }
+    }
+
+    /// Replaces the function set by these functions, equally likely.
+    pub fn with_functions(mut self, functions: &[Symbol]) -> PrimitiveSet {
+        self.functions = functions.iter().map(|&f| (f, 1.0)).collect();
+        self
+    }
+
+    /// Replaces the function set by these functions with explicit relative probabilities.
+    pub fn with_weighted_functions(mut self, functions: &[(Symbol, f64)]) -> PrimitiveSet {
+        self.functions = functions.to_vec();
+        self
+    }
+
+    /// Enables ephemeral random constants.
+    pub fn with_constants(mut self, spec: ConstantSpec) -> PrimitiveSet {
+        self.constants = Some(spec);
+        self
+    }
+
+    /// Sets the LaTeX name of variable `index`.
+    ///
+    /// # Panics
+    /// If `index` is out of bounds.
+    #[track_caller]
+    pub fn with_latex(mut self, index: usize, latex: impl Into<String>) -> PrimitiveSet {
+        self.variables[index].latex = Some(latex.into());
+        self
+    }
+
+    /// Sets the relative probability of variable `index`.
+    ///
+    /// # Panics
+    /// If `index` is out of bounds.
+    #[track_caller]
+    pub fn with_variable_weight(mut self, index: usize, weight: f64) -> PrimitiveSet {
+        self.variables[index].weight = weight;
+        self
+    }
+
+    /// The functions and their relative probabilities.
+    pub fn functions(&self) -> &[(Symbol, f64)] {
+        &self.functions
+    }
+
+    /// The variables, indexed as in [`Symbol::Var`].
+    pub fn variables(&self) -> &[Variable] {
+        &self.variables
+    }
+
+    /// The constant specification, if constants are enabled.
+    pub fn constants(&self) -> Option<&ConstantSpec> {
+        self.constants.as_ref()
+    }
+
+    /// Index of the variable with this name.
+    pub fn index_of(&self, name: &str) -> Option<usize> {
+        self.variables.iter().position(|v| v.name == name)
+    }
+
+    /// Name of variable `index` for infix text (`x{index}` when out of range, so printing a
+    /// tree against the wrong set stays readable rather than panicking).
+    pub fn name(&self, index: u16) -> String {
+        self.variables
+            .get(usize::from(index))
+            .map_or_else(|| format!("x{index}"), |v| v.name.clone())
+    }
+
+    /// Name of variable `index` for LaTeX.
+    pub fn latex_name(&self, index: u16) -> String {
+        match self.variables.get(usize::from(index)) {
+            Some(v) => v.latex.clone().unwrap_or_else(|| v.name.clone()),
+            None => format!("x_{{{index}}}"),
+        }
+    }
+
+    /// Checks that the set can build trees: at least one terminal with positive weight, only
+    /// function symbols in the function list, finite non-negative weights, unique non-empty
+    /// variable names, at most `u16::MAX` variables, and a finite, ordered constant range.
+    ///
+    /// # Errors
+    /// [`TreeError::InvalidPrimitiveSet`] naming the first problem.
+    pub fn validate(&self) -> Result<(), TreeError> {
+        let bad = |reason: String| Err(TreeError::InvalidPrimitiveSet { reason });
+        if self.variables.len() > usize::from(u16::MAX) {
+            return bad(format!(
+                "{} variables, at most {}",
+                self.variables.len(),
+                u16::MAX
+            ));
+        }
+        for (f, w) in &self.functions {
+            if f.is_terminal() {
+                return bad(format!("{f:?} is a terminal, not a function"));
+            }
+            if !(w.is_finite() && *w >= 0.0) {
+                return bad(format!(
+                    "function {} has weight {w}, expected finite and >= 0",
+                    f.name()
+                ));
+            }
+        }
+        for (i, v) in self.variables.iter().enumerate() {
+            if v.name.trim().is_empty() {
+                return bad(format!("variable {i} has an empty name"));
+            }
+            if !(v.weight.is_finite() && v.weight >= 0.0) {
+                return bad(format!(
+                    "variable {} has weight {}, expected finite and >= 0",
+                    v.name, v.weight
+                ));
+            }
+            if self.variables[..i].iter().any(|o| o.name == v.name) {
+                return bad(format!("variable name {} appears twice", v.name));
+            }
+        }
+        let mut terminal_weight: f64 = self.variables.iter().map(|v| v.weight).sum();
+        if let Some(c) = &self.constants {
+            if !(c.weight.is_finite() && c.weight >= 0.0) {
+                return bad(format!(
+                    "constant weight {}, expected finite and >= 0",
+                    c.weight
+                ));
+            }
+            if !(c.low.is_finite() && c.high.is_finite() && c.low < c.high) {
+                return bad(format!(
+                    "constant range [{}, {}) is not a finite, non-empty interval",
+                    c.low, c.high
+                ));
+            }
+            terminal_weight += c.weight;
+        }
+        if terminal_weight <= 0.0 {
+            return bad("no terminal has a positive weight".to_string());
+        }
+        Ok(())
+    }
+}
