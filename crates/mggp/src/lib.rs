@@ -1,0 +1,4 @@
+//! # mggp
+//!
+//! Multi-gene genetic programming with QR least-squares weights, NSGA-II selection, and NARX system identification.
+#![deny(missing_docs)]
