@@ -12,6 +12,7 @@
 #![deny(missing_docs)]
 
 pub mod error;
+pub mod eval;
 pub mod functions;
 pub mod primitives;
 pub mod tree;
