@@ -14,9 +14,14 @@
 pub mod error;
 pub mod eval;
 pub mod functions;
+pub mod init;
+pub mod ops;
 pub mod primitives;
+pub mod rng;
 pub mod tree;
 
 pub use error::TreeError;
+pub use eval::{Evaluator, Wrt, eval_row, evaluate};
+pub use ops::Limits;
 pub use primitives::{ConstantSpec, PrimitiveSet, Variable};
 pub use tree::{MAX_NODES, Node, Symbol, Tree};

@@ -3,6 +3,7 @@
 //! Run-level constants of a system (the crane's `m`, `g`, `1/l`, `ts`) are ordinary variables
 //! whose column happens to be constant within a run; nothing here treats them specially.
 
+use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 
 use crate::error::TreeError;
@@ -147,6 +148,106 @@ impl PrimitiveSet {
         }
     }
 
+    /// Number of functions with a positive weight (the ones that can be drawn).
+    pub fn function_count(&self) -> usize {
+        self.functions.iter().filter(|(_, w)| *w > 0.0).count()
+    }
+
+    /// Number of terminal kinds with a positive weight: each such variable, plus one for the
+    /// constants if they are enabled with a positive weight.
+    pub fn terminal_count(&self) -> usize {
+        self.variables.iter().filter(|v| v.weight > 0.0).count()
+            + usize::from(self.constants.as_ref().is_some_and(|c| c.weight > 0.0))
+    }
+
+    /// Draws a function with probability proportional to its weight; `None` if no function
+    /// has a positive weight.
+    pub fn sample_function<R: Rng + ?Sized>(&self, rng: &mut R) -> Option<Symbol> {
+        self.sample_function_where(rng, |_| true)
+    }
+
+    /// Draws a function of exactly this arity (weighted); `None` if there is none.
+    pub fn sample_function_with_arity<R: Rng + ?Sized>(
+        &self,
+        rng: &mut R,
+        arity: usize,
+    ) -> Option<Symbol> {
+        self.sample_function_where(rng, |f| f.arity() == arity)
+    }
+
+    /// Draws a function of at most this arity (weighted); `None` if there is none. PTC2 uses
+    /// it to never overshoot its target size.
+    pub fn sample_function_with_max_arity<R: Rng + ?Sized>(
+        &self,
+        rng: &mut R,
+        max_arity: usize,
+    ) -> Option<Symbol> {
+        self.sample_function_where(rng, |f| f.arity() <= max_arity)
+    }
+
+    fn sample_function_where<R: Rng + ?Sized>(
+        &self,
+        rng: &mut R,
+        keep: impl Fn(Symbol) -> bool,
+    ) -> Option<Symbol> {
+        let eligible = || {
+            self.functions
+                .iter()
+                .filter(|(f, w)| *w > 0.0 && keep(*f))
+                .map(|&(f, w)| (f, w))
+        };
+        weighted_pick(rng, eligible)
+    }
+
+    /// Draws a terminal: a variable with probability proportional to its weight, or (against
+    /// the constants' weight) an ephemeral random constant uniform in `[low, high)`.
+    ///
+    /// # Panics
+    /// If no terminal has a positive weight (a set that fails [`PrimitiveSet::validate`]).
+    #[track_caller]
+    pub fn sample_terminal<R: Rng + ?Sized>(&self, rng: &mut R) -> Symbol {
+        // `None` stands for "a constant".
+        let eligible = || {
+            self.variables
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| v.weight > 0.0)
+                .map(|(i, v)| (Some(i), v.weight))
+                .chain(
+                    self.constants
+                        .iter()
+                        .filter(|c| c.weight > 0.0)
+                        .map(|c| (None, c.weight)),
+                )
+        };
+        match weighted_pick(rng, eligible) {
+            Some(Some(i)) => Symbol::Var(
+                u16::try_from(i).expect("validate() allows at most u16::MAX variables"),
+            ),
+            Some(None) => Symbol::Const(self.sample_constant(rng)),
+            None => panic!("primitive set has no terminal with a positive weight"),
+        }
+    }
+
+    /// Draws an ephemeral random constant uniformly from `[low, high)`.
+    ///
+    /// # Panics
+    /// If constants are not enabled, or their range is not a finite, non-empty interval.
+    #[track_caller]
+    pub fn sample_constant<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
+        let c = self
+            .constants
+            .as_ref()
+            .expect("sample_constant needs a primitive set with constants enabled");
+        assert!(
+            c.low.is_finite() && c.high.is_finite() && c.low < c.high,
+            "constant range [{}, {}) is not a finite, non-empty interval",
+            c.low,
+            c.high
+        );
+        rng.random_range(c.low..c.high)
+    }
+
     /// Checks that the set can build trees: at least one terminal with positive weight, only
     /// function symbols in the function list, finite non-negative weights, unique non-empty
     /// variable names, at most `u16::MAX` variables, and a finite, ordered constant range.
@@ -207,5 +308,105 @@ impl PrimitiveSet {
             return bad("no terminal has a positive weight".to_string());
         }
         Ok(())
+    }
+}
+
+/// Picks an item with probability proportional to its (positive) weight, or `None` if there
+/// are no items. `items` is called twice (sum, then scan) instead of collecting, so drawing
+/// never allocates.
+fn weighted_pick<R, T, I>(rng: &mut R, items: impl Fn() -> I) -> Option<T>
+where
+    R: Rng + ?Sized,
+    I: Iterator<Item = (T, f64)>,
+{
+    let total: f64 = items().map(|(_, w)| w).sum();
+    if total.is_nan() || total <= 0.0 {
+        return None;
+    }
+    let mut r = rng.random::<f64>() * total;
+    let mut last = None;
+    for (item, w) in items() {
+        if r < w {
+            return Some(item);
+        }
+        r -= w;
+        last = Some(item);
+    }
+    // Rounding in the running subtraction can leave `r` just above the last weight.
+    last
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::stream;
+
+    fn frequencies(n: usize, mut draw: impl FnMut() -> usize, k: usize) -> Vec<f64> {
+        let mut counts = vec![0usize; k];
+        for _ in 0..n {
+            counts[draw()] += 1;
+        }
+        counts.iter().map(|&c| c as f64 / n as f64).collect()
+    }
+
+    #[test]
+    fn weighted_function_choice_follows_weights() {
+        let ps = PrimitiveSet::new(["x"]).with_weighted_functions(&[
+            (Symbol::Add, 1.0),
+            (Symbol::Mul, 3.0),
+            (Symbol::Sin, 0.0),
+        ]);
+        let mut rng = stream(1, &[]);
+        let f = frequencies(
+            20_000,
+            || match ps.sample_function(&mut rng).unwrap() {
+                Symbol::Add => 0,
+                Symbol::Mul => 1,
+                other => panic!("drew zero-weight {other:?}"),
+            },
+            2,
+        );
+        // Binomial standard error at n = 20 000 is about 0.003.
+        assert!((f[0] - 0.25).abs() < 0.02, "{f:?}");
+        assert_eq!(ps.function_count(), 2);
+        assert_eq!(ps.sample_function_with_arity(&mut rng, 1), None);
+        assert_eq!(
+            ps.sample_function_with_max_arity(&mut rng, 1),
+            None,
+            "Sin has weight 0"
+        );
+    }
+
+    #[test]
+    fn terminal_choice_mixes_variables_and_constants() {
+        let ps = PrimitiveSet::new(["a", "b"])
+            .with_variable_weight(0, 0.0)
+            .with_constants(ConstantSpec {
+                weight: 1.0,
+                low: -2.0,
+                high: 3.0,
+            });
+        assert_eq!(ps.terminal_count(), 2);
+        let mut rng = stream(2, &[]);
+        let f = frequencies(
+            20_000,
+            || match ps.sample_terminal(&mut rng) {
+                Symbol::Var(1) => 0,
+                Symbol::Const(c) => {
+                    assert!((-2.0..3.0).contains(&c), "{c}");
+                    1
+                }
+                other => panic!("unexpected terminal {other:?}"),
+            },
+            2,
+        );
+        assert!((f[0] - 0.5).abs() < 0.02, "{f:?}");
+    }
+
+    #[test]
+    #[should_panic(expected = "no terminal")]
+    fn no_terminal_panics() {
+        let ps = PrimitiveSet::new(["a"]).with_variable_weight(0, 0.0);
+        ps.sample_terminal(&mut stream(0, &[]));
     }
 }
