@@ -4,7 +4,8 @@
 //! Everything follows the scalar definitions in [`crate::functions`] exactly, so the three
 //! paths give bit-identical values row by row (Rust never contracts `a * b + c` into a fused
 //! multiply-add, and every operation is element-wise, so neither batching nor chunk
-//! boundaries change a single bit).
+//! boundaries change a single bit). NaN results are all returned as the canonical
+//! [`f64::NAN`], since vectorised and scalar code may differ in a NaN's sign or payload.
 //!
 //! # How the batched evaluator works
 //! A tree is first compiled into a short register program: the postfix value stack becomes a
@@ -25,7 +26,7 @@
 //! | `a + b` | | 1 | 1 |
 //! | `a − b` | | 1 | −1 |
 //! | `a × b` | | `b` | `a` |
-//! | `aq(a, b)` | `a / s`, `s = sqrt(b² + 1e-4)` | `1 / s` | `−y·b / s²` |
+//! | `aq(a, b)` | `a / s`, `s = sqrt(b² + 1e-4)` | `1 / s` | `−(y/s)·(b/s)` |
 //! | `−a` | | −1 | |
 //! | `a²` | | `2a` | |
 //! | `sqrt(|a|)` | | `sign(a) / (2y)` for `a ≠ 0`, **0 at `a = 0`** | |
@@ -33,16 +34,17 @@
 //! | `cos a` | | `−sin a` | |
 //! | `tanh a` | | `1 − y²` | |
 //! | `exp(min(a, 100))` | | `y` for `a ≤ 100`, **0 for `a > 100`** (and for NaN `a`, which the clamp maps to 100) | |
-//! | `½·ln(a² + 1e-4)` | | `a / (a² + 1e-4)` | |
+//! | `½·ln(a² + 1e-4)` | | `a / (a² + 1e-4)` (`1/a` past [`LARGE`]) | |
 //!
 //! At the two kinks the one-sided derivatives disagree (`±∞` for `sqrt(|a|)` at 0; `e^100`
 //! and 0 for the clamped exponential at 100); the finite choices above keep Jacobians finite
-//! and match the left-hand derivative of the exponential. Sub-expressions that do not depend
+//! and match the left-hand derivative of the exponential. Where [`aq`] clamps an overflowing
+//! quotient to `±f64::MAX`, the derivative is still that of the unclamped formula. Sub-expressions that do not depend
 //! on any differentiation target are tracked at compile time and contribute no term at all
 //! (so `0 · ∞` never turns a derivative into NaN through a branch that does not depend on
 //! the target).
 
-use crate::functions::{AQ_EPS, EXP_CLAMP, LOG_EPS, aq, pexp, plog, psqrt};
+use crate::functions::{EXP_CLAMP, LARGE, LOG_EPS, aq, aq_denominator, pexp, plog, psqrt};
 use crate::tree::{Symbol, Tree};
 
 /// Rows per chunk unless set with [`Evaluator::with_chunk_size`]: 128 rows of `f64` are 1 KiB
@@ -89,7 +91,23 @@ pub(crate) fn apply(symbol: Symbol, a: f64, b: f64) -> f64 {
 /// ```
 #[track_caller]
 pub fn eval_row(tree: &Tree, row: &[f64]) -> f64 {
-    eval_node(tree, tree.len() - 1, row)
+    canonical(eval_node(tree, tree.len() - 1, row))
+}
+
+/// NaN results leave every evaluator as the canonical quiet NaN [`f64::NAN`]: vectorised and
+/// scalar code (and different chunk boundaries) may produce NaNs of different sign or
+/// payload, and this keeps results bitwise reproducible at the cost of one select per row.
+#[inline(always)]
+fn canonical(x: f64) -> f64 {
+    if x.is_nan() { f64::NAN } else { x }
+}
+
+/// Copies `src` to `dst`, canonicalising NaNs.
+#[inline(always)]
+fn store(dst: &mut [f64], src: &[f64]) {
+    for (d, &x) in dst.iter_mut().zip(src) {
+        *d = canonical(x);
+    }
 }
 
 #[track_caller]
@@ -276,8 +294,8 @@ impl Evaluator {
         if self.program.is_empty() {
             // A single terminal.
             match self.stack[0] {
-                Operand::Var(v) => out.copy_from_slice(columns[v]),
-                Operand::Const(c) => out.fill(c),
+                Operand::Var(v) => store(out, columns[v]),
+                Operand::Const(c) => out.fill(canonical(c)),
                 Operand::Slot => unreachable!("a lone terminal occupies no slot"),
             }
             return;
@@ -305,7 +323,7 @@ impl Evaluator {
                     run_binary(ins.op, dst, a, b);
                 }
             }
-            out[start..start + len].copy_from_slice(&self.scratch[..len]);
+            store(&mut out[start..start + len], &self.scratch[..len]);
             start += len;
         }
     }
@@ -427,11 +445,11 @@ impl Evaluator {
                 }
                 self.scratch[p * chunk..p * chunk + len].copy_from_slice(&self.tmp[..len]);
             }
-            out[start..start + len].copy_from_slice(&self.scratch[..len]);
+            store(&mut out[start..start + len], &self.scratch[..len]);
             for (j, &l) in self.live_stack[..nw].iter().enumerate() {
                 let target = &mut dout[j * n + start..j * n + start + len];
                 if l {
-                    target.copy_from_slice(&self.dscratch[j * chunk..j * chunk + len]);
+                    store(target, &self.dscratch[j * chunk..j * chunk + len]);
                 } else {
                     target.fill(0.0);
                 }
@@ -698,8 +716,11 @@ fn tangent(
             da,
             db,
             dy,
-            |_, b, _| 1.0 / (b * b + AQ_EPS).sqrt(),
-            |_, b, y| -y * b / (b * b + AQ_EPS),
+            |_, b, _| 1.0 / aq_denominator(b),
+            |_, b, y| {
+                let s = aq_denominator(b);
+                -(y / s) * (b / s)
+            },
         ),
         Symbol::Neg => tangent1(a, y, da, dy, |_, _| -1.0),
         Symbol::Square => tangent1(a, y, da, dy, |a, _| 2.0 * a),
@@ -714,7 +735,13 @@ fn tangent(
         Symbol::Cos => tangent1(a, y, da, dy, |a, _| -a.sin()),
         Symbol::Tanh => tangent1(a, y, da, dy, |_, y| 1.0 - y * y),
         Symbol::Exp => tangent1(a, y, da, dy, |a, y| if a <= EXP_CLAMP { y } else { 0.0 }),
-        Symbol::Log => tangent1(a, y, da, dy, |a, _| a / (a * a + LOG_EPS)),
+        Symbol::Log => tangent1(a, y, da, dy, |a, _| {
+            if a.abs() > LARGE {
+                1.0 / a
+            } else {
+                a / (a * a + LOG_EPS)
+            }
+        }),
         other => unreachable!("{other:?} is not a function"),
     }
 }

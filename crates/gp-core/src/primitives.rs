@@ -221,9 +221,9 @@ impl PrimitiveSet {
                 )
         };
         match weighted_pick(rng, eligible) {
-            Some(Some(i)) => Symbol::Var(
-                u16::try_from(i).expect("validate() allows at most u16::MAX variables"),
-            ),
+            Some(Some(i)) => {
+                Symbol::Var(u16::try_from(i).expect("validate() allows at most u16::MAX variables"))
+            }
             Some(None) => Symbol::Const(self.sample_constant(rng)),
             None => panic!("primitive set has no terminal with a positive weight"),
         }

@@ -1,0 +1,6 @@
+//! Integration tests of `gp-core` (one binary; one module per area).
+
+mod eval;
+mod init;
+mod ops;
+mod support;
