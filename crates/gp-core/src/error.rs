@@ -45,4 +45,31 @@ pub enum TreeError {
         /// What is wrong, in words.
         reason: String,
     },
+    /// Infix text could not be parsed into a tree.
+    #[error(transparent)]
+    Parse(#[from] ParseError),
+}
+
+/// Why infix text (see [`crate::text::parse_infix`]) is not a valid expression: where, what
+/// the parser expected there and what it found instead.
+#[derive(Clone, Debug, PartialEq, Eq, Error)]
+#[error("at column {column} (byte {offset}): expected {expected}, found {found}{}", hint_suffix(.hint))]
+#[non_exhaustive]
+pub struct ParseError {
+    /// Byte offset of the offending token in the input.
+    pub offset: usize,
+    /// 1-based character column of the offending token (counts Unicode scalar values, so
+    /// names such as `α(k-1)` do not shift it).
+    pub column: usize,
+    /// What would have been valid at this position, in words (e.g. ``an operand``).
+    pub expected: String,
+    /// What was there instead: the token in backticks, or `end of input`.
+    pub found: String,
+    /// A suggestion, when the mistake is a common one (e.g. `/` instead of `aq(a, b)`).
+    pub hint: Option<String>,
+}
+
+fn hint_suffix(hint: &Option<String>) -> String {
+    hint.as_ref()
+        .map_or_else(String::new, |h| format!(" ({h})"))
 }

@@ -18,9 +18,11 @@ pub mod init;
 pub mod ops;
 pub mod primitives;
 pub mod rng;
+pub mod simplify;
+pub mod text;
 pub mod tree;
 
-pub use error::TreeError;
+pub use error::{ParseError, TreeError};
 pub use eval::{Evaluator, Wrt, eval_row, evaluate};
 pub use ops::Limits;
 pub use primitives::{ConstantSpec, PrimitiveSet, Variable};

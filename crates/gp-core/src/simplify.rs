@@ -1,0 +1,379 @@
+//! Tree simplification: constant folding and algebraic identities that never change a tree's
+//! value (see [`simplify`] for exactly what is guaranteed).
+
+use crate::eval::apply;
+use crate::tree::{Symbol, Tree};
+
+/// Simplifies `tree` by constant folding and algebraic identities, bottom-up to a fixpoint.
+///
+/// Every rewrite removes at least one node, so the result is never larger than the input, and
+/// simplifying the result again changes nothing.
+///
+/// # What is guaranteed
+/// **On every row where every node of the original tree evaluates to a finite number, the
+/// simplified tree evaluates to the same number** (equal as `f64` values under `==`; a zero
+/// may come back with the other sign, which no function of the set can turn into a
+/// different non-zero value). Most rules are stronger and keep the value on every row,
+/// including NaN and infinite ones (bit for bit apart from NaN payloads and zero signs):
+///
+/// | rule | holds on |
+/// |---|---|
+/// | a function of constants → its value (by [`crate::functions`] and IEEE arithmetic, so exactly what the evaluator computes) | all rows |
+/// | `x + 0`, `0 + x`, `x - 0`, `x * 1`, `1 * x` → `x` | all rows |
+/// | `0 - x`, `x * (-1)`, `(-1) * x` → `-x` | all rows |
+/// | `x + (-y)` → `x - y`, `(-x) + y` → `y - x`, `x - (-y)` → `x + y` | all rows |
+/// | `(-x) * (-y)` → `x * y`, `-(-x)` → `x`, `-(x - y)` → `y - x` | all rows |
+/// | `aq(x, -y)` → `aq(x, y)`, `(-x)^2` → `x^2`, `sqrt(-x)` → `sqrt(x)`, `log(-x)` → `log(x)` (even functions) | all rows |
+/// | `x * 0`, `0 * x` → `0`; `x - x` → `0` (for structurally equal `x`) | rows where `x` is finite |
+/// | `aq(0, y)` → `0` | rows where `y` is not NaN |
+///
+/// The finite-only rules are why the guarantee needs finite intermediates: `inf * 0` is NaN
+/// and some functions absorb NaN (`exp` clamps its argument with `f64::min`, which returns the
+/// number when the other operand is NaN), so a NaN removed deep inside could have changed an
+/// otherwise finite result. Rules that would round differently (reassociating `(x + 1) + 2`,
+/// turning `aq(x, c)` into a product) are deliberately absent.
+///
+/// # Examples
+/// ```
+/// use gp_core::PrimitiveSet;
+/// use gp_core::simplify::simplify;
+/// use gp_core::text::{parse_infix, to_infix};
+/// let ps = PrimitiveSet::new(["x", "y"]);
+/// let t = parse_infix("(x - x) * y + 1 * aq(y, -(2 * 3)) - -x", &ps).unwrap();
+/// assert_eq!(to_infix(&simplify(&t), &ps), "aq(y, -6) + x");
+/// ```
+pub fn simplify(tree: &Tree) -> Tree {
+    let mut current: Vec<Symbol> = tree.symbols().collect();
+    loop {
+        let mut b = Builder::default();
+        for &s in &current {
+            b.emit(s);
+        }
+        if !b.changed {
+            break;
+        }
+        debug_assert!(
+            b.syms.len() < current.len(),
+            "every rewrite shrinks the tree"
+        );
+        current = b.syms;
+    }
+    Tree::from_postfix(&current).expect("rewrites replace whole subtrees by whole subtrees")
+}
+
+/// Postfix output under construction, with each symbol's subtree length, so the children of
+/// a new node are contiguous ranges at the end.
+#[derive(Default)]
+struct Builder {
+    syms: Vec<Symbol>,
+    lens: Vec<usize>,
+    changed: bool,
+}
+
+/// How a node and its (already simplified) children are replaced.
+enum Rewrite {
+    /// By a copy of this range of the output.
+    Copy(std::ops::Range<usize>),
+    /// By a constant.
+    Const(f64),
+    /// By a new unary node over this range of the output; the new node is simplified in turn.
+    Unary(std::ops::Range<usize>, Symbol),
+    /// By a new binary node over these ranges of the output (left, right); the new node is
+    /// simplified in turn.
+    Binary(std::ops::Range<usize>, std::ops::Range<usize>, Symbol),
+}
+
+fn konst(syms: &[Symbol]) -> Option<f64> {
+    match syms {
+        [Symbol::Const(c)] => Some(*c),
+        _ => None,
+    }
+}
+
+fn is_zero(syms: &[Symbol]) -> bool {
+    konst(syms).is_some_and(|c| c.abs().to_bits() == 0)
+}
+
+fn is_value(syms: &[Symbol], v: f64) -> bool {
+    konst(syms).is_some_and(|c| c.to_bits() == v.to_bits())
+}
+
+fn same(a: &[Symbol], b: &[Symbol]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.same_as(*y))
+}
+
+impl Builder {
+    /// Appends `s` without rewriting, computing its subtree length.
+    fn push_raw(&mut self, s: Symbol) {
+        let end = self.syms.len();
+        let mut start = end;
+        for _ in 0..s.arity() {
+            start -= self.lens[start - 1];
+        }
+        self.syms.push(s);
+        self.lens.push(end - start + 1);
+    }
+
+    /// Start of the subtree whose root is at `end - 1`.
+    fn start_of(&self, end: usize) -> usize {
+        end - self.lens[end - 1]
+    }
+
+    /// Appends `s` over the subtrees at the end of the output, rewriting it if a rule applies.
+    fn emit(&mut self, s: Symbol) {
+        let end = self.syms.len();
+        let (start, kids) = match s.arity() {
+            0 => {
+                self.push_raw(s);
+                return;
+            }
+            1 => {
+                let a = self.start_of(end);
+                (a, [a..end, end..end])
+            }
+            _ => {
+                let b = self.start_of(end);
+                let a = self.start_of(b);
+                (a, [a..b, b..end])
+            }
+        };
+        let Some(rewrite) = self.rule(s, &kids[..s.arity()]) else {
+            self.push_raw(s);
+            return;
+        };
+        self.changed = true;
+        match rewrite {
+            Rewrite::Copy(r) => {
+                let copy = self.syms[r].to_vec();
+                self.replace(start, &copy);
+            }
+            Rewrite::Const(c) => self.replace(start, &[Symbol::Const(c)]),
+            Rewrite::Unary(x, root) => {
+                let copy = self.syms[x].to_vec();
+                self.replace(start, &copy);
+                self.emit(root);
+            }
+            Rewrite::Binary(x, y, root) => {
+                let mut copy = self.syms[x].to_vec();
+                copy.extend_from_slice(&self.syms[y]);
+                self.replace(start, &copy);
+                self.emit(root);
+            }
+        }
+    }
+
+    fn replace(&mut self, start: usize, with: &[Symbol]) {
+        self.syms.truncate(start);
+        self.lens.truncate(start);
+        for &s in with {
+            self.push_raw(s);
+        }
+    }
+
+    /// The child range of the operand of a `Neg` rooted at the end of `r`, if it is one.
+    fn negated(&self, r: &std::ops::Range<usize>) -> Option<std::ops::Range<usize>> {
+        (self.syms[r.end - 1] == Symbol::Neg).then(|| r.start..r.end - 1)
+    }
+
+    fn rule(&self, s: Symbol, kids: &[std::ops::Range<usize>]) -> Option<Rewrite> {
+        use Rewrite::{Binary, Const, Copy, Unary};
+        use Symbol::{Add, Aq, Log, Mul, Neg, Sqrt, Square, Sub};
+        let syms = &self.syms;
+        // Constant folding, through the evaluator's own scalar definitions.
+        let consts: Option<Vec<f64>> = kids.iter().map(|r| konst(&syms[r.clone()])).collect();
+        if let Some(c) = consts {
+            return Some(Const(apply(s, c[0], c.get(1).copied().unwrap_or(0.0))));
+        }
+        let a = kids[0].clone();
+        let sa = &syms[a.clone()];
+        if s.arity() == 1 {
+            let inner = self.negated(&a);
+            return match s {
+                Neg => match syms[a.end - 1] {
+                    Neg => Some(Copy(a.start..a.end - 1)),
+                    Sub => {
+                        let q_end = a.end - 1;
+                        let q = self.start_of(q_end)..q_end;
+                        let p = a.start..q.start;
+                        Some(Binary(q, p, Sub))
+                    }
+                    _ => None,
+                },
+                Square | Sqrt | Log => inner.map(|x| Unary(x, s)),
+                _ => None,
+            };
+        }
+        let b = kids[1].clone();
+        let sb = &syms[b.clone()];
+        match s {
+            Add => {
+                if is_zero(sa) {
+                    Some(Copy(b))
+                } else if is_zero(sb) {
+                    Some(Copy(a))
+                } else if let Some(y) = self.negated(&b) {
+                    Some(Binary(a, y, Sub))
+                } else {
+                    self.negated(&a).map(|x| Binary(b, x, Sub))
+                }
+            }
+            Sub => {
+                if is_zero(sb) {
+                    Some(Copy(a))
+                } else if is_zero(sa) {
+                    Some(Unary(b, Neg))
+                } else if same(sa, sb) {
+                    Some(Const(0.0))
+                } else {
+                    self.negated(&b).map(|y| Binary(a, y, Add))
+                }
+            }
+            Mul => {
+                if is_zero(sa) || is_zero(sb) {
+                    Some(Const(0.0))
+                } else if is_value(sa, 1.0) {
+                    Some(Copy(b))
+                } else if is_value(sb, 1.0) {
+                    Some(Copy(a))
+                } else if is_value(sa, -1.0) {
+                    Some(Unary(b, Neg))
+                } else if is_value(sb, -1.0) {
+                    Some(Unary(a, Neg))
+                } else {
+                    match (self.negated(&a), self.negated(&b)) {
+                        (Some(x), Some(y)) => Some(Binary(x, y, Mul)),
+                        _ => None,
+                    }
+                }
+            }
+            Aq => {
+                if is_zero(sa) {
+                    // aq(±0, y) = ±0 / sqrt(y² + ε): keep the zero's own sign.
+                    Some(Copy(a))
+                } else {
+                    self.negated(&b).map(|y| Binary(a, y, Aq))
+                }
+            }
+            _ => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::PrimitiveSet;
+    use crate::eval::eval_row;
+    use crate::text::{parse_infix, to_infix};
+
+    fn ps() -> PrimitiveSet {
+        PrimitiveSet::new(["x", "y", "z"])
+    }
+
+    /// `input` simplifies to `expected` (both infix), never grows, and is a fixpoint.
+    #[track_caller]
+    fn check(input: &str, expected: &str) {
+        let t = parse_infix(input, &ps()).unwrap();
+        let s = simplify(&t);
+        s.validate().unwrap();
+        assert_eq!(to_infix(&s, &ps()), expected, "simplifying {input}");
+        assert!(s.len() <= t.len());
+        assert!(simplify(&s).same_as(&s), "not a fixpoint: {expected}");
+    }
+
+    #[test]
+    fn identities() {
+        check("x + 0", "x");
+        check("0 + x", "x");
+        check("x + -0", "x");
+        check("x - 0", "x");
+        check("0 - x", "-x");
+        check("x * 1", "x");
+        check("1 * x", "x");
+        check("x * -1", "-x");
+        check("-1 * x", "-x");
+        check("x * 0", "0");
+        check("0 * sin(x)", "0");
+        check("x - x", "0");
+        check("sin(x * y) - sin(x * y)", "0");
+        check("x - y", "x - y");
+        check("x + -y", "x - y");
+        check("-x + y", "y - x");
+        check("x - -y", "x + y");
+        check("-x * -y", "x * y");
+        check("-x * y", "-x * y");
+        check("--x", "x");
+        check("---x", "-x");
+        check("-(x - y)", "y - x");
+        check("aq(x, -y)", "aq(x, y)");
+        check("aq(0, y)", "0");
+        check("aq(-0, y)", "-0");
+        check("aq(-x, y)", "aq(-x, y)");
+        check("(-x)^2", "x^2");
+        check("sqrt(-x)", "sqrt(x)");
+        check("log(-x)", "log(x)");
+        check("sin(-x)", "sin(-x)");
+        check("cos(-x)", "cos(-x)");
+    }
+
+    #[test]
+    fn folding_and_cascades() {
+        check("2 * 3", "6");
+        check("1 + 2 + x", "3 + x");
+        check("x + 1 + 2", "x + 1 + 2"); // reassociating would round differently
+        check("-(2.5)", "-2.5");
+        check(
+            "aq(1, 0)",
+            &to_infix(
+                &Tree::leaf(Symbol::Const(crate::functions::aq(1.0, 0.0))),
+                &ps(),
+            ),
+        );
+        check("(x - x) * y + z", "z");
+        check("(0 - x) + y", "y - x");
+        check("-(0 - x)", "x");
+        check("x * (y - y + 1)", "x");
+        check("-(x - 0) * -(1 * y)", "x * y");
+        check("sqrt(-4)", "2");
+        check(
+            "exp(1000)",
+            &to_infix(&Tree::leaf(Symbol::Const(100f64.exp())), &ps()),
+        );
+        check("1e300 * 1e300", "inf");
+        check("inf - inf", "NaN");
+        check("x * NaN", "x * NaN");
+        check("0 * NaN", "NaN");
+    }
+
+    #[test]
+    fn folding_matches_the_evaluator_bit_for_bit() {
+        for text in [
+            "sin(0.3) * cos(1.7)",
+            "tanh(2) - log(0.001)",
+            "aq(3, 0.01)",
+            "exp(101)",
+            "sqrt(-2)^2",
+        ] {
+            let t = parse_infix(text, &ps()).unwrap();
+            let s = simplify(&t);
+            assert_eq!(s.len(), 1, "{text}");
+            assert_eq!(
+                eval_row(&s, &[]).to_bits(),
+                eval_row(&t, &[]).to_bits(),
+                "{text}"
+            );
+        }
+    }
+
+    #[test]
+    fn finite_only_rules_differ_on_non_finite_rows() {
+        // The documented limit: with x = inf, x * 0 is NaN but its simplification is 0.
+        let t = parse_infix("exp(x * 0)", &ps()).unwrap();
+        let s = simplify(&t);
+        assert_eq!(to_infix(&s, &ps()), "1");
+        let row = [f64::INFINITY, 0.0, 0.0];
+        // exp's clamp `min(NaN, 100)` gives 100, so the original row value is a finite e^100.
+        assert_eq!(eval_row(&t, &row).to_bits(), 100f64.exp().to_bits());
+        assert_eq!(eval_row(&s, &row).to_bits(), 1f64.to_bits());
+    }
+}
