@@ -27,6 +27,9 @@ use crate::tree::{Symbol, Tree};
 /// | `x * 0`, `0 * x` → `0`; `x - x` → `0` (for structurally equal `x`) | rows where `x` is finite |
 /// | `aq(0, y)` → `0` | rows where `y` is not NaN |
 ///
+/// Rules chain: `x + (-x)` becomes `x - x` by an exact rule and then `0` by a finite-only
+/// one, so a tree needs only `+` and `neg` to meet the finite-only rules.
+///
 /// The finite-only rules are why the guarantee needs finite intermediates: `inf * 0` is NaN
 /// and some functions absorb NaN (`exp` clamps its argument with `f64::min`, which returns the
 /// number when the other operand is NaN), so a NaN removed deep inside could have changed an

@@ -200,7 +200,11 @@ impl Printer<'_> {
             Symbol::Const(c) => {
                 if c.is_sign_negative() && !c.is_nan() {
                     Prec::Unary
-                } else if self.latex.is_some() && c.is_finite() && is_scientific(c) {
+                } else if let Some(opts) = self.latex
+                    && c.is_finite()
+                    && c != 0.0
+                    && latex_uses_scientific(latex_scientific(c, opts.significant_digits).1)
+                {
                     Prec::Product
                 } else {
                     Prec::Atom
@@ -340,6 +344,27 @@ fn infix_number(c: f64, out: &mut String) {
     }
 }
 
+/// `c` in Rust's scientific form, rounded to `digits` significant digits if given, and its
+/// decimal exponent. Rounding first and choosing the notation from the rounded exponent makes
+/// 9.99996e-4 at 5 digits print as 0.001, and f64::MAX at 1 digit as 2e308 (not infinity).
+fn latex_scientific(c: f64, digits: Option<usize>) -> (String, i32) {
+    let s = match digits {
+        Some(d) => format!("{:.*e}", d.saturating_sub(1), c),
+        None => format!("{c:e}"),
+    };
+    let exponent = s
+        .split_once('e')
+        .and_then(|(_, e)| e.parse().ok())
+        .expect("LowerExp of a finite f64 has an integer exponent");
+    (s, exponent)
+}
+
+/// Whether a LaTeX constant with this decimal exponent is written `m \times 10^{e}`.
+fn latex_uses_scientific(exponent: i32) -> bool {
+    // The exponents of SCIENTIFIC_BELOW and SCIENTIFIC_FROM.
+    !(-3..6).contains(&exponent)
+}
+
 fn latex_number(c: f64, digits: Option<usize>, out: &mut String) {
     if c.is_nan() {
         out.push_str(r"\mathrm{NaN}");
@@ -349,20 +374,22 @@ fn latex_number(c: f64, digits: Option<usize>, out: &mut String) {
         out.push_str(if c > 0.0 { r"\infty" } else { r"-\infty" });
         return;
     }
-    // Rounding through scientific formatting keeps `digits` significant digits; reading the
-    // result back and printing it shortest drops trailing zeros.
-    let c = match digits {
-        Some(d) => format!("{:.*e}", d.saturating_sub(1), c)
-            .parse::<f64>()
-            .expect("formatted f64 parses"),
-        None => c,
-    };
-    if !is_scientific(c) {
-        let _ = write!(out, "{}", if c == 0.0 { 0.0 } else { c });
+    if c == 0.0 {
+        out.push('0');
         return;
     }
-    let s = format!("{c:e}");
-    let (mantissa, exponent) = s.split_once('e').expect("LowerExp always has an exponent");
+    let (s, exponent) = latex_scientific(c, digits);
+    if !latex_uses_scientific(exponent) {
+        let rounded: f64 = s.parse().expect("LowerExp output parses");
+        let _ = write!(out, "{rounded}");
+        return;
+    }
+    let mantissa = s.split_once('e').expect("LowerExp has an exponent").0;
+    let mantissa = if mantissa.contains('.') {
+        mantissa.trim_end_matches('0').trim_end_matches('.')
+    } else {
+        mantissa
+    };
     match mantissa {
         "1" => {}
         "-1" => out.push('-'),
@@ -956,6 +983,36 @@ mod tests {
             r"\left(1.5 \times 10^{-5}\right)^{2}",
         );
         check_latex(&[Var(3), Const(-2.0), Mul], r"x \cdot \left(-2\right)");
+        check_latex(
+            &[Var(3), Const(-1.5e-5), Add],
+            r"x + \left(-1.5 \times 10^{-5}\right)",
+        );
+        check_latex(
+            &[Const(-1.5e-5), Var(3), Mul],
+            r"-1.5 \times 10^{-5} \cdot x",
+        );
+        check_latex(&[Const(1e-5), Neg], r"-\left(10^{-5}\right)");
+    }
+
+    #[test]
+    fn latex_and_infix_switch_notation_at_the_same_magnitudes() {
+        for c in [
+            1e-3,
+            9.99e-4,
+            1e6,
+            999_999.9,
+            -1e-3,
+            -1e6,
+            0.5,
+            5e-324,
+            f64::MAX,
+        ] {
+            assert_eq!(
+                is_scientific(c),
+                latex_uses_scientific(latex_scientific(c, None).1),
+                "{c:e}"
+            );
+        }
     }
 
     #[test]
@@ -969,6 +1026,11 @@ mod tests {
         assert_eq!(l(-0.513_849, 4), "-0.5138");
         assert_eq!(l(123_456_789.0, 3), r"1.23 \times 10^{8}");
         assert_eq!(l(f64::INFINITY, 3), r"\infty");
+        assert_eq!(l(f64::MAX, 1), r"2 \times 10^{308}");
+        assert_eq!(l(-f64::MAX, 3), r"-1.8 \times 10^{308}");
+        assert_eq!(l(999_999.7, 3), r"10^{6}");
+        assert_eq!(l(5e-324, 2), r"4.9 \times 10^{-324}");
+        assert_eq!(l(0.5, 3), "0.5");
     }
 
     #[test]

@@ -3,4 +3,8 @@
 mod eval;
 mod init;
 mod ops;
+mod serde;
+mod simplify;
+mod strategies;
 mod support;
+mod text;
