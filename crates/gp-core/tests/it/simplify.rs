@@ -107,3 +107,18 @@ fn random_trees_do_get_smaller() {
         "only {shrunk} of {total} trees simplified"
     );
 }
+
+#[test]
+fn readme_example() {
+    // The example in the crate README, kept true here.
+    use gp_core::PrimitiveSet;
+    use gp_core::text::{parse_infix, to_infix, to_latex};
+    let ps = PrimitiveSet::new(["x(k-1)", "u(k-5)", "x(k-3)", "1/l"]).with_latex(3, r"\frac{1}{l}");
+    let tree = parse_infix("1 * x(k-1) * aq(u(k-5), -x(k-3)) + 0 * 1/l", &ps).unwrap();
+    let simple = simplify(&tree);
+    assert_eq!(to_infix(&simple, &ps), "x(k-1) * aq(u(k-5), x(k-3))");
+    assert_eq!(
+        to_latex(&simple, &ps),
+        r"x(k-1) \cdot \operatorname{aq}\left(u(k-5), x(k-3)\right)"
+    );
+}
