@@ -1,10 +1,8 @@
 //! Indicators of a set of minimised objective vectors: the Pareto front, the exact 2-D
 //! hypervolume and the knee point of a 2-D front.
 
-use std::cmp::Ordering;
-
 use crate::dominance::{dimension, has_nan};
-use crate::sort::{canonical, lex_cmp};
+use crate::sort::SortedPoints;
 
 /// Indices (increasing) of the non-dominated points of `objs`: front 0 of
 /// [`crate::non_dominated_sort`], computed without ranking the other fronts.
@@ -31,32 +29,12 @@ pub fn pareto_front<O: AsRef<[f64]> + Sync>(objs: &[O]) -> Vec<usize> {
         return (0..objs.len()).collect();
     }
     // Lexicographic order: a point can only be dominated by points before it.
-    let mut rows: Vec<(Vec<f64>, usize)> = clean
-        .iter()
-        .map(|&i| (objs[i].as_ref().iter().map(|&x| canonical(x)).collect(), i))
+    let points = SortedPoints::new(objs, &clean, m);
+    let mut out: Vec<usize> = points
+        .first_front()
+        .into_iter()
+        .map(|r| points.order[r])
         .collect();
-    rows.sort_unstable_by(|a, b| lex_cmp(&a.0, &b.0).then(a.1.cmp(&b.1)));
-    let mut front: Vec<usize> = Vec::new(); // positions in `rows`
-    for r in 0..rows.len() {
-        let p = &rows[r].0;
-        let dominated = if m <= 2 {
-            // The newest front member has the smallest second objective of the front so far.
-            front.last().is_some_and(|&q| {
-                let q = &rows[q].0;
-                (m == 2 && lex_cmp(&[q[1], q[0]], &[p[1], p[0]]) == Ordering::Less)
-                    || (m == 1 && q[0] < p[0])
-            })
-        } else {
-            front.iter().rev().any(|&q| {
-                let q = &rows[q].0;
-                q.iter().zip(p).all(|(a, b)| a <= b) && q.iter().zip(p).any(|(a, b)| a < b)
-            })
-        };
-        if !dominated {
-            front.push(r);
-        }
-    }
-    let mut out: Vec<usize> = front.into_iter().map(|r| rows[r].1).collect();
     out.sort_unstable();
     out
 }

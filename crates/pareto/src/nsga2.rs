@@ -401,9 +401,13 @@ fn update_archive<S: Clone, O: AsRef<[f64]> + Clone + Sync>(
         .collect();
     let mut front = pareto_front(&all);
     // One per objective vector: the lowest index, i.e. archive members before newcomers.
-    let canon = |i: usize| -> Vec<f64> { all[i].iter().map(|&x| canonical(x)).collect() };
-    front.sort_by(|&x, &y| lex_cmp(&canon(x), &canon(y)).then(x.cmp(&y)));
-    front.dedup_by(|x, y| lex_cmp(&canon(*x), &canon(*y)).is_eq());
+    let mut keyed: Vec<(Vec<f64>, usize)> = front
+        .iter()
+        .map(|&i| (all[i].iter().map(|&x| canonical(x)).collect(), i))
+        .collect();
+    keyed.sort_unstable_by(|x, y| lex_cmp(&x.0, &y.0).then(x.1.cmp(&y.1)));
+    keyed.dedup_by(|x, y| lex_cmp(&x.0, &y.0).is_eq());
+    front = keyed.into_iter().map(|(_, i)| i).collect();
     front.sort_unstable();
     if let Some(cap) = capacity
         && front.len() > cap

@@ -172,16 +172,16 @@ pub(crate) fn lex_cmp(a: &[f64], b: &[f64]) -> Ordering {
 }
 
 /// NaN-free points copied contiguously in lexicographic order, for cache-friendly sweeps.
-struct SortedPoints {
+pub(crate) struct SortedPoints {
     m: usize,
     /// `order[r]` is the index into `objs` of the r-th point in lexicographic order.
-    order: Vec<usize>,
+    pub(crate) order: Vec<usize>,
     /// Row-major canonical values, row r = point `order[r]`.
     values: Vec<f64>,
 }
 
 impl SortedPoints {
-    fn new<O: AsRef<[f64]>>(objs: &[O], clean: &[usize], m: usize) -> Self {
+    pub(crate) fn new<O: AsRef<[f64]>>(objs: &[O], clean: &[usize], m: usize) -> Self {
         let mut order = clean.to_vec();
         let mut values: Vec<f64> = Vec::with_capacity(clean.len() * m);
         // Sort copies of the rows so comparisons touch contiguous memory, then gather.
@@ -250,6 +250,25 @@ impl SortedPoints {
         ranks
     }
 
+    /// Positions (in lexicographic order) of the non-dominated points: the single-front
+    /// version of the sweep (M ≤ 2) and of ENS (M ≥ 3).
+    pub(crate) fn first_front(&self) -> Vec<usize> {
+        let n = self.order.len();
+        let mut front: Vec<usize> = Vec::new();
+        for r in 0..n {
+            let dominated = if self.m <= 2 {
+                // The newest member has the front's smallest second objective (see sweep_ranks).
+                front.last().is_some_and(|&q| self.earlier_dominates(q, r))
+            } else {
+                front.iter().rev().any(|&q| self.earlier_dominates(q, r))
+            };
+            if !dominated {
+                front.push(r);
+            }
+        }
+        front
+    }
+
     /// ENS-BS (Zhang et al. 2015), any M.
     fn ens_ranks(&self) -> Vec<usize> {
         let n = self.order.len();
@@ -290,6 +309,9 @@ impl SortedPoints {
     /// objective after the first (the first is already ≤) and q ≠ p.
     #[inline]
     fn earlier_dominates(&self, q: usize, p: usize) -> bool {
+        if self.m == 0 {
+            return false;
+        }
         let (a, b) = (self.row(q), self.row(p));
         let mut strict = a[0] < b[0];
         for j in 1..self.m {

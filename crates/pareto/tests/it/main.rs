@@ -3,6 +3,7 @@
 
 mod common;
 mod crowding_props;
+mod driver;
 mod indicators_props;
 mod selection_props;
 mod sort_oracle;
