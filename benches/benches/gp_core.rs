@@ -1,25 +1,157 @@
-//! Benchmarks of `gp-core` (filled by the gp-core work: evaluation throughput in
-//! node-evaluations per second).
+//! Benchmarks of `gp-core`: evaluation throughput in node-evaluations per second
+//! (`Throughput::Elements` = nodes × rows, terminals included), for 50 random PTC2 trees of
+//! 10–60 nodes over 10 000 rows of column-major data, with `+ − × aq` and with `+ − ×`, and
+//! the forward-mode pass with one derivative.
+//!
+//! Run with `cargo bench -p benches --bench gp_core`.
+//!
+//! Two groups measure the same work: `gp_core_eval` in wall-clock time (criterion's
+//! default), and `gp_core_eval_cpu` in the benchmark thread's own on-CPU time, read from
+//! `/proc/thread-self/schedstat` (Linux only; the group is skipped elsewhere). On a shared
+//! machine with more runnable threads than cores, wall-clock time mostly measures waiting;
+//! on-CPU time is what "per core" means.
 
-use criterion::{Criterion, criterion_group, criterion_main};
-use gp_core::{Symbol, Tree};
+use std::hint::black_box;
+use std::time::Duration;
 
-fn build(c: &mut Criterion) {
-    let symbols = [
-        Symbol::Var(0),
-        Symbol::Var(1),
-        Symbol::Aq,
-        Symbol::Var(2),
-        Symbol::Mul,
-    ];
-    c.bench_function("tree_from_postfix_5", |b| {
-        b.iter(|| Tree::from_postfix(std::hint::black_box(&symbols)))
+use criterion::measurement::WallTime;
+use criterion::{BenchmarkGroup, Criterion, Throughput, criterion_group, criterion_main};
+use gp_core::eval::{Evaluator, Wrt};
+use gp_core::init::ptc2_sized;
+use gp_core::rng::stream;
+use gp_core::{ConstantSpec, PrimitiveSet, Symbol, Tree};
+use rand::RngExt;
+
+const ROWS: usize = 10_000;
+const TREES: usize = 50;
+const VARS: usize = 6;
+
+fn set(functions: &[Symbol]) -> PrimitiveSet {
+    PrimitiveSet::new((0..VARS).map(|i| format!("x{i}")))
+        .with_functions(functions)
+        .with_constants(ConstantSpec {
+            weight: 1.0,
+            low: -2.0,
+            high: 2.0,
+        })
+}
+
+fn trees(ps: &PrimitiveSet, seed: u64) -> Vec<Tree> {
+    let mut rng = stream(seed, &[]);
+    // Depth 12 leaves PTC2 free to reach 60 nodes with binary functions.
+    (0..TREES)
+        .map(|_| ptc2_sized(&mut rng, ps, 10, 60, 12))
+        .collect()
+}
+
+fn data() -> Vec<Vec<f64>> {
+    let mut rng = stream(7, &[]);
+    (0..VARS)
+        .map(|_| (0..ROWS).map(|_| rng.random_range(-3.0..3.0)).collect())
+        .collect()
+}
+
+/// On-CPU time of the calling thread (the first field of `/proc/thread-self/schedstat`, in
+/// nanoseconds), or `None` where that file does not exist.
+fn thread_cpu_time() -> Option<Duration> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns = text.split_whitespace().next()?.parse().ok()?;
+    Some(Duration::from_nanos(ns))
+}
+
+/// One pass over every tree: values only, or value and ∂/∂x0.
+struct Workload {
+    trees: Vec<Tree>,
+    ev: Evaluator,
+    out: Vec<f64>,
+    dout: Vec<f64>,
+}
+
+impl Workload {
+    fn run(&mut self, views: &[&[f64]], derivative: bool) {
+        for t in &self.trees {
+            if derivative {
+                self.ev.eval_with_derivatives(
+                    t,
+                    views,
+                    &[Wrt::Var(0)],
+                    &mut self.out,
+                    &mut self.dout,
+                );
+                black_box(&self.dout);
+            } else {
+                self.ev.eval_into(t, views, &mut self.out);
+            }
+            black_box(&self.out);
+        }
+    }
+}
+
+const SETS: [(&str, &[Symbol]); 2] = [
+    (
+        "add_sub_mul_aq",
+        &[Symbol::Add, Symbol::Sub, Symbol::Mul, Symbol::Aq],
+    ),
+    ("add_sub_mul", &[Symbol::Add, Symbol::Sub, Symbol::Mul]),
+];
+
+fn each_workload(mut f: impl FnMut(&str, bool, u64, &mut Workload)) {
+    for (name, functions) in SETS {
+        let trees = trees(&set(functions), 1);
+        let nodes: usize = trees.iter().map(Tree::len).sum();
+        let mut w = Workload {
+            trees,
+            ev: Evaluator::new(),
+            out: vec![0.0; ROWS],
+            dout: vec![0.0; ROWS],
+        };
+        for derivative in [false, true] {
+            let label = if derivative {
+                format!("{name}_derivative_x0")
+            } else {
+                name.to_string()
+            };
+            f(&label, derivative, (nodes * ROWS) as u64, &mut w);
+        }
+    }
+}
+
+fn wall(c: &mut Criterion) {
+    let cols = data();
+    let views: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
+    let mut group: BenchmarkGroup<'_, WallTime> = c.benchmark_group("gp_core_eval");
+    each_workload(|label, derivative, elements, w| {
+        group.throughput(Throughput::Elements(elements));
+        group.bench_function(label, |b| b.iter(|| w.run(&views, derivative)));
     });
+    group.finish();
+}
+
+fn cpu(c: &mut Criterion) {
+    if thread_cpu_time().is_none() {
+        return;
+    }
+    let cols = data();
+    let views: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
+    let mut group = c.benchmark_group("gp_core_eval_cpu");
+    each_workload(|label, derivative, elements, w| {
+        group.throughput(Throughput::Elements(elements));
+        group.bench_function(label, |b| {
+            b.iter_custom(|iters| {
+                let start = thread_cpu_time().expect("checked above");
+                for _ in 0..iters {
+                    w.run(&views, derivative);
+                }
+                thread_cpu_time().expect("checked above") - start
+            })
+        });
+    });
+    group.finish();
 }
 
 criterion_group! {
     name = benches;
     config = benches::config();
-    targets = build
+    targets = wall, cpu
 }
 criterion_main!(benches);
