@@ -1,0 +1,388 @@
+//! Least-squares weights of a multi-gene model (eq. 2 of the paper), solved by column-pivoted
+//! QR on `faer`, never by the normal equations.
+//!
+//! The model is `ŷ = θ0 + Σ θi·Gi` (eq. 1). The bias column is removed by centring: with
+//! `x̃i = (Gi − mean(Gi)) / si` (`si` the norm of the centred column) and `ỹ = y − mean(y)`,
+//! the weights of the centred, unit-norm problem `min ‖X̃β − ỹ‖` give `θi = βi / si` and
+//! `θ0 = mean(y) − Σ θi·mean(Gi)`, the same minimiser as the problem with an explicit column
+//! of ones, but better conditioned and with rank decisions independent of column scale.
+//!
+//! Rank deficiency is decided on purpose, not left to round-off: faer's column-pivoted QR
+//! (`A·P = Q·R`, pivots in non-increasing order of the remaining column norms) does not
+//! truncate, so the numerical rank is the number of leading diagonal entries of `R` with
+//! `|R_kk| > RANK_RTOL·|R_00|` ([`RANK_RTOL`]). The trailing pivoted columns are linearly
+//! dependent on the leading ones and get weight 0 (the "basic" least-squares solution of
+//! Golub & Van Loan, *Matrix Computations*, 4th ed., §5.5.6).
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::householder;
+use faer::{Conj, Mat, Par};
+use serde::{Deserialize, Serialize};
+
+/// Relative tolerance of the rank decision: after centring and scaling every gene column to
+/// unit norm, pivot `k` of the column-pivoted QR counts as independent when
+/// `|R_kk| > RANK_RTOL·|R_00|`. A column whose component orthogonal to the earlier pivots is
+/// smaller than this fraction of its own norm would get a weight amplified by more than
+/// `1/RANK_RTOL`: such genes are numerical artefacts, not structure. The value sits well above
+/// round-off for the data sizes of interest (`max(m, n)·ε ≈ 3e-12` for 12 000 rows) and far
+/// below any collinearity worth keeping.
+pub const RANK_RTOL: f64 = 1e-10;
+
+/// Relative tolerance for a constant gene: a column whose centred norm is at most
+/// `CONSTANT_RTOL` times its raw norm (or which is all zeros) carries no information beyond
+/// the bias and is dropped before the QR.
+pub const CONSTANT_RTOL: f64 = 1e-12;
+
+/// The result of [`least_squares`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LsFit {
+    /// The bias θ0.
+    pub bias: f64,
+    /// One weight per gene column, aligned with the input; 0 for every dropped column.
+    /// Always finite.
+    pub weights: Vec<f64>,
+    /// Numerical rank of the centred gene matrix (the number of genes kept).
+    pub rank: usize,
+    /// Mean squared one-step residual `mean((y − ŷ)²)`; `f64::INFINITY` when it cannot be
+    /// computed (non-finite `y`, no rows, or an overflowing prediction).
+    pub mse: f64,
+    /// Indices of the gene columns that got weight 0, ascending: non-finite, constant, or
+    /// linearly dependent on the kept ones.
+    pub dropped: Vec<usize>,
+}
+
+/// Least-squares bias and weights of `y ≈ θ0 + Σ θi·gene_columns[i]` by column-pivoted QR.
+///
+/// Gene columns with a NaN or infinite entry, constant columns ([`CONSTANT_RTOL`]) and
+/// columns dependent on the others ([`RANK_RTOL`]) get weight 0 and are listed in
+/// [`LsFit::dropped`]. No weight is ever NaN or infinite. When `y` has a non-finite entry or
+/// there are no rows, every gene is dropped, the bias is 0 and the MSE is infinite. Faer runs
+/// sequentially here: callers parallelise over individuals.
+///
+/// # Panics
+/// If a gene column's length differs from `y.len()`.
+///
+/// # Examples
+/// ```
+/// use mggp::weights::least_squares;
+/// let x: Vec<f64> = (0..20).map(|i| i as f64 / 10.0).collect();
+/// let x2: Vec<f64> = x.iter().map(|v| v * v).collect();
+/// let twice: Vec<f64> = x.iter().map(|v| 2.0 * v).collect(); // collinear with `x`
+/// let y: Vec<f64> = x.iter().map(|v| 1.0 + 3.0 * v - 0.5 * v * v).collect();
+/// let fit = least_squares(&[&x, &x2, &twice], &y);
+/// assert_eq!(fit.rank, 2);
+/// assert_eq!(fit.dropped.len(), 1);
+/// assert!((fit.bias - 1.0).abs() < 1e-10);
+/// assert!(fit.mse < 1e-20);
+/// ```
+#[track_caller]
+pub fn least_squares(gene_columns: &[&[f64]], y: &[f64]) -> LsFit {
+    let m = y.len();
+    let n = gene_columns.len();
+    for (i, c) in gene_columns.iter().enumerate() {
+        assert_eq!(
+            c.len(),
+            m,
+            "least_squares: gene column {i} has {} rows, y has {m}",
+            c.len()
+        );
+    }
+    let all_dropped = || LsFit {
+        bias: 0.0,
+        weights: vec![0.0; n],
+        rank: 0,
+        mse: f64::INFINITY,
+        dropped: (0..n).collect(),
+    };
+    if m == 0 || !y.iter().all(|v| v.is_finite()) {
+        return all_dropped();
+    }
+    let y_mean = mean(y);
+    if !y_mean.is_finite() {
+        return all_dropped();
+    }
+
+    // Screen columns: finite and not constant. `kept` holds (column, mean, scale).
+    let mut kept: Vec<(usize, f64, f64)> = Vec::with_capacity(n);
+    for (i, c) in gene_columns.iter().enumerate() {
+        if !c.iter().all(|v| v.is_finite()) {
+            continue;
+        }
+        let mu = mean(c);
+        let raw = stable_norm(c.iter().copied());
+        let centred = stable_norm(c.iter().map(|v| v - mu));
+        if mu.is_finite() && centred.is_finite() && centred > CONSTANT_RTOL * raw {
+            kept.push((i, mu, centred));
+        }
+    }
+
+    let mut weights = vec![0.0; n];
+    let mut used = vec![false; n];
+    if !kept.is_empty() {
+        let x = Mat::<f64>::from_fn(m, kept.len(), |r, j| {
+            let (i, mu, s) = kept[j];
+            (gene_columns[i][r] - mu) / s
+        });
+        let qr = x.col_piv_qr();
+        let r_mat = qr.thin_R();
+        let size = m.min(kept.len());
+        let r00 = r_mat[(0, 0)].abs();
+        let rank = (0..size)
+            .take_while(|&k| {
+                let d = r_mat[(k, k)].abs();
+                d.is_finite() && d > RANK_RTOL * r00
+            })
+            .count();
+        if rank > 0 {
+            // z = Qᵀ·ỹ, then back substitution on the leading rank×rank block of R.
+            let mut z = Mat::<f64>::from_fn(m, 1, |r, _| y[r] - y_mean);
+            let block = qr.Q_coeff().nrows();
+            let mut buf = MemBuffer::new(
+                householder::apply_block_householder_sequence_transpose_on_the_left_in_place_scratch::<f64>(
+                    m, block, 1,
+                ),
+            );
+            householder::apply_block_householder_sequence_transpose_on_the_left_in_place_with_conj(
+                qr.Q_basis(),
+                qr.Q_coeff(),
+                Conj::No,
+                z.as_mut(),
+                Par::Seq,
+                MemStack::new(&mut buf),
+            );
+            let mut beta = vec![0.0; rank];
+            for k in (0..rank).rev() {
+                let mut acc = z[(k, 0)];
+                for (j, b) in beta.iter().enumerate().skip(k + 1) {
+                    acc -= r_mat[(k, j)] * b;
+                }
+                beta[k] = acc / r_mat[(k, k)];
+            }
+            let (forward, _) = qr.P().arrays();
+            for (k, b) in beta.iter().enumerate() {
+                let (i, _, s) = kept[forward[k]];
+                let w = b / s;
+                // A non-finite weight cannot come out of a well-decided rank, but never
+                // let one through: the gene is dropped instead.
+                if w.is_finite() {
+                    weights[i] = w;
+                    used[i] = true;
+                }
+            }
+        }
+    }
+    let bias_raw = y_mean - kept.iter().map(|&(i, mu, _)| weights[i] * mu).sum::<f64>();
+    let bias = if bias_raw.is_finite() { bias_raw } else { 0.0 };
+    let dropped: Vec<usize> = (0..n).filter(|&i| !used[i]).collect();
+    let rank = n - dropped.len();
+    let mse = residual_mse(gene_columns, &weights, bias, y);
+    LsFit {
+        bias,
+        weights,
+        rank,
+        mse,
+        dropped,
+    }
+}
+
+/// `mean((y − bias − Σ wi·ci)²)`, or `f64::INFINITY` when not finite.
+fn residual_mse(columns: &[&[f64]], weights: &[f64], bias: f64, y: &[f64]) -> f64 {
+    let mut acc = 0.0;
+    for (r, &yr) in y.iter().enumerate() {
+        let mut pred = bias;
+        for (c, &w) in columns.iter().zip(weights) {
+            // Dropped columns may hold NaN; their weight is exactly zero, skip them.
+            if w.to_bits() != 0 {
+                pred += w * c[r];
+            }
+        }
+        let e = yr - pred;
+        acc += e * e;
+    }
+    let mse = acc / y.len() as f64;
+    if mse.is_finite() { mse } else { f64::INFINITY }
+}
+
+/// Arithmetic mean, computed on a scaled copy so huge finite values do not overflow the sum.
+fn mean(v: &[f64]) -> f64 {
+    let scale = v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    if scale == 0.0 || !scale.is_finite() {
+        return if scale == 0.0 { 0.0 } else { f64::NAN };
+    }
+    scale * (v.iter().map(|x| x / scale).sum::<f64>() / v.len() as f64)
+}
+
+/// Euclidean norm with scaling by the largest magnitude (no overflow for finite values).
+fn stable_norm(v: impl Iterator<Item = f64> + Clone) -> f64 {
+    let scale = v.clone().fold(0.0f64, |a, x| a.max(x.abs()));
+    if scale == 0.0 || !scale.is_finite() {
+        return scale;
+    }
+    scale * v.map(|x| (x / scale) * (x / scale)).sum::<f64>().sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+    use proptest::prelude::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Independent reference: normal equations of `[1 X]` solved by Gaussian elimination
+    /// with partial pivoting (fine for the well-conditioned data used here).
+    #[allow(clippy::needless_range_loop)] // textbook index form, kept obviously correct
+    fn dense_solve(cols: &[Vec<f64>], y: &[f64]) -> Vec<f64> {
+        let m = y.len();
+        let p = cols.len() + 1;
+        let a = |r: usize, j: usize| if j == 0 { 1.0 } else { cols[j - 1][r] };
+        let mut g = vec![vec![0.0; p + 1]; p];
+        for (i, gi) in g.iter_mut().enumerate() {
+            for j in 0..p {
+                gi[j] = (0..m).map(|r| a(r, i) * a(r, j)).sum();
+            }
+            gi[p] = (0..m).map(|r| a(r, i) * y[r]).sum();
+        }
+        for k in 0..p {
+            let piv = (k..p)
+                .max_by(|&x, &z| g[x][k].abs().total_cmp(&g[z][k].abs()))
+                .unwrap();
+            g.swap(k, piv);
+            for i in k + 1..p {
+                let f = g[i][k] / g[k][k];
+                for j in k..=p {
+                    g[i][j] -= f * g[k][j];
+                }
+            }
+        }
+        let mut x = vec![0.0; p];
+        for k in (0..p).rev() {
+            let s: f64 = (k + 1..p).map(|j| g[k][j] * x[j]).sum();
+            x[k] = (g[k][p] - s) / g[k][k];
+        }
+        x
+    }
+
+    fn refs(cols: &[Vec<f64>]) -> Vec<&[f64]> {
+        cols.iter().map(Vec::as_slice).collect()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+        #[test]
+        fn matches_dense_solve_on_well_conditioned_data(seed in any::<u64>(), n in 1usize..7, m in 30usize..120) {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let cols: Vec<Vec<f64>> = (0..n)
+                .map(|_| (0..m).map(|_| rng.random_range(-3.0..3.0)).collect())
+                .collect();
+            let y: Vec<f64> = (0..m).map(|_| rng.random_range(-10.0..10.0)).collect();
+            let fit = least_squares(&refs(&cols), &y);
+            let reference = dense_solve(&cols, &y);
+            prop_assert_eq!(fit.rank, n);
+            prop_assert!(fit.dropped.is_empty());
+            prop_assert!((fit.bias - reference[0]).abs() < 1e-8 * (1.0 + reference[0].abs()));
+            for (w, r) in fit.weights.iter().zip(&reference[1..]) {
+                prop_assert!((w - r).abs() < 1e-8 * (1.0 + r.abs()), "{} vs {}", w, r);
+            }
+            // The MSE is the residual of the reference solution too.
+            let mse_ref = residual_mse(&refs(&cols), &reference[1..], reference[0], &y);
+            prop_assert!((fit.mse - mse_ref).abs() <= 1e-9 * mse_ref);
+        }
+
+        #[test]
+        fn weights_are_never_nan(seed in any::<u64>(), n in 0usize..6, m in 0usize..20) {
+            // Small, degenerate, repeated and non-finite columns mixed together.
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let mut cols: Vec<Vec<f64>> = Vec::new();
+            for _ in 0..n {
+                let col = match rng.random_range(0..5) {
+                    0 => vec![rng.random_range(-1.0..1.0); m],
+                    1 if !cols.is_empty() => cols[0].iter().map(|v| v * 3.0).collect(),
+                    2 => (0..m).map(|i| if i == 0 { f64::NAN } else { 1.0 }).collect(),
+                    3 => (0..m).map(|_| rng.random_range(-1e150..1e150)).collect(),
+                    _ => (0..m).map(|_| rng.random_range(-1.0..1.0)).collect(),
+                };
+                cols.push(col);
+            }
+            let y: Vec<f64> = (0..m).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let fit = least_squares(&refs(&cols), &y);
+            prop_assert!(fit.bias.is_finite());
+            prop_assert!(fit.weights.iter().all(|w| w.is_finite()));
+            prop_assert_eq!(fit.weights.len(), n);
+            prop_assert_eq!(fit.rank + fit.dropped.len(), n);
+            prop_assert!(!fit.mse.is_nan());
+            for &d in &fit.dropped {
+                prop_assert_eq!(fit.weights[d].to_bits(), 0);
+            }
+        }
+    }
+
+    #[test]
+    fn exact_fit_recovers_coefficients() {
+        let x: Vec<f64> = (0..50).map(|i| f64::from(i) * 0.1 - 2.0).collect();
+        let cols = vec![
+            x.iter().map(|v| v * v * v).collect::<Vec<_>>(),
+            x.iter().map(|v| v * v).collect(),
+            x.clone(),
+        ];
+        let y: Vec<f64> = x.iter().map(|v| v * v * v + v * v + v - 0.5).collect();
+        let fit = least_squares(&refs(&cols), &y);
+        assert_relative_eq!(fit.bias, -0.5, epsilon = 1e-10);
+        for w in &fit.weights {
+            assert_relative_eq!(*w, 1.0, epsilon = 1e-10);
+        }
+        assert!(fit.mse < 1e-24);
+    }
+
+    #[test]
+    fn collinear_constant_and_nonfinite_columns_are_dropped() {
+        let x: Vec<f64> = (0..40).map(|i| f64::from(i).sin()).collect();
+        let z: Vec<f64> = (0..40).map(|i| f64::from(i).cos()).collect();
+        let combo: Vec<f64> = x.iter().zip(&z).map(|(a, b)| 2.0 * a - b).collect();
+        let constant = vec![4.2; 40];
+        let mut nan = x.clone();
+        nan[7] = f64::NAN;
+        let mut inf = z.clone();
+        inf[3] = f64::INFINITY;
+        let y: Vec<f64> = x.iter().zip(&z).map(|(a, b)| 1.0 + a + 0.5 * b).collect();
+        let cols = vec![x.clone(), constant, z.clone(), nan, combo, inf];
+        let fit = least_squares(&refs(&cols), &y);
+        assert_eq!(fit.rank, 2);
+        // Exactly one of {x, z, combo} is dependent; the others are surely dropped.
+        assert_eq!(fit.dropped.len(), 4);
+        assert!(fit.dropped.contains(&1) && fit.dropped.contains(&3) && fit.dropped.contains(&5));
+        assert!(fit.mse < 1e-24, "mse {}", fit.mse);
+    }
+
+    #[test]
+    fn degenerate_inputs() {
+        // No genes: the bias is the mean and the MSE the variance.
+        let y = [1.0, 2.0, 3.0, 6.0];
+        let fit = least_squares(&[], &y);
+        assert_relative_eq!(fit.bias, 3.0);
+        assert_relative_eq!(fit.mse, 3.5);
+        // Non-finite target: everything dropped, infinite MSE, finite parameters.
+        let x = [1.0, 2.0, 3.0, 4.0];
+        let fit = least_squares(&[&x], &[1.0, f64::NAN, 2.0, 3.0]);
+        assert_eq!(fit.dropped, [0]);
+        assert!(fit.mse.is_infinite());
+        assert_eq!(fit.bias.to_bits(), 0.0f64.to_bits());
+        // No rows.
+        let fit = least_squares(&[&[]], &[]);
+        assert_eq!(fit.dropped, [0]);
+        assert!(fit.mse.is_infinite());
+        // More genes than rows: rank limited by the rows (minus one for the bias).
+        let a = [1.0, 2.0, 4.0];
+        let b = [0.0, 1.0, -1.0];
+        let c = [5.0, 1.0, 2.0];
+        let fit = least_squares(&[&a, &b, &c], &[1.0, 0.0, 2.0]);
+        assert_eq!(fit.rank, 2);
+        assert!(fit.mse < 1e-20);
+    }
+
+    #[test]
+    #[should_panic(expected = "gene column 0 has 2 rows")]
+    fn length_mismatch_panics() {
+        let _ = least_squares(&[&[1.0, 2.0]], &[1.0, 2.0, 3.0]);
+    }
+}
