@@ -745,3 +745,95 @@ fn tangent(
         other => unreachable!("{other:?} is not a function"),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use Symbol::*;
+
+    fn t(s: &[Symbol]) -> Tree {
+        Tree::from_postfix(s).unwrap()
+    }
+
+    #[test]
+    fn row_reference_on_hand_computed_values() {
+        // (x0 - 2) * aq(x1, 0) = (5 - 2) * 7 / sqrt(1e-4) = 2100
+        let tree = t(&[Var(0), Const(2.0), Sub, Var(1), Const(0.0), Aq, Mul]);
+        approx::assert_relative_eq!(eval_row(&tree, &[5.0, 7.0]), 2100.0, max_relative = 1e-12);
+        let tree = t(&[Var(0), Sin, Square, Var(0), Cos, Square, Add]);
+        approx::assert_relative_eq!(eval_row(&tree, &[0.7]), 1.0, max_relative = 1e-12);
+    }
+
+    #[test]
+    fn terminals_take_no_slot() {
+        let mut ev = Evaluator::new();
+        // (x0 + x1) * (x2 - 3): two function results alive at once, so two slots.
+        let tree = t(&[Var(0), Var(1), Add, Var(2), Const(3.0), Sub, Mul]);
+        assert_eq!(ev.compile(&tree, 3), 2);
+        assert_eq!(ev.program.len(), 3);
+        assert!(matches!(ev.program[0].a, Operand::Var(0)));
+        assert!(matches!(ev.program[1].b, Operand::Const(_)));
+        assert!(matches!(
+            (ev.program[2].a, ev.program[2].b),
+            (Operand::Slot, Operand::Slot)
+        ));
+        // A left-leaning chain needs a single slot however long it is.
+        let chain = t(&[
+            Var(0),
+            Var(1),
+            Add,
+            Var(2),
+            Mul,
+            Var(0),
+            Sub,
+            Const(1.0),
+            Aq,
+        ]);
+        assert_eq!(ev.compile(&chain, 3), 1);
+    }
+
+    #[test]
+    fn buffers_are_reused_without_reallocation() {
+        let mut ev = Evaluator::with_chunk_size(64);
+        let deep = t(&[Var(0), Var(1), Var(0), Var(1), Mul, Sub, Add, Sin]);
+        let shallow = t(&[Var(0), Var(1), Aq]);
+        let cols: [&[f64]; 2] = [&[1.0; 300], &[2.0; 300]];
+        let mut out = [0.0; 300];
+        let mut dout = [0.0; 600];
+        let wrt = [Wrt::Var(0), Wrt::Var(1)];
+        ev.eval_into(&deep, &cols, &mut out);
+        ev.eval_with_derivatives(&deep, &cols, &wrt, &mut out, &mut dout);
+        let before = (
+            ev.scratch.as_ptr(),
+            ev.dscratch.as_ptr(),
+            ev.program.as_ptr(),
+            ev.dprogram.as_ptr(),
+            ev.live.as_ptr(),
+        );
+        for tree in [&shallow, &deep, &shallow] {
+            ev.eval_into(tree, &cols, &mut out);
+            ev.eval_with_derivatives(tree, &cols, &wrt, &mut out, &mut dout);
+        }
+        let after = (
+            ev.scratch.as_ptr(),
+            ev.dscratch.as_ptr(),
+            ev.program.as_ptr(),
+            ev.dprogram.as_ptr(),
+            ev.live.as_ptr(),
+        );
+        assert_eq!(before, after, "a buffer was reallocated after warm-up");
+    }
+
+    #[test]
+    fn nan_results_are_canonical() {
+        // inf - inf is the "default NaN", which x86 makes negative.
+        let tree = t(&[Var(0), Var(0), Sub]);
+        let mut out = [0.0; 3];
+        Evaluator::new().eval_into(&tree, &[&[f64::INFINITY; 3]], &mut out);
+        assert!(out.iter().all(|x| x.to_bits() == f64::NAN.to_bits()));
+        assert_eq!(
+            eval_row(&tree, &[f64::INFINITY]).to_bits(),
+            f64::NAN.to_bits()
+        );
+    }
+}

@@ -204,3 +204,36 @@ fn build<R: Rng + ?Sized>(
         None => out.push(ps.sample_terminal(rng)),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::stream;
+
+    #[test]
+    fn ptc2_hits_exact_sizes_with_unary_functions() {
+        let ps = PrimitiveSet::new(["x"]).with_functions(&[Symbol::Add, Symbol::Sin]);
+        let mut rng = stream(12, &[]);
+        for target in 1..40 {
+            assert_eq!(ptc2(&mut rng, &ps, target, 64).len(), target);
+        }
+    }
+
+    #[test]
+    fn ptc2_depth_two_is_one_function_over_terminals() {
+        let ps = PrimitiveSet::new(["x"]);
+        let t = ptc2(&mut stream(13, &[]), &ps, 50, 2);
+        assert_eq!((t.len(), t.depth()), (3, 2));
+    }
+
+    #[test]
+    fn grow_mixes_functions_and_terminals_at_the_root() {
+        // 4 functions and 1 terminal: the root is a function 4/5 of the time.
+        let ps = PrimitiveSet::new(["x"]);
+        let mut rng = stream(14, &[]);
+        let n = 5000;
+        let functions = (0..n).filter(|_| grow(&mut rng, &ps, 4).len() > 1).count();
+        let p = functions as f64 / f64::from(n);
+        assert!((p - 0.8).abs() < 0.03, "{p}");
+    }
+}

@@ -243,3 +243,35 @@ pub fn constant_perturbation<R: Rng + ?Sized>(rng: &mut R, tree: &Tree, sigma: f
         .collect();
     Tree::from_postfix(&symbols).expect("replacing constants keeps the postfix shape")
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::init::ptc2;
+    use crate::rng::stream;
+
+    #[test]
+    fn levels_agree_with_tree_level() {
+        let ps = PrimitiveSet::new(["x", "y"]).with_functions(&Symbol::FUNCTIONS);
+        let mut rng = stream(9, &[]);
+        for _ in 0..50 {
+            let t = ptc2(&mut rng, &ps, 40, 9);
+            let l = levels(&t);
+            for (i, &li) in l.iter().enumerate() {
+                assert_eq!(li, t.level(i));
+            }
+        }
+    }
+
+    #[test]
+    fn crossover_points_prefer_functions() {
+        let (f, t) = ([1, 2], [0]);
+        let mut rng = stream(10, &[]);
+        let n = 10_000;
+        let hits = (0..n).filter(|_| pick_point(&mut rng, &f, &t) != 0).count();
+        let p = hits as f64 / f64::from(n);
+        assert!((p - FUNCTION_POINT_PROBABILITY).abs() < 0.02, "{p}");
+        // A lone terminal has no function to prefer.
+        assert_eq!(pick_point(&mut rng, &[], &t), 0);
+    }
+}
