@@ -47,3 +47,8 @@ pub use sort::{
     SortAlgorithm, front_ranks, front_ranks_with, fronts_from_ranks, non_dominated_sort,
     non_dominated_sort_with,
 };
+
+/// Compiles and runs the README's example as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

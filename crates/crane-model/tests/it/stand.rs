@@ -283,7 +283,7 @@ proptest! {
         let mut truth = 0i64;
         let mut acc = 0i64;
         for s in steps {
-            let s = s.rem_euclid(2 * half) - half; // in [−2^(b−1), 2^(b−1))
+            let s = (i128::from(s).rem_euclid(2 * i128::from(half)) - i128::from(half)) as i64; // in [−2^(b−1), 2^(b−1))
             let next = ((i128::from(raw) + i128::from(s)).rem_euclid(modulus)) as i64;
             acc = acc.wrapping_add(unwrap_step(raw, next, bits));
             truth = truth.wrapping_add(s);
