@@ -30,10 +30,9 @@ use crate::tree::{Symbol, Tree};
 /// Rules chain: `x + (-x)` becomes `x - x` by an exact rule and then `0` by a finite-only
 /// one, so a tree needs only `+` and `neg` to meet the finite-only rules.
 ///
-/// The finite-only rules are why the guarantee needs finite intermediates: `inf * 0` is NaN
-/// and some functions absorb NaN (`exp` clamps its argument with `f64::min`, which returns the
-/// number when the other operand is NaN), so a NaN removed deep inside could have changed an
-/// otherwise finite result. Rules that would round differently (reassociating `(x + 1) + 2`,
+/// The finite-only rules are why the guarantee is stated for finite intermediates: where
+/// `x` is infinite, `x * 0` and `x - x` are NaN but their simplification is 0; the guarantee
+/// assumes nothing about how the functions treat NaN or infinity. Rules that would round differently (reassociating `(x + 1) + 2`,
 /// turning `aq(x, c)` into a product) are deliberately absent.
 ///
 /// # Examples
@@ -183,9 +182,13 @@ impl Builder {
         use Symbol::{Add, Aq, Log, Mul, Neg, Sqrt, Square, Sub};
         let syms = &self.syms;
         // Constant folding, through the evaluator's own scalar definitions.
-        let consts: Option<Vec<f64>> = kids.iter().map(|r| konst(&syms[r.clone()])).collect();
-        if let Some(c) = consts {
-            return Some(Const(apply(s, c[0], c.get(1).copied().unwrap_or(0.0))));
+        let left = konst(&syms[kids[0].clone()]);
+        let right = match kids.get(1) {
+            Some(r) => konst(&syms[r.clone()]),
+            None => Some(0.0), // unary: `apply` ignores the second operand
+        };
+        if let (Some(x), Some(y)) = (left, right) {
+            return Some(Const(apply(s, x, y)));
         }
         let a = kids[0].clone();
         let sa = &syms[a.clone()];
@@ -370,13 +373,14 @@ mod tests {
 
     #[test]
     fn finite_only_rules_differ_on_non_finite_rows() {
-        // The documented limit: with x = inf, x * 0 is NaN but its simplification is 0.
-        let t = parse_infix("exp(x * 0)", &ps()).unwrap();
-        let s = simplify(&t);
-        assert_eq!(to_infix(&s, &ps()), "1");
-        let row = [f64::INFINITY, 0.0, 0.0];
-        // exp's clamp `min(NaN, 100)` gives 100, so the original row value is a finite e^100.
-        assert_eq!(eval_row(&t, &row).to_bits(), 100f64.exp().to_bits());
-        assert_eq!(eval_row(&s, &row).to_bits(), 1f64.to_bits());
+        // The documented limit: with x = inf, x * 0 and x - x are NaN, their simplification 0.
+        for text in ["x * 0", "x - x"] {
+            let t = parse_infix(text, &ps()).unwrap();
+            let s = simplify(&t);
+            assert_eq!(to_infix(&s, &ps()), "0");
+            let row = [f64::INFINITY, 0.0, 0.0];
+            assert!(eval_row(&t, &row).is_nan());
+            assert_eq!(eval_row(&s, &row).to_bits(), 0f64.to_bits());
+        }
     }
 }
