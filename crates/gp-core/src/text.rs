@@ -66,7 +66,9 @@ pub const MAX_NESTING: usize = 256;
 /// functions are calls (`aq(a, b)`, `sin(a)`). Parentheses appear only where precedence or
 /// left-associativity need them, so `a - (b + c)` keeps its parentheses and `(a + b) + c`
 /// prints as `a + b + c`; a negative operand on the right is parenthesised for readability
-/// (`x * (-2)`). [`parse_infix`] reads the text back into the same tree.
+/// (`x * (-2)`). [`parse_infix`] reads the text back into the same tree, as long as the
+/// text nests no deeper than [`MAX_NESTING`] (a tree whose every level needs parentheses or
+/// a call prints fine beyond that, but is rejected when parsed).
 ///
 /// # Examples
 /// ```
