@@ -33,7 +33,7 @@
 //! | `sin a` | | `cos a` | |
 //! | `cos a` | | `−sin a` | |
 //! | `tanh a` | | `1 − y²` | |
-//! | `exp(min(a, 100))` | | `y` for `a ≤ 100`, **0 for `a > 100`** (and for NaN `a`, which the clamp maps to 100) | |
+//! | `exp(min(a, 100))` | | `y` for `a ≤ 100`, **0 for `a > 100`** (NaN for NaN `a`) | |
 //! | `½·ln(a² + 1e-4)` | | `a / (a² + 1e-4)` (`1/a` past [`LARGE`]) | |
 //!
 //! At the two kinks the one-sided derivatives disagree (`±∞` for `sqrt(|a|)` at 0; `e^100`
@@ -734,7 +734,7 @@ fn tangent(
         Symbol::Sin => tangent1(a, y, da, dy, |a, _| a.cos()),
         Symbol::Cos => tangent1(a, y, da, dy, |a, _| -a.sin()),
         Symbol::Tanh => tangent1(a, y, da, dy, |_, y| 1.0 - y * y),
-        Symbol::Exp => tangent1(a, y, da, dy, |a, y| if a <= EXP_CLAMP { y } else { 0.0 }),
+        Symbol::Exp => tangent1(a, y, da, dy, |a, y| if a > EXP_CLAMP { 0.0 } else { y }),
         Symbol::Log => tangent1(a, y, da, dy, |a, _| {
             if a.abs() > LARGE {
                 1.0 / a

@@ -59,10 +59,15 @@ pub fn psqrt(a: f64) -> f64 {
     a.abs().sqrt()
 }
 
-/// Protected exponential `exp(min(a, EXP_CLAMP))`.
+/// Protected exponential `exp(min(a, EXP_CLAMP))`; a NaN argument stays NaN (the clamp must
+/// not turn a broken value into a plausible one).
 #[inline(always)]
 pub fn pexp(a: f64) -> f64 {
-    a.min(EXP_CLAMP).exp()
+    if a > EXP_CLAMP {
+        EXP_CLAMP.exp()
+    } else {
+        a.exp()
+    }
 }
 
 /// Protected (analytic) logarithm `ln(sqrt(a² + LOG_EPS)) = ½·ln(a² + LOG_EPS)`.
@@ -88,6 +93,16 @@ mod tests {
     /// Finite doubles over the whole exponent range, zeros and subnormals included.
     fn finite() -> impl Strategy<Value = f64> {
         prop::num::f64::NORMAL | prop::num::f64::SUBNORMAL | prop::num::f64::ZERO
+    }
+
+    #[test]
+    fn protected_functions_keep_nan_and_clamp_only_finite_excess() {
+        assert!(pexp(f64::NAN).is_nan());
+        assert!(psqrt(f64::NAN).is_nan());
+        assert!(plog(f64::NAN).is_nan());
+        assert_eq!(pexp(1e300).to_bits(), EXP_CLAMP.exp().to_bits());
+        assert_eq!(pexp(f64::INFINITY).to_bits(), EXP_CLAMP.exp().to_bits());
+        assert_eq!(pexp(-f64::INFINITY).to_bits(), 0f64.to_bits());
     }
 
     proptest! {
