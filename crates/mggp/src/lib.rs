@@ -3,8 +3,20 @@
 //! Multi-gene genetic programming with QR least-squares weights, NSGA-II selection, and NARX system identification.
 #![deny(missing_docs)]
 
+pub mod config;
+pub mod engine;
+pub mod error;
+pub mod fitness;
 pub mod model;
+pub mod variation;
 pub mod weights;
 
+pub use config::{CheckedConfig, ComplexityMeasure, MggpConfig};
+pub use engine::{
+    Control, Dataset, EvaluationCounts, FrontModel, GenerationStats, MggpResult, Observer, run,
+    symbolic_regression,
+};
+pub use error::MggpError;
+pub use fitness::{Candidate, Evaluation, Fitness, OneStepMse};
 pub use model::Model;
 pub use weights::{LsFit, least_squares};

@@ -183,65 +183,57 @@ impl Model {
         }
     }
 
-    /// The model as an infix equation, e.g. `0.5 + 2 * x0 - 0.25 * x0 * (x1 + x0)`.
+    /// The model as an infix equation in `gp_core::text`'s language (each gene printed by
+    /// [`gp_core::text::to_infix`], weights and bias as shortest round-tripping decimals),
+    /// e.g. `0.5 + 2 * x - 0.25 * x * (y + x)`.
     pub fn to_infix(&self, ps: &PrimitiveSet) -> String {
-        let mut s = format_number(self.bias);
+        let mut s = infix_number(self.bias, ps);
         for (g, &w) in self.genes.iter().zip(&self.weights) {
-            let (sign, mag) = if w.is_sign_negative() {
-                (" - ", -w)
-            } else {
-                (" + ", w)
-            };
-            s.push_str(sign);
-            s.push_str(&format_number(mag));
+            s.push_str(if w.is_sign_negative() { " - " } else { " + " });
+            s.push_str(&infix_number(w.abs(), ps));
             s.push_str(" * ");
-            let text = gene_infix(g, ps);
-            // The outermost parentheses of a product are redundant after `w * `; those of a
-            // sum or difference are not.
-            match g.root().symbol() {
-                Symbol::Mul => s.push_str(&text[1..text.len() - 1]),
-                _ => s.push_str(&text),
+            let text = gp_core::text::to_infix(g, ps);
+            if needs_parentheses(g) {
+                s.push_str(&format!("({text})"));
+            } else {
+                s.push_str(&text);
+            }
+        }
+        s
+    }
+
+    /// The model as a LaTeX formula (genes and numbers by [`gp_core::text::to_latex`]), e.g. `0.5 + 2 \cdot x - 0.25 \cdot x \left(y + x\right)`.
+    pub fn to_latex(&self, ps: &PrimitiveSet) -> String {
+        let mut s = latex_number(self.bias, ps);
+        for (g, &w) in self.genes.iter().zip(&self.weights) {
+            s.push_str(if w.is_sign_negative() { " - " } else { " + " });
+            s.push_str(&latex_number(w.abs(), ps));
+            s.push_str(r" \cdot ");
+            let text = gp_core::text::to_latex(g, ps);
+            if needs_parentheses(g) {
+                s.push_str(&format!(r"\left({text}\right)"));
+            } else {
+                s.push_str(&text);
             }
         }
         s
     }
 }
 
-/// Shortest round-tripping decimal form of a number (`{}` of `f64`).
-fn format_number(v: f64) -> String {
-    format!("{v}")
+/// A gene whose root is a sum or difference needs parentheses after `w ·`.
+fn needs_parentheses(g: &Tree) -> bool {
+    matches!(g.root().symbol(), Symbol::Add | Symbol::Sub)
+        || matches!(g.root().symbol(), Symbol::Const(c) if c.is_sign_negative())
 }
 
-/// Infix text of one gene (fully parenthesised binary operations).
-fn gene_infix(tree: &Tree, ps: &PrimitiveSet) -> String {
-    let mut stack: Vec<String> = Vec::with_capacity(tree.len());
-    for sym in tree.symbols() {
-        let text = match sym {
-            Symbol::Var(v) => ps.name(v),
-            Symbol::Const(c) => format_number(c),
-            Symbol::Add | Symbol::Sub | Symbol::Mul => {
-                let b = stack.pop().expect("well-formed tree");
-                let a = stack.pop().expect("well-formed tree");
-                let op = match sym {
-                    Symbol::Add => "+",
-                    Symbol::Sub => "-",
-                    _ => "*",
-                };
-                format!("({a} {op} {b})")
-            }
-            Symbol::Aq => {
-                let b = stack.pop().expect("well-formed tree");
-                let a = stack.pop().expect("well-formed tree");
-                format!("aq({a}, {b})")
-            }
-            unary => {
-                let a = stack.pop().expect("well-formed tree");
-                format!("{}({a})", unary.name())
-            }
-        };
-        stack.push(text);
-    }
-    stack.pop().expect("a tree has a root")
+/// A number as `gp_core::text` prints a constant (infix: shortest round-tripping form).
+fn infix_number(v: f64, ps: &PrimitiveSet) -> String {
+    gp_core::text::to_infix(&Tree::leaf(Symbol::Const(v)), ps)
+}
+
+/// A number as `gp_core::text` prints a constant in LaTeX.
+fn latex_number(v: f64, ps: &PrimitiveSet) -> String {
+    gp_core::text::to_latex(&Tree::leaf(Symbol::Const(v)), ps)
 }
 
 /// Sum of subtree sizes over every node of a tree.
@@ -307,14 +299,36 @@ mod tests {
     }
 
     #[test]
-    fn infix_text() {
+    fn text_forms() {
         let ps = PrimitiveSet::new(["x", "y"]);
         let m = Model::new(
-            vec![t(&[Var(0), Var(1), Mul]), t(&[Var(1), Const(2.0), Aq])],
+            vec![
+                t(&[Var(0), Var(1), Mul]),
+                t(&[Var(1), Const(2.0), Aq]),
+                t(&[Var(0), Var(1), Sub]),
+            ],
             1.0,
-            vec![-0.5, 4.0],
+            vec![-0.5, 4.0, 1.25e-9],
         );
-        assert_eq!(m.to_infix(&ps), "1 - 0.5 * x * y + 4 * aq(y, 2)");
+        assert_eq!(
+            m.to_infix(&ps),
+            "1 - 0.5 * x * y + 4 * aq(y, 2) + 1.25e-9 * (x - y)"
+        );
+        let latex = m.to_latex(&ps);
+        assert!(latex.starts_with(r"1 - 0.5 \cdot "), "{latex}");
+        assert!(
+            latex.ends_with(r"1.25 \times 10^{-9} \cdot \left(x - y\right)"),
+            "{latex}"
+        );
+        // The infix text parses back to the same values.
+        let x = [0.5, -2.0, 3.0];
+        let y = [1.0, 0.25, -4.0];
+        let want = m.predict(&[&x, &y]);
+        let whole = gp_core::text::parse_infix(&m.to_infix(&ps), &ps).unwrap();
+        let got = gp_core::evaluate(&whole, &[&x, &y]);
+        for (a, b) in got.iter().zip(&want) {
+            assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+        }
     }
 
     #[test]

@@ -1,0 +1,280 @@
+//! The run configuration: plain serde data ([`MggpConfig`]) checked once into the form the
+//! engine runs on ([`CheckedConfig`]).
+
+use gp_core::Limits;
+use serde::{Deserialize, Serialize};
+
+use crate::error::MggpError;
+
+/// How the complexity objective is measured.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ComplexityMeasure {
+    /// Total node count of the genes (the paper's objective).
+    #[default]
+    Nodes,
+    /// Expressional complexity: the sum of the node counts of every subtree of every gene
+    /// (see [`crate::Model::expressional_complexity`]).
+    Expressional,
+}
+
+/// Settings of an MGGP run. Defaults follow Table 2 of the paper where it gives a value.
+///
+/// The variation probabilities are relative to each other: each offspring is made by one
+/// event drawn with probabilities `high_level_crossover`, `mutation`, `gene_addition`,
+/// `gene_deletion`, `reproduction`, and low-level crossover for the rest
+/// (`1 − their sum`, 0.66 by default, as in the paper).
+///
+/// # Examples
+/// ```
+/// use mggp::MggpConfig;
+/// let config = MggpConfig { generations: 20, seed: 7, ..MggpConfig::default() };
+/// let checked = config.validate().unwrap();
+/// assert!((checked.low_level_crossover() - 0.66).abs() < 1e-12);
+/// let bad = MggpConfig { mutation: 0.9, ..MggpConfig::default() };
+/// assert!(bad.validate().is_err()); // 0.2 + 0.9 > 1
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MggpConfig {
+    /// Individuals per generation (paper: 200).
+    pub population_size: usize,
+    /// Generations after the initial population (paper: 100).
+    pub generations: usize,
+    /// Largest number of genes of an individual (paper: 8).
+    pub max_genes: usize,
+    /// Depth limit of the PTC2 initialisation (paper: 5; a lone terminal has depth 1).
+    pub init_max_depth: usize,
+    /// Largest PTC2 target size at initialisation (drawn uniformly in `1..=init_max_size`).
+    pub init_max_size: usize,
+    /// Depth limit of every gene of an offspring.
+    pub max_depth: usize,
+    /// Node limit of every gene of an offspring.
+    pub max_gene_size: usize,
+    /// Tournament size on NSGA-II rank then crowding (paper: 8).
+    pub tournament_size: usize,
+    /// Probability of high-level crossover: genes are exchanged between two parents
+    /// (paper: 0.2).
+    pub high_level_crossover: f64,
+    /// Probability of subtree mutation of one gene (paper: 0.14).
+    pub mutation: f64,
+    /// Probability of appending a fresh random gene (when below `max_genes`).
+    pub gene_addition: f64,
+    /// Probability of deleting a random gene (when above one gene).
+    pub gene_deletion: f64,
+    /// Probability of copying the parent unchanged.
+    pub reproduction: f64,
+    /// The complexity objective.
+    pub complexity: ComplexityMeasure,
+    /// Master seed of every random stream of the run.
+    pub seed: u64,
+}
+
+impl Default for MggpConfig {
+    fn default() -> Self {
+        MggpConfig {
+            population_size: 200,
+            generations: 100,
+            max_genes: 8,
+            init_max_depth: 5,
+            init_max_size: 15,
+            max_depth: 7,
+            max_gene_size: 31,
+            tournament_size: 8,
+            high_level_crossover: 0.2,
+            mutation: 0.14,
+            gene_addition: 0.0,
+            gene_deletion: 0.0,
+            reproduction: 0.0,
+            complexity: ComplexityMeasure::Nodes,
+            seed: 0,
+        }
+    }
+}
+
+/// A validated [`MggpConfig`], the only form the engine accepts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CheckedConfig {
+    config: MggpConfig,
+    low_level: f64,
+}
+
+impl CheckedConfig {
+    /// The settings.
+    pub fn config(&self) -> &MggpConfig {
+        &self.config
+    }
+
+    /// Probability of low-level (subtree) crossover: what the other events leave.
+    pub fn low_level_crossover(&self) -> f64 {
+        self.low_level
+    }
+
+    /// The size and depth limits of offspring genes.
+    pub fn limits(&self) -> Limits {
+        Limits {
+            max_depth: self.config.max_depth,
+            max_size: self.config.max_gene_size,
+        }
+    }
+}
+
+impl MggpConfig {
+    /// Checks every field and returns the form the engine runs on.
+    ///
+    /// # Errors
+    /// [`MggpError::InvalidConfig`] naming the first bad field: sizes must be positive,
+    /// `init_max_depth <= max_depth`, `init_max_size <= max_gene_size`, probabilities finite
+    /// in `[0, 1]` with a sum of at most 1.
+    pub fn validate(&self) -> Result<CheckedConfig, MggpError> {
+        let c = self;
+        let bad = |field: &'static str, value: String, expected: &'static str| {
+            Err(MggpError::InvalidConfig {
+                field,
+                value,
+                expected,
+            })
+        };
+        if c.population_size < 2 {
+            return bad(
+                "population_size",
+                c.population_size.to_string(),
+                "at least 2",
+            );
+        }
+        for (field, v) in [
+            ("max_genes", c.max_genes),
+            ("init_max_depth", c.init_max_depth),
+            ("init_max_size", c.init_max_size),
+            ("tournament_size", c.tournament_size),
+        ] {
+            if v == 0 {
+                return bad(field, v.to_string(), "at least 1");
+            }
+        }
+        if c.max_depth < c.init_max_depth {
+            return bad(
+                "max_depth",
+                c.max_depth.to_string(),
+                "at least init_max_depth",
+            );
+        }
+        if c.max_gene_size < c.init_max_size {
+            return bad(
+                "max_gene_size",
+                c.max_gene_size.to_string(),
+                "at least init_max_size",
+            );
+        }
+        let probs = [
+            ("high_level_crossover", c.high_level_crossover),
+            ("mutation", c.mutation),
+            ("gene_addition", c.gene_addition),
+            ("gene_deletion", c.gene_deletion),
+            ("reproduction", c.reproduction),
+        ];
+        for (field, p) in probs {
+            if !(p.is_finite() && (0.0..=1.0).contains(&p)) {
+                return bad(field, p.to_string(), "a probability in [0, 1]");
+            }
+        }
+        let sum: f64 = probs.iter().map(|(_, p)| p).sum();
+        // A little slack for decimal sums like 0.2 + 0.14 + 0.66.
+        if sum > 1.0 + 1e-12 {
+            return bad(
+                "mutation",
+                format!("{} (variation probabilities sum to {sum})", c.mutation),
+                "probabilities that sum to at most 1",
+            );
+        }
+        Ok(CheckedConfig {
+            config: c.clone(),
+            low_level: (1.0 - sum).max(0.0),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn field_of(c: MggpConfig) -> &'static str {
+        match c.validate().unwrap_err() {
+            MggpError::InvalidConfig { field, .. } => field,
+            e => panic!("unexpected {e:?}"),
+        }
+    }
+
+    #[test]
+    fn defaults_are_the_papers() {
+        let c = MggpConfig::default();
+        assert_eq!(
+            (c.population_size, c.generations, c.max_genes),
+            (200, 100, 8)
+        );
+        assert_eq!((c.init_max_depth, c.tournament_size), (5, 8));
+        let checked = c.validate().unwrap();
+        assert!((checked.low_level_crossover() - 0.66).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_fields_are_named() {
+        let d = MggpConfig::default;
+        assert_eq!(
+            field_of(MggpConfig {
+                population_size: 1,
+                ..d()
+            }),
+            "population_size"
+        );
+        assert_eq!(
+            field_of(MggpConfig {
+                max_genes: 0,
+                ..d()
+            }),
+            "max_genes"
+        );
+        assert_eq!(
+            field_of(MggpConfig {
+                max_depth: 3,
+                ..d()
+            }),
+            "max_depth"
+        );
+        assert_eq!(
+            field_of(MggpConfig {
+                max_gene_size: 3,
+                ..d()
+            }),
+            "max_gene_size"
+        );
+        assert_eq!(
+            field_of(MggpConfig {
+                mutation: f64::NAN,
+                ..d()
+            }),
+            "mutation"
+        );
+        assert_eq!(
+            field_of(MggpConfig {
+                reproduction: -0.1,
+                ..d()
+            }),
+            "reproduction"
+        );
+        assert_eq!(
+            field_of(MggpConfig {
+                mutation: 0.85,
+                ..d()
+            }),
+            "mutation"
+        );
+    }
+
+    #[test]
+    fn serde_fills_defaults_and_rejects_unknown_fields() {
+        let c: MggpConfig = serde_json::from_str(r#"{"generations": 5, "seed": 3}"#).unwrap();
+        assert_eq!(c.generations, 5);
+        assert_eq!(c.population_size, 200);
+        assert!(serde_json::from_str::<MggpConfig>(r#"{"generation": 5}"#).is_err());
+    }
+}

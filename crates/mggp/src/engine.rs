@@ -1,0 +1,503 @@
+//! The MGGP run: PTC2 initialisation, variation, parallel cached evaluation, NSGA-II
+//! selection on (error, complexity), observation and cancellation.
+//!
+//! # Determinism
+//! Every random draw comes from `gp_core::rng::stream(seed, &[generation, slot])`: slot `i`
+//! of generation `g` (generation 0 is the initial population) uses its own stream, so the
+//! offspring do not depend on which thread built them. Gene evaluation and fitness run in
+//! parallel with rayon over independent items whose results are collected in slot order, and
+//! selection is sequential, so the same seed gives bit-identical fronts at any thread count.
+//!
+//! # Gene cache
+//! Gene outputs are shared by `Arc` between the individuals that hold the same gene
+//! (structural identity: `Tree::structural_hash`, confirmed by `Tree::same_as`). Each
+//! generation, the offspring's genes are looked up among the genes of the current
+//! population; only the genes nobody holds yet are evaluated, each once.
+
+use std::collections::HashMap;
+use std::ops::ControlFlow;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use gp_core::eval::Evaluator;
+use gp_core::rng::stream;
+use gp_core::{PrimitiveSet, Tree};
+use pareto::{
+    Ranking, crowded_tournament, environmental_selection, pareto_front, rank_and_crowding,
+};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::config::{CheckedConfig, ComplexityMeasure};
+use crate::error::MggpError;
+use crate::fitness::{Candidate, Evaluation, Fitness, OneStepMse};
+use crate::model::Model;
+use crate::variation::{draw_event, random_individual, vary};
+use crate::weights::{LsFit, least_squares};
+
+/// One evaluated individual of the population.
+#[derive(Clone, Debug)]
+struct Individual {
+    genes: Vec<Tree>,
+    outputs: Vec<Arc<[f64]>>,
+    bias: f64,
+    weights: Vec<f64>,
+    error: f64,
+    complexity: usize,
+}
+
+impl Individual {
+    fn objectives(&self) -> [f64; 2] {
+        [self.error, self.complexity as f64]
+    }
+
+    fn model(&self) -> Model {
+        Model::new(self.genes.clone(), self.bias, self.weights.clone())
+    }
+}
+
+/// Counters of one generation's work.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct EvaluationCounts {
+    /// Individuals evaluated (least squares plus fitness).
+    pub individuals: usize,
+    /// Genes evaluated on the data (cache misses).
+    pub gene_evaluations: usize,
+    /// Gene look-ups answered by the cache.
+    pub cache_hits: usize,
+    /// Tree nodes evaluated times rows (the work of the gene evaluations).
+    pub node_evaluations: u64,
+}
+
+impl std::ops::AddAssign for EvaluationCounts {
+    fn add_assign(&mut self, o: EvaluationCounts) {
+        self.individuals += o.individuals;
+        self.gene_evaluations += o.gene_evaluations;
+        self.cache_hits += o.cache_hits;
+        self.node_evaluations += o.node_evaluations;
+    }
+}
+
+/// What the per-generation observer sees.
+#[derive(Clone, Debug)]
+pub struct GenerationStats<'a> {
+    /// Generation number: 0 is the initial population.
+    pub generation: usize,
+    /// The current Pareto front as `[error, complexity]`, by increasing complexity.
+    pub front: &'a [[f64; 2]],
+    /// Lowest error in the population.
+    pub best_error: f64,
+    /// Mean complexity of the population.
+    pub mean_complexity: f64,
+    /// Work of this generation.
+    pub counts: EvaluationCounts,
+    /// Work since the start of the run.
+    pub total_counts: EvaluationCounts,
+}
+
+/// One model of the final front.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct FrontModel {
+    /// The model.
+    pub model: Model,
+    /// Its error objective (as the fitness computed it).
+    pub error: f64,
+    /// Its complexity objective.
+    pub complexity: usize,
+}
+
+/// The outcome of a run.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct MggpResult {
+    /// The non-dominated models of the final population, by increasing complexity (one per
+    /// distinct objective vector).
+    pub front: Vec<FrontModel>,
+    /// Generations completed after the initial population.
+    pub generations: usize,
+    /// Work of the whole run.
+    pub counts: EvaluationCounts,
+    /// Whether the run stopped early (cancellation or the observer).
+    pub stopped_early: bool,
+}
+
+impl MggpResult {
+    /// The front model with the lowest error (the most complex end of the front).
+    pub fn best(&self) -> Option<&FrontModel> {
+        self.front.iter().min_by(|a, b| a.error.total_cmp(&b.error))
+    }
+}
+
+/// Training data: one column per variable of the primitive set, and the target.
+#[derive(Clone, Copy, Debug)]
+pub struct Dataset<'a> {
+    /// `columns[v]` holds `Var(v)` at every row.
+    pub columns: &'a [&'a [f64]],
+    /// The target at every row.
+    pub target: &'a [f64],
+}
+
+impl Dataset<'_> {
+    fn check(&self, ps: &PrimitiveSet) -> Result<(), MggpError> {
+        let bad = |reason: String| Err(MggpError::InvalidData { reason });
+        let n = self.target.len();
+        if n == 0 {
+            return bad("the target has no rows".into());
+        }
+        if self.columns.len() < ps.variables().len() {
+            return bad(format!(
+                "{} data columns for {} variables of the primitive set",
+                self.columns.len(),
+                ps.variables().len()
+            ));
+        }
+        for (v, c) in self.columns.iter().enumerate() {
+            if c.len() != n {
+                return bad(format!(
+                    "column {v} has {} rows, the target has {n}",
+                    c.len()
+                ));
+            }
+        }
+        if let Some(r) = self.target.iter().position(|y| !y.is_finite()) {
+            return bad(format!(
+                "target row {r} is {}, expected a finite number",
+                self.target[r]
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The per-generation callback: return `ControlFlow::Break(())` to stop the run.
+pub type Observer<'a> = dyn FnMut(&GenerationStats<'_>) -> ControlFlow<()> + 'a;
+
+/// How a run is stopped from outside: a flag polled once per generation, and an observer
+/// called after every generation that may return `ControlFlow::Break(())`.
+#[derive(Default)]
+pub struct Control<'a> {
+    /// Set to `true` (from any thread) to stop after the current generation.
+    pub cancel: Option<&'a AtomicBool>,
+    /// Called after every generation (including the initial population).
+    pub observer: Option<&'a mut Observer<'a>>,
+}
+
+/// Symbolic regression with the default fitness (one-step least-squares MSE).
+///
+/// # Errors
+/// As [`run`].
+///
+/// # Examples
+/// ```
+/// use gp_core::PrimitiveSet;
+/// use mggp::{Dataset, MggpConfig, symbolic_regression};
+/// let x: Vec<f64> = (0..40).map(|i| i as f64 / 20.0 - 1.0).collect();
+/// let y: Vec<f64> = x.iter().map(|v| v * v + v).collect();
+/// let config = MggpConfig { population_size: 50, generations: 10, seed: 1, ..MggpConfig::default() };
+/// let ps = PrimitiveSet::new(["x"]);
+/// let result = symbolic_regression(&config.validate()?, &ps, Dataset { columns: &[&x], target: &y })?;
+/// let best = result.best().unwrap();
+/// assert!(best.error < 1e-20);
+/// println!("{}", best.model.to_infix(&ps));
+/// # Ok::<(), mggp::MggpError>(())
+/// ```
+pub fn symbolic_regression(
+    config: &CheckedConfig,
+    ps: &PrimitiveSet,
+    data: Dataset<'_>,
+) -> Result<MggpResult, MggpError> {
+    run(config, ps, data, &OneStepMse, Control::default())
+}
+
+/// Runs MGGP: `population_size` PTC2 individuals, then `generations` rounds of
+/// tournament selection, variation, evaluation and NSGA-II environmental selection over
+/// parents and offspring, minimising `[fitness error, complexity]`.
+///
+/// # Errors
+/// [`MggpError::PrimitiveSet`] for an unusable primitive set, [`MggpError::InvalidData`]
+/// for empty or mismatched columns or a non-finite target.
+///
+/// # Panics
+/// If the fitness returns a number of weights different from the number of genes.
+pub fn run<F: Fitness>(
+    config: &CheckedConfig,
+    ps: &PrimitiveSet,
+    data: Dataset<'_>,
+    fitness: &F,
+    mut control: Control<'_>,
+) -> Result<MggpResult, MggpError> {
+    ps.validate()?;
+    data.check(ps)?;
+    let c = config.config();
+    let seed = c.seed;
+    let n = c.population_size;
+
+    // Generation 0.
+    let genes: Vec<Vec<Tree>> = (0..n)
+        .map(|slot| random_individual(&mut stream(seed, &[0, slot as u64]), ps, config))
+        .collect();
+    let (mut pop, mut counts) = evaluate_all(genes, &[], config, data, fitness);
+    let mut total = counts;
+    let mut generation = 0;
+    let mut stopped_early = false;
+    loop {
+        let objs: Vec<[f64; 2]> = pop.iter().map(Individual::objectives).collect();
+        if let Some(obs) = control.observer.as_mut() {
+            let front = front_points(&objs);
+            let stats = GenerationStats {
+                generation,
+                front: &front,
+                best_error: objs.iter().map(|o| o[0]).fold(f64::INFINITY, f64::min),
+                mean_complexity: objs.iter().map(|o| o[1]).sum::<f64>() / n as f64,
+                counts,
+                total_counts: total,
+            };
+            if obs(&stats).is_break() {
+                stopped_early = generation < c.generations;
+                break;
+            }
+        }
+        if generation == c.generations {
+            break;
+        }
+        if control.cancel.is_some_and(|f| f.load(Ordering::Relaxed)) {
+            stopped_early = true;
+            break;
+        }
+        generation += 1;
+        let ranking = rank_and_crowding(&objs);
+        let g = generation as u64;
+        let offspring: Vec<Vec<Tree>> = (0..n)
+            .map(|slot| {
+                let mut rng = stream(seed, &[g, slot as u64]);
+                make_offspring(&mut rng, &pop, &ranking, ps, config)
+            })
+            .collect();
+        let (children, gen_counts) = evaluate_all(offspring, &pop, config, data, fitness);
+        counts = gen_counts;
+        total += counts;
+        pop.extend(children);
+        let objs: Vec<[f64; 2]> = pop.iter().map(Individual::objectives).collect();
+        let keep = environmental_selection(&objs, n);
+        let mut slots: Vec<Option<Individual>> = pop.into_iter().map(Some).collect();
+        pop = keep
+            .iter()
+            .map(|&i| slots[i].take().expect("indices are distinct"))
+            .collect();
+    }
+    Ok(MggpResult {
+        front: final_front(&pop),
+        generations: generation,
+        counts: total,
+        stopped_early,
+    })
+}
+
+fn make_offspring<R: rand::Rng + ?Sized>(
+    rng: &mut R,
+    pop: &[Individual],
+    ranking: &Ranking,
+    ps: &PrimitiveSet,
+    config: &CheckedConfig,
+) -> Vec<Tree> {
+    let k = config.config().tournament_size;
+    let event = draw_event(rng, config);
+    let a = crowded_tournament(rng, ranking, k);
+    let b = if event.needs_two_parents() {
+        crowded_tournament(rng, ranking, k)
+    } else {
+        a
+    };
+    vary(rng, event, &pop[a].genes, &pop[b].genes, ps, config)
+}
+
+/// `[error, complexity]` of the non-dominated points, by increasing complexity, one per
+/// distinct vector.
+fn front_points(objs: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let mut f: Vec<[f64; 2]> = pareto_front(objs).into_iter().map(|i| objs[i]).collect();
+    f.sort_by(|a, b| a[1].total_cmp(&b[1]).then(a[0].total_cmp(&b[0])));
+    f.dedup_by(|a, b| a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits());
+    f
+}
+
+fn final_front(pop: &[Individual]) -> Vec<FrontModel> {
+    let objs: Vec<[f64; 2]> = pop.iter().map(Individual::objectives).collect();
+    let mut idx = pareto_front(&objs);
+    idx.sort_by(|&a, &b| {
+        objs[a][1]
+            .total_cmp(&objs[b][1])
+            .then(objs[a][0].total_cmp(&objs[b][0]))
+            .then(a.cmp(&b))
+    });
+    idx.dedup_by(|a, b| {
+        objs[*a][0].to_bits() == objs[*b][0].to_bits()
+            && objs[*a][1].to_bits() == objs[*b][1].to_bits()
+    });
+    idx.into_iter()
+        .map(|i| FrontModel {
+            model: pop[i].model(),
+            error: pop[i].error,
+            complexity: pop[i].complexity,
+        })
+        .collect()
+}
+
+/// A gene and its output column.
+type Entry<'t> = (&'t Tree, Arc<[f64]>);
+
+/// Gene outputs already computed, keyed by structural hash.
+#[derive(Default)]
+struct GeneCache<'t> {
+    map: HashMap<u64, Vec<Entry<'t>>>,
+}
+
+impl<'t> GeneCache<'t> {
+    fn get(&self, hash: u64, tree: &Tree) -> Option<&Arc<[f64]>> {
+        self.map
+            .get(&hash)?
+            .iter()
+            .find(|(t, _)| t.same_as(tree))
+            .map(|(_, o)| o)
+    }
+
+    fn insert(&mut self, hash: u64, tree: &'t Tree, out: Arc<[f64]>) {
+        self.map.entry(hash).or_default().push((tree, out));
+    }
+}
+
+/// Evaluates new individuals: gene outputs through the cache (seeded with the genes of
+/// `population`), then least squares and fitness in parallel, in order.
+fn evaluate_all<F: Fitness>(
+    genes: Vec<Vec<Tree>>,
+    population: &[Individual],
+    config: &CheckedConfig,
+    data: Dataset<'_>,
+    fitness: &F,
+) -> (Vec<Individual>, EvaluationCounts) {
+    let rows = data.target.len();
+    let mut cache = GeneCache::default();
+    for ind in population {
+        for (g, o) in ind.genes.iter().zip(&ind.outputs) {
+            let h = g.structural_hash();
+            if cache.get(h, g).is_none() {
+                cache.insert(h, g, Arc::clone(o));
+            }
+        }
+    }
+    // The genes nobody holds, each once, in a deterministic order.
+    let mut counts = EvaluationCounts::default();
+    let mut todo: Vec<&Tree> = Vec::new();
+    let mut todo_index: HashMap<u64, Vec<usize>> = HashMap::new();
+    for ind in &genes {
+        for g in ind {
+            let h = g.structural_hash();
+            let pending = todo_index
+                .get(&h)
+                .is_some_and(|v| v.iter().any(|&i| todo[i].same_as(g)));
+            if cache.get(h, g).is_some() || pending {
+                counts.cache_hits += 1;
+            } else {
+                todo_index.entry(h).or_default().push(todo.len());
+                todo.push(g);
+            }
+        }
+    }
+    counts.gene_evaluations = todo.len();
+    counts.node_evaluations = todo.iter().map(|t| (t.len() * rows) as u64).sum();
+    let fresh: Vec<Arc<[f64]>> = todo
+        .par_iter()
+        .map_init(Evaluator::new, |ev, t| {
+            let mut out = vec![0.0; rows];
+            ev.eval_into(t, data.columns, &mut out);
+            Arc::from(out)
+        })
+        .collect();
+    for (t, o) in todo.iter().zip(fresh) {
+        cache.insert(t.structural_hash(), t, o);
+    }
+    let individuals: Vec<Individual> = genes
+        .par_iter()
+        .map(|g| {
+            let outputs: Vec<Arc<[f64]>> = g
+                .iter()
+                .map(|t| {
+                    Arc::clone(
+                        cache
+                            .get(t.structural_hash(), t)
+                            .expect("every gene is cached"),
+                    )
+                })
+                .collect();
+            evaluate_one(g.clone(), outputs, config, data, fitness)
+        })
+        .collect();
+    counts.individuals = individuals.len();
+    (individuals, counts)
+}
+
+/// Least squares, removal of zero-weight genes, fitness, sanitising.
+fn evaluate_one<F: Fitness>(
+    mut genes: Vec<Tree>,
+    mut outputs: Vec<Arc<[f64]>>,
+    config: &CheckedConfig,
+    data: Dataset<'_>,
+    fitness: &F,
+) -> Individual {
+    let refs: Vec<&[f64]> = outputs.iter().map(|o| &o[..]).collect();
+    let mut fit = least_squares(&refs, data.target);
+    // Genes without weight (constant, non-finite or collinear outputs) are removed: the model
+    // is the same with a lower complexity. One gene always stays.
+    if !fit.dropped.is_empty() {
+        let keep: Vec<usize> = if fit.rank == 0 {
+            vec![0]
+        } else {
+            (0..genes.len())
+                .filter(|i| fit.dropped.binary_search(i).is_err())
+                .collect()
+        };
+        genes = keep.iter().map(|&i| genes[i].clone()).collect();
+        outputs = keep.iter().map(|&i| Arc::clone(&outputs[i])).collect();
+        fit = LsFit {
+            weights: keep.iter().map(|&i| fit.weights[i]).collect(),
+            dropped: if fit.rank == 0 { vec![0] } else { Vec::new() },
+            ..fit
+        };
+    }
+    let refs: Vec<&[f64]> = outputs.iter().map(|o| &o[..]).collect();
+    let candidate = Candidate {
+        genes: &genes,
+        gene_outputs: &refs,
+        fit: &fit,
+        target: data.target,
+    };
+    let mut ev: Evaluation = fitness.evaluate(&candidate);
+    assert_eq!(
+        ev.weights.len(),
+        genes.len(),
+        "Fitness::evaluate returned {} weights for {} genes",
+        ev.weights.len(),
+        genes.len()
+    );
+    if !(ev.bias.is_finite() && ev.weights.iter().all(|w| w.is_finite())) {
+        ev = Evaluation::from_fit(&fit, f64::INFINITY);
+    }
+    let error = if ev.error.is_finite() {
+        ev.error
+    } else {
+        f64::INFINITY
+    };
+    let complexity = match config.config().complexity {
+        ComplexityMeasure::Nodes => genes.iter().map(Tree::len).sum(),
+        ComplexityMeasure::Expressional => genes
+            .iter()
+            .map(|g| g.nodes().iter().map(|n| n.len()).sum::<usize>())
+            .sum(),
+    };
+    Individual {
+        genes,
+        outputs,
+        bias: ev.bias,
+        weights: ev.weights,
+        error,
+        complexity,
+    }
+}

@@ -1,0 +1,333 @@
+//! Engine behaviour: determinism across thread counts, cache accounting, observation,
+//! cancellation, pluggable fitness, typed errors and serialisation.
+
+use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use gp_core::{PrimitiveSet, Symbol};
+use mggp::{
+    Candidate, Control, Dataset, Evaluation, Fitness, MggpConfig, MggpError, MggpResult,
+    OneStepMse, run, symbolic_regression,
+};
+
+use crate::mggp_util::{Problem, with_data};
+
+fn problem() -> Problem {
+    // A target the function set cannot express exactly, so the front stays busy.
+    Problem::new(2, 100, -2.0, 2.0, |x| {
+        (x[0] * 1.3).sin() + x[0] * x[1] - 0.5 * x[1]
+    })
+}
+
+fn small(seed: u64) -> MggpConfig {
+    MggpConfig {
+        population_size: 60,
+        generations: 12,
+        seed,
+        ..MggpConfig::default()
+    }
+}
+
+fn fingerprint(r: &MggpResult) -> Vec<(u64, usize, Vec<u64>)> {
+    r.front
+        .iter()
+        .map(|m| {
+            let params = m.model.parameters().iter().map(|p| p.to_bits()).collect();
+            (m.error.to_bits(), m.complexity, params)
+        })
+        .collect()
+}
+
+#[test]
+fn same_front_at_one_two_and_eight_threads() {
+    let p = problem();
+    let config = small(42).validate().unwrap();
+    let runs: Vec<MggpResult> = [1, 2, 8]
+        .iter()
+        .map(|&t| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .unwrap();
+            pool.install(|| with_data(&p, |d| symbolic_regression(&config, &p.ps, d)).unwrap())
+        })
+        .collect();
+    let first = fingerprint(&runs[0]);
+    assert!(!first.is_empty());
+    for r in &runs[1..] {
+        assert_eq!(fingerprint(r), first);
+        assert_eq!(r.counts, runs[0].counts);
+        let json = |r: &MggpResult| serde_json::to_string(&r.front).unwrap();
+        assert_eq!(json(r), json(&runs[0]));
+    }
+    // A different seed gives a different run.
+    let other = small(43).validate().unwrap();
+    let r = with_data(&p, |d| symbolic_regression(&other, &p.ps, d)).unwrap();
+    assert_ne!(fingerprint(&r), first);
+}
+
+#[test]
+fn front_errors_match_recomputed_predictions() {
+    // Checks the gene cache end to end: each front model's reported one-step MSE must be the
+    // MSE of its own predictions, computed afresh from the genes.
+    let p = problem();
+    let config = small(5).validate().unwrap();
+    let result = with_data(&p, |d| symbolic_regression(&config, &p.ps, d)).unwrap();
+    let mut last_error = f64::INFINITY;
+    for m in &result.front {
+        let yhat = m.model.predict(&p.refs());
+        let mse = p
+            .target
+            .iter()
+            .zip(&yhat)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f64>()
+            / p.target.len() as f64;
+        assert!(
+            (mse - m.error).abs() <= 1e-9 * (1.0 + m.error),
+            "{mse} vs {}",
+            m.error
+        );
+        assert_eq!(m.complexity, m.model.complexity());
+        assert!(m.model.genes().len() <= 8);
+        // Sorted by complexity, so errors strictly fall along the front.
+        assert!(m.error < last_error);
+        last_error = m.error;
+    }
+    let c = result.counts;
+    assert!(c.cache_hits > 0 && c.gene_evaluations > 0);
+    assert_eq!(c.individuals, 60 * 13);
+}
+
+#[test]
+fn observer_sees_every_generation_and_can_stop() {
+    let p = problem();
+    let config = small(1).validate().unwrap();
+    let mut seen = Vec::new();
+    let mut observer = |s: &mggp::GenerationStats<'_>| {
+        assert!(!s.front.is_empty());
+        assert!(
+            s.front
+                .iter()
+                .any(|f| f[0].to_bits() == s.best_error.to_bits())
+        );
+        assert!(s.mean_complexity >= 1.0);
+        assert_eq!(s.counts.individuals, 60);
+        assert_eq!(s.total_counts.individuals, 60 * (s.generation + 1));
+        seen.push(s.generation);
+        if s.generation == 4 {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    };
+    let control = Control {
+        cancel: None,
+        observer: Some(&mut observer),
+    };
+    let r = with_data(&p, |d| run(&config, &p.ps, d, &OneStepMse, control)).unwrap();
+    assert_eq!(seen, [0, 1, 2, 3, 4]);
+    assert!(r.stopped_early);
+    assert_eq!(r.generations, 4);
+    // The best error never gets worse (elitism).
+    let mut best = Vec::new();
+    let mut observer = |s: &mggp::GenerationStats<'_>| {
+        best.push(s.best_error);
+        ControlFlow::Continue(())
+    };
+    let control = Control {
+        cancel: None,
+        observer: Some(&mut observer),
+    };
+    let r = with_data(&p, |d| run(&config, &p.ps, d, &OneStepMse, control)).unwrap();
+    assert!(!r.stopped_early);
+    assert_eq!(best.len(), 13);
+    assert!(best.windows(2).all(|w| w[1] <= w[0]));
+}
+
+#[test]
+fn cancellation_flag_stops_the_run() {
+    let p = problem();
+    let config = small(2).validate().unwrap();
+    let flag = AtomicBool::new(false);
+    let mut observer = |s: &mggp::GenerationStats<'_>| {
+        if s.generation == 2 {
+            flag.store(true, Ordering::Relaxed);
+        }
+        ControlFlow::Continue(())
+    };
+    let control = Control {
+        cancel: Some(&flag),
+        observer: Some(&mut observer),
+    };
+    let r = with_data(&p, |d| run(&config, &p.ps, d, &OneStepMse, control)).unwrap();
+    assert!(r.stopped_early);
+    assert_eq!(r.generations, 2);
+    assert!(!r.front.is_empty());
+}
+
+/// Mean absolute error of shifted parameters, and NaN for individuals with three or more
+/// genes: exercises refined parameters and non-finite objectives.
+struct ShiftedMae;
+
+impl Fitness for ShiftedMae {
+    fn evaluate(&self, c: &Candidate<'_>) -> Evaluation {
+        if c.genes.len() >= 3 {
+            return Evaluation {
+                error: f64::NAN,
+                ..Evaluation::from_fit(c.fit, 0.0)
+            };
+        }
+        let bias = c.fit.bias + 0.25;
+        let n = c.target.len();
+        let mae = (0..n)
+            .map(|r| {
+                let yhat: f64 = bias
+                    + c.fit
+                        .weights
+                        .iter()
+                        .zip(c.gene_outputs)
+                        .map(|(w, g)| w * g[r])
+                        .sum::<f64>();
+                (c.target[r] - yhat).abs()
+            })
+            .sum::<f64>()
+            / n as f64;
+        Evaluation {
+            error: mae,
+            bias,
+            weights: c.fit.weights.clone(),
+        }
+    }
+}
+
+#[test]
+fn custom_fitness_objectives_and_parameters_are_used() {
+    let p = problem();
+    let config = small(9).validate().unwrap();
+    let r = with_data(&p, |d| {
+        run(&config, &p.ps, d, &ShiftedMae, Control::default())
+    })
+    .unwrap();
+    assert!(!r.front.is_empty());
+    for m in &r.front {
+        assert!(m.error.is_finite());
+        assert!(
+            m.model.genes().len() < 3,
+            "a NaN-error individual reached the front"
+        );
+        let yhat = m.model.predict(&p.refs());
+        let mae = p
+            .target
+            .iter()
+            .zip(&yhat)
+            .map(|(a, b)| (a - b).abs())
+            .sum::<f64>()
+            / p.target.len() as f64;
+        assert!((mae - m.error).abs() < 1e-9, "{mae} vs {}", m.error);
+    }
+}
+
+/// A fitness that always fails: every individual is worst, and the run still completes.
+struct AlwaysInf;
+
+impl Fitness for AlwaysInf {
+    fn evaluate(&self, c: &Candidate<'_>) -> Evaluation {
+        Evaluation {
+            error: f64::INFINITY,
+            bias: f64::NAN,
+            weights: vec![f64::NAN; c.genes.len()],
+        }
+    }
+}
+
+#[test]
+fn non_finite_fitness_never_panics_nor_leaks_nan() {
+    let p = problem();
+    let config = MggpConfig {
+        generations: 3,
+        ..small(3)
+    }
+    .validate()
+    .unwrap();
+    let r = with_data(&p, |d| {
+        run(&config, &p.ps, d, &AlwaysInf, Control::default())
+    })
+    .unwrap();
+    for m in &r.front {
+        assert!(m.error.is_infinite());
+        assert!(m.model.parameters().iter().all(|v| v.is_finite()));
+    }
+}
+
+#[test]
+fn bad_input_is_a_typed_error() {
+    let config = small(0).validate().unwrap();
+    let ps = PrimitiveSet::new(["a", "b"]);
+    let x = [1.0, 2.0, 3.0];
+    let short = [1.0, 2.0];
+    let y = [1.0, 2.0, 3.0];
+    let go = |cols: &[&[f64]], y: &[f64], ps: &PrimitiveSet| {
+        symbolic_regression(
+            &config,
+            ps,
+            Dataset {
+                columns: cols,
+                target: y,
+            },
+        )
+        .unwrap_err()
+    };
+    assert!(matches!(go(&[&x], &y, &ps), MggpError::InvalidData { .. }));
+    assert!(matches!(
+        go(&[&x, &short], &y, &ps),
+        MggpError::InvalidData { .. }
+    ));
+    assert!(matches!(
+        go(&[&x, &x], &[1.0, f64::NAN, 0.0], &ps),
+        MggpError::InvalidData { .. }
+    ));
+    assert!(matches!(
+        go(&[&x, &x], &[], &ps),
+        MggpError::InvalidData { .. }
+    ));
+    let no_terminals = PrimitiveSet::new(Vec::<String>::new()).with_functions(&[Symbol::Add]);
+    assert!(matches!(
+        go(&[], &y, &no_terminals),
+        MggpError::PrimitiveSet(_)
+    ));
+    let msg = go(&[&x, &short], &y, &ps).to_string();
+    assert!(msg.contains("column 1 has 2 rows"), "{msg}");
+}
+
+#[test]
+fn result_round_trips_through_json_and_predicts() {
+    let p = problem();
+    let config = MggpConfig {
+        generations: 3,
+        ..small(4)
+    }
+    .validate()
+    .unwrap();
+    let r = with_data(&p, |d| symbolic_regression(&config, &p.ps, d)).unwrap();
+    let back: MggpResult = serde_json::from_str(&serde_json::to_string(&r).unwrap()).unwrap();
+    // serde_json without its `float_roundtrip` feature may parse the last bit differently.
+    let close = |u: f64, v: f64| (u - v).abs() <= 1e-14 * (1.0 + u.abs());
+    assert_eq!(back.front.len(), r.front.len());
+    let x0 = [0.3, -1.1];
+    let x1 = [2.0, 0.5];
+    for (a, b) in back.front.iter().zip(&r.front) {
+        assert!(close(a.error, b.error));
+        assert_eq!(a.complexity, b.complexity);
+        assert!(
+            a.model
+                .genes()
+                .iter()
+                .zip(b.model.genes())
+                .all(|(g, h)| g.same_as(h))
+        );
+        let (pa, pb) = (a.model.predict(&[&x0, &x1]), b.model.predict(&[&x0, &x1]));
+        assert!(pa.iter().zip(&pb).all(|(u, v)| close(*u, *v)));
+        assert!(!a.model.to_latex(&p.ps).is_empty());
+    }
+}
