@@ -78,20 +78,25 @@ pub fn crowding_distance_into<O: AsRef<[f64]>>(objs: &[O], front: &[usize], out:
             objs[i].as_ref().len()
         );
     }
-    let row = |p: usize| objs[front[p]].as_ref();
+    // Canonical values copied contiguously once: every comparison below reads this buffer.
+    let keys: Vec<f64> = front
+        .iter()
+        .flat_map(|&i| objs[i].as_ref().iter().map(|&x| canonical(x)))
+        .collect();
+    let row = |p: usize| &keys[p * m..(p + 1) * m];
 
     // Distinct vectors: sort positions by (canonical vector, index); keep the first of each run.
     let mut by_vec: Vec<usize> = (0..front.len()).collect();
     let cmp_vec = |a: usize, b: usize| -> Ordering {
         for (x, y) in row(a).iter().zip(row(b)) {
-            match canonical(*x).total_cmp(&canonical(*y)) {
+            match x.total_cmp(y) {
                 Ordering::Equal => {}
                 other => return other,
             }
         }
         Ordering::Equal
     };
-    by_vec.sort_by(|&a, &b| cmp_vec(a, b).then(front[a].cmp(&front[b])));
+    by_vec.sort_unstable_by(|&a, &b| cmp_vec(a, b).then(front[a].cmp(&front[b])));
     let mut distinct: Vec<usize> = Vec::with_capacity(front.len());
     for (k, &p) in by_vec.iter().enumerate() {
         if k == 0 || cmp_vec(by_vec[k - 1], p) != Ordering::Equal {
@@ -111,7 +116,7 @@ pub fn crowding_distance_into<O: AsRef<[f64]>>(objs: &[O], front: &[usize], out:
         sorted.extend(
             distinct
                 .iter()
-                .map(|&p| (canonical(row(p)[j]), p))
+                .map(|&p| (row(p)[j], p))
                 .filter(|(v, _)| v.is_finite()),
         );
         if sorted.len() < 2 {

@@ -159,6 +159,14 @@ pub(crate) fn canonical(x: f64) -> f64 {
     x + 0.0
 }
 
+/// An integer whose order is `f64::total_cmp`'s order of `x`.
+#[inline]
+fn order_key(x: f64) -> i64 {
+    let b = x.to_bits() as i64;
+    // Negative floats: flip the magnitude bits so larger magnitudes sort lower.
+    b ^ ((((b >> 63) as u64) >> 1) as i64)
+}
+
 /// Lexicographic order of canonical vectors.
 #[inline]
 pub(crate) fn lex_cmp(a: &[f64], b: &[f64]) -> Ordering {
@@ -186,20 +194,23 @@ impl SortedPoints {
         let mut values: Vec<f64> = Vec::with_capacity(clean.len() * m);
         // Sort copies of the rows so comparisons touch contiguous memory, then gather.
         if m <= 2 {
-            let mut keyed: Vec<([f64; 2], usize)> = clean
+            // Integer keys that order like the canonical floats: tuple comparisons are cheaper
+            // than float comparators, and the index makes the order total and deterministic.
+            let mut keyed: Vec<(i64, i64, usize)> = clean
                 .iter()
                 .map(|&i| {
                     let o = objs[i].as_ref();
                     let k0 = o.first().copied().map_or(0.0, canonical);
                     let k1 = o.get(1).copied().map_or(0.0, canonical);
-                    ([k0, k1], i)
+                    (order_key(k0), order_key(k1), i)
                 })
                 .collect();
-            keyed.sort_unstable_by(|a, b| lex_cmp(&a.0, &b.0).then(a.1.cmp(&b.1)));
+            keyed.sort_unstable();
             order.clear();
-            for (k, i) in keyed {
+            for (_, _, i) in keyed {
+                let o = objs[i].as_ref();
                 order.push(i);
-                values.extend_from_slice(&k[..m]);
+                values.extend(o.iter().map(|&x| canonical(x)));
             }
         } else {
             let mut rows: Vec<(usize, Vec<f64>)> = clean
@@ -437,6 +448,30 @@ mod tests {
             ],
             &[&[2], &[1], &[0]],
         );
+    }
+
+    #[test]
+    fn order_key_agrees_with_total_cmp() {
+        let xs = [
+            f64::NEG_INFINITY,
+            -1e300,
+            -1.0,
+            -1e-310,
+            0.0,
+            1e-310,
+            1.0,
+            1e300,
+            f64::INFINITY,
+        ];
+        for a in xs {
+            for b in xs {
+                assert_eq!(
+                    order_key(a).cmp(&order_key(b)),
+                    a.total_cmp(&b),
+                    "{a} vs {b}"
+                );
+            }
+        }
     }
 
     #[test]
