@@ -1,0 +1,63 @@
+//! The error type of `crane-predictor`.
+
+use std::path::PathBuf;
+
+use thiserror::Error;
+
+/// What can go wrong in the façade: bad model files, bad runs, unexportable models, bad
+/// settings. Every message names the input and what was expected.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum PredictorError {
+    /// Reading or writing a file failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A model file is not valid JSON or does not have the expected shape.
+    #[error("model file {path}: {message}")]
+    ModelJson {
+        /// The file (or `<memory>`).
+        path: PathBuf,
+        /// What serde_json reported.
+        message: String,
+    },
+    /// A model file declares a format version this build does not read.
+    #[error("model file has format version {found}, this build reads version {supported}")]
+    UnsupportedVersion {
+        /// The version in the file.
+        found: u32,
+        /// The version this build reads.
+        supported: u32,
+    },
+    /// A field of a model file holds an invalid value.
+    #[error("model file field `{field}`: {message}")]
+    InvalidField {
+        /// JSON path of the field, e.g. `genes[2]`.
+        field: String,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// A model cannot be exported to the requested language.
+    #[error("cannot export the model: {reason}")]
+    Export {
+        /// Why, e.g. a non-finite weight.
+        reason: String,
+    },
+    /// The settings of an identification or a terminal set are unusable.
+    #[error("invalid settings: {reason}")]
+    InvalidSettings {
+        /// What is wrong, in words.
+        reason: String,
+    },
+    /// Input data (runs, histories) do not fit the model or the settings.
+    #[error("invalid data: {reason}")]
+    InvalidData {
+        /// What is wrong, in words.
+        reason: String,
+    },
+}

@@ -1,0 +1,350 @@
+//! The versioned JSON model file.
+//!
+//! A file holds one or two crane models (one per output: an uncoupled fit of one output, or
+//! a coupled pair) with everything needed to use and to reproduce them:
+//!
+//! ```json
+//! {
+//!   "format": "crane-predictor-model",
+//!   "version": 1,
+//!   "kind": "mggp",
+//!   "terminal_config": { "input_lags": [1, 2, 3, 4, 5], "output_lags": [1, 2, 3],
+//!                        "coupling": "uncoupled", "run_constants": true },
+//!   "seed": 42,
+//!   "settings": { … the identification settings … },
+//!   "models": [ {
+//!     "output": "sway",
+//!     "terminals": ["u(k-1)", …, "alpha(k-1)", …, "m", "g", "1/l", "ts"],
+//!     "genes": ["alpha(k-2)", "1/l * alpha(k-1)", …],
+//!     "bias": 0.0, "weights": [-0.9987, …],
+//!     "metrics": { "horizon_mse": 1.2e-6, … }
+//!   } ]
+//! }
+//! ```
+//!
+//! Genes are infix expressions in the language of `gp_core::text` over the terminal names;
+//! constants and weights are written in the shortest form that reads back to the same `f64`,
+//! so a loaded model predicts bit for bit what the saved one did. A file of another format
+//! version, or with an invalid field, is a [`PredictorError`] naming the field.
+
+use std::collections::BTreeMap;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use gp_core::text::{parse_infix, to_infix};
+use serde::{Deserialize, Serialize};
+
+use crate::error::PredictorError;
+use crate::model::{CraneModel, primitive_set};
+use crate::terminals::{Output, Terminal, TerminalConfig};
+
+/// The `format` field of every model file.
+pub const FORMAT: &str = "crane-predictor-model";
+
+/// The format version this build writes and reads.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// What produced a model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelKind {
+    /// Multi-gene genetic programming (the paper's method).
+    Mggp,
+    /// The ARX baseline (eqs. 13–14): genes are single lagged terminals.
+    Arx,
+}
+
+/// One model with its training metrics (name → value; non-finite values are kept as NaN).
+#[derive(Clone, Debug)]
+pub struct StoredModel {
+    /// The model.
+    pub model: CraneModel,
+    /// Training metrics, e.g. `one_step_mse`, `horizon_mse`.
+    pub metrics: BTreeMap<String, f64>,
+}
+
+/// The content of a model file.
+#[derive(Clone, Debug)]
+pub struct ModelFile {
+    /// What produced the models.
+    pub kind: ModelKind,
+    /// The terminal set every model uses (each model's terminals are
+    /// `terminal_config.terminals(output)`).
+    pub terminal_config: TerminalConfig,
+    /// The models, at most one per output.
+    pub models: Vec<StoredModel>,
+    /// The identification settings as recorded (`null` when none).
+    pub settings: serde_json::Value,
+    /// The master seed of the identification, if any.
+    pub seed: Option<u64>,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileV1 {
+    format: String,
+    version: u32,
+    kind: ModelKind,
+    terminal_config: TerminalConfig,
+    #[serde(default)]
+    seed: Option<u64>,
+    #[serde(default)]
+    settings: serde_json::Value,
+    models: Vec<ModelV1>,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ModelV1 {
+    output: Output,
+    terminals: Vec<String>,
+    genes: Vec<String>,
+    bias: f64,
+    weights: Vec<f64>,
+    #[serde(default)]
+    metrics: BTreeMap<String, Option<f64>>,
+}
+
+fn invalid(field: impl Into<String>, message: impl Into<String>) -> PredictorError {
+    PredictorError::InvalidField {
+        field: field.into(),
+        message: message.into(),
+    }
+}
+
+impl ModelFile {
+    /// The model of `output`, if the file has one.
+    pub fn model(&self, output: Output) -> Option<&CraneModel> {
+        self.models
+            .iter()
+            .map(|m| &m.model)
+            .find(|m| m.output() == output)
+    }
+
+    /// The outputs of the models, in file order.
+    pub fn outputs(&self) -> Vec<Output> {
+        self.models.iter().map(|m| m.model.output()).collect()
+    }
+
+    /// Serialises to pretty JSON.
+    ///
+    /// # Errors
+    /// [`PredictorError::InvalidField`] when a bias or weight is not finite (JSON has no such
+    /// numbers) or the file is inconsistent (see [`ModelFile::check`]).
+    pub fn to_json(&self) -> Result<String, PredictorError> {
+        self.check()?;
+        let mut models = Vec::with_capacity(self.models.len());
+        for (i, m) in self.models.iter().enumerate() {
+            let cm = &m.model;
+            let params_finite = cm.bias().is_finite() && cm.weights().iter().all(|w| w.is_finite());
+            if !params_finite {
+                return Err(invalid(
+                    format!("models[{i}].weights"),
+                    "a bias or weight is not finite",
+                ));
+            }
+            let ps = cm.primitive_set();
+            models.push(ModelV1 {
+                output: cm.output(),
+                terminals: cm.terminals().iter().map(|t| t.name()).collect(),
+                genes: cm.genes().iter().map(|g| to_infix(g, &ps)).collect(),
+                bias: cm.bias(),
+                weights: cm.weights().to_vec(),
+                metrics: m
+                    .metrics
+                    .iter()
+                    .map(|(k, v)| (k.clone(), v.is_finite().then_some(*v)))
+                    .collect(),
+            });
+        }
+        let file = FileV1 {
+            format: FORMAT.into(),
+            version: FORMAT_VERSION,
+            kind: self.kind,
+            terminal_config: self.terminal_config.clone(),
+            seed: self.seed,
+            settings: self.settings.clone(),
+            models,
+        };
+        let mut s =
+            serde_json::to_string_pretty(&file).map_err(|e| invalid("<file>", e.to_string()))?;
+        s.push('\n');
+        Ok(s)
+    }
+
+    /// Checks that the models agree with the terminal set and that no output repeats.
+    ///
+    /// # Errors
+    /// [`PredictorError::InvalidField`] naming the model.
+    pub fn check(&self) -> Result<(), PredictorError> {
+        self.terminal_config
+            .validate()
+            .map_err(|e| invalid("terminal_config", e.to_string()))?;
+        if self.models.is_empty() {
+            return Err(invalid("models", "no model, expected one or two"));
+        }
+        for (i, m) in self.models.iter().enumerate() {
+            let out = m.model.output();
+            if self.models[..i].iter().any(|o| o.model.output() == out) {
+                return Err(invalid("models", format!("two models of the {out}")));
+            }
+            if m.model.terminals() != self.terminal_config.terminals(out).as_slice() {
+                return Err(invalid(
+                    format!("models[{i}].terminals"),
+                    "differ from terminal_config's terminals for this output",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Parses a model file.
+    ///
+    /// # Errors
+    /// [`PredictorError::ModelJson`] for malformed JSON or a missing/mistyped field,
+    /// [`PredictorError::UnsupportedVersion`] for a version other than [`FORMAT_VERSION`],
+    /// [`PredictorError::InvalidField`] for a wrong `format`, an unknown terminal, an invalid
+    /// gene expression or an inconsistent model.
+    pub fn from_json(text: &str) -> Result<ModelFile, PredictorError> {
+        Self::from_json_named(text, Path::new("<memory>"))
+    }
+
+    fn from_json_named(text: &str, path: &Path) -> Result<ModelFile, PredictorError> {
+        let json_err = |e: serde_json::Error| PredictorError::ModelJson {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        };
+        let value: serde_json::Value = serde_json::from_str(text).map_err(json_err)?;
+        match value.get("format").and_then(|f| f.as_str()) {
+            Some(FORMAT) => {}
+            Some(other) => {
+                return Err(invalid("format", format!("`{other}`, expected `{FORMAT}`")));
+            }
+            None => return Err(invalid("format", format!("missing, expected `{FORMAT}`"))),
+        }
+        let version = value
+            .get("version")
+            .and_then(serde_json::Value::as_u64)
+            .ok_or_else(|| invalid("version", "missing or not a non-negative integer"))?;
+        if version != u64::from(FORMAT_VERSION) {
+            return Err(PredictorError::UnsupportedVersion {
+                found: u32::try_from(version).unwrap_or(u32::MAX),
+                supported: FORMAT_VERSION,
+            });
+        }
+        let file: FileV1 = serde_json::from_value(value).map_err(json_err)?;
+        let mut models = Vec::with_capacity(file.models.len());
+        for (i, m) in file.models.into_iter().enumerate() {
+            let terminals = m
+                .terminals
+                .iter()
+                .enumerate()
+                .map(|(j, n)| {
+                    Terminal::parse(n).map_err(|e| match e {
+                        PredictorError::InvalidField { message, .. } => {
+                            invalid(format!("models[{i}].terminals[{j}]"), message)
+                        }
+                        other => other,
+                    })
+                })
+                .collect::<Result<Vec<Terminal>, PredictorError>>()?;
+            // Parse against the terminal names (the function list does not restrict parsing).
+            let ps = primitive_set(&terminals, &[]);
+            let genes = m
+                .genes
+                .iter()
+                .enumerate()
+                .map(|(g, text)| {
+                    parse_infix(text, &ps).map_err(|e| {
+                        invalid(format!("models[{i}].genes[{g}]"), format!("`{text}`: {e}"))
+                    })
+                })
+                .collect::<Result<Vec<_>, PredictorError>>()?;
+            if m.weights.len() != genes.len() {
+                return Err(invalid(
+                    format!("models[{i}].weights"),
+                    format!("{} weights for {} genes", m.weights.len(), genes.len()),
+                ));
+            }
+            let model = CraneModel::new(m.output, terminals, genes, m.bias, m.weights).map_err(
+                |e| match e {
+                    PredictorError::InvalidField { field, message } => {
+                        invalid(format!("models[{i}].{field}"), message)
+                    }
+                    other => other,
+                },
+            )?;
+            let metrics = m
+                .metrics
+                .into_iter()
+                .map(|(k, v)| (k, v.unwrap_or(f64::NAN)))
+                .collect();
+            models.push(StoredModel { model, metrics });
+        }
+        let out = ModelFile {
+            kind: file.kind,
+            terminal_config: file.terminal_config,
+            models,
+            settings: file.settings,
+            seed: file.seed,
+        };
+        out.check()?;
+        Ok(out)
+    }
+
+    /// Writes the file atomically (see [`write_atomic`]).
+    ///
+    /// # Errors
+    /// As [`ModelFile::to_json`], and [`PredictorError::Io`].
+    pub fn save(&self, path: &Path) -> Result<(), PredictorError> {
+        write_atomic(path, self.to_json()?.as_bytes())
+    }
+
+    /// Reads a model file.
+    ///
+    /// # Errors
+    /// [`PredictorError::Io`] when the file cannot be read, else as [`ModelFile::from_json`].
+    pub fn load(path: &Path) -> Result<ModelFile, PredictorError> {
+        let text = std::fs::read_to_string(path).map_err(|source| PredictorError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_json_named(&text, path)
+    }
+}
+
+/// Writes `bytes` to `path` atomically: into a temporary file in the same directory, flushed
+/// to disk, then renamed over `path`, so readers see the old file or the new one, never a
+/// partial one.
+///
+/// # Errors
+/// [`PredictorError::Io`] naming the file that failed.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), PredictorError> {
+    let io = |p: &Path| {
+        let p: PathBuf = p.to_path_buf();
+        move |source| PredictorError::Io { path: p, source }
+    };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let file_name = path
+        .file_name()
+        .ok_or_else(|| PredictorError::Io {
+            path: path.to_path_buf(),
+            source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file path"),
+        })?
+        .to_string_lossy()
+        .into_owned();
+    let tmp = dir.join(format!(".{file_name}.tmp-{}", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp).map_err(io(&tmp))?;
+        f.write_all(bytes).map_err(io(&tmp))?;
+        f.sync_all().map_err(io(&tmp))?;
+        std::fs::rename(&tmp, path).map_err(io(path))
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
