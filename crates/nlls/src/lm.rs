@@ -1,0 +1,785 @@
+//! Levenberg–Marquardt with the gain-ratio damping update of Nielsen.
+//!
+//! Each iteration solves the damped Gauss–Newton system
+//! `(JᵀJ + λD)·h = −Jᵀr` (eq. 5 of the crane paper with `D = I`; Marquardt's
+//! `D = diag(JᵀJ)` by default) as the linear least-squares problem
+//! `min ‖[J; √(λD)]·h + [r; 0]‖²`, never forming `JᵀJ` or an inverse: `J = QR` once per
+//! Jacobian (faer's Householder QR), then for each trial λ the small `(k+n) × n` system
+//! `[R; √(λD)]·h = [−Qᵀr; 0]` by a second QR (k = min(m, n)). This is the factorisation of
+//! Moré (1978), solved densely because `n` is small.
+//!
+//! The damping update is the gain-ratio rule of Nielsen (1999), as given by Madsen, Nielsen &
+//! Tingleff (2004, eq. 3.16 and Algorithm 3.16): with the gain ratio
+//! `ρ = (F(x) − F(x+h)) / (L(0) − L(h))`, `F = ½‖r‖²` and `L(h) = ½‖r + Jh‖²`,
+//! an accepted step (ρ > 0) sets `λ ← λ·max(1/3, 1 − (2ρ − 1)³)`, `ν ← 2`, a rejected one
+//! `λ ← λ·ν`, `ν ← 2ν`. The predicted reduction is computed as
+//! `L(0) − L(h) = ½‖Rh‖² + λ·hᵀDh` (equal to the definition for the exact step, and free of
+//! cancellation).
+
+use std::time::Instant;
+
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::householder;
+use faer::linalg::qr::no_pivoting::{factor, solve};
+use faer::{Conj, Mat, MatMut, MatRef, Par};
+
+use crate::fd::{AUTO_PARALLEL_MIN_SECONDS, FdScratch, FiniteDifference, Parallelism};
+use crate::stats::{Statistics, statistics_from_jacobian};
+use crate::{LeastSquaresProblem, NllsError};
+
+/// The damping matrix `D` of the step equation `(JᵀJ + λD)·h = −Jᵀr`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Damping {
+    /// Marquardt's scaling `D = diag(JᵀJ)` (the default), which makes the iterates invariant
+    /// to a rescaling of the parameters. The diagonal is the running maximum of the squared
+    /// column norms over the iterations (Moré 1978), so a column that shrinks does not make
+    /// its parameter jump; a column that has been zero throughout gets `D = 1` (its step is
+    /// zero anyway).
+    #[default]
+    Marquardt,
+    /// `D = I`, as in eq. 5 of the crane paper; the initial λ is `τ·max diag(JᵀJ)`
+    /// (Madsen, Nielsen & Tingleff 2004, eq. 3.14).
+    Identity,
+}
+
+/// The stopping tolerances. All are relative except [`Tolerances::absolute_cost`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tolerances {
+    /// Stop when the scaled gradient `maxⱼ |Jⱼᵀr| / (‖Jⱼ‖·‖r‖)` (the cosine between the
+    /// residual and each Jacobian column, as in MINPACK's `gtol`) is at most this.
+    pub gradient: f64,
+    /// Stop when every step component satisfies `|hⱼ| ≤ step·(|pⱼ| + step)` (per-parameter
+    /// version of Madsen, Nielsen & Tingleff's `‖h‖ ≤ ε₂(‖x‖ + ε₂)`, so small parameters are
+    /// not declared converged because large ones are). Checked after the step is
+    /// evaluated: a small step that improves the cost is taken before stopping.
+    pub step: f64,
+    /// Stop when both the actual and the predicted reduction of the cost are at most
+    /// `cost·F(x)` (MINPACK's `ftol`).
+    pub cost: f64,
+    /// Stop when the cost `½‖r‖²` is at most this (default 0: only an exact zero).
+    pub absolute_cost: f64,
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Self {
+            gradient: 1e-10,
+            step: 1e-10,
+            cost: 1e-12,
+            absolute_cost: 0.0,
+        }
+    }
+}
+
+/// Why the solver stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Termination {
+    /// The cost reached [`Tolerances::absolute_cost`] (an exact fit when it is 0).
+    ZeroCost,
+    /// The scaled gradient fell below [`Tolerances::gradient`].
+    Gradient,
+    /// The step became small relative to the parameters ([`Tolerances::step`]).
+    Step,
+    /// The relative cost reduction fell below [`Tolerances::cost`].
+    Cost,
+    /// The iteration budget (damped steps tried) ran out.
+    MaxIterations,
+    /// The residual-evaluation budget ran out.
+    MaxEvaluations,
+    /// The damping grew past [`MAX_DAMPING`] without finding a better point.
+    DampingLimit,
+}
+
+impl Termination {
+    /// True for the tolerance-based stops (a converged solve), false for budgets and the
+    /// damping limit.
+    pub fn converged(self) -> bool {
+        matches!(
+            self,
+            Self::ZeroCost | Self::Gradient | Self::Step | Self::Cost
+        )
+    }
+}
+
+/// Damping beyond this (relative to `D`) means no step of any length helps: the solver
+/// stops with [`Termination::DampingLimit`].
+pub const MAX_DAMPING: f64 = 1e200;
+
+/// What a solve did.
+#[derive(Clone, Debug)]
+#[non_exhaustive]
+pub struct Report {
+    /// Which stopping rule ended the solve.
+    pub termination: Termination,
+    /// Damped steps solved (accepted and rejected).
+    pub iterations: usize,
+    /// Calls of [`LeastSquaresProblem::residuals`], finite differences included.
+    pub residual_evaluations: usize,
+    /// Jacobians formed (analytic or by finite differences).
+    pub jacobian_evaluations: usize,
+    /// Cost `½‖r‖²` at the start.
+    pub initial_cost: f64,
+    /// Cost at the returned parameters, never above `initial_cost`.
+    pub final_cost: f64,
+    /// The damping λ when the solver stopped.
+    pub damping: f64,
+    /// Covariance and standard errors at the solution, when asked for with
+    /// [`LevenbergMarquardt::with_statistics`].
+    pub statistics: Option<Statistics>,
+    /// The cost at the start and after each iteration (the cost of the current point, so
+    /// unchanged by a rejected step), when asked for with
+    /// [`LevenbergMarquardt::with_cost_history`]; empty otherwise.
+    pub cost_history: Vec<f64>,
+}
+
+/// The Levenberg–Marquardt solver: settings, built with `with_*` methods.
+///
+/// # Examples
+///
+/// ```
+/// use nlls::{FnProblem, LevenbergMarquardt};
+/// // Rosenbrock as least squares: r = (10(p1 − p0²), 1 − p0), minimum 0 at (1, 1).
+/// let problem = FnProblem::new(2, 2, |p: &[f64], r: &mut [f64]| {
+///     r[0] = 10.0 * (p[1] - p[0] * p[0]);
+///     r[1] = 1.0 - p[0];
+/// });
+/// let mut p = [-1.2, 1.0];
+/// let report = LevenbergMarquardt::default().minimize(&problem, &mut p)?;
+/// assert!(report.termination.converged());
+/// assert!((p[0] - 1.0).abs() < 1e-6 && (p[1] - 1.0).abs() < 1e-6);
+/// # Ok::<(), nlls::NllsError>(())
+/// ```
+///
+/// # Requirements
+///
+/// The residuals must be a deterministic function of the parameters, smooth enough for a
+/// Gauss–Newton model to be useful near the solution. `P: Sync` because finite-difference
+/// columns may run on the rayon pool ([`Parallelism`]).
+///
+/// # References
+///
+/// - K. Levenberg (1944), *A method for the solution of certain non-linear problems in least
+///   squares*, Q. Appl. Math. 2; D. W. Marquardt (1963), *An algorithm for least-squares
+///   estimation of nonlinear parameters*, SIAM J. Appl. Math. 11.
+/// - J. J. Moré (1978), *The Levenberg–Marquardt algorithm: implementation and theory*,
+///   Lecture Notes in Mathematics 630.
+/// - H. B. Nielsen (1999), *Damping parameter in Marquardt's method*, IMM-REP-1999-05, DTU;
+///   K. Madsen, H. B. Nielsen, O. Tingleff (2004), *Methods for non-linear least squares
+///   problems*, 2nd ed., DTU, §3.2.
+#[derive(Clone, Debug)]
+pub struct LevenbergMarquardt {
+    max_iterations: usize,
+    max_evaluations: usize,
+    damping: Damping,
+    finite_difference: FiniteDifference,
+    parallelism: Parallelism,
+    tolerances: Tolerances,
+    initial_damping: f64,
+    statistics: bool,
+    cost_history: bool,
+}
+
+impl Default for LevenbergMarquardt {
+    /// 1000 iterations, 100 000 residual evaluations, Marquardt damping with τ = 1e-3,
+    /// forward differences, [`Tolerances::default`], no statistics.
+    fn default() -> Self {
+        Self {
+            max_iterations: 1000,
+            max_evaluations: 100_000,
+            damping: Damping::Marquardt,
+            finite_difference: FiniteDifference::Forward,
+            parallelism: Parallelism::Auto,
+            tolerances: Tolerances::default(),
+            initial_damping: 1e-3,
+            statistics: false,
+            cost_history: false,
+        }
+    }
+}
+
+impl LevenbergMarquardt {
+    /// The default solver; same as [`LevenbergMarquardt::default`].
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// At most this many damped steps (accepted or rejected).
+    #[must_use]
+    pub fn with_max_iterations(mut self, max_iterations: usize) -> Self {
+        self.max_iterations = max_iterations;
+        self
+    }
+
+    /// At most about this many residual evaluations (checked before each step and each
+    /// Jacobian, so a finite-difference Jacobian may overshoot it by `2n`).
+    #[must_use]
+    pub fn with_max_evaluations(mut self, max_evaluations: usize) -> Self {
+        self.max_evaluations = max_evaluations;
+        self
+    }
+
+    /// The damping matrix ([`Damping::Marquardt`] by default).
+    #[must_use]
+    pub fn with_damping(mut self, damping: Damping) -> Self {
+        self.damping = damping;
+        self
+    }
+
+    /// The finite-difference formula used when the problem has no analytic Jacobian.
+    #[must_use]
+    pub fn with_finite_difference(mut self, finite_difference: FiniteDifference) -> Self {
+        self.finite_difference = finite_difference;
+        self
+    }
+
+    /// Whether finite-difference columns run on the rayon pool (results are identical).
+    #[must_use]
+    pub fn with_parallelism(mut self, parallelism: Parallelism) -> Self {
+        self.parallelism = parallelism;
+        self
+    }
+
+    /// The stopping tolerances.
+    #[must_use]
+    pub fn with_tolerances(mut self, tolerances: Tolerances) -> Self {
+        self.tolerances = tolerances;
+        self
+    }
+
+    /// The initial damping factor τ: λ₀ = τ with Marquardt damping, τ·max diag(JᵀJ) with
+    /// identity damping (default 1e-3; larger is more cautious far from the solution).
+    #[must_use]
+    pub fn with_initial_damping(mut self, tau: f64) -> Self {
+        self.initial_damping = tau;
+        self
+    }
+
+    /// Compute parameter covariance and standard errors at the solution into
+    /// [`Report::statistics`] (one extra Jacobian, analytic or by central differences; `None`
+    /// when there are no degrees of freedom).
+    #[must_use]
+    pub fn with_statistics(mut self, statistics: bool) -> Self {
+        self.statistics = statistics;
+        self
+    }
+
+    /// Record the cost at the start and after every iteration into [`Report::cost_history`]
+    /// (its capacity is reserved up front, so iterations still do not allocate).
+    #[must_use]
+    pub fn with_cost_history(mut self, cost_history: bool) -> Self {
+        self.cost_history = cost_history;
+        self
+    }
+
+    fn validate(&self) -> Result<(), NllsError> {
+        let t = &self.tolerances;
+        let checks = [
+            ("tolerances.gradient", t.gradient),
+            ("tolerances.step", t.step),
+            ("tolerances.cost", t.cost),
+            ("tolerances.absolute_cost", t.absolute_cost),
+        ];
+        for (name, value) in checks {
+            if !(value >= 0.0 && value.is_finite()) {
+                return Err(NllsError::InvalidSetting {
+                    name,
+                    value,
+                    expected: "finite and >= 0",
+                });
+            }
+        }
+        let tau = self.initial_damping;
+        if !(tau > 0.0 && tau.is_finite()) {
+            return Err(NllsError::InvalidSetting {
+                name: "initial_damping",
+                value: tau,
+                expected: "finite and > 0",
+            });
+        }
+        Ok(())
+    }
+
+    /// Minimises `½‖r(p)‖²` from `params`, which are updated in place; the result is never
+    /// worse than the start. Allocates one [`Workspace`] for the solve.
+    ///
+    /// # Errors
+    ///
+    /// [`NllsError`] when the problem is empty, `params.len() != num_params()`, a starting
+    /// parameter or residual is not finite, or a setting is out of range. Not converging is
+    /// not an error: see [`Report::termination`].
+    pub fn minimize<P>(&self, problem: &P, params: &mut [f64]) -> Result<Report, NllsError>
+    where
+        P: LeastSquaresProblem + Sync + ?Sized,
+    {
+        let mut ws = Workspace::new(problem.num_residuals(), problem.num_params());
+        self.minimize_with_workspace(problem, params, &mut ws)
+    }
+
+    /// As [`LevenbergMarquardt::minimize`], with a caller-owned workspace (resized if it
+    /// was made for other dimensions), so repeated solves do not allocate.
+    ///
+    /// # Errors
+    ///
+    /// As [`LevenbergMarquardt::minimize`].
+    pub fn minimize_with_workspace<P>(
+        &self,
+        problem: &P,
+        params: &mut [f64],
+        ws: &mut Workspace,
+    ) -> Result<Report, NllsError>
+    where
+        P: LeastSquaresProblem + Sync + ?Sized,
+    {
+        self.validate()?;
+        let (m, n) = (problem.num_residuals(), problem.num_params());
+        if n == 0 {
+            return Err(NllsError::Empty { what: "parameter" });
+        }
+        if m == 0 {
+            return Err(NllsError::Empty { what: "residual" });
+        }
+        if params.len() != n {
+            return Err(NllsError::ParameterCount {
+                expected: n,
+                found: params.len(),
+            });
+        }
+        if let Some(index) = params.iter().position(|p| !p.is_finite()) {
+            return Err(NllsError::NonFiniteParameter {
+                index,
+                value: params[index],
+            });
+        }
+        if ws.m != m || ws.n != n {
+            *ws = Workspace::new(m, n);
+        }
+        let tol = self.tolerances;
+
+        ws.x.copy_from_slice(params);
+        let clock = Instant::now();
+        problem.residuals(&ws.x, &mut ws.r);
+        let residual_seconds = clock.elapsed().as_secs_f64();
+        let mut nfev = 1;
+        if let Some(index) = ws.r.iter().position(|v| !v.is_finite()) {
+            return Err(NllsError::NonFiniteStart {
+                index,
+                value: ws.r[index],
+            });
+        }
+        let mut cost = half_squared_norm(&ws.r);
+        if !cost.is_finite() {
+            // Finite residuals whose squares overflow.
+            let index = argmax_abs(&ws.r);
+            return Err(NllsError::NonFiniteStart {
+                index,
+                value: ws.r[index],
+            });
+        }
+        let initial_cost = cost;
+        let mut cost_history = Vec::new();
+        if self.cost_history {
+            cost_history.reserve_exact(self.max_iterations.min(1 << 16) + 1);
+            cost_history.push(cost);
+        }
+        let parallel = match self.parallelism {
+            Parallelism::Parallel => true,
+            Parallelism::Sequential => false,
+            Parallelism::Auto => {
+                n >= 2
+                    && rayon::current_num_threads() > 1
+                    && residual_seconds >= AUTO_PARALLEL_MIN_SECONDS
+            }
+        };
+
+        let mut njev = 0;
+        let mut iterations = 0;
+        let mut lambda = 0.0;
+        let mut nu = 2.0;
+        let mut need_jacobian = true;
+        let mut first = true;
+        let fd_kind = self.finite_difference;
+        // Whether the current Jacobian is by relative-step finite differences (so a stall
+        // may be its fault), and whether the next one is the stall retry.
+        let mut may_retry = false;
+        let mut retry_jacobian = false;
+        ws.diag.fill(0.0);
+
+        let termination = loop {
+            if cost <= tol.absolute_cost {
+                break Termination::ZeroCost;
+            }
+            if need_jacobian {
+                if iterations >= self.max_iterations {
+                    break Termination::MaxIterations;
+                }
+                if nfev >= self.max_evaluations {
+                    break Termination::MaxEvaluations;
+                }
+                let floor = if retry_jacobian {
+                    ws.x.iter().fold(0.0f64, |a, x| a.max(x.abs())).max(1.0)
+                } else {
+                    0.0
+                };
+                let kind = if retry_jacobian {
+                    FiniteDifference::Central
+                } else {
+                    fd_kind
+                };
+                let (evaluations, by_fd) = ws.evaluate_jacobian(problem, kind, parallel, floor);
+                nfev += evaluations;
+                may_retry = by_fd && !retry_jacobian;
+                retry_jacobian = false;
+                njev += 1;
+                ws.factor_jacobian();
+                let r_norm = (2.0 * cost).sqrt();
+                let mut scaled_gradient = 0.0f64;
+                for (g, &c) in ws.g.iter().zip(&ws.col_norm) {
+                    if c > 0.0 {
+                        scaled_gradient = scaled_gradient.max(g.abs() / (c * r_norm));
+                    }
+                }
+                if scaled_gradient <= tol.gradient {
+                    break Termination::Gradient;
+                }
+                for (d, &c) in ws.diag.iter_mut().zip(&ws.col_norm) {
+                    *d = match self.damping {
+                        Damping::Marquardt => d.max(c * c),
+                        Damping::Identity => 1.0,
+                    };
+                }
+                if first {
+                    first = false;
+                    let tau = self.initial_damping;
+                    lambda = match self.damping {
+                        Damping::Marquardt => tau,
+                        Damping::Identity => {
+                            let max = ws.col_norm.iter().fold(0.0f64, |a, &c| a.max(c * c));
+                            if max > 0.0 { tau * max } else { tau }
+                        }
+                    };
+                }
+                need_jacobian = false;
+            }
+            if iterations >= self.max_iterations {
+                break Termination::MaxIterations;
+            }
+            if nfev >= self.max_evaluations {
+                break Termination::MaxEvaluations;
+            }
+            iterations += 1;
+            let step_ok = ws.solve_step(lambda);
+            let step_small = step_ok
+                && ws
+                    .h
+                    .iter()
+                    .zip(&ws.x)
+                    .all(|(h, x)| h.abs() <= tol.step * (x.abs() + tol.step));
+            let mut accepted = false;
+            let mut stop = None;
+            let mut retry = false;
+            if step_ok {
+                for ((xn, &x), &h) in ws.x_new.iter_mut().zip(&ws.x).zip(&ws.h) {
+                    *xn = x + h;
+                }
+                problem.residuals(&ws.x_new, &mut ws.r_new);
+                nfev += 1;
+                let cost_new = if ws.r_new.iter().all(|v| v.is_finite()) {
+                    half_squared_norm(&ws.r_new)
+                } else {
+                    f64::NAN
+                };
+                let mut small = false;
+                if cost_new.is_finite() {
+                    let predicted = ws.predicted_reduction(lambda);
+                    let actual = cost - cost_new;
+                    small = actual.abs() <= tol.cost * cost && predicted <= tol.cost * cost;
+                    if actual > 0.0 && predicted > 0.0 {
+                        let rho = actual / predicted;
+                        std::mem::swap(&mut ws.x, &mut ws.x_new);
+                        std::mem::swap(&mut ws.r, &mut ws.r_new);
+                        cost = cost_new;
+                        lambda *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
+                        // Keep λ positive: λ = 0 with a rank-deficient J is singular.
+                        lambda = lambda.max(f64::MIN_POSITIVE);
+                        nu = 2.0;
+                        need_jacobian = true;
+                        accepted = true;
+                    }
+                }
+                // The small last step is taken before stopping (so a zero-residual problem
+                // ends at its zero, not one step short of it).
+                if small || step_small {
+                    if !accepted && may_retry {
+                        // A stalled finite-difference model. A parameter that is tiny next
+                        // to the terms it is added to (Watson's x₀ → 0) gets a relative step
+                        // that rounding swallows, its column is wrong and the solve sticks.
+                        // Retry this point once with central differences whose steps are
+                        // relative to max(|pⱼ|, ‖p‖∞, 1), and a fresh damping, before
+                        // giving up; later Jacobians use the configured steps again.
+                        retry = true;
+                    } else {
+                        stop = Some(if small {
+                            Termination::Cost
+                        } else {
+                            Termination::Step
+                        });
+                    }
+                }
+            }
+            if self.cost_history {
+                cost_history.push(cost);
+            }
+            if let Some(termination) = stop {
+                break termination;
+            }
+            if retry {
+                need_jacobian = true;
+                retry_jacobian = true;
+                first = true;
+                nu = 2.0;
+            } else if !accepted {
+                lambda *= nu;
+                nu *= 2.0;
+                if lambda.is_nan() || lambda > MAX_DAMPING {
+                    break Termination::DampingLimit;
+                }
+            }
+        };
+
+        params.copy_from_slice(&ws.x);
+        let statistics = if self.statistics {
+            // Central differences: the rank decision needs a more accurate Jacobian than
+            // the forward one that is good enough for steps.
+            nfev += ws
+                .evaluate_jacobian(problem, FiniteDifference::Central, parallel, 0.0)
+                .0;
+            njev += 1;
+            statistics_from_jacobian(&ws.jac, m, n, 2.0 * cost).ok()
+        } else {
+            None
+        };
+        Ok(Report {
+            termination,
+            iterations,
+            residual_evaluations: nfev,
+            jacobian_evaluations: njev,
+            initial_cost,
+            final_cost: cost,
+            damping: lambda,
+            statistics,
+            cost_history,
+        })
+    }
+}
+
+/// `½·Σ vᵢ²`.
+pub(crate) fn half_squared_norm(v: &[f64]) -> f64 {
+    0.5 * v.iter().map(|x| x * x).sum::<f64>()
+}
+
+fn argmax_abs(v: &[f64]) -> usize {
+    let mut best = 0;
+    for (i, x) in v.iter().enumerate() {
+        if x.abs() > v[best].abs() {
+            best = i;
+        }
+    }
+    best
+}
+
+/// Every buffer one solve needs, allocated once: reuse it across solves of the same
+/// dimensions with [`LevenbergMarquardt::minimize_with_workspace`].
+pub struct Workspace {
+    m: usize,
+    n: usize,
+    k: usize,
+    x: Vec<f64>,
+    x_new: Vec<f64>,
+    r: Vec<f64>,
+    r_new: Vec<f64>,
+    /// The Jacobian, then its QR factors (R in the upper triangle).
+    jac: Vec<f64>,
+    qtr: Vec<f64>,
+    g: Vec<f64>,
+    col_norm: Vec<f64>,
+    diag: Vec<f64>,
+    /// The augmented `(k+n) × n` matrix `[R; √(λD)]` and its right-hand side.
+    aug: Vec<f64>,
+    rhs: Vec<f64>,
+    h: Vec<f64>,
+    coeff_jac: Mat<f64>,
+    coeff_aug: Mat<f64>,
+    mem: MemBuffer,
+    fd: FdScratch,
+}
+
+impl std::fmt::Debug for Workspace {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Workspace")
+            .field("m", &self.m)
+            .field("n", &self.n)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Workspace {
+    /// Buffers for problems of `num_residuals` residuals and `num_params` parameters
+    /// (about `(3m + 2n)·n + 4m` numbers plus faer's QR scratch).
+    pub fn new(num_residuals: usize, num_params: usize) -> Self {
+        let (m, n) = (num_residuals, num_params);
+        let k = m.min(n);
+        let ka = k + n;
+        let bs_jac = factor::recommended_block_size::<f64>(m.max(1), n.max(1)).max(1);
+        let bs_aug = factor::recommended_block_size::<f64>(ka.max(1), n.max(1)).max(1);
+        let req = StackReq::any_of(&[
+            factor::qr_in_place_scratch::<f64>(m, n, bs_jac, Par::Seq, Default::default()),
+            householder::apply_block_householder_sequence_transpose_on_the_left_in_place_scratch::<
+                f64,
+            >(m, bs_jac, 1),
+            factor::qr_in_place_scratch::<f64>(ka, n, bs_aug, Par::Seq, Default::default()),
+            solve::solve_lstsq_in_place_scratch::<f64>(ka, n, bs_aug, 1, Par::Seq),
+        ]);
+        Self {
+            m,
+            n,
+            k,
+            x: vec![0.0; n],
+            x_new: vec![0.0; n],
+            r: vec![0.0; m],
+            r_new: vec![0.0; m],
+            jac: vec![0.0; m * n],
+            qtr: vec![0.0; m],
+            g: vec![0.0; n],
+            col_norm: vec![0.0; n],
+            diag: vec![0.0; n],
+            aug: vec![0.0; ka * n],
+            rhs: vec![0.0; ka],
+            h: vec![0.0; n],
+            coeff_jac: Mat::zeros(bs_jac, k),
+            coeff_aug: Mat::zeros(bs_aug, n),
+            mem: MemBuffer::new(req),
+            fd: FdScratch::new(m, n, FiniteDifference::Central),
+        }
+    }
+
+    /// The Jacobian at `x` into `jac`: analytic when the problem provides a finite one,
+    /// otherwise by finite differences around `(x, r)`. Returns the residual evaluations
+    /// made and whether finite differences were used.
+    fn evaluate_jacobian<P>(
+        &mut self,
+        problem: &P,
+        kind: FiniteDifference,
+        parallel: bool,
+        floor: f64,
+    ) -> (usize, bool)
+    where
+        P: LeastSquaresProblem + Sync + ?Sized,
+    {
+        if problem.jacobian(&self.x, &mut self.jac) && self.jac.iter().all(|v| v.is_finite()) {
+            return (0, false);
+        }
+        (
+            self.fd.jacobian(
+                problem,
+                &self.x,
+                &self.r,
+                kind,
+                parallel,
+                floor,
+                &mut self.jac,
+            ),
+            true,
+        )
+    }
+
+    /// Column norms, `J = QR` in place, `Qᵀr` and the gradient `g = Jᵀr = Rᵀ(Qᵀr)`.
+    fn factor_jacobian(&mut self) {
+        let (m, n, k) = (self.m, self.n, self.k);
+        for (c, col) in self.col_norm.iter_mut().zip(self.jac.chunks_exact(m)) {
+            *c = col.iter().map(|v| v * v).sum::<f64>().sqrt();
+        }
+        let stack = MemStack::new(&mut self.mem);
+        factor::qr_in_place(
+            MatMut::from_column_major_slice_mut(&mut self.jac, m, n),
+            self.coeff_jac.as_mut(),
+            Par::Seq,
+            stack,
+            Default::default(),
+        );
+        self.qtr.copy_from_slice(&self.r);
+        let basis = MatRef::from_column_major_slice(&self.jac, m, n).subcols(0, k);
+        householder::apply_block_householder_sequence_transpose_on_the_left_in_place_with_conj(
+            basis,
+            self.coeff_jac.as_ref(),
+            Conj::No,
+            MatMut::from_column_major_slice_mut(&mut self.qtr, m, 1),
+            Par::Seq,
+            stack,
+        );
+        for (j, g) in self.g.iter_mut().enumerate() {
+            let col = &self.jac[j * m..j * m + (j + 1).min(k)];
+            *g = col.iter().zip(&self.qtr).map(|(a, b)| a * b).sum();
+        }
+    }
+
+    /// Solves `[R; √(λD)]·h = [−Qᵀr; 0]` in the least-squares sense into `h`. Returns false
+    /// if the step is not finite (the caller treats it as rejected).
+    fn solve_step(&mut self, lambda: f64) -> bool {
+        let (m, n, k) = (self.m, self.n, self.k);
+        let ka = k + n;
+        self.aug.fill(0.0);
+        for j in 0..n {
+            let rows = (j + 1).min(k);
+            self.aug[j * ka..j * ka + rows].copy_from_slice(&self.jac[j * m..j * m + rows]);
+            let d = if self.diag[j] > 0.0 {
+                self.diag[j]
+            } else {
+                1.0
+            };
+            self.aug[j * ka + k + j] = (lambda * d).sqrt();
+        }
+        for (b, &q) in self.rhs[..k].iter_mut().zip(&self.qtr) {
+            *b = -q;
+        }
+        self.rhs[k..].fill(0.0);
+        let stack = MemStack::new(&mut self.mem);
+        factor::qr_in_place(
+            MatMut::from_column_major_slice_mut(&mut self.aug, ka, n),
+            self.coeff_aug.as_mut(),
+            Par::Seq,
+            stack,
+            Default::default(),
+        );
+        let qr = MatRef::from_column_major_slice(&self.aug, ka, n);
+        solve::solve_lstsq_in_place(
+            qr,
+            self.coeff_aug.as_ref(),
+            qr,
+            MatMut::from_column_major_slice_mut(&mut self.rhs, ka, 1),
+            Par::Seq,
+            stack,
+        );
+        self.h.copy_from_slice(&self.rhs[..n]);
+        self.h.iter().all(|v| v.is_finite())
+    }
+
+    /// `L(0) − L(h) = ½‖Rh‖² + λ·hᵀDh` for the step in `h`.
+    fn predicted_reduction(&self, lambda: f64) -> f64 {
+        let (m, n, k) = (self.m, self.n, self.k);
+        let mut rh_sq = 0.0;
+        for i in 0..k {
+            let mut s = 0.0;
+            for j in i..n {
+                s += self.jac[j * m + i] * self.h[j];
+            }
+            rh_sq += s * s;
+        }
+        let mut dh = 0.0;
+        for (d, h) in self.diag.iter().zip(&self.h) {
+            let d = if *d > 0.0 { *d } else { 1.0 };
+            dh += d * h * h;
+        }
+        0.5 * rh_sq + lambda * dh
+    }
+}

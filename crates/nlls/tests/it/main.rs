@@ -1,0 +1,8 @@
+//! Integration tests of `nlls`: the Moré–Garbow–Hillstrom problems against published minima
+//! and an independent solver, behaviour on hostile inputs, and property tests.
+
+mod behaviour;
+mod mgh;
+mod mgh_solve;
+mod oracle;
+mod props;
