@@ -8,6 +8,7 @@ pub mod engine;
 pub mod error;
 pub mod fitness;
 pub mod model;
+pub mod narx;
 pub mod variation;
 pub mod weights;
 

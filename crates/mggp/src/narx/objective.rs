@@ -1,0 +1,581 @@
+//! The horizon objective (eq. 4 of the paper) as a nonlinear least-squares problem, its exact
+//! Jacobian by forward sensitivities, and Levenberg–Marquardt refinement of a model's weights.
+//!
+//! **Eq. 4.** For starts `s` (every start with `max_lag ≤ s ≤ n − P` of every training run,
+//! or a deterministic subsample, see [`StartSelection`]) and horizons `h = 1..P`, let
+//! `e(s, h) = ŷ(s + h − 1 | s) − y(s + h − 1)` be the error of the `h`-step iterated
+//! prediction started at `s`. Then
+//!
+//! `J = Σ_s Σ_h e(s, h)² / (N_s · P)`,
+//!
+//! `N_s` the number of starts (the paper's `N − P − max(n_a, n_b)` for one run). It is
+//! nonlinear in the parameters `θ = [bias, w₁, …, w_n]` because predictions are fed back.
+//!
+//! **Residual scaling.** The residual vector holds every start × horizon error scaled by
+//! `sqrt(2 / (N_s · P))`, so the least-squares cost `½ Σ r²` *equals* `J`. For several models
+//! iterated jointly (coupled outputs) the parameters are concatenated model after model, the
+//! residuals of output `j` carry an extra factor `sqrt(w_j)` and the cost is `Σ_j w_j J_j`;
+//! by default `w_j = 1 / var(y_j)` over the training runs (so position and angle errors weigh
+//! alike), configurable with [`HorizonConfig::output_weights`].
+//!
+//! **Exact Jacobian.** With `ŷ_m(t) = θ₀ + Σ_i θ_i G_i(φ(t))` the chain rule through the
+//! recursion gives, for any parameter `θ`,
+//!
+//! `∂ŷ_m(t)/∂θ = ∂_direct + Σ_i θ_i Σ_f ∂G_i/∂φ_f · ∂ŷ_{c(f)}(t − d_f)/∂θ`,
+//!
+//! where `∂_direct` is 1 for `m`'s bias, `G_i(φ(t))` for `m`'s weight `θ_i` and 0 otherwise,
+//! and `f` runs over the fed-back regressors `φ_f = ŷ_{c(f)}(t − d_f)` (an output lag that
+//! reaches back before the start is measured data and contributes nothing). The tree
+//! derivatives `∂G_i/∂φ_f` come from [`gp_core::eval::Evaluator::eval_with_derivatives`], the
+//! sensitivities are carried along the batched recursion at the cost of about one more
+//! evaluation. [`JacobianMode::FiniteDifference`] leaves the Jacobian to `nlls` (the paper's
+//! choice).
+
+use gp_core::eval::Evaluator;
+use nlls::{LeastSquaresProblem, LevenbergMarquardt};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::data::{NarxRun, validate_runs};
+use super::error::NarxError;
+use super::predict::{
+    DEFAULT_BLOCK_LEN, DEFAULT_DIVERGENCE_FACTOR, Recursion, Segment, StartSelection, Starts,
+    split_by_segments,
+};
+use super::spec::NarxSpec;
+use crate::model::Model;
+
+/// How [`HorizonObjective`] provides its Jacobian to `nlls`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum JacobianMode {
+    /// Exact forward sensitivities through the recursion (see the module docs); the default,
+    /// being several times faster than finite differences (see `crates/mggp/docs/narx.md`).
+    #[default]
+    Exact,
+    /// Finite differences computed by the solver (the paper's method).
+    FiniteDifference,
+}
+
+/// Settings of the horizon objective.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HorizonConfig {
+    /// The prediction horizon `P` (the paper: 20).
+    pub horizon: usize,
+    /// Which starts enter the objective.
+    pub starts: StartSelection,
+    /// Starts evaluated together (speed only; results do not depend on it).
+    pub block_len: usize,
+    /// Divergence bound, in data ranges (see [`super::predict`]).
+    pub divergence_factor: f64,
+    /// Exact or finite-difference Jacobian.
+    pub jacobian: JacobianMode,
+    /// Evaluate segments on rayon (results are identical either way).
+    pub parallel: bool,
+    /// Weights `w_j` of the outputs' MSEs for jointly iterated models, one per model; `None`
+    /// gives 1 for a single model and `1 / var(y_j)` for several.
+    pub output_weights: Option<Vec<f64>>,
+}
+
+impl Default for HorizonConfig {
+    fn default() -> Self {
+        HorizonConfig {
+            horizon: 20,
+            starts: StartSelection::All,
+            block_len: DEFAULT_BLOCK_LEN,
+            divergence_factor: DEFAULT_DIVERGENCE_FACTOR,
+            jacobian: JacobianMode::Exact,
+            parallel: true,
+            output_weights: None,
+        }
+    }
+}
+
+/// The horizon objective of eq. 4 over a set of training runs, for fixed gene structures.
+///
+/// Parameters are `[bias, w₁, …, w_n]` (concatenated over models when iterated jointly).
+///
+/// # Examples
+/// ```
+/// use gp_core::{Symbol, Tree};
+/// use mggp::Model;
+/// use mggp::narx::{Channel, Coupling, HorizonConfig, HorizonObjective, NarxRun, NarxSpec};
+/// let spec = NarxSpec::new(vec![Channel::new("u", [1])], vec![Channel::new("y", [1])],
+///                          vec![], Coupling::Uncoupled).unwrap();
+/// let u: Vec<f64> = (0..50).map(|k| ((k * 7) % 5) as f64 - 2.0).collect();
+/// let mut y = vec![0.0; 50];
+/// for k in 1..50 { y[k] = 0.8 * y[k - 1] + 0.3 * u[k - 1]; }
+/// let runs = [NarxRun { name: "r".into(), inputs: vec![u], outputs: vec![y], constants: vec![] }];
+/// let model = Model::new(vec![Tree::leaf(Symbol::Var(0)), Tree::leaf(Symbol::Var(1))],
+///                        0.0, vec![0.3, 0.8]);
+/// let config = HorizonConfig { horizon: 5, ..HorizonConfig::default() };
+/// let obj = HorizonObjective::new(&spec, &runs, 0, &model, &config).unwrap();
+/// assert_eq!(obj.num_starts(), 50 - 1 - 5 + 1);
+/// assert!(obj.cost(&model.parameters()) < 1e-25); // the exact model
+/// assert!(obj.cost(&[0.0, 0.3, 0.7]) > 1e-6);
+/// ```
+#[derive(Clone, Debug)]
+pub struct HorizonObjective<'a> {
+    recursion: Recursion<'a>,
+    runs: &'a [NarxRun],
+    starts: Starts,
+    bounds: Vec<(f64, f64)>,
+    /// Residual scale per model: `sqrt(2 w_j / (N_s P))`.
+    scales: Vec<f64>,
+    config: HorizonConfig,
+    initial: Vec<f64>,
+}
+
+impl<'a> HorizonObjective<'a> {
+    /// The objective of one output's model.
+    ///
+    /// # Errors
+    /// As [`HorizonObjective::joint`].
+    pub fn new(
+        spec: &NarxSpec,
+        runs: &'a [NarxRun],
+        output: usize,
+        model: &'a Model,
+        config: &HorizonConfig,
+    ) -> Result<HorizonObjective<'a>, NarxError> {
+        HorizonObjective::joint(spec, runs, &[(output, model)], config)
+    }
+
+    /// The objective of several models iterated jointly (coupled outputs).
+    ///
+    /// # Errors
+    /// A run's validation error; [`NarxError::ModelMismatch`] as for
+    /// [`super::Predictor::new`]; [`NarxError::InvalidConfig`] for a bad setting;
+    /// [`NarxError::NoData`] when no run is long enough for the lags and the horizon.
+    pub fn joint(
+        spec: &NarxSpec,
+        runs: &'a [NarxRun],
+        models: &[(usize, &'a Model)],
+        config: &HorizonConfig,
+    ) -> Result<HorizonObjective<'a>, NarxError> {
+        validate_runs(spec, runs)?;
+        if !(config.divergence_factor.is_finite() && config.divergence_factor > 0.0) {
+            return Err(NarxError::InvalidConfig {
+                name: "divergence_factor",
+                value: config.divergence_factor.to_string(),
+                expected: "finite and > 0",
+            });
+        }
+        let genes: Vec<_> = models.iter().map(|&(o, m)| (o, m.genes())).collect();
+        let recursion = Recursion::new(spec, &genes)?;
+        let starts = Starts::new(
+            runs,
+            recursion.max_lag,
+            config.horizon,
+            config.starts,
+            config.block_len,
+        )?;
+        let weights = match &config.output_weights {
+            Some(w) => {
+                if w.len() != models.len() || w.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+                    return Err(NarxError::InvalidConfig {
+                        name: "output_weights",
+                        value: format!("{w:?}"),
+                        expected: "one finite weight > 0 per model",
+                    });
+                }
+                w.clone()
+            }
+            None if models.len() == 1 => vec![1.0],
+            None => recursion
+                .slots
+                .iter()
+                .map(|s| {
+                    let v = variance(
+                        runs.iter()
+                            .flat_map(|r| r.outputs[s.output].iter().copied()),
+                    );
+                    if v > 0.0 { 1.0 / v } else { 1.0 }
+                })
+                .collect(),
+        };
+        let n = (starts.len() * config.horizon) as f64;
+        let scales = weights.iter().map(|w| (2.0 * w / n).sqrt()).collect();
+        let bounds = recursion.bounds(runs, config.divergence_factor);
+        let initial = models.iter().flat_map(|(_, m)| m.parameters()).collect();
+        Ok(HorizonObjective {
+            recursion,
+            runs,
+            starts,
+            bounds,
+            scales,
+            config: config.clone(),
+            initial,
+        })
+    }
+
+    /// Number of starts `N_s`.
+    pub fn num_starts(&self) -> usize {
+        self.starts.len()
+    }
+
+    /// The starts used.
+    pub fn starts(&self) -> &Starts {
+        &self.starts
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &HorizonConfig {
+        &self.config
+    }
+
+    /// The parameters of the models the objective was built from, concatenated.
+    pub fn initial_parameters(&self) -> &[f64] {
+        &self.initial
+    }
+
+    /// Node evaluations of one objective evaluation (starts × horizon × total gene nodes), a
+    /// throughput measure.
+    pub fn node_evaluations(&self) -> usize {
+        let nodes: usize = self
+            .recursion
+            .slots
+            .iter()
+            .map(|s| s.genes.iter().map(gp_core::Tree::len).sum::<usize>())
+            .sum();
+        self.starts.len() * self.config.horizon * nodes
+    }
+
+    /// The cost `½ Σ r² = J` (eq. 4; `Σ_j w_j J_j` for joint models) at `params`; `+∞` when
+    /// any prediction diverges (the worst objective).
+    ///
+    /// # Panics
+    /// If `params.len() != num_params()`.
+    #[track_caller]
+    pub fn cost(&self, params: &[f64]) -> f64 {
+        let per = self.sum_squares(params);
+        let c: f64 = per
+            .iter()
+            .zip(&self.scales)
+            .map(|(s, k)| 0.5 * k * k * s)
+            .sum();
+        if c.is_finite() { c } else { f64::INFINITY }
+    }
+
+    /// The MSE of eq. 4 of each model's output at `params` (unweighted); `+∞` where a
+    /// prediction diverges.
+    ///
+    /// # Panics
+    /// If `params.len() != num_params()`.
+    #[track_caller]
+    pub fn mse_per_output(&self, params: &[f64]) -> Vec<f64> {
+        let n = (self.starts.len() * self.config.horizon) as f64;
+        self.sum_squares(params)
+            .into_iter()
+            .map(|s| {
+                let v = s / n;
+                if v.is_finite() { v } else { f64::INFINITY }
+            })
+            .collect()
+    }
+
+    #[track_caller]
+    fn check_params(&self, params: &[f64]) {
+        assert_eq!(
+            params.len(),
+            self.recursion.num_params,
+            "{} parameters given, the objective has {}",
+            params.len(),
+            self.recursion.num_params
+        );
+    }
+
+    /// Per model: Σ e² over every start and horizon (NaN when diverged).
+    fn sum_squares(&self, params: &[f64]) -> Vec<f64> {
+        self.check_params(params);
+        let m = self.recursion.slots.len();
+        let p = self.config.horizon;
+        let work = |ev: &mut Evaluator, seg: &Segment| {
+            let mut pred = vec![0.0; seg.len * p * m];
+            let run = &self.runs[seg.run];
+            self.recursion
+                .run_segment(ev, run, *seg, p, params, &self.bounds, &mut pred, None);
+            let mut sums = vec![0.0; m];
+            for h in 0..p {
+                for (slot, sum) in sums.iter_mut().enumerate() {
+                    let y = &run.outputs[self.recursion.slots[slot].output][seg.first + h..];
+                    let at = (h * m + slot) * seg.len;
+                    *sum += pred[at..at + seg.len]
+                        .iter()
+                        .zip(y)
+                        .map(|(a, b)| (a - b) * (a - b))
+                        .sum::<f64>();
+                }
+            }
+            sums
+        };
+        let parts: Vec<Vec<f64>> = if self.config.parallel {
+            self.starts
+                .segments()
+                .par_iter()
+                .map_init(Evaluator::new, work)
+                .collect()
+        } else {
+            let mut ev = Evaluator::new();
+            self.starts
+                .segments()
+                .iter()
+                .map(|s| work(&mut ev, s))
+                .collect()
+        };
+        // Summed in segment order: identical at any thread count.
+        let mut total = vec![0.0; m];
+        for part in parts {
+            for (t, v) in total.iter_mut().zip(part) {
+                *t += v;
+            }
+        }
+        total
+    }
+
+    /// The exact Jacobian (column-major, `num_residuals × num_params`), whatever
+    /// [`HorizonConfig::jacobian`] says. Rows of diverged predictions are zero.
+    ///
+    /// # Panics
+    /// If `params.len() != num_params()` or `jac.len()` is not `num_residuals · num_params`.
+    #[track_caller]
+    pub fn exact_jacobian(&self, params: &[f64], jac: &mut [f64]) {
+        self.check_params(params);
+        let m = self.recursion.slots.len();
+        let p = self.config.horizon;
+        let np = self.recursion.num_params;
+        let rows = self.num_residuals();
+        assert_eq!(jac.len(), rows * np, "Jacobian buffer has the wrong length");
+        let work = |ev: &mut Evaluator, seg: &Segment| {
+            let per = seg.len * p * m;
+            let mut pred = vec![0.0; per];
+            let mut sens = vec![0.0; per * np];
+            let run = &self.runs[seg.run];
+            self.recursion.run_segment(
+                ev,
+                run,
+                *seg,
+                p,
+                params,
+                &self.bounds,
+                &mut pred,
+                Some(&mut sens),
+            );
+            // Local column-major block: local[q * per + (h*m + slot)*len + i].
+            let mut local = vec![0.0; per * np];
+            for h in 0..p {
+                for slot in 0..m {
+                    let k = self.scales[slot];
+                    let r0 = (h * m + slot) * seg.len;
+                    for q in 0..np {
+                        let s0 = ((h * m + slot) * np + q) * seg.len;
+                        for i in 0..seg.len {
+                            local[q * per + r0 + i] = if pred[r0 + i].is_nan() {
+                                0.0
+                            } else {
+                                k * sens[s0 + i]
+                            };
+                        }
+                    }
+                }
+            }
+            local
+        };
+        let parts: Vec<Vec<f64>> = if self.config.parallel {
+            self.starts
+                .segments()
+                .par_iter()
+                .map_init(Evaluator::new, work)
+                .collect()
+        } else {
+            let mut ev = Evaluator::new();
+            self.starts
+                .segments()
+                .iter()
+                .map(|s| work(&mut ev, s))
+                .collect()
+        };
+        let mut row0 = 0;
+        for (seg, local) in self.starts.segments().iter().zip(parts) {
+            let per = seg.len * p * m;
+            for q in 0..np {
+                jac[q * rows + row0..q * rows + row0 + per]
+                    .copy_from_slice(&local[q * per..(q + 1) * per]);
+            }
+            row0 += per;
+        }
+    }
+}
+
+fn variance(v: impl Iterator<Item = f64> + Clone) -> f64 {
+    let (n, s) = v.clone().fold((0usize, 0.0), |(n, s), x| (n + 1, s + x));
+    if n == 0 {
+        return 0.0;
+    }
+    let mean = s / n as f64;
+    v.map(|x| (x - mean) * (x - mean)).sum::<f64>() / n as f64
+}
+
+impl LeastSquaresProblem for HorizonObjective<'_> {
+    fn num_params(&self) -> usize {
+        self.recursion.num_params
+    }
+
+    fn num_residuals(&self) -> usize {
+        self.starts.len() * self.config.horizon * self.recursion.slots.len()
+    }
+
+    /// Residual layout: segment after segment; within a segment of `n` starts, index
+    /// `(h·M + j)·n + i` for horizon `h + 1`, model `j` of `M`, start `i`. NaN for a diverged
+    /// prediction.
+    fn residuals(&self, params: &[f64], out: &mut [f64]) {
+        self.check_params(params);
+        let m = self.recursion.slots.len();
+        let p = self.config.horizon;
+        let chunks = split_by_segments(out, self.starts.segments(), p * m);
+        let work = |ev: &mut Evaluator, (seg, chunk): (&Segment, &mut [f64])| {
+            let run = &self.runs[seg.run];
+            self.recursion
+                .run_segment(ev, run, *seg, p, params, &self.bounds, chunk, None);
+            for h in 0..p {
+                for slot in 0..m {
+                    let y = &run.outputs[self.recursion.slots[slot].output][seg.first + h..];
+                    let k = self.scales[slot];
+                    let at = (h * m + slot) * seg.len;
+                    for (r, yv) in chunk[at..at + seg.len].iter_mut().zip(y) {
+                        *r = k * (*r - yv);
+                    }
+                }
+            }
+        };
+        if self.config.parallel {
+            self.starts
+                .segments()
+                .par_iter()
+                .zip(chunks)
+                .for_each_init(Evaluator::new, work);
+        } else {
+            let mut ev = Evaluator::new();
+            self.starts
+                .segments()
+                .iter()
+                .zip(chunks)
+                .for_each(|x| work(&mut ev, x));
+        }
+    }
+
+    fn jacobian(&self, params: &[f64], jac: &mut [f64]) -> bool {
+        match self.config.jacobian {
+            JacobianMode::Exact => {
+                self.exact_jacobian(params, jac);
+                true
+            }
+            JacobianMode::FiniteDifference => false,
+        }
+    }
+}
+
+/// What [`refine`] did.
+#[derive(Clone, Debug)]
+pub struct RefineReport {
+    /// The objective's cost (eq. 4) at the starting parameters (`+∞` if they diverge).
+    pub initial_cost: f64,
+    /// The cost at the returned parameters, never above `initial_cost`.
+    pub final_cost: f64,
+    /// The solver's report; `None` when the start diverged and LM was not run.
+    pub lm: Option<nlls::Report>,
+}
+
+/// Refines the bias and weights of `model` by Levenberg–Marquardt on `objective`, starting
+/// from the model's parameters (usually the one-step least-squares weights). The result is
+/// never worse than the start: a start whose iterated prediction diverges is returned
+/// unchanged.
+///
+/// # Errors
+/// [`NarxError::ModelMismatch`] when the objective was built for other genes;
+/// [`NarxError::Solver`] when `nlls` rejects the problem or settings.
+///
+/// # Examples
+/// ```
+/// use gp_core::{Symbol, Tree};
+/// use mggp::Model;
+/// use mggp::narx::{refine, Channel, Coupling, HorizonConfig, HorizonObjective, NarxRun, NarxSpec};
+/// use nlls::LevenbergMarquardt;
+/// let spec = NarxSpec::new(vec![Channel::new("u", [1])], vec![Channel::new("y", [1])],
+///                          vec![], Coupling::Uncoupled).unwrap();
+/// let u: Vec<f64> = (0..80).map(|k| ((k * 7) % 5) as f64 - 2.0).collect();
+/// let mut y = vec![0.0; 80];
+/// for k in 1..80 { y[k] = 0.8 * y[k - 1] + 0.3 * u[k - 1]; }
+/// let runs = [NarxRun { name: "r".into(), inputs: vec![u], outputs: vec![y], constants: vec![] }];
+/// let start = Model::new(vec![Tree::leaf(Symbol::Var(0)), Tree::leaf(Symbol::Var(1))],
+///                        0.05, vec![0.25, 0.7]);
+/// let config = HorizonConfig { horizon: 10, ..HorizonConfig::default() };
+/// let obj = HorizonObjective::new(&spec, &runs, 0, &start, &config).unwrap();
+/// let (best, report) = refine(&start, &obj, &LevenbergMarquardt::default()).unwrap();
+/// assert!(report.final_cost < 1e-16 && report.final_cost <= report.initial_cost);
+/// assert!((best.weights()[1] - 0.8).abs() < 1e-6);
+/// ```
+pub fn refine(
+    model: &Model,
+    objective: &HorizonObjective<'_>,
+    lm: &LevenbergMarquardt,
+) -> Result<(Model, RefineReport), NarxError> {
+    let (mut models, report) = refine_joint(std::slice::from_ref(model), objective, lm)?;
+    Ok((models.remove(0), report))
+}
+
+/// As [`refine`] for models iterated jointly ([`HorizonObjective::joint`]), in the objective's
+/// order.
+///
+/// # Errors
+/// As [`refine`].
+pub fn refine_joint(
+    models: &[Model],
+    objective: &HorizonObjective<'_>,
+    lm: &LevenbergMarquardt,
+) -> Result<(Vec<Model>, RefineReport), NarxError> {
+    let slots = &objective.recursion.slots;
+    let same = models.len() == slots.len()
+        && models.iter().zip(slots).all(|(m, s)| {
+            m.genes().len() == s.genes.len()
+                && m.genes().iter().zip(s.genes).all(|(a, b)| a.same_as(b))
+        });
+    if !same {
+        return Err(NarxError::ModelMismatch {
+            reason: "the objective was built for other genes than the models to refine".into(),
+        });
+    }
+    let start: Vec<f64> = models.iter().flat_map(Model::parameters).collect();
+    let initial_cost = objective.cost(&start);
+    if !initial_cost.is_finite() {
+        return Ok((
+            models.to_vec(),
+            RefineReport {
+                initial_cost,
+                final_cost: initial_cost,
+                lm: None,
+            },
+        ));
+    }
+    let mut params = start.clone();
+    let report = lm
+        .minimize(objective, &mut params)
+        .map_err(|e| NarxError::Solver(e.to_string()))?;
+    let mut final_cost = objective.cost(&params);
+    if final_cost.is_nan() || final_cost > initial_cost {
+        params = start;
+        final_cost = initial_cost;
+    }
+    let mut out = models.to_vec();
+    for (m, s) in out.iter_mut().zip(slots) {
+        let p = &params[s.offset..s.offset + s.genes.len() + 1];
+        m.set_parameters(p[0], &p[1..]);
+    }
+    Ok((
+        out,
+        RefineReport {
+            initial_cost,
+            final_cost,
+            lm: Some(report),
+        },
+    ))
+}

@@ -1,0 +1,865 @@
+//! Batched iterated k-step-ahead prediction, free-run simulation and one-step prediction.
+//!
+//! **k-step-ahead** (the convention of MATLAB's `predict(sys, data, K)` and of the paper's
+//! Tables 5 and 9): to predict `y(t)`, start at `s = t − K + 1` with the *measured* outputs
+//! before `s` and the measured inputs, iterate the one-step model `K` times feeding back its own
+//! output predictions (inputs stay measured), and keep the last one. The *k-step series* is
+//! that prediction for every `t` that has `max_lag` measured samples before its start.
+//! `K = 1` is one-step prediction; **free-run simulation** is the single start `s = max_lag`
+//! iterated to the end of the run (only the first `max_lag` outputs are measured).
+//!
+//! **Batching.** Starts are grouped in *segments*: consecutive start times of one run (at most
+//! `block_len` of them). For a segment starting at `s₀` with `n` starts, every regressor column
+//! at step `h` is a contiguous slice, so the engine evaluates each gene once per step over the
+//! whole segment with [`gp_core::eval::Evaluator::eval_into`], reading measured columns and the
+//! columns of its own earlier predictions in place, without copying. Segments are independent;
+//! they run on rayon and their results are combined in a fixed order, so results do not depend
+//! on the number of threads.
+//!
+//! **Coupling.** A [`Predictor`] holds one model per predicted output; a model that sees
+//! another output's lags (coupled mode) reads that output's predictions, so coupled models are
+//! iterated jointly. Every output a model feeds back must be predicted by one of the models.
+//!
+//! **Divergence.** A prediction is *diverged* when it is not finite or lies farther than
+//! `divergence_factor × R` from the midpoint of the measured output's range, `R` being the
+//! range (max − min) of that output over the runs given (at least `1e-9·max(1, |max|, |min|)`).
+//! A diverged value is replaced by NaN, which then propagates along its start's recursion; the
+//! horizon objective turns any NaN into the worst objective `+∞`. Nothing panics.
+
+use gp_core::Tree;
+use gp_core::eval::{Evaluator, Wrt};
+use rand::RngExt;
+use rand::SeedableRng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::data::{NarxRun, RowIndex, validate_runs};
+use super::error::NarxError;
+use super::spec::{NarxSpec, RegressorSpec, Term};
+use crate::model::Model;
+
+/// Default of [`Predictor::with_divergence_factor`] and
+/// [`super::HorizonConfig::divergence_factor`]: a prediction more than 10 data ranges from the
+/// middle of the data is diverged.
+pub const DEFAULT_DIVERGENCE_FACTOR: f64 = 10.0;
+
+/// Default number of starts evaluated together (see the module docs).
+pub const DEFAULT_BLOCK_LEN: usize = 512;
+
+/// A fed-back output regressor of one model: variable `var` is the prediction of slot `slot`
+/// `lag` steps back.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Feedback {
+    pub(crate) var: u16,
+    pub(crate) slot: usize,
+    pub(crate) lag: usize,
+}
+
+/// One predicted output inside the recursion.
+#[derive(Clone, Debug)]
+pub(crate) struct Slot<'a> {
+    pub(crate) output: usize,
+    pub(crate) genes: &'a [Tree],
+    pub(crate) layout: RegressorSpec,
+    pub(crate) feedback: Vec<Feedback>,
+    /// Per gene: indices into `feedback` of the fed-back variables the gene uses.
+    pub(crate) gene_feedback: Vec<Vec<usize>>,
+    /// Per feedback entry: whether any gene uses it.
+    pub(crate) used_feedback: Vec<bool>,
+    /// Offset of this slot's `[bias, weights…]` in the joint parameter vector.
+    pub(crate) offset: usize,
+}
+
+/// The structure of an iterated prediction: which models predict which outputs, and how
+/// their regressors are fed. Parameters are passed separately so LM can vary them.
+#[derive(Clone, Debug)]
+pub(crate) struct Recursion<'a> {
+    pub(crate) spec: NarxSpec,
+    pub(crate) slots: Vec<Slot<'a>>,
+    pub(crate) max_lag: usize,
+    pub(crate) num_params: usize,
+}
+
+impl<'a> Recursion<'a> {
+    pub(crate) fn new(
+        spec: &NarxSpec,
+        models: &[(usize, &'a [Tree])],
+    ) -> Result<Recursion<'a>, NarxError> {
+        let bad = |reason: String| Err(NarxError::ModelMismatch { reason });
+        if models.is_empty() {
+            return bad("no model given".into());
+        }
+        let mut slots = Vec::with_capacity(models.len());
+        let mut offset = 0;
+        for (i, &(output, genes)) in models.iter().enumerate() {
+            if output >= spec.outputs().len() {
+                return bad(format!(
+                    "model {i} predicts output {output}, the specification has {}",
+                    spec.outputs().len()
+                ));
+            }
+            if models[..i].iter().any(|&(o, _)| o == output) {
+                return bad(format!(
+                    "two models predict output `{}`",
+                    spec.outputs()[output].name
+                ));
+            }
+            let layout = spec.regressors(output);
+            for (g, tree) in genes.iter().enumerate() {
+                if let Some(v) = tree
+                    .variables()
+                    .into_iter()
+                    .find(|&v| usize::from(v) >= layout.len())
+                {
+                    return bad(format!(
+                        "gene {g} of the model for `{}` uses variable {v}, the terminal set has {}",
+                        spec.outputs()[output].name,
+                        layout.len()
+                    ));
+                }
+            }
+            slots.push(Slot {
+                output,
+                genes,
+                layout,
+                feedback: Vec::new(),
+                gene_feedback: Vec::new(),
+                used_feedback: Vec::new(),
+                offset,
+            });
+            offset += genes.len() + 1;
+        }
+        let outputs: Vec<usize> = slots.iter().map(|s| s.output).collect();
+        for s in &mut slots {
+            for (v, &t) in s.layout.terms().iter().enumerate() {
+                if let Term::Output { channel, lag } = t {
+                    let Some(slot) = outputs.iter().position(|&o| o == channel) else {
+                        return bad(format!(
+                            "the model for `{}` feeds back `{}`, which no model predicts \
+                             (coupled models must be predicted jointly)",
+                            spec.outputs()[s.output].name,
+                            spec.outputs()[channel].name
+                        ));
+                    };
+                    s.feedback.push(Feedback {
+                        var: v as u16,
+                        slot,
+                        lag,
+                    });
+                }
+            }
+            s.gene_feedback = s
+                .genes
+                .iter()
+                .map(|tree| {
+                    let vars = tree.variables();
+                    (0..s.feedback.len())
+                        .filter(|&f| vars.contains(&s.feedback[f].var))
+                        .collect()
+                })
+                .collect();
+            s.used_feedback = (0..s.feedback.len())
+                .map(|f| s.gene_feedback.iter().any(|g| g.contains(&f)))
+                .collect();
+        }
+        let max_lag = slots.iter().map(|s| s.layout.max_lag()).max().unwrap_or(0);
+        Ok(Recursion {
+            spec: spec.clone(),
+            slots,
+            max_lag,
+            num_params: offset,
+        })
+    }
+
+    /// Divergence bounds `(midpoint, half-width)` per slot from the runs' measured outputs.
+    pub(crate) fn bounds(&self, runs: &[NarxRun], factor: f64) -> Vec<(f64, f64)> {
+        self.slots
+            .iter()
+            .map(|s| {
+                let (lo, hi) = runs
+                    .iter()
+                    .flat_map(|r| r.outputs[s.output].iter().copied())
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                        (a.min(v), b.max(v))
+                    });
+                let range = (hi - lo).max(1e-9 * lo.abs().max(hi.abs()).max(1.0));
+                (0.5 * (lo + hi), factor * range)
+            })
+            .collect()
+    }
+
+    /// Simulates one segment: `pred` receives `[h][slot][i]` (length `horizon·slots·len`),
+    /// `sens` (if given) `[h][slot][param][i]` with the exact sensitivities ∂ŷ/∂θ.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn run_segment(
+        &self,
+        ev: &mut Evaluator,
+        run: &NarxRun,
+        seg: Segment,
+        horizon: usize,
+        params: &[f64],
+        bounds: &[(f64, f64)],
+        pred: &mut [f64],
+        mut sens: Option<&mut [f64]>,
+    ) {
+        let len = seg.len;
+        let m_slots = self.slots.len();
+        let np = self.num_params;
+        debug_assert_eq!(pred.len(), horizon * m_slots * len);
+        let consts: Vec<Vec<f64>> = run.constants.iter().map(|&c| vec![c; len]).collect();
+        let max_genes = self.slots.iter().map(|s| s.genes.len()).max().unwrap_or(0);
+        let mut gout = vec![0.0; max_genes * len];
+        let max_fb = self
+            .slots
+            .iter()
+            .map(|s| s.feedback.len())
+            .max()
+            .unwrap_or(0);
+        let mut dout = vec![0.0; max_fb * len];
+        let mut coef = vec![0.0; max_fb * len];
+        let mut wrt: Vec<Wrt> = Vec::with_capacity(max_fb);
+        let mut active: Vec<usize> = Vec::with_capacity(max_fb);
+        for h in 0..horizon {
+            let (past, cur) = pred.split_at_mut(h * m_slots * len);
+            let cur = &mut cur[..m_slots * len];
+            let mut sens_split = sens.as_deref_mut().map(|s| {
+                let (p, c) = s.split_at_mut(h * m_slots * np * len);
+                (p, &mut c[..m_slots * np * len])
+            });
+            for (m, slot) in self.slots.iter().enumerate() {
+                let base = seg.first + h;
+                let cols: Vec<&[f64]> = slot
+                    .layout
+                    .terms()
+                    .iter()
+                    .enumerate()
+                    .map(|(v, &t)| match t {
+                        Term::Input { channel, lag } => {
+                            &run.inputs[channel][base - lag..base - lag + len]
+                        }
+                        Term::Output { lag, .. } if lag <= h => {
+                            // Recursion::new made one feedback entry per output term.
+                            let s = slot
+                                .feedback
+                                .iter()
+                                .find(|f| usize::from(f.var) == v)
+                                .map_or(0, |f| f.slot);
+                            let at = ((h - lag) * m_slots + s) * len;
+                            &past[at..at + len]
+                        }
+                        Term::Output { channel, lag } => {
+                            &run.outputs[channel][base - lag..base - lag + len]
+                        }
+                        Term::Constant { index } => &consts[index][..],
+                    })
+                    .collect();
+                let p = &params[slot.offset..slot.offset + slot.genes.len() + 1];
+                let y = &mut cur[m * len..(m + 1) * len];
+                y.fill(p[0]);
+                if sens_split.is_some() {
+                    coef[..slot.feedback.len() * len].fill(0.0);
+                }
+                for (g, tree) in slot.genes.iter().enumerate() {
+                    let go = &mut gout[g * len..(g + 1) * len];
+                    active.clear();
+                    if sens_split.is_some() {
+                        active.extend(
+                            slot.gene_feedback[g]
+                                .iter()
+                                .copied()
+                                .filter(|&f| slot.feedback[f].lag <= h),
+                        );
+                    }
+                    if active.is_empty() {
+                        ev.eval_into(tree, &cols, go);
+                    } else {
+                        wrt.clear();
+                        wrt.extend(active.iter().map(|&f| Wrt::Var(slot.feedback[f].var)));
+                        let d = &mut dout[..active.len() * len];
+                        ev.eval_with_derivatives(tree, &cols, &wrt, go, d);
+                        let w = p[g + 1];
+                        for (j, &f) in active.iter().enumerate() {
+                            let c = &mut coef[f * len..(f + 1) * len];
+                            for (c, dv) in c.iter_mut().zip(&d[j * len..(j + 1) * len]) {
+                                *c += w * dv;
+                            }
+                        }
+                    }
+                    let w = p[g + 1];
+                    for (yi, gi) in y.iter_mut().zip(go.iter()) {
+                        *yi += w * gi;
+                    }
+                }
+                let (mid, half) = bounds[m];
+                for yi in y.iter_mut() {
+                    // NaN counts as diverged too.
+                    let d = (*yi - mid).abs();
+                    if d.is_nan() || d > half {
+                        *yi = f64::NAN;
+                    }
+                }
+                if let Some((spast, scur)) = sens_split.as_mut() {
+                    // ∂ŷ_m(h)/∂θ = ∂(direct)/∂θ + Σ_f coef_f · ∂ŷ_{slot f}(h − lag_f)/∂θ.
+                    for q in 0..np {
+                        let s = &mut scur[(m * np + q) * len..(m * np + q + 1) * len];
+                        let rel = q.wrapping_sub(slot.offset);
+                        if rel == 0 {
+                            s.fill(1.0);
+                        } else if rel <= slot.genes.len() {
+                            s.copy_from_slice(&gout[(rel - 1) * len..rel * len]);
+                        } else {
+                            s.fill(0.0);
+                        }
+                        for (f, fb) in slot.feedback.iter().enumerate() {
+                            if fb.lag > h || !slot.used_feedback[f] {
+                                continue;
+                            }
+                            let at = (((h - fb.lag) * m_slots + fb.slot) * np + q) * len;
+                            let prev = &spast[at..at + len];
+                            let c = &coef[f * len..(f + 1) * len];
+                            for ((s, c), pv) in s.iter_mut().zip(c).zip(prev) {
+                                *s += c * pv;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Iterated predictions for every start of `starts`: `[segment][h][slot][i]`, segment after
+    /// segment (the layout of [`HorizonPrediction`]).
+    pub(crate) fn predict_all(
+        &self,
+        runs: &[NarxRun],
+        starts: &Starts,
+        params: &[f64],
+        bounds: &[(f64, f64)],
+        parallel: bool,
+    ) -> Vec<f64> {
+        let per_start = starts.horizon * self.slots.len();
+        let mut out = vec![0.0; starts.total * per_start];
+        let chunks = split_by_segments(&mut out, &starts.segments, per_start);
+        let work = |ev: &mut Evaluator, (seg, chunk): (&Segment, &mut [f64])| {
+            self.run_segment(
+                ev,
+                &runs[seg.run],
+                *seg,
+                starts.horizon,
+                params,
+                bounds,
+                chunk,
+                None,
+            );
+        };
+        if parallel {
+            starts
+                .segments
+                .par_iter()
+                .zip(chunks)
+                .for_each_init(Evaluator::new, work);
+        } else {
+            let mut ev = Evaluator::new();
+            starts
+                .segments
+                .iter()
+                .zip(chunks)
+                .for_each(|x| work(&mut ev, x));
+        }
+        out
+    }
+}
+
+/// Splits `out` into one chunk per segment of `seg.len · per_start` entries.
+pub(crate) fn split_by_segments<'b>(
+    mut out: &'b mut [f64],
+    segments: &[Segment],
+    per_start: usize,
+) -> Vec<&'b mut [f64]> {
+    let mut chunks = Vec::with_capacity(segments.len());
+    for s in segments {
+        let (a, b) = out.split_at_mut(s.len * per_start);
+        chunks.push(a);
+        out = b;
+    }
+    chunks
+}
+
+/// Consecutive start times `first, first + 1, …, first + len − 1` of run `run`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Segment {
+    /// Index of the run.
+    pub run: usize,
+    /// First start time (the first predicted sample).
+    pub first: usize,
+    /// Number of starts.
+    pub len: usize,
+}
+
+/// Which start times a horizon prediction or objective uses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub enum StartSelection {
+    /// Every start `s` with `max_lag ≤ s ≤ n − P` in every run (eq. 4).
+    #[default]
+    All,
+    /// A deterministic subsample: the starts are cut into segments of `segment_len`
+    /// consecutive starts, and `ceil(fraction · segments)` of them (at least one) are drawn
+    /// without replacement by a ChaCha8 stream seeded with `seed`, then kept in time order.
+    /// Contiguous segments keep the evaluation batched and copy-free.
+    Subsample {
+        /// Starts per segment (≥ 1).
+        segment_len: usize,
+        /// Fraction of segments kept, in `(0, 1]`.
+        fraction: f64,
+        /// Seed of the draw.
+        seed: u64,
+    },
+}
+
+/// The start times of a horizon prediction, as segments, with the horizon `P`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Starts {
+    segments: Vec<Segment>,
+    total: usize,
+    horizon: usize,
+}
+
+impl Starts {
+    /// Every start `s` with `max_lag ≤ s ≤ n − horizon` of every run (so all `horizon`
+    /// predictions of a start lie in its run), selected by `selection`, in segments of at most
+    /// `block_len` starts.
+    ///
+    /// # Errors
+    /// [`NarxError::InvalidConfig`] for `horizon == 0`, `block_len == 0` or a bad subsample;
+    /// [`NarxError::NoData`] when no run has a start.
+    pub fn new(
+        runs: &[NarxRun],
+        max_lag: usize,
+        horizon: usize,
+        selection: StartSelection,
+        block_len: usize,
+    ) -> Result<Starts, NarxError> {
+        if horizon == 0 {
+            return Err(NarxError::InvalidConfig {
+                name: "horizon",
+                value: "0".into(),
+                expected: "at least 1",
+            });
+        }
+        if block_len == 0 {
+            return Err(NarxError::InvalidConfig {
+                name: "block_len",
+                value: "0".into(),
+                expected: "at least 1",
+            });
+        }
+        let mut segments = Vec::new();
+        let piece = match selection {
+            StartSelection::All => block_len,
+            StartSelection::Subsample {
+                segment_len,
+                fraction,
+                ..
+            } => {
+                if segment_len == 0 {
+                    return Err(NarxError::InvalidConfig {
+                        name: "segment_len",
+                        value: "0".into(),
+                        expected: "at least 1",
+                    });
+                }
+                if !(fraction > 0.0 && fraction <= 1.0) {
+                    return Err(NarxError::InvalidConfig {
+                        name: "fraction",
+                        value: fraction.to_string(),
+                        expected: "in (0, 1]",
+                    });
+                }
+                segment_len.min(block_len)
+            }
+        };
+        for (ri, r) in runs.iter().enumerate() {
+            let n = r.len();
+            if n < max_lag + horizon {
+                continue;
+            }
+            let last = n - horizon; // inclusive
+            let mut s = max_lag;
+            while s <= last {
+                let len = piece.min(last + 1 - s);
+                segments.push(Segment {
+                    run: ri,
+                    first: s,
+                    len,
+                });
+                s += len;
+            }
+        }
+        if segments.is_empty() {
+            return Err(NarxError::NoData {
+                reason: format!(
+                    "no run has {} samples, needed for lags up to {max_lag} and a horizon of {horizon}",
+                    max_lag + horizon
+                ),
+            });
+        }
+        if let StartSelection::Subsample { fraction, seed, .. } = selection {
+            let keep =
+                ((fraction * segments.len() as f64).ceil() as usize).clamp(1, segments.len());
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            // Partial Fisher–Yates over indices, then back to time order.
+            let mut idx: Vec<usize> = (0..segments.len()).collect();
+            for i in 0..keep {
+                let j = rng.random_range(i..idx.len());
+                idx.swap(i, j);
+            }
+            let mut chosen = idx[..keep].to_vec();
+            chosen.sort_unstable();
+            segments = chosen.into_iter().map(|i| segments[i]).collect();
+        }
+        let total = segments.iter().map(|s| s.len).sum();
+        Ok(Starts {
+            segments,
+            total,
+            horizon,
+        })
+    }
+
+    /// The segments, in order.
+    pub fn segments(&self) -> &[Segment] {
+        &self.segments
+    }
+
+    /// Number of starts.
+    pub fn len(&self) -> usize {
+        self.total
+    }
+
+    /// Whether there are no starts (never true for a built set).
+    pub fn is_empty(&self) -> bool {
+        self.total == 0
+    }
+
+    /// The horizon `P`.
+    pub fn horizon(&self) -> usize {
+        self.horizon
+    }
+
+    /// Every start as (run, start time), in order.
+    pub fn iter(&self) -> impl Iterator<Item = RowIndex> + '_ {
+        self.segments
+            .iter()
+            .flat_map(|s| (s.first..s.first + s.len).map(move |k| RowIndex { run: s.run, k }))
+    }
+}
+
+/// Iterated predictions for every start and horizon.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HorizonPrediction {
+    starts: Starts,
+    slots: usize,
+    /// `[segment][h][slot][i]`.
+    values: Vec<f64>,
+    offsets: Vec<usize>,
+}
+
+impl HorizonPrediction {
+    /// The starts predicted from.
+    pub fn starts(&self) -> &Starts {
+        &self.starts
+    }
+
+    /// The prediction of model `slot` for time `s + h − 1` from start number `start` (in the
+    /// order of [`Starts::iter`]), for horizon `h` in `1..=P`. NaN when diverged.
+    ///
+    /// # Panics
+    /// If an index is out of range.
+    #[track_caller]
+    pub fn get(&self, slot: usize, start: usize, h: usize) -> f64 {
+        assert!(
+            slot < self.slots && h >= 1 && h <= self.starts.horizon,
+            "index out of range"
+        );
+        let seg = self.offsets.partition_point(|&o| o <= start) - 1;
+        let s = self.starts.segments[seg];
+        let i = start - self.offsets[seg];
+        let base = self.offsets[seg] * self.starts.horizon * self.slots;
+        self.values[base + ((h - 1) * self.slots + slot) * s.len + i]
+    }
+}
+
+/// A predicted series aligned with a run: `values[slot][i]` predicts the sample at time
+/// `first + i`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PredictedSeries {
+    /// Time index of the first predicted sample.
+    pub first: usize,
+    /// Output channel of each model, aligned with `values`.
+    pub outputs: Vec<usize>,
+    /// One series per model; NaN where the prediction diverged.
+    pub values: Vec<Vec<f64>>,
+}
+
+impl PredictedSeries {
+    /// The measured samples the series predicts, for model `slot`.
+    ///
+    /// # Panics
+    /// If the run is shorter than the series.
+    #[track_caller]
+    pub fn measured<'r>(&self, run: &'r NarxRun, slot: usize) -> &'r [f64] {
+        &run.outputs[self.outputs[slot]][self.first..self.first + self.values[slot].len()]
+    }
+
+    /// Number of predicted samples.
+    pub fn len(&self) -> usize {
+        self.values.first().map_or(0, Vec::len)
+    }
+
+    /// Whether nothing was predicted.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// One or several output models, iterated jointly: the user-facing prediction entry point.
+///
+/// # Examples
+/// A first-order system `y(k) = 0.5·y(k−1) + u(k−1)` as a two-gene model.
+/// ```
+/// use gp_core::{Symbol, Tree};
+/// use mggp::Model;
+/// use mggp::narx::{Channel, Coupling, NarxRun, NarxSpec, Predictor};
+/// let spec = NarxSpec::new(vec![Channel::new("u", [1])], vec![Channel::new("y", [1])],
+///                          vec![], Coupling::Uncoupled).unwrap();
+/// // Variables: 0 = u(k-1), 1 = y(k-1).
+/// let model = Model::new(vec![Tree::leaf(Symbol::Var(0)), Tree::leaf(Symbol::Var(1))],
+///                        0.0, vec![1.0, 0.5]);
+/// let u = vec![1.0, 0.0, 0.0, 2.0, 0.0];
+/// let mut y = vec![0.0; 5];
+/// for k in 1..5 { y[k] = 0.5 * y[k - 1] + u[k - 1]; }
+/// let run = NarxRun { name: "r".into(), inputs: vec![u], outputs: vec![y.clone()], constants: vec![] };
+/// let p = Predictor::single(&spec, 0, &model).unwrap();
+/// let free = p.simulate(&run).unwrap();
+/// assert_eq!(free.first, 1);
+/// assert_eq!(free.values[0], &y[1..]);
+/// ```
+#[derive(Clone, Debug)]
+pub struct Predictor<'a> {
+    recursion: Recursion<'a>,
+    params: Vec<f64>,
+    divergence_factor: f64,
+    parallel: bool,
+}
+
+impl<'a> Predictor<'a> {
+    /// A predictor of the given `(output, model)` pairs, iterated jointly.
+    ///
+    /// # Errors
+    /// [`NarxError::ModelMismatch`] when an output is out of range or predicted twice, a gene
+    /// uses a variable outside its model's terminal set, or a model feeds back an output no
+    /// model predicts.
+    pub fn new(spec: &NarxSpec, models: &[(usize, &'a Model)]) -> Result<Predictor<'a>, NarxError> {
+        let genes: Vec<(usize, &'a [Tree])> = models.iter().map(|&(o, m)| (o, m.genes())).collect();
+        let recursion = Recursion::new(spec, &genes)?;
+        let params = models.iter().flat_map(|(_, m)| m.parameters()).collect();
+        Ok(Predictor {
+            recursion,
+            params,
+            divergence_factor: DEFAULT_DIVERGENCE_FACTOR,
+            parallel: true,
+        })
+    }
+
+    /// A predictor of one output's model (uncoupled, or any model that feeds back only its own
+    /// output).
+    ///
+    /// # Errors
+    /// As [`Predictor::new`].
+    pub fn single(
+        spec: &NarxSpec,
+        output: usize,
+        model: &'a Model,
+    ) -> Result<Predictor<'a>, NarxError> {
+        Predictor::new(spec, &[(output, model)])
+    }
+
+    /// Sets the divergence factor (see the module docs).
+    ///
+    /// # Panics
+    /// If `factor` is not positive.
+    #[track_caller]
+    pub fn with_divergence_factor(mut self, factor: f64) -> Predictor<'a> {
+        assert!(factor > 0.0, "divergence factor must be > 0, got {factor}");
+        self.divergence_factor = factor;
+        self
+    }
+
+    /// Whether segments run on rayon (default true; results are identical either way).
+    pub fn with_parallel(mut self, parallel: bool) -> Predictor<'a> {
+        self.parallel = parallel;
+        self
+    }
+
+    /// The output channel of each model, in order.
+    pub fn outputs(&self) -> Vec<usize> {
+        self.recursion.slots.iter().map(|s| s.output).collect()
+    }
+
+    /// The largest lag of any model: predictions start at `max_lag`.
+    pub fn max_lag(&self) -> usize {
+        self.recursion.max_lag
+    }
+
+    /// Iterated predictions over horizons `1..=horizon` from every start of `runs` chosen by
+    /// `selection` (see [`Starts::new`]); divergence bounds come from `runs`.
+    ///
+    /// # Errors
+    /// A run's validation error, or [`Starts::new`]'s.
+    pub fn predict_horizons(
+        &self,
+        runs: &[NarxRun],
+        horizon: usize,
+        selection: StartSelection,
+    ) -> Result<HorizonPrediction, NarxError> {
+        validate_runs(&self.recursion.spec, runs)?;
+        let starts = Starts::new(
+            runs,
+            self.recursion.max_lag,
+            horizon,
+            selection,
+            DEFAULT_BLOCK_LEN,
+        )?;
+        let bounds = self.recursion.bounds(runs, self.divergence_factor);
+        let values =
+            self.recursion
+                .predict_all(runs, &starts, &self.params, &bounds, self.parallel);
+        let mut offsets = Vec::with_capacity(starts.segments.len());
+        let mut o = 0;
+        for s in &starts.segments {
+            offsets.push(o);
+            o += s.len;
+        }
+        Ok(HorizonPrediction {
+            slots: self.recursion.slots.len(),
+            starts,
+            values,
+            offsets,
+        })
+    }
+
+    /// The k-step-ahead series of `run` (see the module docs): `values[slot][i]` predicts time
+    /// `first + i` with `first = max_lag + k − 1`, from measured outputs up to
+    /// `first + i − k`.
+    ///
+    /// # Errors
+    /// A run's validation error, [`NarxError::InvalidConfig`] for `k == 0`, and
+    /// [`NarxError::NoData`] when the run is shorter than `max_lag + k`.
+    pub fn k_step(&self, run: &NarxRun, k: usize) -> Result<PredictedSeries, NarxError> {
+        let runs = std::slice::from_ref(run);
+        validate_runs(&self.recursion.spec, runs)?;
+        let starts = Starts::new(
+            runs,
+            self.recursion.max_lag,
+            k,
+            StartSelection::All,
+            DEFAULT_BLOCK_LEN,
+        )?;
+        let bounds = self.recursion.bounds(runs, self.divergence_factor);
+        let values =
+            self.recursion
+                .predict_all(runs, &starts, &self.params, &bounds, self.parallel);
+        let m = self.recursion.slots.len();
+        let mut series = vec![Vec::with_capacity(starts.total); m];
+        let mut base = 0;
+        for s in &starts.segments {
+            for (slot, out) in series.iter_mut().enumerate() {
+                let at = base + ((k - 1) * m + slot) * s.len;
+                out.extend_from_slice(&values[at..at + s.len]);
+            }
+            base += s.len * k * m;
+        }
+        Ok(PredictedSeries {
+            first: self.recursion.max_lag + k - 1,
+            outputs: self.outputs(),
+            values: series,
+        })
+    }
+
+    /// One-step-ahead prediction of `run` (the k-step series for `k = 1`).
+    ///
+    /// # Errors
+    /// As [`Predictor::k_step`].
+    pub fn one_step(&self, run: &NarxRun) -> Result<PredictedSeries, NarxError> {
+        self.k_step(run, 1)
+    }
+
+    /// Free-run simulation of `run`: measured outputs only before `max_lag`, then the models'
+    /// own predictions to the end of the run, driven by the measured inputs.
+    ///
+    /// # Errors
+    /// A run's validation error, and [`NarxError::NoData`] when the run has no sample after
+    /// `max_lag`.
+    pub fn simulate(&self, run: &NarxRun) -> Result<PredictedSeries, NarxError> {
+        let runs = std::slice::from_ref(run);
+        validate_runs(&self.recursion.spec, runs)?;
+        let lag = self.recursion.max_lag;
+        if run.len() <= lag {
+            return Err(NarxError::NoData {
+                reason: format!(
+                    "run `{}` has {} samples, a free run needs more than the largest lag {lag}",
+                    run.name,
+                    run.len()
+                ),
+            });
+        }
+        let horizon = run.len() - lag;
+        let seg = Segment {
+            run: 0,
+            first: lag,
+            len: 1,
+        };
+        let m = self.recursion.slots.len();
+        let bounds = self.recursion.bounds(runs, self.divergence_factor);
+        let mut pred = vec![0.0; horizon * m];
+        self.recursion.run_segment(
+            &mut Evaluator::new(),
+            run,
+            seg,
+            horizon,
+            &self.params,
+            &bounds,
+            &mut pred,
+            None,
+        );
+        let values = (0..m)
+            .map(|slot| (0..horizon).map(|h| pred[h * m + slot]).collect())
+            .collect();
+        Ok(PredictedSeries {
+            first: lag,
+            outputs: self.outputs(),
+            values,
+        })
+    }
+
+    /// Metrics of the k-step series of every run, per model and run: `result[slot][run]`.
+    ///
+    /// # Errors
+    /// As [`Predictor::k_step`].
+    pub fn k_step_metrics(
+        &self,
+        runs: &[NarxRun],
+        k: usize,
+    ) -> Result<Vec<Vec<super::metrics::Metrics>>, NarxError> {
+        let mut out = vec![Vec::with_capacity(runs.len()); self.recursion.slots.len()];
+        for run in runs {
+            let s = self.k_step(run, k)?;
+            for (slot, o) in out.iter_mut().enumerate() {
+                o.push(super::metrics::Metrics::of(
+                    s.measured(run, slot),
+                    &s.values[slot],
+                ));
+            }
+        }
+        Ok(out)
+    }
+}
