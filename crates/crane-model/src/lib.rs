@@ -4,7 +4,7 @@
 //! crates:
 //!
 //! * [`Plant`]: the planar crane of the paper's §3.1 (eqs. 7–9, Table 1), integrated by an
-//!   adaptive Dormand–Prince 5(4) method with exact sample hits and a zero-order-hold input;
+//!   adaptive Dormand–Prince 8(5,3) method (5(4) on request) with exact sample hits and a zero-order-hold input;
 //!   optional input saturation and track end stops.
 //! * [`excitation`]: band-limited Gaussian noise, PRBS, multisine, step sequences.
 //! * [`Run`] and [`DataSet`]: the sampled experiments and their on-disk format.
@@ -30,6 +30,6 @@ mod run;
 pub mod stand;
 
 pub use error::{Error, Problem, Result};
-pub use integrate::{Stats, Tolerance};
+pub use integrate::{Integrator, Stats, Tolerance};
 pub use plant::{CraneParams, EndStops, Plant, State, Trajectory};
 pub use run::{DATASET_FORMAT, DataSet, Entry, MANIFEST, RUN_FORMAT, Role, Run, write_atomic};

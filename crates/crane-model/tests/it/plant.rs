@@ -1,7 +1,7 @@
 //! Accuracy of the plant integration against invariants, analytic values and an independent
 //! fixed-step RK4 reference.
 
-use crane_model::{CraneParams, Plant, State, Tolerance, excitation};
+use crane_model::{CraneParams, Integrator, Plant, State, Tolerance, excitation};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -117,6 +117,7 @@ fn halving_the_tolerance_changes_samples_by_less_than_1e_9() {
         let half = Tolerance {
             rtol: tol.rtol / 2.0,
             atol: tol.atol / 2.0,
+            ..tol
         };
         let b = plant
             .clone()
@@ -220,4 +221,39 @@ fn a_constant_force_reaches_the_friction_balance_speed() {
         (v - expected).abs() < 1e-4,
         "speed {v}, expected {expected}"
     );
+}
+
+#[test]
+fn dop853_and_dopri5_trajectories_agree() {
+    // Two different embedded pairs, each at a tolerance that meets the halving criterion:
+    // the sampled trajectories agree to 1e-9 of each channel's peak (measured: ≤ 6.9e-10 for α
+    // at l = 0.5 m, where DOPRI5's own error dominates).
+    let u = noise(7, 2000);
+    for (l, m) in [(0.5, 10.0), (1.7, 40.0), (3.0, 50.0)] {
+        let plant = Plant::new(CraneParams::table1(l, m)).unwrap();
+        assert_eq!(plant.tolerance().integrator, Integrator::Dop853);
+        let a = plant.simulate(&u, 0.1).unwrap();
+        let b = plant
+            .clone()
+            .with_tolerance(Tolerance::dopri5())
+            .unwrap()
+            .simulate(&u, 0.1)
+            .unwrap();
+        // DOP853 does the same job with far fewer steps (12 vs 6 right-hand sides each).
+        assert!(
+            a.stats.accepted * 4 < b.stats.accepted,
+            "{:?} vs {:?}",
+            a.stats,
+            b.stats
+        );
+        for (name, x, y) in [
+            ("x", &a.x, &b.x),
+            ("alpha", &a.alpha, &b.alpha),
+            ("dx", &a.dx, &b.dx),
+            ("dalpha", &a.dalpha, &b.dalpha),
+        ] {
+            let d = rel_diff(x, y);
+            assert!(d < 1e-9, "l={l} m={m} {name}: {d:e}");
+        }
+    }
 }
