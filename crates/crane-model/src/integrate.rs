@@ -486,17 +486,23 @@ fn drive<M: Method, F: FnMut(&Vector) -> Vector>(
             if rejected_last {
                 factor = factor.min(1.0);
             }
-            t = if last { span } else { t + step };
             *y = trial.y;
+            stats.accepted += 1;
+            rejected_last = false;
+            if last {
+                // The next interval has another input, so `f(y)` at the end is not reused:
+                // skip it (one right-hand side per sample for DOP853).
+                if factor < 1.0 {
+                    *h = step * factor;
+                }
+                break;
+            }
+            t += step;
             k1 = match trial.f_end {
                 Some(k) => k,
                 None => f(y),
             }; // first-same-as-last
-            stats.accepted += 1;
-            rejected_last = false;
-            if !last || factor < 1.0 {
-                *h = step * factor;
-            }
+            *h = step * factor;
         } else {
             stats.rejected += 1;
             rejected_last = true;

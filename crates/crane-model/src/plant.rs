@@ -107,8 +107,13 @@ impl CraneParams {
     }
 
     /// Friction force of eq. 9 at trolley speed `v` (m/s), in N; it has the sign of `v`.
+    ///
+    /// `tanh` is evaluated through one `exp` ([`tanh_abs_accurate`]), absolute error below
+    /// 1e-15, i.e. below 5e-15 N on the Coulomb term.
     pub fn friction(&self, v: f64) -> f64 {
-        self.coulomb * (v / self.xi).tanh() + self.viscous * v + self.quadratic * v.abs() * v
+        self.coulomb * tanh_abs_accurate(v / self.xi)
+            + self.viscous * v
+            + self.quadratic * v.abs() * v
     }
 
     /// Total mechanical energy (J) of a state, with the payload's potential energy zero at
@@ -127,6 +132,16 @@ impl CraneParams {
         (self.g * (self.trolley_mass + self.payload_mass) / (self.trolley_mass * self.rope_length))
             .sqrt()
     }
+}
+
+/// `tanh z = sign(z)·(1 − 2 / (e^{2|z|} + 1))`: one `exp` instead of the `expm1` of libm's
+/// `tanh`, which dominated the right-hand side. The absolute error stays within a few ulps of
+/// 1 (tested below 1e-15 against `f64::tanh`); the relative error grows as `|z|` falls below
+/// 1e-3, which does not matter for a force term. Exactly odd; `e^{2|z|} = ∞` gives ±1; NaN
+/// stays NaN.
+#[inline(always)]
+fn tanh_abs_accurate(z: f64) -> f64 {
+    (1.0 - 2.0 / ((2.0 * z.abs()).exp() + 1.0)).copysign(z)
 }
 
 /// A state of the crane: positions and velocities.
@@ -488,6 +503,29 @@ mod tests {
             assert_relative_eq!(p.friction(-v), -f);
         }
         assert_relative_eq!(p.friction(1.0), 4.4 * 100f64.tanh() + 0.05 + 0.45);
+    }
+
+    #[test]
+    fn tanh_through_exp_matches_libm() {
+        let mut z = -40.0;
+        while z <= 40.0 {
+            for w in [z, z * 1e-3, z * 1e-9] {
+                let d = (tanh_abs_accurate(w) - w.tanh()).abs();
+                assert!(d < 1e-15, "tanh({w}): {d:e}");
+                assert_eq!(
+                    tanh_abs_accurate(-w).to_bits(),
+                    (-tanh_abs_accurate(w)).to_bits()
+                );
+            }
+            z += 0.01;
+        }
+        assert_eq!(tanh_abs_accurate(1e300).to_bits(), 1f64.to_bits());
+        assert_eq!(
+            tanh_abs_accurate(f64::NEG_INFINITY).to_bits(),
+            (-1f64).to_bits()
+        );
+        assert_eq!(tanh_abs_accurate(0.0).to_bits(), 0f64.to_bits());
+        assert!(tanh_abs_accurate(f64::NAN).is_nan());
     }
 
     #[test]
