@@ -186,12 +186,15 @@ pub(crate) struct SortedPoints {
     pub(crate) order: Vec<usize>,
     /// Row-major canonical values, row r = point `order[r]`.
     values: Vec<f64>,
+    /// For M ≤ 2: the integer sort keys (f1, f2) of row r (see `order_key`), else empty.
+    keys2: Vec<(i64, i64)>,
 }
 
 impl SortedPoints {
     pub(crate) fn new<O: AsRef<[f64]>>(objs: &[O], clean: &[usize], m: usize) -> Self {
         let mut order = clean.to_vec();
         let mut values: Vec<f64> = Vec::with_capacity(clean.len() * m);
+        let mut keys2: Vec<(i64, i64)> = Vec::new();
         // Sort copies of the rows so comparisons touch contiguous memory, then gather.
         if m <= 2 {
             // Integer keys that order like the canonical floats: tuple comparisons are cheaper
@@ -207,7 +210,9 @@ impl SortedPoints {
                 .collect();
             keyed.sort_unstable();
             order.clear();
-            for (_, _, i) in keyed {
+            keys2.reserve(keyed.len());
+            for (k0, k1, i) in keyed {
+                keys2.push((k0, k1));
                 let o = objs[i].as_ref();
                 order.push(i);
                 values.extend(o.iter().map(|&x| canonical(x)));
@@ -224,7 +229,12 @@ impl SortedPoints {
                 values.extend_from_slice(&row);
             }
         }
-        Self { m, order, values }
+        Self {
+            m,
+            order,
+            values,
+            keys2,
+        }
     }
 
     #[inline]
@@ -237,20 +247,13 @@ impl SortedPoints {
     /// dominates p iff (last_k.f2, last_k.f1) < (p.f2, p.f1) lexicographically; by transitivity
     /// this predicate is monotone in k, hence the binary search.
     fn sweep_ranks(&self) -> Vec<usize> {
-        let n = self.order.len();
-        let key = |r: usize| -> [f64; 2] {
-            match self.m {
-                0 => [0.0, 0.0],
-                1 => [0.0, self.values[r]],
-                _ => [self.values[2 * r + 1], self.values[2 * r]],
-            }
-        };
-        // last[k] = (f2, f1) of the newest member of front k.
-        let mut last: Vec<[f64; 2]> = Vec::new();
-        let mut ranks = Vec::with_capacity(n);
-        for r in 0..n {
-            let p = key(r);
-            let k = last.partition_point(|l| lex_cmp(l, &p) == Ordering::Less);
+        // last[k] = (f2, f1) keys of the newest member of front k; integer keys order like
+        // the canonical floats, so `<` on the tuples is the lexicographic test.
+        let mut last: Vec<(i64, i64)> = Vec::new();
+        let mut ranks = Vec::with_capacity(self.keys2.len());
+        for &(k0, k1) in &self.keys2 {
+            let p = (k1, k0);
+            let k = last.partition_point(|l| *l < p);
             if k == last.len() {
                 last.push(p);
             } else {
