@@ -1,0 +1,160 @@
+//! Benchmarks of `nlls`: one Levenberg–Marquardt solve of a 1000-residual, 9-parameter
+//! curve fit (three damped cosines) with a forward-difference Jacobian.
+//!
+//! - `nlls/solve_fd_1000x9`: the whole solve, residual evaluations included.
+//! - `nlls/residual_1000`: one residual evaluation, for the share of the solve it explains.
+//! - `nlls/solver_overhead_1000x9`: the same solve against a *replay* of the residual
+//!   vectors the real solve computed (the solver is deterministic, so it takes the same
+//!   path, bit for bit); each evaluation is then a 1000-number copy, and the time is the
+//!   solver's own work (QR of J, damped steps, bookkeeping). Divide by the iteration count
+//!   printed at start-up for the overhead per iteration.
+//!
+//! Run with `cargo bench -p benches --bench nlls`.
+
+use std::hint::black_box;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use nlls::{LeastSquaresProblem, LevenbergMarquardt, Parallelism};
+
+const M: usize = 1000;
+const TRUTH: [f64; 9] = [1.0, 0.3, 2.0, 0.5, 0.1, 5.0, 0.25, 0.05, 11.0];
+const START: [f64; 9] = [0.8, 0.4, 2.1, 0.6, 0.12, 4.9, 0.2, 0.06, 11.1];
+
+/// y(t) = Σₖ aₖ·exp(−bₖ·t)·cos(ωₖ·t), p = [a₀, b₀, ω₀, a₁, …].
+fn model(p: &[f64], t: f64) -> f64 {
+    p.chunks_exact(3)
+        .map(|c| c[0] * (-c[1] * t).exp() * (c[2] * t).cos())
+        .sum()
+}
+
+struct Fit {
+    t: Vec<f64>,
+    y: Vec<f64>,
+}
+
+impl Fit {
+    fn new() -> Self {
+        let t: Vec<f64> = (0..M).map(|i| i as f64 * 0.01).collect();
+        // Deterministic "noise" so the optimum is not an exact zero.
+        let y = t
+            .iter()
+            .enumerate()
+            .map(|(i, &t)| model(&TRUTH, t) + 1e-3 * ((i * 7919 % 1000) as f64 / 500.0 - 1.0))
+            .collect();
+        Self { t, y }
+    }
+}
+
+impl LeastSquaresProblem for Fit {
+    fn num_params(&self) -> usize {
+        9
+    }
+    fn num_residuals(&self) -> usize {
+        M
+    }
+    fn residuals(&self, p: &[f64], out: &mut [f64]) {
+        for ((o, &t), y) in out.iter_mut().zip(&self.t).zip(&self.y) {
+            *o = model(p, t) - y;
+        }
+    }
+}
+
+/// Records every residual vector the solver asks for, in call order.
+struct Recorder<'a> {
+    inner: &'a Fit,
+    calls: Mutex<Vec<Vec<f64>>>,
+}
+
+impl LeastSquaresProblem for Recorder<'_> {
+    fn num_params(&self) -> usize {
+        9
+    }
+    fn num_residuals(&self) -> usize {
+        M
+    }
+    fn residuals(&self, p: &[f64], out: &mut [f64]) {
+        self.inner.residuals(p, out);
+        self.calls.lock().unwrap().push(out.to_vec());
+    }
+}
+
+/// Plays the recorded residual vectors back by call index (a copy per evaluation).
+struct Replay {
+    calls: Vec<Vec<f64>>,
+    next: AtomicUsize,
+}
+
+impl LeastSquaresProblem for Replay {
+    fn num_params(&self) -> usize {
+        9
+    }
+    fn num_residuals(&self) -> usize {
+        M
+    }
+    fn residuals(&self, _: &[f64], out: &mut [f64]) {
+        let i = self.next.fetch_add(1, Ordering::Relaxed);
+        out.copy_from_slice(&self.calls[i]);
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let fit = Fit::new();
+    // Sequential columns: the replay needs the call order, and the figure is per core.
+    let lm = LevenbergMarquardt::default().with_parallelism(Parallelism::Sequential);
+
+    let recorder = Recorder {
+        inner: &fit,
+        calls: Mutex::new(Vec::new()),
+    };
+    let mut p = START;
+    let report = lm.minimize(&recorder, &mut p).unwrap();
+    let calls = recorder.calls.into_inner().unwrap();
+    eprintln!(
+        "nlls bench: {:?} after {} iterations, {} Jacobians, {} residual evaluations, cost {:.3e} -> {:.3e}",
+        report.termination,
+        report.iterations,
+        report.jacobian_evaluations,
+        report.residual_evaluations,
+        report.initial_cost,
+        report.final_cost
+    );
+
+    let mut group = c.benchmark_group("nlls");
+    group.throughput(Throughput::Elements(1));
+    group.bench_function("solve_fd_1000x9", |b| {
+        b.iter(|| {
+            let mut p = START;
+            black_box(lm.minimize(&fit, &mut p).unwrap());
+            p
+        })
+    });
+    let mut out = vec![0.0; M];
+    group.throughput(Throughput::Elements(M as u64));
+    group.bench_function("residual_1000", |b| {
+        b.iter(|| fit.residuals(black_box(&START), &mut out))
+    });
+    let replay = Replay {
+        calls,
+        next: AtomicUsize::new(0),
+    };
+    group.throughput(Throughput::Elements(report.iterations as u64));
+    group.bench_function("solver_overhead_1000x9", |b| {
+        b.iter(|| {
+            replay.next.store(0, Ordering::Relaxed);
+            let mut p = START;
+            let r = lm.minimize(&replay, &mut p).unwrap();
+            assert_eq!(r.iterations, report.iterations, "the replay diverged");
+            p
+        })
+    });
+    group.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = benches::config();
+    targets = bench
+}
+criterion_main!(benches);
