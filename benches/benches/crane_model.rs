@@ -1,19 +1,38 @@
 //! Benchmarks of `crane-model`: simulating one 2000-sample run of the paper's simulation
-//! plan (target: under 5 ms on one core), and emulating plus reading back one stand run.
+//! plan (target: under 5 ms on one core) with the default DOP853 and with DOPRI5, and
+//! emulating plus reading back one stand run.
+//!
+//! Run with `cargo bench -p benches --bench crane_model`. The `crane_model` group is
+//! wall-clock time; `crane_model_cpu` measures the same simulations in the benchmark
+//! thread's own on-CPU time, read from `/proc/thread-self/schedstat` (Linux only; the group
+//! is skipped elsewhere). On a shared machine with more runnable threads than cores,
+//! wall-clock time mostly measures waiting; on-CPU time is what "on one core" means.
 
 use std::hint::black_box;
+use std::time::Duration;
 
 use crane_model::excitation::{BandSpec, band_limited_noise};
 use crane_model::paper::StandPlan;
 use crane_model::stand::{Emulator, read_log_str};
-use crane_model::{CraneParams, Plant, Trajectory};
+use crane_model::{CraneParams, Plant, Tolerance, Trajectory};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 const SAMPLES: usize = 2000;
 
-fn simulate(c: &mut Criterion) {
+/// On-CPU time of the calling thread (the first field of `/proc/thread-self/schedstat`, in
+/// nanoseconds), or `None` where that file does not exist.
+fn thread_cpu_time() -> Option<Duration> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns = text.split_whitespace().next()?.parse().ok()?;
+    Some(Duration::from_nanos(ns))
+}
+
+/// The benchmark input (seed 1 of the simulation plan's noise) and the simulated plants:
+/// the shortest rope swings fastest and needs the most steps, 1.7 m is a typical run; each
+/// with the default DOP853 and with DOPRI5.
+fn workloads() -> (Vec<f64>, Vec<(String, Plant)>) {
     let spec = BandSpec {
         samples: SAMPLES,
         ts: 0.1,
@@ -22,13 +41,26 @@ fn simulate(c: &mut Criterion) {
         std: 30.0,
     };
     let u = band_limited_noise(&mut ChaCha8Rng::seed_from_u64(1), &spec).expect("valid band");
-    let mut group = c.benchmark_group("crane_model");
-    group.throughput(Throughput::Elements(SAMPLES as u64));
-    // The shortest rope swings fastest and needs the most steps; 1.7 m is a typical run.
+    let mut plants = Vec::new();
     for l in [0.5, 1.7] {
         let plant = Plant::new(CraneParams::table1(l, 10.0)).expect("valid plant");
+        let dopri5 = plant
+            .clone()
+            .with_tolerance(Tolerance::dopri5())
+            .expect("valid tolerance");
+        plants.push((format!("simulate_2000_samples_l{l}"), plant));
+        plants.push((format!("simulate_2000_samples_l{l}_dopri5"), dopri5));
+    }
+    (u, plants)
+}
+
+fn simulate(c: &mut Criterion) {
+    let (u, plants) = workloads();
+    let mut group = c.benchmark_group("crane_model");
+    group.throughput(Throughput::Elements(SAMPLES as u64));
+    for (name, plant) in &plants {
         let mut out = Trajectory::default();
-        group.bench_function(format!("simulate_2000_samples_l{l}"), |b| {
+        group.bench_function(name, |b| {
             b.iter(|| {
                 plant
                     .simulate_into(black_box(&u), 0.1, &mut out)
@@ -78,9 +110,34 @@ fn simulate(c: &mut Criterion) {
     group.finish();
 }
 
+fn simulate_cpu(c: &mut Criterion) {
+    if thread_cpu_time().is_none() {
+        return;
+    }
+    let (u, plants) = workloads();
+    let mut group = c.benchmark_group("crane_model_cpu");
+    group.throughput(Throughput::Elements(SAMPLES as u64));
+    for (name, plant) in &plants {
+        let mut out = Trajectory::default();
+        group.bench_function(name, |b| {
+            b.iter_custom(|iters| {
+                let start = thread_cpu_time().expect("checked above");
+                for _ in 0..iters {
+                    plant
+                        .simulate_into(black_box(&u), 0.1, &mut out)
+                        .expect("simulates");
+                    black_box(out.x[SAMPLES - 1]);
+                }
+                thread_cpu_time().expect("checked above") - start
+            })
+        });
+    }
+    group.finish();
+}
+
 criterion_group! {
     name = benches;
     config = benches::config();
-    targets = simulate
+    targets = simulate, simulate_cpu
 }
 criterion_main!(benches);
