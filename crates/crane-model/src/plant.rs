@@ -108,12 +108,10 @@ impl CraneParams {
 
     /// Friction force of eq. 9 at trolley speed `v` (m/s), in N; it has the sign of `v`.
     ///
-    /// `tanh` is evaluated through one `exp` ([`tanh_abs_accurate`]), absolute error below
+    /// `tanh` is evaluated through one `exp` (`1 − 2/(e^{2|z|} + 1)`), absolute error below
     /// 1e-15, i.e. below 5e-15 N on the Coulomb term.
     pub fn friction(&self, v: f64) -> f64 {
-        self.coulomb * tanh_abs_accurate(v / self.xi)
-            + self.viscous * v
-            + self.quadratic * v.abs() * v
+        self.coulomb * tanh_via_exp(v / self.xi) + self.viscous * v + self.quadratic * v.abs() * v
     }
 
     /// Total mechanical energy (J) of a state, with the payload's potential energy zero at
@@ -140,7 +138,7 @@ impl CraneParams {
 /// 1e-3, which does not matter for a force term. Exactly odd; `e^{2|z|} = ∞` gives ±1; NaN
 /// stays NaN.
 #[inline(always)]
-fn tanh_abs_accurate(z: f64) -> f64 {
+fn tanh_via_exp(z: f64) -> f64 {
     (1.0 - 2.0 / ((2.0 * z.abs()).exp() + 1.0)).copysign(z)
 }
 
@@ -510,22 +508,16 @@ mod tests {
         let mut z = -40.0;
         while z <= 40.0 {
             for w in [z, z * 1e-3, z * 1e-9] {
-                let d = (tanh_abs_accurate(w) - w.tanh()).abs();
+                let d = (tanh_via_exp(w) - w.tanh()).abs();
                 assert!(d < 1e-15, "tanh({w}): {d:e}");
-                assert_eq!(
-                    tanh_abs_accurate(-w).to_bits(),
-                    (-tanh_abs_accurate(w)).to_bits()
-                );
+                assert_eq!(tanh_via_exp(-w).to_bits(), (-tanh_via_exp(w)).to_bits());
             }
             z += 0.01;
         }
-        assert_eq!(tanh_abs_accurate(1e300).to_bits(), 1f64.to_bits());
-        assert_eq!(
-            tanh_abs_accurate(f64::NEG_INFINITY).to_bits(),
-            (-1f64).to_bits()
-        );
-        assert_eq!(tanh_abs_accurate(0.0).to_bits(), 0f64.to_bits());
-        assert!(tanh_abs_accurate(f64::NAN).is_nan());
+        assert_eq!(tanh_via_exp(1e300).to_bits(), 1f64.to_bits());
+        assert_eq!(tanh_via_exp(f64::NEG_INFINITY).to_bits(), (-1f64).to_bits());
+        assert_eq!(tanh_via_exp(0.0).to_bits(), 0f64.to_bits());
+        assert!(tanh_via_exp(f64::NAN).is_nan());
     }
 
     #[test]
