@@ -30,6 +30,9 @@
 //! finite differences ([`JacobianMode`]). [`refine`] runs Levenberg–Marquardt from a model's
 //! least-squares weights and never returns something worse; a diverging model scores `+∞`.
 //!
+//! [`HorizonFitness`] plugs this into the MGGP engine as its error objective, refining the
+//! weights of the candidates that pass a one-step filter ([`RefineFilter`]).
+//!
 //! # Metrics ([`metrics`]) and ARX ([`arx`])
 //! Theil's inequality coefficient (the paper's "NMSE"), MSE / variance, R², FIT %, per run and
 //! as mean ± std ([`MetricsSummary`]). The ARX baseline ([`fit_arx`]) is a [`crate::Model`] whose
@@ -53,6 +56,7 @@
 pub mod arx;
 pub mod data;
 pub mod error;
+pub mod fitness;
 pub mod metrics;
 pub mod objective;
 pub mod predict;
@@ -61,6 +65,7 @@ pub mod spec;
 pub use arx::{ArxConfig, ArxModel, ArxOrders, fit_arx};
 pub use data::{NarxRun, Regressors, RowIndex, validate_runs};
 pub use error::NarxError;
+pub use fitness::{HorizonFitness, RefineFilter};
 pub use metrics::{Metrics, MetricsSummary};
 pub use objective::{
     HorizonConfig, HorizonObjective, JacobianMode, RefineReport, refine, refine_joint,

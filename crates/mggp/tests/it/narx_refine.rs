@@ -101,3 +101,41 @@ fn refine_improves_on_one_step_least_squares_and_never_worsens() {
     let other = Model::new(vec![Tree::leaf(Symbol::Var(0))], 0.0, vec![1.0]);
     assert!(refine(&other, &obj, &LevenbergMarquardt::default()).is_err());
 }
+
+#[test]
+fn horizon_fitness_scores_by_eq4_and_refines_filtered_candidates() {
+    use mggp::fitness::{Candidate, Fitness};
+    use mggp::narx::{HorizonFitness, RefineFilter};
+    let (spec, runs) = data(0.05);
+    let reg = Regressors::build(&spec, 0, &runs).unwrap();
+    let cols = reg.column_refs();
+    let genes = genes();
+    let gcols: Vec<Vec<f64>> = genes
+        .iter()
+        .map(|g| gp_core::eval::evaluate(g, &cols))
+        .collect();
+    let refs: Vec<&[f64]> = gcols.iter().map(Vec::as_slice).collect();
+    let ls = mggp::least_squares(&refs, reg.target());
+    let cand = Candidate {
+        genes: &genes,
+        gene_outputs: &refs,
+        fit: &ls,
+        target: reg.target(),
+    };
+    let ls_model = Model::new(genes.clone(), ls.bias, ls.weights.clone());
+    let obj = HorizonObjective::new(&spec, &runs, 0, &ls_model, &HorizonConfig::default()).unwrap();
+    let at_ls = obj.cost(&ls_model.parameters());
+    let plain = HorizonFitness::new(&spec, &runs, 0, HorizonConfig::default())
+        .with_filter(RefineFilter::Never)
+        .evaluate(&cand);
+    assert!((plain.error - at_ls).abs() <= 1e-15 * at_ls);
+    assert_eq!(plain.weights.len(), 3);
+    let refined = HorizonFitness::new(&spec, &runs, 0, HorizonConfig::default())
+        .with_filter(RefineFilter::OneStepNmseBelow(1.0))
+        .evaluate(&cand);
+    assert!(refined.error < at_ls);
+    let strict = HorizonFitness::new(&spec, &runs, 0, HorizonConfig::default())
+        .with_filter(RefineFilter::OneStepNmseBelow(1e-9))
+        .evaluate(&cand);
+    assert!((strict.error - at_ls).abs() <= 1e-15 * at_ls);
+}
