@@ -407,3 +407,28 @@ fn subsample_is_deterministic_subset() {
         Err(NarxError::InvalidConfig { .. })
     ));
 }
+
+#[test]
+fn one_step_prediction_equals_model_on_regressor_matrix() {
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let spec = spec(Coupling::Uncoupled, vec![0, 2, 3], vec![1, 2]);
+    let runs: Vec<NarxRun> = (0..3)
+        .map(|i| random_run(&mut rng, &spec, &format!("r{i}"), 30 + 7 * i))
+        .collect();
+    let model = random_model(&mut rng, spec.regressors(1).len(), 4, 4);
+    let reg = mggp::narx::Regressors::build(&spec, 1, &runs).unwrap();
+    let direct = model.predict(&reg.column_refs());
+    let p = Predictor::single(&spec, 1, &model)
+        .unwrap()
+        .with_divergence_factor(1e12);
+    let mut row = 0;
+    for run in &runs {
+        let s = p.one_step(run).unwrap();
+        assert_eq!(s.first, reg.rows()[row].k);
+        for v in &s.values[0] {
+            assert!(close(*v, direct[row], 1e-13), "{v} vs {}", direct[row]);
+            row += 1;
+        }
+    }
+    assert_eq!(row, reg.len());
+}
