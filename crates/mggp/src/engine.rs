@@ -225,71 +225,152 @@ pub fn run<F: Fitness>(
     fitness: &F,
     mut control: Control<'_>,
 ) -> Result<MggpResult, MggpError> {
-    ps.validate()?;
-    data.check(ps)?;
-    let c = config.config();
-    let seed = c.seed;
-    let n = c.population_size;
-
-    // Generation 0.
-    let genes: Vec<Vec<Tree>> = (0..n)
-        .map(|slot| random_individual(&mut stream(seed, &[0, slot as u64]), ps, config))
-        .collect();
-    let (mut pop, mut counts) = evaluate_all(genes, &[], config, data, fitness);
-    let mut total = counts;
-    let mut generation = 0;
+    let mut engine = Engine::new(config, ps, data, fitness)?;
+    let generations = config.config().generations;
     let mut stopped_early = false;
     loop {
-        let objs: Vec<[f64; 2]> = pop.iter().map(Individual::objectives).collect();
-        if let Some(obs) = control.observer.as_mut() {
-            let front = front_points(&objs);
-            let stats = GenerationStats {
-                generation,
-                front: &front,
-                best_error: objs.iter().map(|o| o[0]).fold(f64::INFINITY, f64::min),
-                mean_complexity: objs.iter().map(|o| o[1]).sum::<f64>() / n as f64,
-                counts,
-                total_counts: total,
-            };
-            if obs(&stats).is_break() {
-                stopped_early = generation < c.generations;
-                break;
-            }
+        if let Some(obs) = control.observer.as_mut()
+            && engine.observe(|stats| obs(stats)).is_break()
+        {
+            stopped_early = engine.generation() < generations;
+            break;
         }
-        if generation == c.generations {
+        if engine.generation() == generations {
             break;
         }
         if control.cancel.is_some_and(|f| f.load(Ordering::Relaxed)) {
             stopped_early = true;
             break;
         }
-        generation += 1;
-        let ranking = rank_and_crowding(&objs);
-        let g = generation as u64;
-        let offspring: Vec<Vec<Tree>> = (0..n)
-            .map(|slot| {
-                let mut rng = stream(seed, &[g, slot as u64]);
-                make_offspring(&mut rng, &pop, &ranking, ps, config)
-            })
+        engine.step();
+    }
+    Ok(engine.into_result(stopped_early))
+}
+
+/// A run one generation at a time: [`Engine::new`] builds and evaluates the initial
+/// population, each [`Engine::step`] makes and evaluates `population_size` offspring and
+/// keeps the best `population_size` of parents and offspring by NSGA-II. [`run`] drives it
+/// for the configured number of generations; the engine itself has no generation limit.
+pub struct Engine<'a, F> {
+    config: &'a CheckedConfig,
+    ps: &'a PrimitiveSet,
+    data: Dataset<'a>,
+    fitness: &'a F,
+    pop: Vec<Individual>,
+    generation: usize,
+    counts: EvaluationCounts,
+    total: EvaluationCounts,
+}
+
+impl<'a, F: Fitness> Engine<'a, F> {
+    /// Checks the inputs and evaluates the initial population (generation 0).
+    ///
+    /// # Errors
+    /// As [`run`].
+    pub fn new(
+        config: &'a CheckedConfig,
+        ps: &'a PrimitiveSet,
+        data: Dataset<'a>,
+        fitness: &'a F,
+    ) -> Result<Self, MggpError> {
+        ps.validate()?;
+        data.check(ps)?;
+        let c = config.config();
+        let genes: Vec<Vec<Tree>> = (0..c.population_size as u64)
+            .into_par_iter()
+            .map(|slot| random_individual(&mut stream(c.seed, &[0, slot]), ps, config))
             .collect();
-        let (children, gen_counts) = evaluate_all(offspring, &pop, config, data, fitness);
-        counts = gen_counts;
-        total += counts;
-        pop.extend(children);
-        let objs: Vec<[f64; 2]> = pop.iter().map(Individual::objectives).collect();
-        let keep = environmental_selection(&objs, n);
-        let mut slots: Vec<Option<Individual>> = pop.into_iter().map(Some).collect();
-        pop = keep
+        let (pop, counts) = evaluate_all(genes, &[], config, data, fitness);
+        Ok(Engine {
+            config,
+            ps,
+            data,
+            fitness,
+            pop,
+            generation: 0,
+            counts,
+            total: counts,
+        })
+    }
+
+    /// The number of the current generation (0 before the first step).
+    pub fn generation(&self) -> usize {
+        self.generation
+    }
+
+    /// One generation: tournaments, variation, evaluation, environmental selection. Returns
+    /// the work it did.
+    pub fn step(&mut self) -> EvaluationCounts {
+        let c = self.config.config();
+        let objs: Vec<[f64; 2]> = self.pop.iter().map(Individual::objectives).collect();
+        let ranking = rank_and_crowding(&objs);
+        self.generation += 1;
+        let g = self.generation as u64;
+        let (pop, ps, config) = (&self.pop, self.ps, self.config);
+        let offspring: Vec<Vec<Tree>> = (0..c.population_size as u64)
+            .into_par_iter()
+            .map(|slot| make_offspring(&mut stream(c.seed, &[g, slot]), pop, &ranking, ps, config))
+            .collect();
+        let (children, counts) = evaluate_all(offspring, pop, config, self.data, self.fitness);
+        self.counts = counts;
+        self.total += counts;
+        let mut all = std::mem::take(&mut self.pop);
+        all.extend(children);
+        let keep = environmental_selection(&selection_objectives(&all), c.population_size);
+        let mut slots: Vec<Option<Individual>> = all.into_iter().map(Some).collect();
+        self.pop = keep
             .iter()
             .map(|&i| slots[i].take().expect("indices are distinct"))
             .collect();
+        counts
     }
-    Ok(MggpResult {
-        front: final_front(&pop),
-        generations: generation,
-        counts: total,
-        stopped_early,
-    })
+
+    /// Calls `f` with the statistics of the current generation and returns its answer.
+    pub fn observe<T>(&self, f: impl FnOnce(&GenerationStats<'_>) -> T) -> T {
+        let objs: Vec<[f64; 2]> = self.pop.iter().map(Individual::objectives).collect();
+        let front = front_points(&objs);
+        f(&GenerationStats {
+            generation: self.generation,
+            front: &front,
+            best_error: objs.iter().map(|o| o[0]).fold(f64::INFINITY, f64::min),
+            mean_complexity: objs.iter().map(|o| o[1]).sum::<f64>() / objs.len() as f64,
+            counts: self.counts,
+            total_counts: self.total,
+        })
+    }
+
+    /// The current non-dominated models, by increasing complexity.
+    pub fn front(&self) -> Vec<FrontModel> {
+        final_front(&self.pop)
+    }
+
+    /// The result as of the current generation.
+    pub fn into_result(self, stopped_early: bool) -> MggpResult {
+        MggpResult {
+            front: final_front(&self.pop),
+            generations: self.generation,
+            counts: self.total,
+            stopped_early,
+        }
+    }
+}
+
+/// Objectives for environmental selection: an individual whose objective vector repeats
+/// one met earlier (parents come first) is set to `[∞, ∞]`, so copies survive only when
+/// distinct individuals run out. Without this, copies of the small models of the front crowd
+/// out the population (NSGA-II gives copies one shared front rank) and diversity collapses.
+fn selection_objectives(all: &[Individual]) -> Vec<[f64; 2]> {
+    let mut seen = std::collections::HashSet::with_capacity(all.len());
+    all.iter()
+        .map(|ind| {
+            let o = ind.objectives();
+            if seen.insert((o[0].to_bits(), o[1].to_bits())) {
+                o
+            } else {
+                [f64::INFINITY, f64::INFINITY]
+            }
+        })
+        .collect()
 }
 
 fn make_offspring<R: rand::Rng + ?Sized>(

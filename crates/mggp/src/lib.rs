@@ -14,8 +14,8 @@ pub mod weights;
 
 pub use config::{CheckedConfig, ComplexityMeasure, MggpConfig};
 pub use engine::{
-    Control, Dataset, EvaluationCounts, FrontModel, GenerationStats, MggpResult, Observer, run,
-    symbolic_regression,
+    Control, Dataset, Engine, EvaluationCounts, FrontModel, GenerationStats, MggpResult, Observer,
+    run, symbolic_regression,
 };
 pub use error::MggpError;
 pub use fitness::{Candidate, Evaluation, Fitness, OneStepMse};

@@ -1,0 +1,96 @@
+//! Benchmark of `mggp`: one generation of the GP engine — 200 offspring made by tournament
+//! and variation, their genes evaluated through the gene cache, least squares and fitness
+//! for each, and NSGA-II environmental selection — on 12 000 rows and 14 terminals (the
+//! size of the paper's simulation terminal set), with `+ − × aq`.
+//!
+//! Run with `cargo bench -p benches --bench mggp`.
+//!
+//! The engine is built once (initial population evaluated, then 5 warm-up generations) and
+//! every iteration is the next generation of the same run, so the measured generations are
+//! those of an ongoing run, with a realistic cache hit rate. `Throughput::Elements(1)`
+//! makes criterion report generations per second; node-evaluations per second (tree nodes ×
+//! rows of the genes actually evaluated, cache misses only) are printed from the engine's
+//! own counters over a separate timed stretch of generations.
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use gp_core::PrimitiveSet;
+use gp_core::rng::stream;
+use mggp::{Dataset, Engine, MggpConfig, OneStepMse};
+use rand::RngExt;
+
+const ROWS: usize = 12_000;
+const VARS: usize = 14;
+
+fn data() -> (Vec<Vec<f64>>, Vec<f64>) {
+    let mut rng = stream(11, &[]);
+    let columns: Vec<Vec<f64>> = (0..VARS)
+        .map(|_| (0..ROWS).map(|_| rng.random_range(-2.0..2.0)).collect())
+        .collect();
+    // A nonlinear target the function set cannot express exactly, so the search stays busy.
+    let target = (0..ROWS)
+        .map(|r| {
+            let x = |v: usize| columns[v][r];
+            x(0) * x(5) - 0.3 * x(1).sin() + x(2) / (1.0 + x(3) * x(3)) + 0.1 * x(8)
+        })
+        .collect();
+    (columns, target)
+}
+
+fn bench(c: &mut Criterion) {
+    let (columns, target) = data();
+    let refs: Vec<&[f64]> = columns.iter().map(Vec::as_slice).collect();
+    let ps = PrimitiveSet::new((0..VARS).map(|i| format!("x{i}")));
+    let config = MggpConfig {
+        seed: 3,
+        ..MggpConfig::default()
+    }
+    .validate()
+    .expect("default configuration is valid");
+    let data = Dataset {
+        columns: &refs,
+        target: &target,
+    };
+    let mut engine = Engine::new(&config, &ps, data, &OneStepMse).expect("valid inputs");
+    for _ in 0..5 {
+        engine.step();
+    }
+
+    // Node-evaluation rate from the engine's counters.
+    let start = Instant::now();
+    let mut nodes = 0u64;
+    let mut genes = 0usize;
+    let mut hits = 0usize;
+    let gens = 10;
+    for _ in 0..gens {
+        let counts = engine.step();
+        nodes += counts.node_evaluations;
+        genes += counts.gene_evaluations;
+        hits += counts.cache_hits;
+    }
+    let secs = start.elapsed().as_secs_f64();
+    eprintln!(
+        "mggp: {gens} generations in {secs:.3} s = {:.2} generations/s; {:.3e} node-evaluations/s \
+         ({:.0} genes evaluated and {:.0} cache hits per generation)",
+        gens as f64 / secs,
+        nodes as f64 / secs,
+        genes as f64 / gens as f64,
+        hits as f64 / gens as f64,
+    );
+
+    let mut group = c.benchmark_group("mggp");
+    group.throughput(Throughput::Elements(1));
+    group.bench_function("generation_200_offspring_12000_rows_14_terminals", |b| {
+        b.iter(|| black_box(engine.step()))
+    });
+    group.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = benches::config();
+    targets = bench
+}
+criterion_main!(benches);
