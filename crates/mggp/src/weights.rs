@@ -119,10 +119,13 @@ pub fn least_squares(gene_columns: &[&[f64]], y: &[f64]) -> LsFit {
     let mut weights = vec![0.0; n];
     let mut used = vec![false; n];
     if !kept.is_empty() {
-        let x = Mat::<f64>::from_fn(m, kept.len(), |r, j| {
-            let (i, mu, s) = kept[j];
-            (gene_columns[i][r] - mu) / s
-        });
+        let mut x = Mat::<f64>::zeros(m, kept.len());
+        for (j, &(i, mu, s)) in kept.iter().enumerate() {
+            let inv = 1.0 / s;
+            for (r, v) in gene_columns[i].iter().enumerate() {
+                x[(r, j)] = (v - mu) * inv;
+            }
+        }
         let qr = x.col_piv_qr();
         let r_mat = qr.thin_R();
         let size = m.min(kept.len());
@@ -187,33 +190,41 @@ pub fn least_squares(gene_columns: &[&[f64]], y: &[f64]) -> LsFit {
 
 /// `mean((y − bias − Σ wi·ci)²)`, or `f64::INFINITY` when not finite.
 fn residual_mse(columns: &[&[f64]], weights: &[f64], bias: f64, y: &[f64]) -> f64 {
-    let mut acc = 0.0;
-    for (r, &yr) in y.iter().enumerate() {
-        let mut pred = bias;
-        for (c, &w) in columns.iter().zip(weights) {
-            // Dropped columns may hold NaN; their weight is exactly zero, skip them.
-            if w.to_bits() != 0 {
-                pred += w * c[r];
+    // Column by column into a residual buffer: contiguous, vectorisable passes.
+    let mut r: Vec<f64> = y.iter().map(|v| v - bias).collect();
+    for (c, &w) in columns.iter().zip(weights) {
+        // Dropped columns may hold NaN; their weight is exactly zero, skip them.
+        if w.to_bits() != 0 {
+            for (ri, ci) in r.iter_mut().zip(c.iter()) {
+                *ri -= w * ci;
             }
         }
-        let e = yr - pred;
-        acc += e * e;
     }
-    let mse = acc / y.len() as f64;
+    let mse = r.iter().map(|e| e * e).sum::<f64>() / y.len() as f64;
     if mse.is_finite() { mse } else { f64::INFINITY }
 }
 
-/// Arithmetic mean, computed on a scaled copy so huge finite values do not overflow the sum.
+/// Arithmetic mean; when the plain sum overflows, recomputed on values scaled by the
+/// largest magnitude.
 fn mean(v: &[f64]) -> f64 {
+    let plain = v.iter().sum::<f64>() / v.len() as f64;
+    if plain.is_finite() {
+        return plain;
+    }
     let scale = v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-    if scale == 0.0 || !scale.is_finite() {
-        return if scale == 0.0 { 0.0 } else { f64::NAN };
+    if !scale.is_finite() {
+        return f64::NAN;
     }
     scale * (v.iter().map(|x| x / scale).sum::<f64>() / v.len() as f64)
 }
 
-/// Euclidean norm with scaling by the largest magnitude (no overflow for finite values).
+/// Euclidean norm; when the plain sum of squares overflows or underflows to zero, recomputed
+/// with scaling by the largest magnitude.
 fn stable_norm(v: impl Iterator<Item = f64> + Clone) -> f64 {
+    let plain = v.clone().map(|x| x * x).sum::<f64>();
+    if plain.is_finite() && plain > f64::MIN_POSITIVE {
+        return plain.sqrt();
+    }
     let scale = v.clone().fold(0.0f64, |a, x| a.max(x.abs()));
     if scale == 0.0 || !scale.is_finite() {
         return scale;
