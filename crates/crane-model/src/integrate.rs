@@ -74,9 +74,9 @@ impl Default for Tolerance {
 }
 
 impl Tolerance {
-    /// DOPRI5 at `rtol = 1e-11`, `atol = 1e-13`, the tightest setting that still meets the
-    /// 1e-9 halving criterion with this method (`1e-10` did not); about four times the work
-    /// of the default.
+    /// DOPRI5 at `rtol = 1e-11`, `atol = 1e-13`, the loosest tried setting at which this
+    /// method meets the 1e-9 halving criterion (`1e-10` missed it by 3×); about four times
+    /// the work of the default.
     ///
     /// ```
     /// use crane_model::{Integrator, Tolerance};

@@ -4,8 +4,8 @@
 //! crates:
 //!
 //! * [`Plant`]: the planar crane of the paper's §3.1 (eqs. 7–9, Table 1), integrated by an
-//!   adaptive Dormand–Prince 8(5,3) method (5(4) on request) with exact sample hits and a zero-order-hold input;
-//!   optional input saturation and track end stops.
+//!   adaptive Dormand–Prince 8(5,3) method ([`Integrator`]; 5(4) on request) with exact
+//!   sample hits and a zero-order-hold input; optional input saturation and track end stops.
 //! * [`excitation`]: band-limited Gaussian noise, PRBS, multisine, step sequences.
 //! * [`Run`] and [`DataSet`]: the sampled experiments and their on-disk format.
 //! * [`paper`]: the paper's simulation and stand data sets, regenerated from a seed.
