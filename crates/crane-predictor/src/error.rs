@@ -54,6 +54,15 @@ pub enum PredictorError {
         /// What is wrong, in words.
         reason: String,
     },
+    /// The generic NARX machinery rejected the data or the models.
+    #[error(transparent)]
+    Narx(#[from] mggp::narx::NarxError),
+    /// The GP engine rejected its settings or data.
+    #[error(transparent)]
+    Mggp(#[from] mggp::MggpError),
+    /// A crane run, plan or stand log is unusable.
+    #[error(transparent)]
+    Crane(#[from] crane_model::Error),
     /// Input data (runs, histories) do not fit the model or the settings.
     #[error("invalid data: {reason}")]
     InvalidData {

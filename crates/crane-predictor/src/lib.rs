@@ -12,12 +12,15 @@
 
 pub mod error;
 pub mod export;
+pub mod identify;
 pub mod model;
 pub mod model_file;
 pub mod realtime;
+pub mod runs;
 pub mod terminals;
 
 pub use error::PredictorError;
+pub use identify::{Identified, IdentifySettings, identify};
 pub use model::CraneModel;
 pub use model_file::{ModelFile, ModelKind, StoredModel};
 pub use realtime::{History, RealtimePredictor};

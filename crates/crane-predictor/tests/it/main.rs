@@ -1,6 +1,8 @@
 //! Integration tests of crane-predictor (one test binary, modules beside it).
 
+mod cli;
 mod common;
 mod export;
 mod model_file;
+mod pipeline;
 mod realtime;

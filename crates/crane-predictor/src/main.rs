@@ -1,0 +1,567 @@
+//! The `crane-predictor` command-line tool: simulate or import crane runs, fit prediction
+//! models, predict, evaluate and export them.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand, ValueEnum};
+use crane_model::{DataSet, Role, Run};
+use crane_predictor::export::{self, WeightStyle};
+use crane_predictor::identify::{self, IdentifySettings, Progress};
+use crane_predictor::model_file::{ModelFile, ModelKind, StoredModel, write_atomic};
+use crane_predictor::{Output, TerminalConfig};
+use indicatif::{ProgressBar, ProgressStyle};
+use mggp::narx::ArxOrders;
+
+#[derive(Parser)]
+#[command(
+    name = "crane-predictor",
+    version,
+    about = "Identify overhead-crane prediction models by multi-gene genetic programming"
+)]
+struct Cli {
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long, global = true)]
+    threads: Option<usize>,
+    /// Log more (-v: debug, -vv: trace); RUST_LOG overrides.
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    verbose: u8,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Plan {
+    /// The paper's simulation plan (12 training, 4 test runs).
+    Simulation,
+    /// The emulated lab stand plan.
+    Stand,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Format {
+    /// LaTeX equation with θ symbols and a weights table.
+    Latex,
+    /// LaTeX equation with the numeric weights (5 significant digits).
+    LatexNumeric,
+    /// Plain text equation.
+    Text,
+    /// A C99 function.
+    C,
+    /// A Rust function.
+    Rust,
+    /// An IEC 61131-3 Structured Text function block.
+    St,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Simulate a paper plan into a data set directory.
+    Simulate {
+        #[arg(long, value_enum, default_value = "simulation")]
+        plan: Plan,
+        /// Samples per run (default: the plan's 2000).
+        #[arg(long)]
+        samples: Option<usize>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Output directory (written with a manifest).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Convert a raw stand (PLC/encoder) log into a run file.
+    StandImport {
+        /// The log file.
+        #[arg(long)]
+        log: PathBuf,
+        /// Stand configuration JSON (default: the lab stand's).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Run name.
+        #[arg(long)]
+        name: String,
+        /// Rope length in m (default: the log's `l` metadata).
+        #[arg(long)]
+        l: Option<f64>,
+        /// Payload mass in kg (default: the log's `m` metadata).
+        #[arg(long)]
+        m: Option<f64>,
+        /// Output run file.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Fit a model of one output on the training runs of a data set.
+    Fit {
+        /// Data set directory (its `train` runs are used).
+        #[arg(long)]
+        data: PathBuf,
+        /// `position` (x) or `sway` (alpha).
+        #[arg(long)]
+        output: Output,
+        /// Settings preset: `simulation` (Table 2) or `stand` (Table 6).
+        #[arg(long, default_value = "simulation")]
+        preset: String,
+        /// Settings JSON (an `IdentifySettings`), overriding the preset.
+        #[arg(long)]
+        settings: Option<PathBuf>,
+        #[arg(long)]
+        population: Option<usize>,
+        #[arg(long)]
+        generations: Option<usize>,
+        #[arg(long)]
+        horizon: Option<usize>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Hold out this many training runs (the last ones) as validation for the choice.
+        #[arg(long, default_value_t = 0)]
+        validation_runs: usize,
+        /// Model file to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Also fit the ARX baseline (na = nb = 2, nk = 1) and write it here.
+        #[arg(long)]
+        arx_out: Option<PathBuf>,
+    },
+    /// Write the k-step-ahead prediction of a run as CSV.
+    Predict {
+        #[arg(long)]
+        model: PathBuf,
+        /// A run file (CSV).
+        #[arg(long)]
+        run: PathBuf,
+        #[arg(long, default_value_t = 10)]
+        steps: usize,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// The k-step-ahead metrics table on the test runs of a data set.
+    Evaluate {
+        /// Model files (two for a coupled pair).
+        #[arg(long, required = true)]
+        model: Vec<PathBuf>,
+        /// Data set directory.
+        #[arg(long)]
+        data: PathBuf,
+        /// Which runs: `test` (default) or `train`.
+        #[arg(long, default_value = "test")]
+        role: String,
+        /// Steps ahead, comma separated.
+        #[arg(long, value_delimiter = ',', default_value = "10,20")]
+        steps: Vec<usize>,
+    },
+    /// Export a model as equations or code.
+    Export {
+        #[arg(long)]
+        model: PathBuf,
+        #[arg(long, value_enum)]
+        format: Format,
+        /// Which model of the file (default: the first).
+        #[arg(long)]
+        output: Option<Output>,
+        /// Function name (default: crane_position / crane_sway).
+        #[arg(long)]
+        name: Option<String>,
+        /// Output file (default: standard output).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let level = match cli.verbose {
+        0 => "info",
+        1 => "debug",
+        _ => "trace",
+    };
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(level));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .init();
+    if let Err(e) = run(cli) {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    if let Some(n) = cli.threads {
+        if n == 0 {
+            bail!("--threads 0: expected at least 1 thread");
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .context("setting up the thread pool")?;
+    }
+    match cli.command {
+        Command::Simulate {
+            plan,
+            samples,
+            seed,
+            out,
+        } => simulate(plan, samples, seed, &out),
+        Command::StandImport {
+            log,
+            config,
+            name,
+            l,
+            m,
+            out,
+        } => stand_import(&log, config.as_deref(), &name, l, m, &out),
+        Command::Fit {
+            data,
+            output,
+            preset,
+            settings,
+            population,
+            generations,
+            horizon,
+            seed,
+            validation_runs,
+            out,
+            arx_out,
+        } => {
+            let mut s = match settings {
+                Some(p) => {
+                    let text = std::fs::read_to_string(&p)
+                        .with_context(|| format!("reading settings {}", p.display()))?;
+                    serde_json::from_str(&text)
+                        .with_context(|| format!("settings {}", p.display()))?
+                }
+                None => IdentifySettings::preset(&preset)?,
+            };
+            if let Some(v) = population {
+                s.mggp.population_size = v;
+            }
+            if let Some(v) = generations {
+                s.mggp.generations = v;
+            }
+            if let Some(v) = horizon {
+                s.horizon = v;
+            }
+            s.mggp.seed = seed;
+            fit(&data, output, &s, validation_runs, &out, arx_out.as_deref())
+        }
+        Command::Predict {
+            model,
+            run,
+            steps,
+            out,
+        } => predict(&model, &run, steps, &out),
+        Command::Evaluate {
+            model,
+            data,
+            role,
+            steps,
+        } => evaluate(&model, &data, &role, &steps),
+        Command::Export {
+            model,
+            format,
+            output,
+            name,
+            out,
+        } => export_model(&model, format, output, name, out.as_deref()),
+    }
+}
+
+fn simulate(plan: Plan, samples: Option<usize>, seed: u64, out: &Path) -> Result<()> {
+    let t = Instant::now();
+    let set = match plan {
+        Plan::Simulation => {
+            let mut p = crane_model::paper::SimulationPlan::default();
+            if let Some(n) = samples {
+                p.samples = n;
+            }
+            p.generate(seed)?
+        }
+        Plan::Stand => {
+            let mut p = crane_model::paper::StandPlan::default();
+            if let Some(n) = samples {
+                p.samples = n;
+            }
+            p.generate(seed)?
+        }
+    };
+    set.save(out)
+        .with_context(|| format!("writing data set {}", out.display()))?;
+    tracing::info!(runs = set.entries.len(), dir = %out.display(), secs = t.elapsed().as_secs_f64(), "data set written");
+    Ok(())
+}
+
+fn stand_import(
+    log: &Path,
+    config: Option<&Path>,
+    name: &str,
+    l: Option<f64>,
+    m: Option<f64>,
+    out: &Path,
+) -> Result<()> {
+    let cfg = match config {
+        Some(p) => crane_model::stand::StandConfig::load(p)?,
+        None => crane_model::stand::StandConfig::default(),
+    };
+    let parsed = crane_model::stand::read_log(log, &cfg)?;
+    let l = l.or_else(|| parsed.meta_f64("l")).with_context(|| {
+        format!(
+            "{}: no rope length: pass --l or add a `# l: ...` line",
+            log.display()
+        )
+    })?;
+    let m = m.or_else(|| parsed.meta_f64("m")).with_context(|| {
+        format!(
+            "{}: no payload mass: pass --m or add a `# m: ...` line",
+            log.display()
+        )
+    })?;
+    let repairs = parsed.repairs.len();
+    let run = parsed.into_run(name, l, m)?;
+    run.save(out)?;
+    tracing::info!(samples = run.len(), repairs, out = %out.display(), "run written");
+    Ok(())
+}
+
+fn load_set(dir: &Path) -> Result<DataSet> {
+    DataSet::load(dir).with_context(|| format!("reading data set {}", dir.display()))
+}
+
+fn fit(
+    data: &Path,
+    output: Output,
+    settings: &IdentifySettings,
+    validation_runs: usize,
+    out: &Path,
+    arx_out: Option<&Path>,
+) -> Result<()> {
+    let set = load_set(data)?;
+    let train: Vec<Run> = set.train().cloned().collect();
+    if train.is_empty() {
+        bail!("{}: the data set has no training runs", data.display());
+    }
+    if validation_runs >= train.len() {
+        bail!(
+            "--validation-runs {validation_runs}: the data set has only {} training runs",
+            train.len()
+        );
+    }
+    let (fit_runs, val_runs) = train.split_at(train.len() - validation_runs);
+    tracing::info!(output = %output, runs = fit_runs.len(), validation = val_runs.len(), population = settings.mggp.population_size, generations = settings.mggp.generations, "fitting");
+    let bar = ProgressBar::new(settings.mggp.generations as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} gen {pos}/{len}  {msg}  ETA {eta}")
+            .expect("a valid template"),
+    );
+    let mut on_progress = |p: &Progress| {
+        bar.set_position(p.generation as u64);
+        bar.set_message(format!(
+            "best horizon MSE {:.4e}, front {}",
+            p.best_error, p.front_size
+        ));
+    };
+    let t = Instant::now();
+    let result = identify::identify(fit_runs, val_runs, output, settings, Some(&mut on_progress))?;
+    bar.finish_and_clear();
+    let tm = &result.timings;
+    tracing::info!(
+        total_s = t.elapsed().as_secs_f64(),
+        evolution_s = tm.evolution.as_secs_f64(),
+        polish_s = tm.polish.as_secs_f64(),
+        lm_thread_s = tm.lm_thread_time.as_secs_f64(),
+        horizon_thread_s = tm.horizon_thread_time.as_secs_f64(),
+        candidates = tm.candidates,
+        refined = tm.refined,
+        "fit done"
+    );
+    println!("{}", front_table(&result));
+    let chosen = result.chosen();
+    let mut metrics = std::collections::BTreeMap::new();
+    metrics.insert("one_step_mse".to_string(), chosen.one_step_mse);
+    metrics.insert("horizon_mse".to_string(), chosen.horizon_mse);
+    if let Some(v) = chosen.validation_horizon_mse {
+        metrics.insert("validation_horizon_mse".to_string(), v);
+    }
+    let file = ModelFile {
+        kind: ModelKind::Mggp,
+        terminal_config: settings.terminals.clone(),
+        models: vec![StoredModel {
+            model: chosen.model.clone(),
+            metrics,
+        }],
+        settings: serde_json::to_value(settings)?,
+        seed: Some(settings.mggp.seed),
+    };
+    file.save(out)?;
+    tracing::info!(out = %out.display(), "model written");
+    if let Some(p) = arx_out {
+        let orders = ArxOrders {
+            na: 2,
+            nb: 2,
+            nk: 1,
+        };
+        let arx = identify::fit_arx(fit_runs, output, orders)?;
+        let file = ModelFile {
+            kind: ModelKind::Arx,
+            terminal_config: identify::arx_terminals(orders),
+            models: vec![StoredModel {
+                model: arx,
+                metrics: Default::default(),
+            }],
+            settings: serde_json::json!({ "na": 2, "nb": 2, "nk": 1 }),
+            seed: None,
+        };
+        file.save(p)?;
+        tracing::info!(out = %p.display(), "ARX model written");
+    }
+    Ok(())
+}
+
+fn front_table(r: &identify::Identified) -> String {
+    let mut s =
+        String::from("   # complexity   one-step MSE    horizon MSE  validation MSE  equation\n");
+    for (i, m) in r.front.iter().enumerate() {
+        let mark = if i == r.chosen { '*' } else { ' ' };
+        let val = m
+            .validation_horizon_mse
+            .map_or("-".to_string(), |v| format!("{v:.4e}"));
+        let _ = writeln!(
+            s,
+            "{mark}{i:>3} {:>10} {:>14.4e} {:>14.4e} {:>15}  {}",
+            m.complexity,
+            m.one_step_mse,
+            m.horizon_mse,
+            val,
+            export::text(&m.model)
+        );
+    }
+    s
+}
+
+fn load_model(path: &Path) -> Result<ModelFile> {
+    Ok(ModelFile::load(path)?)
+}
+
+fn predict(model: &Path, run: &Path, steps: usize, out: &Path) -> Result<()> {
+    let file = load_model(model)?;
+    let run = Run::load(run)?;
+    let models: Vec<&crane_predictor::CraneModel> = file.models.iter().map(|m| &m.model).collect();
+    let spec = crane_predictor::runs::narx_spec(&file.terminal_config)?;
+    let nrun = crane_predictor::runs::narx_run(&run, &file.terminal_config)?;
+    let pairs: Vec<(usize, &mggp::Model)> = models
+        .iter()
+        .map(|m| (m.output().index(), m.model()))
+        .collect();
+    let predictor =
+        mggp::narx::Predictor::new(&spec, &pairs).map_err(crane_predictor::PredictorError::from)?;
+    if steps == 0 {
+        bail!("--steps 0: expected at least 1");
+    }
+    let series = predictor
+        .k_step(&nrun, steps)
+        .map_err(crane_predictor::PredictorError::from)?;
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut header = vec!["k".to_string()];
+    for m in &models {
+        header.push(format!("{}_measured", m.output().symbol()));
+        header.push(format!("{}_predicted_{steps}", m.output().symbol()));
+    }
+    w.write_record(&header)?;
+    for i in 0..series.len() {
+        let mut rec = vec![(series.first + i).to_string()];
+        for slot in 0..models.len() {
+            rec.push(format!("{}", series.measured(&nrun, slot)[i]));
+            rec.push(format!("{}", series.values[slot][i]));
+        }
+        w.write_record(&rec)?;
+    }
+    let bytes = w.into_inner().context("writing CSV")?;
+    write_atomic(out, &bytes)?;
+    tracing::info!(rows = series.len(), out = %out.display(), "prediction written");
+    Ok(())
+}
+
+fn evaluate(model_paths: &[PathBuf], data: &Path, role: &str, steps: &[usize]) -> Result<()> {
+    let files: Vec<ModelFile> = model_paths
+        .iter()
+        .map(|p| load_model(p))
+        .collect::<Result<_>>()?;
+    let config: TerminalConfig = files[0].terminal_config.clone();
+    if files.iter().any(|f| f.terminal_config != config) {
+        bail!("the model files use different terminal sets; evaluate them separately");
+    }
+    let models: Vec<&crane_predictor::CraneModel> = files
+        .iter()
+        .flat_map(|f| f.models.iter().map(|m| &m.model))
+        .collect();
+    let set = load_set(data)?;
+    let role = match role {
+        "test" => Role::Test,
+        "train" => Role::Train,
+        other => bail!("--role {other}: expected `test` or `train`"),
+    };
+    let runs: Vec<Run> = set.with_role(role).cloned().collect();
+    if runs.is_empty() {
+        bail!("{}: no runs with that role", data.display());
+    }
+    if steps.contains(&0) {
+        bail!("--steps: 0 is not a number of steps ahead");
+    }
+    let table = identify::evaluate(&models, &config, &runs, steps)?;
+    println!(
+        "output    steps   Theil (NMSE)          normalised MSE        R²                    FIT %"
+    );
+    for row in &table {
+        let (m, s) = (&row.summary.mean, &row.summary.std);
+        println!(
+            "{:<9} {:>5}   {:.4e} ± {:.1e}   {:.4e} ± {:.1e}   {:.6} ± {:.1e}   {:.3} ± {:.2}",
+            row.output.to_string(),
+            row.steps,
+            m.theil,
+            s.theil,
+            m.normalized_mse,
+            s.normalized_mse,
+            m.r_squared,
+            s.r_squared,
+            m.fit_percent,
+            s.fit_percent
+        );
+    }
+    Ok(())
+}
+
+fn export_model(
+    model: &Path,
+    format: Format,
+    output: Option<Output>,
+    name: Option<String>,
+    out: Option<&Path>,
+) -> Result<()> {
+    let file = load_model(model)?;
+    let m = match output {
+        Some(o) => file.model(o).with_context(|| {
+            format!(
+                "{}: no {o} model in the file (it has {:?})",
+                model.display(),
+                file.outputs()
+            )
+        })?,
+        None => &file.models[0].model,
+    };
+    let name = name.unwrap_or_else(|| export::default_name(m));
+    let text = match format {
+        Format::Latex => export::latex(m, WeightStyle::Symbolic),
+        Format::LatexNumeric => export::latex(m, WeightStyle::Numeric { digits: 5 }),
+        Format::Text => export::text(m) + "\n",
+        Format::C => export::c(m, &name)?,
+        Format::Rust => export::rust(m, &name)?,
+        Format::St => export::structured_text(m, &name)?,
+    };
+    match out {
+        Some(p) => write_atomic(p, text.as_bytes())?,
+        None => print!("{text}"),
+    }
+    Ok(())
+}

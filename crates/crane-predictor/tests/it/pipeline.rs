@@ -1,0 +1,140 @@
+//! End-to-end identification on a small simulated plan (fast settings).
+
+use crane_model::Run;
+use crane_model::paper::SimulationPlan;
+use crane_predictor::identify::{self, IdentifySettings, SelectionRule};
+use crane_predictor::runs::run_constants;
+use crane_predictor::{History, Output, RealtimePredictor, TerminalConfig};
+use mggp::narx::{ArxOrders, StartSelection};
+
+fn plan() -> (Vec<Run>, Vec<Run>) {
+    let set = SimulationPlan {
+        samples: 250,
+        ..SimulationPlan::default()
+    }
+    .generate(3)
+    .unwrap();
+    (
+        set.train().cloned().collect(),
+        set.test().cloned().collect(),
+    )
+}
+
+fn fast() -> IdentifySettings {
+    let mut s = IdentifySettings::simulation();
+    s.mggp.population_size = 20;
+    s.mggp.generations = 3;
+    s.mggp.seed = 11;
+    s.horizon = 5;
+    s.evolution_starts = StartSelection::Subsample {
+        segment_len: 20,
+        fraction: 0.3,
+        seed: 1,
+    };
+    s.lm_iterations = 5;
+    s.polish_iterations = 10;
+    s
+}
+
+#[test]
+fn identify_is_deterministic_at_any_thread_count_and_picks_by_the_rule() {
+    let (train, _) = plan();
+    let settings = fast();
+    let run_with = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                identify::identify(&train[..4], &train[4..6], Output::Sway, &settings, None)
+                    .unwrap()
+            })
+    };
+    let a = run_with(1);
+    let b = run_with(2);
+    assert!(!a.front.is_empty());
+    assert_eq!(a.front.len(), b.front.len());
+    for (x, y) in a.front.iter().zip(&b.front) {
+        assert_eq!(x.horizon_mse.to_bits(), y.horizon_mse.to_bits());
+        assert_eq!(x.model.genes(), y.model.genes());
+        assert_eq!(x.model.weights(), y.model.weights());
+    }
+    assert_eq!(a.chosen, b.chosen);
+    // Sorted by complexity; the chosen one has the lowest validation error.
+    assert!(
+        a.front
+            .windows(2)
+            .all(|w| w[0].complexity <= w[1].complexity)
+    );
+    let best = a
+        .front
+        .iter()
+        .map(|m| m.validation_horizon_mse.unwrap())
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(
+        a.chosen().validation_horizon_mse.unwrap().to_bits(),
+        best.to_bits()
+    );
+    assert!(a.chosen().horizon_mse.is_finite() && a.chosen().one_step_mse.is_finite());
+    assert_eq!(a.generations, 3);
+    assert!(a.timings.candidates >= 20 * 4);
+    // The knee rule returns a member of the front too.
+    assert!(identify::choose(&a.front, SelectionRule::Knee) < a.front.len());
+}
+
+#[test]
+fn arx_metrics_match_the_real_time_predictor_started_at_every_time() {
+    let (train, test) = plan();
+    let orders = ArxOrders {
+        na: 2,
+        nb: 2,
+        nk: 1,
+    };
+    let arx = identify::fit_arx(&train, Output::Position, orders).unwrap();
+    let terminals: TerminalConfig = identify::arx_terminals(orders);
+    let k = 7;
+    let table = identify::evaluate(&[&arx], &terminals, &test[..1], &[k]).unwrap();
+    assert_eq!(table.len(), 1);
+    let m = &table[0].summary.mean;
+    assert!(m.r_squared > 0.9, "ARX position R² {}", m.r_squared);
+    // Recompute the k-step series with the real-time predictor and the metric by hand.
+    let run = &test[0];
+    let mut p = RealtimePredictor::new(&[&arx], k, run_constants(run)).unwrap();
+    let lag = 2;
+    let mut out = vec![0.0; k];
+    let (mut num, mut den_p, mut den_y, mut n) = (0.0, 0.0, 0.0, 0.0);
+    for s in lag..=run.len() - k {
+        let h = History {
+            u_past: &run.u[..s],
+            u_future: &run.u[s..s + k - 1],
+            x_past: &run.x[..s],
+            alpha_past: &[],
+        };
+        p.predict(&h, &mut out).unwrap();
+        let (y, yhat) = (run.x[s + k - 1], out[k - 1]);
+        num += (y - yhat) * (y - yhat);
+        den_p += yhat * yhat;
+        den_y += y * y;
+        n += 1.0;
+    }
+    let theil = (num / n).sqrt() / ((den_p / n).sqrt() + (den_y / n).sqrt());
+    assert!(
+        (theil - m.theil).abs() <= 1e-9 * theil,
+        "{theil} vs {}",
+        m.theil
+    );
+}
+
+#[test]
+fn bad_settings_and_runs_are_errors() {
+    let (train, _) = plan();
+    let mut s = fast();
+    s.horizon = 0;
+    assert!(identify::identify(&train[..2], &[], Output::Position, &s, None).is_err());
+    let mut s = fast();
+    s.mggp.population_size = 0;
+    assert!(identify::identify(&train[..2], &[], Output::Position, &s, None).is_err());
+    let mut bad = train[0].clone();
+    bad.x.pop();
+    assert!(identify::identify(&[bad], &[], Output::Position, &fast(), None).is_err());
+}
