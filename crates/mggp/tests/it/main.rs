@@ -1,10 +1,10 @@
 //! The integration tests of `mggp`, one binary (modules beside this file).
 
+mod mggp_engine;
+mod mggp_recovery;
+mod mggp_util;
 mod narx_arx;
 mod narx_predict;
 mod narx_refine;
 mod narx_regressors;
 mod narx_util;
-mod mggp_engine;
-mod mggp_recovery;
-mod mggp_util;
