@@ -1,0 +1,877 @@
+//! `cargo xtask reproduce`: rebuilds the paper's tables and figures from its built-in plans.
+//!
+//! For each study (the simulation of §3 and the lab stand of §4, the latter through the stand
+//! emulator and the stand adapter) it generates the data set, identifies MGGP models of
+//! position and sway with the paper's settings (Tables 2 and 6), fits the ARX baseline
+//! (eqs. 13–14), scores both 10 and 20 steps ahead on the four test runs, draws Figures 5–18
+//! and the Pareto fronts, and writes everything next to the paper's numbers in `REPORT.md`.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use crane_model::paper::{SimulationPlan, StandPlan};
+use crane_model::{DataSet, Run};
+use crane_predictor::export::{self, WeightStyle};
+use crane_predictor::identify::{FrontMember, StepMetrics, arx_terminals, evaluate, fit_arx};
+use crane_predictor::model_file::{ModelFile, ModelKind, StoredModel};
+use crane_predictor::runs::{channel, narx_run, narx_spec};
+use crane_predictor::{CraneModel, Identified, IdentifySettings, Output, TerminalConfig, identify};
+use mggp::narx::{ArxOrders, Predictor};
+
+use crate::paper::{COLUMNS, PaperTables, mean_std};
+use crate::plot::{self, Line, Panel};
+
+/// The steps ahead of Tables 5 and 9.
+const STEPS: [usize; 2] = [10, 20];
+
+/// Which study to run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Study {
+    /// §3: the simulated crane.
+    Sim,
+    /// §4: the lab stand (emulated, read through the stand adapter).
+    Stand,
+}
+
+impl Study {
+    fn key(self) -> &'static str {
+        match self {
+            Study::Sim => "sim",
+            Study::Stand => "stand",
+        }
+    }
+
+    fn title(self) -> &'static str {
+        match self {
+            Study::Sim => "Simulation study (paper §3)",
+            Study::Stand => "Lab-stand study on the stand emulator (paper §4)",
+        }
+    }
+
+    /// The paper's figure numbers: MGGP figures per test case, ARX figures per test case.
+    fn figure_numbers(self) -> ([Option<u32>; 4], [Option<u32>; 4]) {
+        match self {
+            Study::Sim => (
+                [Some(5), Some(6), Some(7), Some(8)],
+                [Some(9), None, Some(10), None],
+            ),
+            Study::Stand => (
+                [Some(13), Some(14), Some(15), Some(16)],
+                [Some(17), None, Some(18), None],
+            ),
+        }
+    }
+
+    /// The paper's table numbers: (MGGP weights, ARX coefficients, statistics).
+    fn tables(self) -> (u32, u32, u32) {
+        match self {
+            Study::Sim => (3, 4, 5),
+            Study::Stand => (7, 8, 9),
+        }
+    }
+
+    /// The ARX orders: eqs. 13–14 (two output lags, two input lags). On the stand the input
+    /// lags start at the dead time, as the stand's MGGP terminal set does (Table 6); an ARX
+    /// that looked at u(k−1), u(k−2) only would see no effect of its input at all.
+    fn arx_orders(self) -> ArxOrders {
+        match self {
+            Study::Sim => ArxOrders {
+                na: 2,
+                nb: 2,
+                nk: 1,
+            },
+            Study::Stand => ArxOrders {
+                na: 2,
+                nb: 2,
+                nk: 5,
+            },
+        }
+    }
+}
+
+/// The `reproduce` command's options.
+#[derive(Clone, Debug)]
+pub struct Reproduce {
+    /// Small budget (CI and a first look).
+    pub quick: bool,
+    /// Master seed of data and evolution.
+    pub seed: u64,
+    /// Results folder.
+    pub out: PathBuf,
+    /// Only one study.
+    pub only: Option<Study>,
+    /// Worker threads (default: all cores).
+    pub threads: Option<usize>,
+}
+
+impl Reproduce {
+    /// Parses `reproduce`'s arguments.
+    pub fn parse(args: &[String]) -> Result<Reproduce> {
+        let mut r = Reproduce {
+            quick: false,
+            seed: 1,
+            out: PathBuf::from("results"),
+            only: None,
+            threads: None,
+        };
+        let mut it = args.iter();
+        while let Some(a) = it.next() {
+            let mut value = |name: &str| {
+                it.next()
+                    .cloned()
+                    .with_context(|| format!("{name} needs a value"))
+            };
+            match a.as_str() {
+                "--quick" => r.quick = true,
+                "--seed" => {
+                    let v = value("--seed")?;
+                    r.seed = v
+                        .parse()
+                        .with_context(|| format!("--seed {v}: expected a whole number"))?;
+                }
+                "--out" => r.out = PathBuf::from(value("--out")?),
+                "--only" => {
+                    r.only = Some(match value("--only")?.as_str() {
+                        "sim" | "simulation" => Study::Sim,
+                        "stand" => Study::Stand,
+                        other => bail!("--only {other}: expected `sim` or `stand`"),
+                    })
+                }
+                "--threads" => {
+                    let v = value("--threads")?;
+                    let n: usize = v
+                        .parse()
+                        .with_context(|| format!("--threads {v}: expected a whole number"))?;
+                    if n == 0 {
+                        bail!("--threads 0: expected at least 1");
+                    }
+                    r.threads = Some(n);
+                }
+                other => bail!("reproduce: unknown option `{other}`\n\n{}", USAGE),
+            }
+        }
+        Ok(r)
+    }
+
+    /// Runs the studies and writes the results folder.
+    pub fn run(&self) -> Result<()> {
+        let threads = self.threads.unwrap_or_else(|| {
+            std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+        });
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .context("cannot start the worker threads")?;
+        pool.install(|| self.run_studies(threads))
+    }
+
+    fn run_studies(&self, threads: usize) -> Result<()> {
+        let started = Instant::now();
+        std::fs::create_dir_all(&self.out)
+            .with_context(|| format!("cannot create the results folder {}", self.out.display()))?;
+        let paper = PaperTables::load()?;
+        let studies: Vec<Study> = match self.only {
+            Some(s) => vec![s],
+            None => vec![Study::Sim, Study::Stand],
+        };
+        let mut report = String::new();
+        writeln!(report, "# Reproduction of the paper's results\n")?;
+        writeln!(
+            report,
+            "Generated by `cargo xtask reproduce{}` — seed {}, {} worker thread(s), budget: {}.\n",
+            if self.quick { " --quick" } else { "" },
+            self.seed,
+            threads,
+            if self.quick {
+                "**quick** (a small GP budget and short runs: a smoke test, not the paper's budget)"
+            } else {
+                "the paper's (population 200, 100 generations, 2000-sample runs)"
+            }
+        )?;
+        writeln!(
+            report,
+            "The paper's numbers come from `fixtures/paper/tables.json` ({}). Its \"NMSE\" (eq. 11) is \
+             Theil's inequality coefficient, reported here under that name (`theil`); R² is \
+             eq. 12. k-step-ahead prediction follows MATLAB's `predict(sys, data, K)` (see \
+             `docs/METHOD.md`). Our data are regenerated from the built-in plans, not the \
+             paper's recordings, so the comparison is of the method, not of the numbers to \
+             the last digit.\n",
+            paper.source
+        )?;
+        for study in studies {
+            let section = self.run_study(study, &paper)?;
+            report.push_str(&section);
+        }
+        writeln!(
+            report,
+            "\n---\nTotal wall time: {:.1} s.",
+            started.elapsed().as_secs_f64()
+        )?;
+        let path = self.out.join("REPORT.md");
+        write_atomic(&path, report.as_bytes())?;
+        eprintln!(
+            "reproduce: wrote {} ({:.1} s)",
+            path.display(),
+            started.elapsed().as_secs_f64()
+        );
+        Ok(())
+    }
+
+    fn settings(&self, study: Study) -> IdentifySettings {
+        let mut s = match study {
+            Study::Sim => IdentifySettings::simulation(),
+            Study::Stand => IdentifySettings::stand(),
+        };
+        s.mggp.seed = self.seed;
+        if self.quick {
+            s.mggp.population_size = 40;
+            s.mggp.generations = 6;
+            s.lm_iterations = 4;
+            s.polish_iterations = 10;
+        }
+        s
+    }
+
+    fn data(&self, study: Study) -> Result<DataSet> {
+        let samples = if self.quick { 500 } else { 2000 };
+        let data = match study {
+            Study::Sim => SimulationPlan {
+                samples,
+                ..SimulationPlan::default()
+            }
+            .generate(self.seed),
+            Study::Stand => StandPlan {
+                samples,
+                ..StandPlan::default()
+            }
+            .generate(self.seed),
+        };
+        data.with_context(|| format!("generating the {} data set", study.key()))
+    }
+
+    fn run_study(&self, study: Study, paper: &PaperTables) -> Result<String> {
+        let key = study.key();
+        let dir = self.out.join(key);
+        let fig_dir = dir.join("figures");
+        std::fs::create_dir_all(&fig_dir)
+            .with_context(|| format!("cannot create {}", fig_dir.display()))?;
+        let mut timings: Vec<(String, Duration)> = Vec::new();
+
+        let t = Instant::now();
+        let data = self.data(study)?;
+        data.save(&dir.join("data"))
+            .with_context(|| format!("saving the {key} data set"))?;
+        let train: Vec<Run> = data.train().cloned().collect();
+        let test: Vec<Run> = data.test().cloned().collect();
+        // The tables compare row by row, so the plan's test cases must be the paper's.
+        let same_cases = test.len() == paper.test_cases.len()
+            && test
+                .iter()
+                .zip(&paper.test_cases)
+                .all(|(r, c)| (r.l - c.l).abs() < 1e-9 && (r.m - c.m).abs() < 1e-9);
+        if !same_cases {
+            bail!(
+                "the {key} plan's test runs {:?} are not the paper's test cases {:?}",
+                test.iter().map(|r| (r.l, r.m)).collect::<Vec<_>>(),
+                paper
+                    .test_cases
+                    .iter()
+                    .map(|c| (c.l, c.m))
+                    .collect::<Vec<_>>()
+            );
+        }
+        stage(
+            key,
+            "data set",
+            &mut timings,
+            t,
+            &format!("{} train + {} test runs", train.len(), test.len()),
+        );
+
+        let settings = self.settings(study);
+        let orders = study.arx_orders();
+        let arx_config = arx_terminals(orders);
+        let mut fits: Vec<OutputFit> = Vec::new();
+        for output in Output::ALL {
+            let t = Instant::now();
+            let label = format!("MGGP {output}");
+            let mut last = Instant::now();
+            let mut progress = |p: &crane_predictor::identify::Progress| {
+                if last.elapsed() > Duration::from_secs(5) || p.generation + 1 == p.generations {
+                    eprintln!(
+                        "  [{key}] {label}: generation {}/{}, best error {:.3e}, front {}",
+                        p.generation + 1,
+                        p.generations,
+                        p.best_error,
+                        p.front_size
+                    );
+                    last = Instant::now();
+                }
+            };
+            let identified = identify(&train, &[], output, &settings, Some(&mut progress))
+                .with_context(|| format!("identifying the {key} {output} model"))?;
+            stage(
+                key,
+                &label,
+                &mut timings,
+                t,
+                &format!(
+                    "front of {}, chosen complexity {}",
+                    identified.front.len(),
+                    identified.chosen().complexity
+                ),
+            );
+            let t = Instant::now();
+            let arx = fit_arx(&train, output, orders)
+                .with_context(|| format!("fitting the {key} {output} ARX model"))?;
+            stage(
+                key,
+                &format!("ARX {output}"),
+                &mut timings,
+                t,
+                "least squares",
+            );
+            let t = Instant::now();
+            let mggp_metrics = evaluate(
+                &[&identified.chosen().model],
+                &settings.terminals,
+                &test,
+                &STEPS,
+            )?;
+            let arx_metrics = evaluate(&[&arx], &arx_config, &test, &STEPS)?;
+            stage(
+                key,
+                &format!("evaluate {output}"),
+                &mut timings,
+                t,
+                "10 and 20 steps ahead",
+            );
+            fits.push(OutputFit {
+                output,
+                identified,
+                arx,
+                mggp_metrics,
+                arx_metrics,
+            });
+        }
+
+        let t = Instant::now();
+        self.figures(
+            study,
+            &fig_dir,
+            &test,
+            &settings.terminals,
+            &arx_config,
+            &fits,
+        )?;
+        stage(key, "figures", &mut timings, t, "SVG + PNG");
+
+        let t = Instant::now();
+        self.save_models(&dir, &settings, &arx_config, &fits)?;
+        stage(key, "model files", &mut timings, t, "JSON");
+
+        section(study, paper, &settings, &data, &fits, &timings, self)
+    }
+
+    fn save_models(
+        &self,
+        dir: &Path,
+        settings: &IdentifySettings,
+        arx_config: &TerminalConfig,
+        fits: &[OutputFit],
+    ) -> Result<()> {
+        let stored = |model: &CraneModel, metrics: &[StepMetrics]| StoredModel {
+            model: model.clone(),
+            metrics: metrics
+                .iter()
+                .map(|m| (format!("test_theil_{}", m.steps), m.summary.mean.theil))
+                .collect(),
+        };
+        let mggp = ModelFile {
+            kind: ModelKind::Mggp,
+            terminal_config: settings.terminals.clone(),
+            models: fits
+                .iter()
+                .map(|f| stored(&f.identified.chosen().model, &f.mggp_metrics))
+                .collect(),
+            settings: serde_json::to_value(settings)?,
+            seed: Some(self.seed),
+        };
+        mggp.save(&dir.join("mggp.model.json"))?;
+        let arx = ModelFile {
+            kind: ModelKind::Arx,
+            terminal_config: arx_config.clone(),
+            models: fits
+                .iter()
+                .map(|f| stored(&f.arx, &f.arx_metrics))
+                .collect(),
+            settings: serde_json::Value::Null,
+            seed: None,
+        };
+        arx.save(&dir.join("arx.model.json"))?;
+        Ok(())
+    }
+
+    fn figures(
+        &self,
+        study: Study,
+        dir: &Path,
+        test: &[Run],
+        mggp_terms: &TerminalConfig,
+        arx_terms: &TerminalConfig,
+        fits: &[OutputFit],
+    ) -> Result<()> {
+        let (mggp_figs, arx_figs) = study.figure_numbers();
+        for (i, run) in test.iter().enumerate() {
+            let case = format!("l{}_m{}", run.l, run.m);
+            for (kind, terms, numbers) in [
+                ("mggp", mggp_terms, &mggp_figs),
+                ("arx", arx_terms, &arx_figs),
+            ] {
+                let mut series: Vec<[Vec<f64>; 3]> = Vec::new();
+                for fit in fits {
+                    let model = if kind == "mggp" {
+                        &fit.identified.chosen().model
+                    } else {
+                        &fit.arx
+                    };
+                    let measured = measured(run, fit.output);
+                    let mut lines = [measured.clone(), Vec::new(), Vec::new()];
+                    for (j, &k) in STEPS.iter().enumerate() {
+                        lines[j + 1] = k_step_series(model, terms, run, k)?;
+                    }
+                    series.push(lines);
+                }
+                let panels: Vec<Panel<'_>> = fits
+                    .iter()
+                    .zip(&series)
+                    .map(|(fit, lines)| Panel {
+                        title: format!("{} ({})", fit.output, kind.to_uppercase()),
+                        y_label: match fit.output {
+                            Output::Position => "x [m]",
+                            Output::Sway => "α [rad]",
+                        },
+                        lines: vec![
+                            Line {
+                                label: "measured",
+                                values: &lines[0],
+                                colour: 0,
+                            },
+                            Line {
+                                label: "10 steps ahead",
+                                values: &lines[1],
+                                colour: 1,
+                            },
+                            Line {
+                                label: "20 steps ahead",
+                                values: &lines[2],
+                                colour: 2,
+                            },
+                        ],
+                    })
+                    .collect();
+                let stem = match numbers[i] {
+                    Some(n) => dir.join(format!("fig{n:02}_{kind}_{case}")),
+                    None => dir.join(format!("extra_{kind}_{case}")),
+                };
+                let title = format!(
+                    "{} — {} model, l = {} m, m = {} kg",
+                    study.key(),
+                    kind.to_uppercase(),
+                    run.l,
+                    run.m
+                );
+                plot::time_series(&stem, &title, run.ts, &panels)?;
+            }
+        }
+        for fit in fits {
+            let points: Vec<(f64, f64)> = fit
+                .identified
+                .front
+                .iter()
+                .map(|m| (m.complexity as f64, m.horizon_mse))
+                .collect();
+            plot::pareto_front(
+                &dir.join(format!("front_{}", fit.output.symbol())),
+                &format!("{} {}: Pareto front", study.key(), fit.output),
+                &points,
+                Some(fit.identified.chosen),
+                "horizon MSE (eq. 4, training)",
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// One output's results.
+struct OutputFit {
+    output: Output,
+    identified: Identified,
+    arx: CraneModel,
+    mggp_metrics: Vec<StepMetrics>,
+    arx_metrics: Vec<StepMetrics>,
+}
+
+/// Usage of the `reproduce` command.
+pub const USAGE: &str = "usage: cargo xtask reproduce [--quick] [--seed N] [--out DIR] [--only sim|stand] [--threads N]";
+
+fn stage(study: &str, name: &str, timings: &mut Vec<(String, Duration)>, t: Instant, what: &str) {
+    let d = t.elapsed();
+    eprintln!("[{study}] {name}: {what} ({:.2} s)", d.as_secs_f64());
+    timings.push((name.to_string(), d));
+}
+
+fn measured(run: &Run, output: Output) -> Vec<f64> {
+    match output {
+        Output::Position => run.x.clone(),
+        Output::Sway => run.alpha.clone(),
+    }
+}
+
+/// The k-step-ahead series of one model on a run, aligned with the run's samples (NaN where
+/// there is not enough history).
+fn k_step_series(
+    model: &CraneModel,
+    terms: &TerminalConfig,
+    run: &Run,
+    k: usize,
+) -> Result<Vec<f64>> {
+    let spec = narx_spec(terms)?;
+    let nrun = narx_run(run, terms)?;
+    let predictor = Predictor::single(&spec, channel(model.output()), model.model())?;
+    let series = predictor.k_step(&nrun, k)?;
+    let mut out = vec![f64::NAN; run.x.len()];
+    for (i, v) in series.values[0].iter().enumerate() {
+        out[series.first + i] = *v;
+    }
+    Ok(out)
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so a
+/// reader never sees half a report.
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    crane_model::write_atomic(path, bytes).with_context(|| format!("writing {}", path.display()))
+}
+
+fn fmt_num(v: f64) -> String {
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    let a = v.abs();
+    if a != 0.0 && !(1e-3..1e4).contains(&a) {
+        format!("{v:.4e}")
+    } else {
+        format!("{v:.4}")
+    }
+}
+
+fn metric(m: &mggp::narx::Metrics, name: &str) -> f64 {
+    if name == "theil" {
+        m.theil
+    } else {
+        m.r_squared
+    }
+}
+
+/// The REPORT.md section of one study.
+fn section(
+    study: Study,
+    paper: &PaperTables,
+    settings: &IdentifySettings,
+    data: &DataSet,
+    fits: &[OutputFit],
+    timings: &[(String, Duration)],
+    opts: &Reproduce,
+) -> Result<String> {
+    let mut s = String::new();
+    let p = paper.study(study.key());
+    let (t_weights, t_arx, t_stats) = study.tables();
+    writeln!(s, "\n## {}\n", study.title())?;
+    writeln!(
+        s,
+        "Data set `{}`: {} training and {} test runs of {} samples (ts = {} s), saved in `{}/data/`. \
+         Test cases (l, m): {}.\n",
+        data.name,
+        data.train().count(),
+        data.test().count(),
+        data.train().next().map_or(0, |r| r.x.len()),
+        data.train().next().map_or(f64::NAN, |r| r.ts),
+        study.key(),
+        data.test()
+            .map(|r| format!("({} m, {} kg)", r.l, r.m))
+            .collect::<Vec<_>>()
+            .join(", ")
+    )?;
+    let t = &settings.terminals;
+    writeln!(
+        s,
+        "Settings: population {}, {} generations, max {} genes, tournament {}, high-level \
+         crossover {}, mutation {}, horizon P = {}, input lags {:?}, output lags {:?}, \
+         {:?}, LM iterations {} during evolution and {} in the final polish, Jacobian {:?}, \
+         one-step filter: normalised MSE ≤ {}, seed {}.\n",
+        settings.mggp.population_size,
+        settings.mggp.generations,
+        settings.mggp.max_genes,
+        settings.mggp.tournament_size,
+        settings.mggp.high_level_crossover,
+        settings.mggp.mutation,
+        settings.horizon,
+        t.input_lags,
+        t.output_lags,
+        t.coupling,
+        settings.lm_iterations,
+        settings.polish_iterations,
+        settings.jacobian,
+        settings.filter.max_normalized_mse,
+        opts.seed
+    )?;
+
+    writeln!(s, "### Time per stage\n\n| stage | seconds |\n|---|---:|")?;
+    for (name, d) in timings {
+        writeln!(s, "| {name} | {:.2} |", d.as_secs_f64())?;
+    }
+    for fit in fits {
+        let tm = &fit.identified.timings;
+        writeln!(
+            s,
+            "| ↳ {}: evolution {:.2} s, polish {:.2} s, LM thread time {:.2} s, horizon objective thread time {:.2} s, {} candidates evaluated, {} refined by LM | |",
+            fit.output,
+            tm.evolution.as_secs_f64(),
+            tm.polish.as_secs_f64(),
+            tm.lm_thread_time.as_secs_f64(),
+            tm.horizon_thread_time.as_secs_f64(),
+            tm.candidates,
+            tm.refined
+        )?;
+    }
+
+    let eq_numbers = match study {
+        Study::Sim => (15, 16),
+        Study::Stand => (17, 18),
+    };
+    writeln!(
+        s,
+        "\n### Chosen equations (paper: eqs. {} and {}) and weights (Table {t_weights})\n",
+        eq_numbers.0, eq_numbers.1
+    )?;
+    for fit in fits {
+        let chosen = fit.identified.chosen();
+        let (paper_eq, paper_w) = match fit.output {
+            Output::Position => (&p.equations.x, &p.mggp_weights.x),
+            Output::Sway => (&p.equations.alpha, &p.mggp_weights.alpha),
+        };
+        writeln!(
+            s,
+            "**{}** — complexity {}, training one-step MSE {}, training horizon MSE {}.\n",
+            fit.output,
+            chosen.complexity,
+            fmt_num(chosen.one_step_mse),
+            fmt_num(chosen.horizon_mse)
+        )?;
+        writeln!(s, "```text\n{}\n```\n", export::text(&chosen.model))?;
+        writeln!(
+            s,
+            "```latex\n{}\n```\n",
+            export::latex(&chosen.model, WeightStyle::Symbolic)
+        )?;
+        writeln!(s, "| weight | ours | paper |\n|---|---:|---:|")?;
+        writeln!(s, "| θ0 (bias) | {} | — |", fmt_num(chosen.model.bias()))?;
+        let n = chosen.model.weights().len().max(paper_w.len());
+        for i in 0..n {
+            let ours = chosen
+                .model
+                .weights()
+                .get(i)
+                .map_or("—".into(), |w| fmt_num(*w));
+            let theirs = paper_w.get(i).map_or("—".into(), |w| fmt_num(*w));
+            writeln!(s, "| θ{} | {ours} | {theirs} |", i + 1)?;
+        }
+        writeln!(
+            s,
+            "\nThe paper's equation: `{paper_eq}`. The structures differ (each run of GP finds its own), so the weights are listed side by side, not differenced.\n"
+        )?;
+        front_table(&mut s, &fit.identified.front, fit.identified.chosen)?;
+    }
+
+    writeln!(s, "\n### ARX coefficients (Table {t_arx})\n")?;
+    writeln!(
+        s,
+        "| output | coefficient | ours | paper | difference |\n|---|---|---:|---:|---:|"
+    )?;
+    for fit in fits {
+        let pa = match fit.output {
+            Output::Position => &p.arx.x,
+            Output::Sway => &p.arx.alpha,
+        };
+        // Genes are single terminals in order: input lags, then output lags.
+        let theirs = [pa.b1, pa.b2, pa.a1, pa.a2];
+        let names = ["b1", "b2", "a1", "a2"];
+        let weights = fit.arx.weights();
+        for (i, name) in names.iter().enumerate() {
+            let ours = weights.get(i).copied().unwrap_or(f64::NAN);
+            writeln!(
+                s,
+                "| {} | {name} | {} | {} | {} |",
+                fit.output,
+                fmt_num(ours),
+                fmt_num(theirs[i]),
+                fmt_num(ours - theirs[i])
+            )?;
+        }
+        if fit.arx.bias() != 0.0 {
+            writeln!(
+                s,
+                "| {} | bias | {} | — | — |",
+                fit.output,
+                fmt_num(fit.arx.bias())
+            )?;
+        }
+    }
+    writeln!(
+        s,
+        "\nOur ARX terms: {}.\n",
+        fits.iter()
+            .map(|f| format!("`{}`", export::text(&f.arx)))
+            .collect::<Vec<_>>()
+            .join("; ")
+    )?;
+
+    writeln!(
+        s,
+        "\n### Prediction statistics on the test runs (Table {t_stats})\n"
+    )?;
+    writeln!(s, "Each cell: ours / paper (Δ = ours − paper).\n")?;
+    for fit in fits {
+        let stats = match fit.output {
+            Output::Position => &p.statistics.x,
+            Output::Sway => &p.statistics.alpha,
+        };
+        for (metric_name, paper_cols) in [("theil", &stats.nmse), ("R²", &stats.r2)] {
+            writeln!(
+                s,
+                "**{} — {}**\n\n| case | MGGP 10 | ARX 10 | MGGP 20 | ARX 20 |\n|---|---|---|---|---|",
+                fit.output,
+                if metric_name == "theil" {
+                    "Theil (the paper's NMSE)"
+                } else {
+                    "R²"
+                }
+            )?;
+            let ours_col = |col: &str| -> &StepMetrics {
+                let (metrics, k) = match col {
+                    "mggp_10" => (&fit.mggp_metrics, 10),
+                    "arx_10" => (&fit.arx_metrics, 10),
+                    "mggp_20" => (&fit.mggp_metrics, 20),
+                    _ => (&fit.arx_metrics, 20),
+                };
+                metrics
+                    .iter()
+                    .find(|m| m.steps == k)
+                    .expect("both steps evaluated")
+            };
+            let ncases = data.test().count();
+            let mut ours_all: Vec<Vec<f64>> = vec![Vec::new(); COLUMNS.len()];
+            for (i, run) in data.test().enumerate() {
+                let mut row = format!("| l = {} m, m = {} kg |", run.l, run.m);
+                for (c, col) in COLUMNS.iter().enumerate() {
+                    let ours = metric(&ours_col(col).per_run[i], metric_name);
+                    ours_all[c].push(ours);
+                    let theirs = paper_cols[*col].get(i).copied().unwrap_or(f64::NAN);
+                    write!(
+                        row,
+                        " {} / {} (Δ {}) |",
+                        fmt_num(ours),
+                        fmt_num(theirs),
+                        fmt_num(ours - theirs)
+                    )?;
+                }
+                writeln!(s, "{row}")?;
+            }
+            let mut row = String::from("| mean ± std |");
+            for (c, col) in COLUMNS.iter().enumerate() {
+                let (m, sd) = mean_std(&ours_all[c]);
+                let (pm, psd) = mean_std(&paper_cols[*col][..ncases.min(paper_cols[*col].len())]);
+                write!(
+                    row,
+                    " {} ± {} / {} ± {} |",
+                    fmt_num(m),
+                    fmt_num(sd),
+                    fmt_num(pm),
+                    fmt_num(psd)
+                )?;
+            }
+            writeln!(s, "{row}\n")?;
+        }
+        // The ratio the paper's headline rests on: how much better than ARX.
+        let ratio = |k: usize| {
+            let ours = fit
+                .mggp_metrics
+                .iter()
+                .find(|m| m.steps == k)
+                .map(|m| m.summary.mean.theil);
+            let arx = fit
+                .arx_metrics
+                .iter()
+                .find(|m| m.steps == k)
+                .map(|m| m.summary.mean.theil);
+            match (ours, arx) {
+                (Some(o), Some(a)) if o > 0.0 => a / o,
+                _ => f64::NAN,
+            }
+        };
+        let paper_ratio = |k: &str| {
+            let (m, _) = mean_std(&stats.nmse[&format!("mggp_{k}")]);
+            let (a, _) = mean_std(&stats.nmse[&format!("arx_{k}")]);
+            a / m
+        };
+        writeln!(
+            s,
+            "ARX / MGGP mean Theil ratio for {}: ours {:.2} (10 steps), {:.2} (20 steps); paper {:.2}, {:.2}.\n",
+            fit.output,
+            ratio(10),
+            ratio(20),
+            paper_ratio("10"),
+            paper_ratio("20")
+        )?;
+    }
+    writeln!(
+        s,
+        "### Figures\n\nIn `{0}/figures/`: `figNN_mggp_*` and `figNN_arx_*` are the paper's Figures {1} \
+         (10- and 20-step-ahead predictions against the measured position and sway of each \
+         test case; `extra_*` are the cases the paper shows for MGGP only), and `front_x`, \
+         `front_alpha` the Pareto fronts (chosen model circled). Each as SVG and PNG.\n",
+        study.key(),
+        match study {
+            Study::Sim => "5–10",
+            Study::Stand => "13–18",
+        }
+    )?;
+    Ok(s)
+}
+
+fn front_table(s: &mut String, front: &[FrontMember], chosen: usize) -> Result<()> {
+    writeln!(
+        s,
+        "<details><summary>Final Pareto front ({} models)</summary>\n",
+        front.len()
+    )?;
+    writeln!(
+        s,
+        "| complexity | one-step MSE | horizon MSE | equation |\n|---:|---:|---:|---|"
+    )?;
+    for (i, m) in front.iter().enumerate() {
+        writeln!(
+            s,
+            "| {}{} | {} | {} | `{}` |",
+            m.complexity,
+            if i == chosen { " (chosen)" } else { "" },
+            fmt_num(m.one_step_mse),
+            fmt_num(m.horizon_mse),
+            export::text(&m.model).replace('|', "\\|")
+        )?;
+    }
+    writeln!(s, "\n</details>\n")?;
+    Ok(())
+}
