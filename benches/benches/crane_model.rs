@@ -9,7 +9,6 @@
 //! wall-clock time mostly measures waiting; on-CPU time is what "on one core" means.
 
 use std::hint::black_box;
-use std::time::Duration;
 
 use crane_model::excitation::{BandSpec, band_limited_noise};
 use crane_model::paper::StandPlan;
@@ -20,14 +19,6 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 const SAMPLES: usize = 2000;
-
-/// On-CPU time of the calling thread (the first field of `/proc/thread-self/schedstat`, in
-/// nanoseconds), or `None` where that file does not exist.
-fn thread_cpu_time() -> Option<Duration> {
-    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
-    let ns = text.split_whitespace().next()?.parse().ok()?;
-    Some(Duration::from_nanos(ns))
-}
 
 /// The benchmark input (seed 1 of the simulation plan's noise) and the simulated plants:
 /// the shortest rope swings fastest and needs the most steps, 1.7 m is a typical run; each
@@ -111,7 +102,7 @@ fn simulate(c: &mut Criterion) {
 }
 
 fn simulate_cpu(c: &mut Criterion) {
-    if thread_cpu_time().is_none() {
+    if benches::thread_cpu_time().is_none() {
         return;
     }
     let (u, plants) = workloads();
@@ -121,14 +112,14 @@ fn simulate_cpu(c: &mut Criterion) {
         let mut out = Trajectory::default();
         group.bench_function(name, |b| {
             b.iter_custom(|iters| {
-                let start = thread_cpu_time().expect("checked above");
+                let start = benches::thread_cpu_time().expect("checked above");
                 for _ in 0..iters {
                     plant
                         .simulate_into(black_box(&u), 0.1, &mut out)
                         .expect("simulates");
                     black_box(out.x[SAMPLES - 1]);
                 }
-                thread_cpu_time().expect("checked above") - start
+                benches::thread_cpu_time().expect("checked above") - start
             })
         });
     }

@@ -12,7 +12,6 @@
 //! on-CPU time is what "per core" means.
 
 use std::hint::black_box;
-use std::time::Duration;
 
 use criterion::measurement::WallTime;
 use criterion::{BenchmarkGroup, Criterion, Throughput, criterion_group, criterion_main};
@@ -49,14 +48,6 @@ fn data() -> Vec<Vec<f64>> {
     (0..VARS)
         .map(|_| (0..ROWS).map(|_| rng.random_range(-3.0..3.0)).collect())
         .collect()
-}
-
-/// On-CPU time of the calling thread (the first field of `/proc/thread-self/schedstat`, in
-/// nanoseconds), or `None` where that file does not exist.
-fn thread_cpu_time() -> Option<Duration> {
-    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
-    let ns = text.split_whitespace().next()?.parse().ok()?;
-    Some(Duration::from_nanos(ns))
 }
 
 /// One pass over every tree: values only, or value and ∂/∂x0.
@@ -128,7 +119,7 @@ fn wall(c: &mut Criterion) {
 }
 
 fn cpu(c: &mut Criterion) {
-    if thread_cpu_time().is_none() {
+    if benches::thread_cpu_time().is_none() {
         return;
     }
     let cols = data();
@@ -138,11 +129,11 @@ fn cpu(c: &mut Criterion) {
         group.throughput(Throughput::Elements(elements));
         group.bench_function(label, |b| {
             b.iter_custom(|iters| {
-                let start = thread_cpu_time().expect("checked above");
+                let start = benches::thread_cpu_time().expect("checked above");
                 for _ in 0..iters {
                     w.run(&views, derivative);
                 }
-                thread_cpu_time().expect("checked above") - start
+                benches::thread_cpu_time().expect("checked above") - start
             })
         });
     });

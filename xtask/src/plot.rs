@@ -23,6 +23,19 @@ fn register_font() {
     });
 }
 
+/// Draws one figure twice, into `stem.svg` and `stem.png`: the drawing functions are generic
+/// over the backend, and the two backends are different types.
+macro_rules! svg_and_png {
+    ($stem:expr, $size:expr, $draw:ident($($arg:expr),*)) => {{
+        let svg = sibling($stem, "svg");
+        let png = sibling($stem, "png");
+        $draw(SVGBackend::new(&svg, $size).into_drawing_area(), $($arg),*)
+            .with_context(|| format!("drawing {}", svg.display()))?;
+        $draw(BitMapBackend::new(&png, $size).into_drawing_area(), $($arg),*)
+            .with_context(|| format!("drawing {}", png.display()))?;
+    }};
+}
+
 /// One line of a time-series panel.
 pub struct Line<'a> {
     /// Legend label.
@@ -56,22 +69,7 @@ const PALETTE: [RGBColor; 5] = [
 pub fn time_series(stem: &Path, title: &str, ts: f64, panels: &[Panel<'_>]) -> Result<()> {
     register_font();
     let height = 60 + 300 * panels.len() as u32;
-    let svg = sibling(stem, "svg");
-    let png = sibling(stem, "png");
-    draw_series(
-        SVGBackend::new(&svg, (1000, height)).into_drawing_area(),
-        title,
-        ts,
-        panels,
-    )
-    .with_context(|| format!("drawing {}", svg.display()))?;
-    draw_series(
-        BitMapBackend::new(&png, (1000, height)).into_drawing_area(),
-        title,
-        ts,
-        panels,
-    )
-    .with_context(|| format!("drawing {}", png.display()))?;
+    svg_and_png!(stem, (1000, height), draw_series(title, ts, panels));
     Ok(())
 }
 
@@ -162,24 +160,7 @@ pub fn pareto_front(
     y_label: &str,
 ) -> Result<()> {
     register_font();
-    let svg = sibling(stem, "svg");
-    let png = sibling(stem, "png");
-    draw_front(
-        SVGBackend::new(&svg, (800, 500)).into_drawing_area(),
-        title,
-        points,
-        chosen,
-        y_label,
-    )
-    .with_context(|| format!("drawing {}", svg.display()))?;
-    draw_front(
-        BitMapBackend::new(&png, (800, 500)).into_drawing_area(),
-        title,
-        points,
-        chosen,
-        y_label,
-    )
-    .with_context(|| format!("drawing {}", png.display()))?;
+    svg_and_png!(stem, (800, 500), draw_front(title, points, chosen, y_label));
     Ok(())
 }
 
