@@ -11,7 +11,7 @@
 //! A diverging model gives non-finite predictions; they are returned as they are.
 
 use gp_core::Symbol;
-use gp_core::functions::{aq, pexp, plog, psqrt};
+use gp_core::eval::apply;
 
 use crate::error::PredictorError;
 use crate::model::CraneModel;
@@ -54,30 +54,11 @@ impl Compiled {
                         stack[sp] = c;
                         sp += 1;
                     }
-                    Symbol::Add | Symbol::Sub | Symbol::Mul | Symbol::Aq => {
+                    binary if binary.arity() == 2 => {
                         sp -= 1;
-                        let (a, b) = (stack[sp - 1], stack[sp]);
-                        stack[sp - 1] = match s {
-                            Symbol::Add => a + b,
-                            Symbol::Sub => a - b,
-                            Symbol::Mul => a * b,
-                            _ => aq(a, b),
-                        };
+                        stack[sp - 1] = apply(binary, stack[sp - 1], stack[sp]);
                     }
-                    unary => {
-                        let a = stack[sp - 1];
-                        stack[sp - 1] = match unary {
-                            Symbol::Neg => -a,
-                            Symbol::Square => a * a,
-                            Symbol::Sqrt => psqrt(a),
-                            Symbol::Sin => a.sin(),
-                            Symbol::Cos => a.cos(),
-                            Symbol::Tanh => a.tanh(),
-                            Symbol::Exp => pexp(a),
-                            Symbol::Log => plog(a),
-                            other => unreachable!("{other:?} handled above"),
-                        };
-                    }
+                    unary => stack[sp - 1] = apply(unary, stack[sp - 1], 0.0),
                 }
             }
             y += w * stack[0];

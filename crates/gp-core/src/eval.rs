@@ -52,12 +52,20 @@ use crate::tree::{Symbol, Tree};
 pub const DEFAULT_CHUNK: usize = 128;
 
 /// Applies a function symbol to its operands (`b` is ignored by unary functions), following
-/// [`crate::functions`] exactly.
+/// [`crate::functions`] exactly: the scalar kernel every evaluator shares, also for callers
+/// that run their own interpreter (e.g. an allocation-free real-time predictor).
 ///
 /// # Panics
 /// For a terminal symbol.
+///
+/// # Examples
+/// ```
+/// use gp_core::{Symbol, eval::apply};
+/// assert_eq!(apply(Symbol::Sub, 5.0, 3.0), 2.0);
+/// assert_eq!(apply(Symbol::Neg, 4.0, 0.0), -4.0);
+/// ```
 #[inline(always)]
-pub(crate) fn apply(symbol: Symbol, a: f64, b: f64) -> f64 {
+pub fn apply(symbol: Symbol, a: f64, b: f64) -> f64 {
     match symbol {
         Symbol::Add => a + b,
         Symbol::Sub => a - b,
