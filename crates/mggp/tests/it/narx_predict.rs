@@ -128,22 +128,35 @@ proptest! {
         let (m, n) = (obj.num_residuals(), obj.num_params());
         let mut jac = vec![0.0; m * n];
         prop_assert!(obj.jacobian(&x, &mut jac));
-        let mut rp = vec![0.0; m];
-        let mut rm = vec![0.0; m];
-        for q in 0..n {
-            let step = 1e-6 * (1.0 + x[q].abs());
+        // Central differences at two steps: where the model is strongly curved their
+        // truncation error (O(h²)) shows as a disagreement between the two, which bounds how
+        // far the finer one may be from the exact value. A wrong exact Jacobian would differ
+        // from both by far more than they differ from each other.
+        // Residual magnitudes set the absolute scale, as round-off in the differences does.
+        let mut r0 = vec![0.0; m];
+        obj.residuals(&x, &mut r0);
+        let r_scale = r0.iter().fold(1e-3f64, |a, v| a.max(v.abs()));
+        let central = |q: usize, step: f64| -> Vec<f64> {
             let mut xp = x.clone();
             xp[q] += step;
             let mut xm = x.clone();
             xm[q] -= step;
+            let mut rp = vec![0.0; m];
+            let mut rm = vec![0.0; m];
             obj.residuals(&xp, &mut rp);
             obj.residuals(&xm, &mut rm);
-            let scale = rp.iter().chain(&rm).fold(1e-3f64, |a, v| a.max(v.abs()));
+            rp.iter().zip(&rm).map(|(a, b)| (a - b) / (2.0 * step)).collect()
+        };
+        for q in 0..n {
+            let step = 1e-6 * (1.0 + x[q].abs());
+            let coarse = central(q, 2.0 * step);
+            let fine = central(q, step);
             for i in 0..m {
-                let fd = (rp[i] - rm[i]) / (2.0 * step);
                 let ex = jac[q * m + i];
-                prop_assert!((fd - ex).abs() <= 1e-5 * scale.max(ex.abs()) + 1e-7,
-                    "param {} row {}: exact {} vs fd {}", q, i, ex, fd);
+                let scale = r_scale.max(ex.abs());
+                let truncation = (coarse[i] - fine[i]).abs();
+                prop_assert!((fine[i] - ex).abs() <= 1e-5 * scale + truncation + 1e-7,
+                    "param {} row {}: exact {} vs fd {} (coarse {})", q, i, ex, fine[i], coarse[i]);
             }
         }
     }
