@@ -24,6 +24,7 @@ use faer::linalg::qr::no_pivoting::{factor, solve};
 use faer::{Conj, Mat, MatMut, MatRef, Par};
 
 use crate::fd::{AUTO_PARALLEL_MIN_SECONDS, FdScratch, FiniteDifference, Parallelism};
+use crate::problem::check_dimensions;
 use crate::stats::{Statistics, statistics_from_jacobian};
 use crate::{LeastSquaresProblem, NllsError};
 
@@ -332,25 +333,7 @@ impl LevenbergMarquardt {
         P: LeastSquaresProblem + Sync + ?Sized,
     {
         self.validate()?;
-        let (m, n) = (problem.num_residuals(), problem.num_params());
-        if n == 0 {
-            return Err(NllsError::Empty { what: "parameter" });
-        }
-        if m == 0 {
-            return Err(NllsError::Empty { what: "residual" });
-        }
-        if params.len() != n {
-            return Err(NllsError::ParameterCount {
-                expected: n,
-                found: params.len(),
-            });
-        }
-        if let Some(index) = params.iter().position(|p| !p.is_finite()) {
-            return Err(NllsError::NonFiniteParameter {
-                index,
-                value: params[index],
-            });
-        }
+        let (m, n) = check_dimensions(problem, params)?;
         if ws.m != m || ws.n != n {
             *ws = Workspace::new(m, n);
         }

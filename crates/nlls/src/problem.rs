@@ -1,5 +1,7 @@
 //! The least-squares problem trait and an adapter for closures.
 
+use crate::NllsError;
+
 /// A nonlinear least-squares problem: `m` residuals `r(p)` of `n` parameters `p`; the
 /// solver minimises the cost `½·Σᵢ rᵢ(p)²`.
 ///
@@ -100,4 +102,32 @@ impl<P: LeastSquaresProblem + ?Sized> LeastSquaresProblem for &P {
     fn jacobian(&self, params: &[f64], jac: &mut [f64]) -> bool {
         (**self).jacobian(params, jac)
     }
+}
+
+/// Checks a problem and a parameter vector before any evaluation: at least one parameter and
+/// one residual, `params` of the problem's length, every parameter finite. Returns `(m, n)`.
+pub(crate) fn check_dimensions<P>(problem: &P, params: &[f64]) -> Result<(usize, usize), NllsError>
+where
+    P: LeastSquaresProblem + ?Sized,
+{
+    let (m, n) = (problem.num_residuals(), problem.num_params());
+    if n == 0 {
+        return Err(NllsError::Empty { what: "parameter" });
+    }
+    if m == 0 {
+        return Err(NllsError::Empty { what: "residual" });
+    }
+    if params.len() != n {
+        return Err(NllsError::ParameterCount {
+            expected: n,
+            found: params.len(),
+        });
+    }
+    if let Some(index) = params.iter().position(|p| !p.is_finite()) {
+        return Err(NllsError::NonFiniteParameter {
+            index,
+            value: params[index],
+        });
+    }
+    Ok((m, n))
 }

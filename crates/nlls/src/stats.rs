@@ -16,6 +16,7 @@ use faer::{Mat, MatRef, Par};
 
 use crate::fd::{FdScratch, FiniteDifference};
 use crate::lm::half_squared_norm;
+use crate::problem::check_dimensions;
 use crate::{LeastSquaresProblem, NllsError};
 
 /// Relative pivot size below which a normalised Jacobian column counts as dependent. Above
@@ -93,25 +94,7 @@ pub fn statistics<P>(problem: &P, params: &[f64]) -> Result<Statistics, NllsErro
 where
     P: LeastSquaresProblem + Sync + ?Sized,
 {
-    let (m, n) = (problem.num_residuals(), problem.num_params());
-    if n == 0 {
-        return Err(NllsError::Empty { what: "parameter" });
-    }
-    if m == 0 {
-        return Err(NllsError::Empty { what: "residual" });
-    }
-    if params.len() != n {
-        return Err(NllsError::ParameterCount {
-            expected: n,
-            found: params.len(),
-        });
-    }
-    if let Some(index) = params.iter().position(|p| !p.is_finite()) {
-        return Err(NllsError::NonFiniteParameter {
-            index,
-            value: params[index],
-        });
-    }
+    let (m, n) = check_dimensions(problem, params)?;
     let mut r = vec![0.0; m];
     problem.residuals(params, &mut r);
     if let Some(index) = r.iter().position(|v| !v.is_finite()) {
