@@ -208,6 +208,29 @@ impl<'a> HorizonObjective<'a> {
         })
     }
 
+    /// Runs `work` on every start segment (on rayon when configured, one evaluator per
+    /// worker), gathered in segment order so results never depend on the thread count.
+    fn map_segments<T, F>(&self, work: F) -> Vec<T>
+    where
+        T: Send,
+        F: Fn(&mut Evaluator, &Segment) -> T + Sync + Send,
+    {
+        if self.config.parallel {
+            self.starts
+                .segments()
+                .par_iter()
+                .map_init(Evaluator::new, work)
+                .collect()
+        } else {
+            let mut ev = Evaluator::new();
+            self.starts
+                .segments()
+                .iter()
+                .map(|s| work(&mut ev, s))
+                .collect()
+        }
+    }
+
     /// Number of starts `N_s`.
     pub fn num_starts(&self) -> usize {
         self.starts.len()
@@ -308,20 +331,7 @@ impl<'a> HorizonObjective<'a> {
             }
             sums
         };
-        let parts: Vec<Vec<f64>> = if self.config.parallel {
-            self.starts
-                .segments()
-                .par_iter()
-                .map_init(Evaluator::new, work)
-                .collect()
-        } else {
-            let mut ev = Evaluator::new();
-            self.starts
-                .segments()
-                .iter()
-                .map(|s| work(&mut ev, s))
-                .collect()
-        };
+        let parts: Vec<Vec<f64>> = self.map_segments(work);
         // Summed in segment order: identical at any thread count.
         let mut total = vec![0.0; m];
         for part in parts {
@@ -380,20 +390,7 @@ impl<'a> HorizonObjective<'a> {
             }
             local
         };
-        let parts: Vec<Vec<f64>> = if self.config.parallel {
-            self.starts
-                .segments()
-                .par_iter()
-                .map_init(Evaluator::new, work)
-                .collect()
-        } else {
-            let mut ev = Evaluator::new();
-            self.starts
-                .segments()
-                .iter()
-                .map(|s| work(&mut ev, s))
-                .collect()
-        };
+        let parts: Vec<Vec<f64>> = self.map_segments(work);
         let mut row0 = 0;
         for (seg, local) in self.starts.segments().iter().zip(parts) {
             let per = seg.len * p * m;
