@@ -12,7 +12,10 @@
 //! Gene outputs are shared by `Arc` between the individuals that hold the same gene
 //! (structural identity: `Tree::structural_hash`, confirmed by `Tree::same_as`). Each
 //! generation, the offspring's genes are looked up among the genes of the current
-//! population; only the genes nobody holds yet are evaluated, each once.
+//! population; only the genes nobody holds yet are evaluated, each once. A new individual
+//! whose whole gene list equals a parent's (or an earlier sibling's) is not evaluated at all:
+//! it is the same model, so it takes that evaluation (counted in
+//! [`EvaluationCounts::reused`]).
 
 use std::collections::HashMap;
 use std::ops::ControlFlow;
@@ -61,6 +64,9 @@ impl Individual {
 pub struct EvaluationCounts {
     /// Individuals evaluated (least squares plus fitness).
     pub individuals: usize,
+    /// New individuals whose gene list equalled a parent's or an earlier sibling's, and
+    /// which reused that evaluation instead.
+    pub reused: usize,
     /// Genes evaluated on the data (cache misses).
     pub gene_evaluations: usize,
     /// Gene look-ups answered by the cache.
@@ -72,6 +78,7 @@ pub struct EvaluationCounts {
 impl std::ops::AddAssign for EvaluationCounts {
     fn add_assign(&mut self, o: EvaluationCounts) {
         self.individuals += o.individuals;
+        self.reused += o.reused;
         self.gene_evaluations += o.gene_evaluations;
         self.cache_hits += o.cache_hits;
         self.node_evaluations += o.node_evaluations;
@@ -445,8 +452,38 @@ impl<'t> GeneCache<'t> {
     }
 }
 
-/// Evaluates new individuals: gene outputs through the cache (seeded with the genes of
-/// `population`), then least squares and fitness in parallel, in order.
+/// An individual after least squares, before the fitness.
+struct Prepared {
+    genes: Vec<Tree>,
+    outputs: Vec<Arc<[f64]>>,
+    fit: LsFit,
+}
+
+/// Where a new individual's evaluation comes from.
+enum Source {
+    /// Its gene list equals that of this parent: the parent's evaluation is reused.
+    Parent(usize),
+    /// Its gene list equals that of this earlier new individual.
+    Sibling(usize),
+    /// It is evaluated: index into the prepared list.
+    Fresh(usize),
+}
+
+/// Order-sensitive hash of a gene list.
+fn genes_hash(genes: &[Tree]) -> u64 {
+    genes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, g| {
+        (h ^ g.structural_hash()).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+fn same_genes(a: &[Tree], b: &[Tree]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.same_as(y))
+}
+
+/// Evaluates new individuals: an individual whose gene list equals a parent's (or an
+/// earlier sibling's) reuses that evaluation, being the same model; the others get their
+/// gene outputs through the cache (seeded with the genes of `population`), least squares in
+/// parallel, then one [`Fitness::evaluate_batch`] call, all in slot order.
 fn evaluate_all<F: Fitness>(
     genes: Vec<Vec<Tree>>,
     population: &[Individual],
@@ -455,6 +492,44 @@ fn evaluate_all<F: Fitness>(
     fitness: &F,
 ) -> (Vec<Individual>, EvaluationCounts) {
     let rows = data.target.len();
+    let mut counts = EvaluationCounts::default();
+
+    // Unchanged individuals (reproduction, or crossover that gave back a parent).
+    let mut known: HashMap<u64, Vec<(bool, usize)>> = HashMap::new();
+    for (i, ind) in population.iter().enumerate() {
+        known
+            .entry(genes_hash(&ind.genes))
+            .or_default()
+            .push((true, i));
+    }
+    let mut sources = Vec::with_capacity(genes.len());
+    let mut fresh_genes: Vec<Vec<Tree>> = Vec::new();
+    for g in genes {
+        let h = genes_hash(&g);
+        let hit = known.get(&h).and_then(|v| {
+            v.iter().copied().find(|&(parent, i)| {
+                if parent {
+                    same_genes(&population[i].genes, &g)
+                } else {
+                    same_genes(&fresh_genes[i], &g)
+                }
+            })
+        });
+        match hit {
+            Some((true, i)) => sources.push(Source::Parent(i)),
+            Some((false, i)) => sources.push(Source::Sibling(i)),
+            None => {
+                known.entry(h).or_default().push((false, fresh_genes.len()));
+                sources.push(Source::Fresh(fresh_genes.len()));
+                fresh_genes.push(g);
+            }
+        }
+    }
+    counts.reused = sources
+        .iter()
+        .filter(|s| !matches!(s, Source::Fresh(_)))
+        .count();
+
     let mut cache = GeneCache::default();
     for ind in population {
         for (g, o) in ind.genes.iter().zip(&ind.outputs) {
@@ -465,10 +540,9 @@ fn evaluate_all<F: Fitness>(
         }
     }
     // The genes nobody holds, each once, in a deterministic order.
-    let mut counts = EvaluationCounts::default();
     let mut todo: Vec<&Tree> = Vec::new();
     let mut todo_index: HashMap<u64, Vec<usize>> = HashMap::new();
-    for ind in &genes {
+    for ind in &fresh_genes {
         for g in ind {
             let h = g.structural_hash();
             let pending = todo_index
@@ -484,7 +558,7 @@ fn evaluate_all<F: Fitness>(
     }
     counts.gene_evaluations = todo.len();
     counts.node_evaluations = todo.iter().map(|t| (t.len() * rows) as u64).sum();
-    let fresh: Vec<Arc<[f64]>> = todo
+    let computed: Vec<Arc<[f64]>> = todo
         .par_iter()
         .map_init(Evaluator::new, |ev, t| {
             let mut out = vec![0.0; rows];
@@ -492,10 +566,10 @@ fn evaluate_all<F: Fitness>(
             Arc::from(out)
         })
         .collect();
-    for (t, o) in todo.iter().zip(fresh) {
+    for (t, o) in todo.iter().zip(computed) {
         cache.insert(t.structural_hash(), t, o);
     }
-    let individuals: Vec<Individual> = genes
+    let prepared: Vec<Prepared> = fresh_genes
         .par_iter()
         .map(|g| {
             let outputs: Vec<Arc<[f64]>> = g
@@ -508,21 +582,51 @@ fn evaluate_all<F: Fitness>(
                     )
                 })
                 .collect();
-            evaluate_one(g.clone(), outputs, config, data, fitness)
+            prepare(g.clone(), outputs, data)
         })
         .collect();
-    counts.individuals = individuals.len();
+    let refs: Vec<Vec<&[f64]>> = prepared
+        .iter()
+        .map(|p| p.outputs.iter().map(|o| &o[..]).collect())
+        .collect();
+    let candidates: Vec<Candidate<'_>> = prepared
+        .iter()
+        .zip(&refs)
+        .map(|(p, r)| Candidate {
+            genes: &p.genes,
+            gene_outputs: r,
+            fit: &p.fit,
+            target: data.target,
+        })
+        .collect();
+    let evaluations = fitness.evaluate_batch(&candidates);
+    assert_eq!(
+        evaluations.len(),
+        candidates.len(),
+        "Fitness::evaluate_batch returned {} evaluations for {} candidates",
+        evaluations.len(),
+        candidates.len()
+    );
+    drop(candidates);
+    drop(refs);
+    let fresh: Vec<Individual> = prepared
+        .into_iter()
+        .zip(evaluations)
+        .map(|(p, ev)| finish(p, ev, config))
+        .collect();
+    let individuals: Vec<Individual> = sources
+        .iter()
+        .map(|s| match *s {
+            Source::Parent(i) => population[i].clone(),
+            Source::Sibling(i) | Source::Fresh(i) => fresh[i].clone(),
+        })
+        .collect();
+    counts.individuals = fresh.len();
     (individuals, counts)
 }
 
-/// Least squares, removal of zero-weight genes, fitness, sanitising.
-fn evaluate_one<F: Fitness>(
-    mut genes: Vec<Tree>,
-    mut outputs: Vec<Arc<[f64]>>,
-    config: &CheckedConfig,
-    data: Dataset<'_>,
-    fitness: &F,
-) -> Individual {
+/// Least squares and removal of zero-weight genes.
+fn prepare(mut genes: Vec<Tree>, mut outputs: Vec<Arc<[f64]>>, data: Dataset<'_>) -> Prepared {
     let refs: Vec<&[f64]> = outputs.iter().map(|o| &o[..]).collect();
     let mut fit = least_squares(&refs, data.target);
     // Genes without weight (constant, non-finite or collinear outputs) are removed: the model
@@ -543,14 +647,20 @@ fn evaluate_one<F: Fitness>(
             ..fit
         };
     }
-    let refs: Vec<&[f64]> = outputs.iter().map(|o| &o[..]).collect();
-    let candidate = Candidate {
-        genes: &genes,
-        gene_outputs: &refs,
-        fit: &fit,
-        target: data.target,
-    };
-    let mut ev: Evaluation = fitness.evaluate(&candidate);
+    Prepared {
+        genes,
+        outputs,
+        fit,
+    }
+}
+
+/// Checks and sanitises the fitness's answer, and measures the complexity.
+fn finish(p: Prepared, mut ev: Evaluation, config: &CheckedConfig) -> Individual {
+    let Prepared {
+        genes,
+        outputs,
+        fit,
+    } = p;
     assert_eq!(
         ev.weights.len(),
         genes.len(),

@@ -8,6 +8,7 @@
 //! The default, [`OneStepMse`], is the least-squares one-step MSE.
 
 use gp_core::Tree;
+use rayon::prelude::*;
 
 use crate::weights::LsFit;
 
@@ -71,6 +72,18 @@ pub trait Fitness: Sync {
     /// non-finite errors or parameters are not: the individual gets the worst error and its
     /// least-squares parameters.
     fn evaluate(&self, candidate: &Candidate<'_>) -> Evaluation;
+
+    /// Evaluates all new individuals of one generation, returning one evaluation per
+    /// candidate in order. The engine calls this (never [`Fitness::evaluate`] directly); the
+    /// default evaluates each candidate on rayon.
+    ///
+    /// Override it when the work one candidate gets depends on the others, e.g. an expensive
+    /// refinement given only to the most promising few of each generation. The result must
+    /// depend only on the candidates and their order (not on thread scheduling) for runs to
+    /// be reproducible.
+    fn evaluate_batch(&self, candidates: &[Candidate<'_>]) -> Vec<Evaluation> {
+        candidates.par_iter().map(|c| self.evaluate(c)).collect()
+    }
 }
 
 /// The default fitness: the one-step mean squared error of the least-squares fit.

@@ -96,7 +96,9 @@ fn front_errors_match_recomputed_predictions() {
     }
     let c = result.counts;
     assert!(c.cache_hits > 0 && c.gene_evaluations > 0);
-    assert_eq!(c.individuals, 60 * 13);
+    // Every new individual is either evaluated or reuses an identical one's evaluation.
+    assert_eq!(c.individuals + c.reused, 60 * 13);
+    assert!(c.individuals > 60);
 }
 
 #[test]
@@ -112,8 +114,11 @@ fn observer_sees_every_generation_and_can_stop() {
                 .any(|f| f[0].to_bits() == s.best_error.to_bits())
         );
         assert!(s.mean_complexity >= 1.0);
-        assert_eq!(s.counts.individuals, 60);
-        assert_eq!(s.total_counts.individuals, 60 * (s.generation + 1));
+        assert_eq!(s.counts.individuals + s.counts.reused, 60);
+        assert_eq!(
+            s.total_counts.individuals + s.total_counts.reused,
+            60 * (s.generation + 1)
+        );
         seen.push(s.generation);
         if s.generation == 4 {
             ControlFlow::Break(())
@@ -330,4 +335,50 @@ fn result_round_trips_through_json_and_predicts() {
         assert!(pa.iter().zip(&pb).all(|(u, v)| close(*u, *v)));
         assert!(!a.model.to_latex(&p.ps).is_empty());
     }
+}
+
+/// Counts the candidates it is given, batch by batch.
+struct CountingFitness {
+    calls: std::sync::Mutex<Vec<usize>>,
+}
+
+impl Fitness for CountingFitness {
+    fn evaluate(&self, c: &Candidate<'_>) -> Evaluation {
+        Evaluation::from_fit(c.fit, c.fit.mse)
+    }
+
+    fn evaluate_batch(&self, candidates: &[Candidate<'_>]) -> Vec<Evaluation> {
+        self.calls.lock().unwrap().push(candidates.len());
+        candidates.iter().map(|c| self.evaluate(c)).collect()
+    }
+}
+
+#[test]
+fn unchanged_individuals_reuse_their_evaluation() {
+    let p = problem();
+    // Reproduction only: every offspring is a copy of a parent, so nothing after the
+    // initial population needs the fitness.
+    let config = MggpConfig {
+        high_level_crossover: 0.0,
+        mutation: 0.0,
+        gene_addition: 0.0,
+        gene_deletion: 0.0,
+        reproduction: 1.0,
+        generations: 3,
+        ..small(5)
+    }
+    .validate()
+    .unwrap();
+    let fitness = CountingFitness {
+        calls: std::sync::Mutex::new(Vec::new()),
+    };
+    let copies = with_data(&p, |d| run(&config, &p.ps, d, &fitness, Control::default())).unwrap();
+    let plain = with_data(&p, |d| symbolic_regression(&config, &p.ps, d)).unwrap();
+    // One batch per generation; the first is the whole initial population.
+    let calls = fitness.calls.into_inner().unwrap();
+    assert_eq!(calls, vec![60, 0, 0, 0]);
+    assert_eq!(copies.counts.individuals, 60);
+    assert_eq!(copies.counts.reused, 3 * 60);
+    // A sequential batch override gives the front of the default parallel batch.
+    assert_eq!(fingerprint(&copies), fingerprint(&plain));
 }
