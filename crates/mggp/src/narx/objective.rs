@@ -18,6 +18,13 @@
 //! by default `w_j = 1 / var(y_j)` over the training runs (so position and angle errors weigh
 //! alike), configurable with [`HorizonConfig::output_weights`].
 //!
+//! **Fixed partners** ([`HorizonObjective::with_partners`]): coupled identification one
+//! output at a time iterates the free model jointly with *fixed* partner models. Parameters
+//! and Jacobian columns are the free model's only and the residuals are the free output's
+//! only, scaled as for a single model (cost = `J` of the free output), but the recursion, and
+//! with it the sensitivities, runs through the partners: a partner that reads the free
+//! model's predictions has `∂ŷ_partner/∂θ_free ≠ 0`, which feeds back into the free output.
+//!
 //! **Exact Jacobian.** With `ŷ_m(t) = θ₀ + Σ_i θ_i G_i(φ(t))` the chain rule through the
 //! recursion gives, for any parameter `θ`,
 //!
@@ -92,7 +99,8 @@ impl Default for HorizonConfig {
 
 /// The horizon objective of eq. 4 over a set of training runs, for fixed gene structures.
 ///
-/// Parameters are `[bias, w₁, …, w_n]` (concatenated over models when iterated jointly).
+/// Parameters are `[bias, w₁, …, w_n]` (concatenated over models when iterated jointly; the
+/// free model's only when iterated with fixed partners).
 ///
 /// # Examples
 /// ```
@@ -119,7 +127,10 @@ pub struct HorizonObjective<'a> {
     runs: &'a [NarxRun],
     starts: Starts,
     bounds: Vec<(f64, f64)>,
-    /// Residual scale per model: `sqrt(2 w_j / (N_s P))`.
+    /// The slots whose errors are residuals, in residual order: every model for
+    /// [`HorizonObjective::joint`], the free one only for [`HorizonObjective::with_partners`].
+    targets: Vec<usize>,
+    /// Residual scale per target: `sqrt(2 w_j / (N_s P))`.
     scales: Vec<f64>,
     config: HorizonConfig,
     initial: Vec<f64>,
@@ -152,6 +163,74 @@ impl<'a> HorizonObjective<'a> {
         models: &[(usize, &'a Model)],
         config: &HorizonConfig,
     ) -> Result<HorizonObjective<'a>, NarxError> {
+        HorizonObjective::build(spec, runs, models, &[], config)
+    }
+
+    /// The objective of `free` iterated jointly with fixed `partners` (their parameters stay as
+    /// they are): parameters and Jacobian columns are the free model's only; residuals are the
+    /// free model's output only, scaled as for a single model (cost = J of the free output).
+    ///
+    /// This is coupled identification one output at a time: the partners read the free
+    /// model's predictions and feed theirs back into it, so the sensitivities of the free
+    /// parameters flow through the partners too (the exact Jacobian includes those paths).
+    /// [`HorizonObjective::mse_per_output`] still reports every model, free first, then the
+    /// partners in the order given. [`HorizonConfig::output_weights`], if set, must hold one
+    /// weight (the free output's).
+    ///
+    /// # Errors
+    /// As [`HorizonObjective::joint`] for the models `free` and `partners` together; also
+    /// [`NarxError::InvalidConfig`] when `output_weights` does not hold exactly one weight.
+    ///
+    /// # Examples
+    /// ```
+    /// use gp_core::{Symbol, Tree};
+    /// use mggp::Model;
+    /// use mggp::narx::{refine, Channel, Coupling, HorizonConfig, HorizonObjective, NarxRun, NarxSpec};
+    /// use nlls::{LeastSquaresProblem, LevenbergMarquardt};
+    /// let spec = NarxSpec::new(vec![Channel::new("u", [1])],
+    ///                          vec![Channel::new("x", [1]), Channel::new("a", [1])],
+    ///                          vec![], Coupling::Coupled).unwrap();
+    /// // x(k) = 0.9 x(k−1) + 0.1 a(k−1) + 0.2 u(k−1),  a(k) = 0.5 a(k−1) − 0.3 x(k−1) + u(k−1)
+    /// let n = 60;
+    /// let u: Vec<f64> = (0..n).map(|k| ((k * 5) % 7) as f64 / 3.0 - 1.0).collect();
+    /// let (mut x, mut a) = (vec![0.0; n], vec![0.0; n]);
+    /// for k in 1..n {
+    ///     x[k] = 0.9 * x[k - 1] + 0.1 * a[k - 1] + 0.2 * u[k - 1];
+    ///     a[k] = 0.5 * a[k - 1] - 0.3 * x[k - 1] + u[k - 1];
+    /// }
+    /// let runs = [NarxRun { name: "r".into(), inputs: vec![u], outputs: vec![x, a], constants: vec![] }];
+    /// // Variables: 0 = u(k-1), 1 = x(k-1), 2 = a(k-1).
+    /// let leaf = |v| Tree::leaf(Symbol::Var(v));
+    /// let start = Model::new(vec![leaf(1), leaf(2), leaf(0)], 0.0, vec![0.85, 0.12, 0.25]);
+    /// let partner = Model::new(vec![leaf(2), leaf(1), leaf(0)], 0.0, vec![0.5, -0.3, 1.0]);
+    /// let config = HorizonConfig { horizon: 10, ..HorizonConfig::default() };
+    /// let obj = HorizonObjective::with_partners(&spec, &runs, (0, &start), &[(1, &partner)],
+    ///                                           &config).unwrap();
+    /// assert_eq!(obj.num_params(), 4); // the free model's bias and three weights
+    /// let (best, report) = refine(&start, &obj, &LevenbergMarquardt::default()).unwrap();
+    /// assert!(report.final_cost < 1e-18);
+    /// assert!((best.weights()[0] - 0.9).abs() < 1e-7);
+    /// ```
+    pub fn with_partners(
+        spec: &NarxSpec,
+        runs: &'a [NarxRun],
+        free: (usize, &'a Model),
+        partners: &[(usize, &'a Model)],
+        config: &HorizonConfig,
+    ) -> Result<HorizonObjective<'a>, NarxError> {
+        HorizonObjective::build(spec, runs, &[free], partners, config)
+    }
+
+    /// `free` models (parameters varied, residuals) followed by `fixed` ones. With no fixed
+    /// model every model is a residual target ([`HorizonObjective::joint`]); with fixed
+    /// partners only the (single) free one is.
+    fn build(
+        spec: &NarxSpec,
+        runs: &'a [NarxRun],
+        free: &[(usize, &'a Model)],
+        fixed: &[(usize, &'a Model)],
+        config: &HorizonConfig,
+    ) -> Result<HorizonObjective<'a>, NarxError> {
         validate_runs(spec, runs)?;
         if !(config.divergence_factor.is_finite() && config.divergence_factor > 0.0) {
             return Err(NarxError::InvalidConfig {
@@ -160,8 +239,18 @@ impl<'a> HorizonObjective<'a> {
                 expected: "finite and > 0",
             });
         }
-        let genes: Vec<_> = models.iter().map(|&(o, m)| (o, m.genes())).collect();
+        let genes: Vec<_> = free
+            .iter()
+            .map(|&(o, m)| (o, m.genes(), None))
+            .chain(
+                fixed
+                    .iter()
+                    .map(|&(o, m)| (o, m.genes(), Some(m.parameters()))),
+            )
+            .collect();
         let recursion = Recursion::new(spec, &genes)?;
+        // Partners are iterated but not scored: only the free models' errors are residuals.
+        let targets: Vec<usize> = (0..free.len()).collect();
         let starts = Starts::new(
             runs,
             recursion.max_lag,
@@ -171,19 +260,23 @@ impl<'a> HorizonObjective<'a> {
         )?;
         let weights = match &config.output_weights {
             Some(w) => {
-                if w.len() != models.len() || w.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+                if w.len() != targets.len() || w.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
                     return Err(NarxError::InvalidConfig {
                         name: "output_weights",
                         value: format!("{w:?}"),
-                        expected: "one finite weight > 0 per model",
+                        expected: if fixed.is_empty() {
+                            "one finite weight > 0 per model"
+                        } else {
+                            "one finite weight > 0 (the free model's)"
+                        },
                     });
                 }
                 w.clone()
             }
-            None if models.len() == 1 => vec![1.0],
-            None => recursion
-                .slots
+            None if targets.len() == 1 => vec![1.0],
+            None => targets
                 .iter()
+                .map(|&t| &recursion.slots[t])
                 .map(|s| {
                     let v = variance(
                         runs.iter()
@@ -196,12 +289,13 @@ impl<'a> HorizonObjective<'a> {
         let n = (starts.len() * config.horizon) as f64;
         let scales = weights.iter().map(|w| (2.0 * w / n).sqrt()).collect();
         let bounds = recursion.bounds(runs, config.divergence_factor);
-        let initial = models.iter().flat_map(|(_, m)| m.parameters()).collect();
+        let initial = free.iter().flat_map(|(_, m)| m.parameters()).collect();
         Ok(HorizonObjective {
             recursion,
             runs,
             starts,
             bounds,
+            targets,
             scales,
             config: config.clone(),
             initial,
@@ -246,7 +340,7 @@ impl<'a> HorizonObjective<'a> {
         &self.config
     }
 
-    /// The parameters of the models the objective was built from, concatenated.
+    /// The parameters of the free models the objective was built from, concatenated.
     pub fn initial_parameters(&self) -> &[f64] {
         &self.initial
     }
@@ -271,15 +365,17 @@ impl<'a> HorizonObjective<'a> {
     #[track_caller]
     pub fn cost(&self, params: &[f64]) -> f64 {
         let per = self.sum_squares(params);
-        let c: f64 = per
+        let c: f64 = self
+            .targets
             .iter()
             .zip(&self.scales)
-            .map(|(s, k)| 0.5 * k * k * s)
+            .map(|(&t, k)| 0.5 * k * k * per[t])
             .sum();
         if c.is_finite() { c } else { f64::INFINITY }
     }
 
-    /// The MSE of eq. 4 of each model's output at `params` (unweighted); `+∞` where a
+    /// The MSE of eq. 4 of each model's output at `params` (unweighted), for every model
+    /// iterated (with partners: the free model first, then the partners); `+∞` where a
     /// prediction diverges.
     ///
     /// # Panics
@@ -370,16 +466,18 @@ impl<'a> HorizonObjective<'a> {
                 &mut pred,
                 Some(&mut sens),
             );
-            // Local column-major block: local[q * per + (h*m + slot)*len + i].
-            let mut local = vec![0.0; per * np];
+            // Local column-major block: local[q * rows_here + (h*T + t)*len + i].
+            let nt = self.targets.len();
+            let rows_here = seg.len * p * nt;
+            let mut local = vec![0.0; rows_here * np];
             for h in 0..p {
-                for slot in 0..m {
-                    let k = self.scales[slot];
-                    let r0 = (h * m + slot) * seg.len;
+                for (t, (&slot, &k)) in self.targets.iter().zip(&self.scales).enumerate() {
+                    let p0 = (h * m + slot) * seg.len;
+                    let r0 = (h * nt + t) * seg.len;
                     for q in 0..np {
                         let s0 = ((h * m + slot) * np + q) * seg.len;
                         for i in 0..seg.len {
-                            local[q * per + r0 + i] = if pred[r0 + i].is_nan() {
+                            local[q * rows_here + r0 + i] = if pred[p0 + i].is_nan() {
                                 0.0
                             } else {
                                 k * sens[s0 + i]
@@ -393,7 +491,7 @@ impl<'a> HorizonObjective<'a> {
         let parts: Vec<Vec<f64>> = self.map_segments(work);
         let mut row0 = 0;
         for (seg, local) in self.starts.segments().iter().zip(parts) {
-            let per = seg.len * p * m;
+            let per = seg.len * p * self.targets.len();
             for q in 0..np {
                 jac[q * rows + row0..q * rows + row0 + per]
                     .copy_from_slice(&local[q * per..(q + 1) * per]);
@@ -418,45 +516,55 @@ impl LeastSquaresProblem for HorizonObjective<'_> {
     }
 
     fn num_residuals(&self) -> usize {
-        self.starts.len() * self.config.horizon * self.recursion.slots.len()
+        self.starts.len() * self.config.horizon * self.targets.len()
     }
 
     /// Residual layout: segment after segment; within a segment of `n` starts, index
-    /// `(h·M + j)·n + i` for horizon `h + 1`, model `j` of `M`, start `i`. NaN for a diverged
-    /// prediction.
+    /// `(h·T + j)·n + i` for horizon `h + 1`, scored model `j` of `T` (every model for
+    /// [`HorizonObjective::joint`], the free one for [`HorizonObjective::with_partners`]),
+    /// start `i`. NaN for a diverged prediction.
     fn residuals(&self, params: &[f64], out: &mut [f64]) {
         self.check_params(params);
         let m = self.recursion.slots.len();
+        let nt = self.targets.len();
         let p = self.config.horizon;
-        let chunks = split_by_segments(out, self.starts.segments(), p * m);
-        let work = |ev: &mut Evaluator, (seg, chunk): (&Segment, &mut [f64])| {
+        let chunks = split_by_segments(out, self.starts.segments(), p * nt);
+        let work = |(ev, pred): &mut (Evaluator, Vec<f64>),
+                    (seg, chunk): (&Segment, &mut [f64])| {
             let run = &self.runs[seg.run];
+            // Predictions of every slot (partners included), then the scored ones' errors.
+            pred.resize(seg.len * p * m, 0.0);
             self.recursion
-                .run_segment(ev, run, *seg, p, params, &self.bounds, chunk, None);
+                .run_segment(ev, run, *seg, p, params, &self.bounds, pred, None);
             for h in 0..p {
-                for slot in 0..m {
+                for (t, (&slot, &k)) in self.targets.iter().zip(&self.scales).enumerate() {
                     let y = &run.outputs[self.recursion.slots[slot].output][seg.first + h..];
-                    let k = self.scales[slot];
-                    let at = (h * m + slot) * seg.len;
-                    for (r, yv) in chunk[at..at + seg.len].iter_mut().zip(y) {
-                        *r = k * (*r - yv);
+                    let from = (h * m + slot) * seg.len;
+                    let at = (h * nt + t) * seg.len;
+                    for ((r, yv), pv) in chunk[at..at + seg.len]
+                        .iter_mut()
+                        .zip(y)
+                        .zip(&pred[from..from + seg.len])
+                    {
+                        *r = k * (pv - yv);
                     }
                 }
             }
         };
+        let init = || (Evaluator::new(), Vec::new());
         if self.config.parallel {
             self.starts
                 .segments()
                 .par_iter()
                 .zip(chunks)
-                .for_each_init(Evaluator::new, work);
+                .for_each_init(init, work);
         } else {
-            let mut ev = Evaluator::new();
+            let mut state = init();
             self.starts
                 .segments()
                 .iter()
                 .zip(chunks)
-                .for_each(|x| work(&mut ev, x));
+                .for_each(|x| work(&mut state, x));
         }
     }
 
@@ -521,7 +629,8 @@ pub fn refine(
 }
 
 /// As [`refine`] for models iterated jointly ([`HorizonObjective::joint`]), in the objective's
-/// order.
+/// order. For [`HorizonObjective::with_partners`] `models` is the free model alone (the
+/// partners stay fixed and are not returned).
 ///
 /// # Errors
 /// As [`refine`].
@@ -530,9 +639,14 @@ pub fn refine_joint(
     objective: &HorizonObjective<'_>,
     lm: &LevenbergMarquardt,
 ) -> Result<(Vec<Model>, RefineReport), NarxError> {
-    let slots = &objective.recursion.slots;
+    let slots: Vec<_> = objective
+        .recursion
+        .slots
+        .iter()
+        .filter(|s| s.free_offset().is_some())
+        .collect();
     let same = models.len() == slots.len()
-        && models.iter().zip(slots).all(|(m, s)| {
+        && models.iter().zip(&slots).all(|(m, s)| {
             m.genes().len() == s.genes.len()
                 && m.genes().iter().zip(s.genes).all(|(a, b)| a.same_as(b))
         });
@@ -564,7 +678,7 @@ pub fn refine_joint(
     }
     let mut out = models.to_vec();
     for (m, s) in out.iter_mut().zip(slots) {
-        let p = &params[s.offset..s.offset + s.genes.len() + 1];
+        let p = s.parameters(&params);
         m.set_parameters(p[0], &p[1..]);
     }
     Ok((

@@ -66,12 +66,49 @@ pub(crate) struct Slot<'a> {
     pub(crate) gene_feedback: Vec<Vec<usize>>,
     /// Per feedback entry: whether any gene uses it.
     pub(crate) used_feedback: Vec<bool>,
-    /// Offset of this slot's `[bias, weights…]` in the joint parameter vector.
-    pub(crate) offset: usize,
+    /// Where this slot's `[bias, weights…]` come from.
+    pub(crate) params: ParamSource,
 }
 
+/// Where a slot's `[bias, weights…]` come from.
+#[derive(Clone, Debug)]
+pub(crate) enum ParamSource {
+    /// Varied by the caller: at this offset of the parameter vector, with sensitivities.
+    Free {
+        /// Offset of `[bias, weights…]` in the parameter vector.
+        offset: usize,
+    },
+    /// Held fixed (a partner model): no parameters, no sensitivity columns of its own, but
+    /// its predictions still carry the sensitivities of the free parameters they depend on.
+    Fixed(Vec<f64>),
+}
+
+impl Slot<'_> {
+    /// This slot's `[bias, weights…]` given the free parameter vector.
+    #[inline]
+    pub(crate) fn parameters<'p>(&'p self, params: &'p [f64]) -> &'p [f64] {
+        match &self.params {
+            ParamSource::Free { offset } => &params[*offset..*offset + self.genes.len() + 1],
+            ParamSource::Fixed(p) => p,
+        }
+    }
+
+    /// Offset of this slot's parameters in the free parameter vector, if they are free.
+    #[inline]
+    pub(crate) fn free_offset(&self) -> Option<usize> {
+        match self.params {
+            ParamSource::Free { offset } => Some(offset),
+            ParamSource::Fixed(_) => None,
+        }
+    }
+}
+
+/// A model given to [`Recursion::new`]: `(output, genes, fixed parameters or None if free)`.
+pub(crate) type SlotModel<'a> = (usize, &'a [Tree], Option<Vec<f64>>);
+
 /// The structure of an iterated prediction: which models predict which outputs, and how
-/// their regressors are fed. Parameters are passed separately so LM can vary them.
+/// their regressors are fed. Free parameters are passed separately so LM can vary them;
+/// `num_params` counts the free ones only.
 #[derive(Clone, Debug)]
 pub(crate) struct Recursion<'a> {
     pub(crate) spec: NarxSpec,
@@ -81,9 +118,11 @@ pub(crate) struct Recursion<'a> {
 }
 
 impl<'a> Recursion<'a> {
+    /// `models[i] = (output, genes, fixed)`: `fixed` is `None` for a model whose parameters
+    /// are free (concatenated in order), or the `[bias, weights…]` a partner is held at.
     pub(crate) fn new(
         spec: &NarxSpec,
-        models: &[(usize, &'a [Tree])],
+        models: &[SlotModel<'a>],
     ) -> Result<Recursion<'a>, NarxError> {
         let bad = |reason: String| Err(NarxError::ModelMismatch { reason });
         if models.is_empty() {
@@ -91,14 +130,15 @@ impl<'a> Recursion<'a> {
         }
         let mut slots = Vec::with_capacity(models.len());
         let mut offset = 0;
-        for (i, &(output, genes)) in models.iter().enumerate() {
+        for (i, (output, genes, fixed)) in models.iter().enumerate() {
+            let (output, genes) = (*output, *genes);
             if output >= spec.outputs().len() {
                 return bad(format!(
                     "model {i} predicts output {output}, the specification has {}",
                     spec.outputs().len()
                 ));
             }
-            if models[..i].iter().any(|&(o, _)| o == output) {
+            if models[..i].iter().any(|&(o, _, _)| o == output) {
                 return bad(format!(
                     "two models predict output `{}`",
                     spec.outputs()[output].name
@@ -125,9 +165,22 @@ impl<'a> Recursion<'a> {
                 feedback: Vec::new(),
                 gene_feedback: Vec::new(),
                 used_feedback: Vec::new(),
-                offset,
+                params: match fixed {
+                    None => {
+                        let at = offset;
+                        offset += genes.len() + 1;
+                        ParamSource::Free { offset: at }
+                    }
+                    Some(p) => {
+                        assert_eq!(
+                            p.len(),
+                            genes.len() + 1,
+                            "a fixed model needs a bias and one weight per gene"
+                        );
+                        ParamSource::Fixed(p.clone())
+                    }
+                },
             });
-            offset += genes.len() + 1;
         }
         let outputs: Vec<usize> = slots.iter().map(|s| s.output).collect();
         for s in &mut slots {
@@ -253,7 +306,7 @@ impl<'a> Recursion<'a> {
                         Term::Constant { index } => &consts[index][..],
                     })
                     .collect();
-                let p = &params[slot.offset..slot.offset + slot.genes.len() + 1];
+                let p = slot.parameters(params);
                 let y = &mut cur[m * len..(m + 1) * len];
                 y.fill(p[0]);
                 if sens_split.is_some() {
@@ -302,7 +355,9 @@ impl<'a> Recursion<'a> {
                     // ∂ŷ_m(h)/∂θ = ∂(direct)/∂θ + Σ_f coef_f · ∂ŷ_{slot f}(h − lag_f)/∂θ.
                     for q in 0..np {
                         let s = &mut scur[(m * np + q) * len..(m * np + q + 1) * len];
-                        let rel = q.wrapping_sub(slot.offset);
+                        // A fixed slot has no direct term: its sensitivities come only
+                        // through what it feeds back.
+                        let rel = slot.free_offset().map_or(usize::MAX, |o| q.wrapping_sub(o));
                         if rel == 0 {
                             s.fill(1.0);
                         } else if rel <= slot.genes.len() {
@@ -659,7 +714,7 @@ impl<'a> Predictor<'a> {
     /// uses a variable outside its model's terminal set, or a model feeds back an output no
     /// model predicts.
     pub fn new(spec: &NarxSpec, models: &[(usize, &'a Model)]) -> Result<Predictor<'a>, NarxError> {
-        let genes: Vec<(usize, &'a [Tree])> = models.iter().map(|&(o, m)| (o, m.genes())).collect();
+        let genes: Vec<_> = models.iter().map(|&(o, m)| (o, m.genes(), None)).collect();
         let recursion = Recursion::new(spec, &genes)?;
         let params = models.iter().flat_map(|(_, m)| m.parameters()).collect();
         Ok(Predictor {
