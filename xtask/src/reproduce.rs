@@ -609,8 +609,8 @@ fn section(
         s,
         "Settings: population {}, {} generations, max {} genes, tournament {}, high-level \
          crossover {}, mutation {}, horizon P = {}, input lags {:?}, output lags {:?}, \
-         {:?}, LM iterations {} during evolution and {} in the final polish, Jacobian {:?}, \
-         one-step filter: normalised MSE ≤ {}, seed {}.\n",
+         {:?}, LM iterations {} during evolution (for at most {} candidates per generation, \
+         filter: {}) and {} in the final polish, Jacobian {:?}, seed {}.\n",
         settings.mggp.population_size,
         settings.mggp.generations,
         settings.mggp.max_genes,
@@ -622,9 +622,10 @@ fn section(
         t.output_lags,
         t.coupling,
         settings.lm_iterations,
+        settings.refine_per_generation,
+        settings.filter,
         settings.polish_iterations,
         settings.jacobian,
-        settings.filter.max_normalized_mse,
         opts.seed
     )?;
 

@@ -2,61 +2,43 @@
 //!
 //! 1. **Stage 1**: MGGP (`mggp::run`) evolves gene sets; each candidate's weights come from
 //!    one-step least squares (eq. 2, by QR).
-//! 2. **Stage 2** ([`HorizonFitness`]): a candidate whose one-step error passes the
-//!    [`OneStepFilter`] gets its weights refined by Levenberg–Marquardt on the horizon
-//!    objective (eq. 4, `mggp::narx::refine`); every candidate's error objective is its
-//!    horizon MSE (with LS weights when it fails the filter). NSGA-II keeps the front of
+//! 2. **Stage 2** (`mggp::narx::HorizonFitness`): every candidate's error objective is its
+//!    horizon MSE (eq. 4) on the evolution starts; of each generation's candidates that pass
+//!    the one-step filter, the `refine_per_generation` most promising get their weights
+//!    refined by Levenberg–Marquardt on that objective. NSGA-II keeps the front of
 //!    (horizon MSE, complexity).
-//! 3. **Polish**: every member of the final front is refined again on *all* start times
-//!    (evolution may use a subsample) and scored on the validation runs.
+//! 3. **Polish**: every member of the final front is refined again on the polish starts (all
+//!    starts by default) and scored on the validation runs.
 //! 4. **Choice** ([`SelectionRule`]): by default the member with the lowest horizon MSE on
 //!    the validation runs (on the training runs when none are given), ties to the simpler.
+//!
+//! **Coupled models** see the lags of both outputs and are iterated jointly. A candidate for
+//! one output is then scored with a fixed *partner* predicting the other output: [`identify`]
+//! uses the linear least-squares model over the partner's terminal set ([`linear_model`]);
+//! [`identify_pair`] identifies sway first (with that linear position partner), then position
+//! with the chosen sway model as partner, and finally refines both chosen models jointly.
 //!
 //! The ARX baseline ([`fit_arx`]) goes through the same prediction and metrics code
 //! ([`evaluate`]).
 
 use std::ops::ControlFlow;
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use crane_model::Run;
+use gp_core::{Symbol, Tree};
 use mggp::narx::{
-    ArxConfig, ArxOrders, HorizonConfig, HorizonObjective, JacobianMode, MetricsSummary, NarxRun,
-    NarxSpec, Predictor, Regressors, StartSelection, refine,
+    ArxConfig, ArxOrders, HorizonConfig, HorizonFitness, HorizonObjective, JacobianMode,
+    MetricsSummary, Predictor, RefineFilter, Regressors, StartSelection, Term, refine_joint,
 };
-use mggp::{Candidate, Control, Dataset, Evaluation, Fitness, MggpConfig, Model};
+use mggp::{Control, Dataset, MggpConfig, Model};
 use nlls::LevenbergMarquardt;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::PredictorError;
 use crate::model::CraneModel;
 use crate::runs::{channel, narx_runs, narx_spec};
 use crate::terminals::{Coupling, Output, TerminalConfig};
-
-/// Which candidates go on to LM refinement (the paper: "functions that have a large one-step
-/// ahead residual do not proceed"; it gives no threshold).
-///
-/// A candidate passes when its one-step least-squares MSE divided by the variance of the
-/// target over the training rows is at most `max_normalized_mse`. Being a fixed threshold (not
-/// a rank within the population), the rule keeps the fitness a pure function of the
-/// candidate, as determinism requires.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct OneStepFilter {
-    /// Largest normalised one-step MSE (`MSE / var(y)`) that is refined; `0` refines nothing,
-    /// `inf` everything.
-    pub max_normalized_mse: f64,
-}
-
-impl Default for OneStepFilter {
-    /// `1e-3`: on the crane runs the plain ARX one-step model of position already reaches
-    /// about `1e-6` and of sway about `1e-4`, so this keeps the promising candidates only.
-    fn default() -> Self {
-        OneStepFilter {
-            max_normalized_mse: 1e-3,
-        }
-    }
-}
 
 /// How one model is chosen from the final front.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -80,15 +62,22 @@ pub struct IdentifySettings {
     pub mggp: MggpConfig,
     /// The prediction horizon `P` of eq. 4 (paper: 20).
     pub horizon: usize,
-    /// Which candidates are refined by LM during evolution.
-    pub filter: OneStepFilter,
+    /// Which candidates may be refined by LM during evolution (by default those whose
+    /// one-step MSE is at most `1e-3` of the target's variance).
+    pub filter: RefineFilter,
+    /// At most this many new candidates per generation are refined by LM: those that pass
+    /// the filter with the lowest horizon MSE under their least-squares weights (ties to the
+    /// earlier). `usize::MAX` refines every candidate that passes the filter (the paper).
+    pub refine_per_generation: usize,
     /// Start times of the horizon objective during evolution (a subsample is much faster; the
     /// final front is polished on all starts).
     pub evolution_starts: StartSelection,
     /// LM iterations per candidate during evolution.
     pub lm_iterations: usize,
-    /// LM iterations of the final polish on all starts (0 skips the polish).
+    /// LM iterations of the final polish (0 skips the polish).
     pub polish_iterations: usize,
+    /// Start times of the final polish and of the training horizon MSE of the front.
+    pub polish_starts: StartSelection,
     /// Exact sensitivities (default) or finite differences (the paper) for LM's Jacobian.
     pub jacobian: JacobianMode,
     /// How the model is chosen from the front.
@@ -110,7 +99,8 @@ impl IdentifySettings {
             terminals: TerminalConfig::simulation(),
             mggp: MggpConfig::default(),
             horizon: 20,
-            filter: OneStepFilter::default(),
+            filter: RefineFilter::default(),
+            refine_per_generation: 4,
             evolution_starts: StartSelection::Subsample {
                 segment_len: 50,
                 fraction: 0.1,
@@ -118,6 +108,7 @@ impl IdentifySettings {
             },
             lm_iterations: 10,
             polish_iterations: 50,
+            polish_starts: StartSelection::All,
             jacobian: JacobianMode::Exact,
             selection: SelectionRule::default(),
         }
@@ -157,19 +148,11 @@ impl IdentifySettings {
                 reason: "horizon is 0, expected at least 1".into(),
             });
         }
-        if self.filter.max_normalized_mse.is_nan() || self.filter.max_normalized_mse < 0.0 {
-            return Err(PredictorError::InvalidSettings {
-                reason: format!(
-                    "filter.max_normalized_mse is {}, expected >= 0",
-                    self.filter.max_normalized_mse
-                ),
-            });
-        }
-        if self.terminals.coupling == Coupling::Coupled {
-            return Err(PredictorError::InvalidSettings {
-                reason: "coupled identification is not implemented by `identify` yet; use the uncoupled terminal set (the paper's setting)".into(),
-            });
-        }
+        self.filter
+            .validate()
+            .map_err(|e| PredictorError::InvalidSettings {
+                reason: format!("filter: {e}"),
+            })?;
         Ok(())
     }
 
@@ -179,88 +162,6 @@ impl IdentifySettings {
             starts,
             jacobian: self.jacobian,
             ..HorizonConfig::default()
-        }
-    }
-}
-
-/// Counters and timers the fitness updates from every worker thread.
-#[derive(Debug, Default)]
-struct FitnessStats {
-    evaluated: AtomicUsize,
-    refined: AtomicUsize,
-    /// Summed over threads.
-    horizon_nanos: AtomicU64,
-    lm_nanos: AtomicU64,
-}
-
-/// Stage 2 as an `mggp::Fitness`: the horizon MSE (eq. 4), after LM refinement for
-/// candidates that pass the [`OneStepFilter`].
-pub struct HorizonFitness<'a> {
-    spec: &'a NarxSpec,
-    runs: &'a [NarxRun],
-    output: usize,
-    config: HorizonConfig,
-    lm: LevenbergMarquardt,
-    filter: OneStepFilter,
-    target_variance: f64,
-    stats: FitnessStats,
-}
-
-impl<'a> HorizonFitness<'a> {
-    /// The fitness of models of output channel `output` on `runs`.
-    pub fn new(
-        spec: &'a NarxSpec,
-        runs: &'a [NarxRun],
-        output: usize,
-        config: HorizonConfig,
-        lm: LevenbergMarquardt,
-        filter: OneStepFilter,
-        target_variance: f64,
-    ) -> HorizonFitness<'a> {
-        HorizonFitness {
-            spec,
-            runs,
-            output,
-            config,
-            lm,
-            filter,
-            target_variance,
-            stats: FitnessStats::default(),
-        }
-    }
-}
-
-impl Fitness for HorizonFitness<'_> {
-    fn evaluate(&self, c: &Candidate<'_>) -> Evaluation {
-        self.stats.evaluated.fetch_add(1, Ordering::Relaxed);
-        let model = Model::new(c.genes.to_vec(), c.fit.bias, c.fit.weights.clone());
-        let t0 = Instant::now();
-        let Ok(objective) =
-            HorizonObjective::new(self.spec, self.runs, self.output, &model, &self.config)
-        else {
-            return Evaluation::from_fit(c.fit, f64::INFINITY);
-        };
-        let passes = c.fit.mse <= self.filter.max_normalized_mse * self.target_variance;
-        if passes {
-            self.stats.refined.fetch_add(1, Ordering::Relaxed);
-            let result = refine(&model, &objective, &self.lm);
-            self.stats
-                .lm_nanos
-                .fetch_add(t0.elapsed().as_nanos() as u64, Ordering::Relaxed);
-            match result {
-                Ok((m, report)) => Evaluation {
-                    error: report.final_cost,
-                    bias: m.bias(),
-                    weights: m.weights().to_vec(),
-                },
-                Err(_) => Evaluation::from_fit(c.fit, f64::INFINITY),
-            }
-        } else {
-            let cost = objective.cost(&model.parameters());
-            self.stats
-                .horizon_nanos
-                .fetch_add(t0.elapsed().as_nanos() as u64, Ordering::Relaxed);
-            Evaluation::from_fit(c.fit, cost)
         }
     }
 }
@@ -289,10 +190,12 @@ pub struct Timings {
     pub polish: Duration,
     /// Thread time in LM refinement during evolution.
     pub lm_thread_time: Duration,
-    /// Thread time in horizon-objective evaluations of unrefined candidates.
+    /// Thread time scoring candidates at their least-squares weights.
     pub horizon_thread_time: Duration,
-    /// Candidates evaluated.
+    /// Candidates scored by the fitness (least squares and gene evaluation come before).
     pub candidates: usize,
+    /// New individuals that reused an identical individual's evaluation.
+    pub reused: usize,
     /// Candidates refined by LM.
     pub refined: usize,
 }
@@ -306,6 +209,8 @@ pub struct Identified {
     pub front: Vec<FrontMember>,
     /// Index in `front` of the chosen model.
     pub chosen: usize,
+    /// The fixed model of the other output the front was scored with (coupled models only).
+    pub partner: Option<CraneModel>,
     /// Generations run.
     pub generations: usize,
     /// Where the time went.
@@ -322,6 +227,8 @@ impl Identified {
 /// Progress of [`identify`], reported after every generation.
 #[derive(Clone, Copy, Debug)]
 pub struct Progress {
+    /// The output being identified.
+    pub output: Output,
     /// Generation just finished (0 is the initial population).
     pub generation: usize,
     /// Generations to run.
@@ -332,15 +239,56 @@ pub struct Progress {
     pub front_size: usize,
 }
 
-fn variance(y: &[f64]) -> f64 {
-    let n = y.len() as f64;
-    let mean = y.iter().sum::<f64>() / n;
-    y.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n
+/// The linear model of `output` over a terminal set: one gene per lagged input and output
+/// terminal (run constants left out), bias and weights by one-step least squares. It is the
+/// default partner of coupled identification, an ARX model with the terminal set's lags.
+///
+/// # Errors
+/// Runs that do not fit the terminal set.
+///
+/// # Examples
+/// ```
+/// use crane_model::paper::SimulationPlan;
+/// use crane_predictor::identify::linear_model;
+/// use crane_predictor::terminals::{Coupling, Output, TerminalConfig};
+/// let data = SimulationPlan { samples: 300, ..SimulationPlan::default() }.generate(1).unwrap();
+/// let train: Vec<_> = data.train().cloned().collect();
+/// let terminals = TerminalConfig { coupling: Coupling::Coupled, ..TerminalConfig::simulation() };
+/// let x = linear_model(&train, Output::Position, &terminals).unwrap();
+/// assert_eq!(x.genes().len(), 5 + 3 + 3); // u(k-1..5), x(k-1..3), alpha(k-1..3)
+/// ```
+pub fn linear_model(
+    train: &[Run],
+    output: Output,
+    terminals: &TerminalConfig,
+) -> Result<CraneModel, PredictorError> {
+    let spec = narx_spec(terminals)?;
+    let runs = narx_runs(train, terminals)?;
+    let ch = channel(output);
+    let regressors = Regressors::build(&spec, ch, &runs)?;
+    let layout = spec.regressors(ch);
+    let vars: Vec<usize> = (0..layout.len())
+        .filter(|&v| !matches!(layout.terms()[v], Term::Constant { .. }))
+        .collect();
+    let cols: Vec<&[f64]> = vars
+        .iter()
+        .map(|&v| regressors.columns()[v].as_slice())
+        .collect();
+    let fit = mggp::least_squares(&cols, regressors.target());
+    let genes = vars
+        .iter()
+        .map(|&v| Tree::leaf(Symbol::Var(v as u16)))
+        .collect();
+    let model = Model::new(genes, fit.bias, fit.weights);
+    CraneModel::from_model(output, terminals.terminals(output), model)
 }
 
 /// Identifies a model of `output` from training runs (paper §2; see the module docs).
 ///
-/// `validation` runs only score the final front for the choice; they may be empty.
+/// `validation` runs only score the final front for the choice; they may be empty. With a
+/// coupled terminal set the candidates are scored with the [`linear_model`] of the other
+/// output as their partner (use [`identify_with_partner`] to give another, or
+/// [`identify_pair`] for both outputs).
 ///
 /// # Errors
 /// Invalid settings, runs that do not fit the terminal set, or errors of the engine.
@@ -349,9 +297,65 @@ pub fn identify(
     validation: &[Run],
     output: Output,
     settings: &IdentifySettings,
+    progress: Option<&mut dyn FnMut(&Progress)>,
+) -> Result<Identified, PredictorError> {
+    let partner = match settings.terminals.coupling {
+        Coupling::Uncoupled => None,
+        Coupling::Coupled => Some(linear_model(train, output.other(), &settings.terminals)?),
+    };
+    identify_with_partner(
+        train,
+        validation,
+        output,
+        partner.as_ref(),
+        settings,
+        progress,
+    )
+}
+
+/// As [`identify`], with the model of the other output that coupled candidates are iterated
+/// with (`None` for an uncoupled terminal set).
+///
+/// # Errors
+/// As [`identify`]; [`PredictorError::InvalidSettings`] when a coupled terminal set has no
+/// partner, an uncoupled one has one, or the partner predicts `output` or uses other
+/// terminals.
+pub fn identify_with_partner(
+    train: &[Run],
+    validation: &[Run],
+    output: Output,
+    partner: Option<&CraneModel>,
+    settings: &IdentifySettings,
     mut progress: Option<&mut dyn FnMut(&Progress)>,
 ) -> Result<Identified, PredictorError> {
     settings.validate()?;
+    let invalid = |reason: String| Err(PredictorError::InvalidSettings { reason });
+    match (settings.terminals.coupling, partner) {
+        (Coupling::Uncoupled, Some(_)) => {
+            return invalid("an uncoupled model needs no partner model".into());
+        }
+        (Coupling::Coupled, None) => {
+            return invalid(format!(
+                "a coupled {output} model needs a partner model of the {}",
+                output.other()
+            ));
+        }
+        (Coupling::Coupled, Some(p)) => {
+            if p.output() != output.other() {
+                return invalid(format!(
+                    "the partner of a {output} model must predict the {}, not the {}",
+                    output.other(),
+                    p.output()
+                ));
+            }
+            if p.terminals() != settings.terminals.terminals(p.output()).as_slice() {
+                return invalid(
+                    "the partner model's terminals differ from the terminal set".into(),
+                );
+            }
+        }
+        (Coupling::Uncoupled, None) => {}
+    }
     let checked = settings.mggp.validate()?;
     let spec = narx_spec(&settings.terminals)?;
     let runs = narx_runs(train, &settings.terminals)?;
@@ -360,22 +364,33 @@ pub fn identify(
     let regressors = Regressors::build(&spec, ch, &runs)?;
     let ps = spec.regressors(ch).primitive_set();
     let columns = regressors.column_refs();
-    let target_variance = variance(regressors.target());
+    let partners: Vec<(usize, Model)> = partner
+        .map(|p| vec![(channel(p.output()), p.model().clone())])
+        .unwrap_or_default();
     let lm = LevenbergMarquardt::default().with_max_iterations(settings.lm_iterations.max(1));
+    let refine_limit = if settings.lm_iterations == 0 {
+        0
+    } else {
+        settings.refine_per_generation
+    };
     let fitness = HorizonFitness::new(
         &spec,
         &runs,
         ch,
         settings.horizon_config(settings.evolution_starts),
-        lm,
-        settings.filter,
-        target_variance,
-    );
+    )
+    .with_solver(lm)
+    .with_filter(settings.filter)
+    .with_refine_limit(refine_limit)
+    .with_partners(partners.clone());
     let generations = settings.mggp.generations;
     let t0 = Instant::now();
+    let mut reused = 0;
     let mut observer = |s: &mggp::GenerationStats<'_>| {
+        reused = s.total_counts.reused;
         if let Some(p) = progress.as_mut() {
             p(&Progress {
+                output,
                 generation: s.generation,
                 generations,
                 best_error: s.best_error,
@@ -399,31 +414,46 @@ pub fn identify(
     )?;
     let evolution = t0.elapsed();
 
-    // Polish and score the front on all starts.
+    // Polish and score the front.
     let t1 = Instant::now();
-    let all = settings.horizon_config(StartSelection::All);
-    let polish_lm =
-        LevenbergMarquardt::default().with_max_iterations(settings.polish_iterations.max(1));
+    let polish = HorizonFitness::new(
+        &spec,
+        &runs,
+        ch,
+        settings.horizon_config(settings.polish_starts),
+    )
+    .with_solver(
+        LevenbergMarquardt::default().with_max_iterations(settings.polish_iterations.max(1)),
+    )
+    .with_filter(if settings.polish_iterations > 0 {
+        RefineFilter::Always
+    } else {
+        RefineFilter::Never
+    })
+    .with_partners(partners.clone());
+    let validate = (!val_runs.is_empty()).then(|| {
+        HorizonFitness::new(
+            &spec,
+            &val_runs,
+            ch,
+            settings.horizon_config(StartSelection::All),
+        )
+        .with_partners(partners.clone())
+    });
     let terminals = settings.terminals.terminals(output);
-    let mut front = Vec::with_capacity(result.front.len());
-    for member in &result.front {
-        let mut model = member.model.clone();
-        let objective = HorizonObjective::new(&spec, &runs, ch, &model, &all)?;
-        let horizon_mse = if settings.polish_iterations > 0 {
-            let (m, report) = refine(&model, &objective, &polish_lm)?;
-            model = m;
-            report.final_cost
-        } else {
-            objective.cost(&model.parameters())
-        };
+    let scored: Vec<(f64, Model, Option<f64>)> = result
+        .front
+        .par_iter()
+        .map(|member| {
+            let (horizon_mse, model) = polish.score(&member.model, 0.0);
+            let val = validate.as_ref().map(|v| v.screen(&model));
+            (horizon_mse, model, val)
+        })
+        .collect();
+    let mut front = Vec::with_capacity(scored.len());
+    for (horizon_mse, model, validation_horizon_mse) in scored {
         let one_step = model.predict(&columns);
         let one_step_mse = mggp::narx::metrics::mse(regressors.target(), &one_step);
-        let validation_horizon_mse = if val_runs.is_empty() {
-            None
-        } else {
-            let v = HorizonObjective::new(&spec, &val_runs, ch, &model, &all)?;
-            Some(v.cost(&model.parameters()))
-        };
         front.push(FrontMember {
             complexity: model.complexity(),
             model: CraneModel::from_model(output, terminals.clone(), model)?,
@@ -443,21 +473,110 @@ pub fn identify(
         });
     }
     let chosen = choose(&front, settings.selection);
-    let polish = t1.elapsed();
-    let stats = &fitness.stats;
+    let polish_time = t1.elapsed();
+    let report = fitness.report();
     Ok(Identified {
         output,
         front,
         chosen,
+        partner: partner.cloned(),
         generations: result.generations,
         timings: Timings {
             evolution,
-            polish,
-            lm_thread_time: Duration::from_nanos(stats.lm_nanos.load(Ordering::Relaxed)),
-            horizon_thread_time: Duration::from_nanos(stats.horizon_nanos.load(Ordering::Relaxed)),
-            candidates: stats.evaluated.load(Ordering::Relaxed),
-            refined: stats.refined.load(Ordering::Relaxed),
+            polish: polish_time,
+            lm_thread_time: report.refinement,
+            horizon_thread_time: report.screening,
+            candidates: report.evaluated,
+            reused,
+            refined: report.refined,
         },
+    })
+}
+
+/// Models of both outputs, identified together.
+#[derive(Clone, Debug)]
+pub struct IdentifiedPair {
+    /// The position identification (its front and choice).
+    pub position: Identified,
+    /// The sway identification.
+    pub sway: Identified,
+    /// The final models, position then sway: the chosen members, refined jointly when
+    /// coupled.
+    pub models: [CraneModel; 2],
+    /// Wall time of the joint refinement (zero when uncoupled).
+    pub joint_polish: Duration,
+}
+
+/// Identifies models of both outputs.
+///
+/// Uncoupled: two independent [`identify`] runs. Coupled: sway first, scored with the
+/// [`linear_model`] of position as its partner; then position, scored with the chosen sway
+/// model; then both chosen models are refined jointly by LM on the horizon objective of both
+/// outputs (`polish_iterations` on the polish starts, each output's MSE weighted by the inverse
+/// variance of its training data) and kept if that lowers the joint cost.
+///
+/// # Errors
+/// As [`identify`].
+pub fn identify_pair(
+    train: &[Run],
+    validation: &[Run],
+    settings: &IdentifySettings,
+    mut progress: Option<&mut dyn FnMut(&Progress)>,
+) -> Result<IdentifiedPair, PredictorError> {
+    let mut report = |p: &Progress| {
+        if let Some(f) = progress.as_mut() {
+            f(p);
+        }
+    };
+    if settings.terminals.coupling == Coupling::Uncoupled {
+        let position = identify(
+            train,
+            validation,
+            Output::Position,
+            settings,
+            Some(&mut report),
+        )?;
+        let sway = identify(train, validation, Output::Sway, settings, Some(&mut report))?;
+        let models = [position.chosen().model.clone(), sway.chosen().model.clone()];
+        return Ok(IdentifiedPair {
+            position,
+            sway,
+            models,
+            joint_polish: Duration::ZERO,
+        });
+    }
+    let sway = identify(train, validation, Output::Sway, settings, Some(&mut report))?;
+    let position = identify_with_partner(
+        train,
+        validation,
+        Output::Position,
+        Some(&sway.chosen().model),
+        settings,
+        Some(&mut report),
+    )?;
+    let t0 = Instant::now();
+    let mut models = [position.chosen().model.clone(), sway.chosen().model.clone()];
+    if settings.polish_iterations > 0 {
+        let spec = narx_spec(&settings.terminals)?;
+        let runs = narx_runs(train, &settings.terminals)?;
+        let pair = [models[0].model().clone(), models[1].model().clone()];
+        let objective = HorizonObjective::joint(
+            &spec,
+            &runs,
+            &[(0, &pair[0]), (1, &pair[1])],
+            &settings.horizon_config(settings.polish_starts),
+        )?;
+        let lm = LevenbergMarquardt::default().with_max_iterations(settings.polish_iterations);
+        let (refined, _) = refine_joint(&pair, &objective, &lm)?;
+        for (m, r) in models.iter_mut().zip(&refined) {
+            m.set_parameters(r.bias(), r.weights());
+        }
+    }
+    Ok(IdentifiedPair {
+        position,
+        sway,
+        models,
+        joint_polish: t0.elapsed(),
     })
 }
 

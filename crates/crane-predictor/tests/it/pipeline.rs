@@ -77,7 +77,9 @@ fn identify_is_deterministic_at_any_thread_count_and_picks_by_the_rule() {
     );
     assert!(a.chosen().horizon_mse.is_finite() && a.chosen().one_step_mse.is_finite());
     assert_eq!(a.generations, 3);
-    assert!(a.timings.candidates >= 20 * 4);
+    // Every new individual was scored or reused an identical one's evaluation.
+    assert_eq!(a.timings.candidates + a.timings.reused, 20 * 4);
+    assert!(a.timings.refined <= settings.refine_per_generation * 4);
     // The knee rule returns a member of the front too.
     assert!(identify::choose(&a.front, SelectionRule::Knee) < a.front.len());
 }

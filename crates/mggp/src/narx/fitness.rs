@@ -1,65 +1,173 @@
 //! The horizon objective as the error objective of the MGGP engine (stage 2 of the paper's
 //! method): a [`crate::fitness::Fitness`] that scores every candidate by eq. 4 and refines the
-//! weights of promising ones by Levenberg–Marquardt.
+//! weights of the most promising ones by Levenberg–Marquardt.
 //!
-//! **Filter rule** ([`RefineFilter`]): the paper sends only individuals with a small one-step
-//! residual to LM, without a threshold. Here the default is
-//! [`RefineFilter::OneStepNmseBelow`]`(0.01)`: LM runs when the one-step least-squares MSE is
-//! at most 1 % of the variance of the training target (normalised one-step MSE ≤ 0.01); every
-//! other candidate is scored by the horizon objective at its least-squares weights.
+//! **Which candidates get LM.** The paper sends only individuals with a small one-step
+//! residual to LM, without a threshold, and refines all of them. LM costs tens of objective
+//! evaluations, so [`HorizonFitness`] spends it where it pays. For each generation's batch of
+//! new candidates ([`Fitness::evaluate_batch`]):
+//! 1. every candidate is scored by the horizon objective at its least-squares weights;
+//! 2. of the candidates that pass the [`RefineFilter`] and whose score is finite, the
+//!    [`HorizonFitness::with_refine_limit`] best by that score (ties to the earlier) are
+//!    refined by LM on the same objective, and score the refined MSE.
+//!
+//! The choice depends only on the batch (its candidates and their order), never on thread
+//! scheduling, so runs stay reproducible. Unchanged individuals are never re-evaluated (the
+//! engine reuses their evaluation), so a model is refined at most once.
+//!
+//! **Partners.** For coupled models (each output's model reads the other outputs' lags) the
+//! candidates predict one output while fixed partner models predict the others, iterated
+//! jointly ([`HorizonObjective::with_partners`]); only the candidate's weights are refined.
+
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
 
 use nlls::LevenbergMarquardt;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::data::NarxRun;
+use super::error::NarxError;
 use super::objective::{HorizonConfig, HorizonObjective, refine};
 use super::spec::NarxSpec;
 use crate::fitness::{Candidate, Evaluation, Fitness};
 use crate::model::Model;
 
-/// Which candidates get their weights refined by LM.
+/// Which candidates may get their weights refined by LM.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum RefineFilter {
     /// No refinement: the horizon objective at the least-squares weights.
     Never,
     /// Every candidate.
     Always,
-    /// Candidates whose one-step MSE is at most this fraction of the target's variance.
+    /// Candidates whose one-step least-squares MSE is at most this fraction of the variance
+    /// of the training target.
     OneStepNmseBelow(f64),
 }
 
 impl Default for RefineFilter {
+    /// `OneStepNmseBelow(1e-3)`: on crane data a plain ARX one-step model already reaches
+    /// about `1e-6` (position) and `1e-4` (sway), so this keeps the promising candidates.
     fn default() -> Self {
-        RefineFilter::OneStepNmseBelow(0.01)
+        RefineFilter::OneStepNmseBelow(1e-3)
     }
 }
 
+impl RefineFilter {
+    /// Whether a candidate with this normalised one-step MSE passes.
+    pub fn passes(self, one_step_nmse: f64) -> bool {
+        match self {
+            RefineFilter::Never => false,
+            RefineFilter::Always => true,
+            RefineFilter::OneStepNmseBelow(t) => one_step_nmse <= t,
+        }
+    }
+
+    /// Checks the threshold.
+    ///
+    /// # Errors
+    /// [`NarxError::InvalidConfig`] for a NaN or negative threshold.
+    pub fn validate(self) -> Result<(), NarxError> {
+        match self {
+            RefineFilter::OneStepNmseBelow(t) if t.is_nan() || t < 0.0 => {
+                Err(NarxError::InvalidConfig {
+                    name: "refine filter threshold",
+                    value: t.to_string(),
+                    expected: ">= 0",
+                })
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+impl std::fmt::Display for RefineFilter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RefineFilter::Never => f.write_str("never"),
+            RefineFilter::Always => f.write_str("always"),
+            RefineFilter::OneStepNmseBelow(t) => write!(f, "one-step MSE ≤ {t} · var(y)"),
+        }
+    }
+}
+
+/// Work done by a [`HorizonFitness`] so far (times are summed over threads).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct FitnessReport {
+    /// Candidates scored.
+    pub evaluated: usize,
+    /// Candidates refined by LM.
+    pub refined: usize,
+    /// Thread time spent scoring at least-squares weights.
+    pub screening: Duration,
+    /// Thread time spent in LM refinement.
+    pub refinement: Duration,
+}
+
+#[derive(Debug, Default)]
+struct Counters {
+    evaluated: AtomicUsize,
+    refined: AtomicUsize,
+    screening_nanos: AtomicU64,
+    refinement_nanos: AtomicU64,
+}
+
+fn add_time(counter: &AtomicU64, since: Instant) {
+    counter.fetch_add(since.elapsed().as_nanos() as u64, Ordering::Relaxed);
+}
+
 /// Scores MGGP candidates for output `output` by the horizon objective (eq. 4) over `runs`,
-/// refining the weights of the candidates that pass `filter`.
+/// refining the weights of the most promising ones (see the module docs).
 ///
 /// The engine's training columns must be [`super::Regressors::build`]`(spec, output, runs)`'s
 /// columns, so that the genes' variables are this output's regressors. A candidate whose
 /// prediction diverges gets the worst error.
-#[derive(Clone, Debug)]
+///
+/// # Examples
+/// ```
+/// use gp_core::{Symbol, Tree};
+/// use mggp::Model;
+/// use mggp::narx::{Channel, Coupling, HorizonConfig, HorizonFitness, NarxRun, NarxSpec};
+/// let spec = NarxSpec::new(vec![Channel::new("u", [1])], vec![Channel::new("y", [1])],
+///                          vec![], Coupling::Uncoupled).unwrap();
+/// let u: Vec<f64> = (0..60).map(|k| ((k * 7) % 5) as f64 - 2.0).collect();
+/// let mut y = vec![0.0; 60];
+/// for k in 1..60 { y[k] = 0.8 * y[k - 1] + 0.3 * u[k - 1]; }
+/// let runs = [NarxRun { name: "r".into(), inputs: vec![u], outputs: vec![y], constants: vec![] }];
+/// let fitness = HorizonFitness::new(&spec, &runs, 0, HorizonConfig::default());
+/// let slightly_off = Model::new(vec![Tree::leaf(Symbol::Var(0)), Tree::leaf(Symbol::Var(1))],
+///                               0.0, vec![0.3, 0.79]);
+/// let (error, refined) = fitness.score(&slightly_off, 0.0);
+/// assert!(error < 1e-16 && (refined.weights()[1] - 0.8).abs() < 1e-6);
+/// ```
+#[derive(Debug)]
 pub struct HorizonFitness<'a> {
     spec: NarxSpec,
     runs: &'a [NarxRun],
     output: usize,
+    partners: Vec<(usize, Model)>,
     config: HorizonConfig,
     lm: LevenbergMarquardt,
     filter: RefineFilter,
+    refine_limit: usize,
+    counters: Counters,
 }
 
 impl<'a> HorizonFitness<'a> {
-    /// A horizon fitness with the default LM settings and filter.
+    /// A horizon fitness with the default LM settings and filter, no partners and no limit
+    /// on the refinements per generation.
     pub fn new(spec: &NarxSpec, runs: &'a [NarxRun], output: usize, config: HorizonConfig) -> Self {
         HorizonFitness {
             spec: spec.clone(),
             runs,
             output,
+            partners: Vec::new(),
             config,
             lm: LevenbergMarquardt::default(),
             filter: RefineFilter::default(),
+            refine_limit: usize::MAX,
+            counters: Counters::default(),
         }
     }
 
@@ -75,47 +183,150 @@ impl<'a> HorizonFitness<'a> {
         self
     }
 
-    /// Scores (and maybe refines) one model: `(error, refined model)`; the error is `+∞` when
-    /// the model's prediction diverges or the objective cannot be built.
-    pub fn score(&self, model: &Model, one_step_nmse: f64) -> (f64, Model) {
-        let Ok(obj) =
-            HorizonObjective::new(&self.spec, self.runs, self.output, model, &self.config)
-        else {
-            return (f64::INFINITY, model.clone());
-        };
-        let go = match self.filter {
-            RefineFilter::Never => false,
-            RefineFilter::Always => true,
-            RefineFilter::OneStepNmseBelow(t) => one_step_nmse <= t,
-        };
-        if go && let Ok((m, r)) = refine(model, &obj, &self.lm) {
-            return (r.final_cost, m);
+    /// Refines at most `limit` candidates per generation (`usize::MAX`: all that pass the
+    /// filter, the paper's rule; 0: none).
+    pub fn with_refine_limit(mut self, limit: usize) -> Self {
+        self.refine_limit = limit;
+        self
+    }
+
+    /// Fixed models of the other outputs, iterated jointly with every candidate (coupled
+    /// identification).
+    pub fn with_partners(mut self, partners: Vec<(usize, Model)>) -> Self {
+        self.partners = partners;
+        self
+    }
+
+    /// The work done so far.
+    pub fn report(&self) -> FitnessReport {
+        let c = &self.counters;
+        FitnessReport {
+            evaluated: c.evaluated.load(Ordering::Relaxed),
+            refined: c.refined.load(Ordering::Relaxed),
+            screening: Duration::from_nanos(c.screening_nanos.load(Ordering::Relaxed)),
+            refinement: Duration::from_nanos(c.refinement_nanos.load(Ordering::Relaxed)),
         }
-        (obj.cost(&model.parameters()), model.clone())
+    }
+
+    /// The objective of `model` (with the partners, if any).
+    ///
+    /// # Errors
+    /// As [`HorizonObjective::with_partners`].
+    pub fn objective<'m>(&'m self, model: &'m Model) -> Result<HorizonObjective<'m>, NarxError> {
+        if self.partners.is_empty() {
+            HorizonObjective::new(&self.spec, self.runs, self.output, model, &self.config)
+        } else {
+            let partners: Vec<(usize, &Model)> =
+                self.partners.iter().map(|(o, m)| (*o, m)).collect();
+            HorizonObjective::with_partners(
+                &self.spec,
+                self.runs,
+                (self.output, model),
+                &partners,
+                &self.config,
+            )
+        }
+    }
+
+    /// The horizon MSE at the model's own weights; `+∞` when it diverges or no objective can
+    /// be built.
+    pub fn screen(&self, model: &Model) -> f64 {
+        let t0 = Instant::now();
+        let cost = self
+            .objective(model)
+            .map_or(f64::INFINITY, |o| o.cost(&model.parameters()));
+        add_time(&self.counters.screening_nanos, t0);
+        cost
+    }
+
+    /// LM refinement from the model's weights: `(error, refined model)`, `None` when no
+    /// objective can be built or the solver rejects it.
+    fn refine(&self, model: &Model) -> Option<(f64, Model)> {
+        let t0 = Instant::now();
+        self.counters.refined.fetch_add(1, Ordering::Relaxed);
+        let out = self
+            .objective(model)
+            .ok()
+            .and_then(|o| refine(model, &o, &self.lm).ok())
+            .map(|(m, r)| (r.final_cost, m));
+        add_time(&self.counters.refinement_nanos, t0);
+        out
+    }
+
+    /// Scores (and, when it passes the filter, refines) one model: `(error, model)`; the
+    /// error is `+∞` when the model's prediction diverges or the objective cannot be built.
+    pub fn score(&self, model: &Model, one_step_nmse: f64) -> (f64, Model) {
+        if self.filter.passes(one_step_nmse)
+            && self.refine_limit > 0
+            && let Some(r) = self.refine(model)
+        {
+            return r;
+        }
+        (self.screen(model), model.clone())
+    }
+}
+
+fn one_step_nmse(c: &Candidate<'_>) -> f64 {
+    let n = c.target.len() as f64;
+    let mean = c.target.iter().sum::<f64>() / n;
+    let var = c
+        .target
+        .iter()
+        .map(|y| (y - mean) * (y - mean))
+        .sum::<f64>()
+        / n;
+    if var > 0.0 {
+        c.fit.mse / var
+    } else {
+        f64::INFINITY
+    }
+}
+
+fn model_of(c: &Candidate<'_>) -> Model {
+    Model::new(c.genes.to_vec(), c.fit.bias, c.fit.weights.clone())
+}
+
+fn evaluation(error: f64, m: &Model) -> Evaluation {
+    Evaluation {
+        error,
+        bias: m.bias(),
+        weights: m.weights().to_vec(),
     }
 }
 
 impl Fitness for HorizonFitness<'_> {
     fn evaluate(&self, c: &Candidate<'_>) -> Evaluation {
-        let model = Model::new(c.genes.to_vec(), c.fit.bias, c.fit.weights.clone());
-        let n = c.target.len() as f64;
-        let mean = c.target.iter().sum::<f64>() / n;
-        let var = c
-            .target
+        self.counters.evaluated.fetch_add(1, Ordering::Relaxed);
+        let (error, m) = self.score(&model_of(c), one_step_nmse(c));
+        evaluation(error, &m)
+    }
+
+    fn evaluate_batch(&self, candidates: &[Candidate<'_>]) -> Vec<Evaluation> {
+        self.counters
+            .evaluated
+            .fetch_add(candidates.len(), Ordering::Relaxed);
+        let models: Vec<Model> = candidates.iter().map(model_of).collect();
+        let screened: Vec<f64> = models.par_iter().map(|m| self.screen(m)).collect();
+        let mut order: Vec<usize> = (0..candidates.len())
+            .filter(|&i| {
+                screened[i].is_finite() && self.filter.passes(one_step_nmse(&candidates[i]))
+            })
+            .collect();
+        order.sort_by(|&a, &b| screened[a].total_cmp(&screened[b]).then(a.cmp(&b)));
+        order.truncate(self.refine_limit);
+        let refined: Vec<Option<(f64, Model)>> =
+            order.par_iter().map(|&i| self.refine(&models[i])).collect();
+        let mut out: Vec<Evaluation> = models
             .iter()
-            .map(|y| (y - mean) * (y - mean))
-            .sum::<f64>()
-            / n;
-        let nmse = if var > 0.0 {
-            c.fit.mse / var
-        } else {
-            f64::INFINITY
-        };
-        let (error, m) = self.score(&model, nmse);
-        Evaluation {
-            error,
-            bias: m.bias(),
-            weights: m.weights().to_vec(),
+            .zip(&screened)
+            .map(|(m, &e)| evaluation(e, m))
+            .collect();
+        for (&i, r) in order.iter().zip(refined) {
+            // A failed refinement keeps the least-squares evaluation.
+            if let Some((e, m)) = r {
+                out[i] = evaluation(e, &m);
+            }
         }
+        out
     }
 }

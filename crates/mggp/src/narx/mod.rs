@@ -65,7 +65,7 @@ pub mod spec;
 pub use arx::{ArxConfig, ArxModel, ArxOrders, fit_arx};
 pub use data::{NarxRun, Regressors, RowIndex, validate_runs};
 pub use error::NarxError;
-pub use fitness::{HorizonFitness, RefineFilter};
+pub use fitness::{FitnessReport, HorizonFitness, RefineFilter};
 pub use metrics::{Metrics, MetricsSummary};
 pub use objective::{
     HorizonConfig, HorizonObjective, JacobianMode, RefineReport, refine, refine_joint,
