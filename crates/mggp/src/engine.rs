@@ -230,9 +230,44 @@ pub fn run<F: Fitness>(
     ps: &PrimitiveSet,
     data: Dataset<'_>,
     fitness: &F,
-    mut control: Control<'_>,
+    control: Control<'_>,
 ) -> Result<MggpResult, MggpError> {
-    let mut engine = Engine::new(config, ps, data, fitness)?;
+    run_seeded(config, ps, data, fitness, control, &[])
+}
+
+/// As [`run`], with the initial population's first individuals given (`seeds`, e.g. a
+/// linear model or an earlier run's front); the rest are PTC2 individuals as usual. Seeds go
+/// through selection like every other individual: they stay only while they are good.
+///
+/// # Errors
+/// As [`run`]; [`MggpError::InvalidSeed`] for a seed that breaks the configuration's limits
+/// (no genes, more than `max_genes`, a gene deeper than `max_depth` or larger than
+/// `max_gene_size`, an unknown variable) or when there are more seeds than the population.
+///
+/// # Examples
+/// ```
+/// use gp_core::{PrimitiveSet, Symbol, Tree};
+/// use mggp::{Control, Dataset, MggpConfig, OneStepMse, run_seeded};
+/// let x: Vec<f64> = (0..40).map(|i| i as f64 / 20.0 - 1.0).collect();
+/// let y: Vec<f64> = x.iter().map(|v| 2.0 * v + 1.0).collect();
+/// let ps = PrimitiveSet::new(["x"]);
+/// let config = MggpConfig { population_size: 20, generations: 0, ..MggpConfig::default() }
+///     .validate()
+///     .unwrap();
+/// let seed = vec![Tree::leaf(Symbol::Var(0))]; // y = θ0 + θ1·x, exact
+/// let data = Dataset { columns: &[&x], target: &y };
+/// let result = run_seeded(&config, &ps, data, &OneStepMse, Control::default(), &[seed]).unwrap();
+/// assert!(result.best().unwrap().error < 1e-20);
+/// ```
+pub fn run_seeded<F: Fitness>(
+    config: &CheckedConfig,
+    ps: &PrimitiveSet,
+    data: Dataset<'_>,
+    fitness: &F,
+    mut control: Control<'_>,
+    seeds: &[Vec<Tree>],
+) -> Result<MggpResult, MggpError> {
+    let mut engine = Engine::with_seeds(config, ps, data, fitness, seeds)?;
     let generations = config.config().generations;
     let mut stopped_early = false;
     loop {
@@ -280,12 +315,32 @@ impl<'a, F: Fitness> Engine<'a, F> {
         data: Dataset<'a>,
         fitness: &'a F,
     ) -> Result<Self, MggpError> {
+        Engine::with_seeds(config, ps, data, fitness, &[])
+    }
+
+    /// As [`Engine::new`], with the first individuals of the initial population given (see
+    /// [`run_seeded`]).
+    ///
+    /// # Errors
+    /// As [`run_seeded`].
+    pub fn with_seeds(
+        config: &'a CheckedConfig,
+        ps: &'a PrimitiveSet,
+        data: Dataset<'a>,
+        fitness: &'a F,
+        seeds: &[Vec<Tree>],
+    ) -> Result<Self, MggpError> {
         ps.validate()?;
         data.check(ps)?;
         let c = config.config();
+        check_seeds(seeds, ps, config)?;
+        // Random slots keep their streams, so adding seeds does not change the others.
         let genes: Vec<Vec<Tree>> = (0..c.population_size as u64)
             .into_par_iter()
-            .map(|slot| random_individual(&mut stream(c.seed, &[0, slot]), ps, config))
+            .map(|slot| match seeds.get(slot as usize) {
+                Some(seed) => seed.clone(),
+                None => random_individual(&mut stream(c.seed, &[0, slot]), ps, config),
+            })
             .collect();
         let (pop, counts) = evaluate_all(genes, &[], config, data, fitness);
         Ok(Engine {
@@ -360,6 +415,59 @@ impl<'a, F: Fitness> Engine<'a, F> {
             stopped_early,
         }
     }
+}
+
+fn check_seeds(
+    seeds: &[Vec<Tree>],
+    ps: &PrimitiveSet,
+    config: &CheckedConfig,
+) -> Result<(), MggpError> {
+    let c = config.config();
+    let bad = |index: usize, reason: String| Err(MggpError::InvalidSeed { index, reason });
+    if seeds.len() > c.population_size {
+        return bad(
+            c.population_size,
+            format!(
+                "{} seeds for a population of {}",
+                seeds.len(),
+                c.population_size
+            ),
+        );
+    }
+    let nvars = ps.variables().len();
+    for (i, seed) in seeds.iter().enumerate() {
+        if seed.is_empty() || seed.len() > c.max_genes {
+            return bad(
+                i,
+                format!("{} genes, expected 1 to {}", seed.len(), c.max_genes),
+            );
+        }
+        for (g, tree) in seed.iter().enumerate() {
+            if tree.depth() > c.max_depth || tree.len() > c.max_gene_size {
+                return bad(
+                    i,
+                    format!(
+                        "gene {g} has depth {} and {} nodes, the limits are {} and {}",
+                        tree.depth(),
+                        tree.len(),
+                        c.max_depth,
+                        c.max_gene_size
+                    ),
+                );
+            }
+            if let Some(v) = tree
+                .variables()
+                .into_iter()
+                .find(|&v| usize::from(v) >= nvars)
+            {
+                return bad(
+                    i,
+                    format!("gene {g} uses variable {v}, the primitive set has {nvars}"),
+                );
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Objectives for environmental selection: an individual whose objective vector repeats

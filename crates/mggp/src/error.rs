@@ -22,6 +22,14 @@ pub enum MggpError {
         /// What is wrong, in words.
         reason: String,
     },
+    /// A seed individual of [`crate::run_seeded`] breaks the configuration's limits.
+    #[error("invalid seed individual {index}: {reason}")]
+    InvalidSeed {
+        /// Index of the seed.
+        index: usize,
+        /// What is wrong, in words.
+        reason: String,
+    },
     /// The primitive set cannot build trees.
     #[error(transparent)]
     PrimitiveSet(#[from] gp_core::TreeError),

@@ -382,3 +382,61 @@ fn unchanged_individuals_reuse_their_evaluation() {
     // A sequential batch override gives the front of the default parallel batch.
     assert_eq!(fingerprint(&copies), fingerprint(&plain));
 }
+
+#[test]
+fn seeds_enter_the_initial_population_and_bad_seeds_are_errors() {
+    use gp_core::Tree;
+    let p = Problem::new(2, 100, -2.0, 2.0, |x| x[0] * x[1] - 0.5 * x[1] + 0.25);
+    let config = MggpConfig {
+        generations: 0,
+        ..small(9)
+    }
+    .validate()
+    .unwrap();
+    // Genes x0·x1 and x1: the seed is the exact model.
+    let x0 = Tree::leaf(Symbol::Var(0));
+    let x1 = Tree::leaf(Symbol::Var(1));
+    let product = Tree::from_postfix(&[Symbol::Var(0), Symbol::Var(1), Symbol::Mul]).unwrap();
+    let seed = vec![product.clone(), x1.clone()];
+    let seeded = with_data(&p, |d| {
+        mggp::run_seeded(
+            &config,
+            &p.ps,
+            d,
+            &OneStepMse,
+            Control::default(),
+            std::slice::from_ref(&seed),
+        )
+    })
+    .unwrap();
+    assert!(seeded.best().unwrap().error < 1e-20);
+    assert!(
+        seeded
+            .front
+            .iter()
+            .any(|m| m.model.genes().len() == 2 && m.model.genes()[0].same_as(&product))
+    );
+    let c = config.config().clone();
+    let err = |seeds: &[Vec<Tree>]| {
+        with_data(&p, |d| {
+            mggp::run_seeded(&config, &p.ps, d, &OneStepMse, Control::default(), seeds)
+        })
+        .unwrap_err()
+    };
+    assert!(matches!(
+        err(&[vec![]]),
+        MggpError::InvalidSeed { index: 0, .. }
+    ));
+    let too_many = vec![x0.clone(); c.max_genes + 1];
+    assert!(matches!(
+        err(&[seed.clone(), too_many]),
+        MggpError::InvalidSeed { index: 1, .. }
+    ));
+    let unknown = vec![Tree::leaf(Symbol::Var(7))];
+    assert!(matches!(
+        err(&[unknown]),
+        MggpError::InvalidSeed { index: 0, .. }
+    ));
+    let crowd = vec![seed; c.population_size + 1];
+    assert!(matches!(err(&crowd), MggpError::InvalidSeed { .. }));
+}
