@@ -15,8 +15,10 @@ use crane_model::paper::{SimulationPlan, StandPlan};
 use crane_model::{DataSet, Run};
 use crane_predictor::export::{self, WeightStyle};
 use crane_predictor::identify::{FrontMember, StepMetrics, arx_terminals, evaluate, fit_arx};
+use crane_predictor::identify::{IdentifiedPair, identify_pair};
 use crane_predictor::model_file::{ModelFile, ModelKind, StoredModel};
 use crane_predictor::runs::{channel, narx_run, narx_spec};
+use crane_predictor::terminals::Coupling;
 use crane_predictor::{CraneModel, Identified, IdentifySettings, Output, TerminalConfig, identify};
 use mggp::narx::{ArxOrders, Predictor};
 
@@ -104,6 +106,8 @@ pub struct Reproduce {
     pub only: Option<Study>,
     /// Worker threads (default: all cores).
     pub threads: Option<usize>,
+    /// Skip the coupled models (beyond the paper).
+    pub no_coupled: bool,
 }
 
 impl Reproduce {
@@ -115,6 +119,7 @@ impl Reproduce {
             out: PathBuf::from("results"),
             only: None,
             threads: None,
+            no_coupled: false,
         };
         let mut it = args.iter();
         while let Some(a) = it.next() {
@@ -125,6 +130,7 @@ impl Reproduce {
             };
             match a.as_str() {
                 "--quick" => r.quick = true,
+                "--no-coupled" => r.no_coupled = true,
                 "--seed" => {
                     let v = value("--seed")?;
                     r.seed = v
@@ -357,6 +363,48 @@ impl Reproduce {
             });
         }
 
+        let coupled = if self.no_coupled {
+            None
+        } else {
+            let t = Instant::now();
+            let mut cs = settings.clone();
+            cs.terminals.coupling = Coupling::Coupled;
+            let mut last = Instant::now();
+            let mut progress = |p: &crane_predictor::identify::Progress| {
+                if last.elapsed() > Duration::from_secs(5) || p.generation + 1 == p.generations {
+                    eprintln!(
+                        "  [{key}] coupled MGGP {}: generation {}/{}, best error {:.3e}, front {}",
+                        p.output,
+                        p.generation + 1,
+                        p.generations,
+                        p.best_error,
+                        p.front_size
+                    );
+                    last = Instant::now();
+                }
+            };
+            let pair = identify_pair(&train, &[], &cs, Some(&mut progress))
+                .with_context(|| format!("identifying the {key} coupled models"))?;
+            let metrics = evaluate(
+                &[&pair.models[0], &pair.models[1]],
+                &cs.terminals,
+                &test,
+                &STEPS,
+            )?;
+            stage(
+                key,
+                "coupled MGGP (both outputs)",
+                &mut timings,
+                t,
+                "sway with a linear position partner, position with the chosen sway, joint polish",
+            );
+            Some(CoupledFit {
+                settings: cs,
+                pair,
+                metrics,
+            })
+        };
+
         let t = Instant::now();
         self.figures(
             study,
@@ -370,9 +418,31 @@ impl Reproduce {
 
         let t = Instant::now();
         self.save_models(&dir, &settings, &arx_config, &fits)?;
+        if let Some(c) = &coupled {
+            let file = ModelFile {
+                kind: ModelKind::Mggp,
+                terminal_config: c.settings.terminals.clone(),
+                models: c
+                    .pair
+                    .models
+                    .iter()
+                    .map(|m| StoredModel {
+                        model: m.clone(),
+                        metrics: Default::default(),
+                    })
+                    .collect(),
+                settings: serde_json::to_value(&c.settings)?,
+                seed: Some(c.settings.mggp.seed),
+            };
+            file.save(&dir.join("models").join("mggp_coupled.json"))?;
+        }
         stage(key, "model files", &mut timings, t, "JSON");
 
-        section(study, paper, &settings, &data, &fits, &timings, self)
+        let mut text = section(study, paper, &settings, &data, &fits, &timings, self)?;
+        if let Some(c) = &coupled {
+            text.push_str(&coupled_section(study, &fits, c)?);
+        }
+        Ok(text)
     }
 
     fn save_models(
@@ -514,8 +584,130 @@ struct OutputFit {
     arx_metrics: Vec<StepMetrics>,
 }
 
+/// The coupled pair of one study (beyond the paper).
+struct CoupledFit {
+    settings: IdentifySettings,
+    pair: IdentifiedPair,
+    metrics: Vec<StepMetrics>,
+}
+
+fn mean_theil(metrics: &[StepMetrics], output: Output, steps: usize) -> f64 {
+    metrics
+        .iter()
+        .find(|m| m.output == output && m.steps == steps)
+        .map_or(f64::NAN, |m| m.summary.mean.theil)
+}
+
+/// The accuracy targets of issue #7 on the simulation plan: `(setting, output, steps,
+/// required ARX/MGGP ratio of the mean Theil)`.
+const TARGETS: [(&str, Output, usize, f64); 8] = [
+    ("uncoupled", Output::Position, 10, 1.0),
+    ("uncoupled", Output::Position, 20, 1.0),
+    ("uncoupled", Output::Sway, 10, 4.0),
+    ("uncoupled", Output::Sway, 20, 4.0),
+    ("coupled", Output::Position, 10, 6.0),
+    ("coupled", Output::Position, 20, 3.0),
+    ("coupled", Output::Sway, 10, 30.0),
+    ("coupled", Output::Sway, 20, 45.0),
+];
+
+/// The REPORT.md part on the coupled models and, for the simulation, the accuracy targets.
+fn coupled_section(study: Study, fits: &[OutputFit], c: &CoupledFit) -> Result<String> {
+    let mut s = String::new();
+    writeln!(s, "\n### Beyond the paper: coupled models\n")?;
+    writeln!(
+        s,
+        "Both models see the lags of both outputs (`u(k-{}..)`, `x` and `alpha` lags {:?}) and are \
+         iterated jointly, each feeding its prediction back into the other. Sway is identified \
+         first, scored with the linear least-squares position model as its partner; then \
+         position, scored with the chosen sway model; then both are refined jointly on the \
+         horizon objective. Same budget and seed as above; at most {} genes per model.\n",
+        c.settings
+            .terminals
+            .input_lags
+            .first()
+            .copied()
+            .unwrap_or(0),
+        c.settings.terminals.output_lags,
+        c.settings.mggp.max_genes
+    )?;
+    for (id, m) in [&c.pair.position, &c.pair.sway].iter().zip(&c.pair.models) {
+        let tm = &id.timings;
+        writeln!(
+            s,
+            "**{}** — {} genes, complexity {} (evolution {:.1} s, polish {:.1} s, LM thread time \
+             {:.1} s, screening thread time {:.1} s, {} scored, {} reused, {} refined):\n\n```text\n{}\n```\n",
+            id.output,
+            m.genes().len(),
+            m.complexity(),
+            tm.evolution.as_secs_f64(),
+            tm.polish.as_secs_f64(),
+            tm.lm_thread_time.as_secs_f64(),
+            tm.horizon_thread_time.as_secs_f64(),
+            tm.candidates,
+            tm.reused,
+            tm.refined,
+            export::text(m)
+        )?;
+    }
+    writeln!(
+        s,
+        "Joint refinement: {:.1} s.\n",
+        c.pair.joint_polish.as_secs_f64()
+    )?;
+    writeln!(
+        s,
+        "Mean Theil coefficient over the test runs (ratio = ARX / model; higher is better):\n\n\
+         | output | steps | ARX | MGGP uncoupled | ratio | MGGP coupled | ratio |\n|---|---:|---:|---:|---:|---:|---:|"
+    )?;
+    for fit in fits {
+        for k in STEPS {
+            let arx = mean_theil(&fit.arx_metrics, fit.output, k);
+            let unc = mean_theil(&fit.mggp_metrics, fit.output, k);
+            let cou = mean_theil(&c.metrics, fit.output, k);
+            writeln!(
+                s,
+                "| {} | {k} | {} | {} | {:.1} | {} | {:.1} |",
+                fit.output,
+                fmt_num(arx),
+                fmt_num(unc),
+                arx / unc,
+                fmt_num(cou),
+                arx / cou
+            )?;
+        }
+    }
+    if study == Study::Sim {
+        writeln!(
+            s,
+            "\n**Accuracy targets** (issue #7; on this noise-free plan a degree-3 polynomial NARX \
+             from forward orthogonal regression reaches about 25 and 40 for coupled sway at 10 and \
+             20 steps, 5 and 2.6 for coupled position):\n\n\
+             | setting | output | steps | required ratio | measured ratio | met |\n|---|---|---:|---:|---:|---|"
+        )?;
+        for (setting, output, k, need) in TARGETS {
+            let Some(fit) = fits.iter().find(|f| f.output == output) else {
+                continue;
+            };
+            let arx = mean_theil(&fit.arx_metrics, output, k);
+            let ours = if setting == "coupled" {
+                mean_theil(&c.metrics, output, k)
+            } else {
+                mean_theil(&fit.mggp_metrics, output, k)
+            };
+            let ratio = arx / ours;
+            writeln!(
+                s,
+                "| {setting} | {output} | {k} | ≥ {need} | {ratio:.1} | {} |",
+                if ratio >= need { "yes" } else { "no" }
+            )?;
+        }
+    }
+    Ok(s)
+}
+
 /// Usage of the `reproduce` command.
-pub const USAGE: &str = "usage: cargo xtask reproduce [--quick] [--seed N] [--out DIR] [--only sim|stand] [--threads N]";
+pub const USAGE: &str = "usage: cargo xtask reproduce [--quick] [--seed N] [--out DIR] [--only sim|stand] [--threads N] [--no-coupled]";
 
 fn stage(study: &str, name: &str, timings: &mut Vec<(String, Duration)>, t: Instant, what: &str) {
     let d = t.elapsed();

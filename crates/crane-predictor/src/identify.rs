@@ -82,6 +82,9 @@ pub struct IdentifySettings {
     pub jacobian: JacobianMode,
     /// How the model is chosen from the front.
     pub selection: SelectionRule,
+    /// Seed the initial population with linear models ([`linear_seeds`]), so that the
+    /// evolution starts from (and keeps, while nothing beats it) an ARX-like model.
+    pub seed_linear: bool,
 }
 
 impl Default for IdentifySettings {
@@ -111,6 +114,7 @@ impl IdentifySettings {
             polish_starts: StartSelection::All,
             jacobian: JacobianMode::Exact,
             selection: SelectionRule::default(),
+            seed_linear: true,
         }
     }
 
@@ -283,6 +287,43 @@ pub fn linear_model(
     CraneModel::from_model(output, terminals.terminals(output), model)
 }
 
+/// Linear seed individuals for `output`'s model: genes that are single lagged terminals, at
+/// most `max_genes` of them. The first seed holds the output's own lags, then the input lags;
+/// with a coupled terminal set a second holds the own lags, the other output's lags, then the
+/// input lags.
+///
+/// # Errors
+/// An invalid terminal set.
+pub fn linear_seeds(
+    terminals: &TerminalConfig,
+    output: Output,
+    max_genes: usize,
+) -> Result<Vec<Vec<Tree>>, PredictorError> {
+    let spec = narx_spec(terminals)?;
+    let ch = channel(output);
+    let layout = spec.regressors(ch);
+    let pick = |take: &dyn Fn(Term) -> bool| -> Vec<usize> {
+        (0..layout.len())
+            .filter(|&v| take(layout.terms()[v]))
+            .collect()
+    };
+    let own = pick(&|t| matches!(t, Term::Output { channel, .. } if channel == ch));
+    let other = pick(&|t| matches!(t, Term::Output { channel, .. } if channel != ch));
+    let inputs = pick(&|t| matches!(t, Term::Input { .. }));
+    let leaves = |vars: Vec<usize>| -> Vec<Tree> {
+        vars.into_iter()
+            .take(max_genes)
+            .map(|v| Tree::leaf(Symbol::Var(v as u16)))
+            .collect()
+    };
+    let mut seeds = vec![leaves([own.clone(), inputs.clone()].concat())];
+    if !other.is_empty() {
+        seeds.push(leaves([own, other, inputs].concat()));
+    }
+    seeds.retain(|s| !s.is_empty());
+    Ok(seeds)
+}
+
 /// Identifies a model of `output` from training runs (paper §2; see the module docs).
 ///
 /// `validation` runs only score the final front for the choice; they may be empty. With a
@@ -399,7 +440,12 @@ pub fn identify_with_partner(
         }
         ControlFlow::Continue(())
     };
-    let result = mggp::run(
+    let seeds = if settings.seed_linear {
+        linear_seeds(&settings.terminals, output, settings.mggp.max_genes)?
+    } else {
+        Vec::new()
+    };
+    let result = mggp::run_seeded(
         &checked,
         &ps,
         Dataset {
@@ -411,6 +457,7 @@ pub fn identify_with_partner(
             cancel: None,
             observer: Some(&mut observer),
         },
+        &seeds,
     )?;
     let evolution = t0.elapsed();
 

@@ -40,6 +40,17 @@ enum Plan {
     Stand,
 }
 
+/// Which outputs `fit` identifies.
+#[derive(Clone, Copy, ValueEnum)]
+enum Target {
+    /// Trolley position x.
+    Position,
+    /// Sway angle alpha.
+    Sway,
+    /// Both (a coupled pair is identified together).
+    Both,
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum Format {
     /// LaTeX equation with θ symbols and a weights table.
@@ -92,14 +103,18 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Fit a model of one output on the training runs of a data set.
+    /// Fit models on the training runs of a data set.
     Fit {
         /// Data set directory (its `train` runs are used).
         #[arg(long)]
         data: PathBuf,
-        /// `position` (x) or `sway` (alpha).
+        /// The output(s) to model.
+        #[arg(long, value_enum)]
+        output: Target,
+        /// Coupled models: each sees the lags of both outputs and they are predicted jointly
+        /// (the file then always holds both models).
         #[arg(long)]
-        output: Output,
+        coupled: bool,
         /// Settings preset: `simulation` (Table 2) or `stand` (Table 6).
         #[arg(long, default_value = "simulation")]
         preset: String,
@@ -120,7 +135,8 @@ enum Command {
         /// Model file to write.
         #[arg(long)]
         out: PathBuf,
-        /// Also fit the ARX baseline (na = nb = 2, nk = 1) and write it here.
+        /// Also fit the ARX baseline (na = nb = 2, nk = 1, uncoupled) of the same output(s)
+        /// and write it here.
         #[arg(long)]
         arx_out: Option<PathBuf>,
     },
@@ -216,6 +232,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Fit {
             data,
             output,
+            coupled,
             preset,
             settings,
             population,
@@ -245,6 +262,9 @@ fn run(cli: Cli) -> Result<()> {
                 s.horizon = v;
             }
             s.mggp.seed = seed;
+            if coupled {
+                s.terminals.coupling = crane_predictor::terminals::Coupling::Coupled;
+            }
             fit(&data, output, &s, validation_runs, &out, arx_out.as_deref())
         }
         Command::Predict {
@@ -331,7 +351,7 @@ fn load_set(dir: &Path) -> Result<DataSet> {
 
 fn fit(
     data: &Path,
-    output: Output,
+    target: Target,
     settings: &IdentifySettings,
     validation_runs: usize,
     out: &Path,
@@ -349,13 +369,17 @@ fn fit(
         );
     }
     let (fit_runs, val_runs) = train.split_at(train.len() - validation_runs);
-    tracing::info!(output = %output, runs = fit_runs.len(), validation = val_runs.len(), population = settings.mggp.population_size, generations = settings.mggp.generations, "fitting");
+    tracing::info!(runs = fit_runs.len(), validation = val_runs.len(), population = settings.mggp.population_size, generations = settings.mggp.generations, coupling = ?settings.terminals.coupling, "fitting");
     let bar = ProgressBar::new(settings.mggp.generations as u64);
     bar.set_style(
-        ProgressStyle::with_template("{bar:30} gen {pos}/{len}  {msg}  ETA {eta}")
+        ProgressStyle::with_template("{prefix:>8} {bar:30} gen {pos}/{len}  {msg}  ETA {eta}")
             .expect("a valid template"),
     );
     let mut on_progress = |p: &Progress| {
+        if p.generation == 0 {
+            bar.reset();
+            bar.set_prefix(p.output.to_string());
+        }
         bar.set_position(p.generation as u64);
         bar.set_message(format!(
             "best horizon MSE {:.4e}, front {}",
@@ -363,58 +387,95 @@ fn fit(
         ));
     };
     let t = Instant::now();
-    let result = identify::identify(fit_runs, val_runs, output, settings, Some(&mut on_progress))?;
+    let outputs: Vec<Output> = match target {
+        Target::Position => vec![Output::Position],
+        Target::Sway => vec![Output::Sway],
+        Target::Both => Output::ALL.to_vec(),
+    };
+    // The identified fronts, and the models to store (with a coupled model's partner).
+    let (results, stored): (Vec<identify::Identified>, Vec<crane_predictor::CraneModel>) =
+        if outputs.len() == 2 {
+            let pair =
+                identify::identify_pair(fit_runs, val_runs, settings, Some(&mut on_progress))?;
+            let models = pair.models.to_vec();
+            (vec![pair.position, pair.sway], models)
+        } else {
+            let r = identify::identify(
+                fit_runs,
+                val_runs,
+                outputs[0],
+                settings,
+                Some(&mut on_progress),
+            )?;
+            let mut models = vec![r.chosen().model.clone()];
+            models.extend(r.partner.clone());
+            (vec![r], models)
+        };
     bar.finish_and_clear();
-    let tm = &result.timings;
-    tracing::info!(
-        total_s = t.elapsed().as_secs_f64(),
-        evolution_s = tm.evolution.as_secs_f64(),
-        polish_s = tm.polish.as_secs_f64(),
-        lm_thread_s = tm.lm_thread_time.as_secs_f64(),
-        horizon_thread_s = tm.horizon_thread_time.as_secs_f64(),
-        candidates = tm.candidates,
-        refined = tm.refined,
-        "fit done"
-    );
-    println!("{}", front_table(&result));
-    let chosen = result.chosen();
-    let mut metrics = std::collections::BTreeMap::new();
-    metrics.insert("one_step_mse".to_string(), chosen.one_step_mse);
-    metrics.insert("horizon_mse".to_string(), chosen.horizon_mse);
-    if let Some(v) = chosen.validation_horizon_mse {
-        metrics.insert("validation_horizon_mse".to_string(), v);
+    for result in &results {
+        let tm = &result.timings;
+        tracing::info!(
+            output = %result.output,
+            evolution_s = tm.evolution.as_secs_f64(),
+            polish_s = tm.polish.as_secs_f64(),
+            lm_thread_s = tm.lm_thread_time.as_secs_f64(),
+            horizon_thread_s = tm.horizon_thread_time.as_secs_f64(),
+            candidates = tm.candidates,
+            reused = tm.reused,
+            refined = tm.refined,
+            "fit done"
+        );
+        println!("{} front:\n{}", result.output, front_table(result));
     }
+    tracing::info!(total_s = t.elapsed().as_secs_f64(), "fitting done");
+    let models = stored
+        .into_iter()
+        .map(|model| {
+            let mut metrics = std::collections::BTreeMap::new();
+            if let Some(r) = results.iter().find(|r| r.output == model.output()) {
+                let chosen = r.chosen();
+                metrics.insert("one_step_mse".to_string(), chosen.one_step_mse);
+                metrics.insert("horizon_mse".to_string(), chosen.horizon_mse);
+                if let Some(v) = chosen.validation_horizon_mse {
+                    metrics.insert("validation_horizon_mse".to_string(), v);
+                }
+            }
+            StoredModel { model, metrics }
+        })
+        .collect();
     let file = ModelFile {
         kind: ModelKind::Mggp,
         terminal_config: settings.terminals.clone(),
-        models: vec![StoredModel {
-            model: chosen.model.clone(),
-            metrics,
-        }],
+        models,
         settings: serde_json::to_value(settings)?,
         seed: Some(settings.mggp.seed),
     };
     file.save(out)?;
-    tracing::info!(out = %out.display(), "model written");
+    tracing::info!(out = %out.display(), "model file written");
     if let Some(p) = arx_out {
         let orders = ArxOrders {
             na: 2,
             nb: 2,
             nk: 1,
         };
-        let arx = identify::fit_arx(fit_runs, output, orders)?;
+        let models = outputs
+            .iter()
+            .map(|&o| {
+                Ok(StoredModel {
+                    model: identify::fit_arx(fit_runs, o, orders)?,
+                    metrics: Default::default(),
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
         let file = ModelFile {
             kind: ModelKind::Arx,
             terminal_config: identify::arx_terminals(orders),
-            models: vec![StoredModel {
-                model: arx,
-                metrics: Default::default(),
-            }],
+            models,
             settings: serde_json::json!({ "na": 2, "nb": 2, "nk": 1 }),
             seed: None,
         };
         file.save(p)?;
-        tracing::info!(out = %p.display(), "ARX model written");
+        tracing::info!(out = %p.display(), "ARX model file written");
     }
     Ok(())
 }

@@ -192,3 +192,81 @@ fn bad_input_gets_one_clear_error_and_a_non_zero_exit() {
     ]);
     assert!(e.contains("missing"), "{e}");
 }
+
+#[test]
+fn coupled_pair_is_fitted_stored_together_and_evaluated_jointly() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    let pair = dir.path().join("pair.json");
+    ok(&[
+        "simulate",
+        "--samples",
+        "200",
+        "--seed",
+        "5",
+        "--out",
+        s(&data),
+    ]);
+    let tables = ok(&[
+        "fit",
+        "--data",
+        s(&data),
+        "--output",
+        "both",
+        "--coupled",
+        "--population",
+        "12",
+        "--generations",
+        "1",
+        "--horizon",
+        "5",
+        "--seed",
+        "2",
+        "--out",
+        s(&pair),
+    ]);
+    assert!(
+        tables.contains("position front") && tables.contains("sway front"),
+        "{tables}"
+    );
+    let text = std::fs::read_to_string(&pair).unwrap();
+    let file: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(file["models"].as_array().unwrap().len(), 2);
+    let eval = ok(&[
+        "evaluate",
+        "--model",
+        s(&pair),
+        "--data",
+        s(&data),
+        "--steps",
+        "10",
+    ]);
+    for output in ["position", "sway"] {
+        assert!(
+            eval.lines().any(|l| l.starts_with(output)),
+            "{output}: {eval}"
+        );
+    }
+    // A single coupled model is stored with its (linear) partner, or it could not be
+    // predicted.
+    let one = dir.path().join("one.json");
+    ok(&[
+        "fit",
+        "--data",
+        s(&data),
+        "--output",
+        "sway",
+        "--coupled",
+        "--population",
+        "12",
+        "--generations",
+        "1",
+        "--horizon",
+        "5",
+        "--out",
+        s(&one),
+    ]);
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&one).unwrap()).unwrap();
+    assert_eq!(file["models"].as_array().unwrap().len(), 2);
+}

@@ -140,3 +140,92 @@ fn bad_settings_and_runs_are_errors() {
     bad.x.pop();
     assert!(identify::identify(&[bad], &[], Output::Position, &fast(), None).is_err());
 }
+
+#[test]
+fn coupled_pair_feeds_back_both_outputs_and_is_deterministic() {
+    use crane_predictor::terminals::Coupling;
+    let (train, test) = plan();
+    let mut settings = fast();
+    settings.terminals.coupling = Coupling::Coupled;
+    let run_with = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| identify::identify_pair(&train[..4], &[], &settings, None).unwrap())
+    };
+    let a = run_with(1);
+    let b = run_with(2);
+    for (x, y) in a.models.iter().zip(&b.models) {
+        assert_eq!(x.genes(), y.genes());
+        assert_eq!(x.weights(), y.weights());
+        assert_eq!(x.bias().to_bits(), y.bias().to_bits());
+    }
+    // The sway front was scored with the linear position model, the position front with
+    // the chosen sway model.
+    let linear =
+        identify::linear_model(&train[..4], Output::Position, &settings.terminals).unwrap();
+    assert_eq!(a.sway.partner.as_ref().unwrap().genes(), linear.genes());
+    assert_eq!(
+        a.position.partner.as_ref().unwrap().genes(),
+        a.sway.chosen().model.genes()
+    );
+    assert_eq!(a.models[1].genes(), a.sway.chosen().model.genes());
+    assert_eq!(a.models[0].output(), Output::Position);
+    // The pair is predicted jointly; either model alone is not a predictor when it reads
+    // the other output.
+    let table = identify::evaluate(
+        &[&a.models[0], &a.models[1]],
+        &settings.terminals,
+        &test[..1],
+        &[5],
+    )
+    .unwrap();
+    assert_eq!(table.len(), 2);
+    assert!(table.iter().all(|m| m.summary.mean.theil.is_finite()));
+    let reads_other = a.models[1].outputs_read().contains(&Output::Position);
+    let alone = identify::evaluate(&[&a.models[1]], &settings.terminals, &test[..1], &[5]);
+    assert_eq!(alone.is_err(), reads_other);
+}
+
+#[test]
+fn partners_must_match_the_coupling() {
+    use crane_predictor::terminals::Coupling;
+    let (train, _) = plan();
+    let uncoupled = fast();
+    let x = identify::fit_arx(
+        &train[..2],
+        Output::Position,
+        ArxOrders {
+            na: 2,
+            nb: 2,
+            nk: 1,
+        },
+    )
+    .unwrap();
+    let e =
+        identify::identify_with_partner(&train[..2], &[], Output::Sway, Some(&x), &uncoupled, None)
+            .unwrap_err();
+    assert!(e.to_string().contains("no partner"), "{e}");
+    let mut coupled = fast();
+    coupled.terminals.coupling = Coupling::Coupled;
+    let e = identify::identify_with_partner(&train[..2], &[], Output::Sway, None, &coupled, None)
+        .unwrap_err();
+    assert!(e.to_string().contains("needs a partner"), "{e}");
+    let alpha = identify::linear_model(&train[..2], Output::Sway, &coupled.terminals).unwrap();
+    let e = identify::identify_with_partner(
+        &train[..2],
+        &[],
+        Output::Sway,
+        Some(&alpha),
+        &coupled,
+        None,
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("must predict the position"), "{e}");
+    // An ARX partner has other terminals than the coupled set.
+    let e =
+        identify::identify_with_partner(&train[..2], &[], Output::Sway, Some(&x), &coupled, None)
+            .unwrap_err();
+    assert!(e.to_string().contains("terminals differ"), "{e}");
+}
