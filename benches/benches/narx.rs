@@ -1,7 +1,10 @@
 //! Benchmarks of `mggp::narx`: one horizon objective (eq. 4, P = 20) over 12 runs × 2000
 //! samples with a 64-node, 8-gene model (`Throughput::Elements` = node-evaluations =
 //! starts × horizon × nodes), its exact Jacobian by forward sensitivities, and the
-//! finite-difference Jacobian `nlls` would compute instead.
+//! finite-difference Jacobian `nlls` would compute instead; once uncoupled (the model feeds
+//! back its own 3 output lags) and once coupled (`narx_coupled`: a free 64-node model and a
+//! fixed 64-node partner, iterated jointly, each seeing both outputs' 3 lags, so 6 fed-back
+//! lags; 9 free parameters). `narx_cpu` repeats both on one thread, timed by on-CPU time.
 //!
 //! Run with `cargo bench -p benches --bench narx`.
 
@@ -113,6 +116,177 @@ fn model() -> Model {
     )
 }
 
+/// The coupled terminal set: u(k−1..k−5), x(k−1..3), a(k−1..3), m, g, 1/l, ts.
+fn coupled_spec() -> NarxSpec {
+    NarxSpec::new(
+        vec![Channel::new("u", 1..=5)],
+        vec![Channel::new("x", 1..=3), Channel::new("a", 1..=3)],
+        ["m", "g", "1/l", "ts"]
+            .into_iter()
+            .map(RunConstant::new)
+            .collect(),
+        Coupling::Coupled,
+    )
+    .unwrap()
+}
+
+/// Runs of two weakly coupled damped oscillators driven by one random input.
+fn coupled_runs() -> Vec<NarxRun> {
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    (0..RUNS)
+        .map(|r| {
+            let u: Vec<f64> = (0..SAMPLES).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let (mut x, mut a) = (vec![0.0; SAMPLES], vec![0.0; SAMPLES]);
+            for k in 2..SAMPLES {
+                x[k] = 1.8 * x[k - 1] - 0.85 * x[k - 2] + 0.05 * u[k - 1] + 0.01 * a[k - 1];
+                a[k] = 1.6 * a[k - 1] - 0.7 * a[k - 2] + 0.04 * u[k - 1] - 0.02 * x[k - 1];
+            }
+            let l = 0.5 + 0.2 * r as f64;
+            NarxRun {
+                name: format!("run{r}"),
+                inputs: vec![u],
+                outputs: vec![x, a],
+                constants: vec![10.0 + r as f64, 9.81, 1.0 / l, 0.1],
+            }
+        })
+        .collect()
+}
+
+/// One coupled 8-gene, 64-node model: its own two lags and the input as the linear core,
+/// four nonlinear genes over both outputs' lags. Variables: 0..5 = u(k−1..5),
+/// 5..8 = x(k−1..3), 8..11 = a(k−1..3), 11 = m, 12 = g, 13 = 1/l, 14 = ts. `own` is 5 for
+/// the x model, 8 for the a model.
+fn coupled_model(own: u16, core: [f64; 3]) -> Model {
+    use Symbol::{Add, Aq, Mul, Sub};
+    let other = 13 - own; // 8 for x, 5 for a
+    let leaf = |v| Tree::leaf(Symbol::Var(v));
+    let genes = vec![
+        leaf(own),
+        leaf(own + 1),
+        leaf(0),
+        leaf(other),
+        full_tree(
+            [own, 0, other + 1, 13, 1, 14, own + 2, 2],
+            [Mul, Add, Sub, Mul, Aq, Add, Mul],
+        ),
+        full_tree(
+            [0, other, 12, 11, own + 1, other + 2, 1, 13],
+            [Sub, Aq, Mul, Mul, Add, Sub, Add],
+        ),
+        full_tree(
+            [other + 1, 2, own, other, 3, 14, 0, own + 1],
+            [Add, Mul, Mul, Aq, Sub, Mul, Sub],
+        ),
+        full_tree(
+            [13, other + 2, 4, 0, own, own + 2, 12, other + 1],
+            [Mul, Sub, Add, Add, Mul, Aq, Mul],
+        ),
+    ];
+    let cross = if own == 5 { 0.01 } else { -0.02 };
+    Model::new(
+        genes,
+        0.0,
+        vec![core[0], core[1], core[2], cross, 1e-3, 1e-3, 1e-3, 1e-3],
+    )
+}
+
+/// Times `f` by wall clock, or by the calling thread's CPU time when `cpu` (a per-core
+/// figure that waiting for a core on a shared machine does not inflate).
+fn time(b: &mut criterion::Bencher<'_>, cpu: bool, mut f: impl FnMut()) {
+    if cpu {
+        b.iter_custom(|iters| {
+            let start = benches::thread_cpu_time().expect("checked by the caller");
+            for _ in 0..iters {
+                f();
+            }
+            benches::thread_cpu_time().expect("checked by the caller") - start
+        })
+    } else {
+        b.iter(f)
+    }
+}
+
+/// Cost, exact Jacobian and forward-difference Jacobian of `obj` at `x`, named `prefix_…`.
+fn bench_objective(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    prefix: &str,
+    obj: &HorizonObjective<'_>,
+    x: &[f64],
+    cpu: bool,
+) {
+    let (m, n) = (obj.num_residuals(), obj.num_params());
+    g.bench_function(format!("{prefix}_horizon_objective"), |b| {
+        time(b, cpu, || {
+            black_box(obj.cost(black_box(x)));
+        })
+    });
+    let mut jac = vec![0.0; m * n];
+    g.bench_function(format!("{prefix}_exact_jacobian_{n}_params"), |b| {
+        time(b, cpu, || obj.exact_jacobian(black_box(x), &mut jac))
+    });
+    let mut r = vec![0.0; m];
+    obj.residuals(x, &mut r);
+    g.bench_function(
+        format!("{prefix}_forward_difference_jacobian_{n}_params"),
+        |b| {
+            time(b, cpu, || {
+                finite_difference_jacobian(
+                    obj,
+                    black_box(x),
+                    &r,
+                    FiniteDifference::Forward,
+                    Parallelism::Sequential,
+                    &mut jac,
+                );
+            })
+        },
+    );
+}
+
+fn bench_coupled(c: &mut Criterion) {
+    let spec = coupled_spec();
+    let runs = coupled_runs();
+    let mx = coupled_model(5, [1.8, -0.85, 0.05]);
+    let ma = coupled_model(8, [1.6, -0.7, 0.04]);
+    let config = HorizonConfig::default(); // P = 20, all starts
+    let obj =
+        HorizonObjective::with_partners(&spec, &runs, (0, &mx), &[(1, &ma)], &config).unwrap();
+    let x = mx.parameters();
+    assert!(
+        obj.cost(&x).is_finite(),
+        "the bench models must not diverge"
+    );
+    let mut g = c.benchmark_group("narx_coupled");
+    g.throughput(Throughput::Elements(obj.node_evaluations() as u64));
+    bench_objective(&mut g, "partner", &obj, &x, false);
+    g.finish();
+}
+
+/// Both workloads on one thread (`parallel: false`), timed by on-CPU time: the per-core
+/// figures, robust to other work on a shared machine.
+fn bench_cpu(c: &mut Criterion) {
+    if benches::thread_cpu_time().is_none() {
+        return;
+    }
+    let sequential = HorizonConfig {
+        parallel: false,
+        ..HorizonConfig::default()
+    };
+    let mut g = c.benchmark_group("narx_cpu");
+    let (spec, runs, model) = (spec(), runs(), model());
+    let obj = HorizonObjective::new(&spec, &runs, 0, &model, &sequential).unwrap();
+    g.throughput(Throughput::Elements(obj.node_evaluations() as u64));
+    bench_objective(&mut g, "uncoupled", &obj, &model.parameters(), true);
+    let (spec, runs) = (coupled_spec(), coupled_runs());
+    let mx = coupled_model(5, [1.8, -0.85, 0.05]);
+    let ma = coupled_model(8, [1.6, -0.7, 0.04]);
+    let obj =
+        HorizonObjective::with_partners(&spec, &runs, (0, &mx), &[(1, &ma)], &sequential).unwrap();
+    g.throughput(Throughput::Elements(obj.node_evaluations() as u64));
+    bench_objective(&mut g, "partner", &obj, &mx.parameters(), true);
+    g.finish();
+}
+
 fn bench(c: &mut Criterion) {
     let spec = spec();
     let runs = runs();
@@ -169,6 +343,6 @@ fn bench(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = benches::config();
-    targets = bench
+    targets = bench, bench_coupled, bench_cpu
 }
 criterion_main!(benches);

@@ -1,5 +1,6 @@
 //! Tree evaluation: a naive recursive reference ([`eval_row`]), the fast batched
-//! [`Evaluator`], and forward-mode derivatives ([`Evaluator::eval_with_derivatives`]).
+//! [`Evaluator`], forward-mode derivatives ([`Evaluator::eval_with_derivatives`]) and
+//! reverse-mode gradients ([`Evaluator::eval_add_gradient`]).
 //!
 //! Everything follows the scalar definitions in [`crate::functions`] exactly, so the three
 //! paths give bit-identical values row by row (Rust never contracts `a * b + c` into a fused
@@ -43,6 +44,18 @@
 //! on any differentiation target are tracked at compile time and contribute no term at all
 //! (so `0 · ∞` never turns a derivative into NaN through a branch that does not depend on
 //! the target).
+//!
+//! # Reverse mode
+//! [`Evaluator::eval_add_gradient`] computes the partials by *all* wanted variables in one
+//! backward (adjoint) sweep, so its cost does not grow with the number of variables as the
+//! forward mode's does (one tangent per target). The forward sweep keeps every function
+//! node's value in a buffer of its own; the backward sweep visits the nodes from the root,
+//! giving each child on a path to a wanted variable its adjoint `ā_child = ā_parent ·
+//! ∂parent/∂child` with the partials of the table above. Linear steps cost nothing: the
+//! children of `+`, `−`, `neg`, a product with a constant and an `aq` by a constant share
+//! their parent's adjoint buffer with a sign or constant factor decided at compile time, so
+//! `θ₁·x + θ₂·y` needs no backward loop at all beyond adding the seed. Subtrees that contain
+//! no wanted variable get no adjoint (the same structural zeros as in forward mode).
 
 use crate::functions::{EXP_CLAMP, LARGE, LOG_EPS, aq, aq_denominator, pexp, plog, psqrt};
 use crate::tree::{Symbol, Tree};
@@ -233,6 +246,76 @@ pub struct Evaluator {
     tmp: Vec<f64>,
     dtmp: Vec<f64>,
     zeros: Vec<f64>,
+    /// The adjoint program (see [`Evaluator::eval_add_gradient`]) and its compile state.
+    adjoint: AdjointProgram,
+}
+
+/// Where a value of the adjoint program's forward sweep comes from.
+#[derive(Clone, Copy, Debug)]
+enum AOperand {
+    /// A function node's value buffer.
+    Buf(usize),
+    /// A data column, read in place.
+    Var(usize),
+    /// A constant, broadcast.
+    Const(f64),
+}
+
+/// Forward step of the adjoint program: value buffer `dst ← op(a, b)`.
+#[derive(Clone, Copy, Debug)]
+struct AInstr {
+    op: Symbol,
+    dst: usize,
+    a: AOperand,
+    b: AOperand,
+}
+
+/// The local partial derivative a backward step multiplies by, as a function of one operand
+/// value `x` and the node's own value `y` (see the module docs' table).
+#[derive(Clone, Copy, Debug)]
+enum PartialKind {
+    /// `∂(a·b)/∂a = b`: `x` is the other factor.
+    MulOther,
+    /// `∂aq(a, b)/∂a = 1/s(b)`: `x = b`.
+    AqA,
+    /// `∂aq(a, b)/∂b = −(y/s)·(b/s)`: `x = b`.
+    AqB,
+    /// A unary function's derivative at `x = a`.
+    Unary(Symbol),
+}
+
+/// Where a backward step writes.
+#[derive(Clone, Copy, Debug)]
+enum BDst {
+    /// A new adjoint buffer.
+    Buf(usize),
+    /// Added into column `j` of the gradient.
+    Grad(usize),
+}
+
+/// Backward step: `dst (=|+=) scale · ā · ∂` where `ā` is the parent's adjoint buffer (1 when
+/// `adj` is `None`) and `∂` the partial (1 when `partial` is `None`).
+#[derive(Clone, Copy, Debug)]
+struct BInstr {
+    partial: Option<(PartialKind, AOperand, usize)>,
+    scale: f64,
+    adj: Option<usize>,
+    dst: BDst,
+}
+
+/// A compiled adjoint program with its reusable compile-time state.
+#[derive(Clone, Debug, Default)]
+struct AdjointProgram {
+    forward: Vec<AInstr>,
+    backward: Vec<BInstr>,
+    /// Per node: where its value is.
+    operand: Vec<AOperand>,
+    /// Per node: whether a wanted variable is in its subtree.
+    live: Vec<bool>,
+    /// Per node: its adjoint as (buffer or constant 1, factor).
+    adj: Vec<(Option<usize>, f64)>,
+    /// Value buffers (one per function node) plus adjoint buffers.
+    buffers: usize,
 }
 
 impl Default for Evaluator {
@@ -276,6 +359,7 @@ impl Evaluator {
             tmp: Vec::new(),
             dtmp: Vec::new(),
             zeros: Vec::new(),
+            adjoint: AdjointProgram::default(),
         }
     }
 
@@ -466,6 +550,107 @@ impl Evaluator {
         }
     }
 
+    /// Value and gradient by one reverse (adjoint) sweep, **added** into `grad`:
+    /// `grad[j*n + r] += seed · ∂tree/∂Var(vars[j])` at every row `r` (`n = out.len()`), the
+    /// derivative summing over every occurrence of the variable. `out` receives the values, bit
+    /// for bit those of [`Evaluator::eval_into`].
+    ///
+    /// Adding into `grad` lets a caller sum the weighted gradients of several trees (the genes
+    /// of a model `Σ_g w_g G_g`) without a pass per tree; `grad` entries that become NaN are
+    /// the canonical [`f64::NAN`]. The cost is about two value passes whatever the number of
+    /// variables (see the [module docs](self)); the partials and their definitions at
+    /// non-smooth points are those of [`Evaluator::eval_with_derivatives`], though products
+    /// along a path may be rounded in another order.
+    ///
+    /// # Panics
+    /// As [`Evaluator::eval_into`]; also if `grad.len() != vars.len() * out.len()`.
+    ///
+    /// # Examples
+    /// ```
+    /// use gp_core::{Symbol, Tree, eval::Evaluator};
+    /// // x0 · x1 + x0: ∂/∂x0 = x1 + 1, ∂/∂x1 = x0
+    /// let t = Tree::from_postfix(&[Symbol::Var(0), Symbol::Var(1), Symbol::Mul,
+    ///                              Symbol::Var(0), Symbol::Add]).unwrap();
+    /// let (mut out, mut grad) = ([0.0; 2], [10.0, 10.0, 0.0, 0.0]);
+    /// Evaluator::new().eval_add_gradient(&t, &[&[2.0, 3.0], &[5.0, 7.0]], 2.0, &[0, 1],
+    ///                                    &mut out, &mut grad);
+    /// assert_eq!(out, [12.0, 24.0]);
+    /// assert_eq!(grad, [10.0 + 2.0 * 6.0, 10.0 + 2.0 * 8.0, 2.0 * 2.0, 2.0 * 3.0]);
+    /// ```
+    #[track_caller]
+    pub fn eval_add_gradient(
+        &mut self,
+        tree: &Tree,
+        columns: &[&[f64]],
+        seed: f64,
+        vars: &[u16],
+        out: &mut [f64],
+        grad: &mut [f64],
+    ) {
+        let n = out.len();
+        check_columns(columns, n);
+        assert_eq!(
+            grad.len(),
+            vars.len() * n,
+            "grad has {} entries, expected {} variables × {n} rows",
+            grad.len(),
+            vars.len()
+        );
+        self.adjoint.compile(tree, columns.len(), seed, vars);
+        let chunk = self.chunk;
+        grow(&mut self.scratch, self.adjoint.buffers * chunk);
+        let prog = &self.adjoint;
+        let mut start = 0;
+        while start < n {
+            let len = chunk.min(n - start);
+            let rows = start..start + len;
+            for ins in &prog.forward {
+                let (lo, hi) = self.scratch.split_at_mut(ins.dst * chunk);
+                let src = |o: AOperand| match o {
+                    AOperand::Buf(b) => Src::Slice(&lo[b * chunk..b * chunk + len]),
+                    AOperand::Var(v) => Src::Slice(&columns[v][rows.clone()]),
+                    AOperand::Const(c) => Src::Const(c),
+                };
+                run_binary(ins.op, &mut hi[..len], src(ins.a), src(ins.b));
+            }
+            match prog.operand[tree.len() - 1] {
+                AOperand::Buf(b) => {
+                    store(&mut out[rows.clone()], &self.scratch[b * chunk..][..len])
+                }
+                AOperand::Var(v) => store(&mut out[rows.clone()], &columns[v][rows.clone()]),
+                AOperand::Const(c) => out[rows.clone()].fill(canonical(c)),
+            }
+            for ins in &prog.backward {
+                let (lo, hi, dst, accumulate) = match ins.dst {
+                    BDst::Buf(b) => {
+                        let (lo, hi) = self.scratch.split_at_mut(b * chunk);
+                        (&*lo, Some(hi), None, false)
+                    }
+                    BDst::Grad(j) => (&self.scratch[..], None, Some(j), true),
+                };
+                let dst: &mut [f64] = match (hi, dst) {
+                    (Some(hi), _) => &mut hi[..len],
+                    (None, Some(j)) => &mut grad[j * n + start..j * n + start + len],
+                    (None, None) => unreachable!(),
+                };
+                let adj = ins.adj.map(|b| &lo[b * chunk..b * chunk + len]);
+                match ins.partial {
+                    None => adjoint_add(dst, ins.scale, adj),
+                    Some((kind, x, y)) => {
+                        let x = match x {
+                            AOperand::Buf(b) => &lo[b * chunk..b * chunk + len],
+                            AOperand::Var(v) => &columns[v][rows.clone()],
+                            AOperand::Const(_) => unreachable!("partials never read a constant"),
+                        };
+                        let y = &lo[y * chunk..y * chunk + len];
+                        adjoint_partial(kind, dst, accumulate, ins.scale, adj, x, y);
+                    }
+                }
+            }
+            start += len;
+        }
+    }
+
     /// Compiles the value program into `self.program`; returns the number of slots. A lone
     /// terminal compiles to no instruction and is left in `self.stack[0]`.
     #[track_caller]
@@ -553,6 +738,260 @@ impl Evaluator {
             slots = slots.max(depth);
         }
         slots
+    }
+}
+
+impl AdjointProgram {
+    /// Compiles `tree` for [`Evaluator::eval_add_gradient`] with the given seed and wanted
+    /// variables.
+    #[track_caller]
+    fn compile(&mut self, tree: &Tree, ncols: usize, seed: f64, vars: &[u16]) {
+        let nodes = tree.nodes();
+        self.forward.clear();
+        self.backward.clear();
+        self.operand.clear();
+        self.live.clear();
+        self.adj.clear();
+        // Forward sweep: every function node gets a value buffer, in postfix order.
+        let mut bufs = 0;
+        for (k, node) in nodes.iter().enumerate() {
+            let (operand, live) = match node.symbol() {
+                Symbol::Var(v) => {
+                    assert!(
+                        usize::from(v) < ncols,
+                        "tree uses variable {v} but only {ncols} columns were given"
+                    );
+                    (AOperand::Var(usize::from(v)), vars.contains(&v))
+                }
+                Symbol::Const(c) => (AOperand::Const(c), false),
+                op => {
+                    let (l, r) = children(tree, k);
+                    let b = r.map_or(AOperand::Const(0.0), |r| self.operand[r]);
+                    self.forward.push(AInstr {
+                        op,
+                        dst: bufs,
+                        a: self.operand[l],
+                        b,
+                    });
+                    bufs += 1;
+                    (
+                        AOperand::Buf(bufs - 1),
+                        self.live[l] || r.is_some_and(|r| self.live[r]),
+                    )
+                }
+            };
+            self.operand.push(operand);
+            self.live.push(live);
+            self.adj.push((None, 0.0));
+        }
+        // Backward sweep, from the root: parents come after their children in postfix order.
+        let root = nodes.len() - 1;
+        self.adj[root] = (None, seed);
+        if let Symbol::Var(v) = nodes[root].symbol() {
+            self.leaf(v, vars, None, seed, None);
+        }
+        for k in (0..nodes.len()).rev() {
+            let op = nodes[k].symbol();
+            if op.is_terminal() || !self.live[k] {
+                continue;
+            }
+            let (abuf, scale) = self.adj[k];
+            let AOperand::Buf(ybuf) = self.operand[k] else {
+                unreachable!("a function node has a value buffer")
+            };
+            let (l, r) = children(tree, k);
+            for (child, other) in [(Some(l), r), (r, Some(l))] {
+                let Some(c) = child else { continue };
+                if !self.live[c] {
+                    continue;
+                }
+                let first = c == l;
+                // The child's adjoint: a factor on the parent's (no loop), or a partial.
+                let linear = match op {
+                    Symbol::Add => Some(scale),
+                    Symbol::Sub => Some(if first { scale } else { -scale }),
+                    Symbol::Neg => Some(-scale),
+                    Symbol::Mul => match other.map(|o| self.operand[o]) {
+                        Some(AOperand::Const(v)) => Some(scale * v),
+                        _ => None,
+                    },
+                    Symbol::Aq if first => match other.map(|o| self.operand[o]) {
+                        Some(AOperand::Const(v)) => Some(scale * (1.0 / aq_denominator(v))),
+                        _ => None,
+                    },
+                    _ => None,
+                };
+                let partial = match (linear, op) {
+                    (Some(_), _) => None,
+                    (None, Symbol::Mul) => Some((
+                        PartialKind::MulOther,
+                        self.operand[other.unwrap_or(c)],
+                        ybuf,
+                    )),
+                    (None, Symbol::Aq) => Some((
+                        if first {
+                            PartialKind::AqA
+                        } else {
+                            PartialKind::AqB
+                        },
+                        self.operand[r.unwrap_or(c)],
+                        ybuf,
+                    )),
+                    (None, unary) => Some((PartialKind::Unary(unary), self.operand[c], ybuf)),
+                };
+                let factor = linear.unwrap_or(scale);
+                match nodes[c].symbol() {
+                    Symbol::Var(v) => self.leaf(v, vars, abuf, factor, partial),
+                    _ => match partial {
+                        None => self.adj[c] = (abuf, factor),
+                        Some(p) => {
+                            self.backward.push(BInstr {
+                                partial: Some(p),
+                                scale: factor,
+                                adj: abuf,
+                                dst: BDst::Buf(bufs),
+                            });
+                            self.adj[c] = (Some(bufs), 1.0);
+                            bufs += 1;
+                        }
+                    },
+                }
+            }
+        }
+        self.buffers = bufs;
+    }
+
+    /// A wanted variable's leaf: its adjoint is added into every gradient column of `v`.
+    fn leaf(
+        &mut self,
+        v: u16,
+        vars: &[u16],
+        adj: Option<usize>,
+        scale: f64,
+        partial: Option<(PartialKind, AOperand, usize)>,
+    ) {
+        for (j, _) in vars.iter().enumerate().filter(|&(_, &w)| w == v) {
+            self.backward.push(BInstr {
+                partial,
+                scale,
+                adj,
+                dst: BDst::Grad(j),
+            });
+        }
+    }
+}
+
+/// The children `(left, right)` of function node `k` (postfix: the right child ends just
+/// before its parent, the left one before the right's subtree).
+fn children(tree: &Tree, k: usize) -> (usize, Option<usize>) {
+    if tree.nodes()[k].symbol().arity() == 1 {
+        (k - 1, None)
+    } else {
+        let r = k - 1;
+        (r - tree.nodes()[r].len(), Some(r))
+    }
+}
+
+/// `dst += scale · adj` (or `+= scale` without an adjoint buffer), canonicalising NaN.
+#[inline]
+fn adjoint_add(dst: &mut [f64], scale: f64, adj: Option<&[f64]>) {
+    match adj {
+        Some(a) => {
+            for (d, &x) in dst.iter_mut().zip(a) {
+                *d = canonical(*d + scale * x);
+            }
+        }
+        None => {
+            for d in dst.iter_mut() {
+                *d = canonical(*d + scale);
+            }
+        }
+    }
+}
+
+/// `dst = scale · adj · ∂(x, y)`, or `dst += …` when accumulating into a gradient.
+#[inline(always)]
+fn adjoint_kernel(
+    dst: &mut [f64],
+    accumulate: bool,
+    scale: f64,
+    adj: Option<&[f64]>,
+    x: &[f64],
+    y: &[f64],
+    p: impl Fn(f64, f64) -> f64,
+) {
+    let n = dst.len();
+    let (x, y) = (&x[..n], &y[..n]);
+    match (adj, accumulate) {
+        (Some(a), false) => {
+            let a = &a[..n];
+            for i in 0..n {
+                dst[i] = scale * a[i] * p(x[i], y[i]);
+            }
+        }
+        (Some(a), true) => {
+            let a = &a[..n];
+            for i in 0..n {
+                dst[i] = canonical(dst[i] + scale * a[i] * p(x[i], y[i]));
+            }
+        }
+        (None, false) => {
+            for i in 0..n {
+                dst[i] = scale * p(x[i], y[i]);
+            }
+        }
+        (None, true) => {
+            for i in 0..n {
+                dst[i] = canonical(dst[i] + scale * p(x[i], y[i]));
+            }
+        }
+    }
+}
+
+/// One backward step with a partial; the partials are those of [`tangent`] (module docs).
+#[inline]
+fn adjoint_partial(
+    kind: PartialKind,
+    dst: &mut [f64],
+    acc: bool,
+    scale: f64,
+    adj: Option<&[f64]>,
+    x: &[f64],
+    y: &[f64],
+) {
+    match kind {
+        PartialKind::MulOther => adjoint_kernel(dst, acc, scale, adj, x, y, |x, _| x),
+        PartialKind::AqA => {
+            adjoint_kernel(dst, acc, scale, adj, x, y, |b, _| 1.0 / aq_denominator(b))
+        }
+        PartialKind::AqB => adjoint_kernel(dst, acc, scale, adj, x, y, |b, y| {
+            let s = aq_denominator(b);
+            -(y / s) * (b / s)
+        }),
+        PartialKind::Unary(op) => match op {
+            Symbol::Square => adjoint_kernel(dst, acc, scale, adj, x, y, |a, _| 2.0 * a),
+            Symbol::Sqrt => adjoint_kernel(dst, acc, scale, adj, x, y, |a, y| {
+                if a == 0.0 {
+                    0.0
+                } else {
+                    a.signum() / (2.0 * y)
+                }
+            }),
+            Symbol::Sin => adjoint_kernel(dst, acc, scale, adj, x, y, |a, _| a.cos()),
+            Symbol::Cos => adjoint_kernel(dst, acc, scale, adj, x, y, |a, _| -a.sin()),
+            Symbol::Tanh => adjoint_kernel(dst, acc, scale, adj, x, y, |_, y| 1.0 - y * y),
+            Symbol::Exp => adjoint_kernel(dst, acc, scale, adj, x, y, |a, y| {
+                if a > EXP_CLAMP { 0.0 } else { y }
+            }),
+            Symbol::Log => adjoint_kernel(dst, acc, scale, adj, x, y, |a, _| {
+                if a.abs() > LARGE {
+                    1.0 / a
+                } else {
+                    a / (a * a + LOG_EPS)
+                }
+            }),
+            other => unreachable!("{other:?} has no partial step"),
+        },
     }
 }
 
@@ -811,25 +1250,250 @@ mod tests {
         let wrt = [Wrt::Var(0), Wrt::Var(1)];
         ev.eval_into(&deep, &cols, &mut out);
         ev.eval_with_derivatives(&deep, &cols, &wrt, &mut out, &mut dout);
-        let before = (
-            ev.scratch.as_ptr(),
-            ev.dscratch.as_ptr(),
-            ev.program.as_ptr(),
-            ev.dprogram.as_ptr(),
-            ev.live.as_ptr(),
-        );
+        ev.eval_add_gradient(&deep, &cols, 1.0, &[0, 1], &mut out, &mut dout);
+        let ptrs = |ev: &Evaluator| {
+            (
+                ev.scratch.as_ptr(),
+                ev.dscratch.as_ptr(),
+                ev.program.as_ptr(),
+                ev.dprogram.as_ptr(),
+                ev.live.as_ptr(),
+                ev.adjoint.forward.as_ptr(),
+                ev.adjoint.backward.as_ptr(),
+                ev.adjoint.adj.as_ptr(),
+            )
+        };
+        let before = ptrs(&ev);
         for tree in [&shallow, &deep, &shallow] {
             ev.eval_into(tree, &cols, &mut out);
             ev.eval_with_derivatives(tree, &cols, &wrt, &mut out, &mut dout);
+            ev.eval_add_gradient(tree, &cols, 0.5, &[1, 0], &mut out, &mut dout);
         }
-        let after = (
-            ev.scratch.as_ptr(),
-            ev.dscratch.as_ptr(),
-            ev.program.as_ptr(),
-            ev.dprogram.as_ptr(),
-            ev.live.as_ptr(),
-        );
+        let after = ptrs(&ev);
         assert_eq!(before, after, "a buffer was reallocated after warm-up");
+    }
+
+    /// A random tree over `x0..x2` with every function and constants in [-3, 3).
+    fn random_tree(seed: u64) -> Tree {
+        use crate::primitives::{ConstantSpec, PrimitiveSet};
+        let ps = PrimitiveSet::new(["x0", "x1", "x2"])
+            .with_functions(&Symbol::FUNCTIONS)
+            .with_constants(ConstantSpec {
+                weight: 1.0,
+                low: -3.0,
+                high: 3.0,
+            });
+        let mut rng = crate::rng::stream(seed, &[1]);
+        crate::init::ptc2(&mut rng, &ps, 1 + (seed % 40) as usize, 8)
+    }
+
+    fn data(seed: u64, n: usize, nasty: bool) -> Vec<Vec<f64>> {
+        use rand::RngExt;
+        let mut rng = crate::rng::stream(seed, &[2]);
+        (0..3)
+            .map(|_| {
+                (0..n)
+                    .map(|_| match rng.random_range(0..12) {
+                        0 if nasty => f64::NAN,
+                        1 if nasty => f64::INFINITY,
+                        2 if nasty => 0.0,
+                        3 if nasty => 1e300,
+                        _ => rng.random_range(-2.0..2.0),
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    fn views(cols: &[Vec<f64>]) -> Vec<&[f64]> {
+        cols.iter().map(Vec::as_slice).collect()
+    }
+
+    /// `(out, grad)` of `eval_add_gradient` starting from `grad = init`.
+    fn adjoint(
+        ev: &mut Evaluator,
+        tree: &Tree,
+        cols: &[Vec<f64>],
+        seed: f64,
+        vars: &[u16],
+        init: f64,
+    ) -> (Vec<f64>, Vec<f64>) {
+        let n = cols[0].len();
+        let (mut out, mut grad) = (vec![0.0; n], vec![init; n * vars.len()]);
+        ev.eval_add_gradient(tree, &views(cols), seed, vars, &mut out, &mut grad);
+        (out, grad)
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 256, ..Default::default() })]
+
+        /// The reverse sweep's gradient equals the forward mode's (added to what was there,
+        /// times the seed) on smooth data; its values are bitwise `eval_into`'s.
+        #[test]
+        fn adjoint_matches_forward_mode(seed in 0u64..1_000_000, n in 1usize..300, w in -2.0f64..2.0) {
+            let tree = random_tree(seed);
+            let cols = data(seed, n, false);
+            let vars = [2u16, 0, 1];
+            let (out, grad) = adjoint(&mut Evaluator::with_chunk_size(64), &tree, &cols, w, &vars, 0.5);
+            let mut want = vec![0.0; n];
+            Evaluator::new().eval_into(&tree, &views(&cols), &mut want);
+            proptest::prop_assert!(out.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()));
+            let wrt: Vec<Wrt> = vars.iter().map(|&v| Wrt::Var(v)).collect();
+            let (mut fout, mut d) = (vec![0.0; n], vec![0.0; n * 3]);
+            Evaluator::new().eval_with_derivatives(&tree, &views(&cols), &wrt, &mut fout, &mut d);
+            for (i, (&g, &dv)) in grad.iter().zip(&d).enumerate() {
+                let expect = 0.5 + w * dv;
+                let tol = 1e-9 * (1.0 + expect.abs() + (w * dv).abs());
+                proptest::prop_assert!(
+                    (g.is_nan() && expect.is_nan()) || g.to_bits() == expect.to_bits() || (g - expect).abs() <= tol,
+                    "entry {}: reverse {} vs forward {}", i, g, expect
+                );
+            }
+        }
+
+        /// With NaN, ∞ and huge inputs: the values are still `eval_into`'s, every NaN is
+        /// canonical, and no bit depends on the chunk size or the chunk alignment.
+        #[test]
+        fn adjoint_is_chunk_independent_on_nasty_data(seed in 0u64..1_000_000, n in 1usize..300, skip in 0usize..50) {
+            let tree = random_tree(seed);
+            let cols = data(seed, n + skip, true);
+            let vars = [0u16, 1, 2, 1];
+            let (out, grad) = adjoint(&mut Evaluator::new(), &tree, &cols, 1.5, &vars, 0.0);
+            let mut want = vec![0.0; n + skip];
+            Evaluator::new().eval_into(&tree, &views(&cols), &mut want);
+            proptest::prop_assert!(out.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()));
+            proptest::prop_assert!(grad.iter().filter(|g| g.is_nan()).all(|g| g.to_bits() == f64::NAN.to_bits()));
+            for chunk in [1, 7, 100] {
+                let (o2, g2) = adjoint(&mut Evaluator::with_chunk_size(chunk), &tree, &cols, 1.5, &vars, 0.0);
+                proptest::prop_assert!(o2.iter().zip(&out).all(|(a, b)| a.to_bits() == b.to_bits()));
+                proptest::prop_assert!(g2.iter().zip(&grad).all(|(a, b)| a.to_bits() == b.to_bits()));
+            }
+            let shifted: Vec<Vec<f64>> = cols.iter().map(|c| c[skip..].to_vec()).collect();
+            let (_, g3) = adjoint(&mut Evaluator::new(), &tree, &shifted, 1.5, &vars, 0.0);
+            for j in 0..vars.len() {
+                let full = &grad[j * (n + skip) + skip..(j + 1) * (n + skip)];
+                let part = &g3[j * n..(j + 1) * n];
+                proptest::prop_assert!(full.iter().zip(part).all(|(a, b)| a.to_bits() == b.to_bits()));
+            }
+        }
+    }
+
+    /// Data-driven: `check(postfix, x0, x1, seed, ∂/∂x0, ∂/∂x1)` at one row.
+    #[test]
+    fn adjoint_by_hand() {
+        let check = |s: &[Symbol], x: [f64; 2], seed: f64, want: [f64; 2]| {
+            let tree = t(s);
+            let cols = [vec![x[0]], vec![x[1]]];
+            let (mut out, mut grad) = ([0.0], [0.0; 2]);
+            let views: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
+            Evaluator::new().eval_add_gradient(&tree, &views, seed, &[0, 1], &mut out, &mut grad);
+            for j in 0..2 {
+                approx::assert_relative_eq!(
+                    grad[j],
+                    want[j],
+                    max_relative = 1e-12,
+                    epsilon = 1e-300
+                );
+            }
+        };
+        // Linear steps: no partial loops, just factors.
+        check(
+            &[Var(0), Const(3.0), Var(1), Mul, Add],
+            [1.0, 2.0],
+            2.0,
+            [2.0, 6.0],
+        );
+        check(&[Var(0), Var(1), Sub, Neg], [1.0, 2.0], 1.0, [-1.0, 1.0]);
+        let s2 = (4.0f64 + 1e-4).sqrt();
+        check(&[Var(0), Const(2.0), Aq], [5.0, 0.0], 1.0, [1.0 / s2, 0.0]);
+        // Products and quotients of variables.
+        check(
+            &[Var(0), Var(1), Mul, Var(0), Mul],
+            [3.0, 2.0],
+            1.0,
+            [12.0, 9.0],
+        );
+        check(
+            &[Var(0), Var(1), Aq],
+            [3.0, 2.0],
+            1.0,
+            [1.0 / s2, -3.0 * 2.0 / (s2 * s2 * s2)],
+        );
+        // Chains through unary functions: d sin(x0²)/dx0 = cos(x0²)·2x0.
+        check(
+            &[Var(0), Square, Sin],
+            [0.7, 0.0],
+            1.0,
+            [0.49f64.cos() * 1.4, 0.0],
+        );
+        check(&[Var(0), Sqrt], [0.0, 0.0], 1.0, [0.0, 0.0]); // the kink
+        check(
+            &[Var(0), Exp, Var(1), Tanh, Mul],
+            [0.3, 0.2],
+            1.0,
+            [
+                0.3f64.exp() * 0.2f64.tanh(),
+                0.3f64.exp() * (1.0 - 0.2f64.tanh().powi(2)),
+            ],
+        );
+        check(
+            &[Var(1), Log, Var(0), Cos, Add],
+            [0.3, 0.5],
+            -1.0,
+            [0.3f64.sin(), -0.5 / (0.25 + 1e-4)],
+        );
+        // Lone terminals and constants.
+        check(&[Var(1)], [9.0, 9.0], 4.0, [0.0, 4.0]);
+        check(&[Const(2.0)], [9.0, 9.0], 4.0, [0.0, 0.0]);
+        check(
+            &[Const(2.0), Var(0), Mul, Const(1.0), Add, Sin],
+            [0.25, 0.0],
+            1.0,
+            [2.0 * 1.5f64.cos(), 0.0],
+        );
+    }
+
+    #[test]
+    fn adjoint_structural_zeros_repeated_targets_and_no_rows() {
+        // ∂(x0·x1)/∂x0 = x1 = 2 at x0 = ∞, whatever happens to x1's partial.
+        let tree = t(&[Var(0), Var(1), Mul]);
+        let (mut out, mut grad) = ([0.0], [0.0]);
+        Evaluator::new().eval_add_gradient(
+            &tree,
+            &[&[f64::INFINITY], &[2.0]],
+            1.0,
+            &[0],
+            &mut out,
+            &mut grad,
+        );
+        assert_eq!(grad[0].to_bits(), 2.0f64.to_bits());
+        // A variable asked for twice gets both columns; one the tree lacks gets nothing.
+        let (mut out, mut grad) = ([0.0], [1.0, 1.0, 1.0]);
+        Evaluator::new().eval_add_gradient(
+            &tree,
+            &[&[3.0], &[2.0], &[5.0]],
+            1.0,
+            &[1, 2, 1],
+            &mut out,
+            &mut grad,
+        );
+        assert_eq!(grad.map(f64::to_bits), [4.0, 1.0, 4.0].map(f64::to_bits));
+        let mut none: [f64; 0] = [];
+        Evaluator::new().eval_add_gradient(&tree, &[&[], &[]], 1.0, &[0], &mut [], &mut none);
+    }
+
+    #[test]
+    #[should_panic(expected = "grad has 1 entries, expected 2 variables")]
+    fn adjoint_wrong_grad_length_panics() {
+        let tree = t(&[Var(0), Var(1), Mul]);
+        Evaluator::new().eval_add_gradient(
+            &tree,
+            &[&[1.0], &[1.0]],
+            1.0,
+            &[0, 1],
+            &mut [0.0],
+            &mut [0.0],
+        );
     }
 
     #[test]

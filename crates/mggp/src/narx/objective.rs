@@ -32,13 +32,20 @@
 //!
 //! where `∂_direct` is 1 for `m`'s bias, `G_i(φ(t))` for `m`'s weight `θ_i` and 0 otherwise,
 //! and `f` runs over the fed-back regressors `φ_f = ŷ_{c(f)}(t − d_f)` (an output lag that
-//! reaches back before the start is measured data and contributes nothing). The tree
-//! derivatives `∂G_i/∂φ_f` come from [`gp_core::eval::Evaluator::eval_with_derivatives`], the
-//! sensitivities are carried along the batched recursion at the cost of about one more
-//! evaluation. [`JacobianMode::FiniteDifference`] leaves the Jacobian to `nlls` (the paper's
-//! choice).
+//! reaches back before the start is measured data and contributes nothing).
+//!
+//! *How it is computed.* Per step and model, the coefficients `c_f = Σ_i θ_i ∂G_i/∂φ_f` of
+//! every fed-back regressor come from one reverse (adjoint) sweep per gene
+//! ([`gp_core::eval::Evaluator::eval_add_gradient`], seeded with `θ_i` and adding into
+//! `c_f`), so their cost does not grow with the number of fed-back lags; genes that read no
+//! prediction at this step get a plain evaluation. The sensitivities are then one fused
+//! pass per parameter over the segment, `np · n_f` multiply-adds per start and step, written
+//! *scaled* straight into the Jacobian's columns (a diverged row is zeroed there): no
+//! sensitivity buffer, no copy, no allocation per segment (each rayon worker reuses its
+//! buffers). Every row is computed by the same element-wise operations whatever the
+//! segmentation or thread count, so the Jacobian is bitwise reproducible.
+//! [`JacobianMode::FiniteDifference`] leaves the Jacobian to `nlls` (the paper's choice).
 
-use gp_core::eval::Evaluator;
 use nlls::{LeastSquaresProblem, LevenbergMarquardt};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -46,8 +53,8 @@ use serde::{Deserialize, Serialize};
 use super::data::{NarxRun, validate_runs};
 use super::error::NarxError;
 use super::predict::{
-    DEFAULT_BLOCK_LEN, DEFAULT_DIVERGENCE_FACTOR, Recursion, Segment, StartSelection, Starts,
-    split_by_segments,
+    DEFAULT_BLOCK_LEN, DEFAULT_DIVERGENCE_FACTOR, Recursion, Segment, SensOut, StartSelection,
+    Starts, Workspace, split_by_segments,
 };
 use super::spec::NarxSpec;
 use crate::model::Model;
@@ -127,10 +134,10 @@ pub struct HorizonObjective<'a> {
     runs: &'a [NarxRun],
     starts: Starts,
     bounds: Vec<(f64, f64)>,
-    /// The slots whose errors are residuals, in residual order: every model for
+    /// The slots whose errors are residuals are the first `scored` ones: every model for
     /// [`HorizonObjective::joint`], the free one only for [`HorizonObjective::with_partners`].
-    targets: Vec<usize>,
-    /// Residual scale per target: `sqrt(2 w_j / (N_s P))`.
+    scored: usize,
+    /// Residual scale per scored slot: `sqrt(2 w_j / (N_s P))`.
     scales: Vec<f64>,
     config: HorizonConfig,
     initial: Vec<f64>,
@@ -250,7 +257,7 @@ impl<'a> HorizonObjective<'a> {
             .collect();
         let recursion = Recursion::new(spec, &genes)?;
         // Partners are iterated but not scored: only the free models' errors are residuals.
-        let targets: Vec<usize> = (0..free.len()).collect();
+        let scored = free.len();
         let starts = Starts::new(
             runs,
             recursion.max_lag,
@@ -260,7 +267,7 @@ impl<'a> HorizonObjective<'a> {
         )?;
         let weights = match &config.output_weights {
             Some(w) => {
-                if w.len() != targets.len() || w.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+                if w.len() != scored || w.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
                     return Err(NarxError::InvalidConfig {
                         name: "output_weights",
                         value: format!("{w:?}"),
@@ -273,10 +280,9 @@ impl<'a> HorizonObjective<'a> {
                 }
                 w.clone()
             }
-            None if targets.len() == 1 => vec![1.0],
-            None => targets
+            None if scored == 1 => vec![1.0],
+            None => recursion.slots[..scored]
                 .iter()
-                .map(|&t| &recursion.slots[t])
                 .map(|s| {
                     let v = variance(
                         runs.iter()
@@ -295,32 +301,36 @@ impl<'a> HorizonObjective<'a> {
             runs,
             starts,
             bounds,
-            targets,
+            scored,
             scales,
             config: config.clone(),
             initial,
         })
     }
 
-    /// Runs `work` on every start segment (on rayon when configured, one evaluator per
-    /// worker), gathered in segment order so results never depend on the thread count.
-    fn map_segments<T, F>(&self, work: F) -> Vec<T>
+    /// Runs `work` on every start segment with its piece of `items` (on rayon when
+    /// configured, one [`Worker`] per rayon job), gathered in segment order so results never
+    /// depend on the thread count.
+    fn map_segments<I, T, F>(&self, items: Vec<I>, work: F) -> Vec<T>
     where
+        I: Send,
         T: Send,
-        F: Fn(&mut Evaluator, &Segment) -> T + Sync + Send,
+        F: Fn(&mut Worker, &Segment, I) -> T + Sync + Send,
     {
+        let segments = self.starts.segments();
+        debug_assert_eq!(items.len(), segments.len());
         if self.config.parallel {
-            self.starts
-                .segments()
+            segments
                 .par_iter()
-                .map_init(Evaluator::new, work)
+                .zip(items)
+                .map_init(Worker::default, |w, (s, i)| work(w, s, i))
                 .collect()
         } else {
-            let mut ev = Evaluator::new();
-            self.starts
-                .segments()
+            let mut w = Worker::default();
+            segments
                 .iter()
-                .map(|s| work(&mut ev, s))
+                .zip(items)
+                .map(|(s, i)| work(&mut w, s, i))
                 .collect()
         }
     }
@@ -365,11 +375,10 @@ impl<'a> HorizonObjective<'a> {
     #[track_caller]
     pub fn cost(&self, params: &[f64]) -> f64 {
         let per = self.sum_squares(params);
-        let c: f64 = self
-            .targets
+        let c: f64 = per
             .iter()
             .zip(&self.scales)
-            .map(|(&t, k)| 0.5 * k * k * per[t])
+            .map(|(s, k)| 0.5 * k * k * s)
             .sum();
         if c.is_finite() { c } else { f64::INFINITY }
     }
@@ -408,11 +417,12 @@ impl<'a> HorizonObjective<'a> {
         self.check_params(params);
         let m = self.recursion.slots.len();
         let p = self.config.horizon;
-        let work = |ev: &mut Evaluator, seg: &Segment| {
-            let mut pred = vec![0.0; seg.len * p * m];
+        let work = |w: &mut Worker, seg: &Segment, (): ()| {
             let run = &self.runs[seg.run];
+            let (ws, pred) = w.split(seg.len * p * m);
             self.recursion
-                .run_segment(ev, run, *seg, p, params, &self.bounds, &mut pred, None);
+                .run_segment(ws, run, *seg, p, params, &self.bounds, pred, None);
+            let pred = &w.pred[..seg.len * p * m];
             let mut sums = vec![0.0; m];
             for h in 0..p {
                 for (slot, sum) in sums.iter_mut().enumerate() {
@@ -427,7 +437,7 @@ impl<'a> HorizonObjective<'a> {
             }
             sums
         };
-        let parts: Vec<Vec<f64>> = self.map_segments(work);
+        let parts = self.map_segments(vec![(); self.starts.segments().len()], work);
         // Summed in segment order: identical at any thread count.
         let mut total = vec![0.0; m];
         for part in parts {
@@ -441,6 +451,9 @@ impl<'a> HorizonObjective<'a> {
     /// The exact Jacobian (column-major, `num_residuals × num_params`), whatever
     /// [`HorizonConfig::jacobian`] says. Rows of diverged predictions are zero.
     ///
+    /// Each segment's sensitivities are written straight into its rows of every column, so
+    /// nothing is copied and nothing is allocated per segment beyond the workers' buffers.
+    ///
     /// # Panics
     /// If `params.len() != num_params()` or `jac.len()` is not `num_residuals · num_params`.
     #[track_caller]
@@ -448,56 +461,61 @@ impl<'a> HorizonObjective<'a> {
         self.check_params(params);
         let m = self.recursion.slots.len();
         let p = self.config.horizon;
-        let np = self.recursion.num_params;
         let rows = self.num_residuals();
-        assert_eq!(jac.len(), rows * np, "Jacobian buffer has the wrong length");
-        let work = |ev: &mut Evaluator, seg: &Segment| {
-            let per = seg.len * p * m;
-            let mut pred = vec![0.0; per];
-            let mut sens = vec![0.0; per * np];
-            let run = &self.runs[seg.run];
+        assert_eq!(
+            jac.len(),
+            rows * self.recursion.num_params,
+            "Jacobian buffer has the wrong length"
+        );
+        let segments = self.starts.segments();
+        // Per segment, its rows of every column.
+        let mut pieces: Vec<Vec<&mut [f64]>> = (0..segments.len())
+            .map(|_| Vec::with_capacity(self.recursion.num_params))
+            .collect();
+        for column in jac.chunks_mut(rows) {
+            for (piece, chunk) in
+                pieces
+                    .iter_mut()
+                    .zip(split_by_segments(column, segments, p * self.scored))
+            {
+                piece.push(chunk);
+            }
+        }
+        let work = |w: &mut Worker, seg: &Segment, mut cols: Vec<&mut [f64]>| {
+            let (ws, pred) = w.split(seg.len * p * m);
+            let sens = SensOut {
+                cols: &mut cols,
+                scales: &self.scales,
+            };
             self.recursion.run_segment(
-                ev,
-                run,
+                ws,
+                &self.runs[seg.run],
                 *seg,
                 p,
                 params,
                 &self.bounds,
-                &mut pred,
-                Some(&mut sens),
+                pred,
+                Some(sens),
             );
-            // Local column-major block: local[q * rows_here + (h*T + t)*len + i].
-            let nt = self.targets.len();
-            let rows_here = seg.len * p * nt;
-            let mut local = vec![0.0; rows_here * np];
-            for h in 0..p {
-                for (t, (&slot, &k)) in self.targets.iter().zip(&self.scales).enumerate() {
-                    let p0 = (h * m + slot) * seg.len;
-                    let r0 = (h * nt + t) * seg.len;
-                    for q in 0..np {
-                        let s0 = ((h * m + slot) * np + q) * seg.len;
-                        for i in 0..seg.len {
-                            local[q * rows_here + r0 + i] = if pred[p0 + i].is_nan() {
-                                0.0
-                            } else {
-                                k * sens[s0 + i]
-                            };
-                        }
-                    }
-                }
-            }
-            local
         };
-        let parts: Vec<Vec<f64>> = self.map_segments(work);
-        let mut row0 = 0;
-        for (seg, local) in self.starts.segments().iter().zip(parts) {
-            let per = seg.len * p * self.targets.len();
-            for q in 0..np {
-                jac[q * rows + row0..q * rows + row0 + per]
-                    .copy_from_slice(&local[q * per..(q + 1) * per]);
-            }
-            row0 += per;
+        self.map_segments(pieces, work);
+    }
+}
+
+/// Per-worker state of the objective: the recursion's buffers and a prediction buffer.
+#[derive(Default)]
+struct Worker {
+    ws: Workspace,
+    pred: Vec<f64>,
+}
+
+impl Worker {
+    /// The recursion's buffers and a prediction buffer of `len` entries.
+    fn split(&mut self, len: usize) -> (&mut Workspace, &mut [f64]) {
+        if self.pred.len() < len {
+            self.pred.resize(len, 0.0);
         }
+        (&mut self.ws, &mut self.pred[..len])
     }
 }
 
@@ -516,7 +534,7 @@ impl LeastSquaresProblem for HorizonObjective<'_> {
     }
 
     fn num_residuals(&self) -> usize {
-        self.starts.len() * self.config.horizon * self.targets.len()
+        self.starts.len() * self.config.horizon * self.scored
     }
 
     /// Residual layout: segment after segment; within a segment of `n` starts, index
@@ -526,20 +544,20 @@ impl LeastSquaresProblem for HorizonObjective<'_> {
     fn residuals(&self, params: &[f64], out: &mut [f64]) {
         self.check_params(params);
         let m = self.recursion.slots.len();
-        let nt = self.targets.len();
+        let nt = self.scored;
         let p = self.config.horizon;
         let chunks = split_by_segments(out, self.starts.segments(), p * nt);
-        let work = |(ev, pred): &mut (Evaluator, Vec<f64>),
-                    (seg, chunk): (&Segment, &mut [f64])| {
+        let work = |w: &mut Worker, seg: &Segment, chunk: &mut [f64]| {
             let run = &self.runs[seg.run];
             // Predictions of every slot (partners included), then the scored ones' errors.
-            pred.resize(seg.len * p * m, 0.0);
+            let (ws, pred) = w.split(seg.len * p * m);
             self.recursion
-                .run_segment(ev, run, *seg, p, params, &self.bounds, pred, None);
+                .run_segment(ws, run, *seg, p, params, &self.bounds, pred, None);
+            let pred = &w.pred[..seg.len * p * m];
             for h in 0..p {
-                for (t, (&slot, &k)) in self.targets.iter().zip(&self.scales).enumerate() {
-                    let y = &run.outputs[self.recursion.slots[slot].output][seg.first + h..];
-                    let from = (h * m + slot) * seg.len;
+                for (t, (slot, &k)) in self.recursion.slots.iter().zip(&self.scales).enumerate() {
+                    let y = &run.outputs[slot.output][seg.first + h..];
+                    let from = (h * m + t) * seg.len;
                     let at = (h * nt + t) * seg.len;
                     for ((r, yv), pv) in chunk[at..at + seg.len]
                         .iter_mut()
@@ -551,21 +569,7 @@ impl LeastSquaresProblem for HorizonObjective<'_> {
                 }
             }
         };
-        let init = || (Evaluator::new(), Vec::new());
-        if self.config.parallel {
-            self.starts
-                .segments()
-                .par_iter()
-                .zip(chunks)
-                .for_each_init(init, work);
-        } else {
-            let mut state = init();
-            self.starts
-                .segments()
-                .iter()
-                .zip(chunks)
-                .for_each(|x| work(&mut state, x));
-        }
+        self.map_segments(chunks, work);
     }
 
     fn jacobian(&self, params: &[f64], jac: &mut [f64]) -> bool {

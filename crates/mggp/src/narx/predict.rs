@@ -27,7 +27,7 @@
 //! horizon objective turns any NaN into the worst objective `+∞`. Nothing panics.
 
 use gp_core::Tree;
-use gp_core::eval::{Evaluator, Wrt};
+use gp_core::eval::Evaluator;
 use rand::RngExt;
 use rand::SeedableRng;
 use rayon::prelude::*;
@@ -115,6 +115,139 @@ pub(crate) struct Recursion<'a> {
     pub(crate) slots: Vec<Slot<'a>>,
     pub(crate) max_lag: usize,
     pub(crate) num_params: usize,
+}
+
+/// Per-worker buffers of [`Recursion::run_segment`]: grown to the largest segment seen and
+/// reused, so evaluating segment after segment allocates nothing.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Workspace {
+    ev: Evaluator,
+    /// The run constants broadcast to the segment length, one after the other.
+    consts: Vec<f64>,
+    /// Gene outputs of the current slot, `[gene][i]`.
+    gout: Vec<f64>,
+    /// `c_f = Σ_g θ_g ∂G_g/∂φ_f` per active fed-back regressor, `[f][i]`.
+    coef: Vec<f64>,
+    /// Sensitivities of unscored (fixed partner) slots, `[q][h][partner][i]`.
+    partner_sens: Vec<f64>,
+    vars: Vec<u16>,
+    active: Vec<usize>,
+}
+
+/// Where [`Recursion::run_segment`] writes the sensitivities: this segment's rows of every
+/// Jacobian column.
+pub(crate) struct SensOut<'s, 'j> {
+    /// One slice per free parameter `q`, `[h][t][i]` over the scored slots `t` (the first
+    /// `scales.len()` slots), receiving `scales[t] · ∂ŷ_t/∂θ_q`, 0 where `ŷ_t` diverged.
+    pub(crate) cols: &'s mut [&'j mut [f64]],
+    /// The residual scale of each scored slot.
+    pub(crate) scales: &'s [f64],
+}
+
+/// The direct term `k ∂_direct` of a sensitivity: a constant (the bias's `k`, or 0) or `k`
+/// times a gene's output (a weight's).
+#[derive(Clone, Copy)]
+enum Direct<'a> {
+    Fill(f64),
+    Scaled(f64, &'a [f64]),
+}
+
+/// `dst = direct + Σ_f c_f · s_f` over the `n` terms, left to right, then 0 where `mask` is
+/// NaN; fused in passes of up to eight terms so `dst` is loaded and stored once per pass.
+#[inline]
+fn sensitivity_step<'a>(
+    dst: &mut [f64],
+    direct: Direct<'_>,
+    terms: &mut impl Iterator<Item = (&'a [f64], &'a [f64])>,
+    n: usize,
+    mask: Option<&[f64]>,
+) {
+    let mut left = n;
+    let mut first = true;
+    loop {
+        let take = left.min(8);
+        left -= take;
+        let last = left == 0;
+        let mut c: [&[f64]; 8] = [&[]; 8];
+        let mut s: [&[f64]; 8] = [&[]; 8];
+        for j in 0..take {
+            let (cj, sj) = terms.next().expect("as many terms as announced");
+            c[j] = cj;
+            s[j] = sj;
+        }
+        let init = if first { Some(direct) } else { None };
+        let m = if last { mask } else { None };
+        match take {
+            0 => fused::<0>(dst, init, c, s, m),
+            1 => fused::<1>(dst, init, c, s, m),
+            2 => fused::<2>(dst, init, c, s, m),
+            3 => fused::<3>(dst, init, c, s, m),
+            4 => fused::<4>(dst, init, c, s, m),
+            5 => fused::<5>(dst, init, c, s, m),
+            6 => fused::<6>(dst, init, c, s, m),
+            7 => fused::<7>(dst, init, c, s, m),
+            _ => fused::<8>(dst, init, c, s, m),
+        }
+        first = false;
+        if last {
+            break;
+        }
+    }
+}
+
+/// One pass of [`sensitivity_step`] with `N` terms; `init` `None` continues from `dst`.
+#[inline(always)]
+fn fused<const N: usize>(
+    dst: &mut [f64],
+    init: Option<Direct<'_>>,
+    c: [&[f64]; 8],
+    s: [&[f64]; 8],
+    mask: Option<&[f64]>,
+) {
+    let n = dst.len();
+    let c: [&[f64]; N] = std::array::from_fn(|j| &c[j][..n]);
+    let s: [&[f64]; N] = std::array::from_fn(|j| &s[j][..n]);
+    let body = |i: usize, v: f64| {
+        let mut v = v;
+        for j in 0..N {
+            v += c[j][i] * s[j][i];
+        }
+        v
+    };
+    // Each (init, mask) pair gets its own loop so the compiler vectorises all of them.
+    macro_rules! pass {
+        ($start:expr) => {
+            match mask {
+                Some(m) => {
+                    let m = &m[..n];
+                    for i in 0..n {
+                        let v = body(i, $start(i));
+                        dst[i] = if m[i].is_nan() { 0.0 } else { v };
+                    }
+                }
+                None => {
+                    for i in 0..n {
+                        dst[i] = body(i, $start(i));
+                    }
+                }
+            }
+        };
+    }
+    match init {
+        None => pass!(|i: usize| dst[i]),
+        Some(Direct::Fill(k)) => pass!(|_| k),
+        Some(Direct::Scaled(k, g)) => {
+            let g = &g[..n];
+            pass!(|i: usize| k * g[i])
+        }
+    }
+}
+
+/// Grows `buf` to at least `len` (never shrinks).
+fn grow(buf: &mut Vec<f64>, len: usize) {
+    if buf.len() < len {
+        buf.resize(len, 0.0);
+    }
 }
 
 impl<'a> Recursion<'a> {
@@ -241,44 +374,67 @@ impl<'a> Recursion<'a> {
             .collect()
     }
 
-    /// Simulates one segment: `pred` receives `[h][slot][i]` (length `horizon·slots·len`),
-    /// `sens` (if given) `[h][slot][param][i]` with the exact sensitivities ∂ŷ/∂θ.
+    /// Simulates one segment: `pred` receives `[h][slot][i]` (length `horizon·slots·len`).
+    ///
+    /// With `sens`, the exact sensitivities `∂ŷ/∂θ` of the free parameters are written straight
+    /// into the Jacobian columns, scaled and with diverged rows zeroed (see [`SensOut`]). They
+    /// are carried *scaled*: with `k_m` the scale of slot `m` (1 for an unscored slot) and
+    /// `Ŝ_m = k_m ∂ŷ_m/∂θ`, the recursion of the module docs of [`super::objective`] reads
+    /// `Ŝ_m(h) = k_m ∂_direct + Σ_f (k_m / k_{c(f)}) c_f(h) Ŝ_{c(f)}(h − d_f)`, where
+    /// `c_f = Σ_g θ_g ∂G_g/∂φ_f` comes from one reverse sweep per gene
+    /// ([`Evaluator::eval_add_gradient`], seeded with the gene's weight).
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn run_segment(
         &self,
-        ev: &mut Evaluator,
+        ws: &mut Workspace,
         run: &NarxRun,
         seg: Segment,
         horizon: usize,
         params: &[f64],
         bounds: &[(f64, f64)],
         pred: &mut [f64],
-        mut sens: Option<&mut [f64]>,
+        mut sens: Option<SensOut<'_, '_>>,
     ) {
         let len = seg.len;
         let m_slots = self.slots.len();
         let np = self.num_params;
         debug_assert_eq!(pred.len(), horizon * m_slots * len);
-        let consts: Vec<Vec<f64>> = run.constants.iter().map(|&c| vec![c; len]).collect();
+        let Workspace {
+            ev,
+            consts,
+            gout,
+            coef,
+            partner_sens,
+            vars,
+            active,
+        } = ws;
+        consts.clear();
+        for &c in &run.constants {
+            consts.extend(std::iter::repeat_n(c, len));
+        }
         let max_genes = self.slots.iter().map(|s| s.genes.len()).max().unwrap_or(0);
-        let mut gout = vec![0.0; max_genes * len];
+        grow(gout, max_genes * len);
         let max_fb = self
             .slots
             .iter()
             .map(|s| s.feedback.len())
             .max()
             .unwrap_or(0);
-        let mut dout = vec![0.0; max_fb * len];
-        let mut coef = vec![0.0; max_fb * len];
-        let mut wrt: Vec<Wrt> = Vec::with_capacity(max_fb);
-        let mut active: Vec<usize> = Vec::with_capacity(max_fb);
+        grow(coef, max_fb * len);
+        // Scored slots come first; the others (fixed partners) keep their sensitivities here,
+        // `[q][h][partner][i]`.
+        let scored = sens.as_ref().map_or(0, |s| s.scales.len());
+        let partners = m_slots - scored;
+        if let Some(s) = &sens {
+            debug_assert_eq!(s.cols.len(), np);
+            debug_assert!(s.cols.iter().all(|c| c.len() == horizon * scored * len));
+            grow(partner_sens, np * horizon * partners * len);
+        }
+        let scales: &[f64] = sens.as_ref().map_or(&[], |s| s.scales);
+        let scale_of = |slot: usize| if slot < scored { scales[slot] } else { 1.0 };
         for h in 0..horizon {
             let (past, cur) = pred.split_at_mut(h * m_slots * len);
             let cur = &mut cur[..m_slots * len];
-            let mut sens_split = sens.as_deref_mut().map(|s| {
-                let (p, c) = s.split_at_mut(h * m_slots * np * len);
-                (p, &mut c[..m_slots * np * len])
-            });
             for (m, slot) in self.slots.iter().enumerate() {
                 let base = seg.first + h;
                 let cols: Vec<&[f64]> = slot
@@ -303,42 +459,38 @@ impl<'a> Recursion<'a> {
                         Term::Output { channel, lag } => {
                             &run.outputs[channel][base - lag..base - lag + len]
                         }
-                        Term::Constant { index } => &consts[index][..],
+                        Term::Constant { index } => &consts[index * len..(index + 1) * len],
                     })
                     .collect();
                 let p = slot.parameters(params);
                 let y = &mut cur[m * len..(m + 1) * len];
                 y.fill(p[0]);
-                if sens_split.is_some() {
-                    coef[..slot.feedback.len() * len].fill(0.0);
-                }
-                for (g, tree) in slot.genes.iter().enumerate() {
-                    let go = &mut gout[g * len..(g + 1) * len];
-                    active.clear();
-                    if sens_split.is_some() {
-                        active.extend(
-                            slot.gene_feedback[g]
-                                .iter()
-                                .copied()
-                                .filter(|&f| slot.feedback[f].lag <= h),
-                        );
-                    }
-                    if active.is_empty() {
-                        ev.eval_into(tree, &cols, go);
-                    } else {
-                        wrt.clear();
-                        wrt.extend(active.iter().map(|&f| Wrt::Var(slot.feedback[f].var)));
-                        let d = &mut dout[..active.len() * len];
-                        ev.eval_with_derivatives(tree, &cols, &wrt, go, d);
-                        let w = p[g + 1];
-                        for (j, &f) in active.iter().enumerate() {
-                            let c = &mut coef[f * len..(f + 1) * len];
-                            for (c, dv) in c.iter_mut().zip(&d[j * len..(j + 1) * len]) {
-                                *c += w * dv;
-                            }
+                // The fed-back regressors that are predictions at this step (lag ≤ h) and
+                // used by some gene: the sensitivities flow through these only.
+                active.clear();
+                vars.clear();
+                if sens.is_some() {
+                    for (f, fb) in slot.feedback.iter().enumerate() {
+                        if fb.lag <= h && slot.used_feedback[f] {
+                            active.push(f);
+                            vars.push(fb.var);
                         }
                     }
+                }
+                let c = &mut coef[..active.len() * len];
+                c.fill(0.0);
+                for (g, tree) in slot.genes.iter().enumerate() {
+                    let go = &mut gout[g * len..(g + 1) * len];
                     let w = p[g + 1];
+                    let fed = slot.gene_feedback[g]
+                        .iter()
+                        .any(|&f| slot.feedback[f].lag <= h);
+                    if sens.is_some() && fed {
+                        // c_f += w_g ∂G_g/∂φ_f for every active f, in one reverse sweep.
+                        ev.eval_add_gradient(tree, &cols, w, vars, go, c);
+                    } else {
+                        ev.eval_into(tree, &cols, go);
+                    }
                     for (yi, gi) in y.iter_mut().zip(go.iter()) {
                         *yi += w * gi;
                     }
@@ -351,32 +503,54 @@ impl<'a> Recursion<'a> {
                         *yi = f64::NAN;
                     }
                 }
-                if let Some((spast, scur)) = sens_split.as_mut() {
-                    // ∂ŷ_m(h)/∂θ = ∂(direct)/∂θ + Σ_f coef_f · ∂ŷ_{slot f}(h − lag_f)/∂θ.
-                    for q in 0..np {
-                        let s = &mut scur[(m * np + q) * len..(m * np + q + 1) * len];
-                        // A fixed slot has no direct term: its sensitivities come only
-                        // through what it feeds back.
-                        let rel = slot.free_offset().map_or(usize::MAX, |o| q.wrapping_sub(o));
-                        if rel == 0 {
-                            s.fill(1.0);
-                        } else if rel <= slot.genes.len() {
-                            s.copy_from_slice(&gout[(rel - 1) * len..rel * len]);
-                        } else {
-                            s.fill(0.0);
-                        }
-                        for (f, fb) in slot.feedback.iter().enumerate() {
-                            if fb.lag > h || !slot.used_feedback[f] {
-                                continue;
-                            }
-                            let at = (((h - fb.lag) * m_slots + fb.slot) * np + q) * len;
-                            let prev = &spast[at..at + len];
-                            let c = &coef[f * len..(f + 1) * len];
-                            for ((s, c), pv) in s.iter_mut().zip(c).zip(prev) {
-                                *s += c * pv;
-                            }
+                let Some(out) = sens.as_mut() else { continue };
+                // Ŝ_m(h) = k_m ∂_direct + Σ_f (k_m / k_c(f)) c_f Ŝ_c(f)(h − d_f).
+                let k = scale_of(m);
+                for (j, &f) in active.iter().enumerate() {
+                    let ratio = k / scale_of(slot.feedback[f].slot);
+                    // Scaling by exactly 1 (every single-model case) would change nothing.
+                    if ratio.to_bits() != 1.0f64.to_bits() {
+                        for v in &mut c[j * len..(j + 1) * len] {
+                            *v *= ratio;
                         }
                     }
+                }
+                let ng = slot.genes.len();
+                let y = &cur[m * len..(m + 1) * len];
+                for q in 0..np {
+                    let col = &mut *out.cols[q];
+                    let (past_s, cur_s) = col.split_at_mut(h * scored * len);
+                    let pq = &mut partner_sens
+                        [q * horizon * partners * len..(q + 1) * horizon * partners * len];
+                    let (past_p, cur_p) = pq.split_at_mut(h * partners * len);
+                    let dst = if m < scored {
+                        &mut cur_s[m * len..(m + 1) * len]
+                    } else {
+                        &mut cur_p[(m - scored) * len..(m - scored + 1) * len]
+                    };
+                    let rel = slot.free_offset().map_or(usize::MAX, |o| q.wrapping_sub(o));
+                    let direct = if rel == 0 {
+                        Direct::Fill(k)
+                    } else if rel <= ng {
+                        Direct::Scaled(k, &gout[(rel - 1) * len..rel * len])
+                    } else {
+                        Direct::Fill(0.0)
+                    };
+                    let mut terms = active.iter().enumerate().map(|(j, &f)| {
+                        let fb = slot.feedback[f];
+                        let back = h - fb.lag;
+                        let src = if fb.slot < scored {
+                            let at = (back * scored + fb.slot) * len;
+                            &past_s[at..at + len]
+                        } else {
+                            let at = (back * partners + fb.slot - scored) * len;
+                            &past_p[at..at + len]
+                        };
+                        (&c[j * len..(j + 1) * len], src)
+                    });
+                    // Diverged rows of a scored slot get no gradient (their residual is NaN).
+                    let mask = (m < scored).then_some(y);
+                    sensitivity_step(dst, direct, &mut terms, active.len(), mask);
                 }
             }
         }
@@ -395,9 +569,9 @@ impl<'a> Recursion<'a> {
         let per_start = starts.horizon * self.slots.len();
         let mut out = vec![0.0; starts.total * per_start];
         let chunks = split_by_segments(&mut out, &starts.segments, per_start);
-        let work = |ev: &mut Evaluator, (seg, chunk): (&Segment, &mut [f64])| {
+        let work = |ws: &mut Workspace, (seg, chunk): (&Segment, &mut [f64])| {
             self.run_segment(
-                ev,
+                ws,
                 &runs[seg.run],
                 *seg,
                 starts.horizon,
@@ -412,14 +586,14 @@ impl<'a> Recursion<'a> {
                 .segments
                 .par_iter()
                 .zip(chunks)
-                .for_each_init(Evaluator::new, work);
+                .for_each_init(Workspace::default, work);
         } else {
-            let mut ev = Evaluator::new();
+            let mut ws = Workspace::default();
             starts
                 .segments
                 .iter()
                 .zip(chunks)
-                .for_each(|x| work(&mut ev, x));
+                .for_each(|x| work(&mut ws, x));
         }
         out
     }
@@ -877,7 +1051,7 @@ impl<'a> Predictor<'a> {
         let bounds = self.recursion.bounds(runs, self.divergence_factor);
         let mut pred = vec![0.0; horizon * m];
         self.recursion.run_segment(
-            &mut Evaluator::new(),
+            &mut Workspace::default(),
             run,
             seg,
             horizon,
@@ -916,5 +1090,52 @@ impl<'a> Predictor<'a> {
             }
         }
         Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fused sensitivity passes equal the plain left-to-right sum bit for bit, for any
+    /// number of terms (one pass or several), with and without the divergence mask.
+    #[test]
+    fn fused_sensitivity_step_equals_plain_sum() {
+        let n = 37;
+        let val = |a: usize, b: usize| ((a * 31 + b * 17) % 23) as f64 / 7.0 - 1.5;
+        let gene: Vec<f64> = (0..n).map(|i| val(i, 99)).collect();
+        let mask: Vec<f64> = (0..n)
+            .map(|i| if i % 5 == 2 { f64::NAN } else { 1.0 })
+            .collect();
+        let c: Vec<Vec<f64>> = (0..17)
+            .map(|j| (0..n).map(|i| val(i, j)).collect())
+            .collect();
+        let s: Vec<Vec<f64>> = (0..17)
+            .map(|j| (0..n).map(|i| val(i, j + 40)).collect())
+            .collect();
+        for terms in 0..=17 {
+            for direct in [Direct::Fill(0.7), Direct::Scaled(0.3, &gene)] {
+                for masked in [false, true] {
+                    let mut dst = vec![f64::NAN; n];
+                    let mut it = (0..terms).map(|j| (&c[j][..], &s[j][..]));
+                    let m = masked.then_some(&mask[..]);
+                    sensitivity_step(&mut dst, direct, &mut it, terms, m);
+                    assert!(it.next().is_none());
+                    for i in 0..n {
+                        let mut want = match direct {
+                            Direct::Fill(k) => k,
+                            Direct::Scaled(k, g) => k * g[i],
+                        };
+                        for j in 0..terms {
+                            want += c[j][i] * s[j][i];
+                        }
+                        if masked && mask[i].is_nan() {
+                            want = 0.0;
+                        }
+                        assert_eq!(dst[i].to_bits(), want.to_bits(), "{terms} terms, row {i}");
+                    }
+                }
+            }
+        }
     }
 }

@@ -302,6 +302,46 @@ fn refine_recovers_free_weights_with_exact_partner() {
 }
 
 #[test]
+fn partner_jacobian_is_bitwise_independent_of_threads() {
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let spec = coupled_spec(vec![1, 2, 3], vec![1, 2, 3]);
+    let runs: Vec<NarxRun> = (0..3)
+        .map(|i| random_run(&mut rng, &spec, &format!("r{i}"), 400))
+        .collect();
+    let nv = spec.regressors(0).len();
+    let free = random_model(&mut rng, nv, 4, 4);
+    let partner = random_model(&mut rng, nv, 3, 4);
+    let run = |parallel: bool| {
+        let config = HorizonConfig {
+            parallel,
+            block_len: 100,
+            divergence_factor: 1e9,
+            ..HorizonConfig::default()
+        };
+        let obj =
+            HorizonObjective::with_partners(&spec, &runs, (1, &free), &[(0, &partner)], &config)
+                .unwrap();
+        let x = obj.initial_parameters().to_vec();
+        let mut j = vec![0.0; obj.num_residuals() * obj.num_params()];
+        obj.exact_jacobian(&x, &mut j);
+        let mut r = vec![0.0; obj.num_residuals()];
+        obj.residuals(&x, &mut r);
+        (obj.cost(&x), r, j)
+    };
+    let (c0, r0, j0) = run(false);
+    assert!(c0.is_finite());
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(3)
+        .build()
+        .unwrap();
+    for (c, r, j) in [run(true), pool.install(|| run(true))] {
+        assert_eq!(c.to_bits(), c0.to_bits());
+        assert!(r.iter().zip(&r0).all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert!(j.iter().zip(&j0).all(|(a, b)| a.to_bits() == b.to_bits()));
+    }
+}
+
+#[test]
 fn partner_cost_differs_from_the_uncoupled_view_and_bad_setups_are_errors() {
     let (spec, runs) = coupled_system();
     let partner = a_model();

@@ -312,6 +312,15 @@ fn diverging_prediction_gives_worst_objective_not_a_panic() {
     let mut jac = vec![1.0; r.len() * 2];
     obj.exact_jacobian(obj.initial_parameters(), &mut jac);
     assert!(jac.iter().all(|v| v.is_finite()));
+    // A diverged residual's row is zero; the rows before the divergence are not.
+    for (i, ri) in r.iter().enumerate() {
+        let row = [jac[i], jac[r.len() + i]];
+        if ri.is_nan() {
+            assert_eq!(row.map(f64::to_bits), [0; 2], "row {i}");
+        } else {
+            assert!(row[0] != 0.0, "row {i}: {row:?}");
+        }
+    }
     let (same, report) =
         mggp::narx::refine(&model, &obj, &nlls::LevenbergMarquardt::default()).unwrap();
     assert!(report.lm.is_none());
@@ -357,8 +366,9 @@ fn results_do_not_depend_on_threads_or_blocks() {
         .num_threads(3)
         .build()
         .unwrap();
-    let (c3, _) = pool.install(|| cost(true, 64));
+    let (c3, j3) = pool.install(|| cost(true, 64));
     assert_eq!(c0.to_bits(), c3.to_bits());
+    assert!(j0.iter().zip(&j3).all(|(a, b)| a.to_bits() == b.to_bits()));
     // Other segment sizes reorder the sum only.
     let (c5, _) = cost(true, 5);
     assert!(close(c0, c5, 1e-12));
