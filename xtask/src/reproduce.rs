@@ -825,20 +825,35 @@ fn section(
     for (name, d) in timings {
         writeln!(s, "| {name} | {:.2} |", d.as_secs_f64())?;
     }
+    writeln!(
+        s,
+        "\nWhere the time of each MGGP fit went (wall seconds; the fitness phase holds the \
+         horizon-objective scoring and the LM refinements, whose thread times are summed over \
+         the worker threads):\n\n\
+         | output | evolution | one-step (genes + LS) | fitness | ↳ scoring thread time | ↳ LM thread time | selection | variation | polish | scored | reused | refined |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    )?;
     for fit in fits {
         let tm = &fit.identified.timings;
+        let p = &tm.phases;
         writeln!(
             s,
-            "| ↳ {}: evolution {:.2} s, polish {:.2} s, LM thread time {:.2} s, horizon objective thread time {:.2} s, {} candidates evaluated, {} refined by LM | |",
+            "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {} |",
             fit.output,
             tm.evolution.as_secs_f64(),
-            tm.polish.as_secs_f64(),
-            tm.lm_thread_time.as_secs_f64(),
+            p.one_step.as_secs_f64(),
+            p.fitness.as_secs_f64(),
             tm.horizon_thread_time.as_secs_f64(),
+            tm.lm_thread_time.as_secs_f64(),
+            p.selection.as_secs_f64(),
+            p.variation.as_secs_f64(),
+            tm.polish.as_secs_f64(),
             tm.candidates,
+            tm.reused,
             tm.refined
         )?;
     }
+    writeln!(s)?;
 
     let eq_numbers = match study {
         Study::Sim => (15, 16),

@@ -30,7 +30,7 @@ use mggp::narx::{
     ArxConfig, ArxOrders, HorizonConfig, HorizonFitness, HorizonObjective, JacobianMode,
     MetricsSummary, Predictor, RefineFilter, Regressors, StartSelection, Term, refine_joint,
 };
-use mggp::{Control, Dataset, MggpConfig, Model};
+use mggp::{Control, Dataset, MggpConfig, Model, PhaseTimes};
 use nlls::LevenbergMarquardt;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -82,9 +82,8 @@ pub struct IdentifySettings {
     pub jacobian: JacobianMode,
     /// How the model is chosen from the front.
     pub selection: SelectionRule,
-    /// Seed the initial population with linear models ([`linear_seeds`]), so that the
-    /// evolution starts from (and keeps, while nothing beats it) an ARX-like model.
-    pub seed_linear: bool,
+    /// Which individuals seed the initial population (the rest are PTC2 trees).
+    pub seeds: Seeds,
 }
 
 impl Default for IdentifySettings {
@@ -114,7 +113,7 @@ impl IdentifySettings {
             polish_starts: StartSelection::All,
             jacobian: JacobianMode::Exact,
             selection: SelectionRule::default(),
-            seed_linear: true,
+            seeds: Seeds::default(),
         }
     }
 
@@ -202,6 +201,9 @@ pub struct Timings {
     pub reused: usize,
     /// Candidates refined by LM.
     pub refined: usize,
+    /// Wall time per phase of the evolution (one-step least squares, fitness, selection,
+    /// variation).
+    pub phases: PhaseTimes,
 }
 
 /// The result of [`identify`].
@@ -285,6 +287,114 @@ pub fn linear_model(
         .collect();
     let model = Model::new(genes, fit.bias, fit.weights);
     CraneModel::from_model(output, terminals.terminals(output), model)
+}
+
+/// Individuals put into the initial population (beyond the paper, whose population is all
+/// random). Seeds are scored and selected like any other individual: they only give the
+/// evolution a good start and a floor.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Seeds {
+    /// A fully random population (the paper).
+    None,
+    /// The [`linear_seeds`] (ARX-like models).
+    Linear,
+    /// The linear seeds and the [`physics_seed`].
+    #[default]
+    LinearAndPhysics,
+}
+
+/// A seed individual from the linearised equations of motion (eqs. 7–9 with small angles),
+/// discretised by central differences at `k − 1`:
+///
+/// * trolley: `M ẍ = u − F_fr + m g α` gives the genes `x(k-1)`, `x(k-2)`, `u(k-d)`,
+///   `u(k-d-1)` (`d` the smallest input lag), `m·α(k-1)` when coupled, and the smoothed
+///   Coulomb friction `aq(Δx, Δx)` with `Δx = x(k-1) − x(k-2)`;
+/// * rope: `l α̈ = −g α − ẍ` gives `α(k-1)`, `α(k-2)`, `α(k-1)/l`, `ẍ/l` as
+///   `(x(k-1) − 2x(k-2) + x(k-3))/l` when coupled, otherwise `u(k-d)/l` and `m·α(k-1)/l`,
+///   and `α(k-3)`.
+///
+/// Only genes whose terminals are in the set are kept, at most `max_genes`; the weights
+/// (`2`, `ts²/M`, …) are left to least squares.
+///
+/// # Errors
+/// An invalid terminal set.
+///
+/// # Examples
+/// ```
+/// use crane_predictor::identify::physics_seed;
+/// use crane_predictor::terminals::{Coupling, Output, TerminalConfig};
+/// let coupled = TerminalConfig { coupling: Coupling::Coupled, ..TerminalConfig::simulation() };
+/// let seed = physics_seed(&coupled, Output::Sway, 8).unwrap();
+/// assert!(seed.len() >= 4 && seed.len() <= 8);
+/// ```
+pub fn physics_seed(
+    terminals: &TerminalConfig,
+    output: Output,
+    max_genes: usize,
+) -> Result<Vec<Tree>, PredictorError> {
+    let spec = narx_spec(terminals)?;
+    let ch = channel(output);
+    let layout = spec.regressors(ch);
+    let var = |t: Term| layout.index_of(t).map(|v| Symbol::Var(v as u16));
+    let y = |c: Output, lag: usize| {
+        var(Term::Output {
+            channel: channel(c),
+            lag,
+        })
+    };
+    let d = terminals.input_lags.iter().copied().min().unwrap_or(1);
+    let u = |lag: usize| var(Term::Input { channel: 0, lag });
+    // Run constants are `m, g, 1/l, ts` in this order (see `runs::narx_spec`).
+    let m = var(Term::Constant { index: 0 });
+    let inv_l = var(Term::Constant { index: 2 });
+    let (x, a) = (Output::Position, Output::Sway);
+    // Postfix programs; a gene with a missing terminal is dropped.
+    let genes: Vec<Vec<Option<Symbol>>> = match output {
+        Output::Position => vec![
+            vec![y(x, 1)],
+            vec![y(x, 2)],
+            vec![u(d)],
+            vec![u(d + 1)],
+            vec![m, y(a, 1), Some(Symbol::Mul)],
+            vec![
+                y(x, 1),
+                y(x, 2),
+                Some(Symbol::Sub),
+                y(x, 1),
+                y(x, 2),
+                Some(Symbol::Sub),
+                Some(Symbol::Aq),
+            ],
+            vec![y(a, 1)],
+        ],
+        Output::Sway => vec![
+            vec![y(a, 1)],
+            vec![y(a, 2)],
+            vec![inv_l, y(a, 1), Some(Symbol::Mul)],
+            vec![
+                inv_l,
+                y(x, 1),
+                y(x, 2),
+                Some(Symbol::Sub),
+                y(x, 2),
+                y(x, 3),
+                Some(Symbol::Sub),
+                Some(Symbol::Sub),
+                Some(Symbol::Mul),
+            ],
+            vec![inv_l, u(d), Some(Symbol::Mul)],
+            vec![inv_l, m, Some(Symbol::Mul), y(a, 1), Some(Symbol::Mul)],
+            vec![y(a, 3)],
+        ],
+    };
+    let trees = genes
+        .into_iter()
+        .filter_map(|g| g.into_iter().collect::<Option<Vec<Symbol>>>())
+        .filter_map(|g| Tree::from_postfix(&g).ok())
+        .take(max_genes)
+        .collect();
+    Ok(trees)
 }
 
 /// Linear seed individuals for `output`'s model: genes that are single lagged terminals, at
@@ -440,10 +550,18 @@ pub fn identify_with_partner(
         }
         ControlFlow::Continue(())
     };
-    let seeds = if settings.seed_linear {
-        linear_seeds(&settings.terminals, output, settings.mggp.max_genes)?
-    } else {
-        Vec::new()
+    let max_genes = settings.mggp.max_genes;
+    let seeds = match settings.seeds {
+        Seeds::None => Vec::new(),
+        Seeds::Linear => linear_seeds(&settings.terminals, output, max_genes)?,
+        Seeds::LinearAndPhysics => {
+            let mut s = linear_seeds(&settings.terminals, output, max_genes)?;
+            let physics = physics_seed(&settings.terminals, output, max_genes)?;
+            if !physics.is_empty() {
+                s.push(physics);
+            }
+            s
+        }
     };
     let result = mggp::run_seeded(
         &checked,
@@ -536,6 +654,7 @@ pub fn identify_with_partner(
             candidates: report.evaluated,
             reused,
             refined: report.refined,
+            phases: result.times,
         },
     })
 }

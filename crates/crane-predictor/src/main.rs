@@ -417,6 +417,9 @@ fn fit(
         tracing::info!(
             output = %result.output,
             evolution_s = tm.evolution.as_secs_f64(),
+            one_step_s = tm.phases.one_step.as_secs_f64(),
+            fitness_s = tm.phases.fitness.as_secs_f64(),
+            selection_s = tm.phases.selection.as_secs_f64(),
             polish_s = tm.polish.as_secs_f64(),
             lm_thread_s = tm.lm_thread_time.as_secs_f64(),
             horizon_thread_s = tm.horizon_thread_time.as_secs_f64(),

@@ -21,6 +21,7 @@ use std::collections::HashMap;
 use std::ops::ControlFlow;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
 
 use gp_core::eval::Evaluator;
 use gp_core::rng::stream;
@@ -85,6 +86,29 @@ impl std::ops::AddAssign for EvaluationCounts {
     }
 }
 
+/// Wall time spent in each phase of the run so far (not part of the results: it varies from
+/// run to run).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PhaseTimes {
+    /// Tournaments and variation (making offspring).
+    pub variation: std::time::Duration,
+    /// Gene evaluation on the training rows and one-step least squares.
+    pub one_step: std::time::Duration,
+    /// The fitness ([`Fitness::evaluate_batch`]).
+    pub fitness: std::time::Duration,
+    /// Non-dominated sorting, crowding and environmental selection.
+    pub selection: std::time::Duration,
+}
+
+impl std::ops::AddAssign for PhaseTimes {
+    fn add_assign(&mut self, o: PhaseTimes) {
+        self.variation += o.variation;
+        self.one_step += o.one_step;
+        self.fitness += o.fitness;
+        self.selection += o.selection;
+    }
+}
+
 /// What the per-generation observer sees.
 #[derive(Clone, Debug)]
 pub struct GenerationStats<'a> {
@@ -100,6 +124,8 @@ pub struct GenerationStats<'a> {
     pub counts: EvaluationCounts,
     /// Work since the start of the run.
     pub total_counts: EvaluationCounts,
+    /// Where the time went since the start of the run.
+    pub times: PhaseTimes,
 }
 
 /// One model of the final front.
@@ -123,6 +149,9 @@ pub struct MggpResult {
     pub generations: usize,
     /// Work of the whole run.
     pub counts: EvaluationCounts,
+    /// Where the time went (not reproducible, unlike everything else here).
+    #[serde(default)]
+    pub times: PhaseTimes,
     /// Whether the run stopped early (cancellation or the observer).
     pub stopped_early: bool,
 }
@@ -302,6 +331,7 @@ pub struct Engine<'a, F> {
     generation: usize,
     counts: EvaluationCounts,
     total: EvaluationCounts,
+    times: PhaseTimes,
 }
 
 impl<'a, F: Fitness> Engine<'a, F> {
@@ -342,7 +372,8 @@ impl<'a, F: Fitness> Engine<'a, F> {
                 None => random_individual(&mut stream(c.seed, &[0, slot]), ps, config),
             })
             .collect();
-        let (pop, counts) = evaluate_all(genes, &[], config, data, fitness);
+        let mut times = PhaseTimes::default();
+        let (pop, counts) = evaluate_all(genes, &[], config, data, fitness, &mut times);
         Ok(Engine {
             config,
             ps,
@@ -352,6 +383,7 @@ impl<'a, F: Fitness> Engine<'a, F> {
             generation: 0,
             counts,
             total: counts,
+            times,
         })
     }
 
@@ -364,8 +396,11 @@ impl<'a, F: Fitness> Engine<'a, F> {
     /// the work it did.
     pub fn step(&mut self) -> EvaluationCounts {
         let c = self.config.config();
+        let t0 = Instant::now();
         let objs: Vec<[f64; 2]> = self.pop.iter().map(Individual::objectives).collect();
         let ranking = rank_and_crowding(&objs);
+        self.times.selection += t0.elapsed();
+        let t0 = Instant::now();
         self.generation += 1;
         let g = self.generation as u64;
         let (pop, ps, config) = (&self.pop, self.ps, self.config);
@@ -373,7 +408,16 @@ impl<'a, F: Fitness> Engine<'a, F> {
             .into_par_iter()
             .map(|slot| make_offspring(&mut stream(c.seed, &[g, slot]), pop, &ranking, ps, config))
             .collect();
-        let (children, counts) = evaluate_all(offspring, pop, config, self.data, self.fitness);
+        self.times.variation += t0.elapsed();
+        let (children, counts) = evaluate_all(
+            offspring,
+            pop,
+            config,
+            self.data,
+            self.fitness,
+            &mut self.times,
+        );
+        let t0 = Instant::now();
         self.counts = counts;
         self.total += counts;
         let mut all = std::mem::take(&mut self.pop);
@@ -384,6 +428,7 @@ impl<'a, F: Fitness> Engine<'a, F> {
             .iter()
             .map(|&i| slots[i].take().expect("indices are distinct"))
             .collect();
+        self.times.selection += t0.elapsed();
         counts
     }
 
@@ -398,6 +443,7 @@ impl<'a, F: Fitness> Engine<'a, F> {
             mean_complexity: objs.iter().map(|o| o[1]).sum::<f64>() / objs.len() as f64,
             counts: self.counts,
             total_counts: self.total,
+            times: self.times,
         })
     }
 
@@ -412,6 +458,7 @@ impl<'a, F: Fitness> Engine<'a, F> {
             front: final_front(&self.pop),
             generations: self.generation,
             counts: self.total,
+            times: self.times,
             stopped_early,
         }
     }
@@ -598,7 +645,9 @@ fn evaluate_all<F: Fitness>(
     config: &CheckedConfig,
     data: Dataset<'_>,
     fitness: &F,
+    times: &mut PhaseTimes,
 ) -> (Vec<Individual>, EvaluationCounts) {
+    let t0 = Instant::now();
     let rows = data.target.len();
     let mut counts = EvaluationCounts::default();
 
@@ -707,7 +756,10 @@ fn evaluate_all<F: Fitness>(
             target: data.target,
         })
         .collect();
+    times.one_step += t0.elapsed();
+    let t0 = Instant::now();
     let evaluations = fitness.evaluate_batch(&candidates);
+    times.fitness += t0.elapsed();
     assert_eq!(
         evaluations.len(),
         candidates.len(),

@@ -15,7 +15,7 @@ pub mod weights;
 pub use config::{CheckedConfig, ComplexityMeasure, MggpConfig};
 pub use engine::{
     Control, Dataset, Engine, EvaluationCounts, FrontModel, GenerationStats, MggpResult, Observer,
-    run, run_seeded, symbolic_regression,
+    PhaseTimes, run, run_seeded, symbolic_regression,
 };
 pub use error::MggpError;
 pub use fitness::{Candidate, Evaluation, Fitness, OneStepMse};
