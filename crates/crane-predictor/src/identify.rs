@@ -76,6 +76,10 @@ pub struct IdentifySettings {
     pub lm_iterations: usize,
     /// LM iterations of the final polish (0 skips the polish).
     pub polish_iterations: usize,
+    /// How many members of the final front are polished: those with the lowest error
+    /// objective (the others are only rescored on the polish starts). `usize::MAX` polishes
+    /// all.
+    pub polish_members: usize,
     /// Start times of the final polish and of the training horizon MSE of the front.
     pub polish_starts: StartSelection,
     /// Exact sensitivities (default) or finite differences (the paper) for LM's Jacobian.
@@ -109,7 +113,8 @@ impl IdentifySettings {
                 seed: 0,
             },
             lm_iterations: 10,
-            polish_iterations: 50,
+            polish_iterations: 20,
+            polish_members: 6,
             polish_starts: StartSelection::All,
             jacobian: JacobianMode::Exact,
             selection: SelectionRule::default(),
@@ -606,11 +611,28 @@ pub fn identify_with_partner(
         .with_partners(partners.clone())
     });
     let terminals = settings.terminals.terminals(output);
+    // The members with the lowest evolution error are polished (ties to the simpler).
+    let mut by_error: Vec<usize> = (0..result.front.len()).collect();
+    by_error.sort_by(|&a, &b| {
+        result.front[a]
+            .error
+            .total_cmp(&result.front[b].error)
+            .then(a.cmp(&b))
+    });
+    let mut polish_this = vec![false; result.front.len()];
+    for &i in by_error.iter().take(settings.polish_members) {
+        polish_this[i] = true;
+    }
     let scored: Vec<(f64, Model, Option<f64>)> = result
         .front
         .par_iter()
-        .map(|member| {
-            let (horizon_mse, model) = polish.score(&member.model, 0.0);
+        .zip(&polish_this)
+        .map(|(member, &go)| {
+            let (horizon_mse, model) = if go {
+                polish.score(&member.model, 0.0)
+            } else {
+                (polish.screen(&member.model), member.model.clone())
+            };
             let val = validate.as_ref().map(|v| v.screen(&model));
             (horizon_mse, model, val)
         })
