@@ -1,5 +1,7 @@
 //! Benchmarks of crane-predictor: the real-time predictor (20-step prediction of the paper's
-//! eq. 16 sway model and of a coupled pair), the target being < 10 µs per 20-step prediction.
+//! eq. 16 sway model and of a coupled pair), the target being < 10 µs per 20-step prediction;
+//! and the identification at the paper's size (population 200, P = 20, the 12 training runs of
+//! 2000 samples), as the initial population plus one generation, per candidate scored.
 
 use crane_predictor::{
     Coupling, CraneModel, History, Output, RealtimePredictor, RunConstants, TerminalConfig,
@@ -93,9 +95,37 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
+fn identify_bench(c: &mut Criterion) {
+    use crane_predictor::identify::{self, IdentifySettings};
+    let data = crane_model::paper::SimulationPlan::default()
+        .generate(1)
+        .expect("the paper plan simulates");
+    let train: Vec<crane_model::Run> = data.train().cloned().collect();
+    let mut g = c.benchmark_group("identify_paper_size");
+    g.sample_size(10);
+    for (name, coupling) in [
+        ("uncoupled_sway_gen0_plus_1", Coupling::Uncoupled),
+        ("coupled_sway_gen0_plus_1", Coupling::Coupled),
+    ] {
+        let mut s = IdentifySettings::simulation();
+        s.mggp.generations = 1;
+        s.polish_iterations = 0;
+        s.terminals.coupling = coupling;
+        // 200 initial individuals and 200 offspring.
+        g.throughput(Throughput::Elements(400));
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let r = identify::identify(&train, &[], Output::Sway, &s, None).expect("fits");
+                black_box(r.chosen().horizon_mse)
+            })
+        });
+    }
+    g.finish();
+}
+
 fn config() -> Criterion {
     benches::config()
 }
 
-criterion_group! { name = benches_group; config = config(); targets = bench }
+criterion_group! { name = benches_group; config = config(); targets = bench, identify_bench }
 criterion_main!(benches_group);

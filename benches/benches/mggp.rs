@@ -3,6 +3,8 @@
 //! for each, and NSGA-II environmental selection — on 12 000 rows and 14 terminals (the
 //! size of the paper's simulation terminal set), with `+ − × aq`.
 //!
+//! Also least squares alone at the paper's size (24 000 rows, 8 genes), per row.
+//!
 //! Run with `cargo bench -p benches --bench mggp`.
 //!
 //! The engine is built once (initial population evaluated, then 5 warm-up generations) and
@@ -85,6 +87,32 @@ fn bench(c: &mut Criterion) {
     group.bench_function("generation_200_offspring_12000_rows_14_terminals", |b| {
         b.iter(|| black_box(engine.step()))
     });
+    group.finish();
+
+    // Least squares alone, at the paper's size: 24 000 rows (12 runs of 2000 samples), 8
+    // genes; the well-conditioned case takes the semi-normal path, the near-collinear one
+    // (lagged copies of a smooth signal, like x(k-1), x(k-2), x(k-3)) the Householder QR.
+    let rows = 24_000;
+    let mut rng = stream(12, &[]);
+    let genes: Vec<Vec<f64>> = (0..8)
+        .map(|_| (0..rows).map(|_| rng.random_range(-2.0..2.0)).collect())
+        .collect();
+    let smooth: Vec<f64> = (0..rows + 8).map(|k| (k as f64 * 1e-3).sin()).collect();
+    let lagged: Vec<Vec<f64>> = (0..8).map(|d| smooth[d..d + rows].to_vec()).collect();
+    let y: Vec<f64> = (0..rows)
+        .map(|r| genes[0][r] - 0.5 * genes[3][r] + smooth[r])
+        .collect();
+    let mut group = c.benchmark_group("least_squares");
+    group.throughput(Throughput::Elements(rows as u64));
+    for (name, cols) in [
+        ("24000_rows_8_genes", &genes),
+        ("24000_rows_8_collinear_genes", &lagged),
+    ] {
+        let refs: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
+        group.bench_function(name, |b| {
+            b.iter(|| black_box(mggp::least_squares(&refs, &y)))
+        });
+    }
     group.finish();
 }
 

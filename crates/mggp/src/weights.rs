@@ -12,20 +12,23 @@
 //! equations: two residual corrections bring the solution to the accuracy of a QR solution
 //! while `X̃` is well conditioned (Björck 1996, §2.6.5). It is used only when every
 //! diagonal entry of the Cholesky factor (the norm of a unit column's part orthogonal to the
-//! columns before it) is at least [`SEMI_NORMAL_MIN_DIAG`]; otherwise faer's Householder QR
-//! of `[X̃ | ỹ]` solves the problem. About 6× faster than QR on 24 000 rows and 8 genes, which
-//! matters because every new individual of every generation needs it.
+//! columns before it) is at least [`SEMI_NORMAL_MIN_DIAG`]; otherwise faer's column-pivoted
+//! Householder QR of `X̃` solves the problem. On 24 000 rows and 8 genes the fast path takes
+//! 1.0 ms against 5.6 ms for the QR path (3.5 ms for nearly collinear genes), which matters
+//! because every new individual of every generation needs it.
 //!
-//! Rank deficiency is decided on purpose, not left to round-off: in the Householder path a
-//! column whose diagonal entry of `R` is at most [`RANK_RTOL`] (with unit columns, its part
-//! orthogonal to the columns before it) depends on them, gets weight 0 and the rest is
-//! refactored without it.
+//! Rank deficiency is decided on purpose, not left to round-off: in the Householder path,
+//! faer's column-pivoted QR does not truncate, so the numerical rank is the number of leading
+//! diagonal entries of `R` with `|R_kk| > RANK_RTOL·|R_00|` ([`RANK_RTOL`]); the trailing
+//! pivoted columns depend on the leading ones and get weight 0.
 
-use faer::Mat;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::householder;
+use faer::{Conj, Mat, Par};
 use serde::{Deserialize, Serialize};
 
 /// Relative tolerance of the rank decision: after centring and scaling every gene column to
-/// unit norm, pivot `k` of the column-pivoted QR counts as independent when
+/// unit norm, pivot `k` of the column-pivoted QR (the robust path) counts as independent when
 /// `|R_kk| > RANK_RTOL·|R_00|`. A column whose component orthogonal to the earlier pivots is
 /// smaller than this fraction of its own norm would get a weight amplified by more than
 /// `1/RANK_RTOL`: such genes are numerical artefacts, not structure. The value sits well above
@@ -62,7 +65,8 @@ pub struct LsFit {
     pub dropped: Vec<usize>,
 }
 
-/// Least-squares bias and weights of `y ≈ θ0 + Σ θi·gene_columns[i]` by column-pivoted QR.
+/// Least-squares bias and weights of `y ≈ θ0 + Σ θi·gene_columns[i]` (see the module docs for
+/// the two solvers).
 ///
 /// Gene columns with a NaN or infinite entry, constant columns ([`CONSTANT_RTOL`]) and
 /// columns dependent on the others ([`RANK_RTOL`]) get weight 0 and are listed in
@@ -233,43 +237,54 @@ fn semi_normal(x: &Mat<f64>, y: &[f64]) -> Option<Vec<Option<f64>>> {
         .then(|| beta.into_iter().map(Some).collect())
 }
 
-/// The robust path: Householder QR of the augmented matrix `[X̃ | ỹ]` (its `R` holds `R_X`
-/// and `Qᵀỹ`). A column whose diagonal entry of `R` is at most [`RANK_RTOL`] depends on the
-/// columns before it: it gets `None` and the rest is refactored without it.
+/// The robust path: column-pivoted Householder QR of `X̃` (`X̃·P = Q·R`, pivots in
+/// non-increasing order of the remaining column norms). The numerical rank is the number of
+/// leading diagonal entries with `|R_kk| > RANK_RTOL·|R_00|`; the trailing pivoted columns
+/// depend on the leading ones and get `None` (the "basic" solution of Golub & Van Loan,
+/// *Matrix Computations*, 4th ed., §5.5.6).
 fn householder(x: &Mat<f64>, y: &[f64]) -> Vec<Option<f64>> {
-    let m = x.nrows();
-    let mut active: Vec<usize> = (0..x.ncols()).collect();
-    let mut out = vec![None; x.ncols()];
-    while !active.is_empty() {
-        let k = active.len();
-        let mut a = Mat::<f64>::zeros(m, k + 1);
-        for (j, &c) in active.iter().enumerate() {
-            a.col_as_slice_mut(j).copy_from_slice(x.col_as_slice(c));
+    let (m, k) = (x.nrows(), x.ncols());
+    let mut out = vec![None; k];
+    let qr = x.col_piv_qr();
+    let r = qr.thin_R();
+    let size = m.min(k);
+    let r00 = r[(0, 0)].abs();
+    let rank = (0..size)
+        .take_while(|&j| {
+            let d = r[(j, j)].abs();
+            d.is_finite() && d > RANK_RTOL * r00
+        })
+        .count();
+    if rank == 0 {
+        return out;
+    }
+    // z = Qᵀ·ỹ, then back substitution on the leading rank×rank block of R.
+    let mut z = Mat::<f64>::from_fn(m, 1, |i, _| y[i]);
+    let block = qr.Q_coeff().nrows();
+    let mut buf = MemBuffer::new(
+        householder::apply_block_householder_sequence_transpose_on_the_left_in_place_scratch::<f64>(
+            m, block, 1,
+        ),
+    );
+    householder::apply_block_householder_sequence_transpose_on_the_left_in_place_with_conj(
+        qr.Q_basis(),
+        qr.Q_coeff(),
+        Conj::No,
+        z.as_mut(),
+        Par::Seq,
+        MemStack::new(&mut buf),
+    );
+    let mut beta = vec![0.0; rank];
+    for row in (0..rank).rev() {
+        let mut acc = z[(row, 0)];
+        for (j, b) in beta.iter().enumerate().skip(row + 1) {
+            acc -= r[(row, j)] * b;
         }
-        a.col_as_slice_mut(k).copy_from_slice(y);
-        let qr = a.qr();
-        let r = qr.thin_R();
-        let size = m.min(k);
-        let dependent = (0..k).find(|&j| {
-            let d = if j < size { r[(j, j)].abs() } else { 0.0 };
-            !(d.is_finite() && d > RANK_RTOL)
-        });
-        if let Some(j) = dependent {
-            active.remove(j);
-            continue;
-        }
-        let mut beta = vec![0.0; k];
-        for row in (0..k).rev() {
-            let mut acc = r[(row, k)];
-            for (j, b) in beta.iter().enumerate().skip(row + 1) {
-                acc -= r[(row, j)] * b;
-            }
-            beta[row] = acc / r[(row, row)];
-        }
-        for (&c, b) in active.iter().zip(beta) {
-            out[c] = Some(b);
-        }
-        break;
+        beta[row] = acc / r[(row, row)];
+    }
+    let (forward, _) = qr.P().arrays();
+    for (j, b) in beta.into_iter().enumerate() {
+        out[forward[j]] = Some(b);
     }
     out
 }
