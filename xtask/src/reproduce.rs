@@ -434,7 +434,7 @@ impl Reproduce {
                 settings: serde_json::to_value(&c.settings)?,
                 seed: Some(c.settings.mggp.seed),
             };
-            file.save(&dir.join("models").join("mggp_coupled.json"))?;
+            file.save(&dir.join("mggp-coupled.model.json"))?;
         }
         stage(key, "model files", &mut timings, t, "JSON");
 
@@ -667,7 +667,7 @@ fn coupled_section(study: Study, fits: &[OutputFit], c: &CoupledFit) -> Result<S
             let cou = mean_theil(&c.metrics, fit.output, k);
             writeln!(
                 s,
-                "| {} | {k} | {} | {} | {:.1} | {} | {:.1} |",
+                "| {} | {k} | {} | {} | {:.2} | {} | {:.2} |",
                 fit.output,
                 fmt_num(arx),
                 fmt_num(unc),
@@ -698,7 +698,7 @@ fn coupled_section(study: Study, fits: &[OutputFit], c: &CoupledFit) -> Result<S
             let ratio = arx / ours;
             writeln!(
                 s,
-                "| {setting} | {output} | {k} | ≥ {need} | {ratio:.1} | {} |",
+                "| {setting} | {output} | {k} | ≥ {need} | {ratio:.2} | {} |",
                 if ratio >= need { "yes" } else { "no" }
             )?;
         }
