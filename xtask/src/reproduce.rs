@@ -396,7 +396,7 @@ impl Reproduce {
                 "coupled MGGP (both outputs)",
                 &mut timings,
                 t,
-                "sway with a linear position partner, position with the chosen sway, joint polish",
+                "position, sway with that partner, position again, joint polish",
             );
             Some(CoupledFit {
                 settings: cs,
@@ -618,9 +618,10 @@ fn coupled_section(study: Study, fits: &[OutputFit], c: &CoupledFit) -> Result<S
     writeln!(
         s,
         "Both models see the lags of both outputs (`u(k-{}..)`, `x` and `alpha` lags {:?}) and are \
-         iterated jointly, each feeding its prediction back into the other. Sway is identified \
-         first, scored with the linear least-squares position model as its partner; then \
-         position, scored with the chosen sway model; then both are refined jointly on the \
+         iterated jointly, each feeding its prediction back into the other. Position is \
+         identified first with the linear least-squares sway model as its partner, only to \
+         serve as sway's partner; then sway, scored with that position model; then position \
+         again, scored with the chosen sway model; then both are refined jointly on the \
          horizon objective. Same budget and seed as above; at most {} genes per model.\n",
         c.settings
             .terminals

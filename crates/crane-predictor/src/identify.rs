@@ -9,14 +9,16 @@
 //!    (horizon MSE, complexity).
 //! 3. **Polish**: every member of the final front is refined again on the polish starts (all
 //!    starts by default) and scored on the validation runs.
-//! 4. **Choice** ([`SelectionRule`]): by default the member with the lowest horizon MSE on
-//!    the validation runs (on the training runs when none are given), ties to the simpler.
+//! 4. **Choice** ([`SelectionRule`]): by default the simplest member whose horizon MSE on
+//!    the validation runs (on the training runs when none are given) is within 2 % of the
+//!    lowest.
 //!
 //! **Coupled models** see the lags of both outputs and are iterated jointly. A candidate for
 //! one output is then scored with a fixed *partner* predicting the other output: [`identify`]
 //! uses the linear least-squares model over the partner's terminal set ([`linear_model`]);
-//! [`identify_pair`] identifies sway first (with that linear position partner), then position
-//! with the chosen sway model as partner, and finally refines both chosen models jointly.
+//! [`identify_pair`] identifies position (with the linear sway partner), then sway with that
+//! position model, then position again with the chosen sway model, and finally refines both
+//! chosen models jointly.
 //!
 //! The ARX baseline ([`fit_arx`]) goes through the same prediction and metrics code
 //! ([`evaluate`]).
@@ -44,13 +46,21 @@ use crate::terminals::{Coupling, Output, TerminalConfig};
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SelectionRule {
+    /// The simplest member whose horizon MSE on the validation runs (training runs when none
+    /// are given) is within [`PARSIMONY_TOLERANCE`] of the lowest. Near the low-error end
+    /// of a front the error falls by fractions of a percent while the complexity doubles, and
+    /// those last gains are fitted to the training runs rather than to the system.
+    #[default]
+    Parsimonious,
     /// Lowest horizon MSE on the validation runs (training runs when none are given), ties
     /// to the lower complexity.
-    #[default]
     LowestValidationError,
     /// The knee of the (training horizon MSE, complexity) front (`pareto::knee_point_2d`).
     Knee,
 }
+
+/// Relative tolerance of [`SelectionRule::Parsimonious`]: 2 %.
+pub const PARSIMONY_TOLERANCE: f64 = 0.02;
 
 /// Settings of [`identify`]: the paper's Tables 2 and 6 by default.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -697,11 +707,14 @@ pub struct IdentifiedPair {
 
 /// Identifies models of both outputs.
 ///
-/// Uncoupled: two independent [`identify`] runs. Coupled: sway first, scored with the
-/// [`linear_model`] of position as its partner; then position, scored with the chosen sway
-/// model; then both chosen models are refined jointly by LM on the horizon objective of both
-/// outputs (`polish_iterations` on the polish starts, each output's MSE weighted by the inverse
-/// variance of its training data) and kept if that lowers the joint cost.
+/// Uncoupled: two independent [`identify`] runs. Coupled, in three evolutions: position with
+/// the [`linear_model`] of sway as partner (only to serve as sway's partner), then sway with
+/// that position model, then position again with the chosen sway model; finally both chosen
+/// models are refined jointly by LM on the horizon objective of both outputs
+/// (`polish_iterations` on the polish starts, each output's MSE weighted by the inverse
+/// variance of its training data) and kept if that lowers the joint cost. A good position
+/// partner makes the sway search far more effective (on the simulation plan the sway error
+/// at 10 steps halves against a linear partner).
 ///
 /// # Errors
 /// As [`identify`].
@@ -733,7 +746,24 @@ pub fn identify_pair(
             joint_polish: Duration::ZERO,
         });
     }
-    let sway = identify(train, validation, Output::Sway, settings, Some(&mut report))?;
+    // Position first, with the linear sway model as partner: it is only the partner that
+    // sway is scored with (a good position model makes the sway search far more
+    // effective). Then position again, with the chosen sway model.
+    let first = identify(
+        train,
+        validation,
+        Output::Position,
+        settings,
+        Some(&mut report),
+    )?;
+    let sway = identify_with_partner(
+        train,
+        validation,
+        Output::Sway,
+        Some(&first.chosen().model),
+        settings,
+        Some(&mut report),
+    )?;
     let position = identify_with_partner(
         train,
         validation,
@@ -773,7 +803,7 @@ pub fn identify_pair(
 pub fn choose(front: &[FrontMember], rule: SelectionRule) -> usize {
     let key = |m: &FrontMember| {
         let e = match rule {
-            SelectionRule::LowestValidationError => {
+            SelectionRule::LowestValidationError | SelectionRule::Parsimonious => {
                 m.validation_horizon_mse.unwrap_or(m.horizon_mse)
             }
             SelectionRule::Knee => m.horizon_mse,
@@ -791,6 +821,21 @@ pub fn choose(front: &[FrontMember], rule: SelectionRule) -> usize {
     };
     match rule {
         SelectionRule::LowestValidationError => lowest(),
+        SelectionRule::Parsimonious => {
+            let best = key(&front[lowest()]);
+            if !best.is_finite() {
+                return lowest();
+            }
+            (0..front.len())
+                .filter(|&i| key(&front[i]) <= best * (1.0 + PARSIMONY_TOLERANCE))
+                .min_by(|&a, &b| {
+                    front[a]
+                        .complexity
+                        .cmp(&front[b].complexity)
+                        .then(key(&front[a]).total_cmp(&key(&front[b])))
+                })
+                .unwrap_or_else(lowest)
+        }
         SelectionRule::Knee => {
             let finite: Vec<usize> = (0..front.len())
                 .filter(|&i| key(&front[i]).is_finite())

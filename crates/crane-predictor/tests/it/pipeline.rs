@@ -39,7 +39,10 @@ fn fast() -> IdentifySettings {
 #[test]
 fn identify_is_deterministic_at_any_thread_count_and_picks_by_the_rule() {
     let (train, _) = plan();
-    let settings = fast();
+    let settings = IdentifySettings {
+        selection: SelectionRule::LowestValidationError,
+        ..fast()
+    };
     let run_with = |threads: usize| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -82,6 +85,15 @@ fn identify_is_deterministic_at_any_thread_count_and_picks_by_the_rule() {
     assert!(a.timings.refined <= settings.refine_per_generation * 4);
     // The knee rule returns a member of the front too.
     assert!(identify::choose(&a.front, SelectionRule::Knee) < a.front.len());
+    // The parsimonious rule: the simplest member within 2 % of the lowest validation error.
+    let p = identify::choose(&a.front, SelectionRule::Parsimonious);
+    let val = |i: usize| a.front[i].validation_horizon_mse.unwrap();
+    assert!(val(p) <= best * (1.0 + identify::PARSIMONY_TOLERANCE));
+    for (i, m) in a.front.iter().enumerate() {
+        if val(i) <= best * (1.0 + identify::PARSIMONY_TOLERANCE) {
+            assert!(m.complexity >= a.front[p].complexity);
+        }
+    }
 }
 
 #[test]
@@ -161,11 +173,15 @@ fn coupled_pair_feeds_back_both_outputs_and_is_deterministic() {
         assert_eq!(x.weights(), y.weights());
         assert_eq!(x.bias().to_bits(), y.bias().to_bits());
     }
-    // The sway front was scored with the linear position model, the position front with
-    // the chosen sway model.
-    let linear =
-        identify::linear_model(&train[..4], Output::Position, &settings.terminals).unwrap();
-    assert_eq!(a.sway.partner.as_ref().unwrap().genes(), linear.genes());
+    // Sway was scored with a first position model (itself scored with the linear sway
+    // model), the final position front with the chosen sway model.
+    let first = identify::identify(&train[..4], &[], Output::Position, &settings, None).unwrap();
+    assert_eq!(
+        a.sway.partner.as_ref().unwrap().genes(),
+        first.chosen().model.genes()
+    );
+    let linear = identify::linear_model(&train[..4], Output::Sway, &settings.terminals).unwrap();
+    assert_eq!(first.partner.as_ref().unwrap().genes(), linear.genes());
     assert_eq!(
         a.position.partner.as_ref().unwrap().genes(),
         a.sway.chosen().model.genes()
