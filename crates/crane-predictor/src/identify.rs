@@ -875,6 +875,50 @@ pub fn fit_arx(
     CraneModel::from_model(output, terminals.terminals(output), model)
 }
 
+/// ARX models of both outputs (position, sway) with any [`ArxConfig`]: orders, delay, bias,
+/// and coupling (coupled, each model also sees the other output's lags `1..na`, and the two
+/// are predicted jointly). Their terminals are [`arx_terminal_config`]`(config)`.
+///
+/// # Errors
+/// Runs that do not fit, or errors of the least-squares fit.
+///
+/// # Examples
+/// ```
+/// use crane_model::paper::SimulationPlan;
+/// use crane_predictor::identify::{arx_terminal_config, evaluate, fit_arx_pair};
+/// use mggp::narx::{ArxConfig, Coupling};
+/// let data = SimulationPlan { samples: 300, ..SimulationPlan::default() }.generate(2).unwrap();
+/// let train: Vec<_> = data.train().cloned().collect();
+/// let test: Vec<_> = data.test().cloned().collect();
+/// let config = ArxConfig { coupling: Coupling::Coupled, ..ArxConfig::paper() };
+/// let [x, alpha] = fit_arx_pair(&train, &config).unwrap();
+/// assert_eq!(alpha.genes().len(), 2 + 2 + 2); // u(k-1..2), x(k-1..2), alpha(k-1..2)
+/// let table = evaluate(&[&x, &alpha], &arx_terminal_config(&config), &test, &[10]).unwrap();
+/// assert_eq!(table.len(), 2);
+/// ```
+pub fn fit_arx_pair(train: &[Run], config: &ArxConfig) -> Result<[CraneModel; 2], PredictorError> {
+    let terminals = arx_terminal_config(config);
+    let spec = narx_spec(&terminals)?;
+    let runs = narx_runs(train, &terminals)?;
+    let arx = mggp::narx::fit_arx(&spec, &runs, config)?;
+    let model = |o: Output| {
+        CraneModel::from_model(o, terminals.terminals(o), arx.models()[channel(o)].clone())
+    };
+    Ok([model(Output::Position)?, model(Output::Sway)?])
+}
+
+/// The terminal set of ARX models with `config`'s orders and coupling.
+pub fn arx_terminal_config(config: &ArxConfig) -> TerminalConfig {
+    let coupling = match config.coupling {
+        mggp::narx::Coupling::Uncoupled => Coupling::Uncoupled,
+        mggp::narx::Coupling::Coupled => Coupling::Coupled,
+    };
+    TerminalConfig {
+        coupling,
+        ..arx_terminals(config.orders)
+    }
+}
+
 /// The terminal set of an ARX model: `u(k-nk … k-nk-nb+1)`, `y(k-1 … k-na)`, run constants.
 pub fn arx_terminals(orders: ArxOrders) -> TerminalConfig {
     TerminalConfig {

@@ -245,3 +245,27 @@ fn partners_must_match_the_coupling() {
             .unwrap_err();
     assert!(e.to_string().contains("terminals differ"), "{e}");
 }
+
+#[test]
+fn coupled_arx_sees_both_outputs_and_matches_the_uncoupled_fit_when_uncoupled() {
+    use mggp::narx::{ArxConfig, Coupling};
+    let (train, test) = plan();
+    let paper = ArxConfig::paper();
+    // The pair with the paper's (uncoupled) configuration is `fit_arx` for each output.
+    let [x, a] = identify::fit_arx_pair(&train, &paper).unwrap();
+    let x1 = identify::fit_arx(&train, Output::Position, paper.orders).unwrap();
+    let a1 = identify::fit_arx(&train, Output::Sway, paper.orders).unwrap();
+    assert_eq!(x.weights(), x1.weights());
+    assert_eq!(a.weights(), a1.weights());
+    // Coupled: the sway model reads x lags, so only the pair is a predictor.
+    let coupled = ArxConfig {
+        coupling: Coupling::Coupled,
+        ..paper
+    };
+    let [cx, ca] = identify::fit_arx_pair(&train, &coupled).unwrap();
+    assert!(ca.outputs_read().contains(&Output::Position));
+    let terminals = identify::arx_terminal_config(&coupled);
+    assert!(identify::evaluate(&[&ca], &terminals, &test, &[10]).is_err());
+    let table = identify::evaluate(&[&cx, &ca], &terminals, &test, &[10]).unwrap();
+    assert!(table.iter().all(|m| m.summary.mean.theil.is_finite()));
+}
