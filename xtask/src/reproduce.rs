@@ -303,19 +303,7 @@ impl Reproduce {
         for output in Output::ALL {
             let t = Instant::now();
             let label = format!("MGGP {output}");
-            let mut last = Instant::now();
-            let mut progress = |p: &crane_predictor::identify::Progress| {
-                if last.elapsed() > Duration::from_secs(5) || p.generation + 1 == p.generations {
-                    eprintln!(
-                        "  [{key}] {label}: generation {}/{}, best error {:.3e}, front {}",
-                        p.generation + 1,
-                        p.generations,
-                        p.best_error,
-                        p.front_size
-                    );
-                    last = Instant::now();
-                }
-            };
+            let mut progress = progress_line(key, "MGGP");
             let identified = identify(&train, &[], output, &settings, Some(&mut progress))
                 .with_context(|| format!("identifying the {key} {output} model"))?;
             stage(
@@ -369,20 +357,7 @@ impl Reproduce {
             let t = Instant::now();
             let mut cs = settings.clone();
             cs.terminals.coupling = Coupling::Coupled;
-            let mut last = Instant::now();
-            let mut progress = |p: &crane_predictor::identify::Progress| {
-                if last.elapsed() > Duration::from_secs(5) || p.generation + 1 == p.generations {
-                    eprintln!(
-                        "  [{key}] coupled MGGP {}: generation {}/{}, best error {:.3e}, front {}",
-                        p.output,
-                        p.generation + 1,
-                        p.generations,
-                        p.best_error,
-                        p.front_size
-                    );
-                    last = Instant::now();
-                }
-            };
+            let mut progress = progress_line(key, "coupled MGGP");
             let pair = identify_pair(&train, &[], &cs, Some(&mut progress))
                 .with_context(|| format!("identifying the {key} coupled models"))?;
             let metrics = evaluate(
@@ -582,6 +557,27 @@ struct OutputFit {
     arx: CraneModel,
     mggp_metrics: Vec<StepMetrics>,
     arx_metrics: Vec<StepMetrics>,
+}
+
+/// A progress callback printing a line at most every 5 s and after the last generation.
+fn progress_line<'a>(
+    key: &'a str,
+    what: &'a str,
+) -> impl FnMut(&crane_predictor::identify::Progress) + 'a {
+    let mut last = Instant::now();
+    move |p| {
+        if last.elapsed() > Duration::from_secs(5) || p.generation + 1 == p.generations {
+            eprintln!(
+                "  [{key}] {what} {}: generation {}/{}, best error {:.3e}, front {}",
+                p.output,
+                p.generation + 1,
+                p.generations,
+                p.best_error,
+                p.front_size
+            );
+            last = Instant::now();
+        }
+    }
 }
 
 /// The coupled pair of one study (beyond the paper).
