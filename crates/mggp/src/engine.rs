@@ -615,13 +615,13 @@ struct Prepared {
 }
 
 /// Where a new individual's evaluation comes from.
+#[derive(Clone, Copy)]
 enum Source {
-    /// Its gene list equals that of this parent: the parent's evaluation is reused.
+    /// This parent's evaluation.
     Parent(usize),
-    /// Its gene list equals that of this earlier new individual.
-    Sibling(usize),
-    /// It is evaluated: index into the prepared list.
-    Fresh(usize),
+    /// This evaluated new individual (index into the prepared list), its own or an earlier
+    /// sibling's with the same gene list.
+    New(usize),
 }
 
 /// Order-sensitive hash of a gene list.
@@ -652,40 +652,33 @@ fn evaluate_all<F: Fitness>(
     let mut counts = EvaluationCounts::default();
 
     // Unchanged individuals (reproduction, or crossover that gave back a parent).
-    let mut known: HashMap<u64, Vec<(bool, usize)>> = HashMap::new();
+    let mut known: HashMap<u64, Vec<Source>> = HashMap::new();
     for (i, ind) in population.iter().enumerate() {
         known
             .entry(genes_hash(&ind.genes))
             .or_default()
-            .push((true, i));
+            .push(Source::Parent(i));
     }
     let mut sources = Vec::with_capacity(genes.len());
     let mut fresh_genes: Vec<Vec<Tree>> = Vec::new();
     for g in genes {
         let h = genes_hash(&g);
         let hit = known.get(&h).and_then(|v| {
-            v.iter().copied().find(|&(parent, i)| {
-                if parent {
-                    same_genes(&population[i].genes, &g)
-                } else {
-                    same_genes(&fresh_genes[i], &g)
-                }
+            v.iter().copied().find(|&s| match s {
+                Source::Parent(i) => same_genes(&population[i].genes, &g),
+                Source::New(i) => same_genes(&fresh_genes[i], &g),
             })
         });
-        match hit {
-            Some((true, i)) => sources.push(Source::Parent(i)),
-            Some((false, i)) => sources.push(Source::Sibling(i)),
-            None => {
-                known.entry(h).or_default().push((false, fresh_genes.len()));
-                sources.push(Source::Fresh(fresh_genes.len()));
-                fresh_genes.push(g);
-            }
+        if let Some(s) = hit {
+            counts.reused += 1;
+            sources.push(s);
+        } else {
+            let s = Source::New(fresh_genes.len());
+            known.entry(h).or_default().push(s);
+            sources.push(s);
+            fresh_genes.push(g);
         }
     }
-    counts.reused = sources
-        .iter()
-        .filter(|s| !matches!(s, Source::Fresh(_)))
-        .count();
 
     let mut cache = GeneCache::default();
     for ind in population {
@@ -778,7 +771,7 @@ fn evaluate_all<F: Fitness>(
         .iter()
         .map(|s| match *s {
             Source::Parent(i) => population[i].clone(),
-            Source::Sibling(i) | Source::Fresh(i) => fresh[i].clone(),
+            Source::New(i) => fresh[i].clone(),
         })
         .collect();
     counts.individuals = fresh.len();
