@@ -266,17 +266,16 @@ impl<'a> HorizonFitness<'a> {
     }
 }
 
-fn one_step_nmse(c: &Candidate<'_>) -> f64 {
-    let n = c.target.len() as f64;
-    let mean = c.target.iter().sum::<f64>() / n;
-    let var = c
-        .target
-        .iter()
-        .map(|y| (y - mean) * (y - mean))
-        .sum::<f64>()
-        / n;
-    if var > 0.0 {
-        c.fit.mse / var
+fn variance(y: &[f64]) -> f64 {
+    let n = y.len() as f64;
+    let mean = y.iter().sum::<f64>() / n;
+    y.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n
+}
+
+/// The candidate's one-step MSE over `target_variance`, the variance of its target.
+fn one_step_nmse(c: &Candidate<'_>, target_variance: f64) -> f64 {
+    if target_variance > 0.0 {
+        c.fit.mse / target_variance
     } else {
         f64::INFINITY
     }
@@ -297,7 +296,7 @@ fn evaluation(error: f64, m: &Model) -> Evaluation {
 impl Fitness for HorizonFitness<'_> {
     fn evaluate(&self, c: &Candidate<'_>) -> Evaluation {
         self.counters.evaluated.fetch_add(1, Ordering::Relaxed);
-        let (error, m) = self.score(&model_of(c), one_step_nmse(c));
+        let (error, m) = self.score(&model_of(c), one_step_nmse(c, variance(c.target)));
         evaluation(error, &m)
     }
 
@@ -307,9 +306,16 @@ impl Fitness for HorizonFitness<'_> {
             .fetch_add(candidates.len(), Ordering::Relaxed);
         let models: Vec<Model> = candidates.iter().map(model_of).collect();
         let screened: Vec<f64> = models.par_iter().map(|m| self.screen(m)).collect();
+        // The engine gives every candidate the same target: its variance is computed once.
+        let shared = candidates.first().map(|c| (c.target, variance(c.target)));
+        let target_variance = |c: &Candidate<'_>| match shared {
+            Some((t, v)) if std::ptr::eq(t, c.target) => v,
+            _ => variance(c.target),
+        };
         let mut order: Vec<usize> = (0..candidates.len())
             .filter(|&i| {
-                screened[i].is_finite() && self.filter.passes(one_step_nmse(&candidates[i]))
+                let c = &candidates[i];
+                screened[i].is_finite() && self.filter.passes(one_step_nmse(c, target_variance(c)))
             })
             .collect();
         order.sort_by(|&a, &b| screened[a].total_cmp(&screened[b]).then(a.cmp(&b)));
