@@ -18,6 +18,14 @@
 //! by default `w_j = 1 / var(y_j)` over the training runs (so position and angle errors weigh
 //! alike), configurable with [`HorizonConfig::output_weights`].
 //!
+//! **Run weights** (beyond the paper, [`HorizonConfig::run_weights`]): the errors of run `r`
+//! may carry a weight `ρ_r`, giving the weighted mean
+//! `J = Σ_r ρ_r Σ_{s ∈ r} Σ_h e(s, h)² / (P · Σ_r ρ_r N_r)` (`N_r` the starts of run `r`);
+//! equal weights give eq. 4 exactly. Eq. 4 pools every start, so the runs with the largest
+//! errors dominate it; weights that equalise the runs (e.g. the inverse of each run's error
+//! under a reference model) make a relative improvement count the same in every run, as
+//! per-run metrics such as Theil's coefficient averaged over runs do.
+//!
 //! **Fixed partners** ([`HorizonObjective::with_partners`]): coupled identification one
 //! output at a time iterates the free model jointly with *fixed* partner models. Parameters
 //! and Jacobian columns are the free model's only and the residuals are the free output's
@@ -88,6 +96,10 @@ pub struct HorizonConfig {
     /// Weights `w_j` of the outputs' MSEs for jointly iterated models, one per model; `None`
     /// gives 1 for a single model and `1 / var(y_j)` for several.
     pub output_weights: Option<Vec<f64>>,
+    /// Weights `ρ_r` of the runs' errors, one finite weight > 0 per run (see the module
+    /// docs); `None` weighs every start alike (eq. 4).
+    #[serde(default)]
+    pub run_weights: Option<Vec<f64>>,
 }
 
 impl Default for HorizonConfig {
@@ -100,6 +112,7 @@ impl Default for HorizonConfig {
             jacobian: JacobianMode::Exact,
             parallel: true,
             output_weights: None,
+            run_weights: None,
         }
     }
 }
@@ -137,8 +150,15 @@ pub struct HorizonObjective<'a> {
     /// The slots whose errors are residuals are the first `scored` ones: every model for
     /// [`HorizonObjective::joint`], the free one only for [`HorizonObjective::with_partners`].
     scored: usize,
-    /// Residual scale per scored slot: `sqrt(2 w_j / (N_s P))`.
+    /// Residual scale per scored slot: `sqrt(2 w_j / (N_eff P))`, `N_eff = Σ_r ρ_r N_r`
+    /// (`N_s` without run weights).
     scales: Vec<f64>,
+    /// `sqrt(ρ_r)` per run (all 1 without run weights).
+    run_factors: Vec<f64>,
+    /// `scales[t] · run_factors[r]`, indexed `[r][t]`: the Jacobian's scales per run.
+    run_scales: Vec<Vec<f64>>,
+    /// `N_eff · P`, the denominator of the (weighted) MSE.
+    denominator: f64,
     config: HorizonConfig,
     initial: Vec<f64>,
 }
@@ -292,8 +312,30 @@ impl<'a> HorizonObjective<'a> {
                 })
                 .collect(),
         };
-        let n = (starts.len() * config.horizon) as f64;
-        let scales = weights.iter().map(|w| (2.0 * w / n).sqrt()).collect();
+        let rho = match &config.run_weights {
+            Some(r) => {
+                if r.len() != runs.len() || r.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+                    return Err(NarxError::InvalidConfig {
+                        name: "run_weights",
+                        value: format!("{} weights for {} runs: {r:?}", r.len(), runs.len()),
+                        expected: "one finite weight > 0 per run",
+                    });
+                }
+                r.clone()
+            }
+            None => vec![1.0; runs.len()],
+        };
+        let mut n_eff = 0.0;
+        for seg in starts.segments() {
+            n_eff += rho[seg.run] * seg.len as f64;
+        }
+        let n = n_eff * config.horizon as f64;
+        let scales: Vec<f64> = weights.iter().map(|w| (2.0 * w / n).sqrt()).collect();
+        let run_factors: Vec<f64> = rho.iter().map(|r| r.sqrt()).collect();
+        let run_scales = run_factors
+            .iter()
+            .map(|f| scales.iter().map(|k| k * f).collect())
+            .collect();
         let bounds = recursion.bounds(runs, config.divergence_factor);
         let initial = free.iter().flat_map(|(_, m)| m.parameters()).collect();
         Ok(HorizonObjective {
@@ -303,6 +345,9 @@ impl<'a> HorizonObjective<'a> {
             bounds,
             scored,
             scales,
+            run_factors,
+            run_scales,
+            denominator: n,
             config: config.clone(),
             initial,
         })
@@ -383,15 +428,15 @@ impl<'a> HorizonObjective<'a> {
         if c.is_finite() { c } else { f64::INFINITY }
     }
 
-    /// The MSE of eq. 4 of each model's output at `params` (unweighted), for every model
-    /// iterated (with partners: the free model first, then the partners); `+∞` where a
-    /// prediction diverges.
+    /// The MSE of eq. 4 of each model's output at `params` (without output weights; the
+    /// run-weighted mean with [`HorizonConfig::run_weights`]), for every model iterated (with
+    /// partners: the free model first, then the partners); `+∞` where a prediction diverges.
     ///
     /// # Panics
     /// If `params.len() != num_params()`.
     #[track_caller]
     pub fn mse_per_output(&self, params: &[f64]) -> Vec<f64> {
-        let n = (self.starts.len() * self.config.horizon) as f64;
+        let n = self.denominator;
         self.sum_squares(params)
             .into_iter()
             .map(|s| {
@@ -412,7 +457,7 @@ impl<'a> HorizonObjective<'a> {
         );
     }
 
-    /// Per model: Σ e² over every start and horizon (NaN when diverged).
+    /// Per model: Σ ρ_r e² over every start and horizon (NaN when diverged).
     fn sum_squares(&self, params: &[f64]) -> Vec<f64> {
         self.check_params(params);
         let m = self.recursion.slots.len();
@@ -424,15 +469,17 @@ impl<'a> HorizonObjective<'a> {
                 .run_segment(ws, run, *seg, p, params, &self.bounds, pred, None);
             let pred = &w.pred[..seg.len * p * m];
             let mut sums = vec![0.0; m];
+            let rho = self.run_factors[seg.run] * self.run_factors[seg.run];
             for h in 0..p {
                 for (slot, sum) in sums.iter_mut().enumerate() {
                     let y = &run.outputs[self.recursion.slots[slot].output][seg.first + h..];
                     let at = (h * m + slot) * seg.len;
-                    *sum += pred[at..at + seg.len]
-                        .iter()
-                        .zip(y)
-                        .map(|(a, b)| (a - b) * (a - b))
-                        .sum::<f64>();
+                    *sum += rho
+                        * pred[at..at + seg.len]
+                            .iter()
+                            .zip(y)
+                            .map(|(a, b)| (a - b) * (a - b))
+                            .sum::<f64>();
                 }
             }
             sums
@@ -485,7 +532,7 @@ impl<'a> HorizonObjective<'a> {
             let (ws, pred) = w.split(seg.len * p * m);
             let sens = SensOut {
                 cols: &mut cols,
-                scales: &self.scales,
+                scales: &self.run_scales[seg.run],
             };
             self.recursion.run_segment(
                 ws,
@@ -555,7 +602,8 @@ impl LeastSquaresProblem for HorizonObjective<'_> {
                 .run_segment(ws, run, *seg, p, params, &self.bounds, pred, None);
             let pred = &w.pred[..seg.len * p * m];
             for h in 0..p {
-                for (t, (slot, &k)) in self.recursion.slots.iter().zip(&self.scales).enumerate() {
+                let scales = &self.run_scales[seg.run];
+                for (t, (slot, &k)) in self.recursion.slots.iter().zip(scales).enumerate() {
                     let y = &run.outputs[slot.output][seg.first + h..];
                     let from = (h * m + t) * seg.len;
                     let at = (h * nt + t) * seg.len;

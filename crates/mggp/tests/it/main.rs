@@ -8,4 +8,5 @@ mod narx_partners;
 mod narx_predict;
 mod narx_refine;
 mod narx_regressors;
+mod narx_run_weights;
 mod narx_util;
