@@ -248,6 +248,8 @@ pub struct Evaluator {
     zeros: Vec<f64>,
     /// The adjoint program (see [`Evaluator::eval_add_gradient`]) and its compile state.
     adjoint: AdjointProgram,
+    /// One chunk of each gradient row, summed over the tree before it is added to `grad`.
+    gscratch: Vec<f64>,
 }
 
 /// Where a value of the adjoint program's forward sweep comes from.
@@ -316,6 +318,8 @@ struct AdjointProgram {
     adj: Vec<(Option<usize>, f64)>,
     /// Value buffers (one per function node) plus adjoint buffers.
     buffers: usize,
+    /// The gradient rows (indices into `vars`) the backward sweep writes, each once.
+    grads: Vec<usize>,
 }
 
 impl Default for Evaluator {
@@ -360,6 +364,7 @@ impl Evaluator {
             dtmp: Vec::new(),
             zeros: Vec::new(),
             adjoint: AdjointProgram::default(),
+            gscratch: Vec::new(),
         }
     }
 
@@ -599,7 +604,9 @@ impl Evaluator {
         self.adjoint.compile(tree, columns.len(), seed, vars);
         let chunk = self.chunk;
         grow(&mut self.scratch, self.adjoint.buffers * chunk);
+        grow(&mut self.gscratch, vars.len() * chunk);
         let prog = &self.adjoint;
+        let gscratch = &mut self.gscratch;
         let mut start = 0;
         while start < n {
             let len = chunk.min(n - start);
@@ -620,6 +627,12 @@ impl Evaluator {
                 AOperand::Var(v) => store(&mut out[rows.clone()], &columns[v][rows.clone()]),
                 AOperand::Const(c) => out[rows.clone()].fill(canonical(c)),
             }
+            // The tree's contributions are summed first and then added to `grad`: a variable
+            // that appears twice (`x − x`) cancels before it meets `grad`'s value, as in the
+            // forward mode, instead of swamping it when the adjoint is huge.
+            for &j in &prog.grads {
+                gscratch[j * chunk..j * chunk + len].fill(0.0);
+            }
             for ins in &prog.backward {
                 let (lo, hi, dst, accumulate) = match ins.dst {
                     BDst::Buf(b) => {
@@ -630,7 +643,7 @@ impl Evaluator {
                 };
                 let dst: &mut [f64] = match (hi, dst) {
                     (Some(hi), _) => &mut hi[..len],
-                    (None, Some(j)) => &mut grad[j * n + start..j * n + start + len],
+                    (None, Some(j)) => &mut gscratch[j * chunk..j * chunk + len],
                     (None, None) => unreachable!(),
                 };
                 let adj = ins.adj.map(|b| &lo[b * chunk..b * chunk + len]);
@@ -645,6 +658,12 @@ impl Evaluator {
                         let y = &lo[y * chunk..y * chunk + len];
                         adjoint_partial(kind, dst, accumulate, ins.scale, adj, x, y);
                     }
+                }
+            }
+            for &j in &prog.grads {
+                let sums = &gscratch[j * chunk..j * chunk + len];
+                for (g, &d) in grad[j * n + start..j * n + start + len].iter_mut().zip(sums) {
+                    *g = canonical(*g + d);
                 }
             }
             start += len;
@@ -859,6 +878,14 @@ impl AdjointProgram {
             }
         }
         self.buffers = bufs;
+        self.grads.clear();
+        for ins in &self.backward {
+            if let BDst::Grad(j) = ins.dst
+                && !self.grads.contains(&j)
+            {
+                self.grads.push(j);
+            }
+        }
     }
 
     /// A wanted variable's leaf: its adjoint is added into every gradient column of `v`.
