@@ -15,7 +15,7 @@ use crane_model::paper::{SimulationPlan, StandPlan};
 use crane_model::{DataSet, Run};
 use crane_predictor::export::{self, WeightStyle};
 use crane_predictor::identify::{FrontMember, StepMetrics, arx_terminals, evaluate, fit_arx};
-use crane_predictor::identify::{IdentifiedPair, identify_pair};
+use crane_predictor::identify::{IdentifiedPair, RunWeighting, identify_pair};
 use crane_predictor::model_file::{ModelFile, ModelKind, StoredModel};
 use crane_predictor::runs::{channel, narx_run, narx_spec};
 use crane_predictor::terminals::Coupling;
@@ -108,6 +108,8 @@ pub struct Reproduce {
     pub threads: Option<usize>,
     /// Skip the coupled models (beyond the paper).
     pub no_coupled: bool,
+    /// How the runs' errors are weighed (default: the settings' default).
+    pub run_weighting: Option<RunWeighting>,
 }
 
 impl Reproduce {
@@ -120,6 +122,7 @@ impl Reproduce {
             only: None,
             threads: None,
             no_coupled: false,
+            run_weighting: None,
         };
         let mut it = args.iter();
         while let Some(a) = it.next() {
@@ -138,6 +141,13 @@ impl Reproduce {
                         .with_context(|| format!("--seed {v}: expected a whole number"))?;
                 }
                 "--out" => r.out = PathBuf::from(value("--out")?),
+                "--run-weighting" => {
+                    r.run_weighting = Some(match value("--run-weighting")?.as_str() {
+                        "pooled" => RunWeighting::Pooled,
+                        "balanced" => RunWeighting::Balanced,
+                        other => bail!("--run-weighting {other}: expected `pooled` or `balanced`"),
+                    })
+                }
                 "--only" => {
                     r.only = Some(match value("--only")?.as_str() {
                         "sim" | "simulation" => Study::Sim,
@@ -231,6 +241,9 @@ impl Reproduce {
             Study::Stand => IdentifySettings::stand(),
         };
         s.mggp.seed = self.seed;
+        if let Some(w) = self.run_weighting {
+            s.run_weighting = w;
+        }
         if self.quick {
             s.mggp.population_size = 40;
             s.mggp.generations = 6;
@@ -704,7 +717,7 @@ fn coupled_section(study: Study, fits: &[OutputFit], c: &CoupledFit) -> Result<S
 }
 
 /// Usage of the `reproduce` command.
-pub const USAGE: &str = "usage: cargo xtask reproduce [--quick] [--seed N] [--out DIR] [--only sim|stand] [--threads N] [--no-coupled]";
+pub const USAGE: &str = "usage: cargo xtask reproduce [--quick] [--seed N] [--out DIR] [--only sim|stand] [--threads N] [--no-coupled] [--run-weighting pooled|balanced]";
 
 fn stage(study: &str, name: &str, timings: &mut Vec<(String, Duration)>, t: Instant, what: &str) {
     let d = t.elapsed();
@@ -799,7 +812,7 @@ fn section(
         "Settings: population {}, {} generations, max {} genes, tournament {}, high-level \
          crossover {}, mutation {}, horizon P = {}, input lags {:?}, output lags {:?}, \
          {:?}, LM iterations {} during evolution (for at most {} candidates per generation, \
-         filter: {}) and {} in the final polish, Jacobian {:?}, seed {}.\n",
+         filter: {}) and {} in the final polish, Jacobian {:?}, run weighting {:?}, seed {}.\n",
         settings.mggp.population_size,
         settings.mggp.generations,
         settings.mggp.max_genes,
@@ -815,6 +828,7 @@ fn section(
         settings.filter,
         settings.polish_iterations,
         settings.jacobian,
+        settings.run_weighting,
         opts.seed
     )?;
 

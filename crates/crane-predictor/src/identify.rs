@@ -59,6 +59,22 @@ pub enum SelectionRule {
     Knee,
 }
 
+/// How the runs' errors are weighed in the horizon objective (during evolution, in the
+/// polish, and in the validation error the choice uses).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunWeighting {
+    /// Every start counts alike: eq. 4 of the paper. The runs with the largest errors (for a
+    /// crane, the heavy loads) dominate the objective.
+    Pooled,
+    /// Each run's errors are weighed by the inverse of its horizon MSE under a reference
+    /// model, the least-squares ARX model of the output ([`reference_arx_orders`]), so that a
+    /// relative improvement counts the same in every run, as in metrics averaged over runs
+    /// (the paper's tables). See [`run_weights`].
+    #[default]
+    Balanced,
+}
+
 /// Relative tolerance of [`SelectionRule::Parsimonious`]: 2 %.
 pub const PARSIMONY_TOLERANCE: f64 = 0.02;
 
@@ -98,6 +114,8 @@ pub struct IdentifySettings {
     pub selection: SelectionRule,
     /// Which individuals seed the initial population (the rest are PTC2 trees).
     pub seeds: Seeds,
+    /// How the runs' errors are weighed in the horizon objective.
+    pub run_weighting: RunWeighting,
 }
 
 impl Default for IdentifySettings {
@@ -129,6 +147,7 @@ impl IdentifySettings {
             jacobian: JacobianMode::Exact,
             selection: SelectionRule::default(),
             seeds: Seeds::default(),
+            run_weighting: RunWeighting::default(),
         }
     }
 
@@ -174,12 +193,41 @@ impl IdentifySettings {
         Ok(())
     }
 
-    fn horizon_config(&self, starts: StartSelection) -> HorizonConfig {
+    fn horizon_config(
+        &self,
+        starts: StartSelection,
+        run_weights: Option<Vec<f64>>,
+    ) -> HorizonConfig {
         HorizonConfig {
             horizon: self.horizon,
             starts,
             jacobian: self.jacobian,
+            run_weights,
             ..HorizonConfig::default()
+        }
+    }
+
+    /// The run weights of [`IdentifySettings::run_weighting`] for `runs`, with the reference
+    /// fitted on `train`, for the models of `outputs`; `None` when pooled.
+    fn run_weights(
+        &self,
+        train: &[Run],
+        runs: &[Run],
+        outputs: &[Output],
+    ) -> Result<Option<Vec<f64>>, PredictorError> {
+        match self.run_weighting {
+            RunWeighting::Pooled => Ok(None),
+            RunWeighting::Balanced if runs.is_empty() => Ok(None),
+            RunWeighting::Balanced => {
+                let mut total = vec![0.0; runs.len()];
+                for &o in outputs {
+                    let w = run_weights(train, runs, o, &self.terminals, self.horizon)?;
+                    for (t, w) in total.iter_mut().zip(w) {
+                        *t += w / outputs.len() as f64;
+                    }
+                }
+                Ok(Some(total))
+            }
         }
     }
 }
@@ -382,7 +430,23 @@ pub fn physics_seed(
                 Some(Symbol::Aq),
             ],
             vec![y(a, 1)],
-        ],
+        ]
+        .into_iter()
+        .chain(
+            // Without sway lags the load's reaction `m g α` is unseen; what the data show of
+            // it on average scales with the load: a mass-proportional damping and input gain.
+            y(a, 1)
+                .is_none()
+                .then(|| {
+                    [
+                        vec![m, y(x, 1), y(x, 2), Some(Symbol::Sub), Some(Symbol::Mul)],
+                        vec![m, u(d), Some(Symbol::Mul)],
+                    ]
+                })
+                .into_iter()
+                .flatten(),
+        )
+        .collect(),
         Output::Sway => vec![
             vec![y(a, 1)],
             vec![y(a, 2)],
@@ -539,11 +603,12 @@ pub fn identify_with_partner(
     } else {
         settings.refine_per_generation
     };
+    let train_weights = settings.run_weights(train, train, &[output])?;
     let fitness = HorizonFitness::new(
         &spec,
         &runs,
         ch,
-        settings.horizon_config(settings.evolution_starts),
+        settings.horizon_config(settings.evolution_starts, train_weights.clone()),
     )
     .with_solver(lm)
     .with_filter(settings.filter)
@@ -600,7 +665,7 @@ pub fn identify_with_partner(
         &spec,
         &runs,
         ch,
-        settings.horizon_config(settings.polish_starts),
+        settings.horizon_config(settings.polish_starts, train_weights),
     )
     .with_solver(
         LevenbergMarquardt::default().with_max_iterations(settings.polish_iterations.max(1)),
@@ -611,12 +676,13 @@ pub fn identify_with_partner(
         RefineFilter::Never
     })
     .with_partners(partners.clone());
+    let val_weights = settings.run_weights(train, validation, &[output])?;
     let validate = (!val_runs.is_empty()).then(|| {
         HorizonFitness::new(
             &spec,
             &val_runs,
             ch,
-            settings.horizon_config(StartSelection::All),
+            settings.horizon_config(StartSelection::All, val_weights),
         )
         .with_partners(partners.clone())
     });
@@ -782,7 +848,10 @@ pub fn identify_pair(
             &spec,
             &runs,
             &[(0, &pair[0]), (1, &pair[1])],
-            &settings.horizon_config(settings.polish_starts),
+            &settings.horizon_config(
+                settings.polish_starts,
+                settings.run_weights(train, train, &Output::ALL)?,
+            ),
         )?;
         let lm = LevenbergMarquardt::default().with_max_iterations(settings.polish_iterations);
         let (refined, _) = refine_joint(&pair, &objective, &lm)?;
@@ -850,6 +919,174 @@ pub fn choose(front: &[FrontMember], rule: SelectionRule) -> usize {
             }
         }
     }
+}
+
+/// Orders of the reference model of [`RunWeighting::Balanced`]: the paper's ARX orders
+/// `na = 2`, `nb = 2`, with the terminal set's smallest input lag as the delay.
+pub fn reference_arx_orders(terminals: &TerminalConfig) -> ArxOrders {
+    ArxOrders {
+        na: 2,
+        nb: 2,
+        nk: terminals.input_lags.iter().copied().min().unwrap_or(1),
+    }
+}
+
+/// The run weights of [`RunWeighting::Balanced`] for `output`'s model: the reference ARX
+/// models ([`reference_arx_orders`], with the terminal set's coupling: a coupled pair is
+/// predicted jointly) are fitted on `train` by least squares, each run of `runs` gets the
+/// inverse of the reference's horizon MSE of `output` (eq. 4, all starts, horizon `horizon`)
+/// on it, tempered (raised to a power `γ ≤ 1`) when needed to keep an effective number of
+/// runs of at least [`MIN_EFFECTIVE_RUNS`] of them, and scaled to mean 1.
+///
+/// Why: eq. 4 pools every start, so the runs with the largest errors dominate it. On a
+/// crane without sway lags those are the heavy loads, whose reaction the position model
+/// cannot see; LM then bends the weights towards them and the light loads' predictions get
+/// worse. Weighing each run by its reference error makes a relative gain count alike in
+/// every run.
+///
+/// A run with no start for the horizon gets the geometric mean of the others' weights; a run
+/// whose reference prediction diverges gets the smallest weight of the others, and an error
+/// of 0 is floored at `1e-12` of the largest.
+///
+/// # Errors
+/// Runs that do not fit the terminal set, or a failed reference fit.
+///
+/// # Examples
+/// ```
+/// use crane_model::paper::SimulationPlan;
+/// use crane_predictor::identify::run_weights;
+/// use crane_predictor::terminals::{Output, TerminalConfig};
+/// let data = SimulationPlan { samples: 300, ..SimulationPlan::default() }.generate(1).unwrap();
+/// let train: Vec<_> = data.train().cloned().collect();
+/// let w = run_weights(&train, &train, Output::Position, &TerminalConfig::simulation(), 20).unwrap();
+/// assert_eq!(w.len(), train.len());
+/// assert!((w.iter().sum::<f64>() / w.len() as f64 - 1.0).abs() < 1e-12);
+/// ```
+pub fn run_weights(
+    train: &[Run],
+    runs: &[Run],
+    output: Output,
+    terminals: &TerminalConfig,
+    horizon: usize,
+) -> Result<Vec<f64>, PredictorError> {
+    let config = ArxConfig {
+        orders: reference_arx_orders(terminals),
+        coupling: match terminals.coupling {
+            Coupling::Uncoupled => mggp::narx::Coupling::Uncoupled,
+            Coupling::Coupled => mggp::narx::Coupling::Coupled,
+        },
+        ..ArxConfig::paper()
+    };
+    let reference = fit_arx_pair(train, &config)?;
+    let arx_terminals = arx_terminal_config(&config);
+    let spec = narx_spec(&arx_terminals)?;
+    let nruns = narx_runs(runs, &arx_terminals)?;
+    let horizon_config = HorizonConfig {
+        horizon,
+        ..HorizonConfig::default()
+    };
+    // Uncoupled, the output's own model alone; coupled, the pair iterated jointly.
+    let models: Vec<(usize, &Model)> = match terminals.coupling {
+        Coupling::Uncoupled => vec![(channel(output), reference[channel(output)].model())],
+        Coupling::Coupled => reference
+            .iter()
+            .map(|m| (channel(m.output()), m.model()))
+            .collect(),
+    };
+    let slot = models
+        .iter()
+        .position(|&(c, _)| c == channel(output))
+        .unwrap_or(0);
+    let params: Vec<f64> = models.iter().flat_map(|(_, m)| m.parameters()).collect();
+    let mut errors = Vec::with_capacity(nruns.len());
+    for run in &nruns {
+        let one = std::slice::from_ref(run);
+        match HorizonObjective::joint(&spec, one, &models, &horizon_config) {
+            Ok(o) => errors.push(Some(o.mse_per_output(&params)[slot])),
+            Err(mggp::narx::NarxError::NoData { .. }) => errors.push(None),
+            Err(e) => return Err(e.into()),
+        }
+    }
+    let finite: Vec<f64> = errors
+        .iter()
+        .flatten()
+        .copied()
+        .filter(|e| e.is_finite())
+        .collect();
+    let largest = finite.iter().copied().fold(0.0_f64, f64::max);
+    let floor = if largest > 0.0 { largest * 1e-12 } else { 1.0 };
+    // Log weights −ln J_r: a diverged reference gets the smallest, a run without starts the
+    // mean of the others.
+    let logs: Vec<f64> = finite.iter().map(|e| -e.max(floor).ln()).collect();
+    let lowest = logs.iter().copied().fold(f64::INFINITY, f64::min);
+    let mean_log = if logs.is_empty() {
+        0.0
+    } else {
+        logs.iter().sum::<f64>() / logs.len() as f64
+    };
+    let log_weights: Vec<f64> = errors
+        .iter()
+        .map(|e| match e {
+            None => mean_log,
+            Some(e) if e.is_finite() => -e.max(floor).ln(),
+            Some(_) if lowest.is_finite() => lowest,
+            Some(_) => 0.0,
+        })
+        .collect();
+    Ok(tempered_weights(&log_weights, MIN_EFFECTIVE_RUNS))
+}
+
+/// The least effective number of runs of [`run_weights`], as a fraction of the runs: 1/2,
+/// the usual threshold of importance-sampling methods.
+pub const MIN_EFFECTIVE_RUNS: f64 = 0.5;
+
+/// Weights `exp(γ·l_r)` scaled to mean 1, with the largest `γ ∈ [0, 1]` whose effective
+/// number of runs `(Σw)² / Σw²` (Kish's effective sample size) is at least
+/// `min_fraction · N`: `γ = 1` when the plain weights already spread that far, else tempered
+/// towards equal weights. A reference that happens to predict one run very well (ARX sway
+/// near its own resonance) would otherwise put most of the objective on that run.
+fn tempered_weights(log_weights: &[f64], min_fraction: f64) -> Vec<f64> {
+    let n = log_weights.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let top = log_weights
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max);
+    let at = |gamma: f64| -> Vec<f64> {
+        log_weights
+            .iter()
+            .map(|l| (gamma * (l - top)).exp())
+            .collect()
+    };
+    let effective = |w: &[f64]| {
+        let s: f64 = w.iter().sum();
+        let s2: f64 = w.iter().map(|v| v * v).sum();
+        s * s / s2
+    };
+    let need = min_fraction * n as f64;
+    let gamma = if effective(&at(1.0)) >= need {
+        1.0
+    } else {
+        // The effective number falls as γ grows (from N at γ = 0): bisect.
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if effective(&at(mid)) >= need {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo
+    };
+    let mut w = at(gamma);
+    let mean = w.iter().sum::<f64>() / n as f64;
+    for v in &mut w {
+        *v /= mean;
+    }
+    w
 }
 
 /// The ARX baseline (eqs. 13–14) of `output` by least squares, with orders `na`, `nb` and
@@ -994,4 +1231,54 @@ pub fn evaluate(
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn effective(w: &[f64]) -> f64 {
+        let s: f64 = w.iter().sum();
+        s * s / w.iter().map(|v| v * v).sum::<f64>()
+    }
+
+    proptest! {
+        /// Tempered weights have mean 1, keep the order of the log weights, and keep at least
+        /// the required effective number of runs; untempered when that already holds.
+        #[test]
+        fn tempered_weights_keep_half_the_runs_effective(
+            logs in prop::collection::vec(-30.0f64..30.0, 1..20),
+        ) {
+            let w = tempered_weights(&logs, MIN_EFFECTIVE_RUNS);
+            let n = logs.len() as f64;
+            prop_assert!((w.iter().sum::<f64>() / n - 1.0).abs() < 1e-9);
+            prop_assert!(effective(&w) >= MIN_EFFECTIVE_RUNS * n * (1.0 - 1e-9), "{w:?}");
+            for i in 0..logs.len() {
+                for j in 0..logs.len() {
+                    if logs[i] > logs[j] {
+                        prop_assert!(w[i] >= w[j]);
+                    }
+                }
+            }
+            let top = logs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let plain: Vec<f64> = logs.iter().map(|l| (l - top).exp()).collect();
+            if effective(&plain) >= MIN_EFFECTIVE_RUNS * n {
+                let mean = plain.iter().sum::<f64>() / n;
+                for (a, b) in w.iter().zip(&plain) {
+                    prop_assert!((a - b / mean).abs() <= 1e-12 * (1.0 + a.abs()));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn one_dominant_run_is_tempered_and_equal_runs_get_equal_weights() {
+        let w = tempered_weights(&[0.0, 0.0, 0.0, 8.0], 0.5);
+        assert!((effective(&w) - 2.0).abs() < 1e-6, "{w:?}");
+        assert!(w[3] > w[0]);
+        let w = tempered_weights(&[1.5; 5], 0.5);
+        assert!(w.iter().all(|v| (v - 1.0).abs() < 1e-15));
+        assert!(tempered_weights(&[], 0.5).is_empty());
+    }
 }

@@ -51,6 +51,15 @@ enum Target {
     Both,
 }
 
+/// How `fit` weighs the training runs' errors in the horizon objective.
+#[derive(Clone, Copy, ValueEnum)]
+enum Weighting {
+    /// Each run by the inverse of a reference ARX model's error on it (the default).
+    Balanced,
+    /// Every start alike: the paper's eq. 4.
+    Pooled,
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum Format {
     /// LaTeX equation with θ symbols and a weights table.
@@ -129,6 +138,9 @@ enum Command {
         horizon: Option<usize>,
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// How the runs' errors are weighed (overrides the preset and the settings file).
+        #[arg(long, value_enum)]
+        run_weighting: Option<Weighting>,
         /// Hold out this many training runs (the last ones) as validation for the choice.
         #[arg(long, default_value_t = 0)]
         validation_runs: usize,
@@ -239,6 +251,7 @@ fn run(cli: Cli) -> Result<()> {
             generations,
             horizon,
             seed,
+            run_weighting,
             validation_runs,
             out,
             arx_out,
@@ -262,6 +275,12 @@ fn run(cli: Cli) -> Result<()> {
                 s.horizon = v;
             }
             s.mggp.seed = seed;
+            if let Some(w) = run_weighting {
+                s.run_weighting = match w {
+                    Weighting::Balanced => identify::RunWeighting::Balanced,
+                    Weighting::Pooled => identify::RunWeighting::Pooled,
+                };
+            }
             if coupled {
                 s.terminals.coupling = crane_predictor::terminals::Coupling::Coupled;
             }

@@ -64,6 +64,8 @@ fn simulate_fit_evaluate_predict_export() {
         "3",
         "--threads",
         "2",
+        "--run-weighting",
+        "pooled",
         "--validation-runs",
         "2",
         "--out",
@@ -75,6 +77,8 @@ fn simulate_fit_evaluate_predict_export() {
         table.contains("complexity") && table.contains('*'),
         "{table}"
     );
+    let stored = std::fs::read_to_string(&model).unwrap();
+    assert!(stored.contains(r#""run_weighting": "pooled""#), "{stored}");
     let eval = ok(&[
         "evaluate",
         "--model",

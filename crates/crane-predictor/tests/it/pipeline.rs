@@ -269,3 +269,78 @@ fn coupled_arx_sees_both_outputs_and_matches_the_uncoupled_fit_when_uncoupled() 
     let table = identify::evaluate(&[&cx, &ca], &terminals, &test, &[10]).unwrap();
     assert!(table.iter().all(|m| m.summary.mean.theil.is_finite()));
 }
+
+#[test]
+fn balanced_run_weights_equalise_the_reference_error_and_change_the_objective() {
+    use crane_predictor::identify::{
+        RunWeighting, arx_terminals, reference_arx_orders, run_weights,
+    };
+    use crane_predictor::runs::{narx_runs, narx_spec};
+    use mggp::narx::{HorizonConfig, HorizonObjective};
+    let (train, test) = plan();
+    let terminals = TerminalConfig::simulation();
+    for output in Output::ALL {
+        let w = run_weights(&train, &test, output, &terminals, 5).unwrap();
+        assert_eq!(w.len(), test.len());
+        assert!(w.iter().all(|v| v.is_finite() && *v > 0.0), "{w:?}");
+        // By definition w_r ∝ J_r^(-γ), J_r the reference's eq. 4 error, with γ = 1 unless
+        // that leaves fewer than half the runs effective.
+        let orders = reference_arx_orders(&terminals);
+        assert_eq!((orders.na, orders.nb, orders.nk), (2, 2, 1));
+        let reference = identify::fit_arx(&train, output, orders).unwrap();
+        let tc = arx_terminals(orders);
+        let spec = narx_spec(&tc).unwrap();
+        let errors: Vec<f64> = test
+            .iter()
+            .map(|run| {
+                let one = narx_runs(std::slice::from_ref(run), &tc).unwrap();
+                let config = HorizonConfig {
+                    horizon: 5,
+                    ..HorizonConfig::default()
+                };
+                let ch = crane_predictor::runs::channel(output);
+                let obj =
+                    HorizonObjective::new(&spec, &one, ch, reference.model(), &config).unwrap();
+                obj.cost(&reference.model().parameters())
+            })
+            .collect();
+        let gamma = (w[1] / w[0]).ln() / (errors[0] / errors[1]).ln();
+        assert!(gamma > 0.0 && gamma <= 1.0 + 1e-9, "{gamma}");
+        for (wr, er) in w.iter().zip(&errors) {
+            let want = w[0] * (errors[0] / er).powf(gamma);
+            assert!((wr - want).abs() <= 1e-9 * want, "{w:?} {errors:?}");
+        }
+        let effective = w.iter().sum::<f64>().powi(2) / w.iter().map(|v| v * v).sum::<f64>();
+        assert!(effective >= 0.5 * w.len() as f64 - 1e-9, "{w:?}");
+        if gamma < 1.0 - 1e-9 {
+            assert!((effective - 0.5 * w.len() as f64).abs() < 1e-6, "{w:?}");
+        }
+    }
+    // Coupled, the reference is the coupled ARX pair iterated jointly: other weights.
+    let coupled = TerminalConfig {
+        coupling: crane_predictor::terminals::Coupling::Coupled,
+        ..TerminalConfig::simulation()
+    };
+    let wc = run_weights(&train, &test, Output::Sway, &coupled, 5).unwrap();
+    let wu = run_weights(&train, &test, Output::Sway, &terminals, 5).unwrap();
+    assert!(wc.iter().all(|v| v.is_finite() && *v > 0.0), "{wc:?}");
+    assert!(
+        wc.iter().zip(&wu).any(|(a, b)| (a - b).abs() > 1e-6),
+        "{wc:?} {wu:?}"
+    );
+    // The setting reaches the objective: the same fit scored pooled and balanced differs, and
+    // both are deterministic.
+    let mut s = fast();
+    s.run_weighting = RunWeighting::Pooled;
+    let pooled = identify::identify(&train, &test, Output::Position, &s, None).unwrap();
+    s.run_weighting = RunWeighting::Balanced;
+    let balanced = identify::identify(&train, &test, Output::Position, &s, None).unwrap();
+    let again = identify::identify(&train, &test, Output::Position, &s, None).unwrap();
+    assert_eq!(
+        balanced.chosen().model.weights(),
+        again.chosen().model.weights()
+    );
+    let (p, b) = (pooled.chosen().horizon_mse, balanced.chosen().horizon_mse);
+    assert!(p.is_finite() && b.is_finite());
+    assert!((p - b).abs() > 1e-6 * p, "{p} vs {b}");
+}

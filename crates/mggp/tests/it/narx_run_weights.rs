@@ -3,8 +3,8 @@
 use gp_core::{Symbol, Tree};
 use mggp::Model;
 use mggp::narx::{
-    Channel, Coupling, HorizonConfig, HorizonObjective, JacobianMode, NarxError, NarxRun,
-    NarxSpec, StartSelection,
+    Channel, Coupling, HorizonConfig, HorizonObjective, JacobianMode, NarxError, NarxRun, NarxSpec,
+    StartSelection,
 };
 use nlls::LeastSquaresProblem;
 use proptest::prelude::*;
@@ -140,17 +140,14 @@ fn equal_run_weights_give_eq4_exactly_and_bad_weights_are_refused() {
     .unwrap()
     .cost(&params);
     assert!(pooled > 0.0);
-    assert!((pooled - ones).abs() <= 1e-15 * pooled, "{pooled} vs {ones}");
+    assert!(
+        (pooled - ones).abs() <= 1e-15 * pooled,
+        "{pooled} vs {ones}"
+    );
     // A heavier run pulls the cost towards its own error.
-    let last = HorizonObjective::new(
-        &spec,
-        &runs[2..],
-        0,
-        &m,
-        &config(None, JacobianMode::Exact),
-    )
-    .unwrap()
-    .cost(&params);
+    let last = HorizonObjective::new(&spec, &runs[2..], 0, &m, &config(None, JacobianMode::Exact))
+        .unwrap()
+        .cost(&params);
     let heavy = HorizonObjective::new(
         &spec,
         &runs,
