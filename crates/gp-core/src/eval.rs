@@ -318,8 +318,13 @@ struct AdjointProgram {
     adj: Vec<(Option<usize>, f64)>,
     /// Value buffers (one per function node) plus adjoint buffers.
     buffers: usize,
-    /// The gradient rows (indices into `vars`) the backward sweep writes, each once.
+    /// The gradient rows (indices into `vars`) the backward sweep writes more than once (a
+    /// variable that occurs several times), each listed once.
     grads: Vec<usize>,
+    /// Per gradient row: whether it is in `grads`.
+    summed: Vec<bool>,
+    /// Per gradient row: how many backward steps write it (compile scratch).
+    writes: Vec<usize>,
 }
 
 impl Default for Evaluator {
@@ -627,8 +632,8 @@ impl Evaluator {
                 AOperand::Var(v) => store(&mut out[rows.clone()], &columns[v][rows.clone()]),
                 AOperand::Const(c) => out[rows.clone()].fill(canonical(c)),
             }
-            // The tree's contributions are summed first and then added to `grad`: a variable
-            // that appears twice (`x − x`) cancels before it meets `grad`'s value, as in the
+            // A variable that occurs several times has its contributions summed first and then
+            // added to `grad`: `x − x` cancels before it meets `grad`'s value, as in the
             // forward mode, instead of swamping it when the adjoint is huge.
             for &j in &prog.grads {
                 gscratch[j * chunk..j * chunk + len].fill(0.0);
@@ -643,7 +648,8 @@ impl Evaluator {
                 };
                 let dst: &mut [f64] = match (hi, dst) {
                     (Some(hi), _) => &mut hi[..len],
-                    (None, Some(j)) => &mut gscratch[j * chunk..j * chunk + len],
+                    (None, Some(j)) if prog.summed[j] => &mut gscratch[j * chunk..j * chunk + len],
+                    (None, Some(j)) => &mut grad[j * n + start..j * n + start + len],
                     (None, None) => unreachable!(),
                 };
                 let adj = ins.adj.map(|b| &lo[b * chunk..b * chunk + len]);
@@ -662,7 +668,10 @@ impl Evaluator {
             }
             for &j in &prog.grads {
                 let sums = &gscratch[j * chunk..j * chunk + len];
-                for (g, &d) in grad[j * n + start..j * n + start + len].iter_mut().zip(sums) {
+                for (g, &d) in grad[j * n + start..j * n + start + len]
+                    .iter_mut()
+                    .zip(sums)
+                {
                     *g = canonical(*g + d);
                 }
             }
@@ -878,13 +887,22 @@ impl AdjointProgram {
             }
         }
         self.buffers = bufs;
-        self.grads.clear();
+        // Rows written once are added into `grad` directly (the same sum); rows written
+        // several times are summed in a buffer first.
+        self.writes.clear();
+        self.writes.resize(vars.len(), 0);
         for ins in &self.backward {
-            if let BDst::Grad(j) = ins.dst
-                && !self.grads.contains(&j)
-            {
+            if let BDst::Grad(j) = ins.dst {
+                self.writes[j] += 1;
+            }
+        }
+        self.grads.clear();
+        self.summed.clear();
+        for (j, &w) in self.writes.iter().enumerate() {
+            if w > 1 {
                 self.grads.push(j);
             }
+            self.summed.push(w > 1);
         }
     }
 
