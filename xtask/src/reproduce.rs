@@ -15,7 +15,7 @@ use crane_model::paper::{SimulationPlan, StandPlan};
 use crane_model::{DataSet, Run};
 use crane_predictor::export::{self, WeightStyle};
 use crane_predictor::identify::{FrontMember, StepMetrics, arx_terminals, evaluate, fit_arx};
-use crane_predictor::identify::{IdentifiedPair, RunWeighting, identify_pair};
+use crane_predictor::identify::{IdentifiedPair, RunWeighting, RunWeightings, identify_pair};
 use crane_predictor::model_file::{ModelFile, ModelKind, StoredModel};
 use crane_predictor::runs::{channel, narx_run, narx_spec};
 use crane_predictor::terminals::Coupling;
@@ -108,7 +108,8 @@ pub struct Reproduce {
     pub threads: Option<usize>,
     /// Skip the coupled models (beyond the paper).
     pub no_coupled: bool,
-    /// How the runs' errors are weighed (default: the settings' default).
+    /// How the runs' errors are weighed, for both outputs (default: the settings' default,
+    /// position balanced and sway pooled).
     pub run_weighting: Option<RunWeighting>,
 }
 
@@ -242,7 +243,7 @@ impl Reproduce {
         };
         s.mggp.seed = self.seed;
         if let Some(w) = self.run_weighting {
-            s.run_weighting = w;
+            s.run_weighting = RunWeightings::all(w);
         }
         if self.quick {
             s.mggp.population_size = 40;

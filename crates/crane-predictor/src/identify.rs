@@ -61,18 +61,64 @@ pub enum SelectionRule {
 
 /// How the runs' errors are weighed in the horizon objective (during evolution, in the
 /// polish, and in the validation error the choice uses).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RunWeighting {
     /// Every start counts alike: eq. 4 of the paper. The runs with the largest errors (for a
-    /// crane, the heavy loads) dominate the objective.
+    /// crane's position model without sway lags, the heavy loads) dominate the objective.
     Pooled,
     /// Each run's errors are weighed by the inverse of its horizon MSE under a reference
     /// model, the least-squares ARX model of the output ([`reference_arx_orders`]), so that a
     /// relative improvement counts the same in every run, as in metrics averaged over runs
     /// (the paper's tables). See [`run_weights`].
-    #[default]
     Balanced,
+}
+
+/// The [`RunWeighting`] of each output's model.
+///
+/// The default balances the position runs and pools the sway runs. Position first: without
+/// sway lags its error is dominated by the load reaction, which it cannot see and which grows
+/// with the load, and the reference ARX tracks that well (near the achievable error). Sway:
+/// the reference ARX predicts it 20–40 times worse than the models found, and its per-run
+/// errors follow its own resonance mismatch (they differ tenfold between test cases), so they
+/// are no yardstick of what a run allows. Measured on the simulation plan over four evolution
+/// seeds, balancing sway lowered the coupled sway ratio at 10 steps from 39–41 to 30–31,
+/// while balancing position raised uncoupled position at 20 steps from 0.89 to 0.98–1.07
+/// (`docs/bench-records/2026-12-14.md`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RunWeightings {
+    /// The position model's.
+    pub position: RunWeighting,
+    /// The sway model's.
+    pub sway: RunWeighting,
+}
+
+impl Default for RunWeightings {
+    fn default() -> Self {
+        RunWeightings {
+            position: RunWeighting::Balanced,
+            sway: RunWeighting::Pooled,
+        }
+    }
+}
+
+impl RunWeightings {
+    /// The same weighting for both outputs.
+    pub fn all(weighting: RunWeighting) -> RunWeightings {
+        RunWeightings {
+            position: weighting,
+            sway: weighting,
+        }
+    }
+
+    /// The weighting of `output`'s model.
+    pub fn of(&self, output: Output) -> RunWeighting {
+        match output {
+            Output::Position => self.position,
+            Output::Sway => self.sway,
+        }
+    }
 }
 
 /// Relative tolerance of [`SelectionRule::Parsimonious`]: 2 %.
@@ -114,8 +160,8 @@ pub struct IdentifySettings {
     pub selection: SelectionRule,
     /// Which individuals seed the initial population (the rest are PTC2 trees).
     pub seeds: Seeds,
-    /// How the runs' errors are weighed in the horizon objective.
-    pub run_weighting: RunWeighting,
+    /// How the runs' errors are weighed in the horizon objective, per output.
+    pub run_weighting: RunWeightings,
 }
 
 impl Default for IdentifySettings {
@@ -147,7 +193,7 @@ impl IdentifySettings {
             jacobian: JacobianMode::Exact,
             selection: SelectionRule::default(),
             seeds: Seeds::default(),
-            run_weighting: RunWeighting::default(),
+            run_weighting: RunWeightings::default(),
         }
     }
 
@@ -208,27 +254,30 @@ impl IdentifySettings {
     }
 
     /// The run weights of [`IdentifySettings::run_weighting`] for `runs`, with the reference
-    /// fitted on `train`, for the models of `outputs`; `None` when pooled.
+    /// fitted on `train`, for the models of `outputs` (averaged over them, a pooled output
+    /// counting with weight 1 per run); `None` when every one is pooled.
     fn run_weights(
         &self,
         train: &[Run],
         runs: &[Run],
         outputs: &[Output],
     ) -> Result<Option<Vec<f64>>, PredictorError> {
-        match self.run_weighting {
-            RunWeighting::Pooled => Ok(None),
-            RunWeighting::Balanced if runs.is_empty() => Ok(None),
-            RunWeighting::Balanced => {
-                let mut total = vec![0.0; runs.len()];
-                for &o in outputs {
-                    let w = run_weights(train, runs, o, &self.terminals, self.horizon)?;
-                    for (t, w) in total.iter_mut().zip(w) {
-                        *t += w / outputs.len() as f64;
-                    }
-                }
-                Ok(Some(total))
+        let balanced = |o: &Output| self.run_weighting.of(*o) == RunWeighting::Balanced;
+        if runs.is_empty() || !outputs.iter().any(balanced) {
+            return Ok(None);
+        }
+        let mut total = vec![0.0; runs.len()];
+        for o in outputs {
+            let w = if balanced(o) {
+                run_weights(train, runs, *o, &self.terminals, self.horizon)?
+            } else {
+                vec![1.0; runs.len()]
+            };
+            for (t, w) in total.iter_mut().zip(w) {
+                *t += w / outputs.len() as f64;
             }
         }
+        Ok(Some(total))
     }
 }
 

@@ -54,7 +54,7 @@ enum Target {
 /// How `fit` weighs the training runs' errors in the horizon objective.
 #[derive(Clone, Copy, ValueEnum)]
 enum Weighting {
-    /// Each run by the inverse of a reference ARX model's error on it (the default).
+    /// Each run by the inverse of a reference ARX model's error on it.
     Balanced,
     /// Every start alike: the paper's eq. 4.
     Pooled,
@@ -138,7 +138,8 @@ enum Command {
         horizon: Option<usize>,
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// How the runs' errors are weighed (overrides the preset and the settings file).
+        /// How the runs' errors are weighed, for both outputs (overrides the preset and the
+        /// settings file; by default position is balanced and sway pooled).
         #[arg(long, value_enum)]
         run_weighting: Option<Weighting>,
         /// Hold out this many training runs (the last ones) as validation for the choice.
@@ -276,10 +277,10 @@ fn run(cli: Cli) -> Result<()> {
             }
             s.mggp.seed = seed;
             if let Some(w) = run_weighting {
-                s.run_weighting = match w {
+                s.run_weighting = identify::RunWeightings::all(match w {
                     Weighting::Balanced => identify::RunWeighting::Balanced,
                     Weighting::Pooled => identify::RunWeighting::Pooled,
-                };
+                });
             }
             if coupled {
                 s.terminals.coupling = crane_predictor::terminals::Coupling::Coupled;

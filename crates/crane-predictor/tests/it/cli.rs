@@ -78,7 +78,12 @@ fn simulate_fit_evaluate_predict_export() {
         "{table}"
     );
     let stored = std::fs::read_to_string(&model).unwrap();
-    assert!(stored.contains(r#""run_weighting": "pooled""#), "{stored}");
+    let json: serde_json::Value = serde_json::from_str(&stored).unwrap();
+    assert_eq!(
+        json["settings"]["run_weighting"],
+        serde_json::json!({ "position": "pooled", "sway": "pooled" }),
+        "{stored}"
+    );
     let eval = ok(&[
         "evaluate",
         "--model",

@@ -273,7 +273,7 @@ fn coupled_arx_sees_both_outputs_and_matches_the_uncoupled_fit_when_uncoupled() 
 #[test]
 fn balanced_run_weights_equalise_the_reference_error_and_change_the_objective() {
     use crane_predictor::identify::{
-        RunWeighting, arx_terminals, reference_arx_orders, run_weights,
+        RunWeighting, RunWeightings, arx_terminals, reference_arx_orders, run_weights,
     };
     use crane_predictor::runs::{narx_runs, narx_spec};
     use mggp::narx::{HorizonConfig, HorizonObjective};
@@ -331,9 +331,9 @@ fn balanced_run_weights_equalise_the_reference_error_and_change_the_objective() 
     // The setting reaches the objective: the same fit scored pooled and balanced differs, and
     // both are deterministic.
     let mut s = fast();
-    s.run_weighting = RunWeighting::Pooled;
+    s.run_weighting = RunWeightings::all(RunWeighting::Pooled);
     let pooled = identify::identify(&train, &test, Output::Position, &s, None).unwrap();
-    s.run_weighting = RunWeighting::Balanced;
+    s.run_weighting = RunWeightings::all(RunWeighting::Balanced);
     let balanced = identify::identify(&train, &test, Output::Position, &s, None).unwrap();
     let again = identify::identify(&train, &test, Output::Position, &s, None).unwrap();
     assert_eq!(
