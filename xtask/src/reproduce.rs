@@ -109,7 +109,7 @@ pub struct Reproduce {
     /// Skip the coupled models (beyond the paper).
     pub no_coupled: bool,
     /// How the runs' errors are weighed, for both outputs (default: the settings' default,
-    /// position balanced and sway pooled).
+    /// position balanced when uncoupled, all else pooled).
     pub run_weighting: Option<RunWeighting>,
 }
 

@@ -72,19 +72,27 @@ pub enum RunWeighting {
     /// relative improvement counts the same in every run, as in metrics averaged over runs
     /// (the paper's tables). See [`run_weights`].
     Balanced,
+    /// `Balanced` when the terminal set is uncoupled (the model cannot see the other
+    /// output), `Pooled` when coupled.
+    Auto,
 }
 
 /// The [`RunWeighting`] of each output's model.
 ///
-/// The default balances the position runs and pools the sway runs. Position first: without
-/// sway lags its error is dominated by the load reaction, which it cannot see and which grows
-/// with the load, and the reference ARX tracks that well (near the achievable error). Sway:
-/// the reference ARX predicts it 20–40 times worse than the models found, and its per-run
-/// errors follow its own resonance mismatch (they differ tenfold between test cases), so they
-/// are no yardstick of what a run allows. Measured on the simulation plan over four evolution
-/// seeds, balancing sway lowered the coupled sway ratio at 10 steps from 39–41 to 30–31,
-/// while balancing position raised uncoupled position at 20 steps from 0.89 to 0.98–1.07
-/// (`docs/bench-records/2026-12-14.md`).
+/// The default is `Auto` for position and `Pooled` for sway.
+///
+/// *Position.* Without sway lags (uncoupled), the position model's error is dominated by the
+/// load reaction `m g α`. The model cannot see it, and it grows with the load. The reference
+/// ARX tracks that error well, so balancing pays: on the simulation plan it raised the ratio
+/// at 20 steps from 0.89 to 0.98–1.07 over four evolution seeds. A coupled position model
+/// sees the sway, and there the runs are pooled. Balancing coupled position made it better
+/// but cost the sway it partners: coupled sway at 10 / 20 steps fell to 29.8 / 30.2, against
+/// 39–41 / 48–53 pooled.
+///
+/// *Sway.* The reference ARX predicts sway 20–40 times worse than the models found, and its
+/// errors per run follow its own resonance mismatch (tenfold differences between test
+/// cases), so they are no yardstick of what a run allows. Balanced coupled sway fell to 30–31
+/// at 10 steps. Figures: `docs/bench-records/2026-12-14.md`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RunWeightings {
@@ -97,7 +105,7 @@ pub struct RunWeightings {
 impl Default for RunWeightings {
     fn default() -> Self {
         RunWeightings {
-            position: RunWeighting::Balanced,
+            position: RunWeighting::Auto,
             sway: RunWeighting::Pooled,
         }
     }
@@ -262,7 +270,11 @@ impl IdentifySettings {
         runs: &[Run],
         outputs: &[Output],
     ) -> Result<Option<Vec<f64>>, PredictorError> {
-        let balanced = |o: &Output| self.run_weighting.of(*o) == RunWeighting::Balanced;
+        let balanced = |o: &Output| match self.run_weighting.of(*o) {
+            RunWeighting::Balanced => true,
+            RunWeighting::Auto => self.terminals.coupling == Coupling::Uncoupled,
+            RunWeighting::Pooled => false,
+        };
         if runs.is_empty() || !outputs.iter().any(balanced) {
             return Ok(None);
         }
@@ -1319,6 +1331,23 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn run_weightings_default_per_output_and_read_back() {
+        let d = RunWeightings::default();
+        assert_eq!(d.of(Output::Position), RunWeighting::Auto);
+        assert_eq!(d.of(Output::Sway), RunWeighting::Pooled);
+        assert_eq!(
+            RunWeightings::all(RunWeighting::Pooled).of(Output::Position),
+            RunWeighting::Pooled
+        );
+        let text = serde_json::to_string(&d).unwrap();
+        assert_eq!(text, r#"{"position":"auto","sway":"pooled"}"#);
+        let back: RunWeightings =
+            serde_json::from_str(r#"{"position":"balanced","sway":"balanced"}"#).unwrap();
+        assert_eq!(back, RunWeightings::all(RunWeighting::Balanced));
+        assert!(serde_json::from_str::<RunWeightings>(r#"{"swing":"pooled"}"#).is_err());
     }
 
     #[test]

@@ -139,7 +139,7 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// How the runs' errors are weighed, for both outputs (overrides the preset and the
-        /// settings file; by default position is balanced and sway pooled).
+        /// settings file; by default position is balanced when uncoupled, all else pooled).
         #[arg(long, value_enum)]
         run_weighting: Option<Weighting>,
         /// Hold out this many training runs (the last ones) as validation for the choice.
