@@ -84,15 +84,16 @@ pub enum RunWeighting {
 /// *Position.* Without sway lags (uncoupled), the position model's error is dominated by the
 /// load reaction `m g α`. The model cannot see it, and it grows with the load. The reference
 /// ARX tracks that error well, so balancing pays: on the simulation plan it raised the ratio
-/// at 20 steps from 0.89 to 0.98–1.07 over four evolution seeds. A coupled position model
+/// at 20 steps from 0.89 to 0.97–1.07 in six runs. A coupled position model
 /// sees the sway, and there the runs are pooled. Balancing coupled position made it better
 /// but cost the sway it partners: coupled sway at 10 / 20 steps fell to 29.8 / 30.2, against
-/// 39–41 / 48–53 pooled.
+/// 38.7–43.0 / 48.1–52.9 in four pooled runs.
 ///
 /// *Sway.* The reference ARX predicts sway 20–40 times worse than the models found, and its
 /// errors per run follow its own resonance mismatch (tenfold differences between test
-/// cases), so they are no yardstick of what a run allows. Balanced coupled sway fell to 30–31
-/// at 10 steps. Figures: `docs/bench-records/2026-12-14.md`.
+/// cases), so they are no yardstick of what a run allows. With both outputs balanced,
+/// coupled sway at 10 steps was 29.6–39.4 in six runs (four of them below 31).
+/// Figures: `docs/bench-records/2026-12-14.md`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RunWeightings {
