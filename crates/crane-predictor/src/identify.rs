@@ -1033,10 +1033,7 @@ pub fn run_weights(
 ) -> Result<Vec<f64>, PredictorError> {
     let config = ArxConfig {
         orders: reference_arx_orders(terminals),
-        coupling: match terminals.coupling {
-            Coupling::Uncoupled => mggp::narx::Coupling::Uncoupled,
-            Coupling::Coupled => mggp::narx::Coupling::Coupled,
-        },
+        coupling: terminals.coupling.into(),
         ..ArxConfig::paper()
     };
     let reference = fit_arx_pair(train, &config)?;
@@ -1208,12 +1205,8 @@ pub fn fit_arx_pair(train: &[Run], config: &ArxConfig) -> Result<[CraneModel; 2]
 
 /// The terminal set of ARX models with `config`'s orders and coupling.
 pub fn arx_terminal_config(config: &ArxConfig) -> TerminalConfig {
-    let coupling = match config.coupling {
-        mggp::narx::Coupling::Uncoupled => Coupling::Uncoupled,
-        mggp::narx::Coupling::Coupled => Coupling::Coupled,
-    };
     TerminalConfig {
-        coupling,
+        coupling: config.coupling.into(),
         ..arx_terminals(config.orders)
     }
 }

@@ -7,7 +7,7 @@ use crane_model::Run;
 use mggp::narx::{Channel, Coupling as NarxCoupling, NarxRun, NarxSpec, RunConstant};
 
 use crate::error::PredictorError;
-use crate::terminals::{Coupling, Output, RunConstants, TerminalConfig};
+use crate::terminals::{Output, RunConstants, TerminalConfig};
 
 /// Gravitational acceleration used for the `g` terminal (the plant's value, Table 1 setting).
 pub const GRAVITY: f64 = 9.81;
@@ -29,10 +29,7 @@ pub fn narx_spec(config: &TerminalConfig) -> Result<NarxSpec, PredictorError> {
     } else {
         Vec::new()
     };
-    let coupling = match config.coupling {
-        Coupling::Uncoupled => NarxCoupling::Uncoupled,
-        Coupling::Coupled => NarxCoupling::Coupled,
-    };
+    let coupling = NarxCoupling::from(config.coupling);
     Ok(NarxSpec::new(
         vec![Channel::new("u", config.input_lags.iter().copied())],
         vec![

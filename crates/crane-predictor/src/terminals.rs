@@ -255,6 +255,24 @@ pub enum Coupling {
     Coupled,
 }
 
+impl From<Coupling> for mggp::narx::Coupling {
+    fn from(c: Coupling) -> Self {
+        match c {
+            Coupling::Uncoupled => mggp::narx::Coupling::Uncoupled,
+            Coupling::Coupled => mggp::narx::Coupling::Coupled,
+        }
+    }
+}
+
+impl From<mggp::narx::Coupling> for Coupling {
+    fn from(c: mggp::narx::Coupling) -> Self {
+        match c {
+            mggp::narx::Coupling::Uncoupled => Coupling::Uncoupled,
+            mggp::narx::Coupling::Coupled => Coupling::Coupled,
+        }
+    }
+}
+
 /// Which lags and constants form a model's terminal set.
 ///
 /// # Examples
