@@ -1066,30 +1066,34 @@ pub fn run_weights(
             Err(e) => return Err(e.into()),
         }
     }
-    let finite: Vec<f64> = errors
+    let largest = errors
         .iter()
         .flatten()
         .copied()
         .filter(|e| e.is_finite())
-        .collect();
-    let largest = finite.iter().copied().fold(0.0_f64, f64::max);
+        .fold(0.0_f64, f64::max);
     let floor = if largest > 0.0 { largest * 1e-12 } else { 1.0 };
-    // Log weights −ln J_r: a diverged reference gets the smallest, a run without starts the
-    // mean of the others.
-    let logs: Vec<f64> = finite.iter().map(|e| -e.max(floor).ln()).collect();
-    let lowest = logs.iter().copied().fold(f64::INFINITY, f64::min);
-    let mean_log = if logs.is_empty() {
+    // Log weights −ln J_r (None where diverged or without starts); a diverged reference then
+    // gets the smallest, a run without starts the mean of the others.
+    let logs: Vec<Option<f64>> = errors
+        .iter()
+        .map(|e| e.filter(|e| e.is_finite()).map(|e| -e.max(floor).ln()))
+        .collect();
+    let finite: Vec<f64> = logs.iter().flatten().copied().collect();
+    let lowest = finite.iter().copied().fold(f64::INFINITY, f64::min);
+    let mean_log = if finite.is_empty() {
         0.0
     } else {
-        logs.iter().sum::<f64>() / logs.len() as f64
+        finite.iter().sum::<f64>() / finite.len() as f64
     };
     let log_weights: Vec<f64> = errors
         .iter()
-        .map(|e| match e {
-            None => mean_log,
-            Some(e) if e.is_finite() => -e.max(floor).ln(),
-            Some(_) if lowest.is_finite() => lowest,
-            Some(_) => 0.0,
+        .zip(&logs)
+        .map(|(e, l)| match (e, l) {
+            (_, Some(l)) => *l,
+            (None, None) => mean_log,
+            (Some(_), None) if lowest.is_finite() => lowest,
+            (Some(_), None) => 0.0,
         })
         .collect();
     Ok(tempered_weights(&log_weights, MIN_EFFECTIVE_RUNS))

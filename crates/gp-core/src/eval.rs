@@ -321,9 +321,7 @@ struct AdjointProgram {
     /// The gradient rows (indices into `vars`) the backward sweep writes more than once (a
     /// variable that occurs several times), each listed once.
     grads: Vec<usize>,
-    /// Per gradient row: whether it is in `grads`.
-    summed: Vec<bool>,
-    /// Per gradient row: how many backward steps write it (compile scratch).
+    /// Per gradient row: how many backward steps write it.
     writes: Vec<usize>,
 }
 
@@ -648,7 +646,9 @@ impl Evaluator {
                 };
                 let dst: &mut [f64] = match (hi, dst) {
                     (Some(hi), _) => &mut hi[..len],
-                    (None, Some(j)) if prog.summed[j] => &mut gscratch[j * chunk..j * chunk + len],
+                    (None, Some(j)) if prog.writes[j] > 1 => {
+                        &mut gscratch[j * chunk..j * chunk + len]
+                    }
                     (None, Some(j)) => &mut grad[j * n + start..j * n + start + len],
                     (None, None) => unreachable!(),
                 };
@@ -897,13 +897,8 @@ impl AdjointProgram {
             }
         }
         self.grads.clear();
-        self.summed.clear();
-        for (j, &w) in self.writes.iter().enumerate() {
-            if w > 1 {
-                self.grads.push(j);
-            }
-            self.summed.push(w > 1);
-        }
+        self.grads
+            .extend((0..vars.len()).filter(|&j| self.writes[j] > 1));
     }
 
     /// A wanted variable's leaf: its adjoint is added into every gradient column of `v`.
