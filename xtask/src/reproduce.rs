@@ -255,20 +255,24 @@ impl Reproduce {
     }
 
     fn data(&self, study: Study) -> Result<DataSet> {
+        self.data_with_seed(study, self.seed)
+    }
+
+    fn data_with_seed(&self, study: Study, seed: u64) -> Result<DataSet> {
         let samples = if self.quick { 500 } else { 2000 };
         let data = match study {
             Study::Sim => SimulationPlan {
                 samples,
                 ..SimulationPlan::default()
             }
-            .generate(self.seed),
+            .generate(seed),
             Study::Stand => StandPlan {
                 samples,
                 ..StandPlan::default()
             }
-            .generate(self.seed),
+            .generate(seed),
         };
-        data.with_context(|| format!("generating the {} data set", study.key()))
+        data.with_context(|| format!("generating the {} data set (seed {seed})", study.key()))
     }
 
     fn run_study(&self, study: Study, paper: &PaperTables) -> Result<String> {
@@ -395,6 +399,20 @@ impl Reproduce {
         };
 
         let t = Instant::now();
+        let fresh = self.fresh_inputs(study, &settings, &arx_config, &fits, coupled.as_ref())?;
+        stage(
+            key,
+            "fresh test inputs",
+            &mut timings,
+            t,
+            &format!(
+                "{} runs from {} more data sets",
+                fresh.runs,
+                fresh.seeds.len()
+            ),
+        );
+
+        let t = Instant::now();
         self.figures(
             study,
             &fig_dir,
@@ -429,9 +447,67 @@ impl Reproduce {
 
         let mut text = section(study, paper, &settings, &data, &fits, &timings, self)?;
         if let Some(c) = &coupled {
-            text.push_str(&coupled_section(study, &fits, c)?);
+            text.push_str(&coupled_section(study, &fits, c, &fresh)?);
         }
+        text.push_str(&fresh_section(&fits, coupled.as_ref(), &fresh)?);
         Ok(text)
+    }
+
+    /// The data seeds of the fresh test inputs.
+    fn fresh_seeds(&self) -> Vec<u64> {
+        let n = if self.quick {
+            FRESH_SETS_QUICK
+        } else {
+            FRESH_SETS
+        };
+        (1..=n as u64)
+            .map(|i| self.seed.wrapping_add(i.wrapping_mul(FRESH_SEED_STRIDE)))
+            .collect()
+    }
+
+    /// Scores the chosen models and the ARX baseline on the test runs of more data sets of
+    /// the same plan: the same four test cases, each set with its own input sequence. The
+    /// paper's four test runs share one input, so one realisation decides its tables; the
+    /// fresh sets show how much of a gap is that realisation.
+    fn fresh_inputs(
+        &self,
+        study: Study,
+        settings: &IdentifySettings,
+        arx_config: &TerminalConfig,
+        fits: &[OutputFit],
+        coupled: Option<&CoupledFit>,
+    ) -> Result<FreshEval> {
+        let seeds = self.fresh_seeds();
+        let mut runs: Vec<Run> = Vec::new();
+        for &seed in &seeds {
+            runs.extend(self.data_with_seed(study, seed)?.test().cloned());
+        }
+        let mut eval = FreshEval {
+            seeds,
+            runs: runs.len(),
+            mggp: Vec::new(),
+            arx: Vec::new(),
+            coupled: Vec::new(),
+        };
+        for fit in fits {
+            eval.mggp.extend(evaluate(
+                &[&fit.identified.chosen().model],
+                &settings.terminals,
+                &runs,
+                &STEPS,
+            )?);
+            eval.arx
+                .extend(evaluate(&[&fit.arx], arx_config, &runs, &STEPS)?);
+        }
+        if let Some(c) = coupled {
+            eval.coupled = evaluate(
+                &[&c.pair.models[0], &c.pair.models[1]],
+                &c.settings.terminals,
+                &runs,
+                &STEPS,
+            )?;
+        }
+        Ok(eval)
     }
 
     fn save_models(
@@ -594,6 +670,105 @@ fn progress_line<'a>(
     }
 }
 
+/// How many more data sets give fresh test inputs (full budget, `--quick`).
+const FRESH_SETS: usize = 8;
+const FRESH_SETS_QUICK: usize = 2;
+/// Fresh set `i` has data seed `seed + i·stride` (the golden ratio of 2⁶⁴: far from the
+/// seed and from each other).
+const FRESH_SEED_STRIDE: u64 = 0x9E37_79B9_7F4A_7C15;
+
+/// The chosen models and the ARX baseline on the test runs of fresh data sets.
+struct FreshEval {
+    seeds: Vec<u64>,
+    runs: usize,
+    mggp: Vec<StepMetrics>,
+    arx: Vec<StepMetrics>,
+    coupled: Vec<StepMetrics>,
+}
+
+/// Of the runs, how many the model predicts better than ARX (lower Theil), `k` steps ahead.
+fn wins(model: &[StepMetrics], arx: &[StepMetrics], output: Output, k: usize) -> usize {
+    let find = |m: &[StepMetrics]| {
+        m.iter()
+            .find(|m| m.output == output && m.steps == k)
+            .map(|m| m.per_run.clone())
+            .unwrap_or_default()
+    };
+    find(model)
+        .iter()
+        .zip(&find(arx))
+        .filter(|(a, b)| a.theil < b.theil)
+        .count()
+}
+
+/// The REPORT.md part on the fresh test inputs.
+fn fresh_section(
+    fits: &[OutputFit],
+    coupled: Option<&CoupledFit>,
+    fresh: &FreshEval,
+) -> Result<String> {
+    let mut s = String::new();
+    writeln!(s, "\n### Fresh test inputs\n")?;
+    writeln!(
+        s,
+        "The same models and ARX baseline on the test runs of {} more data sets of this plan \
+         (data seeds `seed + i·0x9E3779B97F4A7C15`, i = 1..{}): the paper's four test cases, each \
+         set driven by its own input sequence, {} runs in all. The four test runs above share one \
+         input, so that one realisation decides the tables; these show what a gap is worth. Mean \
+         Theil coefficient over the runs, ratio = ARX / model, and in how many runs the model \
+         beats ARX:\n",
+        fresh.seeds.len(),
+        fresh.seeds.len(),
+        fresh.runs
+    )?;
+    write!(
+        s,
+        "| output | steps | ARX | MGGP uncoupled | ratio | beats ARX |"
+    )?;
+    if coupled.is_some() {
+        write!(s, " MGGP coupled | ratio | beats ARX |")?;
+    }
+    writeln!(s)?;
+    writeln!(
+        s,
+        "|---|---:|---:|---:|---:|---:|{}",
+        if coupled.is_some() {
+            "---:|---:|---:|"
+        } else {
+            ""
+        }
+    )?;
+    for fit in fits {
+        for k in STEPS {
+            let arx = mean_theil(&fresh.arx, fit.output, k);
+            let unc = mean_theil(&fresh.mggp, fit.output, k);
+            write!(
+                s,
+                "| {} | {k} | {} | {} | {:.2} | {} of {} |",
+                fit.output,
+                fmt_num(arx),
+                fmt_num(unc),
+                arx / unc,
+                wins(&fresh.mggp, &fresh.arx, fit.output, k),
+                fresh.runs
+            )?;
+            if coupled.is_some() {
+                let cou = mean_theil(&fresh.coupled, fit.output, k);
+                write!(
+                    s,
+                    " {} | {:.2} | {} of {} |",
+                    fmt_num(cou),
+                    arx / cou,
+                    wins(&fresh.coupled, &fresh.arx, fit.output, k),
+                    fresh.runs
+                )?;
+            }
+            writeln!(s)?;
+        }
+    }
+    Ok(s)
+}
+
 /// The coupled pair of one study (beyond the paper).
 struct CoupledFit {
     settings: IdentifySettings,
@@ -622,7 +797,12 @@ const TARGETS: [(&str, Output, usize, f64); 8] = [
 ];
 
 /// The REPORT.md part on the coupled models and, for the simulation, the accuracy targets.
-fn coupled_section(study: Study, fits: &[OutputFit], c: &CoupledFit) -> Result<String> {
+fn coupled_section(
+    study: Study,
+    fits: &[OutputFit],
+    c: &CoupledFit,
+    fresh: &FreshEval,
+) -> Result<String> {
     let mut s = String::new();
     writeln!(s, "\n### Beyond the paper: coupled models\n")?;
     writeln!(
@@ -694,7 +874,7 @@ fn coupled_section(study: Study, fits: &[OutputFit], c: &CoupledFit) -> Result<S
             "\n**Accuracy targets** (issue #7; on this noise-free plan a degree-3 polynomial NARX \
              from forward orthogonal regression reaches about 25 and 40 for coupled sway at 10 and \
              20 steps, 5 and 2.6 for coupled position):\n\n\
-             | setting | output | steps | required ratio | measured ratio | met |\n|---|---|---:|---:|---:|---|"
+             | setting | output | steps | required ratio | measured ratio | met | on fresh inputs |\n|---|---|---:|---:|---:|---|---:|"
         )?;
         for (setting, output, k, need) in TARGETS {
             let Some(fit) = fits.iter().find(|f| f.output == output) else {
@@ -707,9 +887,15 @@ fn coupled_section(study: Study, fits: &[OutputFit], c: &CoupledFit) -> Result<S
                 mean_theil(&fit.mggp_metrics, output, k)
             };
             let ratio = arx / ours;
+            let fresh_ratio = mean_theil(&fresh.arx, output, k)
+                / if setting == "coupled" {
+                    mean_theil(&fresh.coupled, output, k)
+                } else {
+                    mean_theil(&fresh.mggp, output, k)
+                };
             writeln!(
                 s,
-                "| {setting} | {output} | {k} | ≥ {need} | {ratio:.2} | {} |",
+                "| {setting} | {output} | {k} | ≥ {need} | {ratio:.2} | {} | {fresh_ratio:.2} |",
                 if ratio >= need { "yes" } else { "no" }
             )?;
         }
@@ -1094,4 +1280,56 @@ fn front_table(s: &mut String, front: &[FrontMember], chosen: usize) -> Result<(
     }
     writeln!(s, "\n</details>\n")?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fresh_seeds_are_distinct_deterministic_and_not_the_main_seed() {
+        for seed in [0, 1, 7, u64::MAX] {
+            let r = Reproduce {
+                seed,
+                ..Reproduce::parse(&[]).unwrap()
+            };
+            let seeds = r.fresh_seeds();
+            assert_eq!(seeds.len(), FRESH_SETS);
+            assert_eq!(seeds, r.fresh_seeds());
+            let mut all = seeds.clone();
+            all.push(seed);
+            all.sort_unstable();
+            all.dedup();
+            assert_eq!(all.len(), FRESH_SETS + 1, "{seed}: {seeds:?}");
+        }
+        let quick = Reproduce::parse(&["--quick".to_string()]).unwrap();
+        assert_eq!(quick.fresh_seeds().len(), FRESH_SETS_QUICK);
+    }
+
+    #[test]
+    fn wins_counts_runs_with_a_lower_theil() {
+        let metrics = |theils: &[f64]| {
+            let per_run: Vec<mggp::narx::Metrics> = theils
+                .iter()
+                .map(|&theil| mggp::narx::Metrics {
+                    mse: theil,
+                    theil,
+                    normalized_mse: theil,
+                    r_squared: 1.0 - theil,
+                    fit_percent: 100.0 * (1.0 - theil),
+                })
+                .collect();
+            vec![StepMetrics {
+                steps: 10,
+                output: Output::Sway,
+                summary: mggp::narx::MetricsSummary::of(&per_run),
+                per_run,
+            }]
+        };
+        let model = metrics(&[0.1, 0.5, 0.2]);
+        let arx = metrics(&[0.2, 0.4, 0.2]);
+        assert_eq!(wins(&model, &arx, Output::Sway, 10), 1);
+        assert_eq!(wins(&model, &arx, Output::Sway, 20), 0);
+        assert_eq!(wins(&model, &arx, Output::Position, 10), 0);
+    }
 }
