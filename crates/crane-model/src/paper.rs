@@ -8,8 +8,10 @@
 //!   `[0.6, 2] m × [10, 50] kg`, tests as above, driven by PLC step sequences, each passed
 //!   through the emulator's raw log and read back by the adapter.
 //!
-//! The training points are a Latin hypercube: each of the 12 equal strata of each range holds
-//! exactly one run, the pairing and the position inside a stratum drawn from the seed.
+//! The training points are a maximin Latin hypercube: each of the 12 equal strata of each
+//! range holds exactly one run, and of 100 random such designs drawn from the seed the one
+//! whose closest two points are farthest apart is used, so that every corner of the range
+//! (a heavy load on a short rope, say) has a run nearby.
 //!
 //! # Amplitudes (the paper gives none)
 //!
@@ -54,13 +56,40 @@ fn stream(seed: u64, stream: u64) -> ChaCha8Rng {
     rng
 }
 
-/// A Latin hypercube of `n` points on `[l0, l1] × [m0, m1]`.
+/// How many random Latin hypercubes the design picks its training points from.
+const DESIGN_CANDIDATES: usize = 100;
+
+/// A maximin Latin hypercube of `n` points on `[l0, l1] × [m0, m1]`: of
+/// [`DESIGN_CANDIDATES`] random Latin hypercubes, the one whose closest pair of points (in
+/// the unit square) is farthest apart. A single random hypercube can pair short ropes with
+/// light loads and long ropes with heavy ones; a model trained on it never sees a heavy load
+/// on a short rope, which is two of the four test cases.
 fn latin_hypercube(
     rng: &mut ChaCha8Rng,
     n: usize,
     l: (f64, f64),
     m: (f64, f64),
 ) -> Vec<(f64, f64)> {
+    let mut best: Vec<(f64, f64)> = Vec::new();
+    let mut best_gap = f64::NEG_INFINITY;
+    for _ in 0..DESIGN_CANDIDATES {
+        let unit = random_latin_hypercube(rng, n);
+        let gap = min_distance(&unit);
+        // Strictly greater: the first of equally spread candidates wins, so the choice is
+        // reproducible.
+        if gap > best_gap {
+            best_gap = gap;
+            best = unit;
+        }
+    }
+    best.into_iter()
+        .map(|(a, b)| (l.0 + a * (l.1 - l.0), m.0 + b * (m.1 - m.0)))
+        .collect()
+}
+
+/// A random Latin hypercube of `n` points in the unit square: each of the `n` equal strata
+/// of each axis holds one point, the pairing and the position inside a stratum random.
+fn random_latin_hypercube(rng: &mut ChaCha8Rng, n: usize) -> Vec<(f64, f64)> {
     let mut perm: Vec<usize> = (0..n).collect();
     for i in (1..n).rev() {
         perm.swap(i, rng.random_range(0..=i));
@@ -69,9 +98,20 @@ fn latin_hypercube(
         .map(|i| {
             let a = (i as f64 + rng.random::<f64>()) / n as f64;
             let b = (perm[i] as f64 + rng.random::<f64>()) / n as f64;
-            (l.0 + a * (l.1 - l.0), m.0 + b * (m.1 - m.0))
+            (a, b)
         })
         .collect()
+}
+
+/// The smallest distance between two of the points (infinity for fewer than two).
+fn min_distance(points: &[(f64, f64)]) -> f64 {
+    let mut gap = f64::INFINITY;
+    for (i, p) in points.iter().enumerate() {
+        for q in &points[i + 1..] {
+            gap = gap.min((p.0 - q.0).hypot(p.1 - q.1));
+        }
+    }
+    gap
 }
 
 fn check_range(what: &str, r: (f64, f64)) -> Result<()> {
@@ -304,4 +344,43 @@ pub fn stand_plan(seed: u64) -> DataSet {
     StandPlan::default()
         .generate(seed)
         .expect("the default stand plan is valid")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_design_is_the_most_spread_of_its_candidates() {
+        for seed in 0..20 {
+            let (l, m) = ((0.5, 3.0), (10.0, 50.0));
+            let design = latin_hypercube(&mut stream(seed, DESIGN_STREAM), TRAIN_RUNS, l, m);
+            let unit: Vec<(f64, f64)> = design
+                .iter()
+                .map(|&(a, b)| ((a - l.0) / (l.1 - l.0), (b - m.0) / (m.1 - m.0)))
+                .collect();
+            // Brute force: draw the candidates again from the same stream.
+            let mut rng = stream(seed, DESIGN_STREAM);
+            let gaps: Vec<f64> = (0..DESIGN_CANDIDATES)
+                .map(|_| min_distance(&random_latin_hypercube(&mut rng, TRAIN_RUNS)))
+                .collect();
+            let widest = gaps.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            assert!((min_distance(&unit) - widest).abs() < 1e-12, "seed {seed}");
+            // A random hypercube is usually far less spread.
+            let median = {
+                let mut g = gaps.clone();
+                g.sort_by(f64::total_cmp);
+                g[g.len() / 2]
+            };
+            assert!(widest > median, "seed {seed}");
+        }
+    }
+
+    #[test]
+    fn min_distance_by_hand() {
+        assert!(min_distance(&[]).is_infinite());
+        assert!(min_distance(&[(0.5, 0.5)]).is_infinite());
+        let d = min_distance(&[(0.0, 0.0), (1.0, 1.0), (0.3, 0.4)]);
+        assert!((d - 0.5).abs() < 1e-15);
+    }
 }
