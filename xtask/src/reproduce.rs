@@ -1265,16 +1265,17 @@ fn front_table(s: &mut String, front: &[FrontMember], chosen: usize) -> Result<(
     )?;
     writeln!(
         s,
-        "| complexity | one-step MSE | horizon MSE | equation |\n|---:|---:|---:|---|"
+        "| complexity | one-step MSE | horizon MSE | P-step Theil | equation |\n|---:|---:|---:|---:|---|"
     )?;
     for (i, m) in front.iter().enumerate() {
         writeln!(
             s,
-            "| {}{} | {} | {} | `{}` |",
+            "| {}{} | {} | {} | {} | `{}` |",
             m.complexity,
             if i == chosen { " (chosen)" } else { "" },
             fmt_num(m.one_step_mse),
             fmt_num(m.horizon_mse),
+            fmt_num(m.horizon_theil),
             export::text(&m.model).replace('|', "\\|")
         )?;
     }

@@ -30,7 +30,8 @@ use crane_model::Run;
 use gp_core::{Symbol, Tree};
 use mggp::narx::{
     ArxConfig, ArxOrders, HorizonConfig, HorizonFitness, HorizonObjective, JacobianMode,
-    MetricsSummary, Predictor, RefineFilter, Regressors, StartSelection, Term, refine_joint,
+    MetricsSummary, NarxRun, NarxSpec, Predictor, RefineFilter, Regressors, StartSelection, Term,
+    refine_joint,
 };
 use mggp::{Control, Dataset, MggpConfig, Model, PhaseTimes};
 use nlls::LevenbergMarquardt;
@@ -46,12 +47,23 @@ use crate::terminals::{Coupling, Output, TerminalConfig};
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SelectionRule {
-    /// The simplest member whose horizon MSE on the validation runs (training runs when none
-    /// are given) is within [`PARSIMONY_TOLERANCE`] of the lowest. Near the low-error end
-    /// of a front the error falls by fractions of a percent while the complexity doubles, and
-    /// those last gains are fitted to the training runs rather than to the system.
+    /// The simplest member whose P-step error ([`FrontMember::horizon_theil`]: the mean over
+    /// runs of Theil's coefficient of the `horizon`-step-ahead prediction, the paper's metric)
+    /// on the validation runs (training runs when none are given) is within
+    /// [`PARSIMONY_TOLERANCE`] of the lowest.
+    ///
+    /// Why not the objective itself: eq. 4 averages horizons 1..P, and near the low-error end
+    /// of a front it rewards members that are better a few steps ahead and worse at the full
+    /// horizon; and the error falls by fractions of a percent while the complexity doubles,
+    /// gains fitted to the training runs rather than to the system. On the simulation plan,
+    /// over 14 evolutions scored on 80 runs with fresh inputs, this rule never chose an
+    /// uncoupled position model worse than ARX at 20 steps on the maximin design, where
+    /// [`SelectionRule::ParsimoniousHorizonMse`] did in 2 of 6 (see the bench records).
     #[default]
     Parsimonious,
+    /// The simplest member whose horizon MSE (eq. 4) on the validation runs (training runs
+    /// when none are given) is within [`HORIZON_MSE_PARSIMONY_TOLERANCE`] of the lowest.
+    ParsimoniousHorizonMse,
     /// Lowest horizon MSE on the validation runs (training runs when none are given), ties
     /// to the lower complexity.
     LowestValidationError,
@@ -130,8 +142,12 @@ impl RunWeightings {
     }
 }
 
-/// Relative tolerance of [`SelectionRule::Parsimonious`]: 2 %.
-pub const PARSIMONY_TOLERANCE: f64 = 0.02;
+/// Relative tolerance of [`SelectionRule::Parsimonious`] on the P-step Theil coefficient:
+/// 1 %, about the 2 % of [`HORIZON_MSE_PARSIMONY_TOLERANCE`] on a squared error.
+pub const PARSIMONY_TOLERANCE: f64 = 0.01;
+
+/// Relative tolerance of [`SelectionRule::ParsimoniousHorizonMse`] on the horizon MSE: 2 %.
+pub const HORIZON_MSE_PARSIMONY_TOLERANCE: f64 = 0.02;
 
 /// Settings of [`identify`]: the paper's Tables 2 and 6 by default.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -307,6 +323,12 @@ pub struct FrontMember {
     pub horizon_mse: f64,
     /// Horizon MSE on the validation runs, if any were given.
     pub validation_horizon_mse: Option<f64>,
+    /// The P-step error on the training runs: the mean over runs of Theil's coefficient of
+    /// the `horizon`-step-ahead prediction (iterated with the partner when coupled); infinity
+    /// when it diverges or no run is long enough.
+    pub horizon_theil: f64,
+    /// The same on the validation runs, if any were given.
+    pub validation_horizon_theil: Option<f64>,
 }
 
 /// Where the time of [`identify`] went. Fitness times are summed over worker threads.
@@ -761,7 +783,12 @@ pub fn identify_with_partner(
     for &i in by_error.iter().take(settings.polish_members) {
         polish_this[i] = true;
     }
-    let scored: Vec<(f64, Model, Option<f64>)> = result
+    let p_step = |runs: &[NarxRun], model: &Model| {
+        let mut models: Vec<(usize, &Model)> = vec![(ch, model)];
+        models.extend(partners.iter().map(|(c, m)| (*c, m)));
+        mean_theil_at(&spec, runs, &models, settings.horizon)
+    };
+    let scored: Vec<Scored> = result
         .front
         .par_iter()
         .zip(&polish_this)
@@ -772,11 +799,15 @@ pub fn identify_with_partner(
                 (polish.screen(&member.model), member.model.clone())
             };
             let val = validate.as_ref().map(|v| v.screen(&model));
-            (horizon_mse, model, val)
+            let theil = p_step(&runs, &model);
+            let val_theil = (!val_runs.is_empty()).then(|| p_step(&val_runs, &model));
+            (horizon_mse, model, val, theil, val_theil)
         })
         .collect();
     let mut front = Vec::with_capacity(scored.len());
-    for (horizon_mse, model, validation_horizon_mse) in scored {
+    for (horizon_mse, model, validation_horizon_mse, horizon_theil, validation_horizon_theil) in
+        scored
+    {
         let one_step = model.predict(&columns);
         let one_step_mse = mggp::narx::metrics::mse(regressors.target(), &one_step);
         front.push(FrontMember {
@@ -785,6 +816,8 @@ pub fn identify_with_partner(
             one_step_mse,
             horizon_mse,
             validation_horizon_mse,
+            horizon_theil,
+            validation_horizon_theil,
         });
     }
     front.sort_by(|a, b| {
@@ -817,6 +850,30 @@ pub fn identify_with_partner(
             phases: result.times,
         },
     })
+}
+
+/// One scored front member: horizon MSE, model, validation horizon MSE, P-step Theil on the
+/// training and on the validation runs.
+type Scored = (f64, Model, Option<f64>, f64, Option<f64>);
+
+/// The mean over `runs` of Theil's coefficient of the `k`-step-ahead prediction of the first
+/// model (iterated jointly with the others); infinity when it fails or is not finite.
+fn mean_theil_at(spec: &NarxSpec, runs: &[NarxRun], models: &[(usize, &Model)], k: usize) -> f64 {
+    let Ok(predictor) = Predictor::new(spec, models) else {
+        return f64::INFINITY;
+    };
+    match predictor.k_step_metrics(runs, k) {
+        Ok(per_slot) => {
+            let theils = &per_slot[0];
+            let mean = theils.iter().map(|m| m.theil).sum::<f64>() / theils.len() as f64;
+            if mean.is_finite() {
+                mean
+            } else {
+                f64::INFINITY
+            }
+        }
+        Err(_) => f64::INFINITY,
+    }
 }
 
 /// Models of both outputs, identified together.
@@ -932,16 +989,10 @@ pub fn identify_pair(
 /// Applies a [`SelectionRule`] to a front (non-finite errors never win while a finite one
 /// exists).
 pub fn choose(front: &[FrontMember], rule: SelectionRule) -> usize {
-    let key = |m: &FrontMember| {
-        let e = match rule {
-            SelectionRule::LowestValidationError | SelectionRule::Parsimonious => {
-                m.validation_horizon_mse.unwrap_or(m.horizon_mse)
-            }
-            SelectionRule::Knee => m.horizon_mse,
-        };
-        if e.is_finite() { e } else { f64::INFINITY }
-    };
-    let lowest = || {
+    let finite = |e: f64| if e.is_finite() { e } else { f64::INFINITY };
+    let mse = |m: &FrontMember| finite(m.validation_horizon_mse.unwrap_or(m.horizon_mse));
+    let theil = |m: &FrontMember| finite(m.validation_horizon_theil.unwrap_or(m.horizon_theil));
+    let lowest = |key: &dyn Fn(&FrontMember) -> f64| {
         (0..front.len())
             .min_by(|&a, &b| {
                 key(&front[a])
@@ -950,34 +1001,41 @@ pub fn choose(front: &[FrontMember], rule: SelectionRule) -> usize {
             })
             .unwrap_or(0)
     };
+    let parsimonious = |key: &dyn Fn(&FrontMember) -> f64, tolerance: f64| {
+        let best = key(&front[lowest(key)]);
+        if !best.is_finite() {
+            return None;
+        }
+        (0..front.len())
+            .filter(|&i| key(&front[i]) <= best * (1.0 + tolerance))
+            .min_by(|&a, &b| {
+                front[a]
+                    .complexity
+                    .cmp(&front[b].complexity)
+                    .then(key(&front[a]).total_cmp(&key(&front[b])))
+            })
+    };
     match rule {
-        SelectionRule::LowestValidationError => lowest(),
-        SelectionRule::Parsimonious => {
-            let best = key(&front[lowest()]);
-            if !best.is_finite() {
-                return lowest();
-            }
-            (0..front.len())
-                .filter(|&i| key(&front[i]) <= best * (1.0 + PARSIMONY_TOLERANCE))
-                .min_by(|&a, &b| {
-                    front[a]
-                        .complexity
-                        .cmp(&front[b].complexity)
-                        .then(key(&front[a]).total_cmp(&key(&front[b])))
-                })
-                .unwrap_or_else(lowest)
+        SelectionRule::LowestValidationError => lowest(&mse),
+        // A front whose P-step errors all diverge (or whose runs are all shorter than the
+        // horizon) falls back to the horizon MSE.
+        SelectionRule::Parsimonious => parsimonious(&theil, PARSIMONY_TOLERANCE)
+            .or_else(|| parsimonious(&mse, HORIZON_MSE_PARSIMONY_TOLERANCE))
+            .unwrap_or_else(|| lowest(&mse)),
+        SelectionRule::ParsimoniousHorizonMse => {
+            parsimonious(&mse, HORIZON_MSE_PARSIMONY_TOLERANCE).unwrap_or_else(|| lowest(&mse))
         }
         SelectionRule::Knee => {
-            let finite: Vec<usize> = (0..front.len())
-                .filter(|&i| key(&front[i]).is_finite())
+            let members: Vec<usize> = (0..front.len())
+                .filter(|&i| front[i].horizon_mse.is_finite())
                 .collect();
-            let points: Vec<[f64; 2]> = finite
+            let points: Vec<[f64; 2]> = members
                 .iter()
                 .map(|&i| [front[i].horizon_mse, front[i].complexity as f64])
                 .collect();
             match pareto::knee_point_2d(&points) {
-                Some(k) => finite[k],
-                None => lowest(),
+                Some(k) => members[k],
+                None => lowest(&|m: &FrontMember| finite(m.horizon_mse)),
             }
         }
     }

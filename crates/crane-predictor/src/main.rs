@@ -459,8 +459,12 @@ fn fit(
                 let chosen = r.chosen();
                 metrics.insert("one_step_mse".to_string(), chosen.one_step_mse);
                 metrics.insert("horizon_mse".to_string(), chosen.horizon_mse);
+                metrics.insert("horizon_theil".to_string(), chosen.horizon_theil);
                 if let Some(v) = chosen.validation_horizon_mse {
                     metrics.insert("validation_horizon_mse".to_string(), v);
+                }
+                if let Some(v) = chosen.validation_horizon_theil {
+                    metrics.insert("validation_horizon_theil".to_string(), v);
                 }
             }
             StoredModel { model, metrics }
@@ -504,20 +508,21 @@ fn fit(
 }
 
 fn front_table(r: &identify::Identified) -> String {
-    let mut s =
-        String::from("   # complexity   one-step MSE    horizon MSE  validation MSE  equation\n");
+    let mut s = String::from(
+        "   # complexity   one-step MSE    horizon MSE  P-step Theil  validation MSE  validation Theil  equation\n",
+    );
     for (i, m) in r.front.iter().enumerate() {
         let mark = if i == r.chosen { '*' } else { ' ' };
-        let val = m
-            .validation_horizon_mse
-            .map_or("-".to_string(), |v| format!("{v:.4e}"));
+        let or_dash = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |v| format!("{v:.p$e}"));
         let _ = writeln!(
             s,
-            "{mark}{i:>3} {:>10} {:>14.4e} {:>14.4e} {:>15}  {}",
+            "{mark}{i:>3} {:>10} {:>14.4e} {:>14.4e} {:>13.4e} {:>15} {:>17}  {}",
             m.complexity,
             m.one_step_mse,
             m.horizon_mse,
-            val,
+            m.horizon_theil,
+            or_dash(m.validation_horizon_mse, 4),
+            or_dash(m.validation_horizon_theil, 4),
             export::text(&m.model)
         );
     }

@@ -85,13 +85,44 @@ fn identify_is_deterministic_at_any_thread_count_and_picks_by_the_rule() {
     assert!(a.timings.refined <= settings.refine_per_generation * 4);
     // The knee rule returns a member of the front too.
     assert!(identify::choose(&a.front, SelectionRule::Knee) < a.front.len());
-    // The parsimonious rule: the simplest member within 2 % of the lowest validation error.
-    let p = identify::choose(&a.front, SelectionRule::Parsimonious);
-    let val = |i: usize| a.front[i].validation_horizon_mse.unwrap();
-    assert!(val(p) <= best * (1.0 + identify::PARSIMONY_TOLERANCE));
-    for (i, m) in a.front.iter().enumerate() {
-        if val(i) <= best * (1.0 + identify::PARSIMONY_TOLERANCE) {
-            assert!(m.complexity >= a.front[p].complexity);
+    // The parsimonious rules: the simplest member within the tolerance of the lowest
+    // validation error, the P-step Theil coefficient or the horizon MSE.
+    type Key = fn(&identify::FrontMember) -> f64;
+    let theil: Key = |m| m.validation_horizon_theil.unwrap();
+    let mse: Key = |m| m.validation_horizon_mse.unwrap();
+    for (rule, key, tolerance) in [
+        (
+            SelectionRule::Parsimonious,
+            theil,
+            identify::PARSIMONY_TOLERANCE,
+        ),
+        (
+            SelectionRule::ParsimoniousHorizonMse,
+            mse,
+            identify::HORIZON_MSE_PARSIMONY_TOLERANCE,
+        ),
+    ] {
+        let p = identify::choose(&a.front, rule);
+        let best = a.front.iter().map(key).fold(f64::INFINITY, f64::min);
+        assert!(best.is_finite(), "{rule:?}");
+        assert!(key(&a.front[p]) <= best * (1.0 + tolerance), "{rule:?}");
+        for m in &a.front {
+            if key(m) <= best * (1.0 + tolerance) {
+                assert!(m.complexity >= a.front[p].complexity, "{rule:?}");
+            }
+        }
+    }
+    // The P-step Theil coefficient is the mean over runs of `evaluate`'s, at the horizon.
+    for m in &a.front {
+        for (runs, value) in [
+            (&train[..4], m.horizon_theil),
+            (&train[4..6], m.validation_horizon_theil.unwrap()),
+        ] {
+            let table =
+                identify::evaluate(&[&m.model], &settings.terminals, runs, &[settings.horizon])
+                    .unwrap();
+            let mean = table[0].per_run.iter().map(|r| r.theil).sum::<f64>() / runs.len() as f64;
+            assert!((mean - value).abs() <= 1e-12 * mean.abs(), "{mean} {value}");
         }
     }
 }
