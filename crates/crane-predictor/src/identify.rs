@@ -896,8 +896,8 @@ pub struct IdentifiedPair {
 /// the [`linear_model`] of sway as partner (only to serve as sway's partner), then sway with
 /// that position model, then position again with the chosen sway model; finally both chosen
 /// models are refined jointly by LM on the horizon objective of both outputs
-/// (`polish_iterations` on the polish starts, each output's MSE weighted by the inverse
-/// variance of its training data) and kept if that lowers the joint cost. A good position
+/// (`polish_iterations` on the polish starts, each output's MSE relative to its own before
+/// the refinement, `Σ_o J_o / J_o(start)`) and kept if that lowers the joint cost. A good position
 /// partner makes the sway search far more effective (on the simulation plan the sway error
 /// at 10 steps halves against a linear partner).
 ///
@@ -963,19 +963,28 @@ pub fn identify_pair(
         let spec = narx_spec(&settings.terminals)?;
         let runs = narx_runs(train, &settings.terminals)?;
         let pair = [models[0].model().clone(), models[1].model().clone()];
-        let objective = HorizonObjective::joint(
-            &spec,
-            &runs,
-            &[(0, &pair[0]), (1, &pair[1])],
-            &settings.horizon_config(
-                settings.polish_starts,
-                settings.run_weights(train, train, &Output::ALL)?,
-            ),
-        )?;
-        let lm = LevenbergMarquardt::default().with_max_iterations(settings.polish_iterations);
-        let (refined, _) = refine_joint(&pair, &objective, &lm)?;
-        for (m, r) in models.iter_mut().zip(&refined) {
-            m.set_parameters(r.bias(), r.weights());
+        let slots = [(0, &pair[0]), (1, &pair[1])];
+        let config = settings.horizon_config(
+            settings.polish_starts,
+            settings.run_weights(train, train, &Output::ALL)?,
+        );
+        let start: Vec<f64> = pair.iter().flat_map(Model::parameters).collect();
+        let before = HorizonObjective::joint(&spec, &runs, &slots, &config)?.mse_per_output(&start);
+        // Each output's error relative to its own at the start, so that a relative gain
+        // counts alike in both. Weighing by the inverse variance of the data instead made
+        // the stand's position error 80 times worse for sway 1.8 times better: a trolley
+        // that travels metres has a large variance and a small prediction error.
+        if before.iter().all(|j| j.is_finite() && *j > 0.0) {
+            let config = HorizonConfig {
+                output_weights: Some(before.iter().map(|j| 1.0 / j).collect()),
+                ..config
+            };
+            let objective = HorizonObjective::joint(&spec, &runs, &slots, &config)?;
+            let lm = LevenbergMarquardt::default().with_max_iterations(settings.polish_iterations);
+            let (refined, _) = refine_joint(&pair, &objective, &lm)?;
+            for (m, r) in models.iter_mut().zip(&refined) {
+                m.set_parameters(r.bias(), r.weights());
+            }
         }
     }
     Ok(IdentifiedPair {
