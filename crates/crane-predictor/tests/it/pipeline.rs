@@ -219,6 +219,25 @@ fn coupled_pair_feeds_back_both_outputs_and_is_deterministic() {
     );
     assert_eq!(a.models[1].genes(), a.sway.chosen().model.genes());
     assert_eq!(a.models[0].output(), Output::Position);
+    // The joint polish weighs each output by its own error before it: the sum of the
+    // outputs' relative errors does not rise (on the polish starts, all of them here).
+    let spec = crane_predictor::runs::narx_spec(&settings.terminals).unwrap();
+    let runs = crane_predictor::runs::narx_runs(&train[..4], &settings.terminals).unwrap();
+    let config = mggp::narx::HorizonConfig {
+        horizon: settings.horizon,
+        ..mggp::narx::HorizonConfig::default()
+    };
+    let mse = |pair: [&crane_predictor::CraneModel; 2]| {
+        let slots = [(0, pair[0].model()), (1, pair[1].model())];
+        let p: Vec<f64> = pair.iter().flat_map(|m| m.model().parameters()).collect();
+        mggp::narx::HorizonObjective::joint(&spec, &runs, &slots, &config)
+            .unwrap()
+            .mse_per_output(&p)
+    };
+    let before = mse([&a.position.chosen().model, &a.sway.chosen().model]);
+    let after = mse([&a.models[0], &a.models[1]]);
+    let relative: f64 = after.iter().zip(&before).map(|(a, b)| a / b).sum();
+    assert!(relative <= 2.0 + 1e-9, "{before:?} -> {after:?}");
     // The pair is predicted jointly; either model alone is not a predictor when it reads
     // the other output.
     let table = identify::evaluate(
