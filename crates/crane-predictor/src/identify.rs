@@ -56,9 +56,10 @@ pub enum SelectionRule {
     /// of a front it rewards members that are better a few steps ahead and worse at the full
     /// horizon; and the error falls by fractions of a percent while the complexity doubles,
     /// gains fitted to the training runs rather than to the system. On the simulation plan,
-    /// over 14 evolutions scored on 80 runs with fresh inputs, this rule never chose an
-    /// uncoupled position model worse than ARX at 20 steps on the maximin design, where
-    /// [`SelectionRule::ParsimoniousHorizonMse`] did in 2 of 6 (see the bench records).
+    /// in six evolutions scored on 80 runs with fresh inputs, this rule always chose an
+    /// uncoupled position model better than ARX at 20 steps;
+    /// [`SelectionRule::ParsimoniousHorizonMse`] chose a worse one in two (see the bench
+    /// records).
     #[default]
     Parsimonious,
     /// The simplest member whose horizon MSE (eq. 4) on the validation runs (training runs
