@@ -5,6 +5,8 @@
 //! back its own 3 output lags) and once coupled (`narx_coupled`: a free 64-node model and a
 //! fixed 64-node partner, iterated jointly, each seeing both outputs' 3 lags, so 6 fed-back
 //! lags; 9 free parameters). `narx_cpu` repeats both on one thread, timed by on-CPU time.
+//! `narx_choice` times the P-step error the default choice rule computes per front member
+//! (`Predictor::k_step_metrics`, 20 steps ahead, per predicted sample).
 //!
 //! Run with `cargo bench -p benches --bench narx`.
 
@@ -14,7 +16,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use gp_core::{Symbol, Tree};
 use mggp::Model;
 use mggp::narx::{
-    Channel, Coupling, HorizonConfig, HorizonObjective, NarxRun, NarxSpec, RunConstant,
+    Channel, Coupling, HorizonConfig, HorizonObjective, NarxRun, NarxSpec, Predictor, RunConstant,
 };
 use nlls::{FiniteDifference, LeastSquaresProblem, Parallelism, finite_difference_jacobian};
 use rand::{RngExt, SeedableRng};
@@ -336,6 +338,19 @@ fn bench(c: &mut Criterion) {
                 &mut jac,
             )
         })
+    });
+    g.finish();
+
+    // The P-step error of a front member (the default choice rule): one 20-step-ahead
+    // series per run, per predicted sample.
+    let predictor = Predictor::new(&spec, &[(0, &model)]).unwrap();
+    let samples: usize = (0..runs.len())
+        .map(|i| predictor.k_step(&runs[i], 20).unwrap().len())
+        .sum();
+    let mut g = c.benchmark_group("narx_choice");
+    g.throughput(Throughput::Elements(samples as u64));
+    g.bench_function("k_step_metrics_p20_12x2000_64nodes", |b| {
+        b.iter(|| black_box(predictor.k_step_metrics(black_box(&runs), 20).unwrap()))
     });
     g.finish();
 }
