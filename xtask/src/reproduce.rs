@@ -999,7 +999,8 @@ fn section(
         "Settings: population {}, {} generations, max {} genes, tournament {}, high-level \
          crossover {}, mutation {}, horizon P = {}, input lags {:?}, output lags {:?}, \
          {:?}, LM iterations {} during evolution (for at most {} candidates per generation, \
-         filter: {}) and {} in the final polish, Jacobian {:?}, run weighting {:?}, seed {}.\n",
+         filter: {}) and {} in the final polish, Jacobian {:?}, run weighting {:?}, choice \
+         rule {:?} (`docs/METHOD.md` §3), seed {}.\n",
         settings.mggp.population_size,
         settings.mggp.generations,
         settings.mggp.max_genes,
@@ -1016,6 +1017,7 @@ fn section(
         settings.polish_iterations,
         settings.jacobian,
         settings.run_weighting,
+        settings.selection,
         opts.seed
     )?;
 
