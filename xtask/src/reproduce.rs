@@ -688,15 +688,13 @@ struct FreshEval {
 
 /// Of the runs, how many the model predicts better than ARX (lower Theil), `k` steps ahead.
 fn wins(model: &[StepMetrics], arx: &[StepMetrics], output: Output, k: usize) -> usize {
-    let find = |m: &[StepMetrics]| {
-        m.iter()
-            .find(|m| m.output == output && m.steps == k)
-            .map(|m| m.per_run.clone())
-            .unwrap_or_default()
+    let (Some(model), Some(arx)) = (at(model, output, k), at(arx, output, k)) else {
+        return 0;
     };
-    find(model)
+    model
+        .per_run
         .iter()
-        .zip(&find(arx))
+        .zip(&arx.per_run)
         .filter(|(a, b)| a.theil < b.theil)
         .count()
 }
@@ -776,11 +774,15 @@ struct CoupledFit {
     metrics: Vec<StepMetrics>,
 }
 
-fn mean_theil(metrics: &[StepMetrics], output: Output, steps: usize) -> f64 {
+/// The metrics of `output` at `steps` ahead, if evaluated.
+fn at(metrics: &[StepMetrics], output: Output, steps: usize) -> Option<&StepMetrics> {
     metrics
         .iter()
         .find(|m| m.output == output && m.steps == steps)
-        .map_or(f64::NAN, |m| m.summary.mean.theil)
+}
+
+fn mean_theil(metrics: &[StepMetrics], output: Output, steps: usize) -> f64 {
+    at(metrics, output, steps).map_or(f64::NAN, |m| m.summary.mean.theil)
 }
 
 /// The accuracy targets of issue #7 on the simulation plan: `(setting, output, steps,

@@ -789,7 +789,7 @@ pub fn identify_with_partner(
         models.extend(partners.iter().map(|(c, m)| (*c, m)));
         mean_theil_at(&spec, runs, &models, settings.horizon)
     };
-    let scored: Vec<Scored> = result
+    let mut front: Vec<FrontMember> = result
         .front
         .par_iter()
         .zip(&polish_this)
@@ -799,28 +799,18 @@ pub fn identify_with_partner(
             } else {
                 (polish.screen(&member.model), member.model.clone())
             };
-            let val = validate.as_ref().map(|v| v.screen(&model));
-            let theil = p_step(&runs, &model);
-            let val_theil = (!val_runs.is_empty()).then(|| p_step(&val_runs, &model));
-            (horizon_mse, model, val, theil, val_theil)
+            let one_step = model.predict(&columns);
+            Ok(FrontMember {
+                complexity: model.complexity(),
+                one_step_mse: mggp::narx::metrics::mse(regressors.target(), &one_step),
+                horizon_mse,
+                validation_horizon_mse: validate.as_ref().map(|v| v.screen(&model)),
+                horizon_theil: p_step(&runs, &model),
+                validation_horizon_theil: (!val_runs.is_empty()).then(|| p_step(&val_runs, &model)),
+                model: CraneModel::from_model(output, terminals.clone(), model)?,
+            })
         })
-        .collect();
-    let mut front = Vec::with_capacity(scored.len());
-    for (horizon_mse, model, validation_horizon_mse, horizon_theil, validation_horizon_theil) in
-        scored
-    {
-        let one_step = model.predict(&columns);
-        let one_step_mse = mggp::narx::metrics::mse(regressors.target(), &one_step);
-        front.push(FrontMember {
-            complexity: model.complexity(),
-            model: CraneModel::from_model(output, terminals.clone(), model)?,
-            one_step_mse,
-            horizon_mse,
-            validation_horizon_mse,
-            horizon_theil,
-            validation_horizon_theil,
-        });
-    }
+        .collect::<Result<_, PredictorError>>()?;
     front.sort_by(|a, b| {
         a.complexity
             .cmp(&b.complexity)
@@ -853,10 +843,6 @@ pub fn identify_with_partner(
     })
 }
 
-/// One scored front member: horizon MSE, model, validation horizon MSE, P-step Theil on the
-/// training and on the validation runs.
-type Scored = (f64, Model, Option<f64>, f64, Option<f64>);
-
 /// The mean over `runs` of Theil's coefficient of the `k`-step-ahead prediction of the first
 /// model (iterated jointly with the others); infinity when it fails or is not finite.
 fn mean_theil_at(spec: &NarxSpec, runs: &[NarxRun], models: &[(usize, &Model)], k: usize) -> f64 {
@@ -865,8 +851,7 @@ fn mean_theil_at(spec: &NarxSpec, runs: &[NarxRun], models: &[(usize, &Model)], 
     };
     match predictor.k_step_metrics(runs, k) {
         Ok(per_slot) => {
-            let theils = &per_slot[0];
-            let mean = theils.iter().map(|m| m.theil).sum::<f64>() / theils.len() as f64;
+            let mean = MetricsSummary::of(&per_slot[0]).mean.theil;
             if mean.is_finite() {
                 mean
             } else {

@@ -513,7 +513,7 @@ fn front_table(r: &identify::Identified) -> String {
     );
     for (i, m) in r.front.iter().enumerate() {
         let mark = if i == r.chosen { '*' } else { ' ' };
-        let or_dash = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |v| format!("{v:.p$e}"));
+        let or_dash = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4e}"));
         let _ = writeln!(
             s,
             "{mark}{i:>3} {:>10} {:>14.4e} {:>14.4e} {:>13.4e} {:>15} {:>17}  {}",
@@ -521,8 +521,8 @@ fn front_table(r: &identify::Identified) -> String {
             m.one_step_mse,
             m.horizon_mse,
             m.horizon_theil,
-            or_dash(m.validation_horizon_mse, 4),
-            or_dash(m.validation_horizon_theil, 4),
+            or_dash(m.validation_horizon_mse),
+            or_dash(m.validation_horizon_theil),
             export::text(&m.model)
         );
     }
