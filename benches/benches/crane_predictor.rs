@@ -108,8 +108,8 @@ fn identify_bench(c: &mut Criterion) {
         ("coupled_sway_gen0_plus_1", Coupling::Coupled),
     ] {
         let mut s = IdentifySettings::simulation();
-        s.mggp.generations = 1;
-        s.polish_iterations = 0;
+        s.identify.mggp.generations = 1;
+        s.identify.polish_iterations = 0;
         s.terminals.coupling = coupling;
         // 200 initial individuals and 200 offspring.
         g.throughput(Throughput::Elements(400));

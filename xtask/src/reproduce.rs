@@ -15,7 +15,7 @@ use crane_model::paper::{SimulationPlan, StandPlan};
 use crane_model::{DataSet, Run};
 use crane_predictor::export::{self, WeightStyle};
 use crane_predictor::identify::{FrontMember, StepMetrics, arx_terminals, evaluate, fit_arx};
-use crane_predictor::identify::{IdentifiedPair, RunWeighting, RunWeightings, identify_pair};
+use crane_predictor::identify::{IdentifiedPair, RunWeighting, identify_pair};
 use crane_predictor::model_file::{ModelFile, ModelKind, StoredModel};
 use crane_predictor::runs::{channel, narx_run, narx_spec};
 use crane_predictor::terminals::Coupling;
@@ -241,15 +241,15 @@ impl Reproduce {
             Study::Sim => IdentifySettings::simulation(),
             Study::Stand => IdentifySettings::stand(),
         };
-        s.mggp.seed = self.seed;
+        s.identify.mggp.seed = self.seed;
         if let Some(w) = self.run_weighting {
-            s.run_weighting = RunWeightings::all(w);
+            s.set_run_weighting(w);
         }
         if self.quick {
-            s.mggp.population_size = 40;
-            s.mggp.generations = 6;
-            s.lm_iterations = 4;
-            s.polish_iterations = 10;
+            s.identify.mggp.population_size = 40;
+            s.identify.mggp.generations = 6;
+            s.identify.lm_iterations = 4;
+            s.identify.polish_iterations = 10;
         }
         s
     }
@@ -439,7 +439,7 @@ impl Reproduce {
                     })
                     .collect(),
                 settings: serde_json::to_value(&c.settings)?,
-                seed: Some(c.settings.mggp.seed),
+                seed: Some(c.settings.identify.mggp.seed),
             };
             file.save(&dir.join("mggp-coupled.model.json"))?;
         }
@@ -822,7 +822,7 @@ fn coupled_section(
             .copied()
             .unwrap_or(0),
         c.settings.terminals.output_lags,
-        c.settings.mggp.max_genes
+        c.settings.identify.mggp.max_genes
     )?;
     for (id, m) in [&c.pair.position, &c.pair.sway].iter().zip(&c.pair.models) {
         let tm = &id.timings;
@@ -1003,23 +1003,23 @@ fn section(
          {:?}, LM iterations {} during evolution (for at most {} candidates per generation, \
          filter: {}) and {} in the final polish, Jacobian {:?}, run weighting {:?}, choice \
          rule {:?} (`docs/METHOD.md` §3), seed {}.\n",
-        settings.mggp.population_size,
-        settings.mggp.generations,
-        settings.mggp.max_genes,
-        settings.mggp.tournament_size,
-        settings.mggp.high_level_crossover,
-        settings.mggp.mutation,
-        settings.horizon,
+        settings.identify.mggp.population_size,
+        settings.identify.mggp.generations,
+        settings.identify.mggp.max_genes,
+        settings.identify.mggp.tournament_size,
+        settings.identify.mggp.high_level_crossover,
+        settings.identify.mggp.mutation,
+        settings.horizon(),
         t.input_lags,
         t.output_lags,
         t.coupling,
-        settings.lm_iterations,
-        settings.refine_per_generation,
-        settings.filter,
-        settings.polish_iterations,
-        settings.jacobian,
-        settings.run_weighting,
-        settings.selection,
+        settings.identify.lm_iterations,
+        settings.identify.refine_per_generation,
+        settings.identify.filter,
+        settings.identify.polish_iterations,
+        settings.identify.horizon.jacobian,
+        settings.identify.run_weighting,
+        settings.identify.selection,
         opts.seed
     )?;
 

@@ -127,7 +127,8 @@ enum Command {
         /// Settings preset: `simulation` (Table 2) or `stand` (Table 6).
         #[arg(long, default_value = "simulation")]
         preset: String,
-        /// Settings JSON (an `IdentifySettings`), overriding the preset.
+        /// Settings JSON (an `IdentifySettings`, any subset of its fields), layered over the
+        /// preset: the fields it gives replace the preset's, the rest stay.
         #[arg(long)]
         settings: Option<PathBuf>,
         #[arg(long)]
@@ -136,8 +137,10 @@ enum Command {
         generations: Option<usize>,
         #[arg(long)]
         horizon: Option<usize>,
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
+        /// Master seed of the evolution (default: the settings file's, else 1, the seed
+        /// `cargo xtask reproduce` uses).
+        #[arg(long)]
+        seed: Option<u64>,
         /// How the runs' errors are weighed, for both outputs (overrides the preset and the
         /// settings file; by default position is balanced when uncoupled, all else pooled).
         #[arg(long, value_enum)]
@@ -257,27 +260,21 @@ fn run(cli: Cli) -> Result<()> {
             out,
             arx_out,
         } => {
-            let mut s = match settings {
-                Some(p) => {
-                    let text = std::fs::read_to_string(&p)
-                        .with_context(|| format!("reading settings {}", p.display()))?;
-                    serde_json::from_str(&text)
-                        .with_context(|| format!("settings {}", p.display()))?
-                }
-                None => IdentifySettings::preset(&preset)?,
-            };
+            let mut s = fit_settings(&preset, settings.as_deref())?;
             if let Some(v) = population {
-                s.mggp.population_size = v;
+                s.identify.mggp.population_size = v;
             }
             if let Some(v) = generations {
-                s.mggp.generations = v;
+                s.identify.mggp.generations = v;
             }
             if let Some(v) = horizon {
-                s.horizon = v;
+                s.identify.horizon.horizon = v;
             }
-            s.mggp.seed = seed;
+            if let Some(seed) = seed {
+                s.identify.mggp.seed = seed;
+            }
             if let Some(w) = run_weighting {
-                s.run_weighting = identify::RunWeightings::all(match w {
+                s.set_run_weighting(match w {
                     Weighting::Balanced => identify::RunWeighting::Balanced,
                     Weighting::Pooled => identify::RunWeighting::Pooled,
                 });
@@ -389,8 +386,8 @@ fn fit(
         );
     }
     let (fit_runs, val_runs) = train.split_at(train.len() - validation_runs);
-    tracing::info!(runs = fit_runs.len(), validation = val_runs.len(), population = settings.mggp.population_size, generations = settings.mggp.generations, coupling = ?settings.terminals.coupling, "fitting");
-    let bar = ProgressBar::new(settings.mggp.generations as u64);
+    tracing::info!(runs = fit_runs.len(), validation = val_runs.len(), population = settings.identify.mggp.population_size, generations = settings.identify.mggp.generations, coupling = ?settings.terminals.coupling, "fitting");
+    let bar = ProgressBar::new(settings.identify.mggp.generations as u64);
     bar.set_style(
         ProgressStyle::with_template("{prefix:>8} {bar:30} gen {pos}/{len}  {msg}  ETA {eta}")
             .expect("a valid template"),
@@ -475,7 +472,7 @@ fn fit(
         terminal_config: settings.terminals.clone(),
         models,
         settings: serde_json::to_value(settings)?,
-        seed: Some(settings.mggp.seed),
+        seed: Some(settings.identify.mggp.seed),
     };
     file.save(out)?;
     tracing::info!(out = %out.display(), "model file written");
@@ -505,6 +502,40 @@ fn fit(
         tracing::info!(out = %p.display(), "ARX model file written");
     }
     Ok(())
+}
+
+/// The settings of `fit`: the preset, with a settings file's fields layered over it, and the
+/// evolution seed 1 unless the file gives one.
+fn fit_settings(preset: &str, file: Option<&Path>) -> Result<IdentifySettings> {
+    let mut s = IdentifySettings::preset(preset)?;
+    s.identify.mggp.seed = 1;
+    let Some(path) = file else {
+        return Ok(s);
+    };
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading settings {}", path.display()))?;
+    let layer: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("settings {}", path.display()))?;
+    let mut base = serde_json::to_value(&s).context("serialising the preset")?;
+    merge(&mut base, layer);
+    serde_json::from_value(base).with_context(|| format!("settings {}", path.display()))
+}
+
+/// Layers `top` over `base`: objects merge key by key, anything else replaces.
+fn merge(base: &mut serde_json::Value, top: serde_json::Value) {
+    match (base, top) {
+        (serde_json::Value::Object(b), serde_json::Value::Object(t)) => {
+            for (k, v) in t {
+                match b.get_mut(&k) {
+                    Some(slot) => merge(slot, v),
+                    None => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (slot, top) => *slot = top,
+    }
 }
 
 fn front_table(r: &identify::Identified) -> String {

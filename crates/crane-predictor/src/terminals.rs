@@ -47,6 +47,16 @@ impl Output {
         }
     }
 
+    /// The output of channel `index` (0 position; any other index sway: a crane
+    /// specification has two outputs).
+    pub const fn from_index(index: usize) -> Output {
+        if index == 0 {
+            Output::Position
+        } else {
+            Output::Sway
+        }
+    }
+
     /// Index in [`Output::ALL`].
     pub const fn index(self) -> usize {
         match self {

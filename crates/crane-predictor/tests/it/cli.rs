@@ -80,8 +80,8 @@ fn simulate_fit_evaluate_predict_export() {
     let stored = std::fs::read_to_string(&model).unwrap();
     let json: serde_json::Value = serde_json::from_str(&stored).unwrap();
     assert_eq!(
-        json["settings"]["run_weighting"],
-        serde_json::json!({ "position": "pooled", "sway": "pooled" }),
+        json["settings"]["identify"]["run_weighting"],
+        serde_json::json!(["pooled"]),
         "{stored}"
     );
     let eval = ok(&[

@@ -22,27 +22,25 @@ fn plan() -> (Vec<Run>, Vec<Run>) {
 
 fn fast() -> IdentifySettings {
     let mut s = IdentifySettings::simulation();
-    s.mggp.population_size = 20;
-    s.mggp.generations = 3;
-    s.mggp.seed = 11;
-    s.horizon = 5;
-    s.evolution_starts = StartSelection::Subsample {
+    s.identify.mggp.population_size = 20;
+    s.identify.mggp.generations = 3;
+    s.identify.mggp.seed = 11;
+    s.identify.horizon.horizon = 5;
+    s.identify.horizon.starts = StartSelection::Subsample {
         segment_len: 20,
         fraction: 0.3,
         seed: 1,
     };
-    s.lm_iterations = 5;
-    s.polish_iterations = 10;
+    s.identify.lm_iterations = 5;
+    s.identify.polish_iterations = 10;
     s
 }
 
 #[test]
 fn identify_is_deterministic_at_any_thread_count_and_picks_by_the_rule() {
     let (train, _) = plan();
-    let settings = IdentifySettings {
-        selection: SelectionRule::LowestValidationError,
-        ..fast()
-    };
+    let mut settings = fast();
+    settings.identify.selection = SelectionRule::LowestValidationError;
     let run_with = |threads: usize| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -82,7 +80,7 @@ fn identify_is_deterministic_at_any_thread_count_and_picks_by_the_rule() {
     assert_eq!(a.generations, 3);
     // Every new individual was scored or reused an identical one's evaluation.
     assert_eq!(a.timings.candidates + a.timings.reused, 20 * 4);
-    assert!(a.timings.refined <= settings.refine_per_generation * 4);
+    assert!(a.timings.refined <= settings.identify.refine_per_generation * 4);
     // The knee rule returns a member of the front too.
     assert!(identify::choose(&a.front, SelectionRule::Knee) < a.front.len());
     // The parsimonious rules: the simplest member within the tolerance of the lowest
@@ -118,9 +116,13 @@ fn identify_is_deterministic_at_any_thread_count_and_picks_by_the_rule() {
             (&train[..4], m.horizon_theil),
             (&train[4..6], m.validation_horizon_theil.unwrap()),
         ] {
-            let table =
-                identify::evaluate(&[&m.model], &settings.terminals, runs, &[settings.horizon])
-                    .unwrap();
+            let table = identify::evaluate(
+                &[&m.model],
+                &settings.terminals,
+                runs,
+                &[settings.horizon()],
+            )
+            .unwrap();
             let mean = table[0].per_run.iter().map(|r| r.theil).sum::<f64>() / runs.len() as f64;
             assert!((mean - value).abs() <= 1e-12 * mean.abs(), "{mean} {value}");
         }
@@ -174,10 +176,10 @@ fn arx_metrics_match_the_real_time_predictor_started_at_every_time() {
 fn bad_settings_and_runs_are_errors() {
     let (train, _) = plan();
     let mut s = fast();
-    s.horizon = 0;
+    s.identify.horizon.horizon = 0;
     assert!(identify::identify(&train[..2], &[], Output::Position, &s, None).is_err());
     let mut s = fast();
-    s.mggp.population_size = 0;
+    s.identify.mggp.population_size = 0;
     assert!(identify::identify(&train[..2], &[], Output::Position, &s, None).is_err());
     let mut bad = train[0].clone();
     bad.x.pop();
@@ -224,7 +226,7 @@ fn coupled_pair_feeds_back_both_outputs_and_is_deterministic() {
     let spec = crane_predictor::runs::narx_spec(&settings.terminals).unwrap();
     let runs = crane_predictor::runs::narx_runs(&train[..4], &settings.terminals).unwrap();
     let config = mggp::narx::HorizonConfig {
-        horizon: settings.horizon,
+        horizon: settings.horizon(),
         ..mggp::narx::HorizonConfig::default()
     };
     let mse = |pair: [&crane_predictor::CraneModel; 2]| {
@@ -322,9 +324,7 @@ fn coupled_arx_sees_both_outputs_and_matches_the_uncoupled_fit_when_uncoupled() 
 
 #[test]
 fn balanced_run_weights_equalise_the_reference_error_and_change_the_objective() {
-    use crane_predictor::identify::{
-        RunWeighting, RunWeightings, arx_terminals, reference_arx_orders, run_weights,
-    };
+    use crane_predictor::identify::{RunWeighting, arx_terminals, run_weights};
     use crane_predictor::runs::{narx_runs, narx_spec};
     use mggp::narx::{HorizonConfig, HorizonObjective};
     let (train, test) = plan();
@@ -335,7 +335,7 @@ fn balanced_run_weights_equalise_the_reference_error_and_change_the_objective() 
         assert!(w.iter().all(|v| v.is_finite() && *v > 0.0), "{w:?}");
         // By definition w_r ∝ J_r^(-γ), J_r the reference's eq. 4 error, with γ = 1 unless
         // that leaves fewer than half the runs effective.
-        let orders = reference_arx_orders(&terminals);
+        let orders = mggp::narx::identify::reference_arx_orders(&narx_spec(&terminals).unwrap());
         assert_eq!((orders.na, orders.nb, orders.nk), (2, 2, 1));
         let reference = identify::fit_arx(&train, output, orders).unwrap();
         let tc = arx_terminals(orders);
@@ -381,9 +381,9 @@ fn balanced_run_weights_equalise_the_reference_error_and_change_the_objective() 
     // The setting reaches the objective: the same fit scored pooled and balanced differs, and
     // both are deterministic.
     let mut s = fast();
-    s.run_weighting = RunWeightings::all(RunWeighting::Pooled);
+    s.set_run_weighting(RunWeighting::Pooled);
     let pooled = identify::identify(&train, &test, Output::Position, &s, None).unwrap();
-    s.run_weighting = RunWeightings::all(RunWeighting::Balanced);
+    s.set_run_weighting(RunWeighting::Balanced);
     let balanced = identify::identify(&train, &test, Output::Position, &s, None).unwrap();
     let again = identify::identify(&train, &test, Output::Position, &s, None).unwrap();
     assert_eq!(

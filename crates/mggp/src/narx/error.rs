@@ -59,6 +59,9 @@ pub enum NarxError {
         /// What is allowed.
         expected: &'static str,
     },
+    /// The GP engine rejected its settings or data.
+    #[error(transparent)]
+    Engine(#[from] crate::error::MggpError),
     /// The nonlinear least-squares solver refused the problem.
     #[error("Levenberg-Marquardt refinement failed: {0}")]
     Solver(String),

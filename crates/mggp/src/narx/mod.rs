@@ -57,6 +57,7 @@ pub mod arx;
 pub mod data;
 pub mod error;
 pub mod fitness;
+pub mod identify;
 pub mod metrics;
 pub mod objective;
 pub mod predict;

@@ -643,6 +643,9 @@ pub enum StartSelection {
         /// Seed of the draw.
         seed: u64,
     },
+    /// The first start of every run (`s = max_lag`) only: with the horizon `P = n − max_lag`
+    /// of the shortest run, a free-run simulation of every run (truncated to the shortest).
+    First,
 }
 
 /// The start times of a horizon prediction, as segments, with the horizon `P`.
@@ -684,7 +687,7 @@ impl Starts {
         }
         let mut segments = Vec::new();
         let piece = match selection {
-            StartSelection::All => block_len,
+            StartSelection::All | StartSelection::First => block_len,
             StartSelection::Subsample {
                 segment_len,
                 fraction,
@@ -709,10 +712,13 @@ impl Starts {
         };
         for (ri, r) in runs.iter().enumerate() {
             let n = r.len();
-            if n < max_lag + horizon {
+            if n < max_lag.saturating_add(horizon) {
                 continue;
             }
-            let last = n - horizon; // inclusive
+            let last = match selection {
+                StartSelection::First => max_lag,
+                _ => n - horizon, // inclusive
+            };
             let mut s = max_lag;
             while s <= last {
                 let len = piece.min(last + 1 - s);
@@ -728,7 +734,7 @@ impl Starts {
             return Err(NarxError::NoData {
                 reason: format!(
                     "no run has {} samples, needed for lags up to {max_lag} and a horizon of {horizon}",
-                    max_lag + horizon
+                    max_lag.saturating_add(horizon)
                 ),
             });
         }

@@ -1,0 +1,131 @@
+//! The choice of one model from the final front ([`SelectionRule`], [`choose`]).
+
+use serde::{Deserialize, Serialize};
+
+use super::FrontMember;
+
+/// How one model is chosen from the final front.
+///
+/// Every rule reads the validation errors of the members when validation runs were given, the
+/// training errors otherwise; non-finite errors never win while a finite one exists.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SelectionRule {
+    /// The simplest member whose P-step error ([`FrontMember::horizon_theil`]: the mean over
+    /// runs of Theil's coefficient of the `horizon`-step-ahead prediction, the paper's metric)
+    /// is within [`PARSIMONY_TOLERANCE`] of the lowest.
+    ///
+    /// Why not the objective itself: eq. 4 averages horizons 1..P, and near the low-error end
+    /// of a front it rewards members that are better a few steps ahead and worse at the full
+    /// horizon; and the error falls by fractions of a percent while the complexity doubles,
+    /// gains fitted to the training runs rather than to the system. On the crane simulation
+    /// plan, in six evolutions scored on 80 runs with fresh inputs, this rule always chose an
+    /// uncoupled position model better than ARX at 20 steps;
+    /// [`SelectionRule::ParsimoniousHorizonMse`] chose a worse one in two (see the bench
+    /// records of 2026-12-14).
+    #[default]
+    Parsimonious,
+    /// The simplest member whose horizon MSE (eq. 4) is within
+    /// [`HORIZON_MSE_PARSIMONY_TOLERANCE`] of the lowest.
+    ParsimoniousHorizonMse,
+    /// The simplest member whose free-run (simulation) RMS is within
+    /// [`PARSIMONY_TOLERANCE`] of the lowest: the rule for data scored by simulation, such as
+    /// the nonlinear benchmarks (Cascaded Tanks). Falls back to
+    /// [`SelectionRule::Parsimonious`] when every free run diverges.
+    ParsimoniousFreeRun,
+    /// Lowest horizon MSE, ties to the lower complexity.
+    LowestValidationError,
+    /// The knee of the (training horizon MSE, complexity) front (`pareto::knee_point_2d`).
+    Knee,
+}
+
+/// Relative tolerance of [`SelectionRule::Parsimonious`] on the P-step Theil coefficient (and
+/// of [`SelectionRule::ParsimoniousFreeRun`] on the free-run RMS): 1 %, about the 2 % of
+/// [`HORIZON_MSE_PARSIMONY_TOLERANCE`] on a squared error.
+pub const PARSIMONY_TOLERANCE: f64 = 0.01;
+
+/// Relative tolerance of [`SelectionRule::ParsimoniousHorizonMse`] on the horizon MSE: 2 %.
+pub const HORIZON_MSE_PARSIMONY_TOLERANCE: f64 = 0.02;
+
+/// Applies a [`SelectionRule`] to a front (non-finite errors never win while a finite one
+/// exists); `0` for an empty front.
+///
+/// # Examples
+/// ```
+/// use mggp::narx::identify::{FrontMember, SelectionRule, choose};
+/// use mggp::Model;
+/// use gp_core::{Symbol, Tree};
+/// let member = |complexity: usize, theil: f64| FrontMember {
+///     model: Model::new(vec![Tree::leaf(Symbol::Var(0)); complexity], 0.0, vec![1.0; complexity]),
+///     complexity,
+///     one_step_mse: 0.0,
+///     horizon_mse: theil * theil,
+///     validation_horizon_mse: None,
+///     horizon_theil: theil,
+///     validation_horizon_theil: None,
+///     free_run_rms: f64::INFINITY,
+///     validation_free_run_rms: None,
+/// };
+/// let front = [member(1, 0.30), member(3, 0.1005), member(9, 0.1000)];
+/// assert_eq!(choose(&front, SelectionRule::Parsimonious), 1); // within 1 % of the lowest
+/// assert_eq!(choose(&front, SelectionRule::LowestValidationError), 2);
+/// ```
+pub fn choose<M>(front: &[FrontMember<M>], rule: SelectionRule) -> usize {
+    let finite = |e: f64| if e.is_finite() { e } else { f64::INFINITY };
+    let mse = |m: &FrontMember<M>| finite(m.validation_horizon_mse.unwrap_or(m.horizon_mse));
+    let theil = |m: &FrontMember<M>| finite(m.validation_horizon_theil.unwrap_or(m.horizon_theil));
+    let free = |m: &FrontMember<M>| finite(m.validation_free_run_rms.unwrap_or(m.free_run_rms));
+    let lowest = |key: &dyn Fn(&FrontMember<M>) -> f64| {
+        (0..front.len())
+            .min_by(|&a, &b| {
+                key(&front[a])
+                    .total_cmp(&key(&front[b]))
+                    .then(front[a].complexity.cmp(&front[b].complexity))
+            })
+            .unwrap_or(0)
+    };
+    let parsimonious = |key: &dyn Fn(&FrontMember<M>) -> f64, tolerance: f64| {
+        let best = key(front.get(lowest(key))?);
+        if !best.is_finite() {
+            return None;
+        }
+        (0..front.len())
+            .filter(|&i| key(&front[i]) <= best * (1.0 + tolerance))
+            .min_by(|&a, &b| {
+                front[a]
+                    .complexity
+                    .cmp(&front[b].complexity)
+                    .then(key(&front[a]).total_cmp(&key(&front[b])))
+            })
+    };
+    // A front whose P-step errors all diverge (or whose runs are all shorter than the
+    // horizon) falls back to the horizon MSE.
+    let by_theil = || {
+        parsimonious(&theil, PARSIMONY_TOLERANCE)
+            .or_else(|| parsimonious(&mse, HORIZON_MSE_PARSIMONY_TOLERANCE))
+            .unwrap_or_else(|| lowest(&mse))
+    };
+    match rule {
+        SelectionRule::LowestValidationError => lowest(&mse),
+        SelectionRule::Parsimonious => by_theil(),
+        SelectionRule::ParsimoniousFreeRun => {
+            parsimonious(&free, PARSIMONY_TOLERANCE).unwrap_or_else(by_theil)
+        }
+        SelectionRule::ParsimoniousHorizonMse => {
+            parsimonious(&mse, HORIZON_MSE_PARSIMONY_TOLERANCE).unwrap_or_else(|| lowest(&mse))
+        }
+        SelectionRule::Knee => {
+            let members: Vec<usize> = (0..front.len())
+                .filter(|&i| front[i].horizon_mse.is_finite())
+                .collect();
+            let points: Vec<[f64; 2]> = members
+                .iter()
+                .map(|&i| [front[i].horizon_mse, front[i].complexity as f64])
+                .collect();
+            match pareto::knee_point_2d(&points) {
+                Some(k) => members[k],
+                None => lowest(&|m: &FrontMember<M>| finite(m.horizon_mse)),
+            }
+        }
+    }
+}

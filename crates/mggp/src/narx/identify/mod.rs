@@ -1,0 +1,808 @@
+//! The identification pipeline for any system: from runs to a front of models and a choice.
+//!
+//! 1. **Evolution**: MGGP ([`crate::run_seeded`]) evolves gene sets; each candidate's weights
+//!    come from one-step least squares (eq. 2, by QR). Its error objective is the horizon MSE
+//!    (eq. 4) on the evolution starts ([`crate::narx::HorizonFitness`]); of each generation's
+//!    candidates that pass the [`RefineFilter`], the `refine_per_generation` most promising
+//!    get their weights refined by Levenberg–Marquardt on that objective. NSGA-II keeps the
+//!    front of (error, complexity).
+//! 2. **Polish**: the `polish_members` lowest-error members of the final front are refined
+//!    again on the polish starts (all starts by default); every member is scored on the
+//!    training runs and, when given, on the validation runs: horizon MSE, P-step Theil
+//!    coefficient and free-run RMS.
+//! 3. **Choice** ([`SelectionRule`]).
+//!
+//! **Coupled models** see the lags of every output and are iterated jointly. A candidate for
+//! one output is then scored with fixed *partners* predicting the others: [`Identification`]
+//! uses the [`linear_model`]s unless given others; [`identify_system`] identifies every output
+//! in turn with the latest models of the others, then all but the last again, and finally
+//! refines all chosen models jointly.
+//!
+//! The [`Objective`] is the horizon MSE over `P` steps (the paper) or the free-run
+//! simulation error (one start per run): the latter is what simulation benchmarks score.
+//!
+//! # Examples
+//! Identifying a nonlinear first-order system `y(k) = 0.6 y(k−1) + u(k−1)² · 0.5` from two
+//! runs, with a small budget:
+//! ```
+//! use mggp::narx::identify::{IdentifyConfig, Identification};
+//! use mggp::narx::{Channel, Coupling, NarxRun, NarxSpec};
+//! let spec = NarxSpec::new(vec![Channel::new("u", [1])], vec![Channel::new("y", [1])],
+//!                          vec![], Coupling::Uncoupled).unwrap();
+//! let run = |phase: usize| {
+//!     let u: Vec<f64> = (0..200).map(|k| (((k + phase) * 37 % 17) as f64 - 8.0) / 8.0).collect();
+//!     let mut y = vec![0.0; 200];
+//!     for k in 1..200 { y[k] = 0.6 * y[k - 1] + 0.5 * u[k - 1] * u[k - 1]; }
+//!     NarxRun { name: format!("run{phase}"), inputs: vec![u], outputs: vec![y], constants: vec![] }
+//! };
+//! let train = [run(0), run(5)];
+//! let mut config = IdentifyConfig::default();
+//! config.mggp.population_size = 30;
+//! config.mggp.generations = 8;
+//! config.horizon.horizon = 5;
+//! let found = Identification::new(&spec, &train, 0, &config).run().unwrap();
+//! let best = found.chosen();
+//! assert!(best.horizon_mse < 1e-3 * 0.1, "{}", best.horizon_mse);
+//! ```
+
+mod choice;
+mod linear;
+mod system;
+mod weighting;
+
+use std::ops::ControlFlow;
+use std::time::{Duration, Instant};
+
+use gp_core::{Symbol, Tree};
+use nlls::LevenbergMarquardt;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+pub use choice::{HORIZON_MSE_PARSIMONY_TOLERANCE, PARSIMONY_TOLERANCE, SelectionRule, choose};
+pub use linear::{linear_individuals, linear_model};
+pub use system::{IdentifiedSystem, identify_system};
+pub use weighting::{MIN_EFFECTIVE_RUNS, RunWeighting, reference_arx_orders, run_weights};
+
+use crate::config::MggpConfig;
+use crate::engine::{Control, Dataset, GenerationStats, PhaseTimes};
+use crate::model::Model;
+use crate::narx::data::{NarxRun, Regressors, validate_runs};
+use crate::narx::error::NarxError;
+use crate::narx::fitness::{HorizonFitness, RefineFilter};
+use crate::narx::metrics::{MetricsSummary, mse};
+use crate::narx::objective::HorizonConfig;
+use crate::narx::predict::{Predictor, StartSelection};
+use crate::narx::spec::{Coupling, NarxSpec};
+
+/// The error objective of the evolution and the polish.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Objective {
+    /// The horizon MSE of eq. 4: every start iterated `P` = [`HorizonConfig::horizon`]
+    /// steps (the paper; what k-step-ahead prediction scores).
+    #[default]
+    Horizon,
+    /// Free-run simulation: one start per run, at its largest lag, iterated to the end of
+    /// the shortest training run (to the end of every run when the runs are equally long);
+    /// what simulation benchmarks score. [`HorizonConfig::horizon`] and
+    /// [`HorizonConfig::starts`] are then ignored in the evolution and the polish (the
+    /// P-step Theil coefficient of the front still uses `horizon`).
+    FreeRun,
+}
+
+/// Which individuals enter the initial population besides the random (PTC2) ones.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InitialModels {
+    /// A fully random population (the paper).
+    Random,
+    /// The [`linear_individuals`] (ARX-like models) as well: they give the evolution a
+    /// linear floor. The default, as it costs one or two slots of the population.
+    #[default]
+    Linear,
+}
+
+/// Settings of an identification: one home for each value (the RNG seed is
+/// `mggp.seed`, the horizon `horizon.horizon`, the LM budgets `lm_iterations` and
+/// `polish_iterations`).
+///
+/// The defaults assume nothing about the data: the paper's GP settings (Table 2), the
+/// horizon objective with `P = 20` on every start, at most four LM refinements per
+/// generation without a one-step filter, pooled runs, the choice by the P-step error. Crane
+/// presets live in `crane-predictor`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct IdentifyConfig {
+    /// The GP engine's settings (population, generations, rates, limits, RNG seed).
+    pub mggp: MggpConfig,
+    /// The function set of the genes (default: the paper's `+ − × aq`).
+    pub functions: Vec<Symbol>,
+    /// The error objective.
+    pub objective: Objective,
+    /// The horizon objective: `horizon` (`P`), `starts` of the evolution, Jacobian mode,
+    /// divergence bound, output weights. Its `run_weights`, when given, are used as they are
+    /// (one per training run) instead of the [`IdentifyConfig::run_weighting`] rule.
+    pub horizon: HorizonConfig,
+    /// Start times of the final polish and of the training errors of the front.
+    pub polish_starts: StartSelection,
+    /// Which candidates may be refined by LM during evolution. Default `Always`: with the
+    /// per-generation limit only the most promising few are refined anyway, and a one-step
+    /// threshold tuned on one kind of data (the crane presets use `OneStepNmseBelow(1e-3)`)
+    /// would switch LM off without a word on noisier data.
+    pub filter: RefineFilter,
+    /// At most this many new candidates per generation are refined by LM: those that pass
+    /// the filter with the lowest error under their least-squares weights (ties to the
+    /// earlier). `usize::MAX` refines every candidate that passes (the paper).
+    pub refine_per_generation: usize,
+    /// LM iterations per candidate during evolution (0: no refinement during evolution).
+    pub lm_iterations: usize,
+    /// LM iterations of the final polish (0 skips the polish).
+    pub polish_iterations: usize,
+    /// How many members of the final front are polished: those with the lowest error
+    /// objective (the others are only rescored on the polish starts). `usize::MAX` polishes
+    /// all.
+    pub polish_members: usize,
+    /// How the model is chosen from the front.
+    pub selection: SelectionRule,
+    /// Individuals of the initial population besides the random ones.
+    pub initial_models: InitialModels,
+    /// How the runs' errors are weighed, per output: entry `j` for output `j`, the last entry
+    /// for the outputs beyond; empty means [`RunWeighting::Pooled`] for all.
+    pub run_weighting: Vec<RunWeighting>,
+    /// Samples at the start of every run skipped by the free-run RMS of the front (an
+    /// initialisation window, counted from the run's first sample; the largest lag is always
+    /// skipped).
+    pub free_run_skip: usize,
+}
+
+impl Default for IdentifyConfig {
+    fn default() -> Self {
+        IdentifyConfig {
+            mggp: MggpConfig::default(),
+            functions: gp_core::PrimitiveSet::PAPER_FUNCTIONS.to_vec(),
+            objective: Objective::Horizon,
+            horizon: HorizonConfig::default(),
+            polish_starts: StartSelection::All,
+            filter: RefineFilter::Always,
+            refine_per_generation: 4,
+            lm_iterations: 10,
+            polish_iterations: 20,
+            polish_members: 6,
+            selection: SelectionRule::default(),
+            initial_models: InitialModels::default(),
+            run_weighting: Vec::new(),
+            free_run_skip: 0,
+        }
+    }
+}
+
+impl IdentifyConfig {
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// [`NarxError::InvalidConfig`] naming the field, or the engine's config error.
+    pub fn validate(&self) -> Result<(), NarxError> {
+        self.mggp.validate()?;
+        if self.horizon.horizon == 0 {
+            return Err(NarxError::InvalidConfig {
+                name: "horizon",
+                value: "0".into(),
+                expected: "at least 1",
+            });
+        }
+        if self.functions.is_empty() || self.functions.iter().any(|f| f.arity() == 0) {
+            return Err(NarxError::InvalidConfig {
+                name: "functions",
+                value: format!("{:?}", self.functions),
+                expected: "at least one function symbol (no variables or constants)",
+            });
+        }
+        self.filter.validate()
+    }
+
+    /// The run weighting of output `output`'s model.
+    pub fn run_weighting_of(&self, output: usize) -> RunWeighting {
+        self.run_weighting
+            .get(output)
+            .or(self.run_weighting.last())
+            .copied()
+            .unwrap_or_default()
+    }
+
+    fn horizon_with(&self, starts: StartSelection, run_weights: Option<Vec<f64>>) -> HorizonConfig {
+        HorizonConfig {
+            starts,
+            run_weights,
+            ..self.horizon.clone()
+        }
+    }
+
+    /// The objective's horizon configuration on `runs` for `starts`: the configured horizon,
+    /// or for [`Objective::FreeRun`] one start per run to the end of the shortest.
+    fn objective_on(
+        &self,
+        spec: &NarxSpec,
+        runs: &[NarxRun],
+        starts: StartSelection,
+        run_weights: Option<Vec<f64>>,
+    ) -> HorizonConfig {
+        match self.objective {
+            Objective::Horizon => self.horizon_with(starts, run_weights),
+            Objective::FreeRun => {
+                let shortest = runs.iter().map(NarxRun::len).min().unwrap_or(0);
+                HorizonConfig {
+                    horizon: shortest.saturating_sub(spec.max_lag()).max(1),
+                    ..self.horizon_with(StartSelection::First, run_weights)
+                }
+            }
+        }
+    }
+
+    /// The run weights of output `outputs`' models for `runs`, with the reference fitted on
+    /// `train` (averaged over the outputs, a pooled output counting with weight 1 per run);
+    /// `None` when every one is pooled. Explicit `horizon.run_weights` win on the training
+    /// runs.
+    fn run_weights(
+        &self,
+        spec: &NarxSpec,
+        train: &[NarxRun],
+        runs: &[NarxRun],
+        outputs: &[usize],
+        on_training_runs: bool,
+    ) -> Result<Option<Vec<f64>>, NarxError> {
+        if on_training_runs && self.horizon.run_weights.is_some() {
+            return Ok(self.horizon.run_weights.clone());
+        }
+        let balanced = |o: &usize| self.run_weighting_of(*o).balances(spec.coupling());
+        if runs.is_empty() || !outputs.iter().any(balanced) {
+            return Ok(None);
+        }
+        let mut total = vec![0.0; runs.len()];
+        for o in outputs {
+            let w = if balanced(o) {
+                run_weights(spec, train, runs, *o, self.horizon.horizon)?
+            } else {
+                vec![1.0; runs.len()]
+            };
+            for (t, w) in total.iter_mut().zip(w) {
+                *t += w / outputs.len() as f64;
+            }
+        }
+        Ok(Some(total))
+    }
+}
+
+/// One member of the final front: a model (a [`Model`], or a wrapper of one such as a
+/// crane model) and its scores.
+#[derive(Clone, Debug)]
+pub struct FrontMember<M = Model> {
+    /// The model (weights after the final polish).
+    pub model: M,
+    /// Total node count.
+    pub complexity: usize,
+    /// One-step MSE on the training runs.
+    pub one_step_mse: f64,
+    /// The objective (horizon MSE, eq. 4, or the free-run MSE) on the polish starts of the
+    /// training runs.
+    pub horizon_mse: f64,
+    /// The same on the validation runs (all starts), if any were given.
+    pub validation_horizon_mse: Option<f64>,
+    /// The P-step error on the training runs: the mean over runs of Theil's coefficient of
+    /// the `horizon`-step-ahead prediction (iterated with the partners when coupled);
+    /// infinity when it diverges or no run is long enough.
+    pub horizon_theil: f64,
+    /// The same on the validation runs, if any were given.
+    pub validation_horizon_theil: Option<f64>,
+    /// The free-run (simulation) RMS on the training runs in the output's units, pooled over
+    /// runs, after the initialisation window ([`IdentifyConfig::free_run_skip`]); infinity
+    /// when a free run diverges.
+    pub free_run_rms: f64,
+    /// The same on the validation runs, if any were given.
+    pub validation_free_run_rms: Option<f64>,
+}
+
+impl<M> FrontMember<M> {
+    /// The same scores with another model (e.g. the same one wrapped with its terminals).
+    pub fn with_model<N>(self, model: N) -> FrontMember<N> {
+        FrontMember {
+            model,
+            complexity: self.complexity,
+            one_step_mse: self.one_step_mse,
+            horizon_mse: self.horizon_mse,
+            validation_horizon_mse: self.validation_horizon_mse,
+            horizon_theil: self.horizon_theil,
+            validation_horizon_theil: self.validation_horizon_theil,
+            free_run_rms: self.free_run_rms,
+            validation_free_run_rms: self.validation_free_run_rms,
+        }
+    }
+}
+
+/// Where the time of an identification went. Fitness times are summed over worker threads.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Timings {
+    /// Wall time of the evolution.
+    pub evolution: Duration,
+    /// Wall time of the final polish and scoring of the front.
+    pub polish: Duration,
+    /// Thread time in LM refinement during evolution.
+    pub lm_thread_time: Duration,
+    /// Thread time scoring candidates at their least-squares weights.
+    pub horizon_thread_time: Duration,
+    /// Candidates scored by the fitness (least squares and gene evaluation come before).
+    pub candidates: usize,
+    /// New individuals that reused an identical individual's evaluation.
+    pub reused: usize,
+    /// Candidates refined by LM.
+    pub refined: usize,
+    /// Wall time per phase of the evolution (one-step least squares, fitness, selection,
+    /// variation).
+    pub phases: PhaseTimes,
+}
+
+/// The result of an [`Identification`].
+#[derive(Clone, Debug)]
+pub struct Identified {
+    /// The output identified.
+    pub output: usize,
+    /// The final front, by increasing complexity (never empty).
+    pub front: Vec<FrontMember>,
+    /// Index in `front` of the chosen model.
+    pub chosen: usize,
+    /// The fixed models of the other outputs the front was scored with (coupled only).
+    pub partners: Vec<(usize, Model)>,
+    /// Generations run.
+    pub generations: usize,
+    /// Where the time went.
+    pub timings: Timings,
+}
+
+impl Identified {
+    /// The chosen member.
+    pub fn chosen(&self) -> &FrontMember {
+        &self.front[self.chosen]
+    }
+}
+
+/// Progress of an identification, reported after every generation.
+#[derive(Clone, Copy, Debug)]
+pub struct Progress {
+    /// The output being identified.
+    pub output: usize,
+    /// Generation just finished (0 is the initial population).
+    pub generation: usize,
+    /// Generations to run.
+    pub generations: usize,
+    /// Lowest error objective in the population.
+    pub best_error: f64,
+    /// Size of the current first front.
+    pub front_size: usize,
+}
+
+/// The progress callback of an identification.
+pub type ProgressFn<'p> = &'p mut dyn FnMut(&Progress);
+
+/// One identification of one output's model (see the module docs), built step by step:
+/// `Identification::new(&spec, &train, output, &config)`, then optionally
+/// [`validation`](Identification::validation), [`partners`](Identification::partners),
+/// [`initial_individuals`](Identification::initial_individuals) and
+/// [`progress`](Identification::progress), then [`run`](Identification::run).
+pub struct Identification<'a> {
+    spec: &'a NarxSpec,
+    train: &'a [NarxRun],
+    validation: &'a [NarxRun],
+    output: usize,
+    config: &'a IdentifyConfig,
+    partners: Option<Vec<(usize, Model)>>,
+    extra: Vec<Vec<Tree>>,
+    progress: Option<ProgressFn<'a>>,
+}
+
+impl<'a> Identification<'a> {
+    /// An identification of output `output` from the training runs.
+    pub fn new(
+        spec: &'a NarxSpec,
+        train: &'a [NarxRun],
+        output: usize,
+        config: &'a IdentifyConfig,
+    ) -> Identification<'a> {
+        Identification {
+            spec,
+            train,
+            validation: &[],
+            output,
+            config,
+            partners: None,
+            extra: Vec::new(),
+            progress: None,
+        }
+    }
+
+    /// Runs that only score the final front for the choice (none by default: the choice
+    /// then reads the training errors).
+    pub fn validation(mut self, runs: &'a [NarxRun]) -> Self {
+        self.validation = runs;
+        self
+    }
+
+    /// The fixed models of the other outputs that coupled candidates are iterated with (by
+    /// default the [`linear_model`]s; none for an uncoupled specification).
+    pub fn partners(mut self, partners: Vec<(usize, Model)>) -> Self {
+        self.partners = Some(partners);
+        self
+    }
+
+    /// More individuals for the initial population (e.g. from physics), after the
+    /// [`InitialModels`] of the settings.
+    pub fn initial_individuals(mut self, individuals: Vec<Vec<Tree>>) -> Self {
+        self.extra = individuals;
+        self
+    }
+
+    /// A callback after every generation.
+    pub fn progress(mut self, progress: ProgressFn<'a>) -> Self {
+        self.progress = Some(progress);
+        self
+    }
+
+    /// Runs the identification.
+    ///
+    /// # Errors
+    /// Invalid settings, runs that do not fit the specification or are too short for its
+    /// lags and the horizon, partners that do not fit, errors of the engine, and
+    /// [`NarxError::NoData`] when every model of the front diverges.
+    pub fn run(self) -> Result<Identified, NarxError> {
+        let Identification {
+            spec,
+            train,
+            validation,
+            output,
+            config,
+            partners,
+            extra,
+            mut progress,
+        } = self;
+        config.validate()?;
+        validate_runs(spec, train)?;
+        if !validation.is_empty() {
+            validate_runs(spec, validation)?;
+        }
+        let partners = match partners {
+            Some(p) => p,
+            None => default_partners(spec, train, output)?,
+        };
+        check_partners(spec, output, &partners)?;
+        let checked = config.mggp.validate()?;
+        let regressors = Regressors::build(spec, output, train)?;
+        let ps = spec
+            .regressors(output)
+            .primitive_set()
+            .with_functions(&config.functions);
+        let columns = regressors.column_refs();
+        let lm = LevenbergMarquardt::default().with_max_iterations(config.lm_iterations.max(1));
+        let refine_limit = if config.lm_iterations == 0 {
+            0
+        } else {
+            config.refine_per_generation
+        };
+        let train_weights = config.run_weights(spec, train, train, &[output], true)?;
+        let fitness = HorizonFitness::new(
+            spec,
+            train,
+            output,
+            config.objective_on(spec, train, config.horizon.starts, train_weights.clone()),
+        )
+        .with_solver(lm)
+        .with_filter(config.filter)
+        .with_refine_limit(refine_limit)
+        .with_partners(partners.clone());
+        // The horizon objective must be buildable at all (runs long enough for the lags and
+        // the horizon): fail before the evolution, not with a front of infinities after it.
+        fitness.objective(&probe())?;
+        let generations = config.mggp.generations;
+        let t0 = Instant::now();
+        let mut reused = 0;
+        let mut observer = |s: &GenerationStats<'_>| {
+            reused = s.total_counts.reused;
+            if let Some(p) = progress.as_mut() {
+                p(&Progress {
+                    output,
+                    generation: s.generation,
+                    generations,
+                    best_error: s.best_error,
+                    front_size: s.front.len(),
+                });
+            }
+            ControlFlow::Continue(())
+        };
+        let mut seeds = match config.initial_models {
+            InitialModels::Random => Vec::new(),
+            InitialModels::Linear => linear_individuals(spec, output, config.mggp.max_genes)?,
+        };
+        seeds.extend(extra.into_iter().filter(|s| !s.is_empty()));
+        let result = crate::engine::run_seeded(
+            &checked,
+            &ps,
+            Dataset {
+                columns: &columns,
+                target: regressors.target(),
+            },
+            &fitness,
+            Control {
+                cancel: None,
+                observer: Some(&mut observer),
+            },
+            &seeds,
+        )?;
+        let evolution = t0.elapsed();
+
+        // Polish and score the front.
+        let t1 = Instant::now();
+        let polish = HorizonFitness::new(
+            spec,
+            train,
+            output,
+            config.objective_on(spec, train, config.polish_starts, train_weights),
+        )
+        .with_solver(
+            LevenbergMarquardt::default().with_max_iterations(config.polish_iterations.max(1)),
+        )
+        .with_filter(if config.polish_iterations > 0 {
+            RefineFilter::Always
+        } else {
+            RefineFilter::Never
+        })
+        .with_partners(partners.clone());
+        let val_weights = config.run_weights(spec, train, validation, &[output], false)?;
+        let validate = (!validation.is_empty()).then(|| {
+            HorizonFitness::new(
+                spec,
+                validation,
+                output,
+                config.objective_on(spec, validation, StartSelection::All, val_weights),
+            )
+            .with_partners(partners.clone())
+        });
+        // The members with the lowest evolution error are polished (ties to the simpler).
+        let mut by_error: Vec<usize> = (0..result.front.len()).collect();
+        by_error.sort_by(|&a, &b| {
+            result.front[a]
+                .error
+                .total_cmp(&result.front[b].error)
+                .then(a.cmp(&b))
+        });
+        let mut polish_this = vec![false; result.front.len()];
+        for &i in by_error.iter().take(config.polish_members) {
+            polish_this[i] = true;
+        }
+        let scores = Scoring {
+            spec,
+            output,
+            partners: &partners,
+            horizon: config.horizon.horizon,
+            skip: config.free_run_skip,
+        };
+        let mut front: Vec<FrontMember> = result
+            .front
+            .par_iter()
+            .zip(&polish_this)
+            .map(|(member, &go)| {
+                let (horizon_mse, model) = if go {
+                    polish.score(&member.model, 0.0)
+                } else {
+                    (polish.screen(&member.model), member.model.clone())
+                };
+                let one_step = model.predict(&columns);
+                FrontMember {
+                    complexity: model.complexity(),
+                    one_step_mse: mse(regressors.target(), &one_step),
+                    horizon_mse,
+                    validation_horizon_mse: validate.as_ref().map(|v| v.screen(&model)),
+                    horizon_theil: scores.p_step(train, &model),
+                    validation_horizon_theil: (!validation.is_empty())
+                        .then(|| scores.p_step(validation, &model)),
+                    free_run_rms: scores.free_run(train, &model),
+                    validation_free_run_rms: (!validation.is_empty())
+                        .then(|| scores.free_run(validation, &model)),
+                    model,
+                }
+            })
+            .collect();
+        front.sort_by(|a, b| {
+            a.complexity
+                .cmp(&b.complexity)
+                .then(a.horizon_mse.total_cmp(&b.horizon_mse))
+        });
+        if front.is_empty() {
+            return Err(NarxError::NoData {
+                reason: "the evolution produced no model".into(),
+            });
+        }
+        let chosen = choose(&front, config.selection);
+        if !front[chosen].horizon_mse.is_finite() {
+            return Err(NarxError::NoData {
+                reason: format!(
+                    "every model of the front diverges on the training runs (objective {}); \
+                     the data may need scaling, more samples than the lags and horizon, or \
+                     another terminal set",
+                    front[chosen].horizon_mse
+                ),
+            });
+        }
+        let polish_time = t1.elapsed();
+        let report = fitness.report();
+        Ok(Identified {
+            output,
+            front,
+            chosen,
+            partners,
+            generations: result.generations,
+            timings: Timings {
+                evolution,
+                polish: polish_time,
+                lm_thread_time: report.refinement,
+                horizon_thread_time: report.screening,
+                candidates: report.evaluated,
+                reused,
+                refined: report.refined,
+                phases: result.times,
+            },
+        })
+    }
+}
+
+/// The default partners of output `output`: the [`linear_model`]s of the other outputs when
+/// coupled, none when uncoupled.
+fn default_partners(
+    spec: &NarxSpec,
+    train: &[NarxRun],
+    output: usize,
+) -> Result<Vec<(usize, Model)>, NarxError> {
+    match spec.coupling() {
+        Coupling::Uncoupled => Ok(Vec::new()),
+        Coupling::Coupled => (0..spec.outputs().len())
+            .filter(|&o| o != output)
+            .map(|o| Ok((o, linear_model(spec, train, o)?)))
+            .collect(),
+    }
+}
+
+fn check_partners(
+    spec: &NarxSpec,
+    output: usize,
+    partners: &[(usize, Model)],
+) -> Result<(), NarxError> {
+    let mismatch = |reason: String| Err(NarxError::ModelMismatch { reason });
+    let n = spec.outputs().len();
+    if output >= n {
+        return mismatch(format!(
+            "output {output} does not exist, the specification has {n}"
+        ));
+    }
+    match spec.coupling() {
+        Coupling::Uncoupled if !partners.is_empty() => {
+            mismatch("an uncoupled model needs no partner models".into())
+        }
+        Coupling::Coupled => {
+            let mut seen: Vec<usize> = partners.iter().map(|(o, _)| *o).collect();
+            seen.sort_unstable();
+            let want: Vec<usize> = (0..n).filter(|&o| o != output).collect();
+            if seen != want {
+                return mismatch(format!(
+                    "a coupled model of output {output} needs one partner for each of the \
+                     outputs {want:?}, got partners for {seen:?}"
+                ));
+            }
+            Ok(())
+        }
+        Coupling::Uncoupled => Ok(()),
+    }
+}
+
+/// A one-gene model over the first regressor (every specification has one): only to build
+/// the objective once and learn whether the runs fit.
+fn probe() -> Model {
+    Model::new(vec![Tree::leaf(Symbol::Var(0))], 0.0, vec![0.0])
+}
+
+/// The scores of a front member beyond the objective.
+struct Scoring<'s> {
+    spec: &'s NarxSpec,
+    output: usize,
+    partners: &'s [(usize, Model)],
+    horizon: usize,
+    skip: usize,
+}
+
+impl Scoring<'_> {
+    fn models<'m>(&'m self, model: &'m Model) -> Vec<(usize, &'m Model)> {
+        let mut models: Vec<(usize, &Model)> = vec![(self.output, model)];
+        models.extend(self.partners.iter().map(|(c, m)| (*c, m)));
+        models
+    }
+
+    /// The mean over `runs` of Theil's coefficient of the P-step-ahead prediction; infinity
+    /// when it fails or is not finite.
+    fn p_step(&self, runs: &[NarxRun], model: &Model) -> f64 {
+        let Ok(predictor) = Predictor::new(self.spec, &self.models(model)) else {
+            return f64::INFINITY;
+        };
+        match predictor.k_step_metrics(runs, self.horizon) {
+            Ok(per_slot) => finite_or_inf(MetricsSummary::of(&per_slot[0]).mean.theil),
+            Err(_) => f64::INFINITY,
+        }
+    }
+
+    /// The pooled free-run RMS over `runs` after the initialisation window.
+    fn free_run(&self, runs: &[NarxRun], model: &Model) -> f64 {
+        let Ok(predictor) = Predictor::new(self.spec, &self.models(model)) else {
+            return f64::INFINITY;
+        };
+        free_run_rms(&predictor, runs, self.skip).map_or(f64::INFINITY, |r| finite_or_inf(r[0]))
+    }
+}
+
+fn finite_or_inf(v: f64) -> f64 {
+    if v.is_finite() { v } else { f64::INFINITY }
+}
+
+/// The free-run (simulation) RMS of every model of `predictor` over `runs`, pooled over the
+/// samples of all runs from `max(skip, max_lag)` on: `result[slot]`, in the output's units;
+/// NaN when a free run diverges.
+///
+/// # Errors
+/// A run that does not fit, or [`NarxError::NoData`] when no run has a sample past the
+/// window.
+///
+/// # Examples
+/// ```
+/// use gp_core::{Symbol, Tree};
+/// use mggp::Model;
+/// use mggp::narx::identify::free_run_rms;
+/// use mggp::narx::{Channel, Coupling, NarxRun, NarxSpec, Predictor};
+/// let spec = NarxSpec::new(vec![Channel::new("u", [1])], vec![Channel::new("y", [1])],
+///                          vec![], Coupling::Uncoupled).unwrap();
+/// let u = vec![1.0; 20];
+/// let y: Vec<f64> = (0..20).map(|k| k as f64).collect(); // y(k) = y(k-1) + u(k-1)
+/// let run = NarxRun { name: "r".into(), inputs: vec![u], outputs: vec![y], constants: vec![] };
+/// let model = Model::new(vec![Tree::leaf(Symbol::Var(0)), Tree::leaf(Symbol::Var(1))],
+///                        0.0, vec![1.0, 1.0]);
+/// let p = Predictor::single(&spec, 0, &model).unwrap();
+/// assert_eq!(free_run_rms(&p, &[run], 5).unwrap(), vec![0.0]);
+/// ```
+pub fn free_run_rms(
+    predictor: &Predictor<'_>,
+    runs: &[NarxRun],
+    skip: usize,
+) -> Result<Vec<f64>, NarxError> {
+    let slots = predictor.outputs().len();
+    let mut sum = vec![0.0; slots];
+    let mut count = 0usize;
+    for run in runs {
+        let from = skip.max(predictor.max_lag());
+        if run.len() <= from {
+            continue;
+        }
+        let series = predictor.simulate(run)?;
+        let offset = from - series.first;
+        for (slot, s) in sum.iter_mut().enumerate() {
+            let measured = series.measured(run, slot);
+            *s += series.values[slot][offset..]
+                .iter()
+                .zip(&measured[offset..])
+                .map(|(p, y)| (p - y) * (p - y))
+                .sum::<f64>();
+        }
+        count += run.len() - from;
+    }
+    if count == 0 {
+        return Err(NarxError::NoData {
+            reason: format!(
+                "no run has a sample past the initialisation window of {skip} samples and the \
+                 largest lag {}",
+                predictor.max_lag()
+            ),
+        });
+    }
+    Ok(sum.into_iter().map(|s| (s / count as f64).sqrt()).collect())
+}
