@@ -74,22 +74,14 @@ impl Study {
         }
     }
 
-    /// The ARX orders: eqs. 13–14 (two output lags, two input lags). On the stand the input
-    /// lags start at the dead time, as the stand's MGGP terminal set does (Table 6); an ARX
-    /// that looked at u(k−1), u(k−2) only would see no effect of its input at all.
+    /// The ARX orders: eqs. 13–14 (two output lags, two input lags), with the input lags
+    /// starting at the terminal set's dead time (1 on the simulation, 5 on the stand).
     fn arx_orders(self) -> ArxOrders {
-        match self {
-            Study::Sim => ArxOrders {
-                na: 2,
-                nb: 2,
-                nk: 1,
-            },
-            Study::Stand => ArxOrders {
-                na: 2,
-                nb: 2,
-                nk: 5,
-            },
-        }
+        let terminals = match self {
+            Study::Sim => TerminalConfig::simulation(),
+            Study::Stand => TerminalConfig::stand(),
+        };
+        ArxOrders::paper(terminals.dead_time())
     }
 }
 

@@ -63,6 +63,18 @@ pub enum PredictorError {
     /// A crane run, plan or stand log is unusable.
     #[error(transparent)]
     Crane(#[from] crane_model::Error),
+    /// A cell, line or header of a CSV data file is unusable.
+    #[error("{}:{line}{}: {message}", path.display(), column.map(|c| format!(":{c}")).unwrap_or_default())]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// Line number (1 is the header).
+        line: u64,
+        /// Column number (1-based), when one cell is at fault.
+        column: Option<usize>,
+        /// What is wrong and what was expected.
+        message: String,
+    },
     /// Input data (runs, histories) do not fit the model or the settings.
     #[error("invalid data: {reason}")]
     InvalidData {

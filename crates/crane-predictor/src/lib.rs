@@ -15,8 +15,10 @@ pub mod export;
 pub mod identify;
 pub mod model;
 pub mod model_file;
+pub mod narx_file;
 pub mod realtime;
 pub mod runs;
+pub mod table;
 pub mod terminals;
 
 pub use error::PredictorError;

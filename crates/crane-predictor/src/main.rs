@@ -151,8 +151,9 @@ enum Command {
         /// Model file to write.
         #[arg(long)]
         out: PathBuf,
-        /// Also fit the ARX baseline (na = nb = 2, nk = 1, uncoupled) of the same output(s)
-        /// and write it here.
+        /// Also fit the ARX baseline (na = nb = 2, nk = the dead time of the terminal set:
+        /// 1 for the simulation preset, 5 for the stand; uncoupled) of the same output(s) and
+        /// write it here.
         #[arg(long)]
         arx_out: Option<PathBuf>,
     },
@@ -477,11 +478,9 @@ fn fit(
     file.save(out)?;
     tracing::info!(out = %out.display(), "model file written");
     if let Some(p) = arx_out {
-        let orders = ArxOrders {
-            na: 2,
-            nb: 2,
-            nk: 1,
-        };
+        // The paper's orders, the input lags from the terminal set's dead time (the stand's
+        // input acts after 5 samples).
+        let orders = ArxOrders::paper(settings.terminals.dead_time());
         let models = outputs
             .iter()
             .map(|&o| {
@@ -495,7 +494,7 @@ fn fit(
             kind: ModelKind::Arx,
             terminal_config: identify::arx_terminals(orders),
             models,
-            settings: serde_json::json!({ "na": 2, "nb": 2, "nk": 1 }),
+            settings: serde_json::to_value(orders)?,
             seed: None,
         };
         file.save(p)?;

@@ -421,6 +421,12 @@ impl TerminalConfig {
         t
     }
 
+    /// The dead time: the smallest input lag (1 without lags), the delay of the ARX
+    /// baseline over this terminal set ([`mggp::narx::ArxOrders::paper`]).
+    pub fn dead_time(&self) -> usize {
+        self.input_lags.iter().copied().min().unwrap_or(1)
+    }
+
     /// The largest lag of any terminal (the number of past samples a prediction needs).
     pub fn max_lag(&self) -> usize {
         self.input_lags

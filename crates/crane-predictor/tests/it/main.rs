@@ -4,5 +4,6 @@ mod cli;
 mod common;
 mod export;
 mod model_file;
+mod narx_cli;
 mod pipeline;
 mod realtime;

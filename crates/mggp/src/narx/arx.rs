@@ -38,6 +38,16 @@ pub struct ArxOrders {
     pub nk: usize,
 }
 
+impl ArxOrders {
+    /// The paper's orders (eqs. 13–14: two output lags, two input lags) with input delay
+    /// `nk`: 1 for a plant whose input acts at the next sample, the dead time otherwise (an
+    /// ARX that looked at `u(k−1)`, `u(k−2)` of a plant with a dead time of 5 samples would
+    /// see no effect of its input at all).
+    pub fn paper(nk: usize) -> ArxOrders {
+        ArxOrders { na: 2, nb: 2, nk }
+    }
+}
+
 /// Settings of an ARX fit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ArxConfig {
@@ -53,11 +63,7 @@ impl ArxConfig {
     /// The paper's ARX (eqs. 13–14): `n_a = n_b = 2`, `n_k = 1`, uncoupled, no bias.
     pub fn paper() -> ArxConfig {
         ArxConfig {
-            orders: ArxOrders {
-                na: 2,
-                nb: 2,
-                nk: 1,
-            },
+            orders: ArxOrders::paper(1),
             coupling: Coupling::Uncoupled,
             bias: false,
         }

@@ -327,6 +327,16 @@ impl NarxSpec {
         self.outputs.iter().position(|c| c.name == name)
     }
 
+    /// The dead time: the smallest lag of any input (1 without inputs), the delay of the
+    /// ARX models over this specification.
+    pub fn dead_time(&self) -> usize {
+        self.inputs
+            .iter()
+            .flat_map(|c| c.lags.iter().copied())
+            .min()
+            .unwrap_or(1)
+    }
+
     /// The largest lag of any channel (inputs and outputs).
     pub fn max_lag(&self) -> usize {
         self.inputs

@@ -43,16 +43,7 @@ impl RunWeighting {
 /// `na = 2`, `nb = 2`, with the specification's smallest input lag as the delay (1 without
 /// inputs).
 pub fn reference_arx_orders(spec: &NarxSpec) -> ArxOrders {
-    ArxOrders {
-        na: 2,
-        nb: 2,
-        nk: spec
-            .inputs()
-            .iter()
-            .flat_map(|c| c.lags.iter().copied())
-            .min()
-            .unwrap_or(1),
-    }
+    ArxOrders::paper(spec.dead_time())
 }
 
 /// The least effective number of runs of [`run_weights`], as a fraction of the runs: 1/2,

@@ -1,0 +1,339 @@
+//! The model file of a generic NARX system (any inputs, outputs and run constants): the
+//! specification (channel names, lags, constants, coupling), the sample time, and one model
+//! per identified output with its genes as infix text over the regressor names. Versioned;
+//! a saved file loads back to bit-identical predictions.
+//!
+//! ```json
+//! { "format": "narx-model", "version": 1, "kind": "mggp", "spec": { … },
+//!   "sample_time": 4.0, "seed": 1, "settings": { … },
+//!   "models": [ { "output": "y", "genes": ["u(k-1) * y(k-2)", …], "bias": 0.1,
+//!                 "weights": [ … ], "metrics": { … } } ] }
+//! ```
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use gp_core::text::{parse_infix, to_infix};
+use mggp::Model;
+use mggp::narx::{NarxSpec, Predictor};
+use serde::{Deserialize, Serialize};
+
+use crate::error::PredictorError;
+use crate::model_file::{ModelKind, write_atomic};
+
+/// The `format` field of a generic model file.
+pub const NARX_FORMAT: &str = "narx-model";
+
+/// The version this build writes and reads.
+pub const NARX_FORMAT_VERSION: u32 = 1;
+
+/// One stored model of a [`NarxModelFile`].
+#[derive(Clone, Debug)]
+pub struct NarxStoredModel {
+    /// The output channel it predicts (index into the specification's outputs).
+    pub output: usize,
+    /// The model over `spec.regressors(output)`.
+    pub model: Model,
+    /// Training metrics (name → value; non-finite values are stored as `null`).
+    pub metrics: BTreeMap<String, f64>,
+}
+
+/// The content of a generic model file.
+#[derive(Clone, Debug)]
+pub struct NarxModelFile {
+    /// What produced the models.
+    pub kind: ModelKind,
+    /// The system: channels with their lags, run constants, coupling.
+    pub spec: NarxSpec,
+    /// The sample time of the data, when known (seconds or the data's unit).
+    pub sample_time: Option<f64>,
+    /// The models, at most one per output.
+    pub models: Vec<NarxStoredModel>,
+    /// The settings of the identification as recorded (`null` when none).
+    pub settings: serde_json::Value,
+    /// The master seed of the identification, if any.
+    pub seed: Option<u64>,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileV1 {
+    format: String,
+    version: u32,
+    kind: ModelKind,
+    spec: NarxSpec,
+    #[serde(default)]
+    sample_time: Option<f64>,
+    #[serde(default)]
+    seed: Option<u64>,
+    #[serde(default)]
+    settings: serde_json::Value,
+    models: Vec<ModelV1>,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ModelV1 {
+    output: String,
+    genes: Vec<String>,
+    bias: f64,
+    weights: Vec<f64>,
+    #[serde(default)]
+    metrics: BTreeMap<String, Option<f64>>,
+}
+
+fn invalid(field: impl Into<String>, message: impl Into<String>) -> PredictorError {
+    PredictorError::InvalidField {
+        field: field.into(),
+        message: message.into(),
+    }
+}
+
+impl NarxModelFile {
+    /// The models as `(output, model)` pairs, for [`Predictor::new`].
+    pub fn pairs(&self) -> Vec<(usize, &Model)> {
+        self.models.iter().map(|m| (m.output, &m.model)).collect()
+    }
+
+    /// A predictor of every stored output, iterated jointly.
+    ///
+    /// # Errors
+    /// As [`Predictor::new`] (never for a file that passed [`NarxModelFile::check`]).
+    pub fn predictor(&self) -> Result<Predictor<'_>, PredictorError> {
+        Ok(Predictor::new(&self.spec, &self.pairs())?)
+    }
+
+    /// Checks that every model fits the specification, no output repeats, weights are
+    /// finite and the models form a predictor (a coupled model needs its partners).
+    ///
+    /// # Errors
+    /// [`PredictorError::InvalidField`] naming the model.
+    pub fn check(&self) -> Result<(), PredictorError> {
+        if self.models.is_empty() {
+            return Err(invalid("models", "no model, expected at least one"));
+        }
+        if let Some(ts) = self.sample_time
+            && !(ts.is_finite() && ts > 0.0)
+        {
+            return Err(invalid(
+                "sample_time",
+                format!("{ts}, expected a finite value > 0"),
+            ));
+        }
+        for (i, m) in self.models.iter().enumerate() {
+            if m.output >= self.spec.outputs().len() {
+                return Err(invalid(
+                    format!("models[{i}].output"),
+                    "not an output of the spec",
+                ));
+            }
+            if self.models[..i].iter().any(|o| o.output == m.output) {
+                return Err(invalid(
+                    "models",
+                    format!("two models of output {}", m.output),
+                ));
+            }
+            let n = self.spec.regressors(m.output).len();
+            if let Some(v) = m
+                .model
+                .genes()
+                .iter()
+                .flat_map(|g| g.variables())
+                .find(|&v| usize::from(v) >= n)
+            {
+                return Err(invalid(
+                    format!("models[{i}].genes"),
+                    format!("variable {v} is outside the {n} regressors"),
+                ));
+            }
+            if !(m.model.bias().is_finite() && m.model.weights().iter().all(|w| w.is_finite())) {
+                return Err(invalid(
+                    format!("models[{i}].weights"),
+                    "a bias or weight is not finite",
+                ));
+            }
+        }
+        Predictor::new(&self.spec, &self.pairs()).map_err(|e| invalid("models", e.to_string()))?;
+        Ok(())
+    }
+
+    /// The file as pretty JSON.
+    ///
+    /// # Errors
+    /// As [`NarxModelFile::check`].
+    pub fn to_json(&self) -> Result<String, PredictorError> {
+        self.check()?;
+        let models = self
+            .models
+            .iter()
+            .map(|m| {
+                let ps = self.spec.regressors(m.output).primitive_set();
+                ModelV1 {
+                    output: self.spec.outputs()[m.output].name.clone(),
+                    genes: m.model.genes().iter().map(|g| to_infix(g, &ps)).collect(),
+                    bias: m.model.bias(),
+                    weights: m.model.weights().to_vec(),
+                    metrics: m
+                        .metrics
+                        .iter()
+                        .map(|(k, v)| (k.clone(), v.is_finite().then_some(*v)))
+                        .collect(),
+                }
+            })
+            .collect();
+        let file = FileV1 {
+            format: NARX_FORMAT.into(),
+            version: NARX_FORMAT_VERSION,
+            kind: self.kind,
+            spec: self.spec.clone(),
+            sample_time: self.sample_time,
+            seed: self.seed,
+            settings: self.settings.clone(),
+            models,
+        };
+        let mut s =
+            serde_json::to_string_pretty(&file).map_err(|e| invalid("<file>", e.to_string()))?;
+        s.push('\n');
+        Ok(s)
+    }
+
+    /// Parses a generic model file, checking the format and version first.
+    ///
+    /// # Errors
+    /// [`PredictorError::ModelJson`] for malformed JSON or a missing/mistyped field,
+    /// [`PredictorError::UnsupportedVersion`], [`PredictorError::InvalidField`] for a wrong
+    /// format, an invalid specification, an unknown output, a gene that does not parse or an
+    /// inconsistent model.
+    ///
+    /// # Examples
+    /// ```
+    /// use crane_predictor::model_file::ModelKind;
+    /// use crane_predictor::narx_file::{NarxModelFile, NarxStoredModel};
+    /// use gp_core::{Symbol, Tree};
+    /// use mggp::Model;
+    /// use mggp::narx::{Channel, Coupling, NarxSpec};
+    /// let spec = NarxSpec::new(vec![Channel::new("pump", [1])], vec![Channel::new("level", 1..=2)],
+    ///                          vec![], Coupling::Uncoupled).unwrap();
+    /// let gene = Tree::from_postfix(&[Symbol::Var(0), Symbol::Var(1), Symbol::Mul]).unwrap();
+    /// let model = Model::new(vec![gene], 0.1, vec![0.1 + 0.2]);
+    /// let file = NarxModelFile { kind: ModelKind::Mggp, spec, sample_time: Some(4.0),
+    ///     models: vec![NarxStoredModel { output: 0, model, metrics: Default::default() }],
+    ///     settings: serde_json::Value::Null, seed: Some(1) };
+    /// let text = file.to_json().unwrap();
+    /// assert!(text.contains("pump(k-1) * level(k-1)"));
+    /// let back = NarxModelFile::from_json(&text).unwrap();
+    /// assert_eq!(back.models[0].model.weights()[0].to_bits(), (0.1f64 + 0.2).to_bits());
+    /// ```
+    pub fn from_json(text: &str) -> Result<NarxModelFile, PredictorError> {
+        Self::from_json_named(text, Path::new("<memory>"))
+    }
+
+    fn from_json_named(text: &str, path: &Path) -> Result<NarxModelFile, PredictorError> {
+        let json_err = |e: serde_json::Error| PredictorError::ModelJson {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        };
+        let value: serde_json::Value = serde_json::from_str(text).map_err(json_err)?;
+        match value.get("format").and_then(|f| f.as_str()) {
+            Some(NARX_FORMAT) => {}
+            Some(other) => {
+                return Err(invalid(
+                    "format",
+                    format!("`{other}`, expected `{NARX_FORMAT}`"),
+                ));
+            }
+            None => {
+                return Err(invalid(
+                    "format",
+                    format!("missing, expected `{NARX_FORMAT}`"),
+                ));
+            }
+        }
+        let version = value
+            .get("version")
+            .and_then(serde_json::Value::as_u64)
+            .ok_or_else(|| invalid("version", "missing or not a non-negative integer"))?;
+        if version != u64::from(NARX_FORMAT_VERSION) {
+            return Err(PredictorError::UnsupportedVersion {
+                found: u32::try_from(version).unwrap_or(u32::MAX),
+                supported: NARX_FORMAT_VERSION,
+            });
+        }
+        let file: FileV1 = serde_json::from_value(value).map_err(json_err)?;
+        // The specification is checked again as if built by hand.
+        let s = file.spec;
+        let spec = NarxSpec::new(
+            s.inputs().to_vec(),
+            s.outputs().to_vec(),
+            s.constants().to_vec(),
+            s.coupling(),
+        )
+        .map_err(|e| invalid("spec", e.to_string()))?;
+        let mut models = Vec::with_capacity(file.models.len());
+        for (i, m) in file.models.into_iter().enumerate() {
+            let output = spec.output_index(&m.output).ok_or_else(|| {
+                invalid(
+                    format!("models[{i}].output"),
+                    format!("`{}` is not an output of the spec", m.output),
+                )
+            })?;
+            let ps = spec.regressors(output).primitive_set();
+            let genes = m
+                .genes
+                .iter()
+                .enumerate()
+                .map(|(g, text)| {
+                    parse_infix(text, &ps).map_err(|e| {
+                        let shown: String = text.chars().take(60).collect();
+                        invalid(format!("models[{i}].genes[{g}]"), format!("`{shown}`: {e}"))
+                    })
+                })
+                .collect::<Result<Vec<_>, PredictorError>>()?;
+            if m.weights.len() != genes.len() {
+                return Err(invalid(
+                    format!("models[{i}].weights"),
+                    format!("{} weights for {} genes", m.weights.len(), genes.len()),
+                ));
+            }
+            models.push(NarxStoredModel {
+                output,
+                model: Model::new(genes, m.bias, m.weights),
+                metrics: m
+                    .metrics
+                    .into_iter()
+                    .map(|(k, v)| (k, v.unwrap_or(f64::NAN)))
+                    .collect(),
+            });
+        }
+        let out = NarxModelFile {
+            kind: file.kind,
+            spec,
+            sample_time: file.sample_time,
+            models,
+            settings: file.settings,
+            seed: file.seed,
+        };
+        out.check()?;
+        Ok(out)
+    }
+
+    /// Writes the file atomically.
+    ///
+    /// # Errors
+    /// As [`NarxModelFile::to_json`], and [`PredictorError::Io`].
+    pub fn save(&self, path: &Path) -> Result<(), PredictorError> {
+        write_atomic(path, self.to_json()?.as_bytes())
+    }
+
+    /// Reads a generic model file.
+    ///
+    /// # Errors
+    /// [`PredictorError::Io`], else as [`NarxModelFile::from_json`].
+    pub fn load(path: &Path) -> Result<NarxModelFile, PredictorError> {
+        let text = std::fs::read_to_string(path).map_err(|source| PredictorError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_json_named(&text, path)
+    }
+}

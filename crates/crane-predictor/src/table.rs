@@ -1,0 +1,237 @@
+//! Plain input/output data from CSV files with a header: columns chosen by name, optional row
+//! ranges, every cell checked (a clear error naming file, line, column and the column's
+//! name, never a silent fix).
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use crate::error::PredictorError;
+
+/// Largest magnitude accepted in a data cell: beyond it squares and products of a few lags
+/// overflow `f64` (1e150² = 1e300), so such a value is refused rather than fitted.
+pub const MAX_MAGNITUDE: f64 = 1e150;
+
+/// At most this many characters of an offending cell are quoted in an error.
+const EXCERPT: usize = 40;
+
+/// Columns read from a CSV file: one series per requested name, in the order asked.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Columns {
+    /// The file read.
+    pub path: PathBuf,
+    /// The requested columns' values, in request order.
+    pub values: Vec<Vec<f64>>,
+    /// The 0-based data row of each sample (the first data row is row 0).
+    pub first_row: usize,
+}
+
+fn excerpt(s: &str) -> String {
+    let mut out: String = s.chars().take(EXCERPT).collect();
+    if s.chars().count() > EXCERPT {
+        out.push('…');
+    }
+    out
+}
+
+/// Reads the named columns of a CSV file with a header row (quoted or not, `,` separated,
+/// LF or CRLF line ends, extra columns ignored), data rows `rows` (0-based, end exclusive;
+/// all by default).
+///
+/// # Errors
+/// [`PredictorError::Io`] when the file cannot be read; [`PredictorError::Csv`] naming the
+/// line and column for a missing or repeated column name, a cell that is empty, not a
+/// number, not finite or larger than [`MAX_MAGNITUDE`], a row with too few fields, a last
+/// line without a line end (the file may be cut short), a range outside the data, or no
+/// data row.
+///
+/// # Examples
+/// ```
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("d.csv");
+/// std::fs::write(&path, "\"t\",\"u\",\"y\",\n0,1.5,2\n4,-1,3e-1\n").unwrap();
+/// let c = crane_predictor::table::read_columns(&path, &["y", "u"], None).unwrap();
+/// assert_eq!(c.values, vec![vec![2.0, 0.3], vec![1.5, -1.0]]);
+/// let e = crane_predictor::table::read_columns(&path, &["v"], None).unwrap_err();
+/// assert!(e.to_string().contains("no column `v`"), "{e}");
+/// ```
+pub fn read_columns(
+    path: &Path,
+    names: &[&str],
+    rows: Option<Range<usize>>,
+) -> Result<Columns, PredictorError> {
+    let bytes = std::fs::read(path).map_err(|source| PredictorError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let err = |line: u64, column: Option<usize>, message: String| PredictorError::Csv {
+        path: path.to_path_buf(),
+        line,
+        column,
+        message,
+    };
+    if !bytes.is_empty() && !bytes.ends_with(b"\n") {
+        let lines = bytes.iter().filter(|&&b| b == b'\n').count() as u64 + 1;
+        return Err(err(
+            lines,
+            None,
+            "the last line has no line end: the file may be cut short (add a final newline if \
+             it is complete)"
+                .into(),
+        ));
+    }
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .from_reader(bytes.as_slice());
+    let header = reader
+        .headers()
+        .map_err(|e| err(1, None, format!("unreadable header: {e}")))?
+        .clone();
+    if header.is_empty() {
+        return Err(err(1, None, "empty file: expected a header row".into()));
+    }
+    let mut index = Vec::with_capacity(names.len());
+    for name in names {
+        let hits: Vec<usize> = (0..header.len()).filter(|&i| &header[i] == *name).collect();
+        match hits.as_slice() {
+            [i] => index.push(*i),
+            [] => {
+                let known: Vec<String> = header
+                    .iter()
+                    .filter(|h| !h.is_empty())
+                    .take(20)
+                    .map(excerpt)
+                    .collect();
+                return Err(err(
+                    1,
+                    None,
+                    format!("no column `{}`; the header has {known:?}", excerpt(name)),
+                ));
+            }
+            _ => {
+                return Err(err(
+                    1,
+                    Some(hits[1] + 1),
+                    format!("column `{}` appears {} times", excerpt(name), hits.len()),
+                ));
+            }
+        }
+    }
+    let mut values = vec![Vec::new(); names.len()];
+    let range = rows.clone().unwrap_or(0..usize::MAX);
+    let mut row = 0usize;
+    for record in reader.records() {
+        let record = record.map_err(|e| {
+            let line = e.position().map_or(0, |p| p.line());
+            err(line, None, format!("unreadable row: {e}"))
+        })?;
+        let line = record.position().map_or(0, |p| p.line());
+        if range.contains(&row) {
+            for (slot, (&i, name)) in index.iter().zip(names).enumerate() {
+                let Some(cell) = record.get(i) else {
+                    return Err(err(
+                        line,
+                        None,
+                        format!(
+                            "the row has {} fields, column `{name}` is field {}",
+                            record.len(),
+                            i + 1
+                        ),
+                    ));
+                };
+                let cell_err = |what: &str| {
+                    err(
+                        line,
+                        Some(i + 1),
+                        format!("column `{name}`: `{}` {what}", excerpt(cell)),
+                    )
+                };
+                let v: f64 = cell.parse().map_err(|_| cell_err("is not a number"))?;
+                if !v.is_finite() {
+                    return Err(cell_err("is not finite, expected a finite number"));
+                }
+                if v.abs() > MAX_MAGNITUDE {
+                    return Err(cell_err(&format!(
+                        "exceeds the largest accepted magnitude {MAX_MAGNITUDE:e}"
+                    )));
+                }
+                values[slot].push(v);
+            }
+        }
+        row += 1;
+    }
+    if let Some(r) = &rows
+        && (r.start >= r.end || r.end > row)
+    {
+        return Err(err(
+            1,
+            None,
+            format!(
+                "row range {}..{} is outside the {row} data rows (0-based, end exclusive)",
+                r.start, r.end
+            ),
+        ));
+    }
+    if row == 0 {
+        return Err(err(2, None, "no data rows after the header".into()));
+    }
+    Ok(Columns {
+        path: path.to_path_buf(),
+        values,
+        first_row: range.start.min(row),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn file(text: &str) -> (tempfile::TempDir, PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("data.csv");
+        std::fs::write(&path, text).unwrap();
+        (dir, path)
+    }
+
+    #[test]
+    fn reads_quoted_crlf_with_trailing_comma_and_ranges() {
+        let (_d, p) = file("\"u\",\"y\",\"Ts\",\r\n1,2,4,\r\n3,4,,\r\n5,6,,\r\n");
+        let c = read_columns(&p, &["u", "y"], Some(1..3)).unwrap();
+        assert_eq!(c.values, vec![vec![3.0, 5.0], vec![4.0, 6.0]]);
+        assert_eq!(c.first_row, 1);
+    }
+
+    #[test]
+    fn bad_cells_name_file_line_column_and_name() {
+        let cases = [
+            ("u,y\n1,2\n3,x\n", "3:2: column `y`: `x` is not a number"),
+            ("u,y\n1,2\n3,\n", "3:2: column `y`: `` is not a number"),
+            ("u,y\n1,inf\n", "2:2: column `y`: `inf` is not finite"),
+            ("u,y\n1,1e308\n", "exceeds the largest accepted magnitude"),
+            ("u,y\n1,2\n3,4", "3: the last line has no line end"),
+            ("u,y\n1\n", "2: the row has 1 fields, column `y` is field 2"),
+            ("u,u\n1,2\n", "1:2: column `u` appears 2 times"),
+            ("u,y\n", "no data rows"),
+        ];
+        for (text, want) in cases {
+            let (_d, p) = file(text);
+            let e = read_columns(&p, &["u", "y"], None).unwrap_err().to_string();
+            assert!(e.contains(want), "{text:?}: {e}");
+            assert!(e.contains("data.csv"), "{e}");
+        }
+        let (_d, p) = file("u,y\n1,2\n");
+        let e = read_columns(&p, &["u"], Some(0..5))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("outside the 1 data rows"), "{e}");
+    }
+
+    #[test]
+    fn a_huge_cell_is_quoted_short() {
+        let long = "9".repeat(100_000);
+        let (_d, p) = file(&format!("u\n{long}x\n"));
+        let e = read_columns(&p, &["u"], None).unwrap_err().to_string();
+        assert!(e.len() < 300, "{} bytes", e.len());
+    }
+}

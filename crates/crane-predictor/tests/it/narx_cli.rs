@@ -1,0 +1,232 @@
+//! The built `narx` binary on plain CSV data: the real Cascaded Tanks measurements end to end
+//! with a small budget, and clear errors for bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn narx(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_narx"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn ok(args: &[&str]) -> String {
+    let o = narx(args);
+    assert!(
+        o.status.success(),
+        "{args:?} failed:\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8(o.stdout).unwrap()
+}
+
+fn fails(args: &[&str]) -> String {
+    let o = narx(args);
+    assert!(!o.status.success(), "{args:?} should fail");
+    String::from_utf8(o.stderr).unwrap()
+}
+
+fn tanks() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/cascaded-tanks/dataBenchmark.csv")
+}
+
+#[test]
+fn cascaded_tanks_fit_evaluate_predict_export() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("tanks.json");
+    let data = tanks();
+    let d = data.to_str().unwrap();
+    let train = format!("{d}:0..800,u=uEst,y=yEst");
+    let validation = format!("{d}:800..1024,u=uEst,y=yEst");
+    let test = format!("{d},u=uVal,y=yVal");
+    let m = model.to_str().unwrap();
+    let table = ok(&[
+        "--threads",
+        "2",
+        "fit",
+        "--input",
+        "u",
+        "--output",
+        "y",
+        "--train",
+        &train,
+        "--validation",
+        &validation,
+        "--lags",
+        "u=1..3",
+        "--lags",
+        "y=1..2",
+        "--functions",
+        "add,sub,mul,aq,sqrt",
+        "--objective",
+        "free-run",
+        "--choose",
+        "free-run",
+        "--population",
+        "30",
+        "--generations",
+        "4",
+        "--ts",
+        "4",
+        "--out",
+        m,
+    ]);
+    assert!(
+        table.contains("y front") && table.contains("stored y(k) ="),
+        "{table}"
+    );
+    let text = std::fs::read_to_string(&model).unwrap();
+    assert!(text.contains("\"format\": \"narx-model\"") && text.contains("\"sample_time\": 4.0"));
+    // Deterministic: the same seed at another thread count writes the same file.
+    let again = dir.path().join("again.json");
+    ok(&[
+        "--threads",
+        "1",
+        "fit",
+        "--input",
+        "u",
+        "--output",
+        "y",
+        "--train",
+        &train,
+        "--validation",
+        &validation,
+        "--lags",
+        "u=1..3",
+        "--lags",
+        "y=1..2",
+        "--functions",
+        "add,sub,mul,aq,sqrt",
+        "--objective",
+        "free-run",
+        "--choose",
+        "free-run",
+        "--population",
+        "30",
+        "--generations",
+        "4",
+        "--ts",
+        "4",
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    assert_eq!(text, std::fs::read_to_string(&again).unwrap());
+    let scores = ok(&["evaluate", "--model", m, "--data", &test, "--skip", "50"]);
+    let rms: f64 = scores
+        .lines()
+        .find_map(|l| l.strip_prefix("free-run RMS of y after 50 samples: "))
+        .expect(&scores)
+        .parse()
+        .unwrap();
+    // Far from a good model at this budget, but a working one: the output's spread is ~2 V.
+    assert!(rms.is_finite() && rms < 1.5, "{scores}");
+    let pred = dir.path().join("pred.csv");
+    ok(&[
+        "predict",
+        "--model",
+        m,
+        "--data",
+        &test,
+        "--out",
+        pred.to_str().unwrap(),
+    ]);
+    let csv = std::fs::read_to_string(&pred).unwrap();
+    assert!(csv.starts_with("k,y,y_predicted\n"));
+    assert_eq!(csv.lines().count(), 1 + 1024 - 3);
+    let eq = ok(&["export", "--model", m, "--format", "latex"]);
+    assert!(eq.starts_with("y(k) = "), "{eq}");
+    // An output that is an input is refused, and the model file is untouched.
+    let e = fails(&["predict", "--model", m, "--data", &test, "--out", m]);
+    assert!(e.contains("is one of the command's inputs"), "{e}");
+    assert_eq!(text, std::fs::read_to_string(&model).unwrap());
+}
+
+#[test]
+fn an_arx_over_the_same_lags_fits_and_scores() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("arx.json");
+    let d = tanks();
+    let d = d.to_str().unwrap();
+    ok(&[
+        "fit",
+        "--input",
+        "u",
+        "--output",
+        "y",
+        "--train",
+        &format!("{d},u=uEst,y=yEst"),
+        "--method",
+        "arx",
+        "--out",
+        model.to_str().unwrap(),
+    ]);
+    let scores = ok(&[
+        "evaluate",
+        "--model",
+        model.to_str().unwrap(),
+        "--data",
+        &format!("{d},u=uVal,y=yVal"),
+        "--skip",
+        "50",
+        "--steps",
+        "1,free",
+    ]);
+    assert!(scores.contains("free-run RMS of y"), "{scores}");
+}
+
+#[test]
+fn bad_input_is_one_clear_error_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("m.json");
+    let o = out.to_str().unwrap();
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "u,y\n1,2\n2,3\n3,nan\n4,5\n").unwrap();
+    let b = bad.to_str().unwrap();
+    let short = dir.path().join("short.csv");
+    std::fs::write(&short, "u,y\n1,2\n2,3\n").unwrap();
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec!["--train".into(), b.to_string()],
+            "bad.csv:4:2: column `y`: `nan` is not finite",
+        ),
+        (vec!["--train".into(), format!("{b},y=z")], "no column `z`"),
+        (
+            vec!["--train".into(), format!("{b},q=1")],
+            "`q` is no channel",
+        ),
+        (
+            vec!["--train".into(), format!("{}:0..99", short.display())],
+            "outside the 2 data rows",
+        ),
+        (
+            vec!["--train".into(), short.to_str().unwrap().into()],
+            "not more than the largest lag 3",
+        ),
+        (
+            vec![
+                "--train".into(),
+                b.to_string(),
+                "--lags".into(),
+                "u=0..2".into(),
+            ],
+            "lags `0..2`",
+        ),
+        (
+            vec![
+                "--train".into(),
+                b.to_string(),
+                "--functions".into(),
+                "pow".into(),
+            ],
+            "unknown function `pow`",
+        ),
+    ];
+    for (extra, want) in cases {
+        let mut args: Vec<&str> = vec!["fit", "--input", "u", "--output", "y", "--out", o];
+        args.extend(extra.iter().map(String::as_str));
+        let e = fails(&args);
+        assert!(e.contains(want), "{args:?}: {e}");
+        assert!(!out.exists(), "{args:?} wrote a model");
+    }
+}
