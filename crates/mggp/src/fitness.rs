@@ -56,7 +56,7 @@ impl Evaluation {
 /// # Examples
 /// A fitness that penalises the one-step MSE by the size of the weights:
 /// ```
-/// use mggp::fitness::{Candidate, Evaluation, Fitness};
+/// use mggp::{Candidate, Evaluation, Fitness};
 /// struct Ridge(f64);
 /// impl Fitness for Ridge {
 ///     fn evaluate(&self, c: &Candidate<'_>) -> Evaluation {

@@ -3,14 +3,14 @@
 //! Multi-gene genetic programming with QR least-squares weights, NSGA-II selection, and NARX system identification.
 #![deny(missing_docs)]
 
-pub mod config;
-pub mod engine;
-pub mod error;
-pub mod fitness;
-pub mod model;
+mod config;
+mod engine;
+mod error;
+mod fitness;
+mod model;
 pub mod narx;
 pub mod variation;
-pub mod weights;
+mod weights;
 
 pub use config::{CheckedConfig, ComplexityMeasure, MggpConfig};
 pub use engine::{
@@ -20,4 +20,4 @@ pub use engine::{
 pub use error::MggpError;
 pub use fitness::{Candidate, Evaluation, Fitness, OneStepMse};
 pub use model::Model;
-pub use weights::{LsFit, least_squares};
+pub use weights::{CONSTANT_RTOL, LsFit, RANK_RTOL, SEMI_NORMAL_MIN_DIAG, least_squares};

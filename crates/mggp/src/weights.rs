@@ -79,7 +79,7 @@ pub struct LsFit {
 ///
 /// # Examples
 /// ```
-/// use mggp::weights::least_squares;
+/// use mggp::least_squares;
 /// let x: Vec<f64> = (0..20).map(|i| i as f64 / 10.0).collect();
 /// let x2: Vec<f64> = x.iter().map(|v| v * v).collect();
 /// let twice: Vec<f64> = x.iter().map(|v| 2.0 * v).collect(); // collinear with `x`

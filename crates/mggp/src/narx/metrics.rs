@@ -84,7 +84,7 @@ pub fn mse(y: &[f64], yhat: &[f64]) -> f64 {
 ///
 /// # Examples
 /// ```
-/// use mggp::narx::metrics::theil_inequality;
+/// use mggp::narx::theil_inequality;
 /// // sqrt(mean([1, 1])) / (sqrt(mean([4, 0])) + sqrt(mean([1, 1]))) = 1 / (sqrt(2) + 1)
 /// let u = theil_inequality(&[1.0, -1.0], &[2.0, 0.0]);
 /// assert!((u - 1.0 / (2f64.sqrt() + 1.0)).abs() < 1e-15);
@@ -119,7 +119,7 @@ pub fn normalized_mse(y: &[f64], yhat: &[f64]) -> f64 {
 ///
 /// # Examples
 /// ```
-/// use mggp::narx::metrics::r_squared;
+/// use mggp::narx::r_squared;
 /// // ȳ = 2, SST = 2, SSE = 0.5
 /// assert!((r_squared(&[1.0, 2.0, 3.0], &[1.5, 2.0, 2.5]) - 0.75).abs() < 1e-15);
 /// ```

@@ -1,7 +1,7 @@
 //! NARX system identification on top of multi-gene models: any system with inputs
 //! `u₁..u_a`, outputs `y₁..y_b` and run constants `c₁..c_c`, identified from several runs.
 //!
-//! # Regressors ([`spec`], [`data`])
+//! # Regressors ([`NarxSpec`], [`Regressors`])
 //! A [`NarxSpec`] names the channels and the lags each is seen at, e.g. `u(k−1..k−5)` (or
 //! `u(k−5..k−9)` with a dead time) and `y(k−1..k−3)`, plus the run constants (a crane's `m`,
 //! `g`, `1/l`, `ts`). The model for output `j` has the terminals, in this order: every input
@@ -11,7 +11,7 @@
 //! names. The one-step matrix over several [`NarxRun`]s ([`Regressors`]) is column-major and
 //! never lets a lag cross a run boundary: run `r` contributes the rows `k ≥ max_lag`.
 //!
-//! # k-step-ahead prediction ([`predict`])
+//! # k-step-ahead prediction ([`Predictor`])
 //! `predict(sys, data, K)` in MATLAB's sense: to predict `y(t)`, start at `t − K + 1` from
 //! measured past outputs and inputs and iterate the one-step model `K` times, feeding back its
 //! own output predictions while the inputs stay measured. `K = 1` is one-step prediction; a
@@ -22,7 +22,7 @@
 //! A diverging prediction (non-finite, or more than [`DEFAULT_DIVERGENCE_FACTOR`] data ranges
 //! from the data) becomes NaN and never panics.
 //!
-//! # The horizon objective ([`objective`])
+//! # The horizon objective ([`HorizonObjective`])
 //! Eq. 4: `J = Σ_s Σ_{h=1..P} (ŷ(s+h−1 | s) − y(s+h−1))² / (N_s·P)` over every start of every
 //! training run (or a deterministic subsample, [`StartSelection`]). [`HorizonObjective`] is an
 //! `nlls::LeastSquaresProblem` in the parameters `[bias, w₁, …]` whose cost `½Σr²` equals `J`;
@@ -33,7 +33,7 @@
 //! [`HorizonFitness`] plugs this into the MGGP engine as its error objective, refining the
 //! weights of the candidates that pass a one-step filter ([`RefineFilter`]).
 //!
-//! # Metrics ([`metrics`]) and ARX ([`arx`])
+//! # Metrics ([`Metrics`]) and ARX ([`fit_arx`])
 //! Theil's inequality coefficient (the paper's "NMSE"), MSE / variance, R², FIT %, per run and
 //! as mean ± std ([`MetricsSummary`]). The ARX baseline ([`fit_arx`]) is a [`crate::Model`] whose
 //! genes are single lagged terminals, so it is predicted and scored by the same code.
@@ -53,21 +53,23 @@
 //!
 //! The user guide is `crates/mggp/docs/narx.md`.
 
-pub mod arx;
-pub mod data;
-pub mod error;
-pub mod fitness;
+mod arx;
+mod data;
+mod error;
+mod fitness;
 pub mod identify;
-pub mod metrics;
-pub mod objective;
-pub mod predict;
-pub mod spec;
+mod metrics;
+mod objective;
+mod predict;
+mod spec;
 
 pub use arx::{ArxConfig, ArxModel, ArxOrders, fit_arx};
 pub use data::{NarxRun, Regressors, RowIndex, validate_runs};
 pub use error::NarxError;
 pub use fitness::{FitnessReport, HorizonFitness, RefineFilter};
-pub use metrics::{Metrics, MetricsSummary};
+pub use metrics::{
+    Metrics, MetricsSummary, fit_percent, mse, normalized_mse, r_squared, theil_inequality,
+};
 pub use objective::{
     HorizonConfig, HorizonObjective, JacobianMode, RefineReport, refine, refine_joint,
 };

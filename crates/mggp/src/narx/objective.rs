@@ -87,7 +87,7 @@ pub struct HorizonConfig {
     pub starts: StartSelection,
     /// Starts evaluated together (speed only; results do not depend on it).
     pub block_len: usize,
-    /// Divergence bound, in data ranges (see [`super::predict`]).
+    /// Divergence bound, in data ranges (see [`DEFAULT_DIVERGENCE_FACTOR`](super::DEFAULT_DIVERGENCE_FACTOR)).
     pub divergence_factor: f64,
     /// Exact or finite-difference Jacobian.
     pub jacobian: JacobianMode,

@@ -217,7 +217,7 @@ fn coupled_exact_models_predict_exactly_at_every_horizon() {
             }
         }
         let free = p.simulate(run).unwrap();
-        assert!(mggp::narx::metrics::mse(free.measured(run, 1), &free.values[1]) < 1e-24);
+        assert!(mggp::narx::mse(free.measured(run, 1), &free.values[1]) < 1e-24);
     }
     let obj = HorizonObjective::joint(
         &spec,

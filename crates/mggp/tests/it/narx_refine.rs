@@ -104,8 +104,8 @@ fn refine_improves_on_one_step_least_squares_and_never_worsens() {
 
 #[test]
 fn horizon_fitness_scores_by_eq4_and_refines_filtered_candidates() {
-    use mggp::fitness::{Candidate, Fitness};
     use mggp::narx::{HorizonFitness, RefineFilter};
+    use mggp::{Candidate, Fitness};
     let (spec, runs) = data(0.05);
     let reg = Regressors::build(&spec, 0, &runs).unwrap();
     let cols = reg.column_refs();
