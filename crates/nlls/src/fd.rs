@@ -18,11 +18,22 @@ use rayon::prelude::*;
 /// Jacobian.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum FiniteDifference {
-    /// Forward differences: `n` extra residual evaluations per Jacobian, error `O(√ε)`.
-    #[default]
+    /// Forward differences: `n` extra residual evaluations per Jacobian, error `O(√ε)`
+    /// relative (about 8 digits).
     Forward,
-    /// Central differences: `2n` extra residual evaluations per Jacobian, error `O(ε^(2/3))`.
+    /// Central differences: `2n` extra residual evaluations per Jacobian, error `O(ε^(2/3))`
+    /// relative (about 11 digits).
     Central,
+    /// Forward differences far from the solution, central near it (the default): the
+    /// solver uses forward ones until a stopping rule holds, then switches to central ones
+    /// for good and stops only when a rule holds on a central Jacobian. A forward-difference
+    /// model is good enough for the long steps; near the solution its `O(√ε)` error
+    /// limits the parameters to 5–7 digits on ill-conditioned fits (exponentials, Lanczos
+    /// and rational models), which central differences lift to 9–11. Cost: `n` evaluations
+    /// per Jacobian plus `2n` for each of the last few (typically 1–3) Jacobians. For a
+    /// single Jacobian ([`finite_difference_jacobian`]) it means central differences.
+    #[default]
+    Adaptive,
 }
 
 /// Whether finite-difference columns are evaluated on the rayon pool.
@@ -181,6 +192,10 @@ impl FdScratch {
         if m == 0 || n == 0 {
             return 0;
         }
+        let kind = match kind {
+            FiniteDifference::Adaptive => FiniteDifference::Central,
+            kind => kind,
+        };
         let column = |(j, ((col, point), back)): Column<'_>| {
             point.copy_from_slice(params);
             fd_column(problem, point, j, r0, kind, floor, col, back)
@@ -229,7 +244,7 @@ where
     let p = point[j];
     let h = match kind {
         FiniteDifference::Forward => representable_step(p, f64::EPSILON.sqrt(), floor),
-        FiniteDifference::Central => representable_step(p, f64::EPSILON.cbrt(), floor),
+        _ => representable_step(p, f64::EPSILON.cbrt(), floor),
     };
     point[j] = p + h;
     problem.residuals(point, col);
@@ -253,7 +268,7 @@ where
             }
             2
         }
-        FiniteDifference::Central => {
+        FiniteDifference::Central | FiniteDifference::Adaptive => {
             point[j] = p - h;
             problem.residuals(point, back);
             let backward_ok = all_finite(back);

@@ -37,8 +37,10 @@
 mod error;
 mod fd;
 mod lm;
+mod lmpar;
 mod problem;
 mod stats;
+mod trust;
 
 pub use error::NllsError;
 pub use fd::{
@@ -46,7 +48,7 @@ pub use fd::{
     finite_difference_jacobian, forward_step,
 };
 pub use lm::{
-    Damping, LevenbergMarquardt, MAX_DAMPING, Report, Termination, Tolerances, Workspace,
+    Damping, LevenbergMarquardt, MAX_DAMPING, Method, Report, Termination, Tolerances, Workspace,
 };
 pub use problem::{FnProblem, LeastSquaresProblem};
 pub use stats::{RANK_TOLERANCE, Statistics, statistics, statistics_from_jacobian};

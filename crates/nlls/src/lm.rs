@@ -1,6 +1,8 @@
-//! Levenberg–Marquardt with the gain-ratio damping update of Nielsen.
+//! Levenberg–Marquardt: the solver's settings, report and workspace, and the iteration
+//! with Nielsen's gain-ratio damping update ([`Method::Nielsen`]). The default iteration,
+//! Moré's trust region ([`Method::TrustRegion`]), is in `trust.rs`.
 //!
-//! Each iteration solves the damped Gauss–Newton system
+//! With [`Method::Nielsen`] each iteration solves the damped Gauss–Newton system
 //! `(JᵀJ + λD)·h = −Jᵀr` (eq. 5 of the crane paper with `D = I`; Marquardt's
 //! `D = diag(JᵀJ)` by default) as the linear least-squares problem
 //! `min ‖[J; √(λD)]·h + [r; 0]‖²`, never forming `JᵀJ` or an inverse: `J = QR` once per
@@ -26,6 +28,7 @@ use faer::{Conj, Mat, MatMut, MatRef, Par};
 use crate::fd::{AUTO_PARALLEL_MIN_SECONDS, FdScratch, FiniteDifference, Parallelism};
 use crate::problem::check_dimensions;
 use crate::stats::{Statistics, statistics_from_jacobian};
+use crate::trust::TrustScratch;
 use crate::{LeastSquaresProblem, NllsError};
 
 /// The damping matrix `D` of the step equation `(JᵀJ + λD)·h = −Jᵀr`.
@@ -43,16 +46,42 @@ pub enum Damping {
     Identity,
 }
 
+/// How the damping λ of the step equation `(JᵀJ + λDᵀD)·h = −Jᵀr` is chosen.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Method {
+    /// Moré's (1978) trust region, as in MINPACK's `lmder` (the default): each step has
+    /// `‖D·h‖ ≤ Δ`, λ is found by a safeguarded Newton iteration on `‖D·h(λ)‖ = Δ`
+    /// (λ = 0 when the Gauss–Newton step fits), and the radius Δ follows the ratio of
+    /// actual to predicted reduction. The Jacobian is factored once per point with column
+    /// pivoting, each trial λ costs `O(n²)` (Givens rotations), not a new factorisation.
+    /// On the Moré–Garbow–Hillstrom set it needs the evaluations MINPACK needs; in curved
+    /// valleys (Meyer's MGH10) it is orders of magnitude faster than [`Method::Nielsen`]
+    /// (measurements in `docs/bench-records/2026-12-17-nlls.md`).
+    #[default]
+    TrustRegion,
+    /// Nielsen's (1999) gain-ratio update of λ with no trust region:
+    /// `λ ← λ·max(1/3, 1 − (2ρ − 1)³)` on success, `λ ← λ·ν, ν ← 2ν` on failure, each trial
+    /// solved by a QR of `[R; √(λD)]`.
+    Nielsen,
+}
+
 /// The stopping tolerances. All are relative except [`Tolerances::absolute_cost`].
+///
+/// Their meaning depends a little on the [`Method`]: with [`Method::TrustRegion`] they are
+/// MINPACK's `gtol`, `xtol` (on the trust radius: stop when `Δ ≤ step·‖D·x‖`) and `ftol`
+/// (on the relative reduction of `‖r‖²`, actual and predicted).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Tolerances {
     /// Stop when the scaled gradient `maxⱼ |Jⱼᵀr| / (‖Jⱼ‖·‖r‖)` (the cosine between the
     /// residual and each Jacobian column, as in MINPACK's `gtol`) is at most this.
     pub gradient: f64,
-    /// Stop when every step component satisfies `|hⱼ| ≤ step·(|pⱼ| + step)` (per-parameter
-    /// version of Madsen, Nielsen & Tingleff's `‖h‖ ≤ ε₂(‖x‖ + ε₂)`, so small parameters are
-    /// not declared converged because large ones are). Checked after the step is
-    /// evaluated: a small step that improves the cost is taken before stopping.
+    /// [`Method::TrustRegion`]: stop when the trust radius is at most `step·‖D·x‖`
+    /// (MINPACK's `xtol`, a relative step bound in the scaled parameters).
+    /// [`Method::Nielsen`]: stop when every step component satisfies
+    /// `|hⱼ| ≤ step·(|pⱼ| + step)` (per-parameter version of Madsen, Nielsen & Tingleff's
+    /// `‖h‖ ≤ ε₂(‖x‖ + ε₂)`). Checked after the step is evaluated: a small step that
+    /// improves the cost is taken before stopping.
     pub step: f64,
     /// Stop when both the actual and the predicted reduction of the cost are at most
     /// `cost·F(x)` (MINPACK's `ftol`).
@@ -61,12 +90,28 @@ pub struct Tolerances {
     pub absolute_cost: f64,
 }
 
+impl Tolerances {
+    /// The defaults of versions before the trust region (gradient 1e-10, step 1e-10,
+    /// cost 1e-12), used by [`LevenbergMarquardt::nielsen_v1`].
+    pub const NIELSEN_V1: Self = Self {
+        gradient: 1e-10,
+        step: 1e-10,
+        cost: 1e-12,
+        absolute_cost: 0.0,
+    };
+}
+
 impl Default for Tolerances {
+    /// `gradient` 1e-15, `step` 1e-15, `cost` 1e-15, `absolute_cost` 0: tight enough that
+    /// the certified NIST StRD problems reach their certified parameters (the stop then
+    /// usually comes from the machine-precision versions of the tests, at no extra cost:
+    /// the last steps converge quadratically). Loosen them to trade digits for
+    /// evaluations.
     fn default() -> Self {
         Self {
-            gradient: 1e-10,
-            step: 1e-10,
-            cost: 1e-12,
+            gradient: 1e-15,
+            step: 1e-15,
+            cost: 1e-15,
             absolute_cost: 0.0,
         }
     }
@@ -106,6 +151,18 @@ impl Termination {
 /// Damping beyond this (relative to `D`) means no step of any length helps: the solver
 /// stops with [`Termination::DampingLimit`].
 pub const MAX_DAMPING: f64 = 1e200;
+
+/// The counters and state an iteration updates (shared by both methods).
+pub(crate) struct Run {
+    /// Cost `½‖r‖²` at the current point.
+    pub cost: f64,
+    pub nfev: usize,
+    pub njev: usize,
+    pub iterations: usize,
+    /// The final λ.
+    pub damping: f64,
+    pub cost_history: Vec<f64>,
+}
 
 /// What a solve did.
 #[derive(Clone, Debug)]
@@ -170,29 +227,36 @@ pub struct Report {
 ///   problems*, 2nd ed., DTU, §3.2.
 #[derive(Clone, Debug)]
 pub struct LevenbergMarquardt {
-    max_iterations: usize,
-    max_evaluations: usize,
-    damping: Damping,
-    finite_difference: FiniteDifference,
+    pub(crate) method: Method,
+    pub(crate) max_iterations: usize,
+    pub(crate) max_evaluations: usize,
+    pub(crate) damping: Damping,
+    pub(crate) finite_difference: FiniteDifference,
     parallelism: Parallelism,
-    tolerances: Tolerances,
+    pub(crate) tolerances: Tolerances,
     initial_damping: f64,
+    pub(crate) step_bound: f64,
     statistics: bool,
-    cost_history: bool,
+    pub(crate) cost_history: bool,
 }
 
 impl Default for LevenbergMarquardt {
-    /// 1000 iterations, 100 000 residual evaluations, Marquardt damping with τ = 1e-3,
-    /// forward differences, [`Tolerances::default`], no statistics.
+    /// [`Method::TrustRegion`] with initial step bound 100, Marquardt scaling,
+    /// [`FiniteDifference::Adaptive`] Jacobians, [`Tolerances::default`], 1000 iterations,
+    /// 100 000 residual evaluations, no statistics. Up to the finite differences (MINPACK's
+    /// `lmdif` uses forward ones throughout) and the tighter tolerances this is MINPACK's
+    /// `lmder1`/`lmdif1`.
     fn default() -> Self {
         Self {
+            method: Method::TrustRegion,
             max_iterations: 1000,
             max_evaluations: 100_000,
             damping: Damping::Marquardt,
-            finite_difference: FiniteDifference::Forward,
+            finite_difference: FiniteDifference::Adaptive,
             parallelism: Parallelism::Auto,
             tolerances: Tolerances::default(),
             initial_damping: 1e-3,
+            step_bound: 100.0,
             statistics: false,
             cost_history: false,
         }
@@ -203,6 +267,51 @@ impl LevenbergMarquardt {
     /// The default solver; same as [`LevenbergMarquardt::default`].
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// The default solver of versions before the trust region, reproduced bit for bit:
+    /// [`Method::Nielsen`], forward differences, Marquardt damping with τ = 1e-3,
+    /// [`Tolerances::NIELSEN_V1`], 1000 iterations, 100 000 residual evaluations. For
+    /// callers whose results must not change (a test checks it against results recorded
+    /// from that version).
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use nlls::{FnProblem, LevenbergMarquardt};
+    /// let problem = FnProblem::new(1, 2, |p: &[f64], r: &mut [f64]| {
+    ///     r[0] = p[0] - 1.0;
+    ///     r[1] = 2.0 * (p[0] - 1.0);
+    /// });
+    /// let mut p = [3.0];
+    /// LevenbergMarquardt::nielsen_v1().with_max_iterations(50).minimize(&problem, &mut p)?;
+    /// assert!((p[0] - 1.0).abs() < 1e-9);
+    /// # Ok::<(), nlls::NllsError>(())
+    /// ```
+    pub fn nielsen_v1() -> Self {
+        Self {
+            method: Method::Nielsen,
+            finite_difference: FiniteDifference::Forward,
+            tolerances: Tolerances::NIELSEN_V1,
+            ..Self::default()
+        }
+    }
+
+    /// How λ is chosen ([`Method::TrustRegion`] by default).
+    #[must_use]
+    pub fn with_method(mut self, method: Method) -> Self {
+        self.method = method;
+        self
+    }
+
+    /// The initial trust radius relative to the scaled parameters, MINPACK's `factor`:
+    /// `Δ₀ = factor·‖D·x₀‖`, or `factor` when `x₀ = 0` (default 100; MINPACK recommends
+    /// 0.1 … 100, smaller is more cautious far from the solution). Used by
+    /// [`Method::TrustRegion`] only.
+    #[must_use]
+    pub fn with_initial_step_bound(mut self, factor: f64) -> Self {
+        self.step_bound = factor;
+        self
     }
 
     /// At most this many damped steps (accepted or rejected).
@@ -248,8 +357,10 @@ impl LevenbergMarquardt {
         self
     }
 
-    /// The initial damping factor τ: λ₀ = τ with Marquardt damping, τ·max diag(JᵀJ) with
-    /// identity damping (default 1e-3; larger is more cautious far from the solution).
+    /// The initial damping factor τ of [`Method::Nielsen`]: λ₀ = τ with Marquardt damping,
+    /// τ·max diag(JᵀJ) with identity damping (default 1e-3; larger is more cautious far
+    /// from the solution). [`Method::TrustRegion`] starts from a radius instead
+    /// ([`LevenbergMarquardt::with_initial_step_bound`]).
     #[must_use]
     pub fn with_initial_damping(mut self, tau: f64) -> Self {
         self.initial_damping = tau;
@@ -298,6 +409,14 @@ impl LevenbergMarquardt {
                 expected: "finite and > 0",
             });
         }
+        let factor = self.step_bound;
+        if !(factor > 0.0 && factor.is_finite()) {
+            return Err(NllsError::InvalidSetting {
+                name: "initial_step_bound",
+                value: factor,
+                expected: "finite and > 0",
+            });
+        }
         Ok(())
     }
 
@@ -337,20 +456,19 @@ impl LevenbergMarquardt {
         if ws.m != m || ws.n != n {
             *ws = Workspace::new(m, n);
         }
-        let tol = self.tolerances;
 
         ws.x.copy_from_slice(params);
         let clock = Instant::now();
         problem.residuals(&ws.x, &mut ws.r);
         let residual_seconds = clock.elapsed().as_secs_f64();
-        let mut nfev = 1;
+        let nfev = 1;
         if let Some(index) = ws.r.iter().position(|v| !v.is_finite()) {
             return Err(NllsError::NonFiniteStart {
                 index,
                 value: ws.r[index],
             });
         }
-        let mut cost = half_squared_norm(&ws.r);
+        let cost = half_squared_norm(&ws.r);
         if !cost.is_finite() {
             // Finite residuals whose squares overflow.
             let index = argmax_abs(&ws.r);
@@ -375,13 +493,81 @@ impl LevenbergMarquardt {
             }
         };
 
+        let mut run = Run {
+            cost,
+            nfev,
+            njev: 0,
+            iterations: 0,
+            damping: 0.0,
+            cost_history,
+        };
+        let termination = match self.method {
+            Method::Nielsen => self.nielsen(problem, ws, &mut run, parallel),
+            Method::TrustRegion => crate::trust::run(self, problem, ws, &mut run, parallel),
+        };
+        let Run {
+            cost,
+            mut nfev,
+            mut njev,
+            iterations,
+            damping: lambda,
+            cost_history,
+        } = run;
+
+        params.copy_from_slice(&ws.x);
+        let statistics = if self.statistics {
+            // Central differences: the rank decision needs a more accurate Jacobian than
+            // the forward one that is good enough for steps.
+            nfev += ws
+                .evaluate_jacobian(problem, FiniteDifference::Central, parallel, 0.0)
+                .0;
+            njev += 1;
+            statistics_from_jacobian(&ws.jac, m, n, 2.0 * cost).ok()
+        } else {
+            None
+        };
+        Ok(Report {
+            termination,
+            iterations,
+            residual_evaluations: nfev,
+            jacobian_evaluations: njev,
+            initial_cost,
+            final_cost: cost,
+            damping: lambda,
+            statistics,
+            cost_history,
+        })
+    }
+
+    /// Nielsen's damping update (the iteration of versions before the trust region, kept
+    /// bit for bit: [`LevenbergMarquardt::nielsen_v1`]).
+    fn nielsen<P>(
+        &self,
+        problem: &P,
+        ws: &mut Workspace,
+        run: &mut Run,
+        parallel: bool,
+    ) -> Termination
+    where
+        P: LeastSquaresProblem + Sync + ?Sized,
+    {
+        let tol = self.tolerances;
+        let mut cost = run.cost;
+        let mut nfev = run.nfev;
+        let mut cost_history = std::mem::take(&mut run.cost_history);
         let mut njev = 0;
         let mut iterations = 0;
         let mut lambda = 0.0;
         let mut nu = 2.0;
         let mut need_jacobian = true;
         let mut first = true;
-        let fd_kind = self.finite_difference;
+        // Adaptive: forward differences until a stopping rule holds, then central ones.
+        let adaptive = self.finite_difference == FiniteDifference::Adaptive;
+        let mut fd_kind = match self.finite_difference {
+            FiniteDifference::Adaptive => FiniteDifference::Forward,
+            kind => kind,
+        };
+        let mut by_fd = false;
         // Whether the current Jacobian is by relative-step finite differences (so a stall
         // may be its fault), and whether the next one is the stall retry.
         let mut may_retry = false;
@@ -409,7 +595,8 @@ impl LevenbergMarquardt {
                 } else {
                     fd_kind
                 };
-                let (evaluations, by_fd) = ws.evaluate_jacobian(problem, kind, parallel, floor);
+                let (evaluations, fd) = ws.evaluate_jacobian(problem, kind, parallel, floor);
+                by_fd = fd;
                 nfev += evaluations;
                 may_retry = by_fd && !retry_jacobian;
                 retry_jacobian = false;
@@ -423,6 +610,10 @@ impl LevenbergMarquardt {
                     }
                 }
                 if scaled_gradient <= tol.gradient {
+                    if adaptive && by_fd && fd_kind == FiniteDifference::Forward {
+                        fd_kind = FiniteDifference::Central;
+                        continue;
+                    }
                     break Termination::Gradient;
                 }
                 for (d, &c) in ws.diag.iter_mut().zip(&ws.col_norm) {
@@ -461,6 +652,7 @@ impl LevenbergMarquardt {
             let mut accepted = false;
             let mut stop = None;
             let mut retry = false;
+            let mut switch = false;
             if step_ok {
                 for ((xn, &x), &h) in ws.x_new.iter_mut().zip(&ws.x).zip(&ws.h) {
                     *xn = x + h;
@@ -501,6 +693,11 @@ impl LevenbergMarquardt {
                         // relative to max(|pⱼ|, ‖p‖∞, 1), and a fresh damping, before
                         // giving up; later Jacobians use the configured steps again.
                         retry = true;
+                    } else if adaptive && by_fd && fd_kind == FiniteDifference::Forward {
+                        // Near the solution: central differences from here on, with a
+                        // fresh damping.
+                        fd_kind = FiniteDifference::Central;
+                        switch = true;
                     } else {
                         stop = Some(if small {
                             Termination::Cost
@@ -516,7 +713,11 @@ impl LevenbergMarquardt {
             if let Some(termination) = stop {
                 break termination;
             }
-            if retry {
+            if switch {
+                need_jacobian = true;
+                first = true;
+                nu = 2.0;
+            } else if retry {
                 need_jacobian = true;
                 retry_jacobian = true;
                 first = true;
@@ -530,29 +731,13 @@ impl LevenbergMarquardt {
             }
         };
 
-        params.copy_from_slice(&ws.x);
-        let statistics = if self.statistics {
-            // Central differences: the rank decision needs a more accurate Jacobian than
-            // the forward one that is good enough for steps.
-            nfev += ws
-                .evaluate_jacobian(problem, FiniteDifference::Central, parallel, 0.0)
-                .0;
-            njev += 1;
-            statistics_from_jacobian(&ws.jac, m, n, 2.0 * cost).ok()
-        } else {
-            None
-        };
-        Ok(Report {
-            termination,
-            iterations,
-            residual_evaluations: nfev,
-            jacobian_evaluations: njev,
-            initial_cost,
-            final_cost: cost,
-            damping: lambda,
-            statistics,
-            cost_history,
-        })
+        run.cost = cost;
+        run.nfev = nfev;
+        run.njev = njev;
+        run.iterations = iterations;
+        run.damping = lambda;
+        run.cost_history = cost_history;
+        termination
     }
 }
 
@@ -574,19 +759,20 @@ fn argmax_abs(v: &[f64]) -> usize {
 /// Every buffer one solve needs, allocated once: reuse it across solves of the same
 /// dimensions with [`LevenbergMarquardt::minimize_with_workspace`].
 pub struct Workspace {
-    m: usize,
-    n: usize,
+    pub(crate) m: usize,
+    pub(crate) n: usize,
     k: usize,
-    x: Vec<f64>,
-    x_new: Vec<f64>,
-    r: Vec<f64>,
-    r_new: Vec<f64>,
-    /// The Jacobian, then its QR factors (R in the upper triangle).
-    jac: Vec<f64>,
+    pub(crate) x: Vec<f64>,
+    pub(crate) x_new: Vec<f64>,
+    pub(crate) r: Vec<f64>,
+    pub(crate) r_new: Vec<f64>,
+    /// The Jacobian, then (Nielsen) its QR factors (R in the upper triangle).
+    pub(crate) jac: Vec<f64>,
     qtr: Vec<f64>,
     g: Vec<f64>,
     col_norm: Vec<f64>,
-    diag: Vec<f64>,
+    /// The scaling: `diag(JᵀJ)` (Nielsen) or the column norms (trust region).
+    pub(crate) diag: Vec<f64>,
     /// The augmented `(k+n) × n` matrix `[R; √(λD)]` and its right-hand side.
     aug: Vec<f64>,
     rhs: Vec<f64>,
@@ -595,6 +781,7 @@ pub struct Workspace {
     coeff_aug: Mat<f64>,
     mem: MemBuffer,
     fd: FdScratch,
+    pub(crate) trust: TrustScratch,
 }
 
 impl std::fmt::Debug for Workspace {
@@ -608,7 +795,7 @@ impl std::fmt::Debug for Workspace {
 
 impl Workspace {
     /// Buffers for problems of `num_residuals` residuals and `num_params` parameters
-    /// (about `(3m + 2n)·n + 4m` numbers plus faer's QR scratch).
+    /// (about `(4m + 3n)·n + 5m` numbers plus faer's QR scratch).
     pub fn new(num_residuals: usize, num_params: usize) -> Self {
         let (m, n) = (num_residuals, num_params);
         let k = m.min(n);
@@ -643,13 +830,14 @@ impl Workspace {
             coeff_aug: Mat::zeros(bs_aug, n),
             mem: MemBuffer::new(req),
             fd: FdScratch::new(m, n, FiniteDifference::Central),
+            trust: TrustScratch::new(m, n),
         }
     }
 
     /// The Jacobian at `x` into `jac`: analytic when the problem provides a finite one,
     /// otherwise by finite differences around `(x, r)`. Returns the residual evaluations
     /// made and whether finite differences were used.
-    fn evaluate_jacobian<P>(
+    pub(crate) fn evaluate_jacobian<P>(
         &mut self,
         problem: &P,
         kind: FiniteDifference,

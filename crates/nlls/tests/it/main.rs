@@ -4,5 +4,7 @@
 mod behaviour;
 mod mgh;
 mod mgh_solve;
+mod nielsen_v1;
+mod nist;
 mod oracle;
 mod props;
