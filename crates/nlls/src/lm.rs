@@ -102,16 +102,19 @@ impl Tolerances {
 }
 
 impl Default for Tolerances {
-    /// `gradient` 1e-15, `step` 1e-15, `cost` 1e-15, `absolute_cost` 0: tight enough that
-    /// the certified NIST StRD problems reach their certified parameters (the stop then
-    /// usually comes from the machine-precision versions of the tests, at no extra cost:
-    /// the last steps converge quadratically). Loosen them to trade digits for
-    /// evaluations.
+    /// `gradient` 0, `step` 1e-8, `cost` 1e-14, `absolute_cost` 0: MINPACK's `gtol = 0`
+    /// and `xtol ≈ √ε`, with `ftol` a million times tighter than MINPACK's `√ε`, which
+    /// stops Nelson- and ENSO-type fits with the residual sum of squares right to 11
+    /// digits but the parameters to only 3–6. Measured (docs/bench-records/
+    /// 2026-12-17-nlls.md): with these the 27 NIST StRD problems reach ≥ 6 certified
+    /// digits on 26 of 27 from the first start and 27 of 27 from the second, at a median
+    /// 1.33× MINPACK's function evaluations on the MGH set; `ftol = 1e-12` saves a little
+    /// but loses ENSO, `1e-15` costs 1.6× MINPACK.
     fn default() -> Self {
         Self {
-            gradient: 1e-15,
-            step: 1e-15,
-            cost: 1e-15,
+            gradient: 0.0,
+            step: 1e-8,
+            cost: 1e-14,
             absolute_cost: 0.0,
         }
     }
@@ -157,6 +160,8 @@ pub(crate) struct Run {
     /// Cost `½‖r‖²` at the current point.
     pub cost: f64,
     pub nfev: usize,
+    /// The share of `nfev` spent on finite differences.
+    pub fd_evaluations: usize,
     pub njev: usize,
     pub iterations: usize,
     /// The final λ.
@@ -174,6 +179,10 @@ pub struct Report {
     pub iterations: usize,
     /// Calls of [`LeastSquaresProblem::residuals`], finite differences included.
     pub residual_evaluations: usize,
+    /// Calls of [`LeastSquaresProblem::residuals`] at the start and at trial points, that
+    /// is without the finite differences (MINPACK's `nfev` for `lmder`, which takes
+    /// analytic Jacobians).
+    pub step_evaluations: usize,
     /// Jacobians formed (analytic or by finite differences).
     pub jacobian_evaluations: usize,
     /// Cost `½‖r‖²` at the start.
@@ -496,6 +505,7 @@ impl LevenbergMarquardt {
         let mut run = Run {
             cost,
             nfev,
+            fd_evaluations: 0,
             njev: 0,
             iterations: 0,
             damping: 0.0,
@@ -508,11 +518,13 @@ impl LevenbergMarquardt {
         let Run {
             cost,
             mut nfev,
+            fd_evaluations,
             mut njev,
             iterations,
             damping: lambda,
             cost_history,
         } = run;
+        let step_evaluations = nfev - fd_evaluations;
 
         params.copy_from_slice(&ws.x);
         let statistics = if self.statistics {
@@ -529,6 +541,7 @@ impl LevenbergMarquardt {
         Ok(Report {
             termination,
             iterations,
+            step_evaluations,
             residual_evaluations: nfev,
             jacobian_evaluations: njev,
             initial_cost,
@@ -598,6 +611,7 @@ impl LevenbergMarquardt {
                 let (evaluations, fd) = ws.evaluate_jacobian(problem, kind, parallel, floor);
                 by_fd = fd;
                 nfev += evaluations;
+                run.fd_evaluations += evaluations;
                 may_retry = by_fd && !retry_jacobian;
                 retry_jacobian = false;
                 njev += 1;

@@ -85,6 +85,8 @@ where
         _ => FiniteDifference::Forward,
     };
     let mut fnorm = (2.0 * run.cost).sqrt();
+    // An exact fit in all but rounding: ‖r‖ ≤ ε²·‖r(x₀)‖ (see ZERO_COST_RELATIVE).
+    let zero_cost = tol.absolute_cost.max(ZERO_COST_RELATIVE * run.cost);
     let mut first = true;
     let mut delta = 0.0;
     let mut xnorm = 0.0;
@@ -96,7 +98,7 @@ where
     let mut retried = false;
     let mut floor = 0.0;
     loop {
-        if run.cost <= tol.absolute_cost {
+        if run.cost <= zero_cost {
             return Termination::ZeroCost;
         }
         if run.iterations >= lm.max_iterations {
@@ -114,6 +116,7 @@ where
         let retry_jacobian = floor > 0.0;
         floor = 0.0;
         run.nfev += evaluations;
+        run.fd_evaluations += evaluations;
         run.njev += 1;
         let t = &mut ws.trust;
         let ld = t.ld;
@@ -272,7 +275,7 @@ where
             if lm.cost_history {
                 run.cost_history.push(run.cost);
             }
-            if accepted && run.cost <= tol.absolute_cost {
+            if accepted && run.cost <= zero_cost {
                 return Termination::ZeroCost;
             }
             let small_reduction = |tol: f64| actred.abs() <= tol && prered <= tol && ratio <= 2.0;
@@ -318,7 +321,7 @@ where
                     Termination::Step
                 };
             }
-            if !(delta > 0.0) {
+            if delta.is_nan() || delta <= 0.0 {
                 return Termination::DampingLimit;
             }
             if accepted {
@@ -327,6 +330,13 @@ where
         }
     }
 }
+
+/// The trust-region iteration also stops with [`Termination::ZeroCost`] when the cost falls
+/// to `ε⁴` times its start (`‖r‖ ≤ ε²·‖r(x₀)‖ ≈ 5e-32·‖r(x₀)‖`): on zero-residual problems
+/// with a singular Jacobian at the solution (Powell's singular function) the iterates
+/// converge only linearly and neither the relative step nor the relative reduction ever
+/// gets small, while the fit is exact to far beyond the data's precision.
+const ZERO_COST_RELATIVE: f64 = f64::EPSILON * f64::EPSILON * f64::EPSILON * f64::EPSILON;
 
 /// [`FiniteDifference::Adaptive`] switches to central differences once the relative
 /// reduction of `‖r‖²` (actual and predicted) or the trust radius relative to `‖D·x‖` falls

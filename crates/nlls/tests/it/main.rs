@@ -2,7 +2,9 @@
 //! and an independent solver, behaviour on hostile inputs, and property tests.
 
 mod behaviour;
+mod explore;
 mod mgh;
+mod mgh_counts;
 mod mgh_solve;
 mod nielsen_v1;
 mod nist;

@@ -308,10 +308,11 @@ fn bad_fixture_lines_are_named_in_the_error() {
 /// start 2); none of these is hidden: the test fails if the list is not exactly the set of
 /// problems below 6 digits.
 ///
-/// BoxBOD from start 1 (b = 1, 1): the first steps send b₂ far out, where `exp(−b₂x)`
-/// underflows for every observation; there the residuals no longer depend on b₂ and the
-/// best b₁ makes the gradient vanish (a stationary plateau, LRE −2.3). MINPACK-style codes
-/// are known to stop there too.
+/// BoxBOD from start 1 (b = 1, 1): the first steps send b₂ to 111, where
+/// `exp(−b₂x) < 1e-48` for every observation; the model is then the constant b₁, the best
+/// one (b₁ = 172.5, the mean of y) makes the gradient vanish to rounding, and the solve
+/// stops on it (a stationary plateau, LRE −2.3). MINPACK's own settings (forward
+/// differences, √ε tolerances, `explore.rs`) stop at the same point.
 const BELOW_SIX: &[(&str, [f64; 2])] = &[("BoxBOD", [-2.30, 8.48])];
 
 #[test]
@@ -332,6 +333,14 @@ fn defaults_reach_six_digits_on_the_certified_problems_from_both_starts() {
         ));
         if d1 < 6.0 || d2 < 6.0 {
             below.push(p.name.clone());
+        }
+        if let Some((_, recorded)) = BELOW_SIX.iter().find(|(n, _)| *n == p.name) {
+            // The digits written down above are the ones measured.
+            assert!(
+                (d1 - recorded[0]).abs() < 0.05 && (d2 - recorded[1]).abs() < 0.05,
+                "{}: measured {d1:.2}, {d2:.2}; recorded {recorded:?}",
+                p.name
+            );
         }
     }
     let table = table.join("\n");
