@@ -353,3 +353,38 @@ fn defaults_reach_six_digits_on_the_certified_problems_from_both_starts() {
         "{start1_ok}, {start2_ok}\n{table}"
     );
 }
+
+/// Standard errors at the solution against NIST's certified standard deviations: from the
+/// second start (the first leaves BoxBOD on its plateau), for every problem whose fixture
+/// has them (all but Gauss1). NIST's values are `σ·√diag((JᵀJ)⁻¹)` with `σ² = RSS/(m − n)`,
+/// the same formula as [`nlls::statistics`]; the agreement is limited by the accuracy of the
+/// parameters and of the central-difference Jacobian.
+#[test]
+fn standard_errors_match_the_certified_standard_deviations() {
+    let lm = LevenbergMarquardt::default().with_statistics(true);
+    let mut failed = Vec::new();
+    let mut table = Vec::new();
+    for p in problems() {
+        let Some(certified_sd) = &p.std_dev else {
+            continue;
+        };
+        let (d, _, report) = solve(&p, &p.start2, &lm);
+        assert!(d >= 6.0, "{}: {d:.2} digits", p.name);
+        let stats = report.statistics.expect("statistics were asked for");
+        assert_eq!(stats.rank, p.certified.len(), "{}: rank", p.name);
+        let sd_digits = digits(&stats.standard_errors, certified_sd);
+        table.push(format!("{:>9}: {sd_digits:5.2}", p.name));
+        // Lanczos1 is an exact fit (RSS 1.4e-25): σ comes from residuals at rounding
+        // level, so only its first digits are meaningful (3.8 measured).
+        let need = if p.name == "Lanczos1" { 3.5 } else { SD_DIGITS };
+        if sd_digits < need {
+            failed.push(format!("{}: {sd_digits:.2} < {need}", p.name));
+        }
+    }
+    assert_eq!(table.len(), 26);
+    assert!(failed.is_empty(), "{failed:?}\n{}", table.join("\n"));
+}
+
+/// Correct digits required of every standard error (NIST certifies 11; measured here:
+/// 6.6 at least, Thurber, see the bench record).
+const SD_DIGITS: f64 = 6.0;
