@@ -1,13 +1,21 @@
 //! Benchmarks of `nlls`: one Levenberg–Marquardt solve of a 1000-residual, 9-parameter
-//! curve fit (three damped cosines) with a forward-difference Jacobian.
+//! curve fit (three damped cosines) with a finite-difference Jacobian, and the NIST StRD set.
 //!
-//! - `nlls/solve_fd_1000x9`: the whole solve, residual evaluations included.
+//! - `nlls/solve_fd_1000x9`: the whole solve with `LevenbergMarquardt::default()`
+//!   (trust region, adaptive differences), residual evaluations included;
+//!   `nlls/solve_fd_1000x9_nielsen_v1` the same with the previous default.
 //! - `nlls/residual_1000`: one residual evaluation, for the share of the solve it explains.
 //! - `nlls/solver_overhead_1000x9`: the same solve against a *replay* of the residual
 //!   vectors the real solve computed (the solver is deterministic, so it takes the same
 //!   path, bit for bit); each evaluation is then a 1000-number copy, and the time is the
 //!   solver's own work (QR of J, damped steps, bookkeeping). Divide by the iteration count
 //!   printed at start-up for the overhead per iteration.
+//!
+//! - `nlls_nist/default` and `nlls_nist/nielsen_v1`: the 27 NIST StRD problems from both
+//!   certified starts (54 solves) with `LevenbergMarquardt::default()` (trust region,
+//!   adaptive differences) and with the previous default; throughput in residual
+//!   evaluations (counted once at start-up and printed with the digits reached), time on
+//!   the bench thread's CPU clock where available (the machine is shared).
 //!
 //! Run with `cargo bench -p benches --bench nlls`.
 
@@ -17,6 +25,12 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use nlls::{LeastSquaresProblem, LevenbergMarquardt, Parallelism};
+
+// The NIST problems, their fixture loader and models are the integration tests' (one copy);
+// its #[test] functions are not compiled here.
+#[allow(dead_code)]
+#[path = "../../crates/nlls/tests/it/nist.rs"]
+mod nist;
 
 const M: usize = 1000;
 const TRUTH: [f64; 9] = [1.0, 0.3, 2.0, 0.5, 0.1, 5.0, 0.25, 0.05, 11.0];
@@ -130,6 +144,25 @@ fn bench(c: &mut Criterion) {
             p
         })
     });
+    let v1 = LevenbergMarquardt::nielsen_v1().with_parallelism(Parallelism::Sequential);
+    let mut p = START;
+    let r = v1.minimize(&fit, &mut p).unwrap();
+    eprintln!(
+        "nlls bench (nielsen_v1): {:?} after {} iterations, {} Jacobians, {} residual evaluations, cost {:.3e} -> {:.3e}",
+        r.termination,
+        r.iterations,
+        r.jacobian_evaluations,
+        r.residual_evaluations,
+        r.initial_cost,
+        r.final_cost
+    );
+    group.bench_function("solve_fd_1000x9_nielsen_v1", |b| {
+        b.iter(|| {
+            let mut p = START;
+            black_box(v1.minimize(&fit, &mut p).unwrap());
+            p
+        })
+    });
     let mut out = vec![0.0; M];
     group.throughput(Throughput::Elements(M as u64));
     group.bench_function("residual_1000", |b| {
@@ -152,9 +185,64 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
+/// Solves all 54 (problem, start) pairs; returns the residual evaluations.
+fn solve_all(problems: &[nist::Nist], lm: &LevenbergMarquardt) -> usize {
+    let mut evaluations = 0;
+    for p in problems {
+        for start in [&p.start1, &p.start2] {
+            let mut b = start.clone();
+            let report = lm.minimize(p, &mut b).unwrap();
+            evaluations += report.residual_evaluations;
+            black_box(&b);
+        }
+    }
+    evaluations
+}
+
+fn bench_nist(c: &mut Criterion) {
+    let problems = nist::problems();
+    let solvers = [
+        (
+            "default",
+            LevenbergMarquardt::default().with_parallelism(Parallelism::Sequential),
+        ),
+        (
+            "nielsen_v1",
+            LevenbergMarquardt::nielsen_v1().with_parallelism(Parallelism::Sequential),
+        ),
+    ];
+    let mut group = c.benchmark_group("nlls_nist");
+    for (name, lm) in &solvers {
+        let (mut ok1, mut ok2) = (0, 0);
+        for p in &problems {
+            ok1 += usize::from(nist::solve(p, &p.start1, lm).0 >= 6.0);
+            ok2 += usize::from(nist::solve(p, &p.start2, lm).0 >= 6.0);
+        }
+        let evaluations = solve_all(&problems, lm);
+        eprintln!(
+            "nlls_nist/{name}: 54 solves, {evaluations} residual evaluations, >= 6 digits on {ok1}/27 (start 1) and {ok2}/27 (start 2)"
+        );
+        group.throughput(Throughput::Elements(evaluations as u64));
+        group.bench_function(*name, |b| {
+            if benches::thread_cpu_time().is_some() {
+                b.iter_custom(|iters| {
+                    let start = benches::thread_cpu_time().expect("checked above");
+                    for _ in 0..iters {
+                        black_box(solve_all(&problems, lm));
+                    }
+                    benches::thread_cpu_time().expect("checked above") - start
+                })
+            } else {
+                b.iter(|| solve_all(&problems, lm))
+            }
+        });
+    }
+    group.finish();
+}
+
 criterion_group! {
     name = benches;
     config = benches::config();
-    targets = bench
+    targets = bench, bench_nist
 }
 criterion_main!(benches);

@@ -6,11 +6,18 @@
 //! [`LeastSquaresProblem`] or by a closure wrapped in [`FnProblem`]; the solver minimises
 //! the cost `½‖r(p)‖²` from a starting point, in place.
 //!
-//! - [`LevenbergMarquardt`]: the solver, with Nielsen's gain-ratio damping update,
-//!   Marquardt's diagonal scaling ([`Damping`]), the step solved by QR of `[J; √(λD)]`, the
-//!   stopping rules of [`Tolerances`] and a [`Report`] saying which one stopped it.
+//! - [`LevenbergMarquardt`]: the solver. By default Moré's (1978) trust-region iteration
+//!   as in MINPACK's `lmder` ([`Method::TrustRegion`]: column-pivoted QR of `J`, the λ
+//!   search for a step of the trust radius, the radius following actual over predicted
+//!   reduction); Nielsen's gain-ratio damping update is kept as [`Method::Nielsen`] and the
+//!   previous default as [`LevenbergMarquardt::nielsen_v1`]. Marquardt's diagonal scaling
+//!   ([`Damping`]), MINPACK's stopping rules ([`Tolerances`]: `ftol`, `xtol`, `gtol`) and a
+//!   [`Report`] saying which one stopped it. With the defaults the 27 NIST StRD certified
+//!   problems reach ≥ 6 correct digits on 26/27 (first start) and 27/27 (second start).
 //! - [`finite_difference_jacobian`]: forward or central differences with steps relative to
-//!   each parameter ([`forward_step`], [`central_step`]), columns optionally on rayon.
+//!   each parameter ([`forward_step`], [`central_step`]), columns optionally on rayon; the
+//!   solver's default [`FiniteDifference::Adaptive`] uses forward ones far from the solution
+//!   and central ones near it.
 //! - [`statistics`]: parameter covariance and standard errors, rank deficiency reported.
 //!
 //! ```

@@ -108,7 +108,7 @@ impl Default for Tolerances {
     /// digits but the parameters to only 3–6. Measured (docs/bench-records/
     /// 2026-12-17-nlls.md): with these the 27 NIST StRD problems reach ≥ 6 certified
     /// digits on 26 of 27 from the first start and 27 of 27 from the second, at a median
-    /// 1.33× MINPACK's function evaluations on the MGH set; `ftol = 1e-12` saves a little
+    /// 1.31× MINPACK's function evaluations on the MGH set; `ftol = 1e-12` saves a little
     /// but loses ENSO, `1e-15` costs 1.6× MINPACK.
     fn default() -> Self {
         Self {
@@ -124,9 +124,10 @@ impl Default for Tolerances {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 #[non_exhaustive]
 pub enum Termination {
-    /// The cost reached [`Tolerances::absolute_cost`] (an exact fit when it is 0).
+    /// The cost reached [`Tolerances::absolute_cost`] (an exact fit when it is 0), or with
+    /// [`Method::TrustRegion`] `ε³` times the starting cost (an exact fit to rounding).
     ZeroCost,
-    /// The scaled gradient fell below [`Tolerances::gradient`].
+    /// The scaled gradient fell below [`Tolerances::gradient`] (or to machine precision).
     Gradient,
     /// The step became small relative to the parameters ([`Tolerances::step`]).
     Step,
@@ -136,7 +137,8 @@ pub enum Termination {
     MaxIterations,
     /// The residual-evaluation budget ran out.
     MaxEvaluations,
-    /// The damping grew past [`MAX_DAMPING`] without finding a better point.
+    /// The damping grew past [`MAX_DAMPING`] ([`Method::Nielsen`]) or the trust radius fell
+    /// to zero ([`Method::TrustRegion`]) without finding a better point.
     DampingLimit,
 }
 

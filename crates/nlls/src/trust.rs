@@ -85,8 +85,9 @@ where
         _ => FiniteDifference::Forward,
     };
     let mut fnorm = (2.0 * run.cost).sqrt();
-    // An exact fit in all but rounding: ‖r‖ ≤ ε²·‖r(x₀)‖ (see ZERO_COST_RELATIVE).
+    // An exact fit in all but rounding: ‖r‖ ≤ ε^1.5·‖r(x₀)‖ (see ZERO_COST_RELATIVE).
     let zero_cost = tol.absolute_cost.max(ZERO_COST_RELATIVE * run.cost);
+    let start_cost = run.cost;
     let mut first = true;
     let mut delta = 0.0;
     let mut xnorm = 0.0;
@@ -281,8 +282,13 @@ where
             let small_reduction = |tol: f64| actred.abs() <= tol && prered <= tol && ratio <= 2.0;
             let ftol_hit = step_ok && (small_reduction(tol.cost) || small_reduction(eps));
             let xtol_hit = delta <= tol.step * xnorm || delta <= eps * xnorm;
-            let near =
-                step_ok && (small_reduction(ADAPTIVE_SWITCH) || delta <= ADAPTIVE_SWITCH * xnorm);
+            // Near the solution (see ADAPTIVE_SWITCH): a small relative reduction, a small
+            // radius, or a cost already 20 orders below the start (a zero-residual fit
+            // converging linearly, where neither of the others gets small).
+            let near = step_ok
+                && (small_reduction(ADAPTIVE_SWITCH)
+                    || delta <= ADAPTIVE_SWITCH * xnorm
+                    || run.cost <= 1e-20 * start_cost);
             if adaptive
                 && kind == FiniteDifference::Forward
                 && by_fd
@@ -291,6 +297,8 @@ where
                 && accepted
             {
                 kind = FiniteDifference::Central;
+                delta = initial_radius(lm.step_bound, xnorm);
+                par = 0.0;
                 break;
             }
             if ftol_hit || xtol_hit {
@@ -332,15 +340,15 @@ where
 }
 
 /// The trust-region iteration also stops with [`Termination::ZeroCost`] when the cost falls
-/// to `ε⁴` times its start (`‖r‖ ≤ ε²·‖r(x₀)‖ ≈ 5e-32·‖r(x₀)‖`): on zero-residual problems
-/// with a singular Jacobian at the solution (Powell's singular function) the iterates
-/// converge only linearly and neither the relative step nor the relative reduction ever
-/// gets small, while the fit is exact to far beyond the data's precision.
-const ZERO_COST_RELATIVE: f64 = f64::EPSILON * f64::EPSILON * f64::EPSILON * f64::EPSILON;
+/// to `ε³` times its start (`‖r‖ ≤ ε^1.5·‖r(x₀)‖ ≈ 3e-24·‖r(x₀)‖`, an exact fit for any data
+/// of fewer than 24 digits): on zero-residual problems with a singular Jacobian at the
+/// solution (Powell's singular function) the iterates converge only linearly and neither
+/// the relative step nor the relative reduction ever gets small.
+const ZERO_COST_RELATIVE: f64 = f64::EPSILON * f64::EPSILON * f64::EPSILON;
 
 /// [`FiniteDifference::Adaptive`] switches to central differences once the relative
 /// reduction of `‖r‖²` (actual and predicted) or the trust radius relative to `‖D·x‖` falls
-/// below this: forward differences (relative error ~1e-8) still give steps that make
+/// below this (or the cost below 1e-20 of its start): forward differences (relative error ~1e-8) still give steps that make
 /// progress there, and the central ones then take the parameters the rest of the way.
 const ADAPTIVE_SWITCH: f64 = 1e-6;
 

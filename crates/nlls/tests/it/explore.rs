@@ -73,7 +73,7 @@ fn explore_settings() {
         ("forward", FiniteDifference::Forward),
     ] {
         for (tol_label, tol) in [
-            ("tol 1e-15", tight),
+            ("tol default", tight),
             ("tol xtol 1e-10 ftol 1e-12", mid),
             ("tol MINPACK sqrt(eps)", minpack),
         ] {
@@ -105,4 +105,34 @@ fn explore_settings() {
             .with_tolerances(tight),
     );
     let _ = Method::Nielsen;
+}
+
+#[test]
+#[ignore = "measurement; prints a table"]
+fn explore_tables() {
+    for (label, lm) in [
+        ("default", LevenbergMarquardt::default()),
+        ("nielsen_v1", LevenbergMarquardt::nielsen_v1()),
+    ] {
+        for p in problems() {
+            let (d1, _, r1) = solve(&p, &p.start1, &lm);
+            let (d2, _, r2) = solve(&p, &p.start2, &lm);
+            println!(
+                "NIST {label} | {} | {d1:.2} | {} | {} | {d2:.2} | {} | {} |",
+                p.name,
+                r1.residual_evaluations,
+                r1.iterations,
+                r2.residual_evaluations,
+                r2.iterations
+            );
+        }
+        for ((name, factor, report, _), &(_, _, nfev, njev, _)) in
+            run_all(&lm).iter().zip(MINPACK_LMDER1)
+        {
+            println!(
+                "MGH {label} | {name} ×{factor} | {} / {nfev} | {} / {njev} | {:?} |",
+                report.step_evaluations, report.jacobian_evaluations, report.termination
+            );
+        }
+    }
 }

@@ -226,9 +226,26 @@ pub const NAMES: [&str; 27] = [
     "Bennett5",
 ];
 
+/// `fixtures/nist-strd` of the workspace, found from the compiling crate's directory
+/// upwards (this file is also compiled into the `nlls` bench, from `benches/`).
+fn fixture_dir() -> PathBuf {
+    let mut dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    loop {
+        let candidate = dir.join("fixtures/nist-strd");
+        if candidate.is_dir() {
+            return candidate;
+        }
+        assert!(
+            dir.pop(),
+            "fixtures/nist-strd not found above {}",
+            env!("CARGO_MANIFEST_DIR")
+        );
+    }
+}
+
 /// Loads every fixture (panics with the parse error: the fixtures are part of the repo).
 pub fn problems() -> Vec<Nist> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/nist-strd");
+    let dir = fixture_dir();
     NAMES
         .iter()
         .map(|name| parse(&dir.join(format!("{name}.txt"))).unwrap_or_else(|e| panic!("{e}")))
