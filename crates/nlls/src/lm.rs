@@ -108,8 +108,9 @@ impl Default for Tolerances {
     /// digits but the parameters to only 3–6. Measured (docs/bench-records/
     /// 2026-12-17-nlls.md): with these the 27 NIST StRD problems reach ≥ 6 certified
     /// digits on 26 of 27 from the first start and 27 of 27 from the second, at a median
-    /// 1.31× MINPACK's function evaluations on the MGH set; `ftol = 1e-12` saves a little
-    /// but loses ENSO, `1e-15` costs 1.6× MINPACK.
+    /// 1.31× MINPACK's function evaluations on the MGH set; `ftol = 1e-12` saves 4 % of the
+    /// NIST evaluations but loses ENSO (5.1 digits), `ftol = 1e-15` gains no digit, and
+    /// `xtol = ftol = 1e-15` costs 1.56× MINPACK.
     fn default() -> Self {
         Self {
             gradient: 0.0,

@@ -328,8 +328,8 @@ fn bad_fixture_lines_are_named_in_the_error() {
 /// BoxBOD from start 1 (b = 1, 1): the first steps send b₂ to 111, where
 /// `exp(−b₂x) < 1e-48` for every observation; the model is then the constant b₁, the best
 /// one (b₁ = 172.5, the mean of y) makes the gradient vanish to rounding, and the solve
-/// stops on it (a stationary plateau, LRE −2.3). MINPACK's own settings (forward
-/// differences, √ε tolerances, `explore.rs`) stop at the same point.
+/// stops on it (a stationary plateau, LRE −2.3). This solver with MINPACK's own settings
+/// (forward differences, √ε tolerances, `explore.rs`) stops at the same point.
 const BELOW_SIX: &[(&str, [f64; 2])] = &[("BoxBOD", [-2.30, 8.48])];
 
 #[test]
@@ -399,9 +399,10 @@ fn standard_errors_match_the_certified_standard_deviations() {
         }
     }
     assert_eq!(table.len(), 26);
+    println!("standard-error digits:\n{}", table.join("\n"));
     assert!(failed.is_empty(), "{failed:?}\n{}", table.join("\n"));
 }
 
 /// Correct digits required of every standard error (NIST certifies 11; measured here:
-/// 6.6 at least, Thurber, see the bench record).
+/// 6.4 at least, Lanczos3, see the bench record).
 const SD_DIGITS: f64 = 6.0;
