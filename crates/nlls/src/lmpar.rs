@@ -469,6 +469,47 @@ mod tests {
         }
     }
 
+    proptest::proptest! {
+        /// The λ search on random problems: the step has the trust-region length (to 10 %)
+        /// and solves the damped normal equations for the λ returned, or λ = 0 and the
+        /// Gauss–Newton step fits in the region (brute force: the normal equations).
+        #[test]
+        fn lambda_search_invariants(
+            m in 3usize..9,
+            n in 1usize..4,
+            seed in proptest::collection::vec(-2.0f64..2.0, 48),
+            d in proptest::collection::vec(0.1f64..10.0, 4),
+            log_delta in -4.0f64..3.0,
+        ) {
+            let j: Vec<f64> = (0..m * n).map(|k| seed[k % 48] + 0.1 * (k as f64).sin()).collect();
+            let r: Vec<f64> = (0..m).map(|i| seed[(i * 7 + 3) % 48]).collect();
+            let d = &d[..n];
+            let delta = 10f64.powf(log_delta);
+            let (mut a, ipvt, qtr) = factor(&j, &r, m, n);
+            // Skip (numerically) rank-deficient draws: the bounds there are different.
+            let smallest = (0..n).map(|k| a[k + k * m].abs()).fold(f64::INFINITY, f64::min);
+            proptest::prop_assume!(smallest > 1e-6);
+            let (mut x, mut sdiag, mut wa1, mut wa2) =
+                (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+            let scratch = LmparScratch { sdiag: &mut sdiag, wa1: &mut wa1, wa2: &mut wa2 };
+            let par = lmpar(&mut a, m, n, &ipvt, d, &qtr[..n], delta, 0.0, &mut x, scratch);
+            let dx: Vec<f64> = x.iter().zip(d).map(|(x, d)| x * d).collect();
+            let len = norm2(&dx);
+            proptest::prop_assert!(par >= 0.0 && par.is_finite());
+            if par == 0.0 {
+                proptest::prop_assert!(len <= 1.1 * delta, "λ = 0 but ‖Dx‖ = {} > 1.1·{}", len, delta);
+            } else {
+                proptest::prop_assert!((len - delta).abs() <= 0.1 * delta, "‖Dx‖ = {} vs Δ = {}", len, delta);
+            }
+            let lhs = jtj_times(&j, m, n, &x);
+            for k in 0..n {
+                let jtr: f64 = (0..m).map(|i| j[i + k * m] * r[i]).sum();
+                let value = lhs[k] + par * d[k] * d[k] * x[k];
+                proptest::prop_assert!((value - jtr).abs() <= 1e-8 * (jtr.abs() + lhs[k].abs() + 1.0));
+            }
+        }
+    }
+
     #[test]
     fn norm_survives_overflow_and_underflow() {
         assert!((norm2(&[3e200, 4e200]) - 5e200).abs() <= 1e186);
