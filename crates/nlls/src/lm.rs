@@ -41,8 +41,10 @@ pub enum Damping {
     /// zero anyway).
     #[default]
     Marquardt,
-    /// `D = I`, as in eq. 5 of the crane paper; the initial λ is `τ·max diag(JᵀJ)`
-    /// (Madsen, Nielsen & Tingleff 2004, eq. 3.14).
+    /// `D = I`, as in eq. 5 of the crane paper: with [`Method::Nielsen`] the initial λ is
+    /// `τ·max diag(JᵀJ)` (Madsen, Nielsen & Tingleff 2004, eq. 3.14); with
+    /// [`Method::TrustRegion`] the trust region is a ball in the raw parameters (MINPACK's
+    /// `mode = 2` with `diag = 1`).
     Identity,
 }
 
