@@ -1,6 +1,8 @@
 //! Tree simplification: constant folding and algebraic identities that never change a tree's
 //! value (see [`simplify`] for exactly what is guaranteed).
 
+use std::collections::HashMap;
+
 use crate::eval::apply;
 use crate::tree::{Symbol, Tree};
 
@@ -47,160 +49,173 @@ use crate::tree::{Symbol, Tree};
 pub fn simplify(tree: &Tree) -> Tree {
     let mut current: Vec<Symbol> = tree.symbols().collect();
     loop {
-        let mut b = Builder::default();
-        for &s in &current {
-            b.emit(s);
-        }
-        if !b.changed {
+        let mut dag = Dag::default();
+        let root = dag.build(&current);
+        if !dag.changed {
             break;
         }
-        debug_assert!(
-            b.syms.len() < current.len(),
-            "every rewrite shrinks the tree"
-        );
-        current = b.syms;
+        let next = dag.postfix(root);
+        debug_assert!(next.len() < current.len(), "every rewrite shrinks the tree");
+        current = next;
     }
     Tree::from_postfix(&current).expect("rewrites replace whole subtrees by whole subtrees")
 }
 
-/// Postfix output under construction, with each symbol's subtree length, so the children of
-/// a new node are contiguous ranges at the end.
+/// No child (the second slot of a unary node, both slots of a leaf).
+const NONE: usize = usize::MAX;
+
+/// The tree under simplification as a hash-consed DAG: structurally equal subtrees (constants
+/// compared by their bits) share one id, so `x - x` is a comparison of two ids and every
+/// rewrite is O(1); the whole pass is linear in the tree's size, with no recursion (a chain
+/// of 100,000 nested nodes is fine).
 #[derive(Default)]
-struct Builder {
-    syms: Vec<Symbol>,
-    lens: Vec<usize>,
+struct Dag {
+    sym: Vec<Symbol>,
+    kids: Vec<[usize; 2]>,
+    /// Node count of each id's subtree written out as a tree.
+    size: Vec<usize>,
+    intern: HashMap<(u8, u64, [usize; 2]), usize>,
     changed: bool,
 }
 
 /// How a node and its (already simplified) children are replaced.
 enum Rewrite {
-    /// By a copy of this range of the output.
-    Copy(std::ops::Range<usize>),
+    /// By this existing subtree.
+    Copy(usize),
     /// By a constant.
     Const(f64),
-    /// By a new unary node over this range of the output; the new node is simplified in turn.
-    Unary(std::ops::Range<usize>, Symbol),
-    /// By a new binary node over these ranges of the output (left, right); the new node is
-    /// simplified in turn.
-    Binary(std::ops::Range<usize>, std::ops::Range<usize>, Symbol),
+    /// By a new unary node over this subtree; the new node is simplified in turn.
+    Unary(usize, Symbol),
+    /// By a new binary node over these subtrees (left, right); the new node is simplified in
+    /// turn.
+    Binary(usize, usize, Symbol),
 }
 
-fn konst(syms: &[Symbol]) -> Option<f64> {
-    match syms {
-        [Symbol::Const(c)] => Some(*c),
-        _ => None,
-    }
-}
-
-fn is_zero(syms: &[Symbol]) -> bool {
-    konst(syms).is_some_and(|c| c.abs().to_bits() == 0)
-}
-
-fn is_value(syms: &[Symbol], v: f64) -> bool {
-    konst(syms).is_some_and(|c| c.to_bits() == v.to_bits())
-}
-
-fn same(a: &[Symbol], b: &[Symbol]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.same_as(*y))
-}
-
-impl Builder {
-    /// Appends `s` without rewriting, computing its subtree length.
-    fn push_raw(&mut self, s: Symbol) {
-        let end = self.syms.len();
-        let mut start = end;
-        for _ in 0..s.arity() {
-            start -= self.lens[start - 1];
-        }
-        self.syms.push(s);
-        self.lens.push(end - start + 1);
-    }
-
-    /// Start of the subtree whose root is at `end - 1`.
-    fn start_of(&self, end: usize) -> usize {
-        end - self.lens[end - 1]
-    }
-
-    /// Appends `s` over the subtrees at the end of the output, rewriting it if a rule applies.
-    fn emit(&mut self, s: Symbol) {
-        let end = self.syms.len();
-        let (start, kids) = match s.arity() {
-            0 => {
-                self.push_raw(s);
-                return;
-            }
-            1 => {
-                let a = self.start_of(end);
-                (a, [a..end, end..end])
-            }
-            _ => {
-                let b = self.start_of(end);
-                let a = self.start_of(b);
-                (a, [a..b, b..end])
-            }
+impl Dag {
+    /// The id of node `s` over `kids`, without rewriting.
+    fn make(&mut self, s: Symbol, kids: [usize; 2]) -> usize {
+        let payload = match s {
+            Symbol::Var(v) => u64::from(v),
+            Symbol::Const(c) => c.to_bits(),
+            _ => 0,
         };
-        let Some(rewrite) = self.rule(s, &kids[..s.arity()]) else {
-            self.push_raw(s);
-            return;
-        };
-        self.changed = true;
-        match rewrite {
-            Rewrite::Copy(r) => {
-                let copy = self.syms[r].to_vec();
-                self.replace(start, &copy);
-            }
-            Rewrite::Const(c) => self.replace(start, &[Symbol::Const(c)]),
-            Rewrite::Unary(x, root) => {
-                let copy = self.syms[x].to_vec();
-                self.replace(start, &copy);
-                self.emit(root);
-            }
-            Rewrite::Binary(x, y, root) => {
-                let mut copy = self.syms[x].to_vec();
-                copy.extend_from_slice(&self.syms[y]);
-                self.replace(start, &copy);
-                self.emit(root);
+        let key = (s.kind_id(), payload, kids);
+        if let Some(&id) = self.intern.get(&key) {
+            return id;
+        }
+        let size = 1 + kids
+            .iter()
+            .filter(|&&k| k != NONE)
+            .map(|&k| self.size[k])
+            .sum::<usize>();
+        let id = self.sym.len();
+        self.sym.push(s);
+        self.kids.push(kids);
+        self.size.push(size);
+        self.intern.insert(key, id);
+        id
+    }
+
+    /// Simplifies a postfix array bottom-up; returns the root's id.
+    fn build(&mut self, postfix: &[Symbol]) -> usize {
+        let mut stack: Vec<usize> = Vec::with_capacity(64);
+        for &s in postfix {
+            let kids = match s.arity() {
+                0 => [NONE, NONE],
+                1 => [stack.pop().expect("well-formed postfix"), NONE],
+                _ => {
+                    let b = stack.pop().expect("well-formed postfix");
+                    let a = stack.pop().expect("well-formed postfix");
+                    [a, b]
+                }
+            };
+            let id = self.emit(s, kids);
+            stack.push(id);
+        }
+        stack.pop().expect("a tree has a root")
+    }
+
+    /// Node `s` over the simplified `kids`, rewritten until no rule applies (a loop, not
+    /// recursion: a rewrite yields at most one new root to look at).
+    fn emit(&mut self, mut s: Symbol, mut kids: [usize; 2]) -> usize {
+        loop {
+            let Some(rewrite) = self.rule(s, kids) else {
+                return self.make(s, kids);
+            };
+            self.changed = true;
+            match rewrite {
+                Rewrite::Copy(x) => return x,
+                Rewrite::Const(c) => return self.make(Symbol::Const(c), [NONE, NONE]),
+                Rewrite::Unary(x, root) => (s, kids) = (root, [x, NONE]),
+                Rewrite::Binary(x, y, root) => (s, kids) = (root, [x, y]),
             }
         }
     }
 
-    fn replace(&mut self, start: usize, with: &[Symbol]) {
-        self.syms.truncate(start);
-        self.lens.truncate(start);
-        for &s in with {
-            self.push_raw(s);
+    /// The tree rooted at `root` in postfix order (iterative).
+    fn postfix(&self, root: usize) -> Vec<Symbol> {
+        let mut out = Vec::with_capacity(self.size[root]);
+        // (id, whether its children are already written)
+        let mut stack = vec![(root, false)];
+        while let Some((id, done)) = stack.pop() {
+            if done || self.sym[id].arity() == 0 {
+                out.push(self.sym[id]);
+                continue;
+            }
+            stack.push((id, true));
+            let [a, b] = self.kids[id];
+            if b != NONE {
+                stack.push((b, false));
+            }
+            stack.push((a, false));
+        }
+        out
+    }
+
+    fn konst(&self, id: usize) -> Option<f64> {
+        match self.sym[id] {
+            Symbol::Const(c) => Some(c),
+            _ => None,
         }
     }
 
-    /// The child range of the operand of a `Neg` rooted at the end of `r`, if it is one.
-    fn negated(&self, r: &std::ops::Range<usize>) -> Option<std::ops::Range<usize>> {
-        (self.syms[r.end - 1] == Symbol::Neg).then(|| r.start..r.end - 1)
+    fn is_zero(&self, id: usize) -> bool {
+        self.konst(id).is_some_and(|c| c.abs().to_bits() == 0)
     }
 
-    fn rule(&self, s: Symbol, kids: &[std::ops::Range<usize>]) -> Option<Rewrite> {
+    fn is_value(&self, id: usize, v: f64) -> bool {
+        self.konst(id).is_some_and(|c| c.to_bits() == v.to_bits())
+    }
+
+    /// The operand of `id` if it is a `Neg`.
+    fn negated(&self, id: usize) -> Option<usize> {
+        (self.sym[id] == Symbol::Neg).then(|| self.kids[id][0])
+    }
+
+    fn rule(&self, s: Symbol, kids: [usize; 2]) -> Option<Rewrite> {
         use Rewrite::{Binary, Const, Copy, Unary};
         use Symbol::{Add, Aq, Log, Mul, Neg, Sqrt, Square, Sub};
-        let syms = &self.syms;
+        if s.arity() == 0 {
+            return None;
+        }
+        let [a, b] = kids;
         // Constant folding, through the evaluator's own scalar definitions.
-        let left = konst(&syms[kids[0].clone()]);
-        let right = match kids.get(1) {
-            Some(r) => konst(&syms[r.clone()]),
-            None => Some(0.0), // unary: `apply` ignores the second operand
+        let left = self.konst(a);
+        let right = if s.arity() == 1 {
+            Some(0.0) // unary: `apply` ignores the second operand
+        } else {
+            self.konst(b)
         };
         if let (Some(x), Some(y)) = (left, right) {
             return Some(Const(apply(s, x, y)));
         }
-        let a = kids[0].clone();
-        let sa = &syms[a.clone()];
         if s.arity() == 1 {
-            let inner = self.negated(&a);
+            let inner = self.negated(a);
             return match s {
-                Neg => match syms[a.end - 1] {
-                    Neg => Some(Copy(a.start..a.end - 1)),
+                Neg => match self.sym[a] {
+                    Neg => Some(Copy(self.kids[a][0])),
                     Sub => {
-                        let q_end = a.end - 1;
-                        let q = self.start_of(q_end)..q_end;
-                        let p = a.start..q.start;
+                        let [p, q] = self.kids[a];
                         Some(Binary(q, p, Sub))
                     }
                     _ => None,
@@ -209,58 +224,286 @@ impl Builder {
                 _ => None,
             };
         }
-        let b = kids[1].clone();
-        let sb = &syms[b.clone()];
         match s {
             Add => {
-                if is_zero(sa) {
+                if self.is_zero(a) {
                     Some(Copy(b))
-                } else if is_zero(sb) {
+                } else if self.is_zero(b) {
                     Some(Copy(a))
-                } else if let Some(y) = self.negated(&b) {
+                } else if let Some(y) = self.negated(b) {
                     Some(Binary(a, y, Sub))
                 } else {
-                    self.negated(&a).map(|x| Binary(b, x, Sub))
+                    self.negated(a).map(|x| Binary(b, x, Sub))
                 }
             }
             Sub => {
-                if is_zero(sb) {
+                if self.is_zero(b) {
                     Some(Copy(a))
-                } else if is_zero(sa) {
+                } else if self.is_zero(a) {
                     Some(Unary(b, Neg))
-                } else if same(sa, sb) {
+                } else if a == b {
+                    // Hash-consed: equal ids are structurally equal subtrees.
                     Some(Const(0.0))
                 } else {
-                    self.negated(&b).map(|y| Binary(a, y, Add))
+                    self.negated(b).map(|y| Binary(a, y, Add))
                 }
             }
             Mul => {
-                if is_zero(sa) || is_zero(sb) {
+                if self.is_zero(a) || self.is_zero(b) {
                     Some(Const(0.0))
-                } else if is_value(sa, 1.0) {
+                } else if self.is_value(a, 1.0) {
                     Some(Copy(b))
-                } else if is_value(sb, 1.0) {
+                } else if self.is_value(b, 1.0) {
                     Some(Copy(a))
-                } else if is_value(sa, -1.0) {
+                } else if self.is_value(a, -1.0) {
                     Some(Unary(b, Neg))
-                } else if is_value(sb, -1.0) {
+                } else if self.is_value(b, -1.0) {
                     Some(Unary(a, Neg))
                 } else {
-                    match (self.negated(&a), self.negated(&b)) {
+                    match (self.negated(a), self.negated(b)) {
                         (Some(x), Some(y)) => Some(Binary(x, y, Mul)),
                         _ => None,
                     }
                 }
             }
             Aq => {
-                if is_zero(sa) {
+                if self.is_zero(a) {
                     // aq(±0, y) = ±0 / sqrt(y² + ε): keep the zero's own sign.
                     Some(Copy(a))
                 } else {
-                    self.negated(&b).map(|y| Binary(a, y, Aq))
+                    self.negated(b).map(|y| Binary(a, y, Aq))
                 }
             }
             _ => None,
+        }
+    }
+}
+
+/// The first simplifier (a postfix builder that copies subtrees, quadratic on deep chains),
+/// kept as the oracle of the linear one.
+#[cfg(test)]
+mod reference {
+    use crate::eval::apply;
+    use crate::tree::{Symbol, Tree};
+
+    pub(super) fn simplify(tree: &Tree) -> Tree {
+        let mut current: Vec<Symbol> = tree.symbols().collect();
+        loop {
+            let mut b = Builder::default();
+            for &s in &current {
+                b.emit(s);
+            }
+            if !b.changed {
+                break;
+            }
+            debug_assert!(
+                b.syms.len() < current.len(),
+                "every rewrite shrinks the tree"
+            );
+            current = b.syms;
+        }
+        Tree::from_postfix(&current).expect("rewrites replace whole subtrees by whole subtrees")
+    }
+
+    /// Postfix output under construction, with each symbol's subtree length, so the children of
+    /// a new node are contiguous ranges at the end.
+    #[derive(Default)]
+    struct Builder {
+        syms: Vec<Symbol>,
+        lens: Vec<usize>,
+        changed: bool,
+    }
+
+    /// How a node and its (already simplified) children are replaced.
+    enum Rewrite {
+        /// By a copy of this range of the output.
+        Copy(std::ops::Range<usize>),
+        /// By a constant.
+        Const(f64),
+        /// By a new unary node over this range of the output; the new node is simplified in turn.
+        Unary(std::ops::Range<usize>, Symbol),
+        /// By a new binary node over these ranges of the output (left, right); the new node is
+        /// simplified in turn.
+        Binary(std::ops::Range<usize>, std::ops::Range<usize>, Symbol),
+    }
+
+    fn konst(syms: &[Symbol]) -> Option<f64> {
+        match syms {
+            [Symbol::Const(c)] => Some(*c),
+            _ => None,
+        }
+    }
+
+    fn is_zero(syms: &[Symbol]) -> bool {
+        konst(syms).is_some_and(|c| c.abs().to_bits() == 0)
+    }
+
+    fn is_value(syms: &[Symbol], v: f64) -> bool {
+        konst(syms).is_some_and(|c| c.to_bits() == v.to_bits())
+    }
+
+    fn same(a: &[Symbol], b: &[Symbol]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.same_as(*y))
+    }
+
+    impl Builder {
+        /// Appends `s` without rewriting, computing its subtree length.
+        fn push_raw(&mut self, s: Symbol) {
+            let end = self.syms.len();
+            let mut start = end;
+            for _ in 0..s.arity() {
+                start -= self.lens[start - 1];
+            }
+            self.syms.push(s);
+            self.lens.push(end - start + 1);
+        }
+
+        /// Start of the subtree whose root is at `end - 1`.
+        fn start_of(&self, end: usize) -> usize {
+            end - self.lens[end - 1]
+        }
+
+        /// Appends `s` over the subtrees at the end of the output, rewriting it if a rule applies.
+        fn emit(&mut self, s: Symbol) {
+            let end = self.syms.len();
+            let (start, kids) = match s.arity() {
+                0 => {
+                    self.push_raw(s);
+                    return;
+                }
+                1 => {
+                    let a = self.start_of(end);
+                    (a, [a..end, end..end])
+                }
+                _ => {
+                    let b = self.start_of(end);
+                    let a = self.start_of(b);
+                    (a, [a..b, b..end])
+                }
+            };
+            let Some(rewrite) = self.rule(s, &kids[..s.arity()]) else {
+                self.push_raw(s);
+                return;
+            };
+            self.changed = true;
+            match rewrite {
+                Rewrite::Copy(r) => {
+                    let copy = self.syms[r].to_vec();
+                    self.replace(start, &copy);
+                }
+                Rewrite::Const(c) => self.replace(start, &[Symbol::Const(c)]),
+                Rewrite::Unary(x, root) => {
+                    let copy = self.syms[x].to_vec();
+                    self.replace(start, &copy);
+                    self.emit(root);
+                }
+                Rewrite::Binary(x, y, root) => {
+                    let mut copy = self.syms[x].to_vec();
+                    copy.extend_from_slice(&self.syms[y]);
+                    self.replace(start, &copy);
+                    self.emit(root);
+                }
+            }
+        }
+
+        fn replace(&mut self, start: usize, with: &[Symbol]) {
+            self.syms.truncate(start);
+            self.lens.truncate(start);
+            for &s in with {
+                self.push_raw(s);
+            }
+        }
+
+        /// The child range of the operand of a `Neg` rooted at the end of `r`, if it is one.
+        fn negated(&self, r: &std::ops::Range<usize>) -> Option<std::ops::Range<usize>> {
+            (self.syms[r.end - 1] == Symbol::Neg).then(|| r.start..r.end - 1)
+        }
+
+        fn rule(&self, s: Symbol, kids: &[std::ops::Range<usize>]) -> Option<Rewrite> {
+            use Rewrite::{Binary, Const, Copy, Unary};
+            use Symbol::{Add, Aq, Log, Mul, Neg, Sqrt, Square, Sub};
+            let syms = &self.syms;
+            // Constant folding, through the evaluator's own scalar definitions.
+            let left = konst(&syms[kids[0].clone()]);
+            let right = match kids.get(1) {
+                Some(r) => konst(&syms[r.clone()]),
+                None => Some(0.0), // unary: `apply` ignores the second operand
+            };
+            if let (Some(x), Some(y)) = (left, right) {
+                return Some(Const(apply(s, x, y)));
+            }
+            let a = kids[0].clone();
+            let sa = &syms[a.clone()];
+            if s.arity() == 1 {
+                let inner = self.negated(&a);
+                return match s {
+                    Neg => match syms[a.end - 1] {
+                        Neg => Some(Copy(a.start..a.end - 1)),
+                        Sub => {
+                            let q_end = a.end - 1;
+                            let q = self.start_of(q_end)..q_end;
+                            let p = a.start..q.start;
+                            Some(Binary(q, p, Sub))
+                        }
+                        _ => None,
+                    },
+                    Square | Sqrt | Log => inner.map(|x| Unary(x, s)),
+                    _ => None,
+                };
+            }
+            let b = kids[1].clone();
+            let sb = &syms[b.clone()];
+            match s {
+                Add => {
+                    if is_zero(sa) {
+                        Some(Copy(b))
+                    } else if is_zero(sb) {
+                        Some(Copy(a))
+                    } else if let Some(y) = self.negated(&b) {
+                        Some(Binary(a, y, Sub))
+                    } else {
+                        self.negated(&a).map(|x| Binary(b, x, Sub))
+                    }
+                }
+                Sub => {
+                    if is_zero(sb) {
+                        Some(Copy(a))
+                    } else if is_zero(sa) {
+                        Some(Unary(b, Neg))
+                    } else if same(sa, sb) {
+                        Some(Const(0.0))
+                    } else {
+                        self.negated(&b).map(|y| Binary(a, y, Add))
+                    }
+                }
+                Mul => {
+                    if is_zero(sa) || is_zero(sb) {
+                        Some(Const(0.0))
+                    } else if is_value(sa, 1.0) {
+                        Some(Copy(b))
+                    } else if is_value(sb, 1.0) {
+                        Some(Copy(a))
+                    } else if is_value(sa, -1.0) {
+                        Some(Unary(b, Neg))
+                    } else if is_value(sb, -1.0) {
+                        Some(Unary(a, Neg))
+                    } else {
+                        match (self.negated(&a), self.negated(&b)) {
+                            (Some(x), Some(y)) => Some(Binary(x, y, Mul)),
+                            _ => None,
+                        }
+                    }
+                }
+                Aq => {
+                    if is_zero(sa) {
+                        // aq(±0, y) = ±0 / sqrt(y² + ε): keep the zero's own sign.
+                        Some(Copy(a))
+                    } else {
+                        self.negated(&b).map(|y| Binary(a, y, Aq))
+                    }
+                }
+                _ => None,
+            }
         }
     }
 }
@@ -382,5 +625,85 @@ mod tests {
             assert!(eval_row(&t, &row).is_nan());
             assert_eq!(eval_row(&s, &row).to_bits(), 0f64.to_bits());
         }
+    }
+}
+
+#[cfg(test)]
+mod oracle {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A tree from a byte program: leaves (variables and the constants the rules look for),
+    /// unary and binary functions where the stack allows, the rest summed at the end.
+    fn tree_from(program: &[u8]) -> Tree {
+        const LEAVES: [Symbol; 8] = [
+            Symbol::Var(0),
+            Symbol::Var(1),
+            Symbol::Const(0.0),
+            Symbol::Const(-0.0),
+            Symbol::Const(1.0),
+            Symbol::Const(-1.0),
+            Symbol::Const(2.5),
+            Symbol::Const(f64::NAN),
+        ];
+        let mut out = Vec::new();
+        let mut depth = 0usize;
+        for &b in program {
+            let f = Symbol::FUNCTIONS[usize::from(b) % Symbol::FUNCTIONS.len()];
+            if b >= 128 || depth < f.arity() {
+                out.push(LEAVES[usize::from(b) % LEAVES.len()]);
+                depth += 1;
+            } else {
+                out.push(f);
+                depth = depth + 1 - f.arity();
+            }
+        }
+        if depth == 0 {
+            out.push(Symbol::Var(0));
+            depth = 1;
+        }
+        out.extend(std::iter::repeat_n(Symbol::Add, depth - 1));
+        Tree::from_postfix(&out).unwrap()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+
+        /// The linear simplifier gives exactly the first (quadratic) simplifier's tree.
+        #[test]
+        fn matches_the_reference(program in prop::collection::vec(any::<u8>(), 1..80)) {
+            let t = tree_from(&program);
+            let fast = simplify(&t);
+            let slow = reference::simplify(&t);
+            prop_assert!(fast.same_as(&slow), "{t:?}: {fast:?} vs {slow:?}");
+        }
+    }
+
+    #[test]
+    fn deep_chains_simplify_without_recursion() {
+        // 100,000 nested `0 + (...)` around a 100,000-node sum: the first simplifier copied
+        // the sum once per level; this one rewrites each level in O(1).
+        let n = 100_000;
+        let mut post = vec![Symbol::Var(0)];
+        for _ in 1..n / 2 {
+            post.extend([Symbol::Var(1), Symbol::Add]);
+        }
+        let sum_len = post.len();
+        let mut wrapped = Vec::with_capacity(3 * n);
+        wrapped.extend(std::iter::repeat_n(Symbol::Const(0.0), n));
+        wrapped.extend_from_slice(&post);
+        wrapped.extend(std::iter::repeat_n(Symbol::Add, n));
+        // Postfix `0 0 … 0 sum + + … +`: each `+` takes the zero below the subtree on top, so
+        // this is 0 + (0 + (… + sum)).
+        let t = Tree::from_postfix(&wrapped).unwrap();
+        let s = simplify(&t);
+        assert_eq!(s.len(), sum_len);
+        let neg = Tree::from_postfix(
+            &std::iter::once(Symbol::Var(0))
+                .chain(std::iter::repeat_n(Symbol::Neg, 100_001))
+                .collect::<Vec<_>>(),
+        )
+        .unwrap();
+        assert_eq!(simplify(&neg).len(), 2);
     }
 }

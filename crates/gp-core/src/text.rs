@@ -60,6 +60,14 @@ pub const SCIENTIFIC_FROM: f64 = 1e6;
 /// input is rejected with a [`ParseError`] instead of exhausting the stack.
 pub const MAX_NESTING: usize = 256;
 
+/// Longest token, in characters, a [`ParseError`] quotes in its `found` field; a longer one
+/// is cut there and marked with `…`, so an error about a 1 GB identifier stays short.
+pub const MAX_QUOTED_CHARS: usize = 64;
+
+// The other limits: a parsed tree holds at most [`crate::MAX_NODES`] nodes (longer input is a
+// `ParseError`, not a panic); printing and [`crate::simplify::simplify`] have no depth limit
+// (both are iterative and linear in the tree's size).
+
 /// Prints `tree` as infix text, with the primitive set's variable names.
 ///
 /// Binary operators are `+`, `-` and `*` with spaces around them, squaring is `^2`, the other
@@ -85,7 +93,7 @@ pub fn to_infix(tree: &Tree, ps: &PrimitiveSet) -> String {
         ps,
         latex: None,
     }
-    .node(tree.len() - 1, &mut out);
+    .print(tree.len() - 1, &mut out);
     out
 }
 
@@ -154,7 +162,7 @@ pub fn to_latex_with(tree: &Tree, ps: &PrimitiveSet, options: &LatexOptions) -> 
         ps,
         latex: Some(*options),
     }
-    .node(tree.len() - 1, &mut out);
+    .print(tree.len() - 1, &mut out);
     out
 }
 
@@ -216,43 +224,58 @@ impl Printer<'_> {
         }
     }
 
-    fn open(&self, out: &mut String) {
-        out.push_str(if self.latex.is_some() { r"\left(" } else { "(" });
+    fn open(&self) -> &'static str {
+        if self.latex.is_some() { r"\left(" } else { "(" }
     }
 
-    fn close(&self, out: &mut String) {
-        out.push_str(if self.latex.is_some() {
+    fn close(&self) -> &'static str {
+        if self.latex.is_some() {
             r"\right)"
         } else {
             ")"
-        });
-    }
-
-    fn wrapped(&self, i: usize, wrap: bool, out: &mut String) {
-        if wrap {
-            self.open(out);
-            self.node(i, out);
-            self.close(out);
-        } else {
-            self.node(i, out);
         }
     }
 
-    fn call(&self, name: &str, args: &[usize], out: &mut String) {
-        out.push_str(name);
-        self.open(out);
-        for (k, &a) in args.iter().enumerate() {
-            if k > 0 {
-                out.push_str(", ");
+    /// Prints the subtree rooted at `root`. Iterative, with an explicit stack of pending
+    /// pieces on the heap: a chain of 100,000 nested nodes prints like a flat sum, in time
+    /// and memory linear in the tree's size.
+    fn print(&self, root: usize, out: &mut String) {
+        let mut jobs = vec![Job::Node(root)];
+        while let Some(job) = jobs.pop() {
+            match job {
+                Job::Text(s) => out.push_str(s),
+                Job::Node(i) => self.node(i, out, &mut jobs),
             }
-            self.node(a, out);
         }
-        self.close(out);
     }
 
-    fn node(&self, i: usize, out: &mut String) {
+    /// Writes leaf `i` to `out`, or queues the pieces of function node `i` on `jobs` (in
+    /// reverse, the stack pops the first piece first).
+    fn node(&self, i: usize, out: &mut String, jobs: &mut Vec<Job>) {
         let latex = self.latex.is_some();
         let sym = self.symbol(i);
+        let mark = jobs.len();
+        // Pieces are pushed in reading order, then the new tail of the stack is reversed.
+        let wrapped = |jobs: &mut Vec<Job>, c: usize, wrap: bool| {
+            if wrap {
+                jobs.push(Job::Text(self.open()));
+                jobs.push(Job::Node(c));
+                jobs.push(Job::Text(self.close()));
+            } else {
+                jobs.push(Job::Node(c));
+            }
+        };
+        let call = |jobs: &mut Vec<Job>, name: &'static str, args: &[usize]| {
+            jobs.push(Job::Text(name));
+            jobs.push(Job::Text(self.open()));
+            for (k, &a) in args.iter().enumerate() {
+                if k > 0 {
+                    jobs.push(Job::Text(", "));
+                }
+                jobs.push(Job::Node(a));
+            }
+            jobs.push(Job::Text(self.close()));
+        };
         match sym {
             Symbol::Var(v) => {
                 if latex {
@@ -277,36 +300,36 @@ impl Printer<'_> {
                 // Left-associative: the left operand may share the precedence, the right may
                 // not; a right operand starting with a minus is bracketed so `x - -y` reads
                 // `x - (-y)`.
-                self.wrapped(l, self.prec(l) < p, out);
-                out.push_str(op);
+                wrapped(jobs, l, self.prec(l) < p);
+                jobs.push(Job::Text(op));
                 let rp = self.prec(r);
-                self.wrapped(r, rp <= p || rp == Prec::Unary, out);
+                wrapped(jobs, r, rp <= p || rp == Prec::Unary);
             }
             Symbol::Neg => {
                 let c = i - 1;
-                out.push('-');
+                jobs.push(Job::Text("-"));
                 // `-(2.5)` is neg(2.5): without the parentheses the minus would join the
                 // literal. `-(-x)` rather than `--x`.
                 let plain_literal = !latex && matches!(self.symbol(c), Symbol::Const(_));
-                self.wrapped(c, self.prec(c) <= Prec::Unary || plain_literal, out);
+                wrapped(jobs, c, self.prec(c) <= Prec::Unary || plain_literal);
             }
             Symbol::Square => {
                 let c = i - 1;
                 let wrap = self.prec(c) < Prec::Atom
                     || (latex
                         && matches!(self.symbol(c), Symbol::Var(v) if self.ps.latex_name(v).contains(r"\frac")));
-                self.wrapped(c, wrap, out);
-                out.push_str(if latex { "^{2}" } else { "^2" });
+                wrapped(jobs, c, wrap);
+                jobs.push(Job::Text(if latex { "^{2}" } else { "^2" }));
             }
             Symbol::Aq => {
                 let (l, r) = self.pair(i);
                 let name = if latex { r"\operatorname{aq}" } else { "aq" };
-                self.call(name, &[l, r], out);
+                call(jobs, name, &[l, r]);
             }
             Symbol::Sqrt if latex => {
-                out.push_str(r"\sqrt{\left|");
-                self.node(i - 1, out);
-                out.push_str(r"\right|}");
+                jobs.push(Job::Text(r"\sqrt{\left|"));
+                jobs.push(Job::Node(i - 1));
+                jobs.push(Job::Text(r"\right|}"));
             }
             _ => {
                 let name = if latex {
@@ -321,10 +344,20 @@ impl Printer<'_> {
                 } else {
                     sym.name()
                 };
-                self.call(name, &[i - 1], out);
+                call(jobs, name, &[i - 1]);
             }
         }
+        jobs[mark..].reverse();
     }
+}
+
+/// A pending piece of printed output.
+#[derive(Clone, Copy)]
+enum Job {
+    /// Fixed text.
+    Text(&'static str),
+    /// The subtree rooted at this node.
+    Node(usize),
 }
 
 fn is_scientific(c: f64) -> bool {
@@ -460,7 +493,15 @@ pub fn parse_infix(text: &str, ps: &PrimitiveSet) -> Result<Tree, ParseError> {
             hint,
         ));
     }
-    Ok(Tree::from_postfix(&p.out).expect("the parser emits well-formed postfix"))
+    // The parser emits well-formed postfix; the only way `from_postfix` fails is a text of
+    // more than MAX_NODES symbols.
+    Tree::from_postfix(&p.out).map_err(|_| ParseError {
+        offset: 0,
+        column: 1,
+        expected: format!("an expression of at most {} nodes", crate::MAX_NODES),
+        found: format!("{} nodes", p.out.len()),
+        hint: None,
+    })
 }
 
 struct Parser<'a> {
@@ -473,6 +514,14 @@ struct Parser<'a> {
     /// The tree in postfix order, emitted as the descent completes each operand.
     out: Vec<Symbol>,
     nesting: usize,
+}
+
+/// `token` cut to [`MAX_QUOTED_CHARS`] characters, with `…` when it was longer.
+fn quote(token: &str) -> String {
+    match token.char_indices().nth(MAX_QUOTED_CHARS) {
+        Some((cut, _)) => format!("{}…", &token[..cut]),
+        None => token.to_string(),
+    }
 }
 
 fn is_ident_char(c: char) -> bool {
@@ -506,7 +555,7 @@ impl Parser<'_> {
                 let end = rest
                     .find(|ch: char| !(is_ident_char(ch) || ch == '.'))
                     .unwrap_or(rest.len());
-                format!("`{}`", &rest[..end])
+                format!("`{}`", quote(&rest[..end]))
             }
             Some(c) => format!("`{c}`"),
         };
@@ -1206,5 +1255,54 @@ mod tests {
         assert!(parse_infix(&calls, &ps()).is_err());
         let chain = vec!["x"; 10_000].join(" + ");
         assert_eq!(parse_infix(&chain, &ps()).unwrap().len(), 19_999);
+    }
+
+    #[test]
+    fn errors_quote_a_short_excerpt() {
+        let long = "q".repeat(1_000_000);
+        let err = parse_infix(&format!("x + {long}"), &ps()).unwrap_err();
+        assert_eq!(err.found, format!("`{}…`", "q".repeat(MAX_QUOTED_CHARS)));
+        assert!(err.to_string().len() < 400, "{}", err.to_string().len());
+        let exact = "q".repeat(MAX_QUOTED_CHARS);
+        assert_eq!(
+            parse_infix(&exact, &ps()).unwrap_err().found,
+            format!("`{exact}`")
+        );
+        // Multi-byte characters are cut on a character boundary.
+        let greek = "α".repeat(100);
+        let err = parse_infix(&greek, &ps()).unwrap_err();
+        assert_eq!(err.found.chars().count(), MAX_QUOTED_CHARS + 3);
+    }
+
+    /// A sum of 50,000 terms and a chain nested 100,000 deep print (infix and LaTeX) without
+    /// exhausting the stack; the flat sum parses back to the same tree.
+    #[test]
+    fn huge_trees_print_iteratively() {
+        let mut sum = vec![Var(0)];
+        for _ in 1..50_000 {
+            sum.extend([Var(1), Add]);
+        }
+        let t = tree(&sum);
+        let text = to_infix(&t, &ps());
+        assert_eq!(text.len(), "x(k-1)".len() + 49_999 * " + u(k-1)".len());
+        assert!(parse_infix(&text, &ps()).unwrap().same_as(&t));
+        assert!(to_latex(&t, &ps()).ends_with(" + u(k-1)"));
+        let mut deep = vec![Var(3)];
+        for _ in 0..100_000 {
+            deep.extend([Var(0), Sub, Neg]);
+        }
+        let t = tree(&deep);
+        let text = to_infix(&t, &ps());
+        let expected = format!(
+            "{}x - x(k-1)){}",
+            "-(".repeat(100_000),
+            " - x(k-1))".repeat(99_999)
+        );
+        assert_eq!(text, expected);
+        let latex = to_latex(&t, &ps());
+        assert_eq!(latex.matches(r"\left(").count(), 100_000);
+        assert_eq!(latex.matches(r"\right)").count(), 100_000);
+        // Too deep to parse back: refused with a ParseError, not a crash.
+        assert!(parse_infix(&text, &ps()).is_err());
     }
 }
