@@ -164,6 +164,84 @@ pub enum Problem {
         /// What was expected.
         expected: String,
     },
+    /// A cell of a named column holds no usable value (not a number, not finite, or beyond
+    /// the documented magnitude limit).
+    #[error("column `{column}`: `{cell}` is not {expected}")]
+    BadValue {
+        /// The column's name from the header.
+        column: String,
+        /// The cell text (at most [`MAX_QUOTED_CHARS`] characters of it).
+        cell: String,
+        /// What was expected, e.g. "a finite number".
+        expected: String,
+    },
+    /// A `# key: value` metadata line has a value that cannot be used.
+    #[error("metadata `{key}`: `{value}` is not {expected}")]
+    BadMetadata {
+        /// The key.
+        key: String,
+        /// The value text (at most [`MAX_QUOTED_CHARS`] characters of it).
+        value: String,
+        /// What was expected, and what to write instead.
+        expected: String,
+    },
+    /// The file does not end with a newline: the last line may be cut short.
+    #[error(
+        "the last line `{last}` has no final newline: the file looks cut short (a complete \
+         file ends with a newline)"
+    )]
+    Truncated {
+        /// The last line (at most [`MAX_QUOTED_CHARS`] characters of it).
+        last: String,
+    },
+    /// Two rows are in the wrong order: the time stamp is one sample ahead and the next row
+    /// holds the missing one.
+    #[error(
+        "time {found} s comes before {next} s on the next line: rows out of order \
+         (expected {expected} s here)"
+    )]
+    OutOfOrder {
+        /// Time stamp found on this row.
+        found: f64,
+        /// Time stamp on the next row.
+        next: f64,
+        /// Time stamp expected on this row.
+        expected: f64,
+    },
+    /// A configuration field has a value outside its range.
+    #[error("field `{field}`: expected {expected}")]
+    BadField {
+        /// The field, e.g. `command_scale` or `position_encoder.ppr`.
+        field: String,
+        /// What was expected and what was given.
+        expected: String,
+    },
+    /// More of something than the documented limit allows.
+    #[error("more than {limit} {what}, the documented limit")]
+    TooMany {
+        /// What is counted, e.g. "samples".
+        what: String,
+        /// The limit.
+        limit: usize,
+    },
+}
+
+/// Longest excerpt of the input, in characters, that an error quotes (a cell, a line, a
+/// name); longer text is cut there and marked with `…`, so an error about a 1 GB line stays
+/// short.
+pub const MAX_QUOTED_CHARS: usize = 80;
+
+/// `text` cut to [`MAX_QUOTED_CHARS`] characters, with `…` when it was longer.
+pub(crate) fn excerpt(text: &str) -> String {
+    excerpt_n(text, MAX_QUOTED_CHARS)
+}
+
+/// `text` cut to `n` characters, with `…` when it was longer.
+pub(crate) fn excerpt_n(text: &str, n: usize) -> String {
+    match text.char_indices().nth(n) {
+        Some((cut, _)) => format!("{}…", &text[..cut]),
+        None => text.to_owned(),
+    }
 }
 
 /// Shorthand for results of this crate.

@@ -29,7 +29,10 @@ mod plant;
 mod run;
 pub mod stand;
 
-pub use error::{Error, Problem, Result};
+pub use error::{Error, MAX_QUOTED_CHARS, Problem, Result};
 pub use integrate::{Integrator, Stats, Tolerance};
 pub use plant::{CraneParams, EndStops, Plant, State, Trajectory};
-pub use run::{DATASET_FORMAT, DataSet, Entry, MANIFEST, RUN_FORMAT, Role, Run, write_atomic};
+pub use run::{
+    DATASET_FORMAT, DataSet, Entry, MANIFEST, MAX_MAGNITUDE, MAX_SAMPLES, RUN_FORMAT, Role, Run,
+    write_atomic,
+};

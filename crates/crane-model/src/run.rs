@@ -19,7 +19,9 @@
 //! in any order. The column header is `k,u,x,alpha` or `k,u,x,alpha,dx,dalpha`; `k` counts
 //! samples from 0 (sample `k` is at time `k·ts`). Numbers are written with Rust's shortest
 //! representation that parses back to the same `f64`, so a run round-trips bit for bit.
-//! Every value must be finite.
+//! Every value must be finite and of magnitude at most [`MAX_MAGNITUDE`]; a run holds at most
+//! [`MAX_SAMPLES`] samples. A complete file ends with a newline: a file that does not is
+//! refused as cut short, since its last number may be a prefix of the one written.
 //!
 //! # Data set format (`crane-model data set 1`)
 //!
@@ -30,7 +32,17 @@
 //!   "runs": [ { "name": "sim-train-01", "role": "train", "file": "sim-train-01.csv" } ] }
 //! ```
 //!
-//! Files are written atomically: to a temporary file in the same directory, then renamed.
+//! Each run may carry the FNV-1a 64 digest of its file's bytes (`"fnv1a64": "…"`, 16 hex
+//! digits; [`DataSet::save`] writes it); [`DataSet::load`] checks it, so a run file that does
+//! not belong to the manifest (edited, or from a concurrent writer) is an error, not a silent
+//! mix.
+//!
+//! A data set is written as a whole: into a temporary folder next to the target, then renamed
+//! into place (an existing set is first renamed aside, then removed), so a reader sees the old
+//! set, the new one or, for an instant, none; never a mix. Temporary folders are removed on
+//! every error path. A single file ([`write_atomic`]) goes to a temporary file in the same
+//! directory, then is renamed over the target; a target that is not a regular file (a symlink,
+//! a device, a directory) is refused rather than replaced.
 
 use std::fmt::Write as _;
 use std::fs;
@@ -39,7 +51,18 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Problem, Result};
+use crate::error::{Error, Problem, Result, excerpt, excerpt_n};
+
+/// Largest number of samples of a run, and of any generated signal: 10⁷ samples are 11.6
+/// days at 0.1 s and 80 MB per series. Longer requests are refused with a clear error before
+/// anything is allocated (`2^64 − 1` samples would otherwise overflow a capacity).
+pub const MAX_SAMPLES: usize = 10_000_000;
+
+/// Largest magnitude of any value in a run (and of `ts`, `l`, `m`). Crane data are forces of
+/// at most some 10⁴ N, positions of metres and angles of radians; a value beyond 10⁹ is a
+/// corrupt cell, and its products in a model's regressors (degree 4 and more) would leave
+/// `f64`'s range long before a least-squares fit notices.
+pub const MAX_MAGNITUDE: f64 = 1e9;
 
 /// Format tag on the first line of a run file.
 pub const RUN_FORMAT: &str = "crane-model run 1";
@@ -90,7 +113,8 @@ pub(crate) fn check_name(name: &str) -> Result<()> {
         Err(Error::invalid(
             "run name",
             format!(
-                "non-empty ASCII letters, digits, '.', '_' or '-', not starting with '.', got {name:?}"
+                "non-empty ASCII letters, digits, '.', '_' or '-', not starting with '.', got {:?}",
+                excerpt(name)
             ),
         ))
     }
@@ -107,22 +131,29 @@ impl Run {
         self.u.is_empty()
     }
 
-    /// Checks the name, that `ts`, `l`, `m` are finite and > 0, that all series have the same
-    /// length and that every value is finite.
+    /// Checks the name, that `ts`, `l`, `m` are finite, > 0 and at most [`MAX_MAGNITUDE`],
+    /// that all series have the same length, at most [`MAX_SAMPLES`], and that every value is
+    /// finite and of magnitude at most [`MAX_MAGNITUDE`].
     ///
     /// # Errors
     /// [`Error::Invalid`] naming the first problem.
     pub fn validate(&self) -> Result<()> {
         check_name(&self.name)?;
         for (what, v) in [("ts", self.ts), ("l", self.l), ("m", self.m)] {
-            if !(v.is_finite() && v > 0.0) {
+            if !(v.is_finite() && v > 0.0 && v <= MAX_MAGNITUDE) {
                 return Err(Error::invalid(
                     format!("{what} of run {}", self.name),
-                    format!("finite and > 0, got {v}"),
+                    format!("finite, > 0 and at most {MAX_MAGNITUDE:e}, got {v}"),
                 ));
             }
         }
         let n = self.u.len();
+        if n > MAX_SAMPLES {
+            return Err(Error::invalid(
+                format!("length of run {}", self.name),
+                format!("at most MAX_SAMPLES = {MAX_SAMPLES} samples, got {n}"),
+            ));
+        }
         for (what, series) in self.series() {
             if series.len() != n {
                 return Err(Error::invalid(
@@ -130,10 +161,16 @@ impl Run {
                     format!("{n} samples like u, got {}", series.len()),
                 ));
             }
-            if let Some(k) = series.iter().position(|v| !v.is_finite()) {
+            if let Some(k) = series
+                .iter()
+                .position(|v| !(v.is_finite() && v.abs() <= MAX_MAGNITUDE))
+            {
                 return Err(Error::invalid(
                     format!("series {what} of run {}", self.name),
-                    format!("finite values, got {} at sample {k}", series[k]),
+                    format!(
+                        "finite values of magnitude at most {MAX_MAGNITUDE:e}, got {} at sample {k}",
+                        series[k]
+                    ),
                 ));
             }
         }
@@ -221,12 +258,13 @@ impl Run {
                 1,
                 1,
                 Problem::Malformed {
-                    found: format!("{first:?}"),
+                    found: format!("{:?}", excerpt(first)),
                     expected: format!("`# {RUN_FORMAT}`"),
                 },
             ));
         }
-        let mut meta: [Option<String>; 4] = Default::default();
+        // (value, line, 1-based character column of the value)
+        let mut meta: [Option<(String, usize, usize)>; 4] = Default::default();
         const KEYS: [&str; 4] = ["name", "ts", "l", "m"];
         let mut header = None;
         for (no, line) in lines.by_ref() {
@@ -239,7 +277,7 @@ impl Run {
                     no,
                     1,
                     Problem::Malformed {
-                        found: format!("{line:?}"),
+                        found: format!("{:?}", excerpt(line)),
                         expected: "a `# key: value` metadata line".into(),
                     },
                 ));
@@ -248,24 +286,26 @@ impl Run {
             let Some(slot) = KEYS.iter().position(|k| *k == key) else {
                 return Err(err(
                     no,
-                    1,
+                    3,
                     Problem::Malformed {
-                        found: format!("metadata key {key:?}"),
+                        found: format!("metadata key {:?}", excerpt(key)),
                         expected: "one of name, ts, l, m".into(),
                     },
                 ));
             };
-            if meta[slot].is_some() {
+            if let Some((_, first_line, _)) = &meta[slot] {
                 return Err(err(
                     no,
-                    1,
+                    3,
                     Problem::Malformed {
-                        found: format!("a second `{key}` line"),
+                        found: format!("a second `{key}` line (the first is line {first_line})"),
                         expected: "each metadata key once".into(),
                     },
                 ));
             }
-            meta[slot] = Some(value.trim().to_owned());
+            let value_at = line.len() - value.trim_start().len();
+            let column = line[..value_at].chars().count() + 1;
+            meta[slot] = Some((value.trim().to_owned(), no, column));
         }
         let Some((header_no, header)) = header else {
             return Err(err(
@@ -276,35 +316,44 @@ impl Run {
                 },
             ));
         };
+        const WHAT: [&str; 4] = [
+            "run name",
+            "sample time, s",
+            "rope length, m",
+            "payload mass, kg",
+        ];
         for (slot, key) in KEYS.iter().enumerate() {
             if meta[slot].is_none() {
                 return Err(err(
                     header_no,
                     1,
                     Problem::Malformed {
-                        found: format!("no `# {key}:` line before the header"),
+                        found: format!("no `# {key}:` line ({}) before the header", WHAT[slot]),
                         expected: "name, ts, l and m metadata".into(),
                     },
                 ));
             }
         }
-        let [name, ts, l, m] = meta.map(Option::unwrap);
-        let number = |s: &str, line: usize| -> Result<f64> {
-            s.parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    err(
-                        line,
-                        1,
-                        Problem::BadCell {
-                            cell: s.to_owned(),
-                            expected: "a finite number".into(),
-                        },
-                    )
-                })
+        let [name, ts, l, m] = meta.map(|v| v.expect("checked above"));
+        if check_name(&name.0).is_err() {
+            return Err(err(
+                name.1,
+                name.2,
+                Problem::BadMetadata {
+                    key: "name".into(),
+                    value: excerpt(&name.0),
+                    expected: "a run name: ASCII letters, digits, '.', '_' or '-', not \
+                               starting with '.'"
+                        .into(),
+                },
+            ));
+        }
+        let number = |key: &str, unit: &str, (raw, line, column): &(String, usize, usize)| {
+            metadata_number(raw, key, unit).map_err(|problem| err(*line, *column, problem))
         };
-        let (ts, l, m) = (number(&ts, 1)?, number(&l, 1)?, number(&m, 1)?);
+        let ts = number("ts", "seconds", &ts)?;
+        let l = number("l", "metres", &l)?;
+        let m = number("m", "kilograms", &m)?;
         let columns: Vec<&str> = header.split(',').map(str::trim).collect();
         let with_velocities = match columns.as_slice() {
             ["k", "u", "x", "alpha"] => false,
@@ -314,12 +363,25 @@ impl Run {
                     header_no,
                     1,
                     Problem::Malformed {
-                        found: format!("header {header:?}"),
+                        found: format!("header {:?}", excerpt(header)),
                         expected: "`k,u,x,alpha` or `k,u,x,alpha,dx,dalpha`".into(),
                     },
                 ));
             }
         };
+        // A file cut in the middle of its last line may end in a shorter number that parses;
+        // only the missing final newline tells.
+        if !text.ends_with('\n') {
+            let last_no = text.lines().count();
+            let last = text.lines().next_back().unwrap_or_default();
+            return Err(err(
+                last_no,
+                last.split(',').count(),
+                Problem::Truncated {
+                    last: excerpt(last),
+                },
+            ));
+        }
         let width = columns.len();
         let mut data: Vec<Vec<f64>> = vec![Vec::new(); width - 1];
         for (no, line) in lines {
@@ -331,33 +393,49 @@ impl Run {
                 }
                 if c == 0 {
                     let expected = data[0].len();
-                    if cell.trim().parse::<usize>().ok() != Some(expected) {
+                    if expected == MAX_SAMPLES {
                         return Err(err(
                             no,
                             1,
-                            Problem::BadCell {
-                                cell: cell.to_owned(),
-                                expected: format!("sample index {expected}"),
+                            Problem::TooMany {
+                                what: "samples (MAX_SAMPLES)".into(),
+                                limit: MAX_SAMPLES,
+                            },
+                        ));
+                    }
+                    let found = cell.trim().parse::<usize>().ok();
+                    if found != Some(expected) {
+                        let why = match found {
+                            Some(f) if f > expected => format!(
+                                ": rows {expected}..{} are missing, or rows are out of order",
+                                f - 1
+                            ),
+                            Some(_) => ": an earlier row repeats, or rows are out of order".into(),
+                            None => String::new(),
+                        };
+                        return Err(err(
+                            no,
+                            1,
+                            Problem::BadValue {
+                                column: "k".into(),
+                                cell: excerpt(cell),
+                                expected: format!("sample index {expected}{why}"),
                             },
                         ));
                     }
                     continue;
                 }
-                let v = cell
-                    .trim()
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|v| v.is_finite())
-                    .ok_or_else(|| {
-                        err(
-                            no,
-                            c + 1,
-                            Problem::BadCell {
-                                cell: cell.to_owned(),
-                                expected: "a finite number".into(),
-                            },
-                        )
-                    })?;
+                let v = parse_value(cell).map_err(|expected| {
+                    err(
+                        no,
+                        c + 1,
+                        Problem::BadValue {
+                            column: columns[c].to_owned(),
+                            cell: excerpt(cell),
+                            expected,
+                        },
+                    )
+                })?;
                 data[c - 1].push(v);
             }
             if count != width {
@@ -372,14 +450,15 @@ impl Run {
             }
         }
         let mut it = data.into_iter();
-        let (u, x, alpha) = (it.next().unwrap(), it.next().unwrap(), it.next().unwrap());
+        let mut next = || it.next().expect("one series per column");
+        let (u, x, alpha) = (next(), next(), next());
         let (dx, dalpha) = if with_velocities {
-            (it.next(), it.next())
+            (Some(next()), Some(next()))
         } else {
             (None, None)
         };
         let run = Self {
-            name,
+            name: name.0,
             ts,
             l,
             m,
@@ -411,6 +490,50 @@ impl Run {
     }
 }
 
+/// A data cell: a finite number of magnitude at most [`MAX_MAGNITUDE`], or what was expected.
+pub(crate) fn parse_value(cell: &str) -> std::result::Result<f64, String> {
+    match cell.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v.abs() <= MAX_MAGNITUDE => Ok(v),
+        Ok(v) if v.is_finite() => Err(format!(
+            "a number of magnitude at most {MAX_MAGNITUDE:e} (MAX_MAGNITUDE)"
+        )),
+        Ok(_) => Err("a finite number (NaN and infinities are refused)".into()),
+        Err(_) => Err("a number".into()),
+    }
+}
+
+/// A numeric metadata value in `unit`: finite, > 0, at most [`MAX_MAGNITUDE`]. The error says
+/// what is wrong with the value, e.g. a unit after the number.
+pub(crate) fn metadata_number(
+    raw: &str,
+    key: &str,
+    unit: &str,
+) -> std::result::Result<f64, Problem> {
+    let bad = |expected: String| Problem::BadMetadata {
+        key: key.to_owned(),
+        value: excerpt(raw),
+        expected,
+    };
+    match raw.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= MAX_MAGNITUDE => Ok(v),
+        Ok(v) => Err(bad(format!(
+            "a number of {unit} > 0 and at most {MAX_MAGNITUDE:e} (got {v})"
+        ))),
+        Err(_) => {
+            let first = raw.split_whitespace().next().unwrap_or_default();
+            Err(bad(match first.parse::<f64>() {
+                Ok(_) => format!(
+                    "a plain number of {unit}: remove the text after the number \
+                     (write `# {key}: {}`)",
+                    excerpt_n(first, 24)
+                ),
+                Err(_) if raw.is_empty() => format!("a number of {unit} (the value is empty)"),
+                Err(_) => format!("a number of {unit}"),
+            }))
+        }
+    }
+}
+
 /// Reads a whole UTF-8 file.
 pub(crate) fn read_text(path: &Path) -> Result<String> {
     fs::read_to_string(path).map_err(|source| Error::Io {
@@ -419,42 +542,171 @@ pub(crate) fn read_text(path: &Path) -> Result<String> {
     })
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file in the same directory, flushed to
-/// disk, then renamed over `path`, so readers see the old file or the new one, never a part.
+/// Writes `bytes` to `path` atomically: a temporary file in the same directory (created
+/// fresh, never through an existing name), flushed to disk, then renamed over `path`, so
+/// readers see the old file or the new one, never a part. The temporary file is removed on
+/// every error path.
 ///
 /// # Errors
-/// [`Error::Io`] naming the file that failed.
+/// [`Error::Invalid`] if `path` exists and is not a regular file (a symlink, a directory, a
+/// device such as `/dev/null`: replacing it would destroy what it is); [`Error::Io`] naming
+/// the file that failed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let io = |p: &Path| {
-        let p = p.to_owned();
-        move |source| Error::Io { path: p, source }
+    check_output_file(path)?;
+    let (dir, file_name) = split_target(path)?;
+    let (tmp, mut f) = create_temp_file(dir, &file_name)?;
+    let guard = RemoveOnDrop::file(tmp.clone());
+    let io = |source| Error::Io {
+        path: tmp.clone(),
+        source,
     };
+    f.write_all(bytes).map_err(io)?;
+    f.sync_all().map_err(io)?;
+    drop(f);
+    fs::rename(&tmp, path).map_err(|source| Error::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    guard.disarm();
+    Ok(())
+}
+
+/// Refuses an existing `path` that is not a regular file (symlinks are not followed).
+fn check_output_file(path: &Path) -> Result<()> {
+    match fs::symlink_metadata(path) {
+        Ok(meta) if meta.file_type().is_file() => Ok(()),
+        Ok(meta) => Err(Error::invalid(
+            "output path",
+            format!(
+                "a regular file or a new path, but {} is {}; refusing to replace it",
+                path.display(),
+                kind_of(&meta.file_type())
+            ),
+        )),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(source) => Err(Error::Io {
+            path: path.to_owned(),
+            source,
+        }),
+    }
+}
+
+fn kind_of(t: &fs::FileType) -> &'static str {
+    if t.is_symlink() {
+        "a symbolic link"
+    } else if t.is_dir() {
+        "a directory"
+    } else if t.is_file() {
+        "a regular file"
+    } else {
+        "a device, socket or pipe"
+    }
+}
+
+/// The directory `path` lies in (`.` for a bare name) and its final component.
+fn split_target(path: &Path) -> Result<(&Path, String)> {
     let dir = path
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    let file_name = path.file_name().ok_or_else(|| {
+    let name = path.file_name().ok_or_else(|| {
         Error::invalid(
             "output path",
-            format!("a file path, got {}", path.display()),
+            format!("a path ending in a file name, got {}", path.display()),
         )
     })?;
-    let tmp: PathBuf = dir.join(format!(
-        ".{}.{}.tmp",
-        file_name.to_string_lossy(),
-        std::process::id()
-    ));
-    let mut f = fs::File::create(&tmp).map_err(io(&tmp))?;
-    f.write_all(bytes).map_err(io(&tmp))?;
-    f.sync_all().map_err(io(&tmp))?;
-    drop(f);
-    fs::rename(&tmp, path).map_err(|source| {
-        let _ = fs::remove_file(&tmp);
-        Error::Io {
-            path: path.to_owned(),
-            source,
+    Ok((dir, name.to_string_lossy().into_owned()))
+}
+
+/// A fresh name `.<name>.<pid>-<n>.<tag>` in `dir`: unique per process and call, so
+/// concurrent writers never share a temporary.
+fn temp_name(dir: &Path, name: &str, tag: &str) -> PathBuf {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    dir.join(format!(".{name}.{}-{n}.{tag}", std::process::id()))
+}
+
+/// Creates a new temporary file next to the target (`create_new`: an existing file or
+/// symlink of that name is never opened).
+fn create_temp_file(dir: &Path, name: &str) -> Result<(PathBuf, fs::File)> {
+    loop {
+        let tmp = temp_name(dir, name, "tmp");
+        match fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
+        {
+            Ok(f) => return Ok((tmp, f)),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(source) => return Err(Error::Io { path: tmp, source }),
         }
-    })
+    }
+}
+
+/// Removes a temporary file or directory when dropped, unless disarmed: every early return
+/// cleans up.
+struct RemoveOnDrop {
+    path: Option<PathBuf>,
+    dir: bool,
+}
+
+impl RemoveOnDrop {
+    fn file(path: PathBuf) -> Self {
+        Self {
+            path: Some(path),
+            dir: false,
+        }
+    }
+
+    fn dir(path: PathBuf) -> Self {
+        Self {
+            path: Some(path),
+            dir: true,
+        }
+    }
+
+    fn disarm(mut self) {
+        self.path = None;
+    }
+}
+
+impl Drop for RemoveOnDrop {
+    fn drop(&mut self) {
+        if let Some(p) = &self.path {
+            // Best effort: the error that led here is the one to report.
+            let _ = if self.dir {
+                fs::remove_dir_all(p)
+            } else {
+                fs::remove_file(p)
+            };
+        }
+    }
+}
+
+/// FNV-1a, 64 bit, of `bytes` as 16 lower-case hex digits: the run-file digest of a manifest.
+fn digest(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// 1-based line and column of the first occurrence of `needle` in `text` after `from` (or
+/// from the start), or (1, 1).
+fn position_of(text: &str, from: &str, needle: &str) -> (usize, usize) {
+    let start = text.find(from).unwrap_or(0);
+    match text[start..].find(needle).map(|i| i + start) {
+        Some(at) => {
+            let before = &text[..at];
+            let line = before.matches('\n').count() + 1;
+            let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+            (line, before[line_start..].chars().count() + 1)
+        }
+        None => (1, 1),
+    }
 }
 
 /// What a run is for in a data set.
@@ -498,6 +750,9 @@ struct ManifestRun {
     name: String,
     role: Role,
     file: String,
+    /// FNV-1a 64 of the run file's bytes; absent in manifests written before it existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    fnv1a64: Option<String>,
 }
 
 impl DataSet {
@@ -565,25 +820,53 @@ impl DataSet {
         Ok(())
     }
 
-    /// Writes the data set into directory `dir` (created if needed): the run files first,
-    /// then the manifest, each atomically.
+    /// Writes the data set into directory `dir` as a whole: the run files and the manifest
+    /// go into a fresh temporary folder next to `dir`, which is then renamed into place. An
+    /// existing data set at `dir` is renamed aside first and removed once the new one is in
+    /// place, so a reader sees the old set, the new one or (for an instant) none, never a mix;
+    /// if the final rename fails the old set is put back. The temporary folder is removed on
+    /// every error path.
     ///
     /// # Errors
-    /// [`Error::Invalid`] for an invalid data set, [`Error::Io`] if writing fails.
+    /// [`Error::Invalid`] for an invalid data set, or if `dir` exists and is not a directory
+    /// (a symlink is refused too) or holds files other than a data set's (`manifest.json`,
+    /// `*.csv`, which it would destroy); [`Error::Io`] if writing fails.
     pub fn save(&self, dir: &Path) -> Result<()> {
         self.validate()?;
-        fs::create_dir_all(dir).map_err(|source| Error::Io {
-            path: dir.to_owned(),
+        let exists = check_dataset_target(dir)?;
+        let (parent, name) = split_target(dir)?;
+        fs::create_dir_all(parent).map_err(|source| Error::Io {
+            path: parent.to_owned(),
             source,
         })?;
+        let tmp = loop {
+            let tmp = temp_name(parent, &name, "tmp");
+            match fs::create_dir(&tmp) {
+                Ok(()) => break tmp,
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+                Err(source) => return Err(Error::Io { path: tmp, source }),
+            }
+        };
+        let guard = RemoveOnDrop::dir(tmp.clone());
+        let write = |file: &Path, bytes: &[u8]| -> Result<()> {
+            let io = |source| Error::Io {
+                path: file.to_owned(),
+                source,
+            };
+            let mut f = fs::File::create(file).map_err(io)?;
+            f.write_all(bytes).map_err(io)?;
+            f.sync_all().map_err(io)
+        };
         let mut runs = Vec::with_capacity(self.entries.len());
         for e in &self.entries {
             let file = format!("{}.csv", e.run.name);
-            e.run.save(&dir.join(&file))?;
+            let text = e.run.to_csv()?;
+            write(&tmp.join(&file), text.as_bytes())?;
             runs.push(ManifestRun {
                 name: e.run.name.clone(),
                 role: e.role,
                 file,
+                fnv1a64: Some(digest(text.as_bytes())),
             });
         }
         let manifest = Manifest {
@@ -594,15 +877,62 @@ impl DataSet {
         let mut json =
             serde_json::to_string_pretty(&manifest).expect("a manifest always serialises");
         json.push('\n');
-        write_atomic(&dir.join(MANIFEST), json.as_bytes())
+        write(&tmp.join(MANIFEST), json.as_bytes())?;
+        let io = |path: &Path| {
+            let path = path.to_owned();
+            move |source| Error::Io { path, source }
+        };
+        // An empty directory (or none) is replaced by one rename; a data set is moved aside.
+        let aside = if exists && fs::remove_dir(dir).is_err() {
+            let aside = temp_name(parent, &name, "old");
+            match fs::rename(dir, &aside) {
+                Ok(()) => Some(aside),
+                // Another writer moved it away meanwhile: nothing to keep.
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+                Err(source) => return Err(io(dir)(source)),
+            }
+        } else {
+            None
+        };
+        if let Err(source) = fs::rename(&tmp, dir) {
+            if let Some(aside) = &aside {
+                let _ = fs::rename(aside, dir);
+            }
+            return Err(Error::Io {
+                path: dir.to_owned(),
+                source,
+            });
+        }
+        guard.disarm();
+        if let Some(aside) = aside {
+            // The new set is in place; a failure here only leaves the old copy behind.
+            let _ = fs::remove_dir_all(aside);
+        }
+        Ok(())
     }
 
     /// Reads a data set written by [`DataSet::save`].
     ///
+    /// A run's file must be `<run name>.csv` in the same directory and, when the manifest
+    /// records a digest, match it. A mismatch is read once more (a concurrent
+    /// [`DataSet::save`] may have swapped the set between the reads) before it is an error.
+    ///
     /// # Errors
-    /// [`Error::Io`] if a file cannot be read; [`Error::Parse`] for a bad manifest (unknown
-    /// format, a run whose file names another run) or run file.
+    /// [`Error::Io`] if a file cannot be read; [`Error::Parse`] naming the manifest's line for
+    /// a bad manifest (unknown format, a bad run name, a file other than `<name>.csv`, a run
+    /// whose file names another run, a repeated name, a digest mismatch) or naming the run
+    /// file's line and column for a bad run file.
     pub fn load(dir: &Path) -> Result<Self> {
+        match Self::load_once(dir) {
+            Err(Error::Parse {
+                problem: Problem::Malformed { ref expected, .. },
+                ..
+            }) if expected.starts_with(DIGEST_EXPECTED) => Self::load_once(dir),
+            other => other,
+        }
+    }
+
+    fn load_once(dir: &Path) -> Result<Self> {
         let path = dir.join(MANIFEST);
         let file = path.display().to_string();
         let text = read_text(&path)?;
@@ -612,40 +942,130 @@ impl DataSet {
                 e.line().max(1),
                 e.column().max(1),
                 Problem::Malformed {
-                    found: e.to_string(),
+                    found: excerpt_n(&e.to_string(), 3 * crate::error::MAX_QUOTED_CHARS),
                     expected: format!("a `{DATASET_FORMAT}` manifest"),
                 },
             )
         })?;
         if manifest.format != DATASET_FORMAT {
+            let (line, column) = position_of(&text, "", "\"format\"");
             return Err(Error::parse(
                 &file,
-                1,
-                1,
+                line,
+                column,
                 Problem::Malformed {
-                    found: format!("format {:?}", manifest.format),
+                    found: format!("format {:?}", excerpt(&manifest.format)),
                     expected: format!("{DATASET_FORMAT:?}"),
                 },
             ));
         }
         let mut set = Self::new(manifest.name);
         for r in manifest.runs {
-            let run = Run::load(&dir.join(&r.file))?;
+            let (line, column) = position_of(&text, "\"runs\"", &format!("{:?}", r.name));
+            let bad = |found: String, expected: String| {
+                Error::parse(&file, line, column, Problem::Malformed { found, expected })
+            };
+            if check_name(&r.name).is_err() {
+                return Err(bad(
+                    format!("run name {:?}", excerpt(&r.name)),
+                    "ASCII letters, digits, '.', '_' or '-', not starting with '.'".into(),
+                ));
+            }
+            let expected_file = format!("{}.csv", r.name);
+            if r.file != expected_file {
+                return Err(bad(
+                    format!("file {:?} for run {:?}", excerpt(&r.file), r.name),
+                    format!("{expected_file:?} in the data set's directory"),
+                ));
+            }
+            if set.get(&r.name).is_some() {
+                return Err(bad(
+                    format!("a second run named {:?}", r.name),
+                    "unique run names".into(),
+                ));
+            }
+            let run_path = dir.join(&r.file);
+            let run_text = read_text(&run_path)?;
+            if let Some(want) = &r.fnv1a64
+                && *want != digest(run_text.as_bytes())
+            {
+                return Err(bad(
+                    format!(
+                        "{} with FNV-1a digest {}, the manifest records {:?}",
+                        r.file,
+                        digest(run_text.as_bytes()),
+                        excerpt(want)
+                    ),
+                    format!(
+                        "{DIGEST_EXPECTED} (it was edited, or the set is being replaced; \
+                         remove the run's `fnv1a64` line to accept an edit)"
+                    ),
+                ));
+            }
+            let run = Run::from_csv(&run_text, &run_path.display().to_string())?;
             if run.name != r.name {
-                return Err(Error::parse(
-                    &file,
-                    1,
-                    1,
-                    Problem::Malformed {
-                        found: format!("file {} holds run {:?}", r.file, run.name),
-                        expected: format!("run {:?}", r.name),
-                    },
+                return Err(bad(
+                    format!("file {} holds run {:?}", r.file, excerpt(&run.name)),
+                    format!("run {:?}", r.name),
                 ));
             }
             set.push(r.role, run)?;
         }
         Ok(set)
     }
+}
+
+/// Start of the `expected` text of a digest mismatch (also how [`DataSet::load`] spots one).
+const DIGEST_EXPECTED: &str = "the run file the manifest was written with";
+
+/// Whether `dir` exists, refusing one that [`DataSet::save`] must not replace.
+fn check_dataset_target(dir: &Path) -> Result<bool> {
+    let refuse = |why: String| {
+        Err(Error::invalid(
+            "data set directory",
+            format!(
+                "a new path, an empty directory or a data set, but {why}; refusing to replace it"
+            ),
+        ))
+    };
+    let meta = match fs::symlink_metadata(dir) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(false),
+        Err(source) => {
+            return Err(Error::Io {
+                path: dir.to_owned(),
+                source,
+            });
+        }
+    };
+    if !meta.file_type().is_dir() {
+        return refuse(format!(
+            "{} is {}",
+            dir.display(),
+            kind_of(&meta.file_type())
+        ));
+    }
+    let entries = fs::read_dir(dir).map_err(|source| Error::Io {
+        path: dir.to_owned(),
+        source,
+    })?;
+    for entry in entries {
+        let entry = entry.map_err(|source| Error::Io {
+            path: dir.to_owned(),
+            source,
+        })?;
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        let is_file = entry.file_type().is_ok_and(|t| t.is_file());
+        if !(is_file && (name == MANIFEST || name.ends_with(".csv"))) {
+            return refuse(format!(
+                "{} holds {:?}, which is not part of a data set",
+                dir.display(),
+                excerpt(&name)
+            ));
+        }
+    }
+    Ok(true)
 }
 
 #[cfg(test)]
@@ -693,8 +1113,201 @@ mod tests {
             5,
             1,
         );
-        check_err("# crane-model run 1\n# name: a\n# name: b\n", 3, 1);
-        check_err("# crane-model run 1\n# colour: red\n", 2, 1);
+        check_err("# crane-model run 1\n# name: a\n# name: b\n", 3, 3);
+        check_err("# crane-model run 1\n# colour: red\n", 2, 3);
+    }
+
+    /// Parsing `text` fails at `line:column` with a message containing `message`.
+    #[track_caller]
+    fn check_message(text: &str, line: usize, column: usize, message: &str) {
+        match Run::from_csv(text, "f.csv") {
+            Err(e @ Error::Parse { .. }) => {
+                let Error::Parse {
+                    line: l, column: c, ..
+                } = &e
+                else {
+                    unreachable!()
+                };
+                let shown = e.to_string();
+                assert_eq!((*l, *c), (line, column), "{shown}");
+                assert!(
+                    shown.starts_with(&format!("f.csv:{line}:{column}: ")),
+                    "{shown}"
+                );
+                assert!(shown.contains(message), "{shown:?} lacks {message:?}");
+            }
+            other => panic!("expected a parse error for {text:?}, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn diagnoses_say_what_is_wrong() {
+        let head = "# crane-model run 1\n# name: a\n# ts: 0.1\n# l: 1\n# m: 2\nk,u,x,alpha\n";
+        check_message(
+            "# crane-model run 1\n# name: a\n# ts: 0.1\n# l: 0.9 m\n# m: 2\nk,u,x,alpha\n",
+            4,
+            6,
+            "metadata `l`: `0.9 m` is not a plain number of metres: remove the text after the \
+             number (write `# l: 0.9`)",
+        );
+        check_message(
+            "# crane-model run 1\n# name: a\n# ts: -1\n# l: 1\n# m: 2\nk,u,x,alpha\n",
+            3,
+            7,
+            "metadata `ts`: `-1` is not a number of seconds > 0",
+        );
+        check_message(
+            "# crane-model run 1\n# name: a b\n# ts: 1\n# l: 1\n# m: 2\nk,u,x,alpha\n",
+            2,
+            9,
+            "metadata `name`: `a b` is not a run name",
+        );
+        check_message(
+            "# crane-model run 1\n# name: a\n# ts: 0.1\n# m: 2\nk,u,x,alpha\n",
+            5,
+            1,
+            "no `# l:` line (rope length, m)",
+        );
+        check_message(
+            &format!("{head}0,1,2,NaN\n"),
+            7,
+            4,
+            "column `alpha`: `NaN` is not a finite number",
+        );
+        check_message(
+            &format!("{head}0,1,1e308,0\n"),
+            7,
+            3,
+            "column `x`: `1e308` is not a number of magnitude at most 1e9",
+        );
+        check_message(
+            &format!("{head}0,1,2,3\n1,1,2,3.14"),
+            8,
+            4,
+            "`1,1,2,3.14` has no final newline",
+        );
+        check_message(
+            &format!("{head}0,1,2,3\n2,1,2,3\n1,1,2,3\n"),
+            8,
+            1,
+            "column `k`: `2` is not sample index 1: rows 1..1 are missing, or rows are out of order",
+        );
+        check_message(
+            &format!("{head}0,1,2,3\n0,1,2,3\n"),
+            8,
+            1,
+            "an earlier row repeats",
+        );
+        // A 1 MB cell is quoted by an excerpt only.
+        let long = "9".repeat(1_000_000);
+        let e = Run::from_csv(&format!("{head}0,1,2,x{long}\n"), "f.csv").unwrap_err();
+        assert!(e.to_string().len() < 300, "{}", e.to_string().len());
+        let e = Run::from_csv(&format!("# {long}\n"), "f.csv").unwrap_err();
+        assert!(e.to_string().len() < 300);
+    }
+
+    #[test]
+    fn outputs_that_are_not_regular_files_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("target.csv");
+        fs::write(&target, "keep").unwrap();
+        let link = dir.path().join("link.csv");
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        let e = write_atomic(&link, b"new").unwrap_err();
+        assert!(
+            e.to_string().contains("is a symbolic link; refusing"),
+            "{e}"
+        );
+        assert_eq!(fs::read_to_string(&target).unwrap(), "keep");
+        let e = write_atomic(Path::new("/dev/null"), b"new").unwrap_err();
+        assert!(e.to_string().contains("a device"), "{e}");
+        let e = write_atomic(dir.path(), b"new").unwrap_err();
+        assert!(e.to_string().contains("a directory"), "{e}");
+        // A failed write leaves no temporary behind.
+        let missing = dir.path().join("no-such-dir").join("x.csv");
+        assert!(write_atomic(&missing, b"x").is_err());
+        write_atomic(&target, b"new").unwrap();
+        let mut names: Vec<_> = fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["link.csv", "target.csv"]);
+        assert_eq!(fs::read_to_string(&target).unwrap(), "new");
+    }
+
+    #[test]
+    fn data_sets_are_replaced_whole() {
+        let root = tempfile::tempdir().unwrap();
+        let dir = root.path().join("set");
+        let mut one = DataSet::new("one");
+        one.push(Role::Train, run()).unwrap();
+        one.save(&dir).unwrap();
+        let mut two = DataSet::new("two");
+        let mut r = run();
+        r.name = "b-2".into();
+        two.push(Role::Test, r).unwrap();
+        two.save(&dir).unwrap();
+        assert_eq!(DataSet::load(&dir).unwrap(), two);
+        // The old run file went with the old set; no temporaries are left.
+        let names = |p: &Path| {
+            let mut v: Vec<String> = fs::read_dir(p)
+                .unwrap()
+                .map(|e| e.unwrap().file_name().into_string().unwrap())
+                .collect();
+            v.sort();
+            v
+        };
+        assert_eq!(names(&dir), ["b-2.csv", MANIFEST]);
+        assert_eq!(names(root.path()), ["set"]);
+        // A folder with other files, a file and a symlink are not replaced.
+        fs::write(dir.join("notes.txt"), "mine").unwrap();
+        let e = one.save(&dir).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("\"notes.txt\", which is not part of a data set"),
+            "{e}"
+        );
+        assert_eq!(names(root.path()), ["set"]);
+        let file = root.path().join("file");
+        fs::write(&file, "x").unwrap();
+        assert!(
+            one.save(&file)
+                .unwrap_err()
+                .to_string()
+                .contains("a regular file")
+        );
+        let link = root.path().join("link");
+        std::os::unix::fs::symlink(&dir, &link).unwrap();
+        assert!(
+            one.save(&link)
+                .unwrap_err()
+                .to_string()
+                .contains("a symbolic link")
+        );
+        // A failing run (invalid) writes nothing at all.
+        let mut bad = DataSet::new("bad");
+        bad.entries.push(Entry {
+            role: Role::Train,
+            run: Run { ts: -1.0, ..run() },
+        });
+        assert!(bad.save(&root.path().join("new")).is_err());
+        assert_eq!(names(root.path()), ["file", "link", "set"]);
+    }
+
+    #[test]
+    fn a_run_file_from_another_set_is_detected() {
+        let root = tempfile::tempdir().unwrap();
+        let dir = root.path().join("set");
+        let mut set = DataSet::new("s");
+        set.push(Role::Train, run()).unwrap();
+        set.save(&dir).unwrap();
+        let mut other = run();
+        other.u[0] = 7.0;
+        fs::write(dir.join("a-1.csv"), other.to_csv().unwrap()).unwrap();
+        let e = DataSet::load(&dir).unwrap_err();
+        assert!(e.to_string().contains("the manifest records"), "{e}");
+        assert!(matches!(e, Error::Parse { line: 6, .. }), "{e}");
     }
 
     #[test]

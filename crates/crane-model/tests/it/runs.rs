@@ -1,11 +1,14 @@
 //! Run files and data sets round-trip exactly.
 
-use crane_model::{DataSet, MANIFEST, Role, Run};
+use crane_model::{DataSet, MANIFEST, MAX_MAGNITUDE, Role, Run};
 use proptest::prelude::*;
 
 fn finite() -> impl Strategy<Value = f64> {
     prop_oneof![
-        any::<f64>().prop_filter("finite", |v| v.is_finite()),
+        any::<f64>().prop_filter("finite, at most MAX_MAGNITUDE", |v| v.is_finite()
+            && v.abs() <= MAX_MAGNITUDE),
+        Just(MAX_MAGNITUDE),
+        Just(-MAX_MAGNITUDE),
         -1e3f64..1e3,
         Just(0.0),
         Just(-0.0),
@@ -15,7 +18,7 @@ fn finite() -> impl Strategy<Value = f64> {
 }
 
 fn positive() -> impl Strategy<Value = f64> {
-    prop_oneof![1e-6f64..1e6, Just(0.1), Just(f64::MAX)]
+    prop_oneof![1e-6f64..1e6, Just(0.1), Just(MAX_MAGNITUDE)]
 }
 
 fn run_strategy() -> impl Strategy<Value = Run> {
