@@ -98,8 +98,8 @@ pub enum Problem {
     },
     /// One or more samples are missing: the time stamp jumped by whole sample times.
     #[error(
-        "{missing} missing sample(s): time {found} s, expected {expected} s \
-         (enable the one-sample interpolation repair to accept a single gap)"
+        "{missing} missing sample(s) before this row: time {found} s, expected {expected} s ({})",
+        gap_hint(*missing)
     )]
     MissingSamples {
         /// Number of samples missing before this row.
@@ -224,6 +224,14 @@ pub enum Problem {
         /// The limit.
         limit: usize,
     },
+}
+
+fn gap_hint(missing: usize) -> &'static str {
+    if missing == 1 {
+        "`\"repair\": \"interpolate_one\"` in the stand configuration fills a single missing sample"
+    } else {
+        "the interpolate_one repair fills single missing samples only"
+    }
 }
 
 /// Longest excerpt of the input, in characters, that an error quotes (a cell, a line, a

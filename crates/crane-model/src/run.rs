@@ -371,20 +371,20 @@ impl Run {
         };
         // A file cut in the middle of its last line may end in a shorter number that parses;
         // only the missing final newline tells.
-        if !text.ends_with('\n') {
-            let last_no = text.lines().count();
-            let last = text.lines().next_back().unwrap_or_default();
-            return Err(err(
-                last_no,
-                last.split(',').count(),
-                Problem::Truncated {
-                    last: excerpt(last),
-                },
-            ));
-        }
+        let complete = text.ends_with('\n');
         let width = columns.len();
         let mut data: Vec<Vec<f64>> = vec![Vec::new(); width - 1];
-        for (no, line) in lines {
+        let mut lines = lines.peekable();
+        while let Some((no, line)) = lines.next() {
+            if !complete && lines.peek().is_none() {
+                return Err(err(
+                    no,
+                    line.split(',').count(),
+                    Problem::Truncated {
+                        last: excerpt(line),
+                    },
+                ));
+            }
             let mut count = 0;
             for (c, cell) in line.split(',').enumerate() {
                 count += 1;

@@ -14,10 +14,13 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::{RepairPolicy, StandConfig, unwrap_step};
-use crate::error::{Error, Problem, Result};
-use crate::run::{Run, read_text};
+use crate::error::{Error, Problem, Result, excerpt};
+use crate::run::{MAX_SAMPLES, Run, metadata_number, parse_value, read_text};
 
 /// A filled-in missing sample.
+///
+/// Its [`Display`](std::fmt::Display) says what happened, e.g. `line 57: sample 42 at t = 4.2 s was
+/// missing; filled with the counters interpolated halfway and the command held`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Repair {
     /// Line of the log row after the gap.
@@ -26,6 +29,17 @@ pub struct Repair {
     pub time: f64,
     /// Index of the filled sample in the converted series.
     pub sample: usize,
+}
+
+impl std::fmt::Display for Repair {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "line {}: sample {} at t = {} s was missing; filled with the counters interpolated \
+             halfway between its neighbours and the command held from the sample before",
+            self.line, self.sample, self.time
+        )
+    }
 }
 
 /// A converted stand log.
@@ -43,6 +57,10 @@ pub struct StandLog {
     pub sway_zero_counts: f64,
     /// `# key: value` comment lines before the header.
     pub meta: BTreeMap<String, String>,
+    /// The line of each `meta` entry, and the 1-based character column of its value.
+    pub meta_lines: BTreeMap<String, (usize, usize)>,
+    /// The name the log was read under (the file), for errors about its metadata.
+    pub source: String,
     /// Samples filled by the repair policy, in order; empty unless it is enabled.
     pub repairs: Vec<Repair>,
     /// The sample time the log was read with.
@@ -70,9 +88,37 @@ impl StandLog {
         Ok(run)
     }
 
-    /// A metadata value parsed as a number, e.g. `l` or `m` written by the emulator.
+    /// A metadata value parsed as a number, e.g. `l` or `m` written by the emulator; `None`
+    /// when it is absent *or* not a number (use [`StandLog::meta_number`] to tell the two
+    /// apart and to report the bad value).
     pub fn meta_f64(&self, key: &str) -> Option<f64> {
         self.meta.get(key).and_then(|v| v.parse().ok())
+    }
+
+    /// A metadata value in `unit` (named in the error): `Ok(None)` if the key is absent, the
+    /// number if it is finite, > 0 and at most [`crate::MAX_MAGNITUDE`].
+    ///
+    /// ```
+    /// use crane_model::stand::{read_log_str, StandConfig};
+    /// let config = StandConfig { sway_zero_samples: 1, ..StandConfig::default() };
+    /// let log = read_log_str("# l: 0.9 m\nt,command,x_counts,alpha_counts\n0,0,0,0\n", "lab.log", &config)?;
+    /// let err = log.meta_number("l", "metres").unwrap_err().to_string();
+    /// assert!(err.starts_with("lab.log:1:6: metadata `l`: `0.9 m` is not a plain number of metres"), "{err}");
+    /// assert_eq!(log.meta_number("m", "kilograms")?, None);
+    /// # Ok::<(), crane_model::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`Error::Parse`] naming the log, the metadata line and the key, and what is wrong with
+    /// the value (e.g. a unit written after the number).
+    pub fn meta_number(&self, key: &str, unit: &str) -> Result<Option<f64>> {
+        let Some(raw) = self.meta.get(key) else {
+            return Ok(None);
+        };
+        let (line, column) = self.meta_lines.get(key).copied().unwrap_or((1, 1));
+        metadata_number(raw, key, unit)
+            .map(Some)
+            .map_err(|problem| Error::parse(&self.source, line, column, problem))
     }
 }
 
@@ -119,12 +165,16 @@ pub fn read_log_str(text: &str, file: &str, config: &StandConfig) -> Result<Stan
     let err =
         |line: usize, column: usize, problem: Problem| Error::parse(file, line, column, problem);
     let mut meta = BTreeMap::new();
-    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l));
+    let mut meta_lines = BTreeMap::new();
+    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l)).peekable();
     let mut header = None;
     for (no, line) in lines.by_ref() {
         if let Some(rest) = line.strip_prefix('#') {
             if let Some((k, v)) = rest.split_once(':') {
+                let value_at = line.len() - v.trim_start().len();
+                let column = line[..value_at].chars().count() + 1;
                 meta.insert(k.trim().to_owned(), v.trim().to_owned());
+                meta_lines.insert(k.trim().to_owned(), (no, column));
             }
             continue;
         }
@@ -163,9 +213,7 @@ pub fn read_log_str(text: &str, file: &str, config: &StandConfig) -> Result<Stan
             return Err(err(
                 header_no,
                 i + 1,
-                Problem::DuplicateColumn {
-                    name: (*n).to_owned(),
-                },
+                Problem::DuplicateColumn { name: excerpt(n) },
             ));
         }
         let is_known = [&c.time, &c.command, &c.position, &c.sway]
@@ -177,7 +225,7 @@ pub fn read_log_str(text: &str, file: &str, config: &StandConfig) -> Result<Stan
                 header_no,
                 i + 1,
                 Problem::UnknownColumn {
-                    name: (*n).to_owned(),
+                    name: excerpt(n),
                     expected: known(),
                 },
             ));
@@ -203,7 +251,8 @@ pub fn read_log_str(text: &str, file: &str, config: &StandConfig) -> Result<Stan
     };
 
     let bits = config.counter_bits;
-    let counter_max = (1i64 << bits) - 1;
+    // In u64 first: for a 63-bit counter, 2^63 − 1 is i64::MAX and 1 << 63 is not an i64.
+    let counter_max = ((1u64 << bits) - 1) as i64;
     let counter_min = -(1i64 << (bits - 1));
     let parse_count = |cell: &str, line: usize, column: usize| -> Result<i64> {
         cell.trim()
@@ -214,8 +263,9 @@ pub fn read_log_str(text: &str, file: &str, config: &StandConfig) -> Result<Stan
                 err(
                     line,
                     column + 1,
-                    Problem::BadCell {
-                        cell: cell.to_owned(),
+                    Problem::BadValue {
+                        column: names[column].to_owned(),
+                        cell: excerpt(cell),
                         expected: format!(
                             "an integer count in {counter_min}..={counter_max} ({bits}-bit counter)"
                         ),
@@ -224,21 +274,20 @@ pub fn read_log_str(text: &str, file: &str, config: &StandConfig) -> Result<Stan
             })
     };
     let parse_number = |cell: &str, line: usize, column: usize| -> Result<f64> {
-        cell.trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|v| v.is_finite())
-            .ok_or_else(|| {
-                err(
-                    line,
-                    column + 1,
-                    Problem::BadCell {
-                        cell: cell.to_owned(),
-                        expected: "a finite number".into(),
-                    },
-                )
-            })
+        parse_value(cell).map_err(|expected| {
+            err(
+                line,
+                column + 1,
+                Problem::BadValue {
+                    column: names[column].to_owned(),
+                    cell: excerpt(cell),
+                    expected,
+                },
+            )
+        })
     };
+    // A log cut in the middle of its last line may end in a shorter number that parses.
+    let complete = text.ends_with('\n');
 
     let (ts, tol) = (config.ts, config.ts_tolerance);
     let max_steps = [config.max_position_step(), config.max_sway_step()];
@@ -246,10 +295,31 @@ pub fn read_log_str(text: &str, file: &str, config: &StandConfig) -> Result<Stan
     let mut command = Vec::new();
     let mut counts: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
     let mut prev_raw = [0i64; 2];
-    let mut unwrapped = [0i64; 2];
+    // Unwrapped counts relative to the first sample, in i128: a 63-bit counter's steps of up
+    // to 2^62 counts add up past i64 long before a run ends.
+    let mut unwrapped = [0i128; 2];
     let mut repairs = Vec::new();
     let mut cells: Vec<&str> = Vec::with_capacity(col.width);
-    for (no, line) in lines {
+    while let Some((no, line)) = lines.next() {
+        if time.len() >= MAX_SAMPLES {
+            return Err(err(
+                no,
+                1,
+                Problem::TooMany {
+                    what: "samples (MAX_SAMPLES)".into(),
+                    limit: MAX_SAMPLES,
+                },
+            ));
+        }
+        if !complete && lines.peek().is_none() {
+            return Err(err(
+                no,
+                line.split(',').count(),
+                Problem::Truncated {
+                    last: excerpt(line),
+                },
+            ));
+        }
         cells.clear();
         cells.extend(line.split(','));
         if cells.len() != col.width {
@@ -296,6 +366,26 @@ pub fn read_log_str(text: &str, file: &str, config: &StandConfig) -> Result<Stan
                         },
                     ));
                 }
+                // One sample ahead and the next row holds the one expected here: two rows
+                // swapped, not a missing sample.
+                let next_time = lines.peek().and_then(|(_, next)| {
+                    let cell = next.split(',').nth(col.time)?;
+                    cell.trim().parse::<f64>().ok()
+                });
+                if let Some(next) = next_time
+                    && next < t
+                    && (next - expected).abs() <= tol
+                {
+                    return Err(err(
+                        no,
+                        col.time + 1,
+                        Problem::OutOfOrder {
+                            found: t,
+                            next,
+                            expected,
+                        },
+                    ));
+                }
                 let missing = skipped as usize;
                 if missing > 1 || config.repair != RepairPolicy::InterpolateOne {
                     return Err(err(
@@ -317,7 +407,7 @@ pub fn read_log_str(text: &str, file: &str, config: &StandConfig) -> Result<Stan
                     let column = if ch == 0 { col.position } else { col.sway } + 1;
                     return Err(err(no, column, Problem::CounterJump { jump: step, max }));
                 }
-                let next = unwrapped[ch] + step;
+                let next = unwrapped[ch] + i128::from(step);
                 if gap == 2 {
                     counts[ch].push(0.5 * (unwrapped[ch] + next) as f64);
                 }
@@ -395,6 +485,8 @@ pub fn read_log_str(text: &str, file: &str, config: &StandConfig) -> Result<Stan
         time,
         sway_zero_counts: zero,
         meta,
+        meta_lines,
+        source: file.to_owned(),
         repairs,
         ts,
     })

@@ -216,44 +216,74 @@ impl StandConfig {
 
     /// Checks every field; in particular that the largest possible counter step (over two
     /// samples when one may be missing) is below half the counter range, so wrap-around can be
-    /// undone without ambiguity.
+    /// undone without ambiguity, and that `command_scale` is not 0 (every input would be 0).
     ///
     /// # Errors
     /// [`Error::Invalid`] naming the first bad field.
     pub fn validate(&self) -> Result<()> {
-        let bad = |what: &str, expected: String| {
-            Err(Error::invalid(
-                format!("stand configuration {what}"),
-                expected,
-            ))
+        self.check().map_err(|e| {
+            Error::invalid(
+                format!("stand configuration field `{}`", e.field),
+                e.expected,
+            )
+        })
+    }
+
+    /// The first bad field, what it should be, and the fields its range depends on.
+    fn check(&self) -> std::result::Result<(), FieldError> {
+        let bad = |field: &str, expected: String| FieldError {
+            field: field.to_owned(),
+            expected,
+            depends_on: &[],
         };
         let c = &self.columns;
         let mut names = vec![&c.time, &c.command, &c.position, &c.sway];
         names.extend(c.ignored.iter());
         for (i, n) in names.iter().enumerate() {
             if n.is_empty() || n.contains(',') || n.trim() != n.as_str() {
-                return bad(
+                return Err(bad(
                     "columns",
-                    format!("non-empty names without commas or outer spaces, got {n:?}"),
-                );
+                    format!(
+                        "non-empty names without commas or outer spaces, got {:?}",
+                        crate::error::excerpt(n)
+                    ),
+                ));
             }
             if names[..i].contains(n) {
-                return bad("columns", format!("distinct names, {n:?} repeats"));
+                return Err(bad(
+                    "columns",
+                    format!("distinct names, {:?} repeats", crate::error::excerpt(n)),
+                ));
             }
         }
         for (what, e) in [
             ("position_encoder", &self.position_encoder),
             ("sway_encoder", &self.sway_encoder),
         ] {
-            if e.ppr == 0 || ![1, 2, 4].contains(&e.quadrature) || (e.sign != 1 && e.sign != -1) {
-                return bad(
-                    what,
-                    format!("ppr >= 1, quadrature 1, 2 or 4, sign ±1, got {e:?}"),
-                );
+            if e.ppr == 0 {
+                return Err(bad(
+                    &format!("{what}.ppr"),
+                    "at least 1 pulse per revolution, got 0".into(),
+                ));
+            }
+            if ![1, 2, 4].contains(&e.quadrature) {
+                return Err(bad(
+                    &format!("{what}.quadrature"),
+                    format!("1, 2 or 4 counts per pulse, got {}", e.quadrature),
+                ));
+            }
+            if e.sign != 1 && e.sign != -1 {
+                return Err(bad(
+                    &format!("{what}.sign"),
+                    format!("1 or -1, got {}", e.sign),
+                ));
             }
         }
         if !(2..=63).contains(&self.counter_bits) {
-            return bad("counter_bits", format!("2..=63, got {}", self.counter_bits));
+            return Err(bad(
+                "counter_bits",
+                format!("2..=63, got {}", self.counter_bits),
+            ));
         }
         let positive = [
             ("metres_per_rev", self.metres_per_rev),
@@ -263,35 +293,57 @@ impl StandConfig {
         ];
         for (what, v) in positive {
             if !(v.is_finite() && v > 0.0) {
-                return bad(what, format!("finite and > 0, got {v}"));
+                return Err(bad(what, format!("finite and > 0, got {v}")));
             }
         }
         if !(self.ts_tolerance.is_finite()
             && self.ts_tolerance >= 0.0
             && self.ts_tolerance < self.ts / 2.0)
         {
-            return bad(
-                "ts_tolerance",
-                format!("in [0, ts/2), got {}", self.ts_tolerance),
-            );
+            return Err(FieldError {
+                depends_on: &["ts"],
+                ..bad(
+                    "ts_tolerance",
+                    format!(
+                        "in [0, ts/2) = [0, {}) s, got {}",
+                        self.ts / 2.0,
+                        self.ts_tolerance
+                    ),
+                )
+            });
         }
         for (what, v) in [
             ("position_origin", self.position_origin),
-            ("command_scale", self.command_scale),
             ("command_offset", self.command_offset),
         ] {
             if !v.is_finite() {
-                return bad(what, format!("finite, got {v}"));
+                return Err(bad(what, format!("finite, got {v}")));
             }
         }
-        if self.sway_zero_samples == 0 {
-            return bad("sway_zero_samples", "at least 1".into());
+        if !(self.command_scale.is_finite() && self.command_scale != 0.0) {
+            return Err(bad(
+                "command_scale",
+                format!(
+                    "finite and not 0 (a zero scale turns every command into the same input), got {}",
+                    self.command_scale
+                ),
+            ));
+        }
+        if self.sway_zero_samples == 0 || self.sway_zero_samples > crate::MAX_SAMPLES {
+            return Err(bad(
+                "sway_zero_samples",
+                format!(
+                    "1..={} (MAX_SAMPLES), got {}",
+                    crate::MAX_SAMPLES,
+                    self.sway_zero_samples
+                ),
+            ));
         }
         if self.rest_tolerance_counts < 0 {
-            return bad(
+            return Err(bad(
                 "rest_tolerance_counts",
                 format!(">= 0, got {}", self.rest_tolerance_counts),
-            );
+            ));
         }
         let span = if self.repair == RepairPolicy::InterpolateOne {
             2
@@ -299,20 +351,37 @@ impl StandConfig {
             1
         };
         let half = 1i64 << (self.counter_bits - 1);
-        for (what, step) in [
-            ("max_speed", self.max_position_step()),
-            ("max_sway_rate", self.max_sway_step()),
+        for (what, step, depends_on) in [
+            (
+                "max_speed",
+                self.max_position_step(),
+                &[
+                    "ts",
+                    "counter_bits",
+                    "metres_per_rev",
+                    "position_encoder",
+                    "repair",
+                ][..],
+            ),
+            (
+                "max_sway_rate",
+                self.max_sway_step(),
+                &["ts", "counter_bits", "sway_encoder", "repair"][..],
+            ),
         ] {
             if step.saturating_mul(span) >= half {
-                return bad(
-                    what,
-                    format!(
-                        "a counter step per {span} sample(s) ({}) below half the {}-bit counter range ({half}), \
-                         or wrap-around is ambiguous",
-                        step.saturating_mul(span),
-                        self.counter_bits
-                    ),
-                );
+                return Err(FieldError {
+                    depends_on,
+                    ..bad(
+                        what,
+                        format!(
+                            "a counter step per {span} sample(s) ({}) below half the {}-bit \
+                             counter range ({half}), or wrap-around is ambiguous",
+                            step.saturating_mul(span),
+                            self.counter_bits
+                        ),
+                    )
+                });
             }
         }
         Ok(())
@@ -321,16 +390,22 @@ impl StandConfig {
     /// Parses a JSON configuration; `file` names it in errors. Missing fields take the
     /// defaults; unknown fields are errors.
     ///
+    /// A range that one field's value breaks for another, defaulted, field is blamed on the
+    /// field the file gives: `{ "ts": 0.01 }` is an error about `ts` (the default
+    /// `ts_tolerance` 0.02 s is not below ts/2).
+    ///
     /// ```
     /// let c = crane_model::stand::StandConfig::from_json(r#"{ "counter_bits": 16 }"#, "c.json")?;
     /// assert_eq!(c.counter_bits, 16);
     /// assert_eq!(c.position_encoder.ppr, 400);
+    /// let e = crane_model::stand::StandConfig::from_json("{\n  \"command_scale\": 0\n}", "c.json");
+    /// assert!(e.unwrap_err().to_string().starts_with("c.json:2:3: field `command_scale`: expected finite and not 0"));
     /// # Ok::<(), crane_model::Error>(())
     /// ```
     ///
     /// # Errors
-    /// [`Error::Parse`] with the line and column of a JSON problem, [`Error::Invalid`] if the
-    /// result fails [`StandConfig::validate`].
+    /// [`Error::Parse`] with the line and column of a JSON problem, or of the field that
+    /// fails [`StandConfig::validate`], naming it.
     pub fn from_json(text: &str, file: &str) -> Result<Self> {
         let config: Self = serde_json::from_str(text).map_err(|e| {
             Error::parse(
@@ -338,13 +413,41 @@ impl StandConfig {
                 e.line().max(1),
                 e.column().max(1),
                 Problem::Malformed {
-                    found: e.to_string(),
+                    found: crate::error::excerpt_n(
+                        &e.to_string(),
+                        3 * crate::error::MAX_QUOTED_CHARS,
+                    ),
                     expected: "a stand configuration (see crane_model::stand)".into(),
                 },
             )
         })?;
-        config.validate()?;
-        Ok(config)
+        let Err(e) = config.check() else {
+            return Ok(config);
+        };
+        // Valid JSON by now: which top-level fields does the file give?
+        let given: Vec<String> = serde_json::from_str::<serde_json::Value>(text)
+            .ok()
+            .and_then(|v| v.as_object().map(|o| o.keys().cloned().collect()))
+            .unwrap_or_default();
+        let top = |f: &str| f.split('.').next().unwrap_or(f).to_owned();
+        let is_given = |f: &str| given.contains(&top(f));
+        let (field, expected) = match e.depends_on.iter().find(|d| is_given(d)) {
+            Some(culprit) if !is_given(&e.field) => (
+                (*culprit).to_owned(),
+                format!(
+                    "a value that the default `{}` fits: `{}` must be {} (set `{}` too)",
+                    e.field, e.field, e.expected, e.field
+                ),
+            ),
+            _ => (e.field.clone(), e.expected),
+        };
+        let (line, column) = key_position(text, &top(&field));
+        Err(Error::parse(
+            file,
+            line,
+            column,
+            Problem::BadField { field, expected },
+        ))
     }
 
     /// Reads a JSON configuration file.
@@ -359,6 +462,33 @@ impl StandConfig {
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).expect("a configuration always serialises")
     }
+}
+
+/// A field that fails [`StandConfig::validate`].
+struct FieldError {
+    field: String,
+    expected: String,
+    /// Fields whose values the range of `field` depends on.
+    depends_on: &'static [&'static str],
+}
+
+/// 1-based line and column of the JSON key `"key"` (a quoted string followed by `:`), or
+/// (1, 1) if it is not there (a defaulted field).
+fn key_position(text: &str, key: &str) -> (usize, usize) {
+    let quoted = format!("\"{key}\"");
+    let mut from = 0;
+    while let Some(i) = text[from..].find(&quoted) {
+        let at = from + i;
+        let after = &text[at + quoted.len()..];
+        if after.trim_start().starts_with(':') {
+            let before = &text[..at];
+            let line = before.matches('\n').count() + 1;
+            let start = before.rfind('\n').map_or(0, |n| n + 1);
+            return (line, before[start..].chars().count() + 1);
+        }
+        from = at + quoted.len();
+    }
+    (1, 1)
 }
 
 /// The signed change from counter value `prev` to `cur` on a `bits`-wide counter: the

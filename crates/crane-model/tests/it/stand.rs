@@ -80,22 +80,22 @@ fn every_bad_log_is_an_error_naming_line_and_column() {
         matches!(p, Problem::FieldCount { found: 5, .. })
     });
     check(&format!("{HEADER}{ok}0.2,fast,10,5\n"), 4, 2, |p| {
-        matches!(p, Problem::BadCell { .. })
+        matches!(p, Problem::BadValue { .. })
     });
     check(&format!("{HEADER}{ok}0.2,NaN,10,5\n"), 4, 2, |p| {
-        matches!(p, Problem::BadCell { .. })
+        matches!(p, Problem::BadValue { .. })
     });
     check(&format!("{HEADER}{ok}inf,0,10,5\n"), 4, 1, |p| {
-        matches!(p, Problem::BadCell { .. })
+        matches!(p, Problem::BadValue { .. })
     });
     check(&format!("{HEADER}{ok}0.2,0,,5\n"), 4, 3, |p| {
-        matches!(p, Problem::BadCell { .. })
+        matches!(p, Problem::BadValue { .. })
     });
     check(&format!("{HEADER}{ok}0.2,0,10.5,5\n"), 4, 3, |p| {
-        matches!(p, Problem::BadCell { .. })
+        matches!(p, Problem::BadValue { .. })
     });
     check(&format!("{HEADER}{ok}0.2,0,10,4294967296\n"), 4, 4, |p| {
-        matches!(p, Problem::BadCell { .. })
+        matches!(p, Problem::BadValue { .. })
     });
     check(&format!("{HEADER}{ok}0.1,0,10,5\n"), 4, 1, |p| {
         matches!(p, Problem::TimeBackwards { .. })
@@ -228,7 +228,7 @@ fn one_missing_sample_is_repaired_only_when_asked_and_reported() {
     let header = lines.iter().position(|l| !l.starts_with('#')).unwrap();
     let dropped = header + 1 + 100; // sample 100
     lines.remove(dropped);
-    let holed = lines.join("\n");
+    let holed = lines.join("\n") + "\n";
     check_with(&StandConfig::default(), &holed, dropped + 1, 1, |p| {
         matches!(p, Problem::MissingSamples { missing: 1, .. })
     });
@@ -248,7 +248,7 @@ fn one_missing_sample_is_repaired_only_when_asked_and_reported() {
     assert!((out.x[100] - truth.x[100]).abs() < 0.01);
     // Two missing samples in a row stay an error.
     lines.remove(dropped);
-    check_with(&repair, &lines.join("\n"), dropped + 1, 1, |p| {
+    check_with(&repair, &(lines.join("\n") + "\n"), dropped + 1, 1, |p| {
         matches!(p, Problem::MissingSamples { missing: 2, .. })
     });
 }
@@ -311,4 +311,154 @@ proptest! {
         }
         prop_assert!(out.repairs.is_empty());
     }
+}
+
+/// The error `read_log_str` gives for `log` under `config`, as text.
+fn message(config: &StandConfig, log: &str) -> String {
+    read_log_str(log, "lab.csv", config)
+        .unwrap_err()
+        .to_string()
+}
+
+#[test]
+fn counters_of_63_bits_wrap_without_overflow() {
+    let config = StandConfig {
+        counter_bits: 63,
+        sway_zero_samples: 2,
+        ..StandConfig::default()
+    };
+    let top = i64::MAX; // 2^63 − 1, the largest 63-bit count
+    // The position counter wraps from its top to 0 and on (+1 and +5 counts); the sway
+    // counter starts at the bottom of the two's-complement range.
+    let log = format!(
+        "{HEADER}0,0,{},{}\n0.1,0,{top},{}\n0.2,0,4,{}\n",
+        top - 1,
+        -(1i64 << 62),
+        -(1i64 << 62),
+        -(1i64 << 62) + 3
+    );
+    let out = read_log_str(&log, "lab.csv", &config).unwrap();
+    let q = config.metres_per_count();
+    assert!((out.x[1] - q).abs() < 1e-15);
+    assert!((out.x[2] - 6.0 * q).abs() < 1e-15);
+    // A count above the 63-bit range is named with the column and the range.
+    let e = message(&config, &format!("{HEADER}0,0,{top}0,0\n"));
+    assert!(
+        e.contains("column `x_counts`: `92233720368547758070` is not an integer count in"),
+        "{e}"
+    );
+    // The emulator writes 63-bit logs the adapter reads back.
+    let emulator = Emulator {
+        config: StandConfig {
+            counter_bits: 63,
+            ..StandConfig::default()
+        },
+        ..Emulator::default()
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let e = emulator
+        .emulate(&mut rng, "e", 1.0, 20.0, &[0.0; 30])
+        .unwrap();
+    read_log_str(&e.log, "e.log", &emulator.config).unwrap();
+}
+
+#[test]
+fn swapped_rows_are_not_missing_samples() {
+    let e = message(
+        &config(),
+        &format!("{HEADER}0,0,10,5\n0.1,0,10,5\n0.3,0,10,5\n0.2,0,10,5\n"),
+    );
+    assert!(
+        e.starts_with(
+            "lab.csv:4:1: time 0.3 s comes before 0.2 s on the next line: rows out of order"
+        ),
+        "{e}"
+    );
+    // A real gap of one sample says how to accept it; a longer one says the repair cannot.
+    let e = message(
+        &config(),
+        &format!("{HEADER}0,0,10,5\n0.1,0,10,5\n0.3,0,10,5\n"),
+    );
+    assert!(e.contains("1 missing sample(s) before this row"), "{e}");
+    assert!(e.contains("\"repair\": \"interpolate_one\""), "{e}");
+    let e = message(
+        &config(),
+        &format!("{HEADER}0,0,10,5\n0.1,0,10,5\n0.4,0,10,5\n"),
+    );
+    assert!(e.contains("fills single missing samples only"), "{e}");
+}
+
+#[test]
+fn repairs_say_what_was_done() {
+    let config = StandConfig {
+        repair: RepairPolicy::InterpolateOne,
+        ..config()
+    };
+    let out = read_log_str(
+        &format!("{HEADER}0,0,10,5\n0.1,0,10,5\n0.3,7,14,5\n"),
+        "lab.csv",
+        &config,
+    )
+    .unwrap();
+    assert_eq!(
+        out.repairs[0].to_string(),
+        "line 4: sample 2 at t = 0.2 s was missing; filled with the counters interpolated \
+         halfway between its neighbours and the command held from the sample before"
+    );
+}
+
+#[test]
+fn truncated_logs_are_detected() {
+    let e = message(&config(), &format!("{HEADER}0,0,10,5\n0.1,0,10,5\n0.2,0,1"));
+    assert!(
+        e.starts_with("lab.csv:4:3: the last line `0.2,0,1` has no final newline"),
+        "{e}"
+    );
+}
+
+#[test]
+fn configuration_errors_name_the_file_and_the_field() {
+    let check = |json: &str, expected: &str| {
+        let e = StandConfig::from_json(json, "stand.json")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with(expected),
+            "{e:?} does not start with {expected:?}"
+        );
+    };
+    check(
+        "{\n  \"command_scale\": 0\n}",
+        "stand.json:2:3: field `command_scale`: expected finite and not 0",
+    );
+    // Only `ts` is given: the default ts_tolerance (0.02 s) no longer fits, and `ts` is blamed.
+    check(
+        "{ \"ts\": 0.01 }",
+        "stand.json:1:3: field `ts`: expected a value that the default `ts_tolerance` fits: \
+         `ts_tolerance` must be in [0, ts/2) = [0, 0.005) s, got 0.02 (set `ts_tolerance` too)",
+    );
+    // Both given: the tolerance is the culprit.
+    check(
+        "{ \"ts\": 0.01,\n  \"ts_tolerance\": 0.02 }",
+        "stand.json:2:3: field `ts_tolerance`: expected in [0, ts/2)",
+    );
+    check(
+        "{ \"sway_encoder\": { \"ppr\": 0, \"quadrature\": 4, \"sign\": 1 } }",
+        "stand.json:1:3: field `sway_encoder.ppr`: expected at least 1",
+    );
+    check(
+        "{ \"counter_bits\": 8 }",
+        "stand.json:1:3: field `counter_bits`: expected a value that the default `max_speed` fits",
+    );
+    let long = "x".repeat(100_000);
+    let e = StandConfig::from_json(&format!("{{ \"{long}\": 1 }}"), "stand.json").unwrap_err();
+    assert!(e.to_string().len() < 600, "{}", e.to_string().len());
+    // validate() names the field too.
+    let e = StandConfig {
+        command_scale: 0.0,
+        ..StandConfig::default()
+    }
+    .validate()
+    .unwrap_err();
+    assert!(e.to_string().contains("field `command_scale`"), "{e}");
 }
