@@ -9,6 +9,18 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::run::MAX_SAMPLES;
+
+/// Refuses a record longer than [`MAX_SAMPLES`] before anything is allocated.
+fn check_samples(what: &str, samples: usize) -> Result<()> {
+    if samples > MAX_SAMPLES {
+        return Err(Error::invalid(
+            format!("{what} samples"),
+            format!("at most MAX_SAMPLES = {MAX_SAMPLES}, got {samples}"),
+        ));
+    }
+    Ok(())
+}
 
 /// Band and level of a band-limited signal ([`band_limited_noise`], [`multisine`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -35,6 +47,7 @@ impl BandSpec {
             f_high,
             std,
         } = *self;
+        check_samples("band specification", samples)?;
         let ok = samples >= 2
             && ts.is_finite()
             && ts > 0.0
@@ -123,7 +136,8 @@ fn synthesise(
 /// ```
 ///
 /// # Errors
-/// [`Error::Invalid`] if the specification is out of range or the band holds no DFT bin.
+/// [`Error::Invalid`] if the specification is out of range (`samples` at most
+/// [`MAX_SAMPLES`]) or the band holds no DFT bin.
 pub fn band_limited_noise<R: Rng + ?Sized>(rng: &mut R, spec: &BandSpec) -> Result<Vec<f64>> {
     let bins = spec.bins()?;
     let coef: Vec<(f64, f64)> = bins
@@ -214,9 +228,10 @@ pub(crate) fn lfsr_bits(order: u32, mut state: u32, count: usize) -> Vec<bool> {
 /// A PRBS of `±amplitude` from a maximal-length LFSR whose initial state is drawn from `rng`.
 ///
 /// # Errors
-/// [`Error::Invalid`] if the order is outside 2–20, `hold` is 0 or the amplitude is not
-/// finite.
+/// [`Error::Invalid`] if the order is outside 2–20, `hold` is 0, the amplitude is not
+/// finite or `samples` is beyond [`MAX_SAMPLES`].
 pub fn prbs<R: Rng + ?Sized>(rng: &mut R, spec: &PrbsSpec) -> Result<Vec<f64>> {
+    check_samples("PRBS", spec.samples)?;
     if !(2..=20).contains(&spec.order) || spec.hold == 0 || !spec.amplitude.is_finite() {
         return Err(Error::invalid(
             "PRBS specification",
@@ -281,9 +296,11 @@ pub struct StepSpec {
 /// also leaves it, shrunk to stop at the track end.
 ///
 /// # Errors
-/// [`Error::Invalid`] if the specification is inconsistent (see the field docs).
+/// [`Error::Invalid`] if the specification is inconsistent (see the field docs) or
+/// `samples` is beyond [`MAX_SAMPLES`].
 pub fn step_sequence<R: Rng + ?Sized>(rng: &mut R, spec: &StepSpec) -> Result<Vec<f64>> {
     let s = spec;
+    check_samples("step sequence", s.samples)?;
     let finite = [
         s.ts,
         s.amplitude_min,
@@ -389,6 +406,47 @@ mod tests {
             assert!(c.iter().all(|v| v.to_bits() == c[0].to_bits()));
             assert!((c[0].abs() - 2.0).abs() < 1e-15);
         }
+    }
+
+    #[test]
+    fn huge_records_are_refused_before_allocating() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let band = BandSpec {
+            samples: usize::MAX,
+            ts: 0.1,
+            f_low: 0.1,
+            f_high: 1.0,
+            std: 1.0,
+        };
+        let e = band_limited_noise(&mut rng, &band).unwrap_err().to_string();
+        assert!(e.contains("at most MAX_SAMPLES = 10000000"), "{e}");
+        assert!(multisine(&mut rng, &band).is_err());
+        let p = PrbsSpec {
+            samples: MAX_SAMPLES + 1,
+            order: 5,
+            hold: 1,
+            amplitude: 1.0,
+        };
+        assert!(prbs(&mut rng, &p).is_err());
+        let mut steps = crate::paper::StandPlan::default().steps;
+        steps.samples = usize::MAX;
+        assert!(step_sequence(&mut rng, &steps).is_err());
+        let mut plan = crate::paper::SimulationPlan::default();
+        plan.samples = usize::MAX;
+        assert!(
+            plan.generate(1)
+                .unwrap_err()
+                .to_string()
+                .contains("MAX_SAMPLES")
+        );
+        let mut plan = crate::paper::StandPlan::default();
+        plan.samples = usize::MAX;
+        assert!(
+            plan.generate(1)
+                .unwrap_err()
+                .to_string()
+                .contains("MAX_SAMPLES")
+        );
     }
 
     #[test]

@@ -408,7 +408,8 @@ impl Plant {
     /// [`Trajectory`] for the sample convention.
     ///
     /// # Errors
-    /// [`Error::Invalid`] if `ts` is not finite and > 0 or an input is not finite;
+    /// [`Error::Invalid`] if `ts` is not finite and > 0, an input is not finite or there are
+    /// more than [`MAX_SAMPLES`](crate::MAX_SAMPLES) inputs;
     /// [`Error::Integration`] if the integrator fails.
     pub fn simulate(&self, u: &[f64], ts: f64) -> Result<Trajectory> {
         let mut out = Trajectory::default();
@@ -425,6 +426,16 @@ impl Plant {
             return Err(Error::invalid(
                 "sample time",
                 format!("finite and > 0 s, got {ts}"),
+            ));
+        }
+        if u.len() > crate::MAX_SAMPLES {
+            return Err(Error::invalid(
+                "input",
+                format!(
+                    "at most MAX_SAMPLES = {} samples, got {}",
+                    crate::MAX_SAMPLES,
+                    u.len()
+                ),
             ));
         }
         if let Some(k) = u.iter().position(|v| !v.is_finite()) {

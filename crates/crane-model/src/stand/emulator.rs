@@ -150,6 +150,16 @@ impl Emulator {
         command: &[f64],
     ) -> Result<Emulation> {
         self.validate()?;
+        if command.len() > crate::MAX_SAMPLES {
+            return Err(Error::invalid(
+                "command",
+                format!(
+                    "at most MAX_SAMPLES = {} samples, got {}",
+                    crate::MAX_SAMPLES,
+                    command.len()
+                ),
+            ));
+        }
         if let Some(k) = command.iter().position(|v| !v.is_finite()) {
             return Err(Error::invalid(
                 "command",
