@@ -431,16 +431,20 @@ mod tests {
         let mut steps = crate::paper::StandPlan::default().steps;
         steps.samples = usize::MAX;
         assert!(step_sequence(&mut rng, &steps).is_err());
-        let mut plan = crate::paper::SimulationPlan::default();
-        plan.samples = usize::MAX;
+        let plan = crate::paper::SimulationPlan {
+            samples: usize::MAX,
+            ..Default::default()
+        };
         assert!(
             plan.generate(1)
                 .unwrap_err()
                 .to_string()
                 .contains("MAX_SAMPLES")
         );
-        let mut plan = crate::paper::StandPlan::default();
-        plan.samples = usize::MAX;
+        let plan = crate::paper::StandPlan {
+            samples: usize::MAX,
+            ..Default::default()
+        };
         assert!(
             plan.generate(1)
                 .unwrap_err()
