@@ -239,6 +239,15 @@ fn gap_hint(missing: usize) -> &'static str {
 /// short.
 pub const MAX_QUOTED_CHARS: usize = 80;
 
+/// A JSON error's message without serde's own ` at line L column C` (the error names the
+/// position already), cut to a few excerpts' length (it may quote a field name or value).
+pub(crate) fn json_message(e: &serde_json::Error) -> String {
+    let full = e.to_string();
+    let suffix = format!(" at line {} column {}", e.line(), e.column());
+    let bare = full.strip_suffix(&suffix).unwrap_or(&full);
+    excerpt_n(bare, 3 * MAX_QUOTED_CHARS)
+}
+
 /// `text` cut to [`MAX_QUOTED_CHARS`] characters, with `…` when it was longer.
 pub(crate) fn excerpt(text: &str) -> String {
     excerpt_n(text, MAX_QUOTED_CHARS)

@@ -942,7 +942,7 @@ impl DataSet {
                 e.line().max(1),
                 e.column().max(1),
                 Problem::Malformed {
-                    found: excerpt_n(&e.to_string(), 3 * crate::error::MAX_QUOTED_CHARS),
+                    found: crate::error::json_message(&e),
                     expected: format!("a `{DATASET_FORMAT}` manifest"),
                 },
             )

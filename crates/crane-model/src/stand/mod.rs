@@ -413,10 +413,7 @@ impl StandConfig {
                 e.line().max(1),
                 e.column().max(1),
                 Problem::Malformed {
-                    found: crate::error::excerpt_n(
-                        &e.to_string(),
-                        3 * crate::error::MAX_QUOTED_CHARS,
-                    ),
+                    found: crate::error::json_message(&e),
                     expected: "a stand configuration (see crane_model::stand)".into(),
                 },
             )

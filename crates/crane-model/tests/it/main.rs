@@ -1,5 +1,6 @@
 //! Integration tests of `crane-model`: one binary, one module per area.
 
+mod corpus;
 mod excitation;
 mod plans;
 mod plant;

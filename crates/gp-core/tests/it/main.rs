@@ -1,5 +1,6 @@
 //! Integration tests of `gp-core` (one binary; one module per area).
 
+mod corpus;
 mod eval;
 mod init;
 mod ops;
