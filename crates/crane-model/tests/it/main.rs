@@ -2,6 +2,7 @@
 
 mod corpus;
 mod excitation;
+mod fuzz;
 mod plans;
 mod plant;
 mod runs;

@@ -41,6 +41,13 @@ fn check_parse_outcome(text: &str, ps: &PrimitiveSet) -> Result<(), TestCaseErro
             prop_assert!(text.is_char_boundary(e.offset), "{e} inside a character");
             prop_assert_eq!(e.column, text[..e.offset].chars().count() + 1);
             prop_assert!(!e.expected.is_empty() && !e.found.is_empty());
+            // A quoted token is an excerpt: at most MAX_QUOTED_CHARS plus the backticks and `…`.
+            prop_assert!(
+                e.found.chars().count() <= gp_core::text::MAX_QUOTED_CHARS + 3,
+                "{} quotes {} characters",
+                e,
+                e.found.chars().count()
+            );
         }
     }
     Ok(())
