@@ -1,8 +1,6 @@
 //! Tree simplification: constant folding and algebraic identities that never change a tree's
 //! value (see [`simplify`] for exactly what is guaranteed).
 
-use std::collections::HashMap;
-
 use crate::eval::apply;
 use crate::tree::{Symbol, Tree};
 
@@ -64,18 +62,27 @@ pub fn simplify(tree: &Tree) -> Tree {
 /// No child (the second slot of a unary node, both slots of a leaf).
 const NONE: usize = usize::MAX;
 
-/// The tree under simplification as a hash-consed DAG: structurally equal subtrees (constants
-/// compared by their bits) share one id, so `x - x` is a comparison of two ids and every
-/// rewrite is O(1); the whole pass is linear in the tree's size, with no recursion (a chain
-/// of 100,000 nested nodes is fine).
+/// The tree under simplification as a DAG of nodes that point at their children: a rewrite
+/// reuses whole subtrees by id instead of copying them, so each is O(1) and a pass is linear
+/// in the tree's size, with no recursion (a chain of 100,000 nested nodes is fine). Each node
+/// carries a structural hash, so `x - x` compares two subtrees in O(1) unless they are equal
+/// (or collide), and then walks them once.
 #[derive(Default)]
 struct Dag {
     sym: Vec<Symbol>,
     kids: Vec<[usize; 2]>,
     /// Node count of each id's subtree written out as a tree.
     size: Vec<usize>,
-    intern: HashMap<(u8, u64, [usize; 2]), usize>,
+    /// Structural hash of each id's subtree (constants by their bits).
+    hash: Vec<u64>,
     changed: bool,
+}
+
+/// A 64-bit mix (the SplitMix64 finaliser) to combine node hashes.
+fn mix(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
 }
 
 /// How a node and its (already simplified) children are replaced.
@@ -92,32 +99,60 @@ enum Rewrite {
 }
 
 impl Dag {
-    /// The id of node `s` over `kids`, without rewriting.
+    /// The id of a new node `s` over `kids`, without rewriting.
     fn make(&mut self, s: Symbol, kids: [usize; 2]) -> usize {
         let payload = match s {
             Symbol::Var(v) => u64::from(v),
             Symbol::Const(c) => c.to_bits(),
             _ => 0,
         };
-        let key = (s.kind_id(), payload, kids);
-        if let Some(&id) = self.intern.get(&key) {
-            return id;
+        let mut hash = mix(u64::from(s.kind_id()) ^ mix(payload));
+        let mut size = 1;
+        for &k in kids.iter().filter(|&&k| k != NONE) {
+            hash = mix(hash ^ self.hash[k]);
+            size += self.size[k];
         }
-        let size = 1 + kids
-            .iter()
-            .filter(|&&k| k != NONE)
-            .map(|&k| self.size[k])
-            .sum::<usize>();
         let id = self.sym.len();
         self.sym.push(s);
         self.kids.push(kids);
         self.size.push(size);
-        self.intern.insert(key, id);
+        self.hash.push(hash);
         id
+    }
+
+    /// Whether subtrees `a` and `b` are structurally equal (constants by their bits).
+    fn same(&self, a: usize, b: usize) -> bool {
+        if a == b {
+            return true;
+        }
+        if self.size[a] != self.size[b] || self.hash[a] != self.hash[b] {
+            return false;
+        }
+        let mut pairs = vec![(a, b)];
+        while let Some((x, y)) = pairs.pop() {
+            if x == y {
+                continue;
+            }
+            if !self.sym[x].same_as(self.sym[y]) {
+                return false;
+            }
+            for (&kx, &ky) in self.kids[x].iter().zip(&self.kids[y]) {
+                if kx != NONE {
+                    pairs.push((kx, ky));
+                }
+            }
+        }
+        true
     }
 
     /// Simplifies a postfix array bottom-up; returns the root's id.
     fn build(&mut self, postfix: &[Symbol]) -> usize {
+        // Rewrites add at most a few nodes per input node; most add none.
+        let n = postfix.len();
+        self.sym.reserve(n);
+        self.kids.reserve(n);
+        self.size.reserve(n);
+        self.hash.reserve(n);
         let mut stack: Vec<usize> = Vec::with_capacity(64);
         for &s in postfix {
             let kids = match s.arity() {
@@ -241,8 +276,7 @@ impl Dag {
                     Some(Copy(a))
                 } else if self.is_zero(a) {
                     Some(Unary(b, Neg))
-                } else if a == b {
-                    // Hash-consed: equal ids are structurally equal subtrees.
+                } else if self.same(a, b) {
                     Some(Const(0.0))
                 } else {
                     self.negated(b).map(|y| Binary(a, y, Add))
