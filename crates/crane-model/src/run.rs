@@ -554,6 +554,7 @@ pub(crate) fn read_text(path: &Path) -> Result<String> {
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     check_output_file(path)?;
     let (dir, file_name) = split_target(path)?;
+    remove_stale_temporaries(dir, &file_name);
     let (tmp, mut f) = create_temp_file(dir, &file_name)?;
     let guard = RemoveOnDrop::file(tmp.clone());
     let io = |source| Error::Io {
@@ -625,6 +626,45 @@ fn temp_name(dir: &Path, name: &str, tag: &str) -> PathBuf {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
     dir.join(format!(".{name}.{}-{n}.{tag}", std::process::id()))
+}
+
+/// Removes the temporaries (`.<name>.<pid>-<n>.tmp` or `.old`) that writers of `name` in
+/// `dir` left when they were killed: those whose process no longer runs. Where processes
+/// cannot be listed (no `/proc`), nothing is removed. Best effort: a failure here only leaves
+/// the stray file.
+fn remove_stale_temporaries(dir: &Path, name: &str) {
+    let proc = Path::new("/proc");
+    if !proc.join("self").exists() {
+        return;
+    }
+    let Ok(entries) = fs::read_dir(dir) else {
+        return;
+    };
+    let prefix = format!(".{name}.");
+    for entry in entries.flatten() {
+        let file = entry.file_name();
+        let Some(rest) = file.to_str().and_then(|f| f.strip_prefix(&prefix)) else {
+            continue;
+        };
+        let Some(id) = rest
+            .strip_suffix(".tmp")
+            .or_else(|| rest.strip_suffix(".old"))
+        else {
+            continue;
+        };
+        let Some((pid, n)) = id.split_once('-') else {
+            continue;
+        };
+        let ours = pid.parse::<u32>().is_ok() && n.parse::<u64>().is_ok();
+        if ours && !proc.join(pid).exists() {
+            let p = entry.path();
+            let _ = if entry.file_type().is_ok_and(|t| t.is_dir()) {
+                fs::remove_dir_all(&p)
+            } else {
+                fs::remove_file(&p)
+            };
+        }
+    }
 }
 
 /// Creates a new temporary file next to the target (`create_new`: an existing file or
@@ -839,6 +879,7 @@ impl DataSet {
             path: parent.to_owned(),
             source,
         })?;
+        remove_stale_temporaries(parent, &name);
         let tmp = loop {
             let tmp = temp_name(parent, &name, "tmp");
             match fs::create_dir(&tmp) {
@@ -895,8 +936,12 @@ impl DataSet {
             None
         };
         if let Err(source) = fs::rename(&tmp, dir) {
-            if let Some(aside) = &aside {
-                let _ = fs::rename(aside, dir);
+            // Put the old set back; if another writer's set took its place meanwhile, the old
+            // copy is not wanted either.
+            if let Some(aside) = &aside
+                && fs::rename(aside, dir).is_err()
+            {
+                let _ = fs::remove_dir_all(aside);
             }
             return Err(Error::Io {
                 path: dir.to_owned(),
@@ -914,8 +959,8 @@ impl DataSet {
     /// Reads a data set written by [`DataSet::save`].
     ///
     /// A run's file must be `<run name>.csv` in the same directory and, when the manifest
-    /// records a digest, match it. A mismatch is read once more (a concurrent
-    /// [`DataSet::save`] may have swapped the set between the reads) before it is an error.
+    /// records a digest, match it. If reading fails and the manifest has changed meanwhile (a
+    /// concurrent [`DataSet::save`] swapped the set), the new set is read, up to three times.
     ///
     /// # Errors
     /// [`Error::Io`] if a file cannot be read; [`Error::Parse`] naming the manifest's line for
@@ -923,20 +968,28 @@ impl DataSet {
     /// whose file names another run, a repeated name, a digest mismatch) or naming the run
     /// file's line and column for a bad run file.
     pub fn load(dir: &Path) -> Result<Self> {
-        match Self::load_once(dir) {
-            Err(Error::Parse {
-                problem: Problem::Malformed { ref expected, .. },
-                ..
-            }) if expected.starts_with(DIGEST_EXPECTED) => Self::load_once(dir),
-            other => other,
+        let path = dir.join(MANIFEST);
+        let mut attempt = 1;
+        loop {
+            let text = read_text(&path)?;
+            match Self::load_with(dir, &path, &text) {
+                Ok(set) => return Ok(set),
+                // The manifest changed while the runs were read: a concurrent save swapped the
+                // set. Read the new one (the digests make a mix an error, never a result).
+                Err(_)
+                    if attempt < LOAD_ATTEMPTS
+                        && fs::read(&path).ok().as_deref() != Some(text.as_bytes()) =>
+                {
+                    attempt += 1;
+                }
+                Err(e) => return Err(e),
+            }
         }
     }
 
-    fn load_once(dir: &Path) -> Result<Self> {
-        let path = dir.join(MANIFEST);
+    fn load_with(dir: &Path, path: &Path, text: &str) -> Result<Self> {
         let file = path.display().to_string();
-        let text = read_text(&path)?;
-        let manifest: Manifest = serde_json::from_str(&text).map_err(|e| {
+        let manifest: Manifest = serde_json::from_str(text).map_err(|e| {
             Error::parse(
                 &file,
                 e.line().max(1),
@@ -948,7 +1001,7 @@ impl DataSet {
             )
         })?;
         if manifest.format != DATASET_FORMAT {
-            let (line, column) = position_of(&text, "", "\"format\"");
+            let (line, column) = position_of(text, "", "\"format\"");
             return Err(Error::parse(
                 &file,
                 line,
@@ -961,7 +1014,7 @@ impl DataSet {
         }
         let mut set = Self::new(manifest.name);
         for r in manifest.runs {
-            let (line, column) = position_of(&text, "\"runs\"", &format!("{:?}", r.name));
+            let (line, column) = position_of(text, "\"runs\"", &format!("{:?}", r.name));
             let bad = |found: String, expected: String| {
                 Error::parse(&file, line, column, Problem::Malformed { found, expected })
             };
@@ -1015,8 +1068,11 @@ impl DataSet {
     }
 }
 
-/// Start of the `expected` text of a digest mismatch (also how [`DataSet::load`] spots one).
+/// The `expected` text of a digest mismatch.
 const DIGEST_EXPECTED: &str = "the run file the manifest was written with";
+
+/// How often [`DataSet::load`] reads a set whose manifest changes under it.
+const LOAD_ATTEMPTS: usize = 3;
 
 /// Whether `dir` exists, refusing one that [`DataSet::save`] must not replace.
 fn check_dataset_target(dir: &Path) -> Result<bool> {
@@ -1206,6 +1262,7 @@ mod tests {
         assert!(e.to_string().len() < 300);
     }
 
+    #[cfg(unix)]
     #[test]
     fn outputs_that_are_not_regular_files_are_refused() {
         let dir = tempfile::tempdir().unwrap();
@@ -1236,6 +1293,7 @@ mod tests {
         assert_eq!(fs::read_to_string(&target).unwrap(), "new");
     }
 
+    #[cfg(unix)]
     #[test]
     fn data_sets_are_replaced_whole() {
         let root = tempfile::tempdir().unwrap();
@@ -1293,6 +1351,86 @@ mod tests {
         });
         assert!(bad.save(&root.path().join("new")).is_err());
         assert_eq!(names(root.path()), ["file", "link", "set"]);
+    }
+
+    #[test]
+    fn stale_temporaries_of_dead_writers_are_removed() {
+        let root = tempfile::tempdir().unwrap();
+        // pid 0 is never a user process; our own pid is alive.
+        let dead = root.path().join(".set.0-3.tmp");
+        let live = root
+            .path()
+            .join(format!(".set.{}-999.tmp", std::process::id()));
+        let other = root.path().join(".set.notes");
+        for d in [&dead, &live] {
+            fs::create_dir(d).unwrap();
+            fs::write(d.join("a.csv"), "x").unwrap();
+        }
+        fs::write(&other, "keep").unwrap();
+        let mut set = DataSet::new("s");
+        set.push(Role::Train, run()).unwrap();
+        set.save(&root.path().join("set")).unwrap();
+        assert!(!dead.exists() || !Path::new("/proc/self").exists());
+        assert!(live.exists() && other.exists());
+    }
+
+    /// Writers replacing one set while a reader loads it: every load that succeeds is one
+    /// whole set, never a mix, and no temporaries are left.
+    #[test]
+    fn concurrent_writers_and_readers_never_mix_sets() {
+        let root = tempfile::tempdir().unwrap();
+        let dir = root.path().join("set");
+        let make = |k: usize| {
+            let mut set = DataSet::new(format!("set-{k}"));
+            for j in 0..3 {
+                let mut r = run();
+                r.name = format!("r{j}");
+                r.u = vec![k as f64; 3];
+                set.push(Role::Train, r).unwrap();
+            }
+            set
+        };
+        make(0).save(&dir).unwrap();
+        let finished = std::sync::atomic::AtomicUsize::new(0);
+        std::thread::scope(|scope| {
+            for k in 1..=3 {
+                let (dir, set, finished) = (&dir, make(k), &finished);
+                scope.spawn(move || {
+                    for _ in 0..20 {
+                        // A writer may lose a race to another (its rename finds the folder
+                        // taken): an error, not a mix.
+                        let _ = set.save(dir);
+                    }
+                    finished.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                });
+            }
+            scope.spawn(|| {
+                let mut loaded = 0;
+                // Read for as long as the writers write.
+                while finished.load(std::sync::atomic::Ordering::SeqCst) < 3 {
+                    if let Ok(set) = DataSet::load(&dir) {
+                        let k = set.entries[0].run.u[0];
+                        assert!(
+                            set.entries
+                                .iter()
+                                .all(|e| e.run.u[0].to_bits() == k.to_bits()),
+                            "a mixed set"
+                        );
+                        assert_eq!(set.name, format!("set-{k}"));
+                        loaded += 1;
+                    }
+                }
+                // Most reads find a whole set (the folder is absent only between two renames).
+                assert!(loaded > 0, "no load succeeded");
+            });
+        });
+        assert!(DataSet::load(&dir).is_ok());
+        let mut names: Vec<String> = fs::read_dir(root.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["set"]);
     }
 
     #[test]
