@@ -11,6 +11,13 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::run::MAX_SAMPLES;
 
+/// Largest number of terms (samples × DFT bins) [`band_limited_noise`] and [`multisine`]
+/// synthesise: the sum over bins costs one multiply-add per sample and bin, 1.8–2.9 ns each
+/// on the project's shared 2-core machine (measured 2026-12-17), so this bounds a request to
+/// about ten seconds. The paper's plans need 2000 samples × 195 bins; with their 0.03–1 Hz
+/// band at 0.1 s the limit allows records up to about 200,000 samples.
+pub const MAX_SYNTHESIS_TERMS: u64 = 4_000_000_000;
+
 /// Refuses a record longer than [`MAX_SAMPLES`] before anything is allocated.
 fn check_samples(what: &str, samples: usize) -> Result<()> {
     if samples > MAX_SAMPLES {
@@ -80,6 +87,17 @@ impl BandSpec {
                 ),
             ));
         }
+        let terms = (samples as u64).saturating_mul((hi - lo + 1) as u64);
+        if terms > MAX_SYNTHESIS_TERMS {
+            return Err(Error::invalid(
+                "band specification",
+                format!(
+                    "at most MAX_SYNTHESIS_TERMS = {MAX_SYNTHESIS_TERMS} samples × DFT bins, got \
+                     {samples} samples × {} bins = {terms} (fewer samples or a narrower band)",
+                    hi - lo + 1
+                ),
+            ));
+        }
         Ok(lo..=hi)
     }
 }
@@ -137,7 +155,8 @@ fn synthesise(
 ///
 /// # Errors
 /// [`Error::Invalid`] if the specification is out of range (`samples` at most
-/// [`MAX_SAMPLES`]) or the band holds no DFT bin.
+/// [`MAX_SAMPLES`]), the band holds no DFT bin or more than [`MAX_SYNTHESIS_TERMS`] terms
+/// would be summed.
 pub fn band_limited_noise<R: Rng + ?Sized>(rng: &mut R, spec: &BandSpec) -> Result<Vec<f64>> {
     let bins = spec.bins()?;
     let coef: Vec<(f64, f64)> = bins
@@ -420,6 +439,14 @@ mod tests {
         };
         let e = band_limited_noise(&mut rng, &band).unwrap_err().to_string();
         assert!(e.contains("at most MAX_SAMPLES = 10000000"), "{e}");
+        // The longest record with the paper's band would take hours: refused up front.
+        let long = BandSpec {
+            samples: MAX_SAMPLES,
+            f_low: 0.03,
+            ..band
+        };
+        let e = band_limited_noise(&mut rng, &long).unwrap_err().to_string();
+        assert!(e.contains("MAX_SYNTHESIS_TERMS"), "{e}");
         assert!(multisine(&mut rng, &band).is_err());
         let p = PrbsSpec {
             samples: MAX_SAMPLES + 1,
