@@ -96,10 +96,11 @@ pub fn apply(symbol: Symbol, a: f64, b: f64) -> f64 {
     }
 }
 
-/// Evaluates `tree` on one data row by plain recursion: `row[v]` is the value of `Var(v)`.
+/// Evaluates `tree` on one data row by a plain postfix pass with a value stack: `row[v]` is
+/// the value of `Var(v)`.
 ///
 /// This is the reference the batched [`Evaluator`] is tested against; it is simple rather
-/// than fast.
+/// than fast. It does not recurse, so a tree nested 100,000 deep evaluates too.
 ///
 /// # Panics
 /// If the tree uses a variable index `>= row.len()`.
@@ -112,7 +113,7 @@ pub fn apply(symbol: Symbol, a: f64, b: f64) -> f64 {
 /// ```
 #[track_caller]
 pub fn eval_row(tree: &Tree, row: &[f64]) -> f64 {
-    canonical(eval_node(tree, tree.len() - 1, row))
+    canonical(eval_postfix(tree, row))
 }
 
 /// NaN results leave every evaluator as the canonical quiet NaN [`f64::NAN`]: vectorised and
@@ -132,27 +133,33 @@ fn store(dst: &mut [f64], src: &[f64]) {
 }
 
 #[track_caller]
-fn eval_node(tree: &Tree, i: usize, row: &[f64]) -> f64 {
-    let node = &tree.nodes()[i];
-    match node.symbol() {
-        Symbol::Var(v) => {
-            let v = usize::from(v);
-            assert!(
-                v < row.len(),
-                "tree uses variable {v} but the row has only {} values",
-                row.len()
-            );
-            row[v]
-        }
-        Symbol::Const(c) => c,
-        s if s.arity() == 1 => apply(s, eval_node(tree, i - 1, row), 0.0),
-        s => {
-            // Postfix: the right child ends just before the parent, the left child before it.
-            let right = i - 1;
-            let left = right - tree.nodes()[right].len();
-            apply(s, eval_node(tree, left, row), eval_node(tree, right, row))
-        }
+fn eval_postfix(tree: &Tree, row: &[f64]) -> f64 {
+    let mut stack: Vec<f64> = Vec::with_capacity(32);
+    for node in tree.nodes() {
+        let value = match node.symbol() {
+            Symbol::Var(v) => {
+                let v = usize::from(v);
+                assert!(
+                    v < row.len(),
+                    "tree uses variable {v} but the row has only {} values",
+                    row.len()
+                );
+                row[v]
+            }
+            Symbol::Const(c) => c,
+            s if s.arity() == 1 => {
+                let a = stack.pop().expect("a Tree is well-formed postfix");
+                apply(s, a, 0.0)
+            }
+            s => {
+                let b = stack.pop().expect("a Tree is well-formed postfix");
+                let a = stack.pop().expect("a Tree is well-formed postfix");
+                apply(s, a, b)
+            }
+        };
+        stack.push(value);
     }
+    stack.pop().expect("a Tree has a root")
 }
 
 /// Evaluates `tree` on column-major data, allocating the result (the convenient tier; use
@@ -1534,6 +1541,15 @@ mod tests {
             &mut [0.0],
             &mut [0.0],
         );
+    }
+
+    #[test]
+    fn the_reference_evaluates_deep_trees() {
+        // x - (x - (x - …)), 100,000 deep: alternately 0 and x.
+        let mut post = vec![Symbol::Var(0); 100_001];
+        post.extend(std::iter::repeat_n(Symbol::Sub, 100_000));
+        let t = Tree::from_postfix(&post).unwrap();
+        assert_eq!(eval_row(&t, &[2.5]).to_bits(), 2.5f64.to_bits());
     }
 
     #[test]
