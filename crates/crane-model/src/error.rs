@@ -88,7 +88,9 @@ pub enum Problem {
         /// Fields the header declares.
         expected: usize,
     },
-    /// A cell does not hold the kind of value expected.
+    /// A cell does not hold the kind of value expected. The crate's own readers now report
+    /// [`Problem::BadValue`], which also names the column; this variant stays for callers
+    /// that build or match it.
     #[error("cell `{cell}` is not {expected}")]
     BadCell {
         /// The cell text.
