@@ -282,11 +282,13 @@ impl Run {
                     },
                 ));
             };
+            // After the `#` and any spaces.
+            let key_column = 2 + key.chars().take_while(|c| c.is_whitespace()).count();
             let key = key.trim();
             let Some(slot) = KEYS.iter().position(|k| *k == key) else {
                 return Err(err(
                     no,
-                    3,
+                    key_column,
                     Problem::Malformed {
                         found: format!("metadata key {:?}", excerpt(key)),
                         expected: "one of name, ts, l, m".into(),
@@ -296,7 +298,7 @@ impl Run {
             if let Some((_, first_line, _)) = &meta[slot] {
                 return Err(err(
                     no,
-                    3,
+                    key_column,
                     Problem::Malformed {
                         found: format!("a second `{key}` line (the first is line {first_line})"),
                         expected: "each metadata key once".into(),
