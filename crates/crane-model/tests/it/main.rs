@@ -1,6 +1,8 @@
 //! Integration tests of `crane-model`: one binary, one module per area.
 
+mod corpus;
 mod excitation;
+mod fuzz;
 mod plans;
 mod plant;
 mod runs;
