@@ -57,6 +57,7 @@ pub mod arx;
 pub mod data;
 pub mod error;
 pub mod fitness;
+pub mod frols;
 pub mod metrics;
 pub mod objective;
 pub mod predict;
@@ -66,6 +67,10 @@ pub use arx::{ArxConfig, ArxModel, ArxOrders, fit_arx};
 pub use data::{NarxRun, Regressors, RowIndex, validate_runs};
 pub use error::NarxError;
 pub use fitness::{FitnessReport, HorizonFitness, RefineFilter};
+pub use frols::{
+    CheckedFrolsConfig, FrolsConfig, FrolsModel, FrolsOutput, Monomial, PathStep, StopCriterion,
+    candidate_monomials, fit_frols,
+};
 pub use metrics::{Metrics, MetricsSummary};
 pub use objective::{
     HorizonConfig, HorizonObjective, JacobianMode, RefineReport, refine, refine_joint,

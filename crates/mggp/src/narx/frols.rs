@@ -1,0 +1,1091 @@
+//! Polynomial NARX models chosen by forward orthogonal regression with the error reduction
+//! ratio (FROLS; Billings, Chen & Korenberg 1989; Billings 2013, *Nonlinear System
+//! Identification*, ch. 3), on the same pipeline as the MGGP models: the result is one
+//! [`Model`] per output whose genes are monomial trees, so [`Predictor`], the metrics and the
+//! horizon refinement serve it unchanged.
+//!
+//! # Candidates
+//! For the model of output `j` the regressors are `x₁..x_n` = [`NarxSpec::regressors`]`(j)`
+//! (input lags, output lags — own or all by [`Coupling`] — and run constants). The candidate
+//! terms are every monomial `x_a·x_b·…` of degree `1..=d` (combinations with repetition,
+//! [`candidate_monomials`]) and, when [`FrolsConfig::constant`] is set, the constant `1`:
+//! `C(n + d, d)` terms with the constant (560 for `n = 13`, `d = 3`). The one-step rows are
+//! [`Regressors::build`]'s: pooled over the runs, lags never cross a run boundary.
+//!
+//! # Selection (ERR)
+//! With `y` the one-step target over all `N` rows and `q̂₁..q̂_k` the orthonormalised columns
+//! of the terms chosen so far, a candidate column `c` has the orthogonal part
+//! `w = c − Σᵢ (q̂ᵢ·c) q̂ᵢ`, and its *error reduction ratio* is
+//!
+//! `ERR(c) = (w·y)² / ((w·w)(y·y))`,
+//!
+//! the fraction of `‖y‖²` it would explain beyond the chosen terms (Billings 2013, eq. 3.29).
+//! Each step takes the candidate of largest ERR (ties: the first in candidate order). Its
+//! column is orthogonalised explicitly by modified Gram–Schmidt, twice ("twice is enough",
+//! Giraud, Langou & Rozložník 2005), so the `q̂ᵢ` are orthonormal to round-off; the residual
+//! `r ← r − (q̂·r) q̂` is updated the same way and the recorded ERR of the chosen term is
+//! `(q̂·r)²/‖y‖²`. The sum of the ERR values is `1 − ESR`, `ESR = ‖r‖²/‖y‖²` the
+//! error-to-signal ratio: at most 1.
+//!
+//! *How the other candidates are scored.* Their orthogonal parts are never formed: because the
+//! `q̂ᵢ` are orthonormal, `w·w = ‖c‖² − Σᵢ (q̂ᵢ·c)²` and `w·y = c·y − Σᵢ (q̂ᵢ·c)(q̂ᵢ·y)`, the
+//! same numbers MGS would give in exact arithmetic, so each step costs one dot product
+//! `q̂ₖ·c` per candidate. Those dot products are computed on the fly from the `n` regressor
+//! columns, in chunks of [`CHUNK_ROWS`] rows: a monomial of degree `e` is its parent of degree
+//! `e − 1` times one regressor, so with the parents' values `P` (all monomials of degree
+//! `< d`) and `xq_v = x_v ⊙ q̂ₖ` for the chunk, `q̂ₖ·c = Σ P_parent ⊙ xq_v`, both vectors in the
+//! L1 cache; the candidate matrix (107 MB for 560 candidates × 24 000 rows) is never stored.
+//!
+//! *Dependent candidates.* A candidate whose orthogonal part has `‖w‖ ≤ DEPENDENCE_RTOL·‖c‖`
+//! ([`DEPENDENCE_RTOL`]) is skipped from then on: it is (numerically) a combination of the
+//! chosen terms, e.g. a run constant that is the same in every run next to the constant term,
+//! or an all-zero column. The test is made on the downdated norm for every candidate and again
+//! on the explicit `w` of the one chosen.
+//!
+//! No centring or scaling: ERR is invariant to the scale of a column, and the constant is a
+//! candidate like any other monomial (as in Billings 2013), so its coefficient is the model's
+//! bias; without it the bias is 0.
+//!
+//! # Stopping
+//! The path is computed up to [`FrolsConfig::max_terms`] terms (at most `N − 1`), stopping
+//! early when every candidate is chosen or dependent, when the best ERR is 0, or when the fit
+//! is exact to round-off (`‖r‖ ≤ EXACT_FIT_RTOL·‖y‖`, [`EXACT_FIT_RTOL`]: another term would
+//! only fit round-off). With `σ²ₖ = ‖rₖ‖²/N` the residual variance after `k` terms, the
+//! [`StopCriterion`]s are (SysIdentPy's forms of the criteria):
+//!
+//! - AIC (Akaike 1974): `N ln σ²ₖ + 2k`;
+//! - BIC (Schwarz 1978): `N ln σ²ₖ + k ln N`;
+//! - FPE (Akaike 1969): `N ln σ²ₖ + N ln((N + k)/(N − k))`;
+//! - LILC (Hannan & Quinn 1979): `N ln σ²ₖ + 2k ln ln N`;
+//!
+//! each evaluated along the whole path, the prefix with the smallest value kept (the first on a
+//! tie; `σ²` is floored at the smallest positive `f64` so an exact fit scores finitely).
+//! [`StopCriterion::ErrThreshold`] stops once `ESR ≤ esr` (Billings' `1 − ΣERR < ρ`);
+//! [`StopCriterion::TermCap`] keeps every term of the path.
+//!
+//! # Coefficients
+//! The kept terms' coefficients are the least-squares solution on their columns (the constant
+//! as a column of ones), by faer's Householder QR after scaling every column to unit norm.
+//! [`FrolsModel::polish`] optionally refines them by Levenberg–Marquardt on the horizon
+//! objective (eq. 4), jointly for coupled models.
+//!
+//! Every step is a fixed sequence of floating-point operations; outputs are fitted in parallel
+//! on rayon, each on its own, so the result does not depend on the thread count.
+//!
+//! # Examples
+//! Recovering `y(k) = 0.2 y(k−1) + 0.1 y(k−1) u(k−1) + 0.9 u(k−2)` (SysIdentPy's SISO example).
+//! ```
+//! use mggp::narx::{fit_frols, Channel, Coupling, FrolsConfig, NarxRun, NarxSpec, StopCriterion};
+//! let spec = NarxSpec::new(vec![Channel::new("u", 1..=2)], vec![Channel::new("y", 1..=2)],
+//!                          vec![], Coupling::Uncoupled).unwrap();
+//! let u: Vec<f64> = (0..400).map(|k| ((k * 37 % 101) as f64 / 50.0) - 1.0).collect();
+//! let mut y = vec![0.0; 400];
+//! for k in 2..400 { y[k] = 0.2 * y[k - 1] + 0.1 * y[k - 1] * u[k - 1] + 0.9 * u[k - 2]; }
+//! let runs = [NarxRun { name: "r".into(), inputs: vec![u], outputs: vec![y], constants: vec![] }];
+//! let config = FrolsConfig { degree: 2, criterion: StopCriterion::Bic, ..FrolsConfig::default() };
+//! let fit = fit_frols(&spec, &runs, &config.validate().unwrap()).unwrap();
+//! let out = &fit.outputs()[0];
+//! let names = spec.regressors(0).names().to_vec();
+//! let terms: Vec<String> = out.terms().iter().map(|s| s.term.name(&names)).collect();
+//! assert_eq!(terms, ["u(k-2)", "y(k-1)", "u(k-1)*y(k-1)"]);
+//! let c = out.coefficients(&names);
+//! assert!((c[2].1 - 0.1).abs() < 1e-9);
+//! ```
+
+use faer::Mat;
+use faer::linalg::solvers::SolveLstsqCore;
+use gp_core::{Symbol, Tree};
+use nlls::LevenbergMarquardt;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::data::{NarxRun, Regressors};
+use super::error::NarxError;
+use super::objective::{HorizonConfig, HorizonObjective, RefineReport, refine, refine_joint};
+use super::predict::Predictor;
+use super::spec::{Coupling, NarxSpec};
+use crate::model::Model;
+
+/// Relative tolerance below which a candidate counts as dependent on the chosen terms: its
+/// part orthogonal to them has `‖w‖ ≤ DEPENDENCE_RTOL·‖c‖`. Its coefficient would be amplified
+/// by more than `1/DEPENDENCE_RTOL`; and the downdated `‖w‖²/‖c‖²` the scores use carries an
+/// absolute error of a few `ε ≈ 1e-16`, far below this tolerance squared (`1e-12`), so the
+/// decision is not round-off.
+pub const DEPENDENCE_RTOL: f64 = 1e-6;
+
+/// The fit counts as exact once the residual has `‖r‖ ≤ EXACT_FIT_RTOL·‖y‖`; selection stops
+/// there because a further term would only fit round-off (on noise-free data the information
+/// criteria would otherwise keep adding such terms).
+pub const EXACT_FIT_RTOL: f64 = 1e-10;
+
+/// The largest monomial degree [`FrolsConfig::validate`] accepts.
+pub const MAX_DEGREE: usize = 8;
+
+/// The default [`FrolsConfig::max_terms`].
+pub const DEFAULT_MAX_TERMS: usize = 30;
+
+/// Rows per chunk of the on-the-fly candidate products (fits the parents' values of a
+/// degree-3 set over 13 regressors, 105 × 256 × 8 B = 215 kB, in L2 and each pair of operands
+/// in L1).
+pub const CHUNK_ROWS: usize = 256;
+
+/// When the forward selection stops and which prefix of its path is kept (formulas in the
+/// module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub enum StopCriterion {
+    /// Akaike's information criterion `N ln σ² + 2k` (the default, as in SysIdentPy).
+    #[default]
+    Aic,
+    /// The Bayesian information criterion `N ln σ² + k ln N`.
+    Bic,
+    /// The final prediction error `N ln σ² + N ln((N + k)/(N − k))`.
+    Fpe,
+    /// The law of iterated logarithm criterion `N ln σ² + 2k ln ln N`.
+    Lilc,
+    /// Stop once the error-to-signal ratio `ESR = 1 − ΣERR` is at most `esr` (Billings' `ρ`,
+    /// typically `1e-2`..`1e-4` on noisy data); must lie in `(0, 1)`.
+    ErrThreshold {
+        /// The threshold `ρ`.
+        esr: f64,
+    },
+    /// Keep every term up to [`FrolsConfig::max_terms`].
+    TermCap,
+}
+
+impl StopCriterion {
+    /// The criterion's value after `k` terms with residual variance `sigma2` on `n` rows;
+    /// `None` for the criteria that are not information criteria.
+    fn information(self, n: usize, k: usize, sigma2: f64) -> Option<f64> {
+        let nf = n as f64;
+        let kf = k as f64;
+        let fit = nf * sigma2.max(f64::MIN_POSITIVE).ln();
+        match self {
+            StopCriterion::Aic => Some(fit + 2.0 * kf),
+            StopCriterion::Bic => Some(fit + kf * nf.ln()),
+            StopCriterion::Fpe => Some(fit + nf * ((nf + kf) / (nf - kf)).ln()),
+            StopCriterion::Lilc => Some(fit + 2.0 * kf * nf.ln().ln()),
+            StopCriterion::ErrThreshold { .. } | StopCriterion::TermCap => None,
+        }
+    }
+}
+
+/// Settings of a FROLS fit: plain data, checked once by [`FrolsConfig::validate`].
+///
+/// # Examples
+/// ```
+/// use mggp::narx::{FrolsConfig, StopCriterion};
+/// let c = FrolsConfig::default();
+/// assert_eq!((c.degree, c.max_terms, c.criterion, c.constant), (3, 30, StopCriterion::Aic, true));
+/// assert!(FrolsConfig { degree: 0, ..c.clone() }.validate().is_err());
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FrolsConfig {
+    /// Largest monomial degree `d` (default 3), `1..=MAX_DEGREE`.
+    pub degree: usize,
+    /// Length of the selection path (default [`DEFAULT_MAX_TERMS`] = 30), at least 1; the
+    /// path also stops at `N − 1` terms for `N` rows.
+    pub max_terms: usize,
+    /// Which prefix of the path is kept (default [`StopCriterion::Aic`]).
+    pub criterion: StopCriterion,
+    /// Whether the constant `1` is a candidate (default true); its coefficient is the bias.
+    pub constant: bool,
+}
+
+impl Default for FrolsConfig {
+    fn default() -> Self {
+        FrolsConfig {
+            degree: 3,
+            max_terms: DEFAULT_MAX_TERMS,
+            criterion: StopCriterion::Aic,
+            constant: true,
+        }
+    }
+}
+
+impl FrolsConfig {
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// [`NarxError::InvalidConfig`] naming the field: a degree outside `1..=MAX_DEGREE`,
+    /// `max_terms = 0`, or an ERR threshold outside `(0, 1)`.
+    pub fn validate(&self) -> Result<CheckedFrolsConfig, NarxError> {
+        if !(1..=MAX_DEGREE).contains(&self.degree) {
+            return Err(NarxError::InvalidConfig {
+                name: "degree",
+                value: self.degree.to_string(),
+                expected: "a monomial degree from 1 to 8",
+            });
+        }
+        if self.max_terms == 0 {
+            return Err(NarxError::InvalidConfig {
+                name: "max_terms",
+                value: "0".into(),
+                expected: "at least 1 term",
+            });
+        }
+        if let StopCriterion::ErrThreshold { esr } = self.criterion
+            && !(esr > 0.0 && esr < 1.0)
+        {
+            return Err(NarxError::InvalidConfig {
+                name: "criterion.ErrThreshold.esr",
+                value: esr.to_string(),
+                expected: "an error-to-signal ratio strictly between 0 and 1",
+            });
+        }
+        Ok(CheckedFrolsConfig(self.clone()))
+    }
+}
+
+/// A [`FrolsConfig`] that passed [`FrolsConfig::validate`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct CheckedFrolsConfig(FrolsConfig);
+
+impl CheckedFrolsConfig {
+    /// The settings.
+    pub fn config(&self) -> &FrolsConfig {
+        &self.0
+    }
+}
+
+/// A monomial `x_a·x_b·…` of a model's regressors: the variable indices with repetition,
+/// non-decreasing (empty for the constant `1`).
+///
+/// # Examples
+/// ```
+/// use mggp::narx::Monomial;
+/// let m = Monomial::new(vec![2, 0, 2]);
+/// assert_eq!(m.vars(), [0, 2, 2]);
+/// assert_eq!(m.degree(), 3);
+/// let names = ["u".to_string(), "v".to_string(), "y".to_string()];
+/// assert_eq!(m.name(&names), "u*y^2");
+/// assert_eq!(Monomial::constant().name(&names), "1");
+/// ```
+#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(from = "Vec<u16>", into = "Vec<u16>")]
+pub struct Monomial {
+    vars: Vec<u16>,
+}
+
+impl From<Vec<u16>> for Monomial {
+    fn from(vars: Vec<u16>) -> Monomial {
+        Monomial::new(vars)
+    }
+}
+
+impl From<Monomial> for Vec<u16> {
+    fn from(m: Monomial) -> Vec<u16> {
+        m.vars
+    }
+}
+
+impl Monomial {
+    /// The monomial of these variables (any order; sorted here).
+    pub fn new(mut vars: Vec<u16>) -> Monomial {
+        vars.sort_unstable();
+        Monomial { vars }
+    }
+
+    /// The constant `1`.
+    pub fn constant() -> Monomial {
+        Monomial { vars: Vec::new() }
+    }
+
+    /// The variable indices, non-decreasing.
+    pub fn vars(&self) -> &[u16] {
+        &self.vars
+    }
+
+    /// The degree (0 for the constant).
+    pub fn degree(&self) -> usize {
+        self.vars.len()
+    }
+
+    /// Whether this is the constant `1`.
+    pub fn is_constant(&self) -> bool {
+        self.vars.is_empty()
+    }
+
+    /// The gene of this monomial: the product tree `x_a x_b × x_c × …` (postfix, evaluated
+    /// left to right); `None` for the constant, which is a model's bias.
+    pub fn tree(&self) -> Option<Tree> {
+        let (&first, rest) = self.vars.split_first()?;
+        let mut s = vec![Symbol::Var(first)];
+        for &v in rest {
+            s.push(Symbol::Var(v));
+            s.push(Symbol::Mul);
+        }
+        Some(Tree::from_postfix(&s).expect("a product of variables is a valid tree"))
+    }
+
+    /// The monomial's name from the terminal names, e.g. `u(k-1)*y(k-2)^2`; `1` for the
+    /// constant.
+    ///
+    /// # Panics
+    /// If a variable has no name.
+    #[track_caller]
+    pub fn name(&self, names: &[String]) -> String {
+        if self.vars.is_empty() {
+            return "1".into();
+        }
+        let mut parts = Vec::new();
+        let mut i = 0;
+        while i < self.vars.len() {
+            let v = self.vars[i];
+            let run = self.vars[i..].iter().take_while(|&&w| w == v).count();
+            let n = &names[usize::from(v)];
+            parts.push(if run == 1 {
+                n.clone()
+            } else {
+                format!("{n}^{run}")
+            });
+            i += run;
+        }
+        parts.join("*")
+    }
+
+    /// The monomial's values on these columns (`columns[v]` the data of variable `v`), the
+    /// product taken left to right as the gene tree evaluates it.
+    ///
+    /// # Panics
+    /// If a variable is out of range.
+    #[track_caller]
+    pub fn values(&self, columns: &[&[f64]], rows: usize) -> Vec<f64> {
+        let Some((&first, rest)) = self.vars.split_first() else {
+            return vec![1.0; rows];
+        };
+        let mut out = columns[usize::from(first)].to_vec();
+        for &v in rest {
+            for (o, x) in out.iter_mut().zip(columns[usize::from(v)]) {
+                *o *= x;
+            }
+        }
+        out
+    }
+}
+
+/// Every monomial of degree `1..=degree` in `n_vars` variables (combinations with
+/// repetition), ordered by degree and then lexicographically, preceded by the constant when
+/// `constant`: `C(n_vars + degree, degree)` monomials with the constant.
+///
+/// # Examples
+/// ```
+/// use mggp::narx::candidate_monomials;
+/// let c = candidate_monomials(2, 2, true);
+/// let vars: Vec<&[u16]> = c.iter().map(|m| m.vars()).collect();
+/// assert_eq!(vars, [&[][..], &[0], &[1], &[0, 0], &[0, 1], &[1, 1]]);
+/// assert_eq!(candidate_monomials(13, 3, true).len(), 560);
+/// ```
+pub fn candidate_monomials(n_vars: usize, degree: usize, constant: bool) -> Vec<Monomial> {
+    let set = CandidateSet::new(n_vars, degree, constant);
+    (0..set.len()).map(|j| set.monomial(j)).collect()
+}
+
+/// One step of the selection path.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PathStep {
+    /// The term chosen at this step.
+    pub term: Monomial,
+    /// Its error reduction ratio: the fraction of `‖y‖²` it explains beyond the earlier terms.
+    pub err: f64,
+    /// The error-to-signal ratio `‖r‖²/‖y‖² = 1 − ΣERR` after this step.
+    pub esr: f64,
+    /// The information criterion after this step (`None` for
+    /// [`StopCriterion::ErrThreshold`] and [`StopCriterion::TermCap`]).
+    pub criterion: Option<f64>,
+}
+
+/// The FROLS fit of one output.
+#[derive(Clone, Debug, Serialize)]
+pub struct FrolsOutput {
+    output: usize,
+    model: Model,
+    path: Vec<PathStep>,
+    kept: usize,
+    candidates: usize,
+    dependent: usize,
+    rows: usize,
+    ls_mse: f64,
+}
+
+impl FrolsOutput {
+    /// The output channel this model predicts.
+    pub fn output(&self) -> usize {
+        self.output
+    }
+
+    /// The model: genes are the kept non-constant terms in selection order, the bias is the
+    /// constant term's coefficient (0 when it is not kept).
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The kept terms, in selection order (a prefix of [`FrolsOutput::path`]).
+    pub fn terms(&self) -> &[PathStep] {
+        &self.path[..self.kept]
+    }
+
+    /// The whole selection path the criterion was evaluated on.
+    pub fn path(&self) -> &[PathStep] {
+        &self.path
+    }
+
+    /// Number of candidate terms.
+    pub fn candidates(&self) -> usize {
+        self.candidates
+    }
+
+    /// Number of candidates skipped as dependent on the chosen terms ([`DEPENDENCE_RTOL`]) by
+    /// the end of the path.
+    pub fn dependent(&self) -> usize {
+        self.dependent
+    }
+
+    /// Number of one-step rows (pooled over the runs).
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// The one-step mean squared error of the least-squares coefficients on the kept terms.
+    pub fn ls_mse(&self) -> f64 {
+        self.ls_mse
+    }
+
+    /// The kept terms and their coefficients (the model's current ones), in selection order,
+    /// named by `names` (the output's terminal names).
+    ///
+    /// # Panics
+    /// If a variable has no name.
+    #[track_caller]
+    pub fn coefficients(&self, names: &[String]) -> Vec<(String, f64)> {
+        let mut w = self.model.weights().iter();
+        self.terms()
+            .iter()
+            .map(|s| {
+                let c = if s.term.is_constant() {
+                    self.model.bias()
+                } else {
+                    *w.next().expect("one weight per non-constant term")
+                };
+                (s.term.name(names), c)
+            })
+            .collect()
+    }
+}
+
+/// A FROLS model of every output of a [`NarxSpec`].
+#[derive(Clone, Debug, Serialize)]
+pub struct FrolsModel {
+    spec: NarxSpec,
+    config: FrolsConfig,
+    outputs: Vec<FrolsOutput>,
+}
+
+impl FrolsModel {
+    /// The specification the models are over.
+    pub fn spec(&self) -> &NarxSpec {
+        &self.spec
+    }
+
+    /// The settings of the fit.
+    pub fn config(&self) -> &FrolsConfig {
+        &self.config
+    }
+
+    /// One fit per output, in output order.
+    pub fn outputs(&self) -> &[FrolsOutput] {
+        &self.outputs
+    }
+
+    /// A predictor of every output, iterated jointly (for uncoupled models the same as each
+    /// alone).
+    ///
+    /// # Errors
+    /// Never for a fitted model; the signature is [`Predictor::new`]'s.
+    pub fn predictor(&self) -> Result<Predictor<'_>, NarxError> {
+        let pairs: Vec<(usize, &Model)> =
+            self.outputs.iter().map(|o| (o.output, &o.model)).collect();
+        Predictor::new(&self.spec, &pairs)
+    }
+
+    /// The same terms with their bias and weights refined by Levenberg–Marquardt on the
+    /// horizon objective (eq. 4, [`HorizonObjective`]) over `runs`: each output on its own when
+    /// uncoupled ([`refine`]), all outputs jointly when coupled ([`refine_joint`]). The bias is
+    /// a parameter there even when the constant term was not kept. The path and
+    /// [`FrolsOutput::ls_mse`] still describe the least-squares selection. Never worse on the
+    /// objective than the start (see [`refine`]).
+    ///
+    /// # Errors
+    /// [`HorizonObjective::joint`]'s and [`refine`]'s.
+    pub fn polish(
+        &self,
+        runs: &[NarxRun],
+        horizon: &HorizonConfig,
+        lm: &LevenbergMarquardt,
+    ) -> Result<(FrolsModel, Vec<RefineReport>), NarxError> {
+        let mut out = self.clone();
+        let mut reports = Vec::new();
+        match self.spec.coupling() {
+            Coupling::Coupled => {
+                let pairs: Vec<(usize, &Model)> =
+                    self.outputs.iter().map(|o| (o.output, &o.model)).collect();
+                let obj = HorizonObjective::joint(&self.spec, runs, &pairs, horizon)?;
+                let models: Vec<Model> = self.outputs.iter().map(|o| o.model.clone()).collect();
+                let (best, report) = refine_joint(&models, &obj, lm)?;
+                for (o, m) in out.outputs.iter_mut().zip(best) {
+                    o.model = m;
+                }
+                reports.push(report);
+            }
+            Coupling::Uncoupled => {
+                for o in &mut out.outputs {
+                    let obj = HorizonObjective::new(&self.spec, runs, o.output, &o.model, horizon)?;
+                    let (best, report) = refine(&o.model, &obj, lm)?;
+                    o.model = best;
+                    reports.push(report);
+                }
+            }
+        }
+        Ok((out, reports))
+    }
+}
+
+/// Fits a polynomial NARX model of every output of `spec` on `runs` by FROLS (see the module
+/// docs), the outputs in parallel.
+///
+/// # Errors
+/// [`Regressors::build`]'s (bad shapes, NaN or infinite data, runs too short for the lags);
+/// [`NarxError::InvalidConfig`] (field `degree`) when a monomial of the data overflows to
+/// infinity; [`NarxError::Solver`] if the final least squares gives a non-finite
+/// coefficient.
+pub fn fit_frols(
+    spec: &NarxSpec,
+    runs: &[NarxRun],
+    config: &CheckedFrolsConfig,
+) -> Result<FrolsModel, NarxError> {
+    let config = config.config();
+    let outputs = (0..spec.outputs().len())
+        .into_par_iter()
+        .map(|j| {
+            let reg = Regressors::build(spec, j, runs)?;
+            fit_output(&reg, j, config)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(FrolsModel {
+        spec: spec.clone(),
+        config: config.clone(),
+        outputs,
+    })
+}
+
+/// FROLS on one output's pooled one-step matrix.
+fn fit_output(
+    reg: &Regressors,
+    output: usize,
+    config: &FrolsConfig,
+) -> Result<FrolsOutput, NarxError> {
+    let cols = reg.column_refs();
+    let y = reg.target();
+    let set = CandidateSet::new(cols.len(), config.degree, config.constant);
+    let sel = select(&set, &cols, y, config)?;
+    let kept = match config.criterion {
+        StopCriterion::ErrThreshold { .. } | StopCriterion::TermCap => sel.path.len(),
+        _ => {
+            let mut best = 0;
+            for (k, s) in sel.path.iter().enumerate() {
+                if s.criterion < sel.path[best].criterion {
+                    best = k;
+                }
+            }
+            if sel.path.is_empty() { 0 } else { best + 1 }
+        }
+    };
+    let terms: Vec<Monomial> = sel.path[..kept].iter().map(|s| s.term.clone()).collect();
+    let (coefs, ls_mse) = least_squares_on(&terms, &cols, y)?;
+    let mut bias = 0.0;
+    let mut genes = Vec::new();
+    let mut weights = Vec::new();
+    for (t, c) in terms.iter().zip(coefs) {
+        match t.tree() {
+            None => bias = c,
+            Some(g) => {
+                genes.push(g);
+                weights.push(c);
+            }
+        }
+    }
+    Ok(FrolsOutput {
+        output,
+        model: Model::new(genes, bias, weights),
+        path: sel.path,
+        kept,
+        candidates: set.len(),
+        dependent: sel.dependent,
+        rows: y.len(),
+        ls_mse,
+    })
+}
+
+/// Least squares of `y` on the terms' columns: faer Householder QR on unit-norm columns.
+fn least_squares_on(
+    terms: &[Monomial],
+    cols: &[&[f64]],
+    y: &[f64],
+) -> Result<(Vec<f64>, f64), NarxError> {
+    let n = y.len();
+    if terms.is_empty() {
+        return Ok((Vec::new(), dot(y, y) / n as f64));
+    }
+    let values: Vec<Vec<f64>> = terms.iter().map(|t| t.values(cols, n)).collect();
+    let scales: Vec<f64> = values.iter().map(|v| dot(v, v).sqrt()).collect();
+    let a = Mat::<f64>::from_fn(n, terms.len(), |i, j| values[j][i] / scales[j]);
+    let mut rhs = Mat::<f64>::from_fn(n, 1, |i, _| y[i]);
+    a.qr()
+        .solve_lstsq_in_place_with_conj(faer::Conj::No, rhs.as_mut());
+    let coefs: Vec<f64> = (0..terms.len()).map(|j| rhs[(j, 0)] / scales[j]).collect();
+    if let Some(j) = coefs.iter().position(|c| !c.is_finite()) {
+        return Err(NarxError::Solver(format!(
+            "the least-squares coefficient of FROLS term {j} is {}, expected a finite value",
+            coefs[j]
+        )));
+    }
+    let mut resid = y.to_vec();
+    for (v, &c) in values.iter().zip(&coefs) {
+        axpy(&mut resid, -c, v);
+    }
+    Ok((coefs, dot(&resid, &resid) / n as f64))
+}
+
+/// The candidates as a tree of products: candidate monomials of degree `e ≥ 1` are nodes
+/// `(parent, var)` with a parent of degree `e − 1` (parent 0 is the constant, parent `i + 1`
+/// node `i`), ordered by degree, then lexicographically.
+struct CandidateSet {
+    n_vars: usize,
+    constant: bool,
+    nodes: Vec<Node>,
+    /// Nodes `0..low` have degree `< d`: they are the parents, kept per chunk.
+    low: usize,
+}
+
+#[derive(Clone, Copy)]
+struct Node {
+    parent: u32,
+    var: u16,
+}
+
+impl CandidateSet {
+    fn new(n_vars: usize, degree: usize, constant: bool) -> CandidateSet {
+        let mut nodes: Vec<Node> = (0..n_vars)
+            .map(|v| Node {
+                parent: 0,
+                var: v as u16,
+            })
+            .collect();
+        let mut prev = 0..nodes.len();
+        let mut low = 0;
+        for _ in 2..=degree {
+            low = nodes.len();
+            let start = nodes.len();
+            for i in prev.clone() {
+                for v in nodes[i].var..n_vars as u16 {
+                    nodes.push(Node {
+                        parent: i as u32 + 1,
+                        var: v,
+                    });
+                }
+            }
+            prev = start..nodes.len();
+        }
+        CandidateSet {
+            n_vars,
+            constant,
+            nodes,
+            low,
+        }
+    }
+
+    fn len(&self) -> usize {
+        usize::from(self.constant) + self.nodes.len()
+    }
+
+    /// The node of candidate `j`, `None` for the constant.
+    fn node(&self, j: usize) -> Option<usize> {
+        if self.constant {
+            j.checked_sub(1)
+        } else {
+            Some(j)
+        }
+    }
+
+    fn monomial(&self, j: usize) -> Monomial {
+        let mut vars = Vec::new();
+        let mut at = self.node(j);
+        while let Some(i) = at {
+            vars.push(self.nodes[i].var);
+            at = (self.nodes[i].parent as usize).checked_sub(1);
+        }
+        vars.reverse();
+        Monomial { vars }
+    }
+
+    /// Fills `parents` (`(1 + low) × CHUNK_ROWS`) with the parents' values on rows
+    /// `r0..r0 + len`: slot 0 the constant, slot `i + 1` node `i`.
+    fn fill_parents(&self, cols: &[&[f64]], r0: usize, len: usize, parents: &mut [f64]) {
+        parents[..len].fill(1.0);
+        for (i, node) in self.nodes[..self.low].iter().enumerate() {
+            let (src, dst) = parents.split_at_mut((i + 1) * CHUNK_ROWS);
+            let p = &src[node.parent as usize * CHUNK_ROWS..][..len];
+            let x = &cols[usize::from(node.var)][r0..r0 + len];
+            for ((d, a), b) in dst[..len].iter_mut().zip(p).zip(x) {
+                *d = a * b;
+            }
+        }
+    }
+}
+
+/// The selection path and the number of dependent candidates at its end.
+struct Selection {
+    path: Vec<PathStep>,
+    dependent: usize,
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum State {
+    Active,
+    Chosen,
+    Dependent,
+}
+
+/// Buffers of the chunked candidate products.
+struct Chunks {
+    parents: Vec<f64>,
+    scaled: Vec<f64>,
+    tmp: Vec<f64>,
+}
+
+impl Chunks {
+    fn new(set: &CandidateSet) -> Chunks {
+        Chunks {
+            parents: vec![0.0; (1 + set.low) * CHUNK_ROWS],
+            scaled: vec![0.0; set.n_vars * CHUNK_ROWS],
+            tmp: vec![0.0; CHUNK_ROWS],
+        }
+    }
+}
+
+/// Squared norms `‖c‖²` and products `c·y` of every candidate.
+fn moments(
+    set: &CandidateSet,
+    cols: &[&[f64]],
+    y: &[f64],
+    buf: &mut Chunks,
+) -> (Vec<f64>, Vec<f64>) {
+    let n = y.len();
+    let mut norms = vec![0.0; set.len()];
+    let mut ty = vec![0.0; set.len()];
+    let off = usize::from(set.constant);
+    if set.constant {
+        norms[0] = n as f64;
+        ty[0] = y.iter().sum();
+    }
+    for r0 in (0..n).step_by(CHUNK_ROWS) {
+        let len = CHUNK_ROWS.min(n - r0);
+        set.fill_parents(cols, r0, len, &mut buf.parents);
+        let yc = &y[r0..r0 + len];
+        for (i, node) in set.nodes.iter().enumerate() {
+            let p = &buf.parents[node.parent as usize * CHUNK_ROWS..][..len];
+            let x = &cols[usize::from(node.var)][r0..r0 + len];
+            let v = &mut buf.tmp[..len];
+            for ((d, a), b) in v.iter_mut().zip(p).zip(x) {
+                *d = a * b;
+            }
+            norms[off + i] += dot(v, v);
+            ty[off + i] += dot(v, yc);
+        }
+    }
+    (norms, ty)
+}
+
+/// `alpha[j] = q·c_j` for every active candidate `j` (others left at 0).
+fn project(
+    set: &CandidateSet,
+    cols: &[&[f64]],
+    q: &[f64],
+    state: &[State],
+    buf: &mut Chunks,
+    alpha: &mut [f64],
+) {
+    let n = q.len();
+    alpha.fill(0.0);
+    let off = usize::from(set.constant);
+    if set.constant && state[0] == State::Active {
+        alpha[0] = q.iter().sum();
+    }
+    for r0 in (0..n).step_by(CHUNK_ROWS) {
+        let len = CHUNK_ROWS.min(n - r0);
+        set.fill_parents(cols, r0, len, &mut buf.parents);
+        let qc = &q[r0..r0 + len];
+        for (v, col) in cols.iter().enumerate() {
+            let dst = &mut buf.scaled[v * CHUNK_ROWS..][..len];
+            for ((d, a), b) in dst.iter_mut().zip(&col[r0..r0 + len]).zip(qc) {
+                *d = a * b;
+            }
+        }
+        for (i, node) in set.nodes.iter().enumerate() {
+            if state[off + i] != State::Active {
+                continue;
+            }
+            let p = &buf.parents[node.parent as usize * CHUNK_ROWS..][..len];
+            let xq = &buf.scaled[usize::from(node.var) * CHUNK_ROWS..][..len];
+            alpha[off + i] += dot(p, xq);
+        }
+    }
+}
+
+/// The forward selection path (module docs).
+fn select(
+    set: &CandidateSet,
+    cols: &[&[f64]],
+    y: &[f64],
+    config: &FrolsConfig,
+) -> Result<Selection, NarxError> {
+    let n = y.len();
+    let mut buf = Chunks::new(set);
+    let yy = dot(y, y);
+    let (norms0, ty0) = moments(set, cols, y, &mut buf);
+    if let Some(j) = norms0.iter().position(|v| !v.is_finite()) {
+        return Err(NarxError::InvalidConfig {
+            name: "degree",
+            value: format!("{} (candidate {} overflows)", config.degree, j),
+            expected: "a degree whose monomials of the data stay finite: scale the data",
+        });
+    }
+    let tol2 = DEPENDENCE_RTOL * DEPENDENCE_RTOL;
+    let mut norms = norms0.clone();
+    let mut ty = ty0;
+    let mut state = vec![State::Active; set.len()];
+    let mut path: Vec<PathStep> = Vec::new();
+    let mut basis: Vec<Vec<f64>> = Vec::new();
+    let mut alpha = vec![0.0; set.len()];
+    let mut r = y.to_vec();
+    let cap = config.max_terms.min(n.saturating_sub(1));
+    if yy == 0.0 {
+        return Ok(Selection { path, dependent: 0 });
+    }
+    'path: while path.len() < cap {
+        // The candidate of largest ERR whose explicit orthogonal part is not negligible.
+        let (chosen, q) = loop {
+            let mut best: Option<(usize, f64)> = None;
+            for j in 0..set.len() {
+                if state[j] != State::Active {
+                    continue;
+                }
+                if norms[j] <= tol2 * norms0[j] {
+                    state[j] = State::Dependent;
+                    continue;
+                }
+                let err = ty[j] * ty[j] / (norms[j] * yy);
+                if best.is_none_or(|(_, b)| err > b) {
+                    best = Some((j, err));
+                }
+            }
+            let Some((j, err)) = best else { break 'path };
+            if err.is_nan() || err <= 0.0 {
+                break 'path;
+            }
+            let mut w = set.monomial(j).values(cols, n);
+            for _ in 0..2 {
+                for q in &basis {
+                    let a = dot(q, &w);
+                    axpy(&mut w, -a, q);
+                }
+            }
+            let ww = dot(&w, &w);
+            if ww <= tol2 * norms0[j] {
+                state[j] = State::Dependent;
+                continue;
+            }
+            let s = 1.0 / ww.sqrt();
+            w.iter_mut().for_each(|v| *v *= s);
+            break (j, w);
+        };
+        state[chosen] = State::Chosen;
+        let g = dot(&q, &r);
+        axpy(&mut r, -g, &q);
+        let rss = dot(&r, &r);
+        let esr = rss / yy;
+        path.push(PathStep {
+            term: set.monomial(chosen),
+            err: g * g / yy,
+            esr,
+            criterion: config
+                .criterion
+                .information(n, path.len() + 1, rss / n as f64),
+        });
+        let exact = rss <= EXACT_FIT_RTOL * EXACT_FIT_RTOL * yy;
+        let threshold =
+            matches!(config.criterion, StopCriterion::ErrThreshold { esr: rho } if esr <= rho);
+        if exact || threshold || path.len() == cap {
+            break;
+        }
+        project(set, cols, &q, &state, &mut buf, &mut alpha);
+        let qy = dot(&q, y);
+        for j in 0..set.len() {
+            if state[j] == State::Active {
+                norms[j] -= alpha[j] * alpha[j];
+                ty[j] -= alpha[j] * qy;
+            }
+        }
+        basis.push(q);
+    }
+    let dependent = state.iter().filter(|&&s| s == State::Dependent).count();
+    Ok(Selection { path, dependent })
+}
+
+/// `Σ aᵢbᵢ` with eight independent partial sums (vectorisable, fixed order).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut s = [0.0f64; 8];
+    let ca = a.chunks_exact(8);
+    let cb = b.chunks_exact(8);
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            s[k] += x[k] * y[k];
+        }
+    }
+    ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7])) + tail
+}
+
+/// `y ← y + a·x`.
+fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
+    for (v, u) in y.iter_mut().zip(x) {
+        *v += a * u;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn candidate_counts_are_binomial() {
+        let binom = |n: usize, k: usize| (0..k).fold(1usize, |a, i| a * (n - i) / (i + 1));
+        for n in 1..6 {
+            for d in 1..5 {
+                let c = candidate_monomials(n, d, true);
+                assert_eq!(c.len(), binom(n + d, d), "n = {n}, d = {d}");
+                assert_eq!(candidate_monomials(n, d, false).len(), c.len() - 1);
+                let mut sorted = c.clone();
+                sorted.sort_by(|a, b| a.degree().cmp(&b.degree()).then(a.cmp(b)));
+                assert_eq!(sorted, c, "ordered by degree, then lexicographically");
+                sorted.dedup();
+                assert_eq!(sorted.len(), c.len(), "no monomial twice");
+            }
+        }
+    }
+
+    #[test]
+    fn chunked_projections_equal_plain_dot_products() {
+        let n = 2 * CHUNK_ROWS + 37;
+        let val = |a: usize, b: usize| ((a * 31 + b * 17) % 23) as f64 / 7.0 - 1.5;
+        let cols: Vec<Vec<f64>> = (0..3)
+            .map(|v| (0..n).map(|i| val(i, v)).collect())
+            .collect();
+        let refs: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
+        let q: Vec<f64> = (0..n).map(|i| val(i, 7)).collect();
+        let set = CandidateSet::new(3, 3, true);
+        let mut buf = Chunks::new(&set);
+        let mut alpha = vec![0.0; set.len()];
+        let state = vec![State::Active; set.len()];
+        project(&set, &refs, &q, &state, &mut buf, &mut alpha);
+        let (norms, ty) = moments(&set, &refs, &q, &mut buf);
+        for j in 0..set.len() {
+            let c = set.monomial(j).values(&refs, n);
+            let want: f64 = c.iter().zip(&q).map(|(a, b)| a * b).sum();
+            assert!(
+                (alpha[j] - want).abs() <= 1e-12 * want.abs().max(1.0),
+                "{j}"
+            );
+            assert!((ty[j] - want).abs() <= 1e-12 * want.abs().max(1.0), "{j}");
+            let nn: f64 = c.iter().map(|a| a * a).sum();
+            assert!((norms[j] - nn).abs() <= 1e-12 * nn, "{j}");
+        }
+    }
+
+    #[test]
+    fn monomial_trees_and_names() {
+        let m = Monomial::new(vec![1, 0, 1]);
+        let t = m.tree().unwrap();
+        assert_eq!(t.len(), 5);
+        let x0 = [2.0, 3.0];
+        let x1 = [5.0, -1.0];
+        assert_eq!(gp_core::evaluate(&t, &[&x0, &x1]), m.values(&[&x0, &x1], 2));
+        assert_eq!(m.values(&[&x0, &x1], 2), [50.0, 3.0]);
+        assert!(Monomial::constant().tree().is_none());
+        let names = ["a".to_string(), "b".to_string()];
+        assert_eq!(m.name(&names), "a*b^2");
+        let json = serde_json::to_string(&m).unwrap();
+        assert_eq!(json, "[0,1,1]");
+        let back: Monomial = serde_json::from_str("[1,1,0]").unwrap();
+        assert_eq!(back, m);
+    }
+
+    #[test]
+    fn criteria_match_their_formulas() {
+        let (n, k, s2) = (1000usize, 7usize, 0.25f64);
+        let fit = 1000.0 * 0.25f64.ln();
+        let get = |c: StopCriterion| c.information(n, k, s2).unwrap();
+        assert!((get(StopCriterion::Aic) - (fit + 14.0)).abs() < 1e-9);
+        assert!((get(StopCriterion::Bic) - (fit + 7.0 * 1000f64.ln())).abs() < 1e-9);
+        assert!((get(StopCriterion::Fpe) - (fit + 1000.0 * (1007.0f64 / 993.0).ln())).abs() < 1e-9);
+        assert!((get(StopCriterion::Lilc) - (fit + 14.0 * 1000f64.ln().ln())).abs() < 1e-9);
+        assert!(StopCriterion::TermCap.information(n, k, s2).is_none());
+        assert!(
+            StopCriterion::Aic
+                .information(n, k, 0.0)
+                .unwrap()
+                .is_finite()
+        );
+    }
+
+    #[test]
+    fn bad_configs_are_errors() {
+        let ok = FrolsConfig::default();
+        ok.validate().unwrap();
+        for bad in [
+            FrolsConfig {
+                degree: 0,
+                ..ok.clone()
+            },
+            FrolsConfig {
+                degree: MAX_DEGREE + 1,
+                ..ok.clone()
+            },
+            FrolsConfig {
+                max_terms: 0,
+                ..ok.clone()
+            },
+            FrolsConfig {
+                criterion: StopCriterion::ErrThreshold { esr: 0.0 },
+                ..ok.clone()
+            },
+            FrolsConfig {
+                criterion: StopCriterion::ErrThreshold { esr: 1.0 },
+                ..ok.clone()
+            },
+            FrolsConfig {
+                criterion: StopCriterion::ErrThreshold { esr: f64::NAN },
+                ..ok.clone()
+            },
+        ] {
+            assert!(
+                matches!(bad.validate(), Err(NarxError::InvalidConfig { .. })),
+                "{bad:?}"
+            );
+        }
+    }
+}
