@@ -1,0 +1,116 @@
+//! Benchmarks of `mggp::narx::frols`: a degree-3 FROLS fit of the crane's two outputs on the
+//! paper's simulation training plan (`crane_model::paper::simulation_plan(1)`, its 12 training
+//! runs × 2000 samples), coupled, over 13 regressors: `u(k−1..k−5)`, `x(k−1..k−3)`,
+//! `alpha(k−1..k−3)`, `m` and `1/l` (the preset's `g` and `ts` are the same in every run, so
+//! they would only add candidates dependent on the constant): 560 candidate terms with the
+//! constant, 30 terms selected per output (`StopCriterion::TermCap`).
+//!
+//! `frols_cpu/fit_two_outputs` is the whole fit (both outputs, final least squares; the two
+//! outputs run on rayon) timed by the on-CPU time of every thread of the process, i.e. the
+//! time it takes on one core; `frols/fit_two_outputs_wall` is the same by wall clock. `Throughput::Elements` = candidate terms × rows × selected terms of
+//! every output fitted (the multiply-adds of the selection's dot products).
+//!
+//! Run with `cargo bench -p benches --bench frols`.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use crane_model::Role;
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use mggp::narx::{
+    Channel, Coupling, FrolsConfig, NarxRun, NarxSpec, RunConstant, StopCriterion, fit_frols,
+};
+
+const TERMS: usize = 30;
+
+/// The coupled simulation terminal set without the run-invariant constants.
+fn spec() -> NarxSpec {
+    NarxSpec::new(
+        vec![Channel::new("u", 1..=5)],
+        vec![Channel::new("x", 1..=3), Channel::new("alpha", 1..=3)],
+        vec![RunConstant::new("m"), RunConstant::new("1/l")],
+        Coupling::Coupled,
+    )
+    .unwrap()
+}
+
+/// The training runs of the paper's simulation plan (seed 1).
+fn runs() -> Vec<NarxRun> {
+    crane_model::paper::simulation_plan(1)
+        .entries
+        .into_iter()
+        .filter(|e| e.role == Role::Train)
+        .map(|e| NarxRun {
+            name: e.run.name,
+            inputs: vec![e.run.u],
+            outputs: vec![e.run.x, e.run.alpha],
+            constants: vec![e.run.m, 1.0 / e.run.l],
+        })
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let spec = spec();
+    let runs = runs();
+    let config = FrolsConfig {
+        degree: 3,
+        max_terms: TERMS,
+        criterion: StopCriterion::TermCap,
+        constant: true,
+    }
+    .validate()
+    .unwrap();
+    let fit = fit_frols(&spec, &runs, &config).unwrap();
+    let out = &fit.outputs()[0];
+    let rows = out.rows() as u64;
+    let candidates = out.candidates() as u64;
+    eprintln!(
+        "frols bench: {} runs, {rows} rows, {candidates} candidates, {} and {} terms selected",
+        runs.len(),
+        fit.outputs()[0].path().len(),
+        fit.outputs()[1].path().len()
+    );
+    let per_output = candidates * rows * TERMS as u64;
+
+    let mut g = c.benchmark_group("frols_cpu");
+    g.throughput(Throughput::Elements(2 * per_output));
+    if process_cpu_time().is_some() {
+        g.bench_function("fit_two_outputs", |b| {
+            b.iter_custom(|iters| {
+                let start = process_cpu_time().expect("checked above");
+                for _ in 0..iters {
+                    black_box(fit_frols(black_box(&spec), &runs, &config).unwrap());
+                }
+                process_cpu_time().expect("checked above") - start
+            })
+        });
+    }
+    g.finish();
+
+    let mut g = c.benchmark_group("frols");
+    g.throughput(Throughput::Elements(2 * per_output));
+    g.bench_function("fit_two_outputs_wall", |b| {
+        b.iter(|| black_box(fit_frols(black_box(&spec), &runs, &config).unwrap()))
+    });
+    g.finish();
+}
+
+/// On-CPU time of the whole process: the first field of every thread's
+/// `/proc/self/task/*/schedstat`, summed (ns), so work done on rayon's workers counts too;
+/// `None` where those files do not exist (non-Linux).
+fn process_cpu_time() -> Option<Duration> {
+    let mut ns = 0u64;
+    for task in std::fs::read_dir("/proc/self/task").ok()? {
+        let path = task.ok()?.path().join("schedstat");
+        let text = std::fs::read_to_string(path).ok()?;
+        ns += text.split_whitespace().next()?.parse::<u64>().ok()?;
+    }
+    Some(Duration::from_nanos(ns))
+}
+
+criterion_group! {
+    name = benches;
+    config = benches::config().sample_size(10);
+    targets = bench
+}
+criterion_main!(benches);
