@@ -335,7 +335,7 @@ fn dependent_candidates_are_skipped() {
                 .filter(|t| *t == "g" || t.starts_with("g^"))
                 .count();
             assert_eq!(powers, 1, "{terms:?}");
-            assert_eq!(out.model().bias(), 0.0);
+            assert_eq!(out.model().bias().to_bits(), 0f64.to_bits());
         }
     }
 }
@@ -375,7 +375,7 @@ fn an_all_zero_output_gives_the_zero_model() {
     let out = &m.outputs()[0];
     assert!(out.path().is_empty());
     assert!(out.model().genes().is_empty());
-    assert_eq!(out.model().bias(), 0.0);
+    assert_eq!(out.model().bias().to_bits(), 0f64.to_bits());
 }
 
 #[test]
@@ -611,7 +611,7 @@ proptest! {
         if let StopCriterion::Aic | StopCriterion::Bic = criterion {
             let vals: Vec<f64> = out.path().iter().map(|s| s.criterion.unwrap()).collect();
             let min = vals.iter().copied().fold(f64::INFINITY, f64::min);
-            prop_assert_eq!(vals[kept - 1], min);
+            prop_assert_eq!(vals[kept - 1].to_bits(), min.to_bits());
             prop_assert!(vals[..kept - 1].iter().all(|&v| v > min));
         }
     }
