@@ -34,12 +34,12 @@ fn spec() -> NarxSpec {
     .unwrap()
 }
 
-/// The training runs of the paper's simulation plan (seed 1).
-fn runs() -> Vec<NarxRun> {
+/// The training or test runs of the paper's simulation plan (seed 1).
+fn plan_runs(role: Role) -> Vec<NarxRun> {
     crane_model::paper::simulation_plan(1)
         .entries
         .into_iter()
-        .filter(|e| e.role == Role::Train)
+        .filter(|e| e.role == role)
         .map(|e| NarxRun {
             name: e.run.name,
             inputs: vec![e.run.u],
@@ -51,7 +51,7 @@ fn runs() -> Vec<NarxRun> {
 
 fn bench(c: &mut Criterion) {
     let spec = spec();
-    let runs = runs();
+    let runs = plan_runs(Role::Train);
     let config = FrolsConfig {
         degree: 3,
         max_terms: TERMS,
@@ -71,6 +71,30 @@ fn bench(c: &mut Criterion) {
         fit.outputs()[1].path().len()
     );
     let per_output = candidates * rows * TERMS as u64;
+    // Not timed: how well these models predict the plan's test runs (mean Theil over runs),
+    // for the 30-term path and for the default criterion (AIC).
+    let test = plan_runs(Role::Test);
+    let aic = FrolsConfig::default().validate().unwrap();
+    for (name, model) in [
+        ("30 terms", &fit),
+        ("AIC", &fit_frols(&spec, &runs, &aic).unwrap()),
+    ] {
+        let p = model.predictor().unwrap();
+        let kept: Vec<usize> = model.outputs().iter().map(|o| o.terms().len()).collect();
+        for h in [10, 20] {
+            let m = p.k_step_metrics(&test, h).unwrap();
+            let theil: Vec<f64> = m
+                .iter()
+                .map(|per_run| per_run.iter().map(|r| r.theil).sum::<f64>() / per_run.len() as f64)
+                .collect();
+            eprintln!(
+                "frols {name} ({kept:?} terms): {} test runs, h = {h}: mean Theil x {:.5}, alpha {:.5}",
+                test.len(),
+                theil[0],
+                theil[1]
+            );
+        }
+    }
 
     let mut g = c.benchmark_group("frols_cpu");
     g.throughput(Throughput::Elements(2 * per_output));
