@@ -830,15 +830,60 @@ fn project(
                 *d = a * b;
             }
         }
-        for (i, node) in set.nodes.iter().enumerate() {
-            if state[off + i] != State::Active {
-                continue;
-            }
+        // Nodes with one parent are consecutive: four at a time share the parent's loads.
+        let mut i = 0;
+        while i < set.nodes.len() {
+            let node = set.nodes[i];
             let p = &buf.parents[node.parent as usize * CHUNK_ROWS..][..len];
-            let xq = &buf.scaled[usize::from(node.var) * CHUNK_ROWS..][..len];
-            alpha[off + i] += dot(p, xq);
+            let xq = |v: u16| &buf.scaled[usize::from(v) * CHUNK_ROWS..][..len];
+            let four = i + 4 <= set.nodes.len()
+                && set.nodes[i..i + 4].iter().all(|n| n.parent == node.parent)
+                && state[off + i..off + i + 4]
+                    .iter()
+                    .all(|&s| s == State::Active);
+            if four {
+                let v = |k: usize| xq(set.nodes[i + k].var);
+                let d = dot4(p, [v(0), v(1), v(2), v(3)]);
+                for (a, d) in alpha[off + i..off + i + 4].iter_mut().zip(d) {
+                    *a += d;
+                }
+                i += 4;
+            } else {
+                if state[off + i] == State::Active {
+                    alpha[off + i] += dot(p, xq(node.var));
+                }
+                i += 1;
+            }
         }
     }
+}
+
+/// `[p·x₀, p·x₁, p·x₂, p·x₃]`, each with four partial sums (fixed order): one load of `p`
+/// serves four products.
+fn dot4(p: &[f64], x: [&[f64]; 4]) -> [f64; 4] {
+    let n = p.len() / 4 * 4;
+    let [x0, x1, x2, x3] = x.map(|v| &v[..n]);
+    let mut s = [[0.0f64; 4]; 4];
+    let rows = p[..n]
+        .chunks_exact(4)
+        .zip(x0.chunks_exact(4))
+        .zip(x1.chunks_exact(4))
+        .zip(x2.chunks_exact(4))
+        .zip(x3.chunks_exact(4));
+    for ((((pv, a), b), c), d) in rows {
+        for l in 0..4 {
+            s[0][l] += pv[l] * a[l];
+            s[1][l] += pv[l] * b[l];
+            s[2][l] += pv[l] * c[l];
+            s[3][l] += pv[l] * d[l];
+        }
+    }
+    let mut out = [0.0; 4];
+    for ((o, sk), xk) in out.iter_mut().zip(&s).zip(&x) {
+        let tail: f64 = p[n..].iter().zip(&xk[n..]).map(|(a, b)| a * b).sum();
+        *o = (sk[0] + sk[1]) + (sk[2] + sk[3]) + tail;
+    }
+    out
 }
 
 /// The forward selection path (module docs).
