@@ -1037,24 +1037,35 @@ mod tests {
     fn chunked_projections_equal_plain_dot_products() {
         let n = 2 * CHUNK_ROWS + 37;
         let val = |a: usize, b: usize| ((a * 31 + b * 17) % 23) as f64 / 7.0 - 1.5;
-        let cols: Vec<Vec<f64>> = (0..3)
+        // Five variables: parents with four or more children, so groups of four and
+        // single nodes both occur.
+        let cols: Vec<Vec<f64>> = (0..5)
             .map(|v| (0..n).map(|i| val(i, v)).collect())
             .collect();
         let refs: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
         let q: Vec<f64> = (0..n).map(|i| val(i, 7)).collect();
-        let set = CandidateSet::new(3, 3, true);
+        let set = CandidateSet::new(5, 3, true);
         let mut buf = Chunks::new(&set);
         let mut alpha = vec![0.0; set.len()];
-        let state = vec![State::Active; set.len()];
+        // Every candidate active, then every third one inactive (the groups break up).
+        let mut state = vec![State::Active; set.len()];
+        project(&set, &refs, &q, &state, &mut buf, &mut alpha);
+        let all = alpha.clone();
+        for j in (0..set.len()).step_by(3) {
+            state[j] = State::Chosen;
+        }
         project(&set, &refs, &q, &state, &mut buf, &mut alpha);
         let (norms, ty) = moments(&set, &refs, &q, &mut buf);
         for j in 0..set.len() {
             let c = set.monomial(j).values(&refs, n);
             let want: f64 = c.iter().zip(&q).map(|(a, b)| a * b).sum();
-            assert!(
-                (alpha[j] - want).abs() <= 1e-12 * want.abs().max(1.0),
-                "{j}"
-            );
+            let close = |got: f64| (got - want).abs() <= 1e-12 * want.abs().max(1.0);
+            assert!(close(all[j]), "{j}");
+            if j % 3 == 0 {
+                assert_eq!(alpha[j].to_bits(), 0f64.to_bits(), "{j} is not active");
+            } else {
+                assert!(close(alpha[j]), "{j}");
+            }
             assert!((ty[j] - want).abs() <= 1e-12 * want.abs().max(1.0), "{j}");
             let nn: f64 = c.iter().map(|a| a * a).sum();
             assert!((norms[j] - nn).abs() <= 1e-12 * nn, "{j}");
