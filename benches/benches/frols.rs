@@ -5,6 +5,9 @@
 //! they would only add candidates dependent on the constant): 560 candidate terms with the
 //! constant, 30 terms selected per output (`StopCriterion::TermCap`).
 //!
+//! `frols_cpu/fit_two_outputs_preset_constants` is the same with all four of the preset's
+//! constants (`ts = 0.1` here; 15 regressors, 816 candidates).
+//!
 //! `frols_cpu/fit_two_outputs` is the whole fit (both outputs, final least squares; the two
 //! outputs run on rayon) timed by the on-CPU time of every thread of the process, i.e. the
 //! time it takes on one core; `frols/fit_two_outputs_wall` is the same by wall clock. `Throughput::Elements` = candidate terms × rows × selected terms of
@@ -104,6 +107,45 @@ fn bench(c: &mut Criterion) {
                 let start = process_cpu_time().expect("checked above");
                 for _ in 0..iters {
                     black_box(fit_frols(black_box(&spec), &runs, &config).unwrap());
+                }
+                process_cpu_time().expect("checked above") - start
+            })
+        });
+    }
+    // The preset's full constant set (m, g, 1/l, ts): 15 regressors, 816 candidates, of which
+    // every multiple of g or ts by the others' monomials is dependent.
+    let full_spec = NarxSpec::new(
+        spec.inputs().to_vec(),
+        spec.outputs().to_vec(),
+        ["m", "g", "1/l", "ts"]
+            .into_iter()
+            .map(RunConstant::new)
+            .collect(),
+        Coupling::Coupled,
+    )
+    .unwrap();
+    let full_runs: Vec<NarxRun> = runs
+        .iter()
+        .map(|r| NarxRun {
+            constants: vec![r.constants[0], 9.81, r.constants[1], 0.1],
+            ..r.clone()
+        })
+        .collect();
+    let full = fit_frols(&full_spec, &full_runs, &config).unwrap();
+    let full_elements = 2 * full.outputs()[0].candidates() as u64 * rows * TERMS as u64;
+    eprintln!(
+        "frols bench, preset constants: {} candidates, {} and {} dependent at the end",
+        full.outputs()[0].candidates(),
+        full.outputs()[0].dependent(),
+        full.outputs()[1].dependent()
+    );
+    g.throughput(Throughput::Elements(full_elements));
+    if process_cpu_time().is_some() {
+        g.bench_function("fit_two_outputs_preset_constants", |b| {
+            b.iter_custom(|iters| {
+                let start = process_cpu_time().expect("checked above");
+                for _ in 0..iters {
+                    black_box(fit_frols(black_box(&full_spec), &full_runs, &config).unwrap());
                 }
                 process_cpu_time().expect("checked above") - start
             })
