@@ -589,14 +589,16 @@ fn fit_output(
     let sel = select(&set, &cols, y, config)?;
     let kept = match config.criterion {
         StopCriterion::ErrThreshold { .. } | StopCriterion::TermCap => sel.path.len(),
-        _ => {
-            let mut best = 0;
+        StopCriterion::Aic | StopCriterion::Bic | StopCriterion::Fpe | StopCriterion::Lilc => {
+            // The shortest prefix with the smallest criterion (every step has a value).
+            let mut best: Option<(usize, f64)> = None;
             for (k, s) in sel.path.iter().enumerate() {
-                if s.criterion < sel.path[best].criterion {
-                    best = k;
+                let v = s.criterion.unwrap_or(f64::INFINITY);
+                if best.is_none_or(|(_, b)| v < b) {
+                    best = Some((k + 1, v));
                 }
             }
-            if sel.path.is_empty() { 0 } else { best + 1 }
+            best.map_or(0, |(k, _)| k)
         }
     };
     let terms: Vec<Monomial> = sel.path[..kept].iter().map(|s| s.term.clone()).collect();
