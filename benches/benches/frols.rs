@@ -13,7 +13,8 @@
 //! time it takes on one core; `frols/fit_two_outputs_wall` is the same by wall clock. `Throughput::Elements` = candidate terms × rows × selected terms of
 //! every output fitted (the multiply-adds of the selection's dot products).
 //!
-//! Run with `cargo bench -p benches --bench frols`.
+//! Run with `cargo bench -p benches --bench frols`; with `FROLS_POLISH=1` the setup also
+//! polishes the 30-term models by the joint horizon LM and prints their test accuracy.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -21,8 +22,10 @@ use std::time::Duration;
 use crane_model::Role;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use mggp::narx::{
-    Channel, Coupling, FrolsConfig, NarxRun, NarxSpec, RunConstant, StopCriterion, fit_frols,
+    Channel, Coupling, FrolsConfig, HorizonConfig, NarxRun, NarxSpec, RunConstant, StopCriterion,
+    fit_frols,
 };
+use nlls::LevenbergMarquardt;
 
 const TERMS: usize = 30;
 
@@ -78,10 +81,30 @@ fn bench(c: &mut Criterion) {
     // for the 30-term path and for the default criterion (AIC).
     let test = plan_runs(Role::Test);
     let aic = FrolsConfig::default().validate().unwrap();
-    for (name, model) in [
-        ("30 terms", &fit),
-        ("AIC", &fit_frols(&spec, &runs, &aic).unwrap()),
-    ] {
+    let mut models = vec![
+        ("30 terms".to_string(), fit.clone()),
+        ("AIC".to_string(), fit_frols(&spec, &runs, &aic).unwrap()),
+    ];
+    // With FROLS_POLISH=1 also the 30-term models polished by the joint horizon LM (P = 20,
+    // every start): slow, so off by default.
+    if std::env::var_os("FROLS_POLISH").is_some() {
+        let t = std::time::Instant::now();
+        let (polished, reports) = fit
+            .polish(
+                &runs,
+                &HorizonConfig::default(),
+                &LevenbergMarquardt::default(),
+            )
+            .unwrap();
+        eprintln!(
+            "frols polish: {:.1} s wall, horizon cost {:.3e} -> {:.3e}",
+            t.elapsed().as_secs_f64(),
+            reports[0].initial_cost,
+            reports[0].final_cost
+        );
+        models.push(("30 terms polished".to_string(), polished));
+    }
+    for (name, model) in &models {
         let p = model.predictor().unwrap();
         let kept: Vec<usize> = model.outputs().iter().map(|o| o.terms().len()).collect();
         for h in [10, 20] {
