@@ -155,7 +155,8 @@ pub struct HorizonFitness<'a> {
 }
 
 impl<'a> HorizonFitness<'a> {
-    /// A horizon fitness with the default LM settings and filter, no partners and no limit
+    /// A horizon fitness with the pipeline's LM settings (`nlls`'s Nielsen preset) and the
+    /// default filter, no partners and no limit
     /// on the refinements per generation.
     pub fn new(spec: &NarxSpec, runs: &'a [NarxRun], output: usize, config: HorizonConfig) -> Self {
         HorizonFitness {
@@ -164,7 +165,7 @@ impl<'a> HorizonFitness<'a> {
             output,
             partners: Vec::new(),
             config,
-            lm: LevenbergMarquardt::default(),
+            lm: super::identify::horizon_solver(),
             filter: RefineFilter::default(),
             refine_limit: usize::MAX,
             counters: Counters::default(),

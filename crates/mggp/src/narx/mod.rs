@@ -57,6 +57,7 @@ mod arx;
 mod data;
 mod error;
 mod fitness;
+pub mod frols;
 pub mod identify;
 mod metrics;
 mod objective;

@@ -479,7 +479,7 @@ impl<'a> Identification<'a> {
             .primitive_set()
             .with_functions(&config.functions);
         let columns = regressors.column_refs();
-        let lm = LevenbergMarquardt::default().with_max_iterations(config.lm_iterations.max(1));
+        let lm = horizon_solver().with_max_iterations(config.lm_iterations.max(1));
         let refine_limit = if config.lm_iterations == 0 {
             0
         } else {
@@ -544,9 +544,7 @@ impl<'a> Identification<'a> {
             output,
             config.objective_on(spec, train, config.polish_starts, train_weights),
         )
-        .with_solver(
-            LevenbergMarquardt::default().with_max_iterations(config.polish_iterations.max(1)),
-        )
+        .with_solver(horizon_solver().with_max_iterations(config.polish_iterations.max(1)))
         .with_filter(if config.polish_iterations > 0 {
             RefineFilter::Always
         } else {
@@ -649,6 +647,15 @@ impl<'a> Identification<'a> {
             },
         })
     }
+}
+
+/// The solver of the horizon refinement: `nlls`'s Nielsen preset, the settings the pipeline
+/// was tuned and measured with (the crane reproductions, the run weighting, the choice
+/// rules). `nlls`'s default became Moré's trust region, which reaches certified values on
+/// the NIST problems; its effect on the pipeline is not measured yet, so the pipeline keeps
+/// its results.
+pub(crate) fn horizon_solver() -> LevenbergMarquardt {
+    LevenbergMarquardt::nielsen_v1()
 }
 
 /// The default partners of output `output`: the [`linear_model`]s of the other outputs when

@@ -3,7 +3,6 @@
 use std::time::{Duration, Instant};
 
 use gp_core::Tree;
-use nlls::LevenbergMarquardt;
 
 use super::{Identification, Identified, IdentifyConfig, Progress, ProgressFn};
 use crate::model::Model;
@@ -173,7 +172,7 @@ fn joint_polish(
             ..horizon
         };
         let objective = HorizonObjective::joint(spec, train, &slots, &horizon)?;
-        let lm = LevenbergMarquardt::default().with_max_iterations(config.polish_iterations);
+        let lm = super::horizon_solver().with_max_iterations(config.polish_iterations);
         let (refined, _) = refine_joint(&pair, &objective, &lm)?;
         for (m, r) in models.iter_mut().zip(&refined) {
             m.set_parameters(r.bias(), r.weights());

@@ -1,0 +1,203 @@
+//! Benchmarks of `mggp::narx::frols`: a degree-3 FROLS fit of the crane's two outputs on the
+//! paper's simulation training plan (`crane_model::paper::simulation_plan(1)`, its 12 training
+//! runs × 2000 samples), coupled, over 13 regressors: `u(k−1..k−5)`, `x(k−1..k−3)`,
+//! `alpha(k−1..k−3)`, `m` and `1/l` (the preset's `g` and `ts` are the same in every run, so
+//! they would only add candidates dependent on the constant): 560 candidate terms with the
+//! constant, 30 terms selected per output (`StopCriterion::TermCap`).
+//!
+//! `frols_cpu/fit_two_outputs_preset_constants` is the same with all four of the preset's
+//! constants (`ts = 0.1` here; 15 regressors, 816 candidates).
+//!
+//! `frols_cpu/fit_two_outputs` is the whole fit (both outputs, final least squares; the two
+//! outputs run on rayon) timed by the on-CPU time of every thread of the process, i.e. the
+//! time it takes on one core; `frols/fit_two_outputs_wall` is the same by wall clock. `Throughput::Elements` = candidate terms × rows × selected terms of
+//! every output fitted (the multiply-adds of the selection's dot products).
+//!
+//! Run with `cargo bench -p benches --bench frols`; with `FROLS_POLISH=1` the setup also
+//! polishes the 30-term models by the joint horizon LM and prints their test accuracy.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use crane_model::Role;
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use mggp::narx::frols::{FrolsConfig, StopCriterion, fit_frols};
+use mggp::narx::{Channel, Coupling, HorizonConfig, NarxRun, NarxSpec, RunConstant};
+use nlls::LevenbergMarquardt;
+
+const TERMS: usize = 30;
+
+/// The coupled simulation terminal set without the run-invariant constants.
+fn spec() -> NarxSpec {
+    NarxSpec::new(
+        vec![Channel::new("u", 1..=5)],
+        vec![Channel::new("x", 1..=3), Channel::new("alpha", 1..=3)],
+        vec![RunConstant::new("m"), RunConstant::new("1/l")],
+        Coupling::Coupled,
+    )
+    .unwrap()
+}
+
+/// The training or test runs of the paper's simulation plan (seed 1).
+fn plan_runs(role: Role) -> Vec<NarxRun> {
+    crane_model::paper::simulation_plan(1)
+        .entries
+        .into_iter()
+        .filter(|e| e.role == role)
+        .map(|e| NarxRun {
+            name: e.run.name,
+            inputs: vec![e.run.u],
+            outputs: vec![e.run.x, e.run.alpha],
+            constants: vec![e.run.m, 1.0 / e.run.l],
+        })
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let spec = spec();
+    let runs = plan_runs(Role::Train);
+    let config = FrolsConfig {
+        degree: 3,
+        max_terms: TERMS,
+        criterion: StopCriterion::TermCap,
+        constant: true,
+    }
+    .validate()
+    .unwrap();
+    let fit = fit_frols(&spec, &runs, &config).unwrap();
+    let out = &fit.outputs()[0];
+    let rows = out.rows() as u64;
+    let candidates = out.candidates() as u64;
+    eprintln!(
+        "frols bench: {} runs, {rows} rows, {candidates} candidates, {} and {} terms selected",
+        runs.len(),
+        fit.outputs()[0].path().len(),
+        fit.outputs()[1].path().len()
+    );
+    let per_output = candidates * rows * TERMS as u64;
+    // Not timed: how well these models predict the plan's test runs (mean Theil over runs),
+    // for the 30-term path and for the default criterion (AIC).
+    let test = plan_runs(Role::Test);
+    let aic = FrolsConfig::default().validate().unwrap();
+    let mut models = vec![
+        ("30 terms".to_string(), fit.clone()),
+        ("AIC".to_string(), fit_frols(&spec, &runs, &aic).unwrap()),
+    ];
+    // With FROLS_POLISH=1 also the 30-term models polished by the joint horizon LM (P = 20,
+    // every start): slow, so off by default.
+    if std::env::var_os("FROLS_POLISH").is_some() {
+        let t = std::time::Instant::now();
+        let (polished, reports) = fit
+            .polish(
+                &runs,
+                &HorizonConfig::default(),
+                &LevenbergMarquardt::default(),
+            )
+            .unwrap();
+        eprintln!(
+            "frols polish: {:.1} s wall, horizon cost {:.3e} -> {:.3e}",
+            t.elapsed().as_secs_f64(),
+            reports[0].initial_cost,
+            reports[0].final_cost
+        );
+        models.push(("30 terms polished".to_string(), polished));
+    }
+    for (name, model) in &models {
+        let p = model.predictor().unwrap();
+        let kept: Vec<usize> = model.outputs().iter().map(|o| o.terms().len()).collect();
+        for h in [10, 20] {
+            let m = p.k_step_metrics(&test, h).unwrap();
+            let theil: Vec<f64> = m
+                .iter()
+                .map(|per_run| per_run.iter().map(|r| r.theil).sum::<f64>() / per_run.len() as f64)
+                .collect();
+            eprintln!(
+                "frols {name} ({kept:?} terms): {} test runs, h = {h}: mean Theil x {:.5}, alpha {:.5}",
+                test.len(),
+                theil[0],
+                theil[1]
+            );
+        }
+    }
+
+    let mut g = c.benchmark_group("frols_cpu");
+    g.throughput(Throughput::Elements(2 * per_output));
+    if process_cpu_time().is_some() {
+        g.bench_function("fit_two_outputs", |b| {
+            b.iter_custom(|iters| {
+                let start = process_cpu_time().expect("checked above");
+                for _ in 0..iters {
+                    black_box(fit_frols(black_box(&spec), &runs, &config).unwrap());
+                }
+                process_cpu_time().expect("checked above") - start
+            })
+        });
+    }
+    // The preset's full constant set (m, g, 1/l, ts): 15 regressors, 816 candidates, of which
+    // every multiple of g or ts by the others' monomials is dependent.
+    let full_spec = NarxSpec::new(
+        spec.inputs().to_vec(),
+        spec.outputs().to_vec(),
+        ["m", "g", "1/l", "ts"]
+            .into_iter()
+            .map(RunConstant::new)
+            .collect(),
+        Coupling::Coupled,
+    )
+    .unwrap();
+    let full_runs: Vec<NarxRun> = runs
+        .iter()
+        .map(|r| NarxRun {
+            constants: vec![r.constants[0], 9.81, r.constants[1], 0.1],
+            ..r.clone()
+        })
+        .collect();
+    let full = fit_frols(&full_spec, &full_runs, &config).unwrap();
+    let full_elements = 2 * full.outputs()[0].candidates() as u64 * rows * TERMS as u64;
+    eprintln!(
+        "frols bench, preset constants: {} candidates, {} and {} dependent at the end",
+        full.outputs()[0].candidates(),
+        full.outputs()[0].dependent(),
+        full.outputs()[1].dependent()
+    );
+    g.throughput(Throughput::Elements(full_elements));
+    if process_cpu_time().is_some() {
+        g.bench_function("fit_two_outputs_preset_constants", |b| {
+            b.iter_custom(|iters| {
+                let start = process_cpu_time().expect("checked above");
+                for _ in 0..iters {
+                    black_box(fit_frols(black_box(&full_spec), &full_runs, &config).unwrap());
+                }
+                process_cpu_time().expect("checked above") - start
+            })
+        });
+    }
+    g.finish();
+
+    let mut g = c.benchmark_group("frols");
+    g.throughput(Throughput::Elements(2 * per_output));
+    g.bench_function("fit_two_outputs_wall", |b| {
+        b.iter(|| black_box(fit_frols(black_box(&spec), &runs, &config).unwrap()))
+    });
+    g.finish();
+}
+
+/// On-CPU time of the whole process: the first field of every thread's
+/// `/proc/self/task/*/schedstat`, summed (ns), so work done on rayon's workers counts too;
+/// `None` where those files do not exist (non-Linux).
+fn process_cpu_time() -> Option<Duration> {
+    let mut ns = 0u64;
+    for task in std::fs::read_dir("/proc/self/task").ok()? {
+        let path = task.ok()?.path().join("schedstat");
+        let text = std::fs::read_to_string(path).ok()?;
+        ns += text.split_whitespace().next()?.parse::<u64>().ok()?;
+    }
+    Some(Duration::from_nanos(ns))
+}
+
+criterion_group! {
+    name = benches;
+    config = benches::config().sample_size(10);
+    targets = bench
+}
+criterion_main!(benches);
