@@ -21,7 +21,7 @@
 use std::ops::ControlFlow;
 use std::time::Instant;
 
-use gp_core::{PrimitiveSet, Symbol, Tree};
+use gp_core::{ConstantSpec, PrimitiveSet, Symbol, Tree};
 use mggp::narx::{
     ArxConfig, ArxOrders, Channel, Coupling, HorizonConfig, HorizonFitness, JacobianMode,
     MetricsSummary, NarxRun, NarxSpec, Predictor, RefineFilter, Regressors, StartSelection,
@@ -54,11 +54,16 @@ cascaded_tanks: Cascaded Tanks study driver (free-run test RMS, protocol of the 
   --filter F           default (one-step NMSE <= 1e-3) | never | always | a threshold [always]
   --polish N           LM iterations of the final polish (0: none) [50]
   --polish-members N   front members polished (lowest evolution error first) [8]
-  --seed-ind S         seed individuals: none | linear | sqrt (linear plus sqrt(y) genes) [none]
+  --seed-ind S         seed individuals: none | linear | sqrt (linear, and y, sqrt(y), u genes)
+                       | sqrt-only (the second alone) [none]
   --val-frac F         last fraction of the estimation record used for the choice [0.25]
   --train T            head (estimation minus validation part) | all [head]
   --choice C           free (validation free-run RMS) | theil:K (k-step Theil) [free]
   --tol T              parsimony tolerance of the choice, relative [0.0]
+  --constants W:LO:HI  ephemeral random constants: relative weight among the terminals (each
+                       variable weighs 1), drawn uniformly from [LO, HI) [none]
+  --refit              after the choice, refine the chosen model's weights by a free-run LM
+                       (--polish iterations) on the whole estimation record; report that
   --front              print every front member (with its test RMS, diagnostic only)
 ";
 
@@ -79,6 +84,7 @@ enum SeedInd {
     None,
     Linear,
     Sqrt,
+    SqrtOnly,
 }
 
 #[derive(Clone, Debug)]
@@ -108,6 +114,8 @@ struct Opts {
     choice: Choice,
     tol: f64,
     front: bool,
+    refit: bool,
+    constants: Option<ConstantSpec>,
 }
 
 impl Default for Opts {
@@ -138,6 +146,8 @@ impl Default for Opts {
             choice: Choice::FreeRun,
             tol: 0.0,
             front: false,
+            refit: false,
+            constants: None,
         }
     }
 }
@@ -199,6 +209,10 @@ fn parse_args() -> Result<Opts, String> {
         }
         if flag == "--front" {
             o.front = true;
+            continue;
+        }
+        if flag == "--refit" {
+            o.refit = true;
             continue;
         }
         let value = args
@@ -287,6 +301,7 @@ fn parse_args() -> Result<Opts, String> {
                     "none" => SeedInd::None,
                     "linear" => SeedInd::Linear,
                     "sqrt" => SeedInd::Sqrt,
+                    "sqrt-only" => SeedInd::SqrtOnly,
                     _ => {
                         return Err(format!(
                             "--seed-ind `{value}`: expected none, linear or sqrt"
@@ -317,6 +332,17 @@ fn parse_args() -> Result<Opts, String> {
                 }
             }
             "--tol" => o.tol = real(&value)?,
+            "--constants" => {
+                let parts: Vec<&str> = value.split(':').collect();
+                let [w, lo, hi] = parts.as_slice() else {
+                    return Err(format!("--constants `{value}`: expected WEIGHT:LOW:HIGH"));
+                };
+                o.constants = Some(ConstantSpec {
+                    weight: real(w)?,
+                    low: real(lo)?,
+                    high: real(hi)?,
+                });
+            }
             _ => return Err(format!("unknown option {flag} (see --help)")),
         }
     }
@@ -458,6 +484,36 @@ fn test_rms(spec: &NarxSpec, model: &Model, d: &Data) -> f64 {
     )
 }
 
+/// Diagnostic of the test free run: the RMS over the samples where the sensor is below its
+/// 10 V saturation, the RMS over the saturated ones, and the largest simulated value.
+fn test_breakdown(spec: &NarxSpec, model: &Model, d: &Data) -> (f64, f64, f64) {
+    let lag = spec.max_lag();
+    let from = INIT_WINDOW - lag;
+    let r = run("test", &d.u_val[from..], &d.y_val[from..]);
+    let Ok(p) = Predictor::single(spec, 0, model) else {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    };
+    let Ok(s) = p.simulate(&r) else {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    };
+    let (mut a, mut b) = ((0.0, 0usize), (0.0, 0usize));
+    for (y, yh) in s.measured(&r, 0).iter().zip(&s.values[0]) {
+        let e = (y - yh) * (y - yh);
+        let slot = if *y >= 9.99 { &mut b } else { &mut a };
+        slot.0 += e;
+        slot.1 += 1;
+    }
+    let top = s.values[0]
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max);
+    (
+        (a.0 / a.1 as f64).sqrt(),
+        (b.0 / b.1.max(1) as f64).sqrt(),
+        top,
+    )
+}
+
 /// Mean Theil coefficient of the `k`-step prediction on `r`; infinity when it fails.
 fn theil(spec: &NarxSpec, model: &Model, r: &NarxRun, k: usize) -> f64 {
     let Ok(p) = Predictor::single(spec, 0, model) else {
@@ -470,6 +526,12 @@ fn theil(spec: &NarxSpec, model: &Model, r: &NarxRun, k: usize) -> f64 {
         }
         Err(_) => f64::INFINITY,
     }
+}
+
+fn variance(y: &[f64]) -> f64 {
+    let n = y.len() as f64;
+    let mean = y.iter().sum::<f64>() / n;
+    y.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n
 }
 
 fn median(v: &[f64]) -> f64 {
@@ -517,8 +579,8 @@ fn horizon_config(
 fn arx_study(o: &Opts, d: &Data) -> Result<(), String> {
     println!("ARX grid (least squares on the training part; free-run RMS in V)");
     println!(
-        "{:>4} {:>3} {:>3} {:>3} {:>10} {:>10} {:>10}",
-        "bias", "na", "nb", "nk", "train", "val", "test"
+        "{:>4} {:>3} {:>3} {:>3} {:>10} {:>10} {:>10} {:>12}",
+        "bias", "na", "nb", "nk", "train", "val", "test", "1-step NMSE"
     );
     let mut best: Vec<(bool, f64, f64, ArxOrders)> = Vec::new();
     for &bias in &o.arx_bias {
@@ -543,7 +605,11 @@ fn arx_study(o: &Opts, d: &Data) -> Result<(), String> {
                     let tr = free_rms(&spec, m, &s.train);
                     let va = free_rms(&spec, m, &s.val);
                     let te = test_rms(&spec, m, d);
-                    println!("{bias:>4} {na:>3} {nb:>3} {nk:>3} {tr:>10.4} {va:>10.4} {te:>10.4}");
+                    // The quantity RefineFilter::OneStepNmseBelow compares with its threshold.
+                    let nmse = arx.fits()[0].mse / variance(&s.train.outputs[0]);
+                    println!(
+                        "{bias:>4} {na:>3} {nb:>3} {nk:>3} {tr:>10.4} {va:>10.4} {te:>10.4} {nmse:>12.3e}"
+                    );
                     if row_best.is_none_or(|(v, _, _)| va < v) {
                         row_best = Some((va, te, orders));
                     }
@@ -578,7 +644,7 @@ fn seed_individuals(o: &Opts) -> Vec<Vec<Tree>> {
     match o.seed_ind {
         SeedInd::None => vec![],
         SeedInd::Linear => vec![linear],
-        SeedInd::Sqrt => {
+        SeedInd::Sqrt | SeedInd::SqrtOnly => {
             // Torricelli outflow: the level changes with sqrt of the levels.
             let mut s: Vec<Tree> = ys
                 .iter()
@@ -592,7 +658,11 @@ fn seed_individuals(o: &Opts) -> Vec<Vec<Tree>> {
                 .collect();
             s.extend(us.iter().take(2).map(|&v| leaf(v)));
             s.truncate(o.max_genes);
-            vec![linear, s]
+            if o.seed_ind == SeedInd::SqrtOnly {
+                vec![s]
+            } else {
+                vec![linear, s]
+            }
         }
     }
 }
@@ -623,6 +693,8 @@ fn mggp_fit(o: &Opts, d: &Data, seed: u64) -> Result<(f64, f64, usize), String> 
         generations: o.gens,
         max_genes: o.max_genes,
         max_depth: o.max_depth,
+        // PTC2 starts no deeper than the limit of the offspring.
+        init_max_depth: o.max_depth.min(MggpConfig::default().init_max_depth),
         seed,
         ..MggpConfig::default()
     }
@@ -690,9 +762,11 @@ fn mggp_fit(o: &Opts, d: &Data, seed: u64) -> Result<(f64, f64, usize), String> 
         } else {
             f.model.clone()
         };
+        // The k-step Theil column is printed for every choice rule (20 steps unless chosen
+        // by Theil), so the rules can be compared on one front.
         let k = match o.choice {
             Choice::Theil(k) => k,
-            Choice::FreeRun => 1,
+            Choice::FreeRun => 20,
         };
         members.push(Member {
             complexity: model.complexity(),
@@ -753,7 +827,32 @@ fn mggp_fit(o: &Opts, d: &Data, seed: u64) -> Result<(f64, f64, usize), String> 
         polish_time.as_secs_f64()
     );
     println!("  chosen: y = {}", c.model.to_infix(&ps));
-    Ok((c.test, oracle, c.complexity))
+    let (unsat, sat, top) = test_breakdown(&spec, &c.model, d);
+    println!(
+        "  test RMS below saturation {unsat:.4} V, at saturation (y = 10 V) {sat:.4} V, largest ŷ {top:.2} V"
+    );
+    if !o.refit {
+        return Ok((c.test, oracle, c.complexity));
+    }
+    // The structure stays; its weights are refined by LM on the free run of the whole
+    // estimation record (the validation part too).
+    let all = run("estimation", &d.u_est, &d.y_est);
+    let whole = std::slice::from_ref(&all);
+    let refit = HorizonFitness::new(
+        &spec,
+        whole,
+        0,
+        horizon_config(Objective::Free, &all, lag, StartSelection::All),
+    )
+    .with_solver(LevenbergMarquardt::default().with_max_iterations(o.polish.max(1)))
+    .with_filter(RefineFilter::Always);
+    let (_, refitted) = refit.score(&c.model, 0.0);
+    let test = test_rms(&spec, &refitted, d);
+    println!(
+        "  refit on the whole estimation record: test {test:.4} V (estimation free run {:.4})",
+        free_rms(&spec, &refitted, &all)
+    );
+    Ok((test, oracle, c.complexity))
 }
 
 fn main() {
