@@ -546,6 +546,17 @@ fn median(v: &[f64]) -> f64 {
 }
 
 fn narx_spec(u_lags: &[usize], y_lags: &[usize]) -> Result<NarxSpec, String> {
+    // The test free run is initialised inside the first 50 samples only.
+    if let Some(&l) = u_lags
+        .iter()
+        .chain(y_lags)
+        .max()
+        .filter(|&&l| l > INIT_WINDOW)
+    {
+        return Err(format!(
+            "lag {l}: the protocol initialises from the first {INIT_WINDOW} test samples, so lags are at most {INIT_WINDOW}"
+        ));
+    }
     NarxSpec::new(
         vec![Channel::new("u", u_lags.iter().copied())],
         vec![Channel::new("y", y_lags.iter().copied())],
