@@ -3,7 +3,7 @@
 //! Commands:
 //! - `reproduce`: rebuild the paper's tables and figures from the built-in plans
 //!   (`--quick`, `--seed N`, `--out DIR`, `--only sim|stand`, `--threads N`).
-//! - `ci`: the checks `.ci/run` performs (format, clippy, docs, tests), in the same order.
+//! - `ci`: runs `.ci/run` (format, clippy, docs, tests, a quick reproduction).
 
 mod paper;
 mod plot;
@@ -13,48 +13,29 @@ use std::process::{Command, ExitCode};
 
 use anyhow::{Context, Result, bail};
 
-/// `cargo xtask ci`: the same checks CI runs, stopping at the first failure.
+/// `cargo xtask ci`: runs `.ci/run` itself, so the two cannot drift apart.
 struct Ci;
 
 impl Ci {
     fn run(&self) -> Result<()> {
-        let steps: [(&str, &[&str]); 4] = [
-            ("format", &["fmt", "--all", "--", "--check"]),
-            (
-                "clippy",
-                &[
-                    "clippy",
-                    "--workspace",
-                    "--all-targets",
-                    "--",
-                    "-D",
-                    "warnings",
-                ],
-            ),
-            ("docs", &["doc", "--workspace", "--no-deps"]),
-            ("tests", &["test", "--workspace"]),
-        ];
-        for (name, args) in steps {
-            eprintln!("xtask ci: {name}: cargo {}", args.join(" "));
-            let mut cmd = Command::new(cargo());
-            cmd.args(args);
-            if name == "docs" {
-                cmd.env("RUSTDOCFLAGS", "-D warnings");
-            }
-            let status = cmd.status().context("cannot start cargo")?;
-            if !status.success() {
-                bail!("step {name} failed ({status})");
-            }
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .parent()
+            .context("xtask lives in the workspace")?;
+        let script = root.join(".ci/run");
+        eprintln!("xtask ci: bash {}", script.display());
+        let status = Command::new("bash")
+            .arg(&script)
+            .current_dir(root)
+            .status()
+            .context("cannot start bash")?;
+        if !status.success() {
+            bail!(".ci/run failed ({status})");
         }
         Ok(())
     }
 }
 
-fn cargo() -> String {
-    std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_string())
-}
-
-const USAGE: &str = "usage: cargo xtask <command>\n\ncommands:\n  reproduce  rebuild the paper's tables and figures (see `cargo xtask reproduce --help`)\n  ci         run the checks of .ci/run (fmt, clippy, docs, tests)";
+const USAGE: &str = "usage: cargo xtask <command>\n\ncommands:\n  reproduce  rebuild the paper's tables and figures (see `cargo xtask reproduce --help`)\n  ci         run .ci/run (fmt, clippy, docs, tests, quick reproduction)";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();

@@ -13,7 +13,7 @@ use super::CHUNK_ROWS;
 ///
 /// # Examples
 /// ```
-/// use mggp::narx::Monomial;
+/// use mggp::narx::frols::Monomial;
 /// let m = Monomial::new(vec![2, 0, 2]);
 /// assert_eq!(m.vars(), [0, 2, 2]);
 /// assert_eq!(m.degree(), 3);
@@ -130,7 +130,7 @@ impl Monomial {
 ///
 /// # Examples
 /// ```
-/// use mggp::narx::candidate_monomials;
+/// use mggp::narx::frols::candidate_monomials;
 /// let c = candidate_monomials(2, 2, true);
 /// let vars: Vec<&[u16]> = c.iter().map(|m| m.vars()).collect();
 /// assert_eq!(vars, [&[][..], &[0], &[1], &[0, 0], &[0, 1], &[1, 1]]);
