@@ -1,6 +1,30 @@
 //! # mggp
 //!
-//! Multi-gene genetic programming with QR least-squares weights, NSGA-II selection, and NARX system identification.
+//! Multi-gene genetic programming with QR least-squares weights, NSGA-II selection, and NARX
+//! system identification for any system.
+//!
+//! Identifying a dynamic model of a system from measured runs: name the channels and their
+//! lags, hand over the runs, and get a front of symbolic models and the chosen one
+//! ([`narx::identify`]):
+//!
+//! ```
+//! use mggp::narx::identify::{IdentifyConfig, Identification, Objective};
+//! use mggp::narx::{Channel, Coupling, NarxRun, NarxSpec};
+//! // A tank: the level y falls with the square root of itself and rises with the pump u.
+//! let spec = NarxSpec::new(vec![Channel::new("u", [1])], vec![Channel::new("y", [1])],
+//!                          vec![], Coupling::Uncoupled).unwrap();
+//! let u: Vec<f64> = (0..300).map(|k| 1.0 + ((k / 25) % 3) as f64).collect();
+//! let mut y = vec![4.0_f64; 300];
+//! for k in 1..300 { y[k] = y[k - 1] - 0.1 * y[k - 1].sqrt() + 0.1 * u[k - 1]; }
+//! let runs = [NarxRun { name: "tank".into(), inputs: vec![u], outputs: vec![y], constants: vec![] }];
+//! let mut config = IdentifyConfig::default();
+//! config.functions.push(gp_core::Symbol::Sqrt);
+//! config.objective = Objective::FreeRun; // score whole simulations, not k steps
+//! config.mggp.population_size = 40;
+//! config.mggp.generations = 10;
+//! let found = Identification::new(&spec, &runs, 0, &config).run().unwrap();
+//! assert!(found.chosen().free_run_rms < 0.05, "{}", found.chosen().free_run_rms);
+//! ```
 #![deny(missing_docs)]
 
 mod config;
