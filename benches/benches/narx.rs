@@ -6,7 +6,8 @@
 //! fixed 64-node partner, iterated jointly, each seeing both outputs' 3 lags, so 6 fed-back
 //! lags; 9 free parameters). `narx_cpu` repeats both on one thread, timed by on-CPU time.
 //! `narx_choice` times the P-step error the default choice rule computes per front member
-//! (`Predictor::k_step_metrics`, 20 steps ahead, per predicted sample).
+//! (`Predictor::k_step_metrics`, 20 steps ahead, per predicted sample) and the free-run RMS
+//! the pipeline computes for every member (`identify::free_run_rms`).
 //!
 //! Run with `cargo bench -p benches --bench narx`.
 
@@ -351,6 +352,12 @@ fn bench(c: &mut Criterion) {
     g.throughput(Throughput::Elements(samples as u64));
     g.bench_function("k_step_metrics_p20_12x2000_64nodes", |b| {
         b.iter(|| black_box(predictor.k_step_metrics(black_box(&runs), 20).unwrap()))
+    });
+    // The free-run RMS every front member also gets: one start per run, one sample per step.
+    g.bench_function("free_run_rms_12x2000_64nodes", |b| {
+        b.iter(|| {
+            black_box(mggp::narx::identify::free_run_rms(&predictor, black_box(&runs), 0).unwrap())
+        })
     });
     g.finish();
 }

@@ -90,6 +90,32 @@ pub enum Objective {
     FreeRun,
 }
 
+/// The Levenberg–Marquardt settings of the horizon refinement (evolution, polish, joint
+/// polish).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HorizonSolver {
+    /// `nlls`'s Nielsen preset ([`LevenbergMarquardt::nielsen_v1`]): the settings the
+    /// pipeline was tuned and measured with (the crane reproductions, the run weighting, the
+    /// choice rules). The default, so that results stay as recorded.
+    #[default]
+    Nielsen,
+    /// `nlls`'s default, Moré's trust region with MINPACK's stopping rules (certified
+    /// accuracy on the NIST problems); on the horizon objective its effect is recorded in
+    /// `docs/bench-records/2026-12-17-generic-pipeline.md`.
+    TrustRegion,
+}
+
+impl HorizonSolver {
+    /// The solver settings.
+    pub fn solver(self) -> LevenbergMarquardt {
+        match self {
+            HorizonSolver::Nielsen => LevenbergMarquardt::nielsen_v1(),
+            HorizonSolver::TrustRegion => LevenbergMarquardt::default(),
+        }
+    }
+}
+
 /// Which individuals enter the initial population besides the random (PTC2) ones.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -134,6 +160,8 @@ pub struct IdentifyConfig {
     /// the filter with the lowest error under their least-squares weights (ties to the
     /// earlier). `usize::MAX` refines every candidate that passes (the paper).
     pub refine_per_generation: usize,
+    /// The LM solver of the horizon refinement.
+    pub solver: HorizonSolver,
     /// LM iterations per candidate during evolution (0: no refinement during evolution).
     pub lm_iterations: usize,
     /// LM iterations of the final polish (0 skips the polish).
@@ -165,6 +193,7 @@ impl Default for IdentifyConfig {
             polish_starts: StartSelection::All,
             filter: RefineFilter::Always,
             refine_per_generation: 4,
+            solver: HorizonSolver::default(),
             lm_iterations: 10,
             polish_iterations: 20,
             polish_members: 6,
@@ -479,7 +508,10 @@ impl<'a> Identification<'a> {
             .primitive_set()
             .with_functions(&config.functions);
         let columns = regressors.column_refs();
-        let lm = horizon_solver().with_max_iterations(config.lm_iterations.max(1));
+        let lm = config
+            .solver
+            .solver()
+            .with_max_iterations(config.lm_iterations.max(1));
         let refine_limit = if config.lm_iterations == 0 {
             0
         } else {
@@ -649,13 +681,9 @@ impl<'a> Identification<'a> {
     }
 }
 
-/// The solver of the horizon refinement: `nlls`'s Nielsen preset, the settings the pipeline
-/// was tuned and measured with (the crane reproductions, the run weighting, the choice
-/// rules). `nlls`'s default became Moré's trust region, which reaches certified values on
-/// the NIST problems; its effect on the pipeline is not measured yet, so the pipeline keeps
-/// its results.
+/// The default solver of a [`HorizonFitness`]: [`HorizonSolver::default`]'s.
 pub(crate) fn horizon_solver() -> LevenbergMarquardt {
-    LevenbergMarquardt::nielsen_v1()
+    HorizonSolver::default().solver()
 }
 
 /// The default partners of output `output`: the [`linear_model`]s of the other outputs when

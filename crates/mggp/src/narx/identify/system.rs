@@ -172,7 +172,10 @@ fn joint_polish(
             ..horizon
         };
         let objective = HorizonObjective::joint(spec, train, &slots, &horizon)?;
-        let lm = super::horizon_solver().with_max_iterations(config.polish_iterations);
+        let lm = config
+            .solver
+            .solver()
+            .with_max_iterations(config.polish_iterations);
         let (refined, _) = refine_joint(&pair, &objective, &lm)?;
         for (m, r) in models.iter_mut().zip(&refined) {
             m.set_parameters(r.bias(), r.weights());
