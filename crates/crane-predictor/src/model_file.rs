@@ -52,6 +52,9 @@ pub enum ModelKind {
     Mggp,
     /// The ARX baseline (eqs. 13–14): genes are single lagged terminals.
     Arx,
+    /// A polynomial NARX model chosen by forward orthogonal regression (FROLS): genes are the
+    /// kept monomials of the regressors.
+    Frols,
 }
 
 /// One model with its training metrics (name → value; non-finite values are kept as NaN).

@@ -11,6 +11,7 @@ use crane_predictor::model_file::{ModelKind, write_atomic};
 use crane_predictor::narx_file::{NarxModelFile, NarxStoredModel};
 use crane_predictor::table::read_columns;
 use gp_core::Symbol;
+use mggp::narx::frols::{FrolsConfig, StopCriterion, fit_frols};
 use mggp::narx::identify::{
     IdentifyConfig, Objective, SelectionRule, free_run_rms, identify_system,
 };
@@ -68,6 +69,55 @@ enum Method {
     Mggp,
     /// A least-squares ARX model (with bias) over the same lags.
     Arx,
+    /// A polynomial NARX model over the same lags and run constants, its terms chosen by
+    /// forward orthogonal regression with the error reduction ratio (FROLS).
+    Frols,
+}
+
+/// Which prefix of the FROLS selection path is kept.
+#[derive(Clone, Copy, ValueEnum)]
+enum CriterionArg {
+    /// Akaike's information criterion.
+    Aic,
+    /// The Bayesian information criterion.
+    Bic,
+    /// The final prediction error.
+    Fpe,
+    /// The law of iterated logarithm criterion.
+    Lilc,
+    /// Every term up to `--max-terms`.
+    Cap,
+}
+
+/// The settings only `--method frols` reads: given with another method they are an error.
+#[derive(Clone, Copy, Default)]
+struct FrolsArgs {
+    degree: Option<usize>,
+    max_terms: Option<usize>,
+    criterion: Option<CriterionArg>,
+    polish: bool,
+}
+
+impl FrolsArgs {
+    fn any(self) -> bool {
+        self.degree.is_some() || self.max_terms.is_some() || self.criterion.is_some() || self.polish
+    }
+
+    fn config(self) -> FrolsConfig {
+        let d = FrolsConfig::default();
+        FrolsConfig {
+            degree: self.degree.unwrap_or(d.degree),
+            max_terms: self.max_terms.unwrap_or(d.max_terms),
+            criterion: match self.criterion.unwrap_or(CriterionArg::Aic) {
+                CriterionArg::Aic => StopCriterion::Aic,
+                CriterionArg::Bic => StopCriterion::Bic,
+                CriterionArg::Fpe => StopCriterion::Fpe,
+                CriterionArg::Lilc => StopCriterion::Lilc,
+                CriterionArg::Cap => StopCriterion::TermCap,
+            },
+            ..d
+        }
+    }
 }
 
 // Parsed once per process: the size of the largest variant does not matter.
@@ -133,9 +183,22 @@ enum Command {
         /// settings the flags give.
         #[arg(long)]
         settings: Option<PathBuf>,
-        /// MGGP or a least-squares ARX over the same lags.
+        /// MGGP, a least-squares ARX or a FROLS polynomial NARX over the same lags.
         #[arg(long, value_enum, default_value = "mggp")]
         method: Method,
+        /// FROLS: largest monomial degree of the candidate terms [default: 3].
+        #[arg(long)]
+        degree: Option<usize>,
+        /// FROLS: length of the selection path, the most terms a model keeps [default: 30].
+        #[arg(long)]
+        max_terms: Option<usize>,
+        /// FROLS: which prefix of the selection path is kept [default: aic].
+        #[arg(long, value_enum)]
+        criterion: Option<CriterionArg>,
+        /// FROLS: refine the kept terms' weights by Levenberg–Marquardt on the horizon
+        /// objective (P = --horizon; jointly when --coupled).
+        #[arg(long)]
+        polish: bool,
         /// Model file to write (checked to be writable before the fit).
         #[arg(long)]
         out: PathBuf,
@@ -220,8 +283,25 @@ fn run(cli: Cli) -> Result<()> {
             seed,
             settings,
             method,
+            degree,
+            max_terms,
+            criterion,
+            polish,
             out,
         } => {
+            let frols = FrolsArgs {
+                degree,
+                max_terms,
+                criterion,
+                polish,
+            };
+            if frols.any() && !matches!(method, Method::Frols) {
+                bail!("--degree, --max-terms, --criterion and --polish need --method frols");
+            }
+            let frols_config = frols.config();
+            if matches!(method, Method::Frols) {
+                frols_config.validate()?;
+            }
             let spec = build_spec(&inputs, &outputs, &constants, &lags, &delays, coupled)?;
             let mut config = IdentifyConfig::default();
             config.mggp.population_size = population;
@@ -254,6 +334,9 @@ fn run(cli: Cli) -> Result<()> {
             let file = match method {
                 Method::Mggp => fit_mggp(&spec, &train, &validation, &config)?,
                 Method::Arx => fit_arx(&spec, &train)?,
+                Method::Frols => {
+                    fit_frols_file(&spec, &train, &frols_config, polish.then_some(&config))?
+                }
             };
             let file = NarxModelFile {
                 sample_time: ts,
@@ -606,6 +689,99 @@ fn fit_arx(spec: &NarxSpec, train: &[NarxRun]) -> Result<NarxModelFile> {
         sample_time: None,
         models,
         settings: serde_json::Value::Null,
+        seed: None,
+    })
+}
+
+/// A FROLS model over the specification's regressors; with `polish` its weights refined on
+/// that configuration's horizon objective by the pipeline's polish solver.
+fn fit_frols_file(
+    spec: &NarxSpec,
+    train: &[NarxRun],
+    frols: &FrolsConfig,
+    polish: Option<&IdentifyConfig>,
+) -> Result<NarxModelFile> {
+    let checked = frols.validate()?;
+    let fit = fit_frols(spec, train, &checked)?;
+    for o in fit.outputs() {
+        let names = spec.regressors(o.output()).names().to_vec();
+        println!(
+            "{}: {} of {} candidate terms kept ({} rows, {} dependent), one-step MSE {:.4e}",
+            spec.outputs()[o.output()].name,
+            o.terms().len(),
+            o.candidates(),
+            o.rows(),
+            o.dependent(),
+            o.ls_mse()
+        );
+        println!("    # term                         ERR        ESR after");
+        for (i, step) in o.terms().iter().enumerate() {
+            println!(
+                "  {:>3} {:<28} {:>10.4e} {:>10.4e}",
+                i + 1,
+                step.term.name(&names),
+                step.err,
+                step.esr
+            );
+        }
+    }
+    let mut polish_cost: Vec<f64> = Vec::new();
+    let fit = match polish {
+        None => fit,
+        Some(config) => {
+            let lm = nlls::LevenbergMarquardt::nielsen_v1()
+                .with_max_iterations(config.polish_iterations.max(1));
+            let (polished, reports) = fit.polish(train, &config.horizon, &lm)?;
+            for r in &reports {
+                println!(
+                    "polish: horizon cost {:.4e} -> {:.4e}",
+                    r.initial_cost, r.final_cost
+                );
+            }
+            polish_cost = reports.iter().map(|r| r.final_cost).collect();
+            polished
+        }
+    };
+    let models: Vec<NarxStoredModel> = fit
+        .outputs()
+        .iter()
+        .map(|o| {
+            let mut metrics = BTreeMap::new();
+            metrics.insert("one_step_mse".into(), o.ls_mse());
+            metrics.insert("terms".into(), o.terms().len() as f64);
+            metrics.insert("candidates".into(), o.candidates() as f64);
+            // Coupled: one joint report for all outputs; uncoupled: one per output.
+            let cost = polish_cost.get(o.output()).or(polish_cost.first()).copied();
+            if let Some(c) = cost {
+                metrics.insert("polished_horizon_cost".into(), c);
+            }
+            NarxStoredModel {
+                output: o.output(),
+                model: o.model().clone(),
+                metrics,
+            }
+        })
+        .collect();
+    for m in &models {
+        let ps = spec.regressors(m.output).primitive_set();
+        println!(
+            "stored {}(k) = {}",
+            spec.outputs()[m.output].name,
+            m.model.to_infix(&ps)
+        );
+    }
+    Ok(NarxModelFile {
+        kind: ModelKind::Frols,
+        spec: spec.clone(),
+        sample_time: None,
+        models,
+        settings: serde_json::json!({
+            "frols": frols,
+            "polish": polish.map(|c| serde_json::json!({
+                "horizon": c.horizon,
+                "polish_iterations": c.polish_iterations,
+            })),
+        }),
         seed: None,
     })
 }

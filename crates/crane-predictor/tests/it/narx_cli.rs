@@ -230,3 +230,143 @@ fn bad_input_is_one_clear_error_and_writes_nothing() {
         assert!(!out.exists(), "{args:?} wrote a model");
     }
 }
+
+/// `fit --method frols` writes a `frols` model file that evaluate, predict and export use
+/// unchanged; its stored one-step MSE (the selection's least squares) is the predictor's
+/// one-step error on the training rows, recomputed here from the `predict` CSV.
+#[test]
+fn a_frols_model_fits_scores_and_matches_its_least_squares() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("frols.json");
+    let m = model.to_str().unwrap();
+    let d = tanks();
+    let d = d.to_str().unwrap();
+    let train = format!("{d}:0..800,u=uEst,y=yEst");
+    let fit = |threads: &str, out: &str, extra: &[&str]| {
+        let mut args = vec![
+            "--threads",
+            threads,
+            "fit",
+            "--input",
+            "u",
+            "--output",
+            "y",
+            "--train",
+            &train,
+            "--lags",
+            "u=1..3",
+            "--lags",
+            "y=1..2",
+            "--method",
+            "frols",
+            "--max-terms",
+            "12",
+            "--criterion",
+            "bic",
+            "--out",
+            out,
+        ];
+        args.extend_from_slice(extra);
+        ok(&args)
+    };
+    let table = fit("2", m, &[]);
+    // Degree 3 over u(k-1..3), y(k-1..2) and the constant: C(5 + 3, 3) = 56 candidates.
+    assert!(table.contains("of 56 candidate terms kept"), "{table}");
+    assert!(table.contains("stored y(k) ="), "{table}");
+    let file = crane_predictor::narx_file::NarxModelFile::load(&model).unwrap();
+    assert_eq!(file.kind, crane_predictor::ModelKind::Frols);
+    let stored = &file.models[0];
+    // Every kept term is a gene, except the constant, which is the bias.
+    let terms = stored.metrics["terms"] as usize;
+    let genes = stored.model.genes().len();
+    assert!((1..=12).contains(&terms), "{terms}");
+    assert!(
+        genes == terms || genes + 1 == terms,
+        "{genes} genes, {terms} terms"
+    );
+    // The same file at one thread.
+    let again = dir.path().join("again.json");
+    fit("1", again.to_str().unwrap(), &[]);
+    assert_eq!(
+        std::fs::read_to_string(&model).unwrap(),
+        std::fs::read_to_string(&again).unwrap()
+    );
+    // One-step predictions of the training rows reproduce the stored least-squares MSE.
+    let pred = dir.path().join("pred.csv");
+    ok(&[
+        "predict",
+        "--model",
+        m,
+        "--data",
+        &train,
+        "--steps",
+        "1",
+        "--out",
+        pred.to_str().unwrap(),
+    ]);
+    let csv = std::fs::read_to_string(&pred).unwrap();
+    let errors: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').skip(1).map(|x| x.parse().unwrap()).collect();
+            v[0] - v[1]
+        })
+        .collect();
+    assert_eq!(errors.len(), 800 - 3);
+    let mse = errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64;
+    let ls = stored.metrics["one_step_mse"];
+    assert!(
+        (mse - ls).abs() <= 1e-9 * ls,
+        "predictor {mse} vs selection {ls}"
+    );
+    // A working model of the held-out measurements (the output spans about 2 V).
+    let test = format!("{d},u=uVal,y=yVal");
+    let scores = ok(&["evaluate", "--model", m, "--data", &test, "--skip", "50"]);
+    let rms: f64 = scores
+        .lines()
+        .find_map(|l| l.strip_prefix("free-run RMS of y after 50 samples: "))
+        .expect(&scores)
+        .parse()
+        .unwrap();
+    assert!(rms.is_finite() && rms < 1.5, "{scores}");
+    let eq = ok(&["export", "--model", m]);
+    assert!(eq.starts_with("y(k) = "), "{eq}");
+    // The polish never raises the horizon cost it reports.
+    let polished = dir.path().join("polished.json");
+    let out = fit(
+        "2",
+        polished.to_str().unwrap(),
+        &["--polish", "--horizon", "5"],
+    );
+    let line = out
+        .lines()
+        .find_map(|l| l.strip_prefix("polish: horizon cost "))
+        .expect(&out);
+    let (before, after) = line.split_once(" -> ").unwrap();
+    let (before, after): (f64, f64) = (before.parse().unwrap(), after.parse().unwrap());
+    assert!(after <= before && after.is_finite(), "{line}");
+}
+
+#[test]
+fn frols_settings_are_checked_and_refused_for_other_methods() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("m.json");
+    let o = out.to_str().unwrap();
+    let d = tanks();
+    let train = format!("{},u=uEst,y=yEst", d.to_str().unwrap());
+    let cases: [(&[&str], &str); 4] = [
+        (&["--method", "frols", "--degree", "0"], "degree = 0"),
+        (&["--method", "frols", "--max-terms", "0"], "max_terms"),
+        (&["--degree", "2"], "need --method frols"),
+        (&["--method", "arx", "--polish"], "need --method frols"),
+    ];
+    for (extra, want) in cases {
+        let mut args = vec!["fit", "--input", "u", "--output", "y", "--train", &train];
+        args.extend_from_slice(&["--out", o]);
+        args.extend_from_slice(extra);
+        let e = fails(&args);
+        assert!(e.contains(want), "{args:?}: {e}");
+        assert!(!out.exists(), "{args:?} wrote a model");
+    }
+}
