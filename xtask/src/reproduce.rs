@@ -17,9 +17,10 @@ use crane_predictor::export::{self, WeightStyle};
 use crane_predictor::identify::{FrontMember, StepMetrics, arx_terminals, evaluate, fit_arx};
 use crane_predictor::identify::{IdentifiedPair, RunWeighting, identify_pair};
 use crane_predictor::model_file::{ModelFile, ModelKind, StoredModel};
-use crane_predictor::runs::{channel, narx_run, narx_spec};
+use crane_predictor::runs::{channel, narx_run, narx_runs, narx_spec};
 use crane_predictor::terminals::Coupling;
 use crane_predictor::{CraneModel, Identified, IdentifySettings, Output, TerminalConfig, identify};
+use mggp::narx::frols::{FrolsConfig, fit_frols};
 use mggp::narx::{ArxOrders, Predictor};
 
 use crate::paper::{COLUMNS, PaperTables, mean_std};
@@ -361,6 +362,39 @@ impl Reproduce {
             });
         }
 
+        let t = Instant::now();
+        let frols = fit_frols_baseline(&train, &settings.terminals)
+            .with_context(|| format!("fitting the {key} FROLS models"))?;
+        let frols_fit_time = t.elapsed();
+        stage(
+            key,
+            "FROLS coupled (both outputs)",
+            &mut timings,
+            t,
+            &format!(
+                "degree {}, AIC over at most {} terms: {} and {} terms kept",
+                frols.config.degree, frols.config.max_terms, frols.terms[0], frols.terms[1]
+            ),
+        );
+        let t = Instant::now();
+        let frols = FrolsFit {
+            metrics: evaluate(
+                &[&frols.models[0], &frols.models[1]],
+                &frols.terminals,
+                &test,
+                &STEPS,
+            )?,
+            fit_time: frols_fit_time,
+            ..frols
+        };
+        stage(
+            key,
+            "evaluate FROLS",
+            &mut timings,
+            t,
+            "10 and 20 steps ahead",
+        );
+
         let coupled = if self.no_coupled {
             None
         } else {
@@ -391,7 +425,14 @@ impl Reproduce {
         };
 
         let t = Instant::now();
-        let fresh = self.fresh_inputs(study, &settings, &arx_config, &fits, coupled.as_ref())?;
+        let fresh = self.fresh_inputs(
+            study,
+            &settings,
+            &arx_config,
+            &fits,
+            &frols,
+            coupled.as_ref(),
+        )?;
         stage(
             key,
             "fresh test inputs",
@@ -435,11 +476,33 @@ impl Reproduce {
             };
             file.save(&dir.join("mggp-coupled.model.json"))?;
         }
+        let file = ModelFile {
+            kind: ModelKind::Frols,
+            terminal_config: frols.terminals.clone(),
+            models: frols
+                .models
+                .iter()
+                .map(|m| StoredModel {
+                    model: m.clone(),
+                    metrics: frols
+                        .metrics
+                        .iter()
+                        .filter(|x| x.output == m.output())
+                        .map(|x| (format!("test_theil_{}", x.steps), x.summary.mean.theil))
+                        .collect(),
+                })
+                .collect(),
+            settings: serde_json::to_value(&frols.config)?,
+            seed: None,
+        };
+        file.save(&dir.join("frols-coupled.model.json"))?;
         stage(key, "model files", &mut timings, t, "JSON");
 
-        let mut text = section(study, paper, &settings, &data, &fits, &timings, self)?;
+        let mut text = section(
+            study, paper, &settings, &data, &fits, &frols, &timings, self,
+        )?;
         if let Some(c) = &coupled {
-            text.push_str(&coupled_section(study, &fits, c, &fresh)?);
+            text.push_str(&coupled_section(study, &fits, &frols, c, &fresh)?);
         }
         text.push_str(&fresh_section(&fits, coupled.as_ref(), &fresh)?);
         Ok(text)
@@ -467,6 +530,7 @@ impl Reproduce {
         settings: &IdentifySettings,
         arx_config: &TerminalConfig,
         fits: &[OutputFit],
+        frols: &FrolsFit,
         coupled: Option<&CoupledFit>,
     ) -> Result<FreshEval> {
         let seeds = self.fresh_seeds();
@@ -480,6 +544,12 @@ impl Reproduce {
             mggp: Vec::new(),
             arx: Vec::new(),
             coupled: Vec::new(),
+            frols: evaluate(
+                &[&frols.models[0], &frols.models[1]],
+                &frols.terminals,
+                &runs,
+                &STEPS,
+            )?,
         };
         for fit in fits {
             eval.mggp.extend(evaluate(
@@ -676,6 +746,59 @@ struct FreshEval {
     mggp: Vec<StepMetrics>,
     arx: Vec<StepMetrics>,
     coupled: Vec<StepMetrics>,
+    /// The FROLS coupled baseline.
+    frols: Vec<StepMetrics>,
+}
+
+/// The FROLS baseline of one study: a degree-3 polynomial NARX model of each output over the
+/// study's regressors, coupled (issue 15), its terms chosen by forward orthogonal regression.
+struct FrolsFit {
+    config: FrolsConfig,
+    /// The study's terminal set, coupled.
+    terminals: TerminalConfig,
+    /// Position, then sway.
+    models: Vec<CraneModel>,
+    /// Kept terms of position and sway (the constant included).
+    terms: [usize; 2],
+    /// On the study's test runs.
+    metrics: Vec<StepMetrics>,
+    fit_time: Duration,
+}
+
+/// Fits the FROLS baseline on the training runs with the default settings (degree 3, AIC
+/// over a path of at most 30 terms, constant candidate) over `terminals`' regressors made
+/// coupled, and wraps its models as [`CraneModel`]s so the same evaluation code scores it.
+fn fit_frols_baseline(train: &[Run], terminals: &TerminalConfig) -> Result<FrolsFit> {
+    let mut terminals = terminals.clone();
+    terminals.coupling = Coupling::Coupled;
+    let spec = narx_spec(&terminals)?;
+    let runs = narx_runs(train, &terminals)?;
+    let config = FrolsConfig::default();
+    let fit = fit_frols(&spec, &runs, &config.validate()?)?;
+    let mut models = Vec::new();
+    let mut terms = [0; 2];
+    for output in Output::ALL {
+        let j = channel(output);
+        let o = fit
+            .outputs()
+            .iter()
+            .find(|o| o.output() == j)
+            .with_context(|| format!("FROLS fitted no {output} model"))?;
+        terms[models.len()] = o.terms().len();
+        models.push(CraneModel::from_model(
+            output,
+            terminals.terminals(output),
+            o.model().clone(),
+        )?);
+    }
+    Ok(FrolsFit {
+        config,
+        terminals,
+        models,
+        terms,
+        metrics: Vec::new(),
+        fit_time: Duration::ZERO,
+    })
 }
 
 /// Of the runs, how many the model predicts better than ARX (lower Theil), `k` steps ahead.
@@ -701,7 +824,7 @@ fn fresh_section(
     writeln!(s, "\n### Fresh test inputs\n")?;
     writeln!(
         s,
-        "The same models and ARX baseline on the test runs of {} more data sets of this plan \
+        "The same models, ARX and FROLS baselines on the test runs of {} more data sets of this plan \
          (data seeds `seed + i·0x9E3779B97F4A7C15`, i = 1..{}): the paper's four test cases, each \
          set driven by its own input sequence, {} runs in all. The four test runs above share one \
          input, so that one realisation decides the tables; these show what a gap is worth. Mean \
@@ -718,10 +841,10 @@ fn fresh_section(
     if coupled.is_some() {
         write!(s, " MGGP coupled | ratio | beats ARX |")?;
     }
-    writeln!(s)?;
+    writeln!(s, " FROLS coupled | ratio | beats ARX |")?;
     writeln!(
         s,
-        "|---|---:|---:|---:|---:|---:|{}",
+        "|---|---:|---:|---:|---:|---:|{}---:|---:|---:|",
         if coupled.is_some() {
             "---:|---:|---:|"
         } else {
@@ -753,7 +876,15 @@ fn fresh_section(
                     fresh.runs
                 )?;
             }
-            writeln!(s)?;
+            let fro = mean_theil(&fresh.frols, fit.output, k);
+            writeln!(
+                s,
+                " {} | {:.2} | {} of {} |",
+                fmt_num(fro),
+                arx / fro,
+                wins(&fresh.frols, &fresh.arx, fit.output, k),
+                fresh.runs
+            )?;
         }
     }
     Ok(s)
@@ -794,6 +925,7 @@ const TARGETS: [(&str, Output, usize, f64); 8] = [
 fn coupled_section(
     study: Study,
     fits: &[OutputFit],
+    frols: &FrolsFit,
     c: &CoupledFit,
     fresh: &FreshEval,
 ) -> Result<String> {
@@ -843,32 +975,35 @@ fn coupled_section(
     writeln!(
         s,
         "Mean Theil coefficient over the test runs (ratio = ARX / model; higher is better):\n\n\
-         | output | steps | ARX | MGGP uncoupled | ratio | MGGP coupled | ratio |\n|---|---:|---:|---:|---:|---:|---:|"
+         | output | steps | ARX | MGGP uncoupled | ratio | MGGP coupled | ratio | FROLS coupled | ratio |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|"
     )?;
     for fit in fits {
         for k in STEPS {
             let arx = mean_theil(&fit.arx_metrics, fit.output, k);
             let unc = mean_theil(&fit.mggp_metrics, fit.output, k);
             let cou = mean_theil(&c.metrics, fit.output, k);
+            let fro = mean_theil(&frols.metrics, fit.output, k);
             writeln!(
                 s,
-                "| {} | {k} | {} | {} | {:.2} | {} | {:.2} |",
+                "| {} | {k} | {} | {} | {:.2} | {} | {:.2} | {} | {:.2} |",
                 fit.output,
                 fmt_num(arx),
                 fmt_num(unc),
                 arx / unc,
                 fmt_num(cou),
-                arx / cou
+                arx / cou,
+                fmt_num(fro),
+                arx / fro
             )?;
         }
     }
     if study == Study::Sim {
         writeln!(
             s,
-            "\n**Accuracy targets** (issue #7; on this noise-free plan a degree-3 polynomial NARX \
-             from forward orthogonal regression reaches about 25 and 40 for coupled sway at 10 and \
-             20 steps, 5 and 2.6 for coupled position):\n\n\
-             | setting | output | steps | required ratio | measured ratio | met | on fresh inputs |\n|---|---|---:|---:|---:|---|---:|"
+            "\n**Accuracy targets** (issue #7; ratio = ARX / model of the mean Theil; the FROLS \
+             columns are the degree-3 coupled polynomial NARX above, the classical baseline the \
+             targets were set against, measured here on the same runs):\n\n\
+             | setting | output | steps | required ratio | measured ratio | met | on fresh inputs | FROLS ratio | FROLS on fresh inputs |\n|---|---|---:|---:|---:|---|---:|---:|---:|"
         )?;
         for (setting, output, k, need) in TARGETS {
             let Some(fit) = fits.iter().find(|f| f.output == output) else {
@@ -887,9 +1022,13 @@ fn coupled_section(
                 } else {
                     mean_theil(&fresh.mggp, output, k)
                 };
+            let frols_ratio = arx / mean_theil(&frols.metrics, output, k);
+            let frols_fresh =
+                mean_theil(&fresh.arx, output, k) / mean_theil(&fresh.frols, output, k);
             writeln!(
                 s,
-                "| {setting} | {output} | {k} | ≥ {need} | {ratio:.2} | {} | {fresh_ratio:.2} |",
+                "| {setting} | {output} | {k} | ≥ {need} | {ratio:.2} | {} | {fresh_ratio:.2} | \
+                 {frols_ratio:.2} | {frols_fresh:.2} |",
                 if ratio >= need { "yes" } else { "no" }
             )?;
         }
@@ -965,6 +1104,7 @@ fn section(
     settings: &IdentifySettings,
     data: &DataSet,
     fits: &[OutputFit],
+    frols: &FrolsFit,
     timings: &[(String, Duration)],
     opts: &Reproduce,
 ) -> Result<String> {
@@ -1144,7 +1284,20 @@ fn section(
         s,
         "\n### Prediction statistics on the test runs (Table {t_stats})\n"
     )?;
-    writeln!(s, "Each cell: ours / paper (Δ = ours − paper).\n")?;
+    writeln!(
+        s,
+        "Each cell: ours / paper (Δ = ours − paper). The FROLS columns are ours only (the \
+         paper has no such baseline): a degree-3 polynomial NARX model of each output over the \
+         coupled regressors of these settings (`u`, `x` and `alpha` lags and the run \
+         constants), its terms chosen by forward orthogonal regression with the error \
+         reduction ratio and AIC over a path of at most {} terms ({} and {} kept, fitted in \
+         {:.2} s on the training runs), least-squares weights, both outputs iterated jointly \
+         (`mggp::narx::frols`).\n",
+        frols.config.max_terms,
+        frols.terms[0],
+        frols.terms[1],
+        frols.fit_time.as_secs_f64()
+    )?;
     for fit in fits {
         let stats = match fit.output {
             Output::Position => &p.statistics.x,
@@ -1153,7 +1306,7 @@ fn section(
         for (metric_name, paper_cols) in [("theil", &stats.nmse), ("R²", &stats.r2)] {
             writeln!(
                 s,
-                "**{} — {}**\n\n| case | MGGP 10 | ARX 10 | MGGP 20 | ARX 20 |\n|---|---|---|---|---|",
+                "**{} — {}**\n\n| case | MGGP 10 | ARX 10 | MGGP 20 | ARX 20 | FROLS 10 | FROLS 20 |\n|---|---|---|---|---|---|---|",
                 fit.output,
                 if metric_name == "theil" {
                     "Theil (the paper's NMSE)"
@@ -1173,8 +1326,11 @@ fn section(
                     .find(|m| m.steps == k)
                     .expect("both steps evaluated")
             };
+            let frols_col =
+                |k: usize| at(&frols.metrics, fit.output, k).expect("both steps evaluated");
             let ncases = data.test().count();
             let mut ours_all: Vec<Vec<f64>> = vec![Vec::new(); COLUMNS.len()];
+            let mut frols_all: Vec<Vec<f64>> = vec![Vec::new(); STEPS.len()];
             for (i, run) in data.test().enumerate() {
                 let mut row = format!("| l = {} m, m = {} kg |", run.l, run.m);
                 for (c, col) in COLUMNS.iter().enumerate() {
@@ -1188,6 +1344,11 @@ fn section(
                         fmt_num(theirs),
                         fmt_num(ours - theirs)
                     )?;
+                }
+                for (c, &k) in STEPS.iter().enumerate() {
+                    let v = metric(&frols_col(k).per_run[i], metric_name);
+                    frols_all[c].push(v);
+                    write!(row, " {} |", fmt_num(v))?;
                 }
                 writeln!(s, "{row}")?;
             }
@@ -1203,6 +1364,10 @@ fn section(
                     fmt_num(pm),
                     fmt_num(psd)
                 )?;
+            }
+            for v in &frols_all {
+                let (m, sd) = mean_std(v);
+                write!(row, " {} ± {} |", fmt_num(m), fmt_num(sd))?;
             }
             writeln!(s, "{row}\n")?;
         }
@@ -1236,6 +1401,16 @@ fn section(
             ratio(20),
             paper_ratio("10"),
             paper_ratio("20")
+        )?;
+        let frols_ratio = |k: usize| {
+            mean_theil(&fit.arx_metrics, fit.output, k) / mean_theil(&frols.metrics, fit.output, k)
+        };
+        writeln!(
+            s,
+            "ARX / FROLS mean Theil ratio for {}: {:.2} (10 steps), {:.2} (20 steps).\n",
+            fit.output,
+            frols_ratio(10),
+            frols_ratio(20)
         )?;
     }
     writeln!(
