@@ -499,7 +499,13 @@ impl Reproduce {
         stage(key, "model files", &mut timings, t, "JSON");
 
         let mut text = section(
-            study, paper, &settings, &data, &fits, &frols, &timings, self,
+            study,
+            paper,
+            &settings,
+            &data,
+            (&fits, &frols),
+            &timings,
+            self,
         )?;
         if let Some(c) = &coupled {
             text.push_str(&coupled_section(study, &fits, &frols, c, &fresh)?);
@@ -1103,8 +1109,7 @@ fn section(
     paper: &PaperTables,
     settings: &IdentifySettings,
     data: &DataSet,
-    fits: &[OutputFit],
-    frols: &FrolsFit,
+    (fits, frols): (&[OutputFit], &FrolsFit),
     timings: &[(String, Duration)],
     opts: &Reproduce,
 ) -> Result<String> {
