@@ -1463,6 +1463,42 @@ fn front_table(s: &mut String, front: &[FrontMember], chosen: usize) -> Result<(
 mod tests {
     use super::*;
 
+    /// The wrapped FROLS models are the fitted ones, each under its own output: scored by the
+    /// harness's `evaluate` one step ahead on the training runs, they reproduce the selection's
+    /// least-squares MSE (the runs have equal lengths, so the mean of the per-run MSEs is the
+    /// pooled one).
+    #[test]
+    fn the_frols_baseline_scores_its_own_least_squares_fit() {
+        let data = SimulationPlan {
+            samples: 200,
+            ..SimulationPlan::default()
+        }
+        .generate(3)
+        .unwrap();
+        let train: Vec<Run> = data.train().cloned().collect();
+        let settings = IdentifySettings::simulation();
+        let fit = fit_frols_baseline(&train, &settings.terminals).unwrap();
+        assert_eq!(fit.terminals.coupling, Coupling::Coupled);
+        let spec = narx_spec(&fit.terminals).unwrap();
+        let runs = narx_runs(&train, &fit.terminals).unwrap();
+        let direct = fit_frols(&spec, &runs, &FrolsConfig::default().validate().unwrap()).unwrap();
+        let metrics = evaluate(
+            &[&fit.models[0], &fit.models[1]],
+            &fit.terminals,
+            &train,
+            &[1],
+        )
+        .unwrap();
+        for (slot, output) in Output::ALL.into_iter().enumerate() {
+            assert_eq!(fit.models[slot].output(), output);
+            let o = &direct.outputs()[channel(output)];
+            assert_eq!(fit.terms[slot], o.terms().len());
+            let mse = at(&metrics, output, 1).unwrap().summary.mean.mse;
+            let ls = o.ls_mse();
+            assert!((mse - ls).abs() <= 1e-9 * ls, "{output}: {mse} vs {ls}");
+        }
+    }
+
     #[test]
     fn fresh_seeds_are_distinct_deterministic_and_not_the_main_seed() {
         for seed in [0, 1, 7, u64::MAX] {
