@@ -3,7 +3,8 @@
 //! For each study (the simulation of §3 and the lab stand of §4, the latter through the stand
 //! emulator and the stand adapter) it generates the data set, identifies MGGP models of
 //! position and sway with the paper's settings (Tables 2 and 6), fits the ARX baseline
-//! (eqs. 13–14), scores both 10 and 20 steps ahead on the four test runs, draws Figures 5–18
+//! (eqs. 13–14) and a degree-3 coupled FROLS baseline (issue 15, `mggp::narx::frols`), scores
+//! them 10 and 20 steps ahead on the four test runs, draws Figures 5–18
 //! and the Pareto fronts, and writes everything next to the paper's numbers in `REPORT.md`.
 
 use std::fmt::Write as _;
