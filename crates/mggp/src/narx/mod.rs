@@ -64,7 +64,7 @@ mod objective;
 mod predict;
 mod spec;
 
-pub use arx::{ArxConfig, ArxModel, ArxOrders, fit_arx};
+pub use arx::{ArxChoice, ArxConfig, ArxGrid, ArxModel, ArxOrders, fit_arx, select_arx};
 pub use data::{NarxRun, Regressors, RowIndex, validate_runs};
 pub use error::NarxError;
 pub use fitness::{FitnessReport, HorizonFitness, RefineFilter};
