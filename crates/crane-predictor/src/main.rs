@@ -283,6 +283,25 @@ fn run(cli: Cli) -> Result<()> {
             if coupled {
                 s.terminals.coupling = crane_predictor::terminals::Coupling::Coupled;
             }
+            let sizes = [
+                (
+                    "population",
+                    s.identify.mggp.population_size,
+                    MAX_POPULATION,
+                ),
+                ("generations", s.identify.mggp.generations, MAX_GENERATIONS),
+                ("horizon", s.identify.horizon.horizon, MAX_STEPS),
+            ];
+            for (what, value, max) in sizes {
+                check_at_most(&format!("--{what} (or the settings' {what})"), value, max)?;
+            }
+            let mut inputs = vec![("--data", data.join(crane_model::MANIFEST))];
+            inputs.extend(settings.clone().map(|p| ("--settings", p)));
+            check_output("--out", &out, &as_refs(&inputs))?;
+            if let Some(p) = &arx_out {
+                inputs.push(("--out", out.clone()));
+                check_output("--arx-out", p, &as_refs(&inputs))?;
+            }
             fit(&data, output, &s, validation_runs, &out, arx_out.as_deref())
         }
         Command::Predict {
@@ -308,6 +327,9 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn simulate(plan: Plan, samples: Option<usize>, seed: u64, out: &Path) -> Result<()> {
+    if let Some(n) = samples {
+        check_at_most("--samples", n, crane_model::MAX_SAMPLES)?;
+    }
     let t = Instant::now();
     let set = match plan {
         Plan::Simulation => {
@@ -339,24 +361,47 @@ fn stand_import(
     m: Option<f64>,
     out: &Path,
 ) -> Result<()> {
+    let mut inputs = vec![("--log", log)];
+    inputs.extend(config.map(|c| ("--config", c)));
+    check_output("--out", out, &inputs)?;
     let cfg = match config {
         Some(p) => crane_model::stand::StandConfig::load(p)?,
         None => crane_model::stand::StandConfig::default(),
     };
     let parsed = crane_model::stand::read_log(log, &cfg)?;
-    let l = l.or_else(|| parsed.meta_f64("l")).with_context(|| {
+    // A flag replaces the log's value; without it the log's value must be a plain number
+    // (`# l: 0.9 m` is an error naming the line, not "no rope length").
+    let l = match l {
+        Some(v) => Some(v),
+        None => parsed.meta_number("l", "metres")?,
+    };
+    let m = match m {
+        Some(v) => Some(v),
+        None => parsed.meta_number("m", "kilograms")?,
+    };
+    let l = l.with_context(|| {
         format!(
             "{}: no rope length: pass --l or add a `# l: ...` line",
             log.display()
         )
     })?;
-    let m = m.or_else(|| parsed.meta_f64("m")).with_context(|| {
+    let m = m.with_context(|| {
         format!(
             "{}: no payload mass: pass --m or add a `# m: ...` line",
             log.display()
         )
     })?;
     let repairs = parsed.repairs.len();
+    for r in parsed.repairs.iter().take(MAX_REPAIRS_SHOWN) {
+        eprintln!("warning: {}: {r}", log.display());
+    }
+    if repairs > MAX_REPAIRS_SHOWN {
+        eprintln!(
+            "warning: {}: {} more samples repaired ({repairs} in all)",
+            log.display(),
+            repairs - MAX_REPAIRS_SHOWN
+        );
+    }
     let run = parsed.into_run(name, l, m)?;
     run.save(out)?;
     tracing::info!(samples = run.len(), repairs, out = %out.display(), "run written");
@@ -387,6 +432,7 @@ fn fit(
         );
     }
     let (fit_runs, val_runs) = train.split_at(train.len() - validation_runs);
+    check_run_lengths(fit_runs, val_runs, settings)?;
     tracing::info!(runs = fit_runs.len(), validation = val_runs.len(), population = settings.identify.mggp.population_size, generations = settings.identify.mggp.generations, coupling = ?settings.terminals.coupling, "fitting");
     let bar = ProgressBar::new(settings.identify.mggp.generations as u64);
     bar.set_style(
@@ -430,6 +476,19 @@ fn fit(
             (vec![r], models)
         };
     bar.finish_and_clear();
+    // A model whose objective is not finite predicts nothing useful: write nothing.
+    for r in &results {
+        let chosen = r.chosen();
+        if !(chosen.one_step_mse.is_finite() && chosen.horizon_mse.is_finite()) {
+            bail!(
+                "the chosen {} model has a non-finite objective (one-step MSE {}, horizon MSE \
+                 {}): the training data do not give a usable model; nothing was written",
+                r.output,
+                chosen.one_step_mse,
+                chosen.horizon_mse
+            );
+        }
+    }
     for result in &results {
         let tm = &result.timings;
         tracing::info!(
@@ -563,9 +622,11 @@ fn load_model(path: &Path) -> Result<ModelFile> {
     Ok(ModelFile::load(path)?)
 }
 
-fn predict(model: &Path, run: &Path, steps: usize, out: &Path) -> Result<()> {
+fn predict(model: &Path, run_path: &Path, steps: usize, out: &Path) -> Result<()> {
+    check_steps("--steps", steps)?;
+    check_output("--out", out, &[("--model", model), ("--run", run_path)])?;
     let file = load_model(model)?;
-    let run = Run::load(run)?;
+    let run = Run::load(run_path)?;
     let models: Vec<&crane_predictor::CraneModel> = file.models.iter().map(|m| &m.model).collect();
     let spec = crane_predictor::runs::narx_spec(&file.terminal_config)?;
     let nrun = crane_predictor::runs::narx_run(&run, &file.terminal_config)?;
@@ -575,9 +636,6 @@ fn predict(model: &Path, run: &Path, steps: usize, out: &Path) -> Result<()> {
         .collect();
     let predictor =
         mggp::narx::Predictor::new(&spec, &pairs).map_err(crane_predictor::PredictorError::from)?;
-    if steps == 0 {
-        bail!("--steps 0: expected at least 1");
-    }
     let series = predictor
         .k_step(&nrun, steps)
         .map_err(crane_predictor::PredictorError::from)?;
@@ -598,11 +656,30 @@ fn predict(model: &Path, run: &Path, steps: usize, out: &Path) -> Result<()> {
     }
     let bytes = w.into_inner().context("writing CSV")?;
     write_atomic(out, &bytes)?;
+    // A diverged prediction is NaN in the file; say so rather than leave it to be found.
+    for (slot, m) in models.iter().enumerate() {
+        let values = &series.values[slot];
+        let diverged = values.iter().filter(|v| !v.is_finite()).count();
+        if let Some(first) = values.iter().position(|v| !v.is_finite()) {
+            eprintln!(
+                "warning: {}: the {steps}-step prediction of the {} diverged at {diverged} of {} \
+                 samples (first at k = {}); they are NaN in {}",
+                run_path.display(),
+                m.output(),
+                values.len(),
+                series.first + first,
+                out.display()
+            );
+        }
+    }
     tracing::info!(rows = series.len(), out = %out.display(), "prediction written");
     Ok(())
 }
 
 fn evaluate(model_paths: &[PathBuf], data: &Path, role: &str, steps: &[usize]) -> Result<()> {
+    for &k in steps {
+        check_steps("--steps", k)?;
+    }
     let files: Vec<ModelFile> = model_paths
         .iter()
         .map(|p| load_model(p))
@@ -625,17 +702,33 @@ fn evaluate(model_paths: &[PathBuf], data: &Path, role: &str, steps: &[usize]) -
     if runs.is_empty() {
         bail!("{}: no runs with that role", data.display());
     }
-    if steps.contains(&0) {
-        bail!("--steps: 0 is not a number of steps ahead");
-    }
     let table = identify::evaluate(&models, &config, &runs, steps)?;
     println!(
-        "output    steps   Theil (NMSE)          normalised MSE        R²                    FIT %"
+        "output    steps   Theil (NMSE)          normalised MSE        R²                    FIT %         diverged"
     );
     for row in &table {
         let (m, s) = (&row.summary.mean, &row.summary.std);
+        // A run whose prediction diverged has NaN metrics (mggp::narx::Metrics), so the
+        // row's means are NaN: count and name those runs.
+        let diverged: Vec<&str> = row
+            .per_run
+            .iter()
+            .zip(&runs)
+            .filter(|(metrics, _)| metrics.mse.is_nan() || metrics.theil.is_nan())
+            .map(|(_, run)| run.name.as_str())
+            .collect();
+        if !diverged.is_empty() {
+            eprintln!(
+                "warning: the {}-step prediction of the {} diverged (NaN) on {} of {} runs: {}",
+                row.steps,
+                row.output,
+                diverged.len(),
+                runs.len(),
+                diverged.join(", ")
+            );
+        }
         println!(
-            "{:<9} {:>5}   {:.4e} ± {:.1e}   {:.4e} ± {:.1e}   {:.6} ± {:.1e}   {:.3} ± {:.2}",
+            "{:<9} {:>5}   {:.4e} ± {:.1e}   {:.4e} ± {:.1e}   {:.6} ± {:.1e}   {:.3} ± {:.2}   {}/{}",
             row.output.to_string(),
             row.steps,
             m.theil,
@@ -645,7 +738,9 @@ fn evaluate(model_paths: &[PathBuf], data: &Path, role: &str, steps: &[usize]) -
             m.r_squared,
             s.r_squared,
             m.fit_percent,
-            s.fit_percent
+            s.fit_percent,
+            diverged.len(),
+            runs.len()
         );
     }
     Ok(())
@@ -658,6 +753,18 @@ fn export_model(
     name: Option<String>,
     out: Option<&Path>,
 ) -> Result<()> {
+    if let Some(p) = out {
+        check_output("--out", p, &[("--model", model)])?;
+    }
+    let language = match format {
+        Format::C => Some(Language::C),
+        Format::Rust => Some(Language::Rust),
+        Format::St => Some(Language::StructuredText),
+        Format::Latex | Format::LatexNumeric | Format::Text => None,
+    };
+    if let (Some(name), Some(language)) = (&name, language) {
+        check_function_name(name, language)?;
+    }
     let file = load_model(model)?;
     let m = match output {
         Some(o) => file.model(o).with_context(|| {
@@ -683,4 +790,447 @@ fn export_model(
         None => print!("{text}"),
     }
     Ok(())
+}
+
+/// The largest `--steps` and `--horizon`: no run is longer ([`crane_model::MAX_SAMPLES`]),
+/// so lags plus steps never overflow.
+const MAX_STEPS: usize = crane_model::MAX_SAMPLES;
+/// The largest population `fit` accepts (the paper's Tables 2 and 6 use a few hundred).
+const MAX_POPULATION: usize = 1_000_000;
+/// The largest number of generations `fit` accepts.
+const MAX_GENERATIONS: usize = 1_000_000;
+/// The longest function name `export` writes: C99 guarantees 63 significant characters.
+const MAX_NAME_CHARS: usize = 63;
+/// How many repairs `stand-import` lists one by one (the rest are counted).
+const MAX_REPAIRS_SHOWN: usize = 20;
+
+/// `value` of `flag` is at most `max`, a documented limit.
+fn check_at_most(flag: &str, value: usize, max: usize) -> Result<()> {
+    if value > max {
+        bail!("{flag} {value}: expected at most {max}");
+    }
+    Ok(())
+}
+
+/// A number of steps ahead: 1 to [`MAX_STEPS`].
+fn check_steps(flag: &str, steps: usize) -> Result<()> {
+    if steps == 0 {
+        bail!("{flag} 0: expected at least 1 step ahead");
+    }
+    check_at_most(flag, steps, MAX_STEPS)
+}
+
+fn as_refs<'a>(inputs: &'a [(&'static str, PathBuf)]) -> Vec<(&'static str, &'a Path)> {
+    inputs.iter().map(|(f, p)| (*f, p.as_path())).collect()
+}
+
+/// Checks before any work that the output `out` (given as `flag`) can be written and would
+/// destroy no input:
+/// - it is not one of `inputs` (the same file after resolving symbolic links; hard links
+///   too, on Unix), nor a file that does not exist yet but has the same resolved path;
+/// - if it exists, it is a regular file: a symbolic link is refused rather than followed or
+///   replaced (either would surprise: writing through it changes another file, replacing it
+///   drops the link), and so is a directory or a device such as `/dev/null`;
+/// - its folder exists and accepts a new file (probed by creating and removing an empty
+///   temporary named as [`crane_model::write_atomic`] names its own, so a killed probe is
+///   cleaned up by the next write).
+fn check_output(flag: &str, out: &Path, inputs: &[(&str, &Path)]) -> Result<()> {
+    for (input_flag, input) in inputs {
+        if same_file(out, input) {
+            bail!(
+                "{flag} {}: the same file as {input_flag} {}; refusing to write over it",
+                out.display(),
+                input.display()
+            );
+        }
+    }
+    match std::fs::symlink_metadata(out) {
+        Ok(meta) if meta.file_type().is_file() => {}
+        Ok(meta) => {
+            let t = meta.file_type();
+            let what = if t.is_symlink() {
+                "a symbolic link (give the file it points to, or a new path)"
+            } else if t.is_dir() {
+                "a directory"
+            } else {
+                "a device, socket or pipe"
+            };
+            bail!(
+                "{flag} {} is {what}, expected a regular file or a new path; refusing to \
+                 replace it",
+                out.display()
+            );
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => return Err(e).with_context(|| format!("{flag} {}", out.display())),
+    }
+    let name = out.file_name().with_context(|| {
+        format!(
+            "{flag} {}: expected a path ending in a file name",
+            out.display()
+        )
+    })?;
+    let dir = match out.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => {}
+        Ok(_) => bail!(
+            "{flag} {}: {} is not a directory",
+            out.display(),
+            dir.display()
+        ),
+        Err(e) => {
+            return Err(e).with_context(|| {
+                format!(
+                    "{flag} {}: the folder {} does not exist or cannot be read",
+                    out.display(),
+                    dir.display()
+                )
+            });
+        }
+    }
+    let probe = dir.join(format!(
+        ".{}.{}-{}.tmp",
+        name.to_string_lossy(),
+        std::process::id(),
+        u64::MAX
+    ));
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+        .with_context(|| {
+            format!(
+                "{flag} {}: cannot create a file in {}",
+                out.display(),
+                dir.display()
+            )
+        })?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+/// Whether `a` and `b` name the same file: after resolving links (and, on Unix, by device
+/// and inode, which also catches hard links); for paths that do not exist yet, the same
+/// resolved folder and file name.
+fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt as _;
+        if let (Ok(ma), Ok(mb)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+            return ma.dev() == mb.dev() && ma.ino() == mb.ino();
+        }
+    }
+    match (resolved(a), resolved(b)) {
+        (Some(x), Some(y)) => x == y,
+        _ => false,
+    }
+}
+
+/// `p` with links resolved: the whole path if it exists, else its resolved folder joined
+/// with its file name.
+fn resolved(p: &Path) -> Option<PathBuf> {
+    if let Ok(c) = std::fs::canonicalize(p) {
+        return Some(c);
+    }
+    let dir = match p.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    Some(std::fs::canonicalize(dir).ok()?.join(p.file_name()?))
+}
+
+/// Names the training and validation runs too short for the lags and the horizon (they give
+/// no start of the horizon objective): a warning for each, and an error when no training
+/// run, or no validation run, is left.
+fn check_run_lengths(
+    fit_runs: &[Run],
+    val_runs: &[Run],
+    settings: &IdentifySettings,
+) -> Result<()> {
+    let lags = settings.terminals.max_lag();
+    let horizon = settings.horizon();
+    let needed = lags.saturating_add(horizon);
+    for (what, runs) in [("training", fit_runs), ("validation", val_runs)] {
+        let short: Vec<&Run> = runs.iter().filter(|r| r.len() < needed).collect();
+        if short.is_empty() {
+            continue;
+        }
+        // At most a few names: a message stays short whatever the data set.
+        const SHOWN: usize = 5;
+        let mut names = short
+            .iter()
+            .take(SHOWN)
+            .map(|r| format!("{} ({} samples)", r.name, r.len()))
+            .collect::<Vec<_>>()
+            .join(", ");
+        if short.len() > SHOWN {
+            names += &format!(" and {} more", short.len() - SHOWN);
+        }
+        if short.len() == runs.len() {
+            bail!(
+                "every {what} run is too short for lags up to {lags} and a horizon of \
+                 {horizon} (at least {needed} samples needed): {names}"
+            );
+        }
+        eprintln!(
+            "warning: {} {what} run(s) too short for lags up to {lags} and a horizon of \
+             {horizon} (at least {needed} samples) are not used: {names}",
+            short.len()
+        );
+    }
+    Ok(())
+}
+
+/// The languages `export` writes code in.
+#[derive(Clone, Copy)]
+enum Language {
+    C,
+    Rust,
+    StructuredText,
+}
+
+/// C99/C11/C23 keywords, and the `<math.h>` functions the generated C calls (a function of
+/// that name would clash with their declaration).
+const C_RESERVED: &[&str] = &[
+    "auto",
+    "break",
+    "case",
+    "char",
+    "const",
+    "continue",
+    "default",
+    "do",
+    "double",
+    "else",
+    "enum",
+    "extern",
+    "float",
+    "for",
+    "goto",
+    "if",
+    "inline",
+    "int",
+    "long",
+    "register",
+    "restrict",
+    "return",
+    "short",
+    "signed",
+    "sizeof",
+    "static",
+    "struct",
+    "switch",
+    "typedef",
+    "union",
+    "unsigned",
+    "void",
+    "volatile",
+    "while",
+    "alignas",
+    "alignof",
+    "bool",
+    "constexpr",
+    "false",
+    "nullptr",
+    "static_assert",
+    "thread_local",
+    "true",
+    "typeof",
+    "typeof_unqual",
+    "sqrt",
+    "fabs",
+    "sin",
+    "cos",
+    "tanh",
+    "exp",
+    "log",
+    "main",
+];
+
+/// Rust's strict and reserved keywords (2024 edition).
+const RUST_RESERVED: &[&str] = &[
+    "as", "break", "const", "continue", "crate", "else", "enum", "extern", "false", "fn", "for",
+    "if", "impl", "in", "let", "loop", "match", "mod", "move", "mut", "pub", "ref", "return",
+    "self", "Self", "static", "struct", "super", "trait", "true", "type", "unsafe", "use", "where",
+    "while", "async", "await", "dyn", "abstract", "become", "box", "do", "final", "macro",
+    "override", "priv", "typeof", "unsized", "virtual", "yield", "try", "gen",
+];
+
+/// IEC 61131-3 keywords, elementary type names and the standard functions the generated
+/// block calls (Structured Text is case-insensitive: compared in upper case).
+const ST_RESERVED: &[&str] = &[
+    "ACTION",
+    "END_ACTION",
+    "AND",
+    "ARRAY",
+    "AT",
+    "BOOL",
+    "BY",
+    "BYTE",
+    "CASE",
+    "END_CASE",
+    "CONFIGURATION",
+    "END_CONFIGURATION",
+    "CONSTANT",
+    "DATE",
+    "DINT",
+    "DO",
+    "DT",
+    "DWORD",
+    "ELSE",
+    "ELSIF",
+    "EN",
+    "ENO",
+    "EXIT",
+    "FALSE",
+    "FOR",
+    "END_FOR",
+    "FUNCTION",
+    "END_FUNCTION",
+    "FUNCTION_BLOCK",
+    "END_FUNCTION_BLOCK",
+    "IF",
+    "END_IF",
+    "INT",
+    "LINT",
+    "LREAL",
+    "LWORD",
+    "MOD",
+    "NOT",
+    "OF",
+    "OR",
+    "PROGRAM",
+    "END_PROGRAM",
+    "REAL",
+    "REPEAT",
+    "END_REPEAT",
+    "RETAIN",
+    "RETURN",
+    "SINT",
+    "STEP",
+    "END_STEP",
+    "STRING",
+    "STRUCT",
+    "END_STRUCT",
+    "THEN",
+    "TIME",
+    "TO",
+    "TYPE",
+    "END_TYPE",
+    "UDINT",
+    "UINT",
+    "ULINT",
+    "UNTIL",
+    "USINT",
+    "VAR",
+    "END_VAR",
+    "VAR_INPUT",
+    "VAR_OUTPUT",
+    "VAR_IN_OUT",
+    "VAR_TEMP",
+    "VAR_GLOBAL",
+    "VAR_EXTERNAL",
+    "WHILE",
+    "END_WHILE",
+    "WORD",
+    "WSTRING",
+    "XOR",
+    "TRUE",
+    "ABS",
+    "SQRT",
+    "LN",
+    "LOG",
+    "EXP",
+    "SIN",
+    "COS",
+    "TAN",
+    "MIN",
+    "MAX",
+    "TOD",
+];
+
+/// An `export --name` the generated code can use: an ASCII identifier (a letter, then
+/// letters, digits and `_`) of at most [`MAX_NAME_CHARS`] characters that is no keyword of the
+/// language.
+fn check_function_name(name: &str, language: Language) -> Result<()> {
+    let identifier = name.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+    if !identifier {
+        let shown: String = name.chars().take(MAX_NAME_CHARS).collect();
+        bail!("--name `{shown}`: expected an identifier (a letter, then letters, digits and `_`)");
+    }
+    if name.len() > MAX_NAME_CHARS {
+        bail!(
+            "--name: {} characters, expected at most {MAX_NAME_CHARS}",
+            name.len()
+        );
+    }
+    let (reserved, language_name) = match language {
+        Language::C => (C_RESERVED.contains(&name), "C"),
+        Language::Rust => (RUST_RESERVED.contains(&name), "Rust"),
+        Language::StructuredText => (
+            ST_RESERVED.contains(&name.to_ascii_uppercase().as_str()),
+            "Structured Text",
+        ),
+    };
+    if reserved {
+        bail!(
+            "--name `{name}`: a reserved word in {language_name}; the generated code would \
+             not compile"
+        );
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn function_names() {
+        for (name, language, ok) in [
+            ("crane_sway", Language::C, true),
+            ("fn", Language::Rust, false),
+            ("fn", Language::C, true),
+            ("double", Language::C, false),
+            ("sqrt", Language::C, false),
+            ("Self", Language::Rust, false),
+            ("end_if", Language::StructuredText, false),
+            ("Sway", Language::StructuredText, true),
+            ("1x", Language::C, false),
+            ("_x", Language::Rust, false),
+            ("a-b", Language::Rust, false),
+            ("", Language::C, false),
+        ] {
+            assert_eq!(check_function_name(name, language).is_ok(), ok, "{name}");
+        }
+        let long = "a".repeat(MAX_NAME_CHARS + 1);
+        assert!(check_function_name(&long, Language::C).is_err());
+        assert!(check_function_name(&long[1..], Language::C).is_ok());
+    }
+
+    #[test]
+    fn same_file_resolves_links_and_new_paths() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = dir.path().join("a.json");
+        std::fs::write(&a, "x").unwrap();
+        let sub = dir.path().join("sub");
+        std::fs::create_dir(&sub).unwrap();
+        assert!(same_file(&a, &sub.join("../a.json")));
+        assert!(!same_file(&a, &dir.path().join("b.json")));
+        let new = dir.path().join("new.json");
+        assert!(same_file(&new, &sub.join("../new.json")));
+        #[cfg(unix)]
+        {
+            let hard = dir.path().join("hard.json");
+            std::fs::hard_link(&a, &hard).unwrap();
+            assert!(same_file(&a, &hard));
+            let soft = dir.path().join("soft.json");
+            std::os::unix::fs::symlink(&a, &soft).unwrap();
+            assert!(same_file(&soft, &a));
+        }
+    }
 }

@@ -28,8 +28,7 @@
 //! version, or with an invalid field, is a [`PredictorError`] naming the field.
 
 use std::collections::BTreeMap;
-use std::io::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use gp_core::text::{parse_infix, to_infix};
 use serde::{Deserialize, Serialize};
@@ -313,38 +312,20 @@ impl ModelFile {
     }
 }
 
-/// Writes `bytes` to `path` atomically: into a temporary file in the same directory, flushed
-/// to disk, then renamed over `path`, so readers see the old file or the new one, never a
-/// partial one.
+/// Writes `bytes` to `path` atomically: the workspace's one implementation,
+/// [`crane_model::write_atomic`]. A fresh temporary file in the same directory, flushed to
+/// disk, then renamed over `path`, so readers see the old file or the new one, never a
+/// partial one; the temporary is removed on every error path. An existing `path` that is not
+/// a regular file (a symbolic link, a directory, a device such as `/dev/null`) is refused,
+/// not replaced.
 ///
 /// # Errors
-/// [`PredictorError::Io`] naming the file that failed.
+/// [`PredictorError::Io`] naming the file that failed; [`PredictorError::Crane`] (an
+/// [`crane_model::Error::Invalid`]) for a target that is not a regular file or a path that
+/// does not end in a file name.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), PredictorError> {
-    let io = |p: &Path| {
-        let p: PathBuf = p.to_path_buf();
-        move |source| PredictorError::Io { path: p, source }
-    };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let file_name = path
-        .file_name()
-        .ok_or_else(|| PredictorError::Io {
-            path: path.to_path_buf(),
-            source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file path"),
-        })?
-        .to_string_lossy()
-        .into_owned();
-    let tmp = dir.join(format!(".{file_name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp).map_err(io(&tmp))?;
-        f.write_all(bytes).map_err(io(&tmp))?;
-        f.sync_all().map_err(io(&tmp))?;
-        std::fs::rename(&tmp, path).map_err(io(path))
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    crane_model::write_atomic(path, bytes).map_err(|e| match e {
+        crane_model::Error::Io { path, source } => PredictorError::Io { path, source },
+        other => PredictorError::Crane(other),
+    })
 }
