@@ -618,8 +618,14 @@ fn front_table(r: &identify::Identified) -> String {
     s
 }
 
+/// Reads a model file; every error names it (those about a field or the version carry no
+/// path of their own).
 fn load_model(path: &Path) -> Result<ModelFile> {
-    Ok(ModelFile::load(path)?)
+    use crane_predictor::PredictorError as E;
+    ModelFile::load(path).or_else(|e| match e {
+        E::Io { .. } | E::ModelJson { .. } => Err(e.into()),
+        other => Err(anyhow::Error::new(other).context(path.display().to_string())),
+    })
 }
 
 fn predict(model: &Path, run_path: &Path, steps: usize, out: &Path) -> Result<()> {

@@ -279,3 +279,555 @@ fn coupled_pair_is_fitted_stored_together_and_evaluated_jointly() {
         serde_json::from_str(&std::fs::read_to_string(&one).unwrap()).unwrap();
     assert_eq!(file["models"].as_array().unwrap().len(), 2);
 }
+
+/// `cli` run in `dir`.
+fn cli_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_crane-predictor"))
+        .args(args)
+        .current_dir(dir)
+        .env("RUST_LOG", "warn")
+        .output()
+        .expect("the binary runs")
+}
+
+/// Fails with one clear error (no panic) whose text contains `needle`.
+fn fails_with(args: &[&str], needle: &str) {
+    let e = fails(args);
+    assert!(e.contains(needle), "{args:?}: expected {needle:?} in\n{e}");
+    assert!(!e.contains("panicked"), "{e}");
+}
+
+/// A sway model file over the simulation terminal set: `alpha(k) = bias + w·alpha(k-1)`.
+fn write_sway_model(path: &Path, bias: f64, w: f64) {
+    use crane_predictor::{CraneModel, ModelFile, ModelKind, StoredModel, TerminalConfig};
+    use gp_core::{Symbol, Tree};
+    let config = TerminalConfig::simulation();
+    let terminals = config.terminals(crane_predictor::Output::Sway);
+    // alpha(k-1) is terminal 5 (after u(k-1..5)).
+    assert_eq!(terminals[5].name(), "alpha(k-1)");
+    let gene = Tree::from_postfix(&[Symbol::Var(5)]).unwrap();
+    let model = CraneModel::new(
+        crane_predictor::Output::Sway,
+        terminals,
+        vec![gene],
+        bias,
+        vec![w],
+    )
+    .unwrap();
+    ModelFile {
+        kind: ModelKind::Mggp,
+        terminal_config: config,
+        models: vec![StoredModel {
+            model,
+            metrics: Default::default(),
+        }],
+        settings: serde_json::Value::Null,
+        seed: None,
+    }
+    .save(path)
+    .unwrap();
+}
+
+/// A small simulated data set (300 samples per run) in `dir/data`, and one of its test runs.
+fn small_set(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    let data = dir.join("data");
+    ok(&[
+        "simulate",
+        "--samples",
+        "300",
+        "--seed",
+        "1",
+        "--out",
+        s(&data),
+    ]);
+    let run = data.join("sim-test-l0.9-m10.csv");
+    assert!(run.exists());
+    (data, run)
+}
+
+#[test]
+fn outputs_never_replace_inputs_links_or_devices() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, run) = small_set(dir.path());
+    let model = dir.path().join("model.json");
+    write_sway_model(&model, 0.0, 0.99);
+    let model_bytes = std::fs::read(&model).unwrap();
+    let run_bytes = std::fs::read(&run).unwrap();
+    let predict = |out: &Path| {
+        vec![
+            "predict".to_string(),
+            "--model".into(),
+            s(&model).into(),
+            "--run".into(),
+            s(&run).into(),
+            "--out".into(),
+            s(out).into(),
+        ]
+    };
+    // The same file as an input, by its own name, another spelling, a link or a hard link.
+    let a = predict(&model);
+    fails_with(&&strs(&a), "the same file as --model");
+    let a = predict(&run);
+    fails_with(&&strs(&a), "the same file as --run");
+    let a = predict(&data.join("../model.json"));
+    fails_with(&&strs(&a), "the same file as --model");
+    #[cfg(unix)]
+    {
+        let hard = dir.path().join("hard.json");
+        std::fs::hard_link(&model, &hard).unwrap();
+        let a = predict(&hard);
+        fails_with(&&strs(&a), "the same file as --model");
+        // A symbolic link to elsewhere is refused, not followed nor replaced.
+        let elsewhere = dir.path().join("elsewhere.csv");
+        std::fs::write(&elsewhere, "keep").unwrap();
+        let link = dir.path().join("link.csv");
+        std::os::unix::fs::symlink(&elsewhere, &link).unwrap();
+        let a = predict(&link);
+        fails_with(&&strs(&a), "is a symbolic link");
+        assert!(link.symlink_metadata().unwrap().file_type().is_symlink());
+        assert_eq!(std::fs::read_to_string(&elsewhere).unwrap(), "keep");
+        // A device is never replaced.
+        let a = predict(Path::new("/dev/null"));
+        fails_with(&&strs(&a), "is a device");
+        use std::os::unix::fs::FileTypeExt as _;
+        let t = std::fs::symlink_metadata("/dev/null").unwrap().file_type();
+        assert!(t.is_char_device());
+    }
+    let a = predict(&data);
+    fails_with(&&strs(&a), "is a directory");
+    let a = predict(&dir.path().join("no/such/folder/p.csv"));
+    fails_with(&&strs(&a), "does not exist");
+    assert_eq!(std::fs::read(&model).unwrap(), model_bytes);
+    assert_eq!(std::fs::read(&run).unwrap(), run_bytes);
+    // export --out = --model.
+    fails_with(
+        &[
+            "export",
+            "--model",
+            s(&model),
+            "--format",
+            "c",
+            "--out",
+            s(&model),
+        ],
+        "the same file as --model",
+    );
+    assert_eq!(std::fs::read(&model).unwrap(), model_bytes);
+    // stand-import --out = --log or --config.
+    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/bad-inputs");
+    let log = dir.path().join("gap.log");
+    std::fs::copy(corpus.join("stand-gap-one.log"), &log).unwrap();
+    let config = dir.path().join("repair.json");
+    std::fs::copy(corpus.join("config-repair.json"), &config).unwrap();
+    let log_bytes = std::fs::read(&log).unwrap();
+    for (out, needle) in [(&log, "--log"), (&config, "--config")] {
+        fails_with(
+            &[
+                "stand-import",
+                "--log",
+                s(&log),
+                "--config",
+                s(&config),
+                "--name",
+                "r",
+                "--l",
+                "0.9",
+                "--m",
+                "10",
+                "--out",
+                s(out),
+            ],
+            &format!("the same file as {needle}"),
+        );
+    }
+    assert_eq!(std::fs::read(&log).unwrap(), log_bytes);
+    // fit: --arx-out = --out, and an unwritable --out, refused before the (long, default
+    // size) fit starts.
+    let m = dir.path().join("m.json");
+    fails_with(
+        &[
+            "fit",
+            "--data",
+            s(&data),
+            "--output",
+            "sway",
+            "--out",
+            s(&m),
+            "--arx-out",
+            s(&m),
+        ],
+        "--arx-out",
+    );
+    fails_with(
+        &[
+            "fit",
+            "--data",
+            s(&data),
+            "--output",
+            "sway",
+            "--out",
+            s(&dir.path().join("missing/m.json")),
+        ],
+        "does not exist",
+    );
+    fails_with(
+        &[
+            "fit",
+            "--data",
+            s(&data),
+            "--output",
+            "sway",
+            "--out",
+            s(&data),
+        ],
+        "is a directory",
+    );
+    assert!(!m.exists());
+    // No temporary is left behind by the refusals.
+    let stray: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(stray.is_empty(), "{stray:?}");
+}
+
+#[test]
+fn sizes_are_bounded_with_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, run) = small_set(dir.path());
+    let model = dir.path().join("model.json");
+    write_sway_model(&model, 0.0, 0.99);
+    let huge = u64::MAX.to_string();
+    let out = dir.path().join("p.csv");
+    fails_with(
+        &[
+            "predict",
+            "--model",
+            s(&model),
+            "--run",
+            s(&run),
+            "--steps",
+            &huge,
+            "--out",
+            s(&out),
+        ],
+        "--steps 18446744073709551615: expected at most 10000000",
+    );
+    fails_with(
+        &[
+            "predict",
+            "--model",
+            s(&model),
+            "--run",
+            s(&run),
+            "--steps",
+            "0",
+            "--out",
+            s(&out),
+        ],
+        "--steps 0: expected at least 1",
+    );
+    fails_with(
+        &[
+            "evaluate",
+            "--model",
+            s(&model),
+            "--data",
+            s(&data),
+            "--steps",
+            &format!("5,{huge}"),
+        ],
+        "expected at most 10000000",
+    );
+    fails_with(
+        &[
+            "simulate",
+            "--samples",
+            &huge,
+            "--out",
+            s(&dir.path().join("big")),
+        ],
+        "--samples 18446744073709551615: expected at most 10000000",
+    );
+    let m = dir.path().join("m.json");
+    for (flag, needle) in [
+        ("--horizon", "expected at most 10000000"),
+        ("--population", "expected at most 1000000"),
+        ("--generations", "expected at most 1000000"),
+    ] {
+        fails_with(
+            &[
+                "fit",
+                "--data",
+                s(&data),
+                "--output",
+                "sway",
+                flag,
+                &huge,
+                "--out",
+                s(&m),
+            ],
+            needle,
+        );
+    }
+    // The same limit for a settings file's value.
+    let settings = dir.path().join("settings.json");
+    std::fs::write(
+        &settings,
+        r#"{"identify": {"mggp": {"population_size": 2000000}}}"#,
+    )
+    .unwrap();
+    fails_with(
+        &[
+            "fit",
+            "--data",
+            s(&data),
+            "--output",
+            "sway",
+            "--settings",
+            s(&settings),
+            "--out",
+            s(&m),
+        ],
+        "2000000: expected at most 1000000",
+    );
+    // Training runs shorter than the lags plus the horizon are named; nothing is written.
+    fails_with(
+        &[
+            "fit",
+            "--data",
+            s(&data),
+            "--output",
+            "sway",
+            "--population",
+            "8",
+            "--generations",
+            "1",
+            "--horizon",
+            "400",
+            "--out",
+            s(&m),
+        ],
+        "every training run is too short for lags up to 5 and a horizon of 400 (at least 405 \
+         samples needed): sim-train-01 (300 samples)",
+    );
+    assert!(!m.exists());
+}
+
+#[test]
+fn export_names_that_would_not_compile_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("model.json");
+    write_sway_model(&model, 0.0, 0.99);
+    for (format, name, needle) in [
+        ("rust", "fn", "a reserved word in Rust"),
+        ("c", "double", "a reserved word in C"),
+        ("c", "sqrt", "a reserved word in C"),
+        ("st", "end_if", "a reserved word in Structured Text"),
+        ("c", "1x", "expected an identifier"),
+        ("rust", "a-b", "expected an identifier"),
+    ] {
+        fails_with(
+            &[
+                "export",
+                "--model",
+                s(&model),
+                "--format",
+                format,
+                "--name",
+                name,
+            ],
+            needle,
+        );
+    }
+    let long = "a".repeat(64);
+    fails_with(
+        &[
+            "export",
+            "--model",
+            s(&model),
+            "--format",
+            "c",
+            "--name",
+            &long,
+        ],
+        "64 characters, expected at most 63",
+    );
+    // A keyword of one language is a fine name in another.
+    let c = ok(&[
+        "export",
+        "--model",
+        s(&model),
+        "--format",
+        "c",
+        "--name",
+        "fn",
+    ]);
+    assert!(c.contains("double fn(const double t["), "{c}");
+}
+
+#[test]
+fn diverged_predictions_are_reported_not_printed_quietly() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, run) = small_set(dir.path());
+    // alpha(k) = 1 + 2·alpha(k-1) doubles every step: far beyond the data's range.
+    let model = dir.path().join("unstable.json");
+    write_sway_model(&model, 1.0, 2.0);
+    let out = dir.path().join("p.csv");
+    let o = cli(&[
+        "predict",
+        "--model",
+        s(&model),
+        "--run",
+        s(&run),
+        "--steps",
+        "20",
+        "--out",
+        s(&out),
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("warning:")
+            && stderr.contains("the 20-step prediction of the sway diverged"),
+        "{stderr}"
+    );
+    let csv = std::fs::read_to_string(&out).unwrap();
+    assert!(csv.contains("NaN"), "{csv}");
+    let o = cli(&[
+        "evaluate",
+        "--model",
+        s(&model),
+        "--data",
+        s(&data),
+        "--steps",
+        "20",
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stderr}");
+    assert!(stderr.contains("diverged (NaN) on 4 of 4 runs"), "{stderr}");
+    let row = table.lines().find(|l| l.starts_with("sway")).unwrap();
+    assert!(row.ends_with("4/4"), "{table}");
+    // A stable model: no warning, and the table says 0 of 4.
+    let stable = dir.path().join("stable.json");
+    write_sway_model(&stable, 0.0, 0.5);
+    let o = cli(&[
+        "evaluate",
+        "--model",
+        s(&stable),
+        "--data",
+        s(&data),
+        "--steps",
+        "20",
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        o.status.success() && !stderr.contains("diverged"),
+        "{stderr}"
+    );
+    let table = String::from_utf8_lossy(&o.stdout);
+    let row = table.lines().find(|l| l.starts_with("sway")).unwrap();
+    assert!(row.ends_with("0/4"), "{table}");
+}
+
+#[test]
+fn stand_import_names_bad_metadata_and_prints_repairs() {
+    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/bad-inputs");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r.csv");
+    // `# l: 0.9 m`: the line and what to write, not "no rope length".
+    let o = cli_in(
+        &corpus,
+        &[
+            "stand-import",
+            "--log",
+            "stand-l-with-unit.log",
+            "--name",
+            "r",
+            "--out",
+            s(&out),
+        ],
+    );
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        e.contains(
+            "stand-l-with-unit.log:1:6: metadata `l`: `0.9 m` is not a plain number of metres"
+        ),
+        "{e}"
+    );
+    assert!(!out.exists());
+    // The flag replaces the log's value.
+    let o = cli_in(
+        &corpus,
+        &[
+            "stand-import",
+            "--log",
+            "stand-l-with-unit.log",
+            "--name",
+            "r",
+            "--l",
+            "0.9",
+            "--out",
+            s(&out),
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // A repaired gap is said in words.
+    let out2 = dir.path().join("r2.csv");
+    let o = cli_in(
+        &corpus,
+        &[
+            "stand-import",
+            "--log",
+            "stand-gap-one.log",
+            "--config",
+            "config-repair.json",
+            "--name",
+            "r",
+            "--l",
+            "0.9",
+            "--m",
+            "10",
+            "--out",
+            s(&out2),
+        ],
+    );
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{e}");
+    assert!(
+        e.contains("warning: stand-gap-one.log: line 12: sample 10 at t = 1 s was missing"),
+        "{e}"
+    );
+    assert!(out2.exists());
+}
+
+/// The `model` cases of the bad-input corpus: `export` refuses each with its error.
+#[test]
+fn model_file_corpus() {
+    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/bad-inputs");
+    let manifest = std::fs::read_to_string(corpus.join("expected.tsv")).unwrap();
+    let mut failures = Vec::new();
+    let mut checked = 0;
+    for line in manifest.lines().filter(|l| l.starts_with("model\t")) {
+        let f: Vec<&str> = line.split('\t').collect();
+        let (path, expected) = (f[1], f[2]);
+        checked += 1;
+        let o = cli_in(&corpus, &["export", "--model", path, "--format", "text"]);
+        let e = String::from_utf8_lossy(&o.stderr);
+        if o.status.success() {
+            failures.push(format!("{path}: accepted"));
+        } else if !e.contains(expected) || e.contains("panicked") {
+            failures.push(format!("{path}:\n  got      {e}  expected {expected}"));
+        }
+        assert!(e.len() < 600, "{path}: {} bytes", e.len());
+    }
+    assert!(failures.is_empty(), "\n{}", failures.join("\n"));
+    assert!(checked >= 10, "only {checked} model cases");
+}
+
+fn strs(v: &[String]) -> Vec<&str> {
+    v.iter().map(String::as_str).collect()
+}
