@@ -622,9 +622,9 @@ fn front_table(r: &identify::Identified) -> String {
 /// path of their own).
 fn load_model(path: &Path) -> Result<ModelFile> {
     use crane_predictor::PredictorError as E;
-    ModelFile::load(path).or_else(|e| match e {
-        E::Io { .. } | E::ModelJson { .. } => Err(e.into()),
-        other => Err(anyhow::Error::new(other).context(path.display().to_string())),
+    ModelFile::load(path).map_err(|e| match e {
+        E::Io { .. } | E::ModelJson { .. } => e.into(),
+        other => anyhow::Error::new(other).context(path.display().to_string()),
     })
 }
 

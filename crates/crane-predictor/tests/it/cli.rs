@@ -366,37 +366,37 @@ fn outputs_never_replace_inputs_links_or_devices() {
     };
     // The same file as an input, by its own name, another spelling, a link or a hard link.
     let a = predict(&model);
-    fails_with(&&strs(&a), "the same file as --model");
+    fails_with(&strs(&a), "the same file as --model");
     let a = predict(&run);
-    fails_with(&&strs(&a), "the same file as --run");
+    fails_with(&strs(&a), "the same file as --run");
     let a = predict(&data.join("../model.json"));
-    fails_with(&&strs(&a), "the same file as --model");
+    fails_with(&strs(&a), "the same file as --model");
     #[cfg(unix)]
     {
         let hard = dir.path().join("hard.json");
         std::fs::hard_link(&model, &hard).unwrap();
         let a = predict(&hard);
-        fails_with(&&strs(&a), "the same file as --model");
+        fails_with(&strs(&a), "the same file as --model");
         // A symbolic link to elsewhere is refused, not followed nor replaced.
         let elsewhere = dir.path().join("elsewhere.csv");
         std::fs::write(&elsewhere, "keep").unwrap();
         let link = dir.path().join("link.csv");
         std::os::unix::fs::symlink(&elsewhere, &link).unwrap();
         let a = predict(&link);
-        fails_with(&&strs(&a), "is a symbolic link");
+        fails_with(&strs(&a), "is a symbolic link");
         assert!(link.symlink_metadata().unwrap().file_type().is_symlink());
         assert_eq!(std::fs::read_to_string(&elsewhere).unwrap(), "keep");
         // A device is never replaced.
         let a = predict(Path::new("/dev/null"));
-        fails_with(&&strs(&a), "is a device");
+        fails_with(&strs(&a), "is a device");
         use std::os::unix::fs::FileTypeExt as _;
         let t = std::fs::symlink_metadata("/dev/null").unwrap().file_type();
         assert!(t.is_char_device());
     }
     let a = predict(&data);
-    fails_with(&&strs(&a), "is a directory");
+    fails_with(&strs(&a), "is a directory");
     let a = predict(&dir.path().join("no/such/folder/p.csv"));
-    fails_with(&&strs(&a), "does not exist");
+    fails_with(&strs(&a), "does not exist");
     assert_eq!(std::fs::read(&model).unwrap(), model_bytes);
     assert_eq!(std::fs::read(&run).unwrap(), run_bytes);
     // export --out = --model.
