@@ -421,6 +421,19 @@ fn fit(
     arx_out: Option<&Path>,
 ) -> Result<()> {
     let set = load_set(data)?;
+    // The run files are inputs too (a run's file is `<data>/<name>.csv`).
+    for entry in &set.entries {
+        let file = data.join(format!("{}.csv", entry.run.name));
+        for (flag, p) in std::iter::once(("--out", out)).chain(arx_out.map(|p| ("--arx-out", p))) {
+            if same_file(p, &file) {
+                bail!(
+                    "{flag} {}: the same file as the data set's run {}; refusing to write over it",
+                    p.display(),
+                    file.display()
+                );
+            }
+        }
+    }
     let train: Vec<Run> = set.train().cloned().collect();
     if train.is_empty() {
         bail!("{}: the data set has no training runs", data.display());

@@ -482,6 +482,32 @@ fn outputs_never_replace_inputs_links_or_devices() {
         ],
         "is a directory",
     );
+    let run_file = s(&run).to_owned();
+    fails_with(
+        &[
+            "fit",
+            "--data",
+            s(&data),
+            "--output",
+            "sway",
+            "--out",
+            &run_file,
+        ],
+        "the same file as the data set's run",
+    );
+    fails_with(
+        &[
+            "fit",
+            "--data",
+            s(&data),
+            "--output",
+            "sway",
+            "--out",
+            s(&data.join("manifest.json")),
+        ],
+        "the same file as --data",
+    );
+    assert_eq!(std::fs::read(&run).unwrap(), run_bytes);
     assert!(!m.exists());
     // No temporary is left behind by the refusals.
     let stray: Vec<_> = std::fs::read_dir(dir.path())
