@@ -226,6 +226,8 @@ fn run(cli: Cli) -> Result<()> {
         if n == 0 {
             bail!("--threads 0: expected at least 1 thread");
         }
+        // Rayon starts every thread up front: 2^64 - 1 of them would never finish starting.
+        check_at_most("--threads", n, MAX_THREADS)?;
         rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build_global()
@@ -814,6 +816,8 @@ fn export_model(
 /// The largest `--steps` and `--horizon`: no run is longer ([`crane_model::MAX_SAMPLES`]),
 /// so lags plus steps never overflow.
 const MAX_STEPS: usize = crane_model::MAX_SAMPLES;
+/// The most worker threads `--threads` starts (results do not depend on the number).
+const MAX_THREADS: usize = 1024;
 /// The largest population `fit` accepts (the paper's Tables 2 and 6 use a few hundred).
 const MAX_POPULATION: usize = 1_000_000;
 /// The largest number of generations `fit` accepts.

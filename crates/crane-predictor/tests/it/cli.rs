@@ -566,6 +566,20 @@ fn sizes_are_bounded_with_clear_errors() {
         ],
         "expected at most 10000000",
     );
+    for threads in [huge.as_str(), "1025"] {
+        fails_with(
+            &[
+                "--threads",
+                threads,
+                "export",
+                "--model",
+                s(&model),
+                "--format",
+                "text",
+            ],
+            "expected at most 1024",
+        );
+    }
     fails_with(
         &[
             "simulate",
