@@ -1235,6 +1235,51 @@ mod tests {
         assert!(check_function_name(&long[1..], Language::C).is_ok());
     }
 
+    fn reserved(name: &str, language: Language) -> bool {
+        match language {
+            Language::C => C_RESERVED.contains(&name),
+            Language::Rust => RUST_RESERVED.contains(&name),
+            Language::StructuredText => ST_RESERVED.contains(&name.to_ascii_uppercase().as_str()),
+        }
+    }
+
+    const LANGUAGES: [Language; 3] = [Language::C, Language::Rust, Language::StructuredText];
+
+    proptest::proptest! {
+        /// Any text: no panic, and an accepted name is a short ASCII identifier that is no
+        /// reserved word; the error quotes at most `MAX_NAME_CHARS` characters of it.
+        #[test]
+        fn accepted_names_are_identifiers(name in "\\PC{0,100}") {
+            for language in LANGUAGES {
+                match check_function_name(&name, language) {
+                    Ok(()) => {
+                        proptest::prop_assert!(name.len() <= MAX_NAME_CHARS);
+                        proptest::prop_assert!(name.starts_with(|c: char| c.is_ascii_alphabetic()));
+                        proptest::prop_assert!(
+                            name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+                        );
+                        proptest::prop_assert!(!reserved(&name, language));
+                    }
+                    Err(e) => proptest::prop_assert!(e.to_string().len() < 64 * 4 + 120),
+                }
+            }
+        }
+
+        /// Every identifier of the allowed length is accepted exactly when it is not reserved
+        /// (the generator hits the short keywords often).
+        #[test]
+        fn identifiers_are_accepted_unless_reserved(
+            name in "[a-zA-Z][a-zA-Z0-9_]{0,62}|fn|double|sqrt|end_if|Self|VAR",
+        ) {
+            for language in LANGUAGES {
+                proptest::prop_assert_eq!(
+                    check_function_name(&name, language).is_ok(),
+                    !reserved(&name, language)
+                );
+            }
+        }
+    }
+
     #[test]
     fn same_file_resolves_links_and_new_paths() {
         let dir = tempfile::tempdir().unwrap();
