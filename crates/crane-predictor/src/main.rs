@@ -363,6 +363,19 @@ fn stand_import(
     m: Option<f64>,
     out: &Path,
 ) -> Result<()> {
+    for (flag, value, what) in [
+        ("--l", l, "rope length in m"),
+        ("--m", m, "payload mass in kg"),
+    ] {
+        if let Some(v) = value
+            && !(v.is_finite() && v > 0.0 && v <= crane_model::MAX_MAGNITUDE)
+        {
+            bail!(
+                "{flag} {v:e}: expected a {what}, finite, > 0 and at most {:e}",
+                crane_model::MAX_MAGNITUDE
+            );
+        }
+    }
     let mut inputs = vec![("--log", log)];
     inputs.extend(config.map(|c| ("--config", c)));
     check_output("--out", out, &inputs)?;

@@ -323,6 +323,21 @@ impl ModelFile {
 /// [`PredictorError::Io`] naming the file that failed; [`PredictorError::Crane`] (an
 /// [`crane_model::Error::Invalid`]) for a target that is not a regular file or a path that
 /// does not end in a file name.
+///
+/// # Examples
+/// ```
+/// use crane_predictor::model_file::write_atomic;
+/// let dir = tempfile::tempdir()?;
+/// let path = dir.path().join("out.txt");
+/// write_atomic(&path, b"one")?;
+/// write_atomic(&path, b"two")?;
+/// assert_eq!(std::fs::read(&path)?, b"two");
+/// // A directory is refused, not replaced, and no temporary is left behind.
+/// let err = write_atomic(dir.path(), b"x").unwrap_err().to_string();
+/// assert!(err.contains("is a directory"), "{err}");
+/// assert_eq!(std::fs::read_dir(dir.path())?.count(), 1);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), PredictorError> {
     crane_model::write_atomic(path, bytes).map_err(|e| match e {
         crane_model::Error::Io { path, source } => PredictorError::Io { path, source },

@@ -815,6 +815,37 @@ fn stand_import_names_bad_metadata_and_prints_repairs() {
         ],
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Flag values are checked and named (a huge value is not written out in full).
+    for (flag, value, needle) in [
+        (
+            "--l",
+            "1e300",
+            "--l 1e300: expected a rope length in m, finite, > 0 and at most 1e9",
+        ),
+        ("--l", "nan", "--l NaN: expected a rope length in m"),
+        ("--m", "0", "--m 0e0: expected a payload mass in kg"),
+        ("--m", "inf", "--m inf: expected a payload mass in kg"),
+    ] {
+        let o = cli_in(
+            &corpus,
+            &[
+                "stand-import",
+                "--log",
+                "stand-l-with-unit.log",
+                "--name",
+                "r",
+                flag,
+                value,
+                "--out",
+                s(&dir.path().join("bad.csv")),
+            ],
+        );
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && e.contains(needle),
+            "{flag} {value}: {e}"
+        );
+    }
     // A repaired gap is said in words.
     let out2 = dir.path().join("r2.csv");
     let o = cli_in(
