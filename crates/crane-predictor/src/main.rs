@@ -738,7 +738,7 @@ fn evaluate(model_paths: &[PathBuf], data: &Path, role: &str, steps: &[usize]) -
     }
     let table = identify::evaluate(&models, &config, &runs, steps)?;
     println!(
-        "output    steps   Theil (NMSE)          normalised MSE        R²                    FIT %         diverged"
+        "output    steps   Theil (NMSE)          normalised MSE        R²                    FIT %           diverged"
     );
     for row in &table {
         let (m, s) = (&row.summary.mean, &row.summary.std);
