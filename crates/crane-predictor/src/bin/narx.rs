@@ -15,7 +15,9 @@ use mggp::narx::frols::{FrolsConfig, StopCriterion, fit_frols};
 use mggp::narx::identify::{
     IdentifyConfig, Objective, SelectionRule, free_run_rms, identify_system,
 };
-use mggp::narx::{Channel, Coupling, Metrics, NarxRun, NarxSpec, RunConstant};
+use mggp::narx::{
+    ArxConfig, ArxGrid, Channel, Coupling, Metrics, NarxRun, NarxSpec, RunConstant, select_arx,
+};
 
 #[derive(Parser)]
 #[command(
@@ -67,7 +69,8 @@ enum ChooseArg {
 enum Method {
     /// Multi-gene genetic programming.
     Mggp,
-    /// A least-squares ARX model (with bias) over the same lags.
+    /// A least-squares ARX model with bias, orders na, nb in 1..4 (delay: the dead time)
+    /// chosen by the free-run error on the validation data (the training data without).
     Arx,
     /// A polynomial NARX model over the same lags and run constants, its terms chosen by
     /// forward orthogonal regression with the error reduction ratio (FROLS).
@@ -333,7 +336,7 @@ fn run(cli: Cli) -> Result<()> {
             let validation = load_runs(&spec, &validation)?;
             let file = match method {
                 Method::Mggp => fit_mggp(&spec, &train, &validation, &config)?,
-                Method::Arx => fit_arx(&spec, &train)?,
+                Method::Arx => fit_arx(&spec, &train, &validation)?,
                 Method::Frols => {
                     fit_frols_file(&spec, &train, &frols_config, polish.then_some(&config))?
                 }
@@ -672,23 +675,56 @@ fn fit_mggp(
     })
 }
 
-fn fit_arx(spec: &NarxSpec, train: &[NarxRun]) -> Result<NarxModelFile> {
-    // An ARX over the specification's own lags: every lagged term a gene, with a bias.
-    let models = (0..spec.outputs().len())
-        .map(|o| {
-            Ok(NarxStoredModel {
-                output: o,
-                model: mggp::narx::identify::linear_model(spec, train, o)?,
-                metrics: BTreeMap::new(),
-            })
+/// The ARX model with bias whose orders (`na, nb ∈ 1..=4`, the delay from the
+/// specification's dead time) give the lowest free-run error on the validation runs (the
+/// training runs when none are given), coupled when the specification is.
+fn fit_arx(spec: &NarxSpec, train: &[NarxRun], validation: &[NarxRun]) -> Result<NarxModelFile> {
+    let template = ArxConfig {
+        coupling: spec.coupling(),
+        bias: true,
+        ..ArxConfig::paper()
+    };
+    let score_on = if validation.is_empty() {
+        train
+    } else {
+        validation
+    };
+    let choice = select_arx(
+        spec,
+        train,
+        score_on,
+        &ArxGrid::around(spec.dead_time()),
+        &template,
+    )?;
+    let o = choice.config.orders;
+    println!(
+        "ARX orders na = {}, nb = {}, nk = {} (free-run NRMSE per candidate:)",
+        o.na, o.nb, o.nk
+    );
+    for (orders, score) in &choice.scores {
+        println!(
+            "  na {} nb {} nk {}: {score:.4e}",
+            orders.na, orders.nb, orders.nk
+        );
+    }
+    let arx_spec = choice.model.spec().clone();
+    let models = choice
+        .model
+        .models()
+        .iter()
+        .enumerate()
+        .map(|(output, model)| NarxStoredModel {
+            output,
+            model: model.clone(),
+            metrics: BTreeMap::new(),
         })
-        .collect::<Result<Vec<_>>>()?;
+        .collect();
     Ok(NarxModelFile {
         kind: ModelKind::Arx,
-        spec: spec.clone(),
+        spec: arx_spec,
         sample_time: None,
         models,
-        settings: serde_json::Value::Null,
+        settings: serde_json::to_value(choice.config)?,
         seed: None,
     })
 }
