@@ -688,16 +688,40 @@ struct Member {
     test: f64,
 }
 
+/// The primitive set of the run: the spec's regressors, `--functions`, and the ephemeral
+/// constants of `--constants` when given. (Until this function the driver parsed
+/// `--constants` but built the set without them, so row 9c of the study record ran without
+/// constants.)
+fn primitive_set(o: &Opts, spec: &NarxSpec) -> Result<PrimitiveSet, String> {
+    let mut ps = spec
+        .regressors(0)
+        .primitive_set()
+        .with_functions(&o.functions);
+    if let Some(c) = &o.constants {
+        ps = ps.with_constants(c.clone());
+    }
+    ps.validate()
+        .map_err(|e| format!("--functions/--constants: {e}"))?;
+    Ok(ps)
+}
+
+/// Number of ephemeral constants in the genes of `model`.
+fn constant_count(model: &Model) -> usize {
+    model
+        .genes()
+        .iter()
+        .flat_map(Tree::symbols)
+        .filter(|s| matches!(s, Symbol::Const(_)))
+        .count()
+}
+
 fn mggp_fit(o: &Opts, d: &Data, seed: u64) -> Result<(f64, f64, usize), String> {
     let spec = narx_spec(&o.u_lags, &o.y_lags)?;
     let lag = spec.max_lag();
     let s = split(d, o.val_frac, lag, o.train_all);
     let runs = std::slice::from_ref(&s.train);
     let regressors = Regressors::build(&spec, 0, runs).map_err(|e| e.to_string())?;
-    let ps = spec
-        .regressors(0)
-        .primitive_set()
-        .with_functions(&o.functions);
+    let ps = primitive_set(o, &spec)?;
     let columns = regressors.column_refs();
     let config = MggpConfig {
         population_size: o.pop,
@@ -838,6 +862,17 @@ fn mggp_fit(o: &Opts, d: &Data, seed: u64) -> Result<(f64, f64, usize), String> 
         polish_time.as_secs_f64()
     );
     println!("  chosen: y = {}", c.model.to_infix(&ps));
+    if ps.constants().is_some() {
+        println!(
+            "  ephemeral constants: {} in the chosen model; {} of {} front members hold some",
+            constant_count(&c.model),
+            members
+                .iter()
+                .filter(|m| constant_count(&m.model) > 0)
+                .count(),
+            members.len()
+        );
+    }
     let (unsat, sat, top) = test_breakdown(&spec, &c.model, d);
     println!(
         "  test RMS below saturation {unsat:.4} V, at saturation (y = 10 V) {sat:.4} V, largest ŷ {top:.2} V"

@@ -92,3 +92,74 @@ fn ptc2_uses_every_symbol_eventually() {
     }
     assert!(seen_f.iter().all(|&x| x) && seen_v.iter().all(|&x| x) && seen_c);
 }
+
+/// Share of the terminals of `trees` that are constants, and the number of terminals;
+/// panics on a constant outside `[lo, hi)`.
+fn constant_share<'a>(
+    trees: impl Iterator<Item = &'a gp_core::Tree>,
+    lo: f64,
+    hi: f64,
+) -> (f64, usize) {
+    let (mut constants, mut terminals) = (0usize, 0usize);
+    for t in trees {
+        for s in t.symbols().filter(|s| s.is_terminal()) {
+            terminals += 1;
+            if let Symbol::Const(c) = s {
+                assert!((lo..hi).contains(&c), "constant {c} outside [{lo}, {hi})");
+                constants += 1;
+            }
+        }
+    }
+    (constants as f64 / terminals as f64, terminals)
+}
+
+#[test]
+fn ptc2_draws_constants_with_their_configured_share() {
+    // Three variables of weight 1 and constants of weight 1.5: every terminal slot is a
+    // constant with probability 1.5 / 4.5 = 1/3, whatever the tree's shape.
+    let ps = PrimitiveSet::new(["a", "b", "c"]).with_constants(gp_core::ConstantSpec {
+        weight: 1.5,
+        low: -0.5,
+        high: 2.0,
+    });
+    let mut rng = stream(21, &[]);
+    let trees: Vec<gp_core::Tree> = (0..2000).map(|_| ptc2(&mut rng, &ps, 15, 6)).collect();
+    let (share, n) = constant_share(trees.iter(), -0.5, 2.0);
+    // Binomial standard error sqrt(p(1 − p)/n) with n ≈ 16 000 terminals is about 0.004.
+    let se = (share * (1.0 - share) / n as f64).sqrt();
+    assert!(
+        (share - 1.0 / 3.0).abs() < 5.0 * se,
+        "share {share} over {n} terminals"
+    );
+    // Grow draws its terminals the same way.
+    let grown: Vec<gp_core::Tree> = (0..2000).map(|_| grow(&mut rng, &ps, 5)).collect();
+    let (share, n) = constant_share(grown.iter(), -0.5, 2.0);
+    let se = (share * (1.0 - share) / n as f64).sqrt();
+    assert!(
+        (share - 1.0 / 3.0).abs() < 5.0 * se,
+        "grow: share {share} over {n} terminals"
+    );
+}
+
+#[test]
+fn constants_off_draw_no_extra_random_numbers() {
+    // A set without constants and the same set with constants of weight 0 must give the same
+    // trees and leave the stream at the same place: switching constants off costs no draws.
+    let off = PrimitiveSet::new(["a", "b", "c"]);
+    let zero = off.clone().with_constants(gp_core::ConstantSpec {
+        weight: 0.0,
+        low: -1.0,
+        high: 1.0,
+    });
+    let (mut r1, mut r2) = (stream(22, &[3]), stream(22, &[3]));
+    for target in 1..60 {
+        let a = ptc2(&mut r1, &off, target, 7);
+        let b = ptc2(&mut r2, &zero, target, 7);
+        assert!(a.same_as(&b), "target {target}");
+        assert!(a.symbols().all(|s| !matches!(s, Symbol::Const(_))));
+    }
+    assert_eq!(
+        rand::RngExt::random::<u64>(&mut r1),
+        rand::RngExt::random::<u64>(&mut r2)
+    );
+}

@@ -150,3 +150,29 @@ fn perturbation_is_relative_and_gaussian() {
     assert!(mean.abs() < 0.5, "{mean}");
     assert!((sd - 10.0).abs() < 0.5, "{sd}");
 }
+
+#[test]
+fn subtree_mutation_brings_in_constants_when_the_set_has_them() {
+    // Starting from variable-only trees, mutation over a set with constants must introduce
+    // some (a third of the new terminals here), and over the same set without them none.
+    let with = full_set();
+    let without = gp_core::PrimitiveSet::new(["x0", "x1", "x2"]).with_functions(&Symbol::FUNCTIONS);
+    let lim = Limits {
+        max_depth: 6,
+        max_size: 30,
+    };
+    let mut rng = stream(31, &[]);
+    let start: Vec<Tree> = (0..500)
+        .map(|_| gp_core::init::ptc2(&mut rng, &without, 12, 5))
+        .collect();
+    let count = |ps: &gp_core::PrimitiveSet, rng: &mut _| -> usize {
+        start
+            .iter()
+            .map(|t| subtree_mutation(rng, t, ps, &lim))
+            .flat_map(|t| t.symbols().collect::<Vec<_>>())
+            .filter(|s| matches!(s, Symbol::Const(_)))
+            .count()
+    };
+    assert!(count(&with, &mut rng) > 100);
+    assert_eq!(count(&without, &mut rng), 0);
+}

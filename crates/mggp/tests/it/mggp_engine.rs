@@ -440,3 +440,75 @@ fn seeds_enter_the_initial_population_and_bad_seeds_are_errors() {
     let crowd = vec![seed; c.population_size + 1];
     assert!(matches!(err(&crowd), MggpError::InvalidSeed { .. }));
 }
+
+/// One-step MSE that also counts, over every candidate it is shown, the genes and the
+/// ephemeral constants in them.
+#[derive(Default)]
+struct CountingConstants {
+    genes: std::sync::atomic::AtomicUsize,
+    with_constants: std::sync::atomic::AtomicUsize,
+    constants: std::sync::atomic::AtomicUsize,
+    out_of_range: std::sync::atomic::AtomicUsize,
+}
+
+impl Fitness for CountingConstants {
+    fn evaluate(&self, c: &Candidate<'_>) -> Evaluation {
+        for g in c.genes {
+            let consts: Vec<f64> = g
+                .symbols()
+                .filter_map(|s| match s {
+                    Symbol::Const(v) => Some(v),
+                    _ => None,
+                })
+                .collect();
+            self.genes.fetch_add(1, Ordering::Relaxed);
+            self.with_constants
+                .fetch_add(usize::from(!consts.is_empty()), Ordering::Relaxed);
+            self.constants.fetch_add(consts.len(), Ordering::Relaxed);
+            self.out_of_range.fetch_add(
+                consts.iter().filter(|v| !(-2.0..3.0).contains(*v)).count(),
+                Ordering::Relaxed,
+            );
+        }
+        Evaluation::from_fit(c.fit, c.fit.mse)
+    }
+}
+
+#[test]
+fn ephemeral_constants_reach_the_evaluated_genes_and_the_front() {
+    // y = (x0 + 1.5)·x1 needs a constant inside a product: with constants in the set the
+    // evaluated genes must hold some, and the front is expected to use them.
+    let mut p = Problem::new(2, 100, -2.0, 2.0, |x| (x[0] + 1.5) * x[1]);
+    p.ps = p.ps.clone().with_constants(gp_core::ConstantSpec {
+        weight: 1.0,
+        low: -2.0,
+        high: 3.0,
+    });
+    let config = small(7).validate().unwrap();
+    let fitness = CountingConstants::default();
+    let r = with_data(&p, |d| run(&config, &p.ps, d, &fitness, Control::default())).unwrap();
+    let genes = fitness.genes.load(Ordering::Relaxed);
+    let with = fitness.with_constants.load(Ordering::Relaxed);
+    assert!(genes > 0);
+    // 2 variables and the constants at weight 1 each: a third of the terminals are
+    // constants, so far more than a tenth of the genes with more than one node hold one.
+    assert!(
+        with * 10 > genes,
+        "{with} of {genes} evaluated genes hold a constant"
+    );
+    assert_eq!(fitness.out_of_range.load(Ordering::Relaxed), 0);
+    let front_constants = r
+        .front
+        .iter()
+        .flat_map(|m| m.model.genes())
+        .flat_map(|g| g.symbols())
+        .filter(|s| matches!(s, Symbol::Const(_)))
+        .count();
+    assert!(front_constants > 0, "no constant on the front");
+    // The same run without constants sees none.
+    let mut q = Problem::new(2, 100, -2.0, 2.0, |x| (x[0] + 1.5) * x[1]);
+    q.ps = PrimitiveSet::new(["x0", "x1"]);
+    let none = CountingConstants::default();
+    with_data(&q, |d| run(&config, &q.ps, d, &none, Control::default())).unwrap();
+    assert_eq!(none.constants.load(Ordering::Relaxed), 0);
+}
