@@ -688,6 +688,13 @@ struct Member {
     test: f64,
 }
 
+/// The LM solver of evolution, polish and refit with at most `iterations` iterations:
+/// `nlls`'s Nielsen preset, the solver every figure of the study record was measured with
+/// (`nlls`'s default has since become Moré's trust region, which changes the fits).
+fn solver(iterations: usize) -> LevenbergMarquardt {
+    LevenbergMarquardt::nielsen_v1().with_max_iterations(iterations)
+}
+
 /// The primitive set of the run: the spec's regressors, `--functions`, and the ephemeral
 /// constants of `--constants` when given. (Until this function the driver parsed
 /// `--constants` but built the set without them, so row 9c of the study record ran without
@@ -741,7 +748,7 @@ fn mggp_fit(o: &Opts, d: &Data, seed: u64) -> Result<(f64, f64, usize), String> 
         0,
         horizon_config(o.objective, &s.train, lag, o.evo_starts),
     )
-    .with_solver(LevenbergMarquardt::default().with_max_iterations(o.lm.max(1)))
+    .with_solver(solver(o.lm.max(1)))
     .with_filter(o.filter)
     .with_refine_limit(if o.lm == 0 { 0 } else { o.refine_per_gen });
     let t0 = Instant::now();
@@ -776,7 +783,7 @@ fn mggp_fit(o: &Opts, d: &Data, seed: u64) -> Result<(f64, f64, usize), String> 
             StartSelection::All,
         ),
     )
-    .with_solver(LevenbergMarquardt::default().with_max_iterations(o.polish.max(1)))
+    .with_solver(solver(o.polish.max(1)))
     .with_filter(if o.polish > 0 {
         RefineFilter::Always
     } else {
@@ -890,7 +897,7 @@ fn mggp_fit(o: &Opts, d: &Data, seed: u64) -> Result<(f64, f64, usize), String> 
         0,
         horizon_config(Objective::Free, &all, lag, StartSelection::All),
     )
-    .with_solver(LevenbergMarquardt::default().with_max_iterations(o.polish.max(1)))
+    .with_solver(solver(o.polish.max(1)))
     .with_filter(RefineFilter::Always);
     let (_, refitted) = refit.score(&c.model, 0.0);
     let test = test_rms(&spec, &refitted, d);
