@@ -688,16 +688,47 @@ struct Member {
     test: f64,
 }
 
+/// The LM solver of evolution, polish and refit with at most `iterations` iterations:
+/// `nlls`'s Nielsen preset, the solver every figure of the study record was measured with
+/// (`nlls`'s default has since become Moré's trust region, which changes the fits).
+fn solver(iterations: usize) -> LevenbergMarquardt {
+    LevenbergMarquardt::nielsen_v1().with_max_iterations(iterations)
+}
+
+/// The primitive set of the run: the spec's regressors, `--functions`, and the ephemeral
+/// constants of `--constants` when given. (Until this function the driver parsed
+/// `--constants` but built the set without them, so row 9c of the study record ran without
+/// constants.)
+fn primitive_set(o: &Opts, spec: &NarxSpec) -> Result<PrimitiveSet, String> {
+    let mut ps = spec
+        .regressors(0)
+        .primitive_set()
+        .with_functions(&o.functions);
+    if let Some(c) = &o.constants {
+        ps = ps.with_constants(c.clone());
+    }
+    ps.validate()
+        .map_err(|e| format!("--functions/--constants: {e}"))?;
+    Ok(ps)
+}
+
+/// Number of ephemeral constants in the genes of `model`.
+fn constant_count(model: &Model) -> usize {
+    model
+        .genes()
+        .iter()
+        .flat_map(Tree::symbols)
+        .filter(|s| matches!(s, Symbol::Const(_)))
+        .count()
+}
+
 fn mggp_fit(o: &Opts, d: &Data, seed: u64) -> Result<(f64, f64, usize), String> {
     let spec = narx_spec(&o.u_lags, &o.y_lags)?;
     let lag = spec.max_lag();
     let s = split(d, o.val_frac, lag, o.train_all);
     let runs = std::slice::from_ref(&s.train);
     let regressors = Regressors::build(&spec, 0, runs).map_err(|e| e.to_string())?;
-    let ps = spec
-        .regressors(0)
-        .primitive_set()
-        .with_functions(&o.functions);
+    let ps = primitive_set(o, &spec)?;
     let columns = regressors.column_refs();
     let config = MggpConfig {
         population_size: o.pop,
@@ -717,7 +748,7 @@ fn mggp_fit(o: &Opts, d: &Data, seed: u64) -> Result<(f64, f64, usize), String> 
         0,
         horizon_config(o.objective, &s.train, lag, o.evo_starts),
     )
-    .with_solver(LevenbergMarquardt::default().with_max_iterations(o.lm.max(1)))
+    .with_solver(solver(o.lm.max(1)))
     .with_filter(o.filter)
     .with_refine_limit(if o.lm == 0 { 0 } else { o.refine_per_gen });
     let t0 = Instant::now();
@@ -752,7 +783,7 @@ fn mggp_fit(o: &Opts, d: &Data, seed: u64) -> Result<(f64, f64, usize), String> 
             StartSelection::All,
         ),
     )
-    .with_solver(LevenbergMarquardt::default().with_max_iterations(o.polish.max(1)))
+    .with_solver(solver(o.polish.max(1)))
     .with_filter(if o.polish > 0 {
         RefineFilter::Always
     } else {
@@ -838,6 +869,17 @@ fn mggp_fit(o: &Opts, d: &Data, seed: u64) -> Result<(f64, f64, usize), String> 
         polish_time.as_secs_f64()
     );
     println!("  chosen: y = {}", c.model.to_infix(&ps));
+    if ps.constants().is_some() {
+        println!(
+            "  ephemeral constants: {} in the chosen model; {} of {} front members hold some",
+            constant_count(&c.model),
+            members
+                .iter()
+                .filter(|m| constant_count(&m.model) > 0)
+                .count(),
+            members.len()
+        );
+    }
     let (unsat, sat, top) = test_breakdown(&spec, &c.model, d);
     println!(
         "  test RMS below saturation {unsat:.4} V, at saturation (y = 10 V) {sat:.4} V, largest ŷ {top:.2} V"
@@ -855,7 +897,7 @@ fn mggp_fit(o: &Opts, d: &Data, seed: u64) -> Result<(f64, f64, usize), String> 
         0,
         horizon_config(Objective::Free, &all, lag, StartSelection::All),
     )
-    .with_solver(LevenbergMarquardt::default().with_max_iterations(o.polish.max(1)))
+    .with_solver(solver(o.polish.max(1)))
     .with_filter(RefineFilter::Always);
     let (_, refitted) = refit.score(&c.model, 0.0);
     let test = test_rms(&spec, &refitted, d);
