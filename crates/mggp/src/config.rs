@@ -6,6 +6,17 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::MggpError;
 
+/// Largest population [`MggpConfig::validate`] accepts.
+pub const MAX_POPULATION: usize = 1_000_000;
+/// Largest number of generations [`MggpConfig::validate`] accepts.
+pub const MAX_GENERATIONS: usize = 1_000_000;
+/// Largest number of genes of an individual [`MggpConfig::validate`] accepts.
+pub const MAX_GENES: usize = 1024;
+/// Largest node count of a gene [`MggpConfig::validate`] accepts.
+pub const MAX_GENE_SIZE: usize = 100_000;
+/// Largest gene depth [`MggpConfig::validate`] accepts.
+pub const MAX_DEPTH: usize = 1000;
+
 /// How the complexity objective is measured.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ComplexityMeasure {
@@ -140,6 +151,40 @@ impl MggpConfig {
                 c.population_size.to_string(),
                 "at least 2",
             );
+        }
+        // Documented upper limits: beyond them a run would exhaust memory or time long
+        // before it finished (a population of 2^64 − 1 overflowed a capacity).
+        for (field, v, limit, expected) in [
+            (
+                "population_size",
+                c.population_size,
+                MAX_POPULATION,
+                "at most 1000000",
+            ),
+            (
+                "generations",
+                c.generations,
+                MAX_GENERATIONS,
+                "at most 1000000",
+            ),
+            ("max_genes", c.max_genes, MAX_GENES, "at most 1024"),
+            (
+                "max_gene_size",
+                c.max_gene_size,
+                MAX_GENE_SIZE,
+                "at most 100000",
+            ),
+            ("max_depth", c.max_depth, MAX_DEPTH, "at most 1000"),
+            (
+                "tournament_size",
+                c.tournament_size,
+                MAX_POPULATION,
+                "at most 1000000",
+            ),
+        ] {
+            if v > limit {
+                return bad(field, v.to_string(), expected);
+            }
         }
         for (field, v) in [
             ("max_genes", c.max_genes),

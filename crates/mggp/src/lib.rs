@@ -36,7 +36,10 @@ pub mod narx;
 pub mod variation;
 mod weights;
 
-pub use config::{CheckedConfig, ComplexityMeasure, MggpConfig};
+pub use config::{
+    CheckedConfig, ComplexityMeasure, MAX_DEPTH, MAX_GENE_SIZE, MAX_GENERATIONS, MAX_GENES,
+    MAX_POPULATION, MggpConfig,
+};
 pub use engine::{
     Control, Dataset, Engine, EvaluationCounts, FrontModel, GenerationStats, MggpResult, Observer,
     PhaseTimes, run, run_seeded, symbolic_regression,

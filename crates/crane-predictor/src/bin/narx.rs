@@ -257,8 +257,8 @@ fn main() {
 
 fn run(cli: Cli) -> Result<()> {
     if let Some(n) = cli.threads {
-        if n == 0 {
-            bail!("--threads 0: expected at least 1 thread");
+        if n == 0 || n > 1024 {
+            bail!("--threads {n}: expected 1..1024 threads");
         }
         rayon::ThreadPoolBuilder::new()
             .num_threads(n)

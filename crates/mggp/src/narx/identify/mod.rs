@@ -74,6 +74,10 @@ use crate::narx::objective::HorizonConfig;
 use crate::narx::predict::{Predictor, StartSelection};
 use crate::narx::spec::{Coupling, NarxSpec};
 
+/// Largest horizon `P` [`IdentifyConfig::validate`] accepts (as many steps as a run has at
+/// most samples in `crane-model`).
+pub const MAX_HORIZON: usize = 10_000_000;
+
 /// The error objective of the evolution and the polish.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -212,11 +216,11 @@ impl IdentifyConfig {
     /// [`NarxError::InvalidConfig`] naming the field, or the engine's config error.
     pub fn validate(&self) -> Result<(), NarxError> {
         self.mggp.validate()?;
-        if self.horizon.horizon == 0 {
+        if self.horizon.horizon == 0 || self.horizon.horizon > MAX_HORIZON {
             return Err(NarxError::InvalidConfig {
                 name: "horizon",
-                value: "0".into(),
-                expected: "at least 1",
+                value: self.horizon.horizon.to_string(),
+                expected: "in 1..=10000000",
             });
         }
         if self.functions.is_empty() || self.functions.iter().any(|f| f.arity() == 0) {
