@@ -221,6 +221,24 @@ fn bad_input_is_one_clear_error_and_writes_nothing() {
             ],
             "unknown function `pow`",
         ),
+        (
+            vec![
+                "--train".into(),
+                b.to_string(),
+                "--population".into(),
+                u64::MAX.to_string(),
+            ],
+            "`population_size` is 18446744073709551615, expected at most 1000000",
+        ),
+        (
+            vec![
+                "--train".into(),
+                b.to_string(),
+                "--horizon".into(),
+                u64::MAX.to_string(),
+            ],
+            "expected in 1..=10000000",
+        ),
     ];
     for (extra, want) in cases {
         let mut args: Vec<&str> = vec!["fit", "--input", "u", "--output", "y", "--out", o];
