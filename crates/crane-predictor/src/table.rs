@@ -227,6 +227,43 @@ mod tests {
         assert!(e.contains("outside the 1 data rows"), "{e}");
     }
 
+    proptest::proptest! {
+        /// Any bytes give columns or one short error naming the file, never a panic.
+        #[test]
+        fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(proptest::num::u8::ANY, 0..400)) {
+            let dir = tempfile::tempdir().unwrap();
+            let path = dir.path().join("data.csv");
+            std::fs::write(&path, &bytes).unwrap();
+            match read_columns(&path, &["u", "y"], None) {
+                Ok(c) => {
+                    proptest::prop_assert_eq!(c.values[0].len(), c.values[1].len());
+                    proptest::prop_assert!(c.values.iter().flatten().all(|v| v.is_finite()));
+                }
+                Err(e) => {
+                    let e = e.to_string();
+                    proptest::prop_assert!(e.contains("data.csv") && e.len() < 600, "{}", e);
+                }
+            }
+        }
+
+        /// A valid file with one cell replaced by arbitrary text is read or refused at that
+        /// cell's line.
+        #[test]
+        fn a_mutated_cell_is_refused_at_its_line(row in 0usize..5, text in "[ -~]{0,30}") {
+            let mut lines = vec!["u,y".to_string()];
+            for k in 0..5 {
+                lines.push(if k == row { format!("{k},{text}") } else { format!("{k},{}", k * 2) });
+            }
+            let dir = tempfile::tempdir().unwrap();
+            let path = dir.path().join("data.csv");
+            std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+            if let Err(e) = read_columns(&path, &["u", "y"], None) {
+                let e = e.to_string();
+                proptest::prop_assert!(e.contains(&format!("data.csv:{}", row + 2)), "{}", e);
+            }
+        }
+    }
+
     #[test]
     fn a_huge_cell_is_quoted_short() {
         let long = "9".repeat(100_000);

@@ -327,10 +327,18 @@ fn run(cli: Cli) -> Result<()> {
                 ChooseArg::Knee => SelectionRule::Knee,
             };
             config.free_run_skip = skip;
-            if let Some(path) = settings {
-                config = layer_settings(&config, &path)?;
+            if let Some(path) = &settings {
+                config = layer_settings(&config, path)?;
             }
+            let settings_path = settings.clone();
             config.validate()?;
+            let inputs: Vec<PathBuf> = train
+                .iter()
+                .chain(&validation)
+                .map(|a| data_file(a))
+                .chain(settings_path)
+                .collect();
+            refuse_inputs(&out, &inputs)?;
             check_writable(&out)?;
             let train = load_runs(&spec, &train)?;
             let validation = load_runs(&spec, &validation)?;
@@ -593,6 +601,34 @@ fn layer_settings(config: &IdentifyConfig, path: &Path) -> Result<IdentifyConfig
     }
     merge(&mut base, layer);
     serde_json::from_value(base).with_context(|| format!("settings {}", path.display()))
+}
+
+/// The file of a DATA argument (`FILE[:A..B][,…]`).
+fn data_file(arg: &str) -> PathBuf {
+    let head = arg.split(',').next().unwrap_or_default();
+    let path = match head.rsplit_once(':') {
+        Some((p, r)) if r.contains("..") => p,
+        _ => head,
+    };
+    PathBuf::from(path)
+}
+
+/// Refuses an output that is one of the command's inputs (the same file after resolving
+/// links), so that an output never destroys an input.
+fn refuse_inputs(out: &Path, inputs: &[PathBuf]) -> Result<()> {
+    let Ok(target) = out.canonicalize() else {
+        return Ok(()); // does not exist yet: it cannot be an input
+    };
+    for input in inputs {
+        if input.canonicalize().is_ok_and(|i| i == target) {
+            bail!(
+                "--out {}: is one of the command's inputs ({})",
+                out.display(),
+                input.display()
+            );
+        }
+    }
+    Ok(())
 }
 
 /// Refuses an output that cannot be written, before a long fit: a folder that does not
@@ -913,14 +949,7 @@ fn evaluate(model: &Path, data: &[String], steps: &[String], skip: usize) -> Res
 fn predict(model: &Path, data: &str, steps: &str, out: &Path) -> Result<()> {
     let file = NarxModelFile::load(model)?;
     let run = load_run(&file.spec, data)?;
-    let data_path = data.split([',', ':']).next().unwrap_or_default();
-    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => false,
-    };
-    if same(out, model) || same(out, Path::new(data_path)) {
-        bail!("--out {}: is one of the command's inputs", out.display());
-    }
+    refuse_inputs(out, &[model.to_path_buf(), data_file(data)])?;
     check_writable(out)?;
     let predictor = file.predictor()?;
     let series = if steps == "free" {

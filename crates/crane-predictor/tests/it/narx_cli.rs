@@ -240,6 +240,13 @@ fn bad_input_is_one_clear_error_and_writes_nothing() {
             "expected in 1..=10000000",
         ),
     ];
+    // An output that is a data file is refused and the data stay as they were.
+    let before = std::fs::read(&bad).unwrap();
+    let e = fails(&[
+        "fit", "--input", "u", "--output", "y", "--train", b, "--out", b,
+    ]);
+    assert!(e.contains("is one of the command's inputs"), "{e}");
+    assert_eq!(before, std::fs::read(&bad).unwrap());
     for (extra, want) in cases {
         let mut args: Vec<&str> = vec!["fit", "--input", "u", "--output", "y", "--out", o];
         args.extend(extra.iter().map(String::as_str));
