@@ -18,6 +18,7 @@ pub mod model_file;
 pub mod narx_file;
 pub mod realtime;
 pub mod runs;
+pub mod settings;
 pub mod table;
 pub mod terminals;
 

@@ -598,30 +598,7 @@ fn fit_settings(preset: &str, file: Option<&Path>) -> Result<IdentifySettings> {
     let Some(path) = file else {
         return Ok(s);
     };
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("reading settings {}", path.display()))?;
-    let layer: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("settings {}", path.display()))?;
-    let mut base = serde_json::to_value(&s).context("serialising the preset")?;
-    merge(&mut base, layer);
-    serde_json::from_value(base).with_context(|| format!("settings {}", path.display()))
-}
-
-/// Layers `top` over `base`: objects merge key by key, anything else replaces.
-fn merge(base: &mut serde_json::Value, top: serde_json::Value) {
-    match (base, top) {
-        (serde_json::Value::Object(b), serde_json::Value::Object(t)) => {
-            for (k, v) in t {
-                match b.get_mut(&k) {
-                    Some(slot) => merge(slot, v),
-                    None => {
-                        b.insert(k, v);
-                    }
-                }
-            }
-        }
-        (slot, top) => *slot = top,
-    }
+    Ok(crane_predictor::settings::layer_file(&s, path)?)
 }
 
 fn front_table(r: &identify::Identified) -> String {

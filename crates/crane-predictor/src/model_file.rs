@@ -107,6 +107,33 @@ struct ModelV1 {
     metrics: BTreeMap<String, Option<f64>>,
 }
 
+/// Checks a model file's `format` and `version` fields before anything else is read, so a
+/// file of another kind or version gets that error, not a list of unknown fields.
+pub(crate) fn check_format(
+    value: &serde_json::Value,
+    format: &str,
+    version: u32,
+) -> Result<(), PredictorError> {
+    match value.get("format").and_then(|f| f.as_str()) {
+        Some(f) if f == format => {}
+        Some(other) => {
+            return Err(invalid("format", format!("`{other}`, expected `{format}`")));
+        }
+        None => return Err(invalid("format", format!("missing, expected `{format}`"))),
+    }
+    let found = value
+        .get("version")
+        .and_then(serde_json::Value::as_u64)
+        .ok_or_else(|| invalid("version", "missing or not a non-negative integer"))?;
+    if found != u64::from(version) {
+        return Err(PredictorError::UnsupportedVersion {
+            found: u32::try_from(found).unwrap_or(u32::MAX),
+            supported: version,
+        });
+    }
+    Ok(())
+}
+
 fn invalid(field: impl Into<String>, message: impl Into<String>) -> PredictorError {
     PredictorError::InvalidField {
         field: field.into(),
@@ -217,23 +244,7 @@ impl ModelFile {
             message: e.to_string(),
         };
         let value: serde_json::Value = serde_json::from_str(text).map_err(json_err)?;
-        match value.get("format").and_then(|f| f.as_str()) {
-            Some(FORMAT) => {}
-            Some(other) => {
-                return Err(invalid("format", format!("`{other}`, expected `{FORMAT}`")));
-            }
-            None => return Err(invalid("format", format!("missing, expected `{FORMAT}`"))),
-        }
-        let version = value
-            .get("version")
-            .and_then(serde_json::Value::as_u64)
-            .ok_or_else(|| invalid("version", "missing or not a non-negative integer"))?;
-        if version != u64::from(FORMAT_VERSION) {
-            return Err(PredictorError::UnsupportedVersion {
-                found: u32::try_from(version).unwrap_or(u32::MAX),
-                supported: FORMAT_VERSION,
-            });
-        }
+        check_format(&value, FORMAT, FORMAT_VERSION)?;
         let file: FileV1 = serde_json::from_value(value).map_err(json_err)?;
         let mut models = Vec::with_capacity(file.models.len());
         for (i, m) in file.models.into_iter().enumerate() {

@@ -19,7 +19,7 @@ use mggp::narx::{NarxSpec, Predictor};
 use serde::{Deserialize, Serialize};
 
 use crate::error::PredictorError;
-use crate::model_file::{ModelKind, write_atomic};
+use crate::model_file::{ModelKind, check_format, write_atomic};
 
 /// The `format` field of a generic model file.
 pub const NARX_FORMAT: &str = "narx-model";
@@ -234,31 +234,7 @@ impl NarxModelFile {
             message: e.to_string(),
         };
         let value: serde_json::Value = serde_json::from_str(text).map_err(json_err)?;
-        match value.get("format").and_then(|f| f.as_str()) {
-            Some(NARX_FORMAT) => {}
-            Some(other) => {
-                return Err(invalid(
-                    "format",
-                    format!("`{other}`, expected `{NARX_FORMAT}`"),
-                ));
-            }
-            None => {
-                return Err(invalid(
-                    "format",
-                    format!("missing, expected `{NARX_FORMAT}`"),
-                ));
-            }
-        }
-        let version = value
-            .get("version")
-            .and_then(serde_json::Value::as_u64)
-            .ok_or_else(|| invalid("version", "missing or not a non-negative integer"))?;
-        if version != u64::from(NARX_FORMAT_VERSION) {
-            return Err(PredictorError::UnsupportedVersion {
-                found: u32::try_from(version).unwrap_or(u32::MAX),
-                supported: NARX_FORMAT_VERSION,
-            });
-        }
+        check_format(&value, NARX_FORMAT, NARX_FORMAT_VERSION)?;
         let file: FileV1 = serde_json::from_value(value).map_err(json_err)?;
         // The specification is checked again as if built by hand.
         let s = file.spec;

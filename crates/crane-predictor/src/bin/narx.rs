@@ -579,28 +579,7 @@ fn load_runs(spec: &NarxSpec, args: &[String]) -> Result<Vec<NarxRun>> {
 }
 
 fn layer_settings(config: &IdentifyConfig, path: &Path) -> Result<IdentifyConfig> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("reading settings {}", path.display()))?;
-    let layer: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("settings {}", path.display()))?;
-    let mut base = serde_json::to_value(config)?;
-    fn merge(base: &mut serde_json::Value, top: serde_json::Value) {
-        match (base, top) {
-            (serde_json::Value::Object(b), serde_json::Value::Object(t)) => {
-                for (k, v) in t {
-                    match b.get_mut(&k) {
-                        Some(slot) => merge(slot, v),
-                        None => {
-                            b.insert(k, v);
-                        }
-                    }
-                }
-            }
-            (slot, top) => *slot = top,
-        }
-    }
-    merge(&mut base, layer);
-    serde_json::from_value(base).with_context(|| format!("settings {}", path.display()))
+    Ok(crane_predictor::settings::layer_file(config, path)?)
 }
 
 /// The file of a DATA argument (`FILE[:A..B][,…]`).
