@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
+use crane_predictor::export::{self, NarxExport, WeightStyle};
 use crane_predictor::model_file::{ModelKind, write_atomic};
 use crane_predictor::narx_file::{NarxModelFile, NarxStoredModel};
 use crane_predictor::table::read_columns;
@@ -145,7 +146,7 @@ enum Command {
         #[arg(long = "validation", value_name = "DATA")]
         validation: Vec<String>,
         /// Lags of a channel, `NAME=1..5`, `NAME=3` (meaning 1..3) or `NAME=1,2,5`
-        /// [default: 1..3 for every channel].
+        /// (default: 1..3 for every channel).
         #[arg(long = "lags", value_name = "NAME=LAGS")]
         lags: Vec<String>,
         /// Dead time of an input in samples, `NAME=N`: its lags are shifted to start at N.
@@ -236,14 +237,18 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Print a model's equations (text or LaTeX).
+    /// Print a model's equations, or its one-step function as C, Rust or Structured Text.
     Export {
         /// Model file.
         #[arg(long)]
         model: PathBuf,
-        /// `text` or `latex`.
+        /// `text`, `latex` (θ symbols and a weights table), `latex-numeric`, `c`, `rust` or
+        /// `st` (IEC 61131-3 Structured Text).
         #[arg(long, default_value = "text")]
         format: String,
+        /// Function name of generated code (default: `narx_` and the output name, as an identifier).
+        #[arg(long)]
+        name: Option<String>,
     },
 }
 
@@ -369,16 +374,38 @@ fn run(cli: Cli) -> Result<()> {
             steps,
             out,
         } => predict(&model, &data, &steps, &out),
-        Command::Export { model, format } => {
+        Command::Export {
+            model,
+            format,
+            name,
+        } => {
             let file = NarxModelFile::load(&model)?;
             for m in &file.models {
-                let ps = file.spec.regressors(m.output).primitive_set();
-                let name = &file.spec.outputs()[m.output].name;
-                match format.as_str() {
-                    "text" => println!("{name}(k) = {}", m.model.to_infix(&ps)),
-                    "latex" => println!("{name}(k) = {}", m.model.to_latex(&ps)),
-                    other => bail!("--format {other}: expected `text` or `latex`"),
-                }
+                let view = NarxExport {
+                    spec: &file.spec,
+                    output: m.output,
+                    model: &m.model,
+                };
+                let function = name.clone().unwrap_or_else(|| {
+                    let out: String = file.spec.outputs()[m.output]
+                        .name
+                        .chars()
+                        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+                        .collect();
+                    format!("narx_{out}")
+                });
+                let text = match format.as_str() {
+                    "text" => export::text(&view),
+                    "latex" => export::latex(&view, WeightStyle::Symbolic),
+                    "latex-numeric" => export::latex(&view, WeightStyle::Numeric { digits: 5 }),
+                    "c" => export::c(&view, &function)?,
+                    "rust" => export::rust(&view, &function)?,
+                    "st" => export::structured_text(&view, &function)?,
+                    other => bail!(
+                        "--format {other}: expected text, latex, latex-numeric, c, rust or st"
+                    ),
+                };
+                println!("{text}");
             }
             Ok(())
         }

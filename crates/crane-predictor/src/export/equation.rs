@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 use gp_core::Symbol;
 use gp_core::text::{LatexOptions, to_latex_with};
 
-use crate::model::CraneModel;
+use super::Exportable;
 
 /// How weights appear in an equation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -57,9 +57,9 @@ fn latex_number(x: f64, digits: usize) -> String {
 /// assert!(tex.contains(r"\alpha(k) = \theta_{1} \frac{1}{l} \cdot \alpha(k-1)"));
 /// assert!(tex.contains(r"$\theta_{1}$ & $-0.10420$"));
 /// ```
-pub fn latex(model: &CraneModel, style: WeightStyle) -> String {
+pub fn latex(model: &impl Exportable, style: WeightStyle) -> String {
     let ps = model.primitive_set();
-    let lhs = format!("{}(k)", model.output().latex());
+    let lhs = format!("{}(k)", model.output_latex());
     // Constants inside genes: full precision for θ symbols, rounded like the weights otherwise.
     let options = match style {
         WeightStyle::Symbolic => LatexOptions::default(),
@@ -141,9 +141,9 @@ pub fn latex(model: &CraneModel, style: WeightStyle) -> String {
 
 /// The model as one line of plain text, `x(k) = b + w1 * (G1) + …`, weights in full
 /// (shortest round-trip) precision and genes as infix expressions (`gp_core::text::to_infix`).
-pub fn text(model: &CraneModel) -> String {
+pub fn text(model: &impl Exportable) -> String {
     let ps = model.primitive_set();
-    let mut s = format!("{}(k) = {}", model.output().symbol(), model.bias());
+    let mut s = format!("{}(k) = {}", model.output_symbol(), model.bias());
     for (g, w) in model.genes().iter().zip(model.weights()) {
         let body = gp_core::text::to_infix(g, &ps);
         let body = if needs_parens(g) {

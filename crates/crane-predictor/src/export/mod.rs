@@ -23,10 +23,144 @@ mod equation;
 pub use code::{c, rust, structured_text};
 pub use equation::{WeightStyle, latex, text};
 
-use gp_core::Symbol;
+use gp_core::{PrimitiveSet, Symbol, Tree};
+use mggp::Model;
+use mggp::narx::NarxSpec;
 
 use crate::error::PredictorError;
 use crate::model::CraneModel;
+
+/// What export needs of a model: its genes and weights, and the names of its output and of
+/// each terminal. Implemented by crane models and by [`NarxExport`] (a model of any system
+/// over a `NarxSpec`).
+pub trait Exportable {
+    /// The genes, in order.
+    fn genes(&self) -> &[Tree];
+    /// The bias θ₀.
+    fn bias(&self) -> f64;
+    /// The gene weights.
+    fn weights(&self) -> &[f64];
+    /// The primitive set naming the variables (plain and LaTeX names).
+    fn primitive_set(&self) -> PrimitiveSet;
+    /// The output's name in prose (`position`, `level`).
+    fn output_name(&self) -> String;
+    /// The output's symbol in equations (`x`, `level`).
+    fn output_symbol(&self) -> String;
+    /// The output's symbol in LaTeX.
+    fn output_latex(&self) -> String;
+    /// The display name of every terminal (`u(k-1)`), in variable order.
+    fn terminal_names(&self) -> Vec<String>;
+    /// A distinct code identifier for every terminal (`u_k1`), in variable order.
+    fn terminal_idents(&self) -> Vec<String>;
+}
+
+impl Exportable for CraneModel {
+    fn genes(&self) -> &[Tree] {
+        CraneModel::genes(self)
+    }
+    fn bias(&self) -> f64 {
+        CraneModel::bias(self)
+    }
+    fn weights(&self) -> &[f64] {
+        CraneModel::weights(self)
+    }
+    fn primitive_set(&self) -> PrimitiveSet {
+        CraneModel::primitive_set(self)
+    }
+    fn output_name(&self) -> String {
+        self.output().to_string()
+    }
+    fn output_symbol(&self) -> String {
+        self.output().symbol().to_string()
+    }
+    fn output_latex(&self) -> String {
+        self.output().latex().to_string()
+    }
+    fn terminal_names(&self) -> Vec<String> {
+        self.terminals().iter().map(|t| t.name()).collect()
+    }
+    fn terminal_idents(&self) -> Vec<String> {
+        self.terminals().iter().map(|t| t.ident()).collect()
+    }
+}
+
+/// A model of output `output` of a system `spec` (any inputs, outputs and run constants), for
+/// export: terminal names are the specification's regressor names, identifiers are those
+/// names made code-safe (`level(k-2)` → `level_k2`, made distinct where two collide).
+///
+/// # Examples
+/// ```
+/// use crane_predictor::export::{self, NarxExport};
+/// use gp_core::{Symbol, Tree};
+/// use mggp::Model;
+/// use mggp::narx::{Channel, Coupling, NarxSpec};
+/// let spec = NarxSpec::new(vec![Channel::new("pump", [1])], vec![Channel::new("level", 1..=2)],
+///                          vec![], Coupling::Uncoupled).unwrap();
+/// let gene = Tree::from_postfix(&[Symbol::Var(1), Symbol::Sqrt]).unwrap();
+/// let model = Model::new(vec![gene, Tree::leaf(Symbol::Var(0))], 0.1, vec![0.9, 0.2]);
+/// let code = export::c(&NarxExport { spec: &spec, output: 0, model: &model }, "tank").unwrap();
+/// assert!(code.contains("tank_psqrt(level_k1)") && code.contains("/* pump(k-1) */"));
+/// ```
+#[derive(Clone, Copy, Debug)]
+pub struct NarxExport<'a> {
+    /// The system.
+    pub spec: &'a NarxSpec,
+    /// The output the model predicts.
+    pub output: usize,
+    /// The model over `spec.regressors(output)`.
+    pub model: &'a Model,
+}
+
+impl Exportable for NarxExport<'_> {
+    fn genes(&self) -> &[Tree] {
+        self.model.genes()
+    }
+    fn bias(&self) -> f64 {
+        self.model.bias()
+    }
+    fn weights(&self) -> &[f64] {
+        self.model.weights()
+    }
+    fn primitive_set(&self) -> PrimitiveSet {
+        self.spec.regressors(self.output).primitive_set()
+    }
+    fn output_name(&self) -> String {
+        self.spec.outputs()[self.output].name.clone()
+    }
+    fn output_symbol(&self) -> String {
+        self.spec.outputs()[self.output].name.clone()
+    }
+    fn output_latex(&self) -> String {
+        let c = &self.spec.outputs()[self.output];
+        c.latex.clone().unwrap_or_else(|| c.name.clone())
+    }
+    fn terminal_names(&self) -> Vec<String> {
+        self.spec.regressors(self.output).names().to_vec()
+    }
+    fn terminal_idents(&self) -> Vec<String> {
+        let mut seen = std::collections::BTreeSet::new();
+        self.terminal_names()
+            .iter()
+            .enumerate()
+            .map(|(i, n)| {
+                let mut id: String = n
+                    .replace("(k-", "_k")
+                    .chars()
+                    .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+                    .collect();
+                id = id.trim_end_matches('_').to_string();
+                if !id.starts_with(|c: char| c.is_ascii_alphabetic()) {
+                    id = format!("t_{id}");
+                }
+                if !seen.insert(id.clone()) {
+                    id = format!("{id}_{i}");
+                    seen.insert(id.clone());
+                }
+                id
+            })
+            .collect()
+    }
+}
 
 /// The default name of a generated function: `crane_position` or `crane_sway`.
 pub fn default_name(model: &CraneModel) -> String {
@@ -35,8 +169,14 @@ pub fn default_name(model: &CraneModel) -> String {
 
 /// Checks that a model can be written as code: finite bias, weights and constants, and a
 /// function name that is a plain identifier.
-fn check_exportable(model: &CraneModel, name: &str) -> Result<(), PredictorError> {
-    if !model.is_finite() {
+fn check_exportable(model: &impl Exportable, name: &str) -> Result<(), PredictorError> {
+    let finite = model.bias().is_finite()
+        && model.weights().iter().all(|w| w.is_finite())
+        && model.genes().iter().all(|g| {
+            g.symbols()
+                .all(|s| !matches!(s, Symbol::Const(c) if !c.is_finite()))
+        });
+    if !finite {
         return Err(PredictorError::Export {
             reason: "the bias, a weight or a constant is not finite".into(),
         });
@@ -54,7 +194,7 @@ fn check_exportable(model: &CraneModel, name: &str) -> Result<(), PredictorError
 }
 
 /// The function symbols a model uses, each once, in [`Symbol::FUNCTIONS`] order.
-fn used_functions(model: &CraneModel) -> Vec<Symbol> {
+fn used_functions(model: &impl Exportable) -> Vec<Symbol> {
     Symbol::FUNCTIONS
         .iter()
         .copied()

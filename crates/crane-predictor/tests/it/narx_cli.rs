@@ -134,8 +134,17 @@ fn cascaded_tanks_fit_evaluate_predict_export() {
     let csv = std::fs::read_to_string(&pred).unwrap();
     assert!(csv.starts_with("k,y,y_predicted\n"));
     assert_eq!(csv.lines().count(), 1 + 1024 - 3);
+    let c = ok(&["export", "--model", m, "--format", "c", "--name", "tank"]);
+    assert!(
+        c.contains("double tank(const double t[TANK_NUM_TERMINALS])"),
+        "{c}"
+    );
+    let rs = ok(&["export", "--model", m, "--format", "rust"]);
+    assert!(rs.contains("pub fn narx_y(t: &[f64;"), "{rs}");
+    let st = ok(&["export", "--model", m, "--format", "st"]);
+    assert!(st.contains("FUNCTION_BLOCK NARX_Y"), "{st}");
     let eq = ok(&["export", "--model", m, "--format", "latex"]);
-    assert!(eq.starts_with("y(k) = "), "{eq}");
+    assert!(eq.contains("y(k) = "), "{eq}");
     // An output that is an input is refused, and the model file is untouched.
     let e = fails(&["predict", "--model", m, "--data", &test, "--out", m]);
     assert!(e.contains("is one of the command's inputs"), "{e}");
@@ -356,7 +365,7 @@ fn a_frols_model_fits_scores_and_matches_its_least_squares() {
         .unwrap();
     assert!(rms.is_finite() && rms < 1.5, "{scores}");
     let eq = ok(&["export", "--model", m]);
-    assert!(eq.starts_with("y(k) = "), "{eq}");
+    assert!(eq.contains("y(k) = "), "{eq}");
     // The polish never raises the horizon cost it reports.
     let polished = dir.path().join("polished.json");
     let out = fit(
