@@ -372,3 +372,83 @@ $\theta_{6}$ & $-2.9573 \times 10^{-8}$ \\
         "alpha(k) = 0 - 0.9987 * alpha(k-2) - 0.1042 * 1/l * alpha(k-1) - 0.000010723 * 1/l * u(k-2) + 1.9993 * alpha(k-1) - 0.0000084135 * 1/l * u(k-3) - 0.00015966 * alpha(k-1) * alpha(k-1) * u(k-1)"
     );
 }
+
+/// A model of any system (`NarxExport`): channel names that are not identifiers, and two that
+/// map to the same identifier, still give C that compiles and predicts bit for bit.
+#[test]
+fn generic_models_export_to_c_that_matches_the_library() {
+    use export::NarxExport;
+    use mggp::narx::{Channel, Coupling, NarxSpec};
+    let spec = NarxSpec::new(
+        vec![Channel::new("pump [V]", 1..=2), Channel::new("a-b", [1])],
+        vec![Channel::new("a_b", 1..=2)],
+        vec![],
+        Coupling::Uncoupled,
+    )
+    .unwrap();
+    let n = spec.regressors(0).len();
+    let dir = tempfile::tempdir().unwrap();
+    let mut src = String::from("#include <stdio.h>\n");
+    let mut main = String::from("int main(void) {\n");
+    let mut expected = Vec::new();
+    for seed in 0..4u64 {
+        let crane = random_model(seed, Output::Position, &Symbol::FUNCTIONS);
+        // The same genes over the generic terminals (the random model reads at most its own
+        // terminal count; keep the genes whose variables exist here).
+        let genes: Vec<_> = crane
+            .genes()
+            .iter()
+            .filter(|g| g.variables().iter().all(|&v| usize::from(v) < n))
+            .cloned()
+            .collect();
+        if genes.is_empty() {
+            continue;
+        }
+        let weights: Vec<f64> = (0..genes.len()).map(|i| 0.5 - i as f64 * 0.25).collect();
+        let model = mggp::Model::new(genes, crane.bias(), weights);
+        let view = NarxExport {
+            spec: &spec,
+            output: 0,
+            model: &model,
+        };
+        let name = format!("model{seed}");
+        src.push_str(&export::c(&view, &name).unwrap());
+        let rows = random_rows(seed, 20, n);
+        let _ = writeln!(
+            src,
+            "static const double rows{seed}[{}][{n}] = {{\n{}}};",
+            rows.len(),
+            rows_literal(&rows, "{", "}")
+        );
+        let _ = writeln!(
+            main,
+            "    for (int r = 0; r < {}; ++r) printf(\"%.17g\\n\", {name}(rows{seed}[r]));",
+            rows.len()
+        );
+        let columns: Vec<Vec<f64>> = (0..n)
+            .map(|j| rows.iter().map(|r| r[j]).collect())
+            .collect();
+        let refs: Vec<&[f64]> = columns.iter().map(Vec::as_slice).collect();
+        expected.push(model.predict(&refs));
+    }
+    assert!(!expected.is_empty());
+    main.push_str("    return 0;\n}\n");
+    src.push_str(&main);
+    let file = write(dir.path(), "generic.c", &src);
+    let exe = dir.path().join("generic");
+    run(Command::new("cc")
+        .args([
+            "-std=c99",
+            "-O2",
+            "-ffp-contract=off",
+            "-Wall",
+            "-Werror",
+            "-o",
+        ])
+        .arg(&exe)
+        .arg(&file)
+        .arg("-lm"));
+    let out = run(&mut Command::new(&exe));
+    let exact = vec![false; expected.len()];
+    check_outputs(&out, &expected, &exact, "generic C");
+}
