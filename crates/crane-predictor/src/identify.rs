@@ -598,7 +598,7 @@ pub fn fit_arx_pair(train: &[Run], config: &ArxConfig) -> Result<[CraneModel; 2]
 /// The terminal set of ARX models with `config`'s orders and coupling.
 pub fn arx_terminal_config(config: &ArxConfig) -> TerminalConfig {
     TerminalConfig {
-        coupling: config.coupling.into(),
+        coupling: config.coupling,
         ..arx_terminals(config.orders)
     }
 }

@@ -4,7 +4,7 @@
 //! `NarxSpec`, whose regressors are exactly [`TerminalConfig::terminals`].
 
 use crane_model::Run;
-use mggp::narx::{Channel, Coupling as NarxCoupling, NarxRun, NarxSpec, RunConstant};
+use mggp::narx::{Channel, NarxRun, NarxSpec, RunConstant};
 
 use crate::error::PredictorError;
 use crate::terminals::{Output, RunConstants, TerminalConfig};
@@ -29,7 +29,7 @@ pub fn narx_spec(config: &TerminalConfig) -> Result<NarxSpec, PredictorError> {
     } else {
         Vec::new()
     };
-    let coupling = NarxCoupling::from(config.coupling);
+    let coupling = config.coupling;
     Ok(NarxSpec::new(
         vec![Channel::new("u", config.input_lags.iter().copied())],
         vec![

@@ -254,34 +254,9 @@ impl RunConstants {
     }
 }
 
-/// Whether a model sees only its own output's lags (the paper) or both outputs' lags.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Coupling {
-    /// Each model sees `u` and its own output's lags (the paper's setting).
-    #[default]
-    Uncoupled,
-    /// Each model sees `u` and the lags of both outputs; the two models are iterated jointly.
-    Coupled,
-}
-
-impl From<Coupling> for mggp::narx::Coupling {
-    fn from(c: Coupling) -> Self {
-        match c {
-            Coupling::Uncoupled => mggp::narx::Coupling::Uncoupled,
-            Coupling::Coupled => mggp::narx::Coupling::Coupled,
-        }
-    }
-}
-
-impl From<mggp::narx::Coupling> for Coupling {
-    fn from(c: mggp::narx::Coupling) -> Self {
-        match c {
-            mggp::narx::Coupling::Uncoupled => Coupling::Uncoupled,
-            mggp::narx::Coupling::Coupled => Coupling::Coupled,
-        }
-    }
-}
+/// Whether a model sees only its own output's lags (the paper) or both outputs' lags: the
+/// generic [`mggp::narx::Coupling`], the one definition.
+pub use mggp::narx::Coupling;
 
 /// Which lags and constants form a model's terminal set.
 ///

@@ -79,15 +79,19 @@ impl RunConstant {
     }
 }
 
-/// Which output lags a model sees.
+/// Which output lags a model sees. Written `"uncoupled"` / `"coupled"` (the capitalised
+/// names are read too).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Coupling {
     /// The model for output `j` sees only `y_j`'s lags (the paper's setting); each output is
     /// predicted on its own.
     #[default]
+    #[serde(alias = "Uncoupled")]
     Uncoupled,
     /// Every model sees the lags of every output; the models are iterated jointly, each
     /// feeding its prediction back into all.
+    #[serde(alias = "Coupled")]
     Coupled,
 }
 
@@ -483,5 +487,22 @@ mod tests {
         let ps = spec(Coupling::Coupled).regressors(0).primitive_set();
         ps.validate().unwrap();
         assert_eq!(ps.index_of("x(k-2)"), Some(3));
+    }
+
+    #[test]
+    fn coupling_is_written_snake_case_and_read_in_both_spellings() {
+        assert_eq!(
+            serde_json::to_string(&Coupling::Coupled).unwrap(),
+            "\"coupled\""
+        );
+        for (text, want) in [
+            ("\"uncoupled\"", Coupling::Uncoupled),
+            ("\"Uncoupled\"", Coupling::Uncoupled),
+            ("\"coupled\"", Coupling::Coupled),
+            ("\"Coupled\"", Coupling::Coupled),
+        ] {
+            assert_eq!(serde_json::from_str::<Coupling>(text).unwrap(), want);
+        }
+        assert!(serde_json::from_str::<Coupling>("\"both\"").is_err());
     }
 }
