@@ -287,13 +287,9 @@ pub fn select_arx(
     }
     let spread: Vec<f64> = (0..base.outputs().len())
         .map(|o| {
-            let all: Vec<f64> = score_on
-                .iter()
-                .flat_map(|r| r.outputs[o].iter().copied())
-                .collect();
-            let mean = all.iter().sum::<f64>() / all.len().max(1) as f64;
-            let var =
-                all.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / all.len().max(1) as f64;
+            let var = super::metrics::variance(
+                score_on.iter().flat_map(|r| r.outputs[o].iter().copied()),
+            );
             if var > 0.0 { var.sqrt() } else { 1.0 }
         })
         .collect();

@@ -28,6 +28,7 @@ use serde::{Deserialize, Serialize};
 
 use super::data::NarxRun;
 use super::error::NarxError;
+use super::metrics::variance;
 use super::objective::{HorizonConfig, HorizonObjective, refine};
 use super::spec::NarxSpec;
 use crate::fitness::{Candidate, Evaluation, Fitness};
@@ -267,12 +268,6 @@ impl<'a> HorizonFitness<'a> {
     }
 }
 
-fn variance(y: &[f64]) -> f64 {
-    let n = y.len() as f64;
-    let mean = y.iter().sum::<f64>() / n;
-    y.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n
-}
-
 /// The candidate's one-step MSE over `target_variance`, the variance of its target.
 fn one_step_nmse(c: &Candidate<'_>, target_variance: f64) -> f64 {
     if target_variance > 0.0 {
@@ -297,7 +292,10 @@ fn evaluation(error: f64, m: &Model) -> Evaluation {
 impl Fitness for HorizonFitness<'_> {
     fn evaluate(&self, c: &Candidate<'_>) -> Evaluation {
         self.counters.evaluated.fetch_add(1, Ordering::Relaxed);
-        let (error, m) = self.score(&model_of(c), one_step_nmse(c, variance(c.target)));
+        let (error, m) = self.score(
+            &model_of(c),
+            one_step_nmse(c, variance(c.target.iter().copied())),
+        );
         evaluation(error, &m)
     }
 
@@ -308,10 +306,12 @@ impl Fitness for HorizonFitness<'_> {
         let models: Vec<Model> = candidates.iter().map(model_of).collect();
         let screened: Vec<f64> = models.par_iter().map(|m| self.screen(m)).collect();
         // The engine gives every candidate the same target: its variance is computed once.
-        let shared = candidates.first().map(|c| (c.target, variance(c.target)));
+        let shared = candidates
+            .first()
+            .map(|c| (c.target, variance(c.target.iter().copied())));
         let target_variance = |c: &Candidate<'_>| match shared {
             Some((t, v)) if std::ptr::eq(t, c.target) => v,
-            _ => variance(c.target),
+            _ => variance(c.target.iter().copied()),
         };
         let mut order: Vec<usize> = (0..candidates.len())
             .filter(|&i| {

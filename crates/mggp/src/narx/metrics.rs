@@ -137,6 +137,17 @@ pub fn fit_percent(y: &[f64], yhat: &[f64]) -> f64 {
     100.0 * (1.0 - normalized_mse(y, yhat).sqrt())
 }
 
+/// The population variance `Σ(x − x̄)² / n` of a series (two passes; 0 for an empty one): the
+/// one variance of the crate (output weights, the refine filter, the ARX grid's NRMSE).
+pub(crate) fn variance(v: impl Iterator<Item = f64> + Clone) -> f64 {
+    let (n, s) = v.clone().fold((0usize, 0.0), |(n, s), x| (n + 1, s + x));
+    if n == 0 {
+        return 0.0;
+    }
+    let mean = s / n as f64;
+    v.map(|x| (x - mean) * (x - mean)).sum::<f64>() / n as f64
+}
+
 /// Every metric of one predicted series.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {

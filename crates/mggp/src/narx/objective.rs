@@ -60,6 +60,7 @@ use serde::{Deserialize, Serialize};
 
 use super::data::{NarxRun, validate_runs};
 use super::error::NarxError;
+use super::metrics::variance;
 use super::predict::{
     DEFAULT_BLOCK_LEN, DEFAULT_DIVERGENCE_FACTOR, Recursion, Segment, SensOut, StartSelection,
     Starts, Workspace, split_by_segments,
@@ -564,15 +565,6 @@ impl Worker {
         }
         (&mut self.ws, &mut self.pred[..len])
     }
-}
-
-fn variance(v: impl Iterator<Item = f64> + Clone) -> f64 {
-    let (n, s) = v.clone().fold((0usize, 0.0), |(n, s), x| (n + 1, s + x));
-    if n == 0 {
-        return 0.0;
-    }
-    let mean = s / n as f64;
-    v.map(|x| (x - mean) * (x - mean)).sum::<f64>() / n as f64
 }
 
 impl LeastSquaresProblem for HorizonObjective<'_> {
