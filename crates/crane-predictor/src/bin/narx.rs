@@ -699,14 +699,7 @@ fn fit_mggp(
             metrics,
         });
     }
-    for m in &models {
-        let ps = spec.regressors(m.output).primitive_set();
-        println!(
-            "stored {}(k) = {}",
-            spec.outputs()[m.output].name,
-            m.model.to_infix(&ps)
-        );
-    }
+    print_stored(spec, &models);
     Ok(NarxModelFile {
         kind: ModelKind::Mggp,
         spec: spec.clone(),
@@ -720,6 +713,18 @@ fn fit_mggp(
 /// The ARX model with bias whose orders (`na, nb ∈ 1..=4`, the delay from the
 /// specification's dead time) give the lowest free-run error on the validation runs (the
 /// training runs when none are given), coupled when the specification is.
+/// Prints the models a fit stores, one equation each.
+fn print_stored(spec: &NarxSpec, models: &[NarxStoredModel]) {
+    for m in models {
+        let ps = spec.regressors(m.output).primitive_set();
+        println!(
+            "stored {}(k) = {}",
+            spec.outputs()[m.output].name,
+            m.model.to_infix(&ps)
+        );
+    }
+}
+
 fn fit_arx(spec: &NarxSpec, train: &[NarxRun], validation: &[NarxRun]) -> Result<NarxModelFile> {
     let template = ArxConfig {
         coupling: spec.coupling(),
@@ -840,14 +845,7 @@ fn fit_frols_file(
             }
         })
         .collect();
-    for m in &models {
-        let ps = spec.regressors(m.output).primitive_set();
-        println!(
-            "stored {}(k) = {}",
-            spec.outputs()[m.output].name,
-            m.model.to_infix(&ps)
-        );
-    }
+    print_stored(spec, &models);
     Ok(NarxModelFile {
         kind: ModelKind::Frols,
         spec: spec.clone(),
