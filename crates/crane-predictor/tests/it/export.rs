@@ -104,6 +104,26 @@ fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
     p
 }
 
+/// Compiles C source as the exported code is meant to be (C99, no FMA contraction, warnings
+/// as errors), runs it and returns its output.
+fn compile_and_run_c(dir: &Path, name: &str, src: &str) -> String {
+    let file = write(dir, &format!("{name}.c"), src);
+    let exe = dir.join(name);
+    run(Command::new("cc")
+        .args([
+            "-std=c99",
+            "-O2",
+            "-ffp-contract=off",
+            "-Wall",
+            "-Werror",
+            "-o",
+        ])
+        .arg(&exe)
+        .arg(&file)
+        .arg("-lm"));
+    run(&mut Command::new(&exe))
+}
+
 #[test]
 fn c_export_compiles_and_matches_the_library() {
     let dir = tempfile::tempdir().unwrap();
@@ -131,21 +151,7 @@ fn c_export_compiles_and_matches_the_library() {
     }
     main.push_str("    return 0;\n}\n");
     src.push_str(&main);
-    let file = write(dir.path(), "models.c", &src);
-    let exe = dir.path().join("models");
-    run(Command::new("cc")
-        .args([
-            "-std=c99",
-            "-O2",
-            "-ffp-contract=off",
-            "-Wall",
-            "-Werror",
-            "-o",
-        ])
-        .arg(&exe)
-        .arg(&file)
-        .arg("-lm"));
-    let out = run(&mut Command::new(&exe));
+    let out = compile_and_run_c(dir.path(), "models", &src);
     let exact: Vec<bool> = models.iter().map(|(_, e)| *e).collect();
     check_outputs(&out, &expected, &exact, "C");
 }
@@ -434,21 +440,7 @@ fn generic_models_export_to_c_that_matches_the_library() {
     assert!(!expected.is_empty());
     main.push_str("    return 0;\n}\n");
     src.push_str(&main);
-    let file = write(dir.path(), "generic.c", &src);
-    let exe = dir.path().join("generic");
-    run(Command::new("cc")
-        .args([
-            "-std=c99",
-            "-O2",
-            "-ffp-contract=off",
-            "-Wall",
-            "-Werror",
-            "-o",
-        ])
-        .arg(&exe)
-        .arg(&file)
-        .arg("-lm"));
-    let out = run(&mut Command::new(&exe));
+    let out = compile_and_run_c(dir.path(), "generic", &src);
     let exact = vec![false; expected.len()];
     check_outputs(&out, &expected, &exact, "generic C");
 }

@@ -41,37 +41,41 @@ fn cascaded_tanks_fit_evaluate_predict_export() {
     let validation = format!("{d}:800..1024,u=uEst,y=yEst");
     let test = format!("{d},u=uVal,y=yVal");
     let m = model.to_str().unwrap();
-    let table = ok(&[
-        "--threads",
-        "2",
-        "fit",
-        "--input",
-        "u",
-        "--output",
-        "y",
-        "--train",
-        &train,
-        "--validation",
-        &validation,
-        "--lags",
-        "u=1..3",
-        "--lags",
-        "y=1..2",
-        "--functions",
-        "add,sub,mul,aq,sqrt",
-        "--objective",
-        "free-run",
-        "--choose",
-        "free-run",
-        "--population",
-        "30",
-        "--generations",
-        "4",
-        "--ts",
-        "4",
-        "--out",
-        m,
-    ]);
+    // The same small free-run fit at a given thread count, written to `out`.
+    let fit = |threads: &str, out: &str| {
+        ok(&[
+            "--threads",
+            threads,
+            "fit",
+            "--input",
+            "u",
+            "--output",
+            "y",
+            "--train",
+            &train,
+            "--validation",
+            &validation,
+            "--lags",
+            "u=1..3",
+            "--lags",
+            "y=1..2",
+            "--functions",
+            "add,sub,mul,aq,sqrt",
+            "--objective",
+            "free-run",
+            "--choose",
+            "free-run",
+            "--population",
+            "30",
+            "--generations",
+            "4",
+            "--ts",
+            "4",
+            "--out",
+            out,
+        ])
+    };
+    let table = fit("2", m);
     assert!(
         table.contains("y front") && table.contains("stored y(k) ="),
         "{table}"
@@ -80,37 +84,7 @@ fn cascaded_tanks_fit_evaluate_predict_export() {
     assert!(text.contains("\"format\": \"narx-model\"") && text.contains("\"sample_time\": 4.0"));
     // Deterministic: the same seed at another thread count writes the same file.
     let again = dir.path().join("again.json");
-    ok(&[
-        "--threads",
-        "1",
-        "fit",
-        "--input",
-        "u",
-        "--output",
-        "y",
-        "--train",
-        &train,
-        "--validation",
-        &validation,
-        "--lags",
-        "u=1..3",
-        "--lags",
-        "y=1..2",
-        "--functions",
-        "add,sub,mul,aq,sqrt",
-        "--objective",
-        "free-run",
-        "--choose",
-        "free-run",
-        "--population",
-        "30",
-        "--generations",
-        "4",
-        "--ts",
-        "4",
-        "--out",
-        again.to_str().unwrap(),
-    ]);
+    fit("1", again.to_str().unwrap());
     assert_eq!(text, std::fs::read_to_string(&again).unwrap());
     let scores = ok(&["evaluate", "--model", m, "--data", &test, "--skip", "50"]);
     let rms: f64 = scores
