@@ -59,20 +59,37 @@ fn stream(seed: u64, stream: u64) -> ChaCha8Rng {
 /// How many random Latin hypercubes the design picks its training points from.
 const DESIGN_CANDIDATES: usize = 100;
 
-/// A maximin Latin hypercube of `n` points on `[l0, l1] × [m0, m1]`: of
-/// [`DESIGN_CANDIDATES`] random Latin hypercubes, the one whose closest pair of points (in
-/// the unit square) is farthest apart. A single random hypercube can pair short ropes with
-/// light loads and long ropes with heavy ones; a model trained on it never sees a heavy load
-/// on a short rope, which is two of the four test cases.
+/// How the training runs' `(l, m)` points are drawn.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Design {
+    /// A maximin Latin hypercube: of [`DESIGN_CANDIDATES`] random Latin hypercubes, the one
+    /// whose closest pair of points (in the unit square) is farthest apart (the default). A
+    /// single random hypercube can pair short ropes with light loads and long ropes with
+    /// heavy ones; a model trained on it never sees a heavy load on a short rope, which is
+    /// two of the four test cases.
+    #[default]
+    Maximin,
+    /// One random Latin hypercube (the first candidate of the maximin draw), to check that
+    /// a result does not depend on a favourable design.
+    Plain,
+}
+
+/// A Latin hypercube of `n` points on `[l0, l1] × [m0, m1]` by `design`.
 fn latin_hypercube(
     rng: &mut ChaCha8Rng,
     n: usize,
     l: (f64, f64),
     m: (f64, f64),
+    design: Design,
 ) -> Vec<(f64, f64)> {
+    let candidates = match design {
+        Design::Maximin => DESIGN_CANDIDATES,
+        Design::Plain => 1,
+    };
     let mut best: Vec<(f64, f64)> = Vec::new();
     let mut best_gap = f64::NEG_INFINITY;
-    for _ in 0..DESIGN_CANDIDATES {
+    for _ in 0..candidates {
         let unit = random_latin_hypercube(rng, n);
         let gap = min_distance(&unit);
         // Strictly greater: the first of equally spread candidates wins, so the choice is
@@ -149,6 +166,9 @@ pub struct SimulationPlan {
     pub l_range: (f64, f64),
     /// Payload mass range of the training runs, kg (default 10–50).
     pub m_range: (f64, f64),
+    /// How the training points are drawn (default [`Design::Maximin`]).
+    #[serde(default)]
+    pub design: Design,
 }
 
 impl Default for SimulationPlan {
@@ -162,6 +182,7 @@ impl Default for SimulationPlan {
             crane: CraneParams::table1(1.0, 30.0),
             l_range: (0.5, 3.0),
             m_range: (10.0, 50.0),
+            design: Design::Maximin,
         }
     }
 }
@@ -193,6 +214,7 @@ impl SimulationPlan {
             TRAIN_RUNS,
             self.l_range,
             self.m_range,
+            self.design,
         );
         let simulate = |name: String, (l, m): (f64, f64), u: &[f64]| -> Result<Run> {
             let plant = Plant::new(CraneParams {
@@ -232,6 +254,9 @@ pub struct StandPlan {
     pub l_range: (f64, f64),
     /// Payload mass range of the training runs, kg (default 10–50).
     pub m_range: (f64, f64),
+    /// How the training points are drawn (default [`Design::Maximin`]).
+    #[serde(default)]
+    pub design: Design,
 }
 
 impl Default for StandPlan {
@@ -255,6 +280,7 @@ impl Default for StandPlan {
             emulator,
             l_range: (0.6, 2.0),
             m_range: (10.0, 50.0),
+            design: Design::Maximin,
         }
     }
 }
@@ -288,6 +314,7 @@ impl StandPlan {
             TRAIN_RUNS,
             self.l_range,
             self.m_range,
+            self.design,
         );
         let record = |set: &mut DataSet,
                       role,
@@ -351,10 +378,51 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_plain_design_is_the_first_candidate_and_still_a_latin_hypercube() {
+        for seed in 0..20 {
+            let (l, m) = ((0.5, 3.0), (10.0, 50.0));
+            let plain = latin_hypercube(
+                &mut stream(seed, DESIGN_STREAM),
+                TRAIN_RUNS,
+                l,
+                m,
+                Design::Plain,
+            );
+            let first = random_latin_hypercube(&mut stream(seed, DESIGN_STREAM), TRAIN_RUNS);
+            for (p, f) in plain.iter().zip(&first) {
+                assert!((p.0 - (l.0 + f.0 * (l.1 - l.0))).abs() < 1e-12);
+                assert!((p.1 - (m.0 + f.1 * (m.1 - m.0))).abs() < 1e-12);
+            }
+            // One point per stratum of each axis.
+            for axis in 0..2 {
+                let mut strata: Vec<usize> = first
+                    .iter()
+                    .map(|p| ((if axis == 0 { p.0 } else { p.1 }) * TRAIN_RUNS as f64) as usize)
+                    .collect();
+                strata.sort_unstable();
+                assert_eq!(strata, (0..TRAIN_RUNS).collect::<Vec<_>>());
+            }
+        }
+        let plan = SimulationPlan {
+            design: Design::Plain,
+            ..SimulationPlan::default()
+        };
+        let json = serde_json::to_string(&plan).unwrap();
+        assert!(json.contains("\"design\":\"plain\""), "{json}");
+        assert_eq!(serde_json::from_str::<SimulationPlan>(&json).unwrap(), plan);
+    }
+
+    #[test]
     fn the_design_is_the_most_spread_of_its_candidates() {
         for seed in 0..20 {
             let (l, m) = ((0.5, 3.0), (10.0, 50.0));
-            let design = latin_hypercube(&mut stream(seed, DESIGN_STREAM), TRAIN_RUNS, l, m);
+            let design = latin_hypercube(
+                &mut stream(seed, DESIGN_STREAM),
+                TRAIN_RUNS,
+                l,
+                m,
+                Design::Maximin,
+            );
             let unit: Vec<(f64, f64)> = design
                 .iter()
                 .map(|&(a, b)| ((a - l.0) / (l.1 - l.0), (b - m.0) / (m.1 - m.0)))

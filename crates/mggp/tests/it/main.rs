@@ -5,6 +5,7 @@ mod mggp_recovery;
 mod mggp_util;
 mod narx_arx;
 mod narx_frols;
+mod narx_frols_seeds;
 mod narx_partners;
 mod narx_predict;
 mod narx_refine;

@@ -448,6 +448,29 @@ pub fn fit_frols(
     })
 }
 
+/// Fits the polynomial NARX model of output `output` of `spec` alone (what [`fit_frols`]
+/// gives for that output).
+///
+/// # Errors
+/// As [`fit_frols`]; [`NarxError::InvalidSpec`] for an output out of range.
+pub fn fit_frols_output(
+    spec: &NarxSpec,
+    runs: &[NarxRun],
+    output: usize,
+    config: &CheckedFrolsConfig,
+) -> Result<FrolsOutput, NarxError> {
+    if output >= spec.outputs().len() {
+        return Err(NarxError::InvalidSpec {
+            reason: format!(
+                "output {output} does not exist, the specification has {} output(s)",
+                spec.outputs().len()
+            ),
+        });
+    }
+    let reg = Regressors::build(spec, output, runs)?;
+    fit_output(&reg, output, config.config())
+}
+
 /// FROLS on one output's pooled one-step matrix.
 fn fit_output(
     reg: &Regressors,

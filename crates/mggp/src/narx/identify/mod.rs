@@ -47,6 +47,7 @@
 
 mod choice;
 mod linear;
+mod seeds;
 mod system;
 mod weighting;
 
@@ -60,6 +61,7 @@ use serde::{Deserialize, Serialize};
 
 pub use choice::{HORIZON_MSE_PARSIMONY_TOLERANCE, PARSIMONY_TOLERANCE, SelectionRule, choose};
 pub use linear::{linear_individuals, linear_model};
+pub use seeds::{model_individuals, packed_genes};
 pub use system::{IdentifiedSystem, identify_system};
 pub use weighting::{MIN_EFFECTIVE_RUNS, RunWeighting, reference_arx_orders, run_weights};
 
@@ -69,6 +71,7 @@ use crate::model::Model;
 use crate::narx::data::{NarxRun, Regressors, validate_runs};
 use crate::narx::error::NarxError;
 use crate::narx::fitness::{HorizonFitness, RefineFilter};
+use crate::narx::frols::{FrolsConfig, fit_frols_output};
 use crate::narx::metrics::{MetricsSummary, mse};
 use crate::narx::objective::HorizonConfig;
 use crate::narx::predict::{Predictor, StartSelection};
@@ -178,6 +181,14 @@ pub struct IdentifyConfig {
     pub selection: SelectionRule,
     /// Individuals of the initial population besides the random ones.
     pub initial_models: InitialModels,
+    /// When set, the polynomial NARX model that FROLS with these settings fits on the
+    /// training runs, its weights refined like the final polish (same starts, solver budget
+    /// and partners), joins the initial population ([`model_individuals`]: packed into the
+    /// gene limits, and its leading terms alone), so the evolution starts from the classical
+    /// identifier's answer. Default `None`: FROLS's cost grows with the number of
+    /// regressors to the power of the degree (560 candidates for 13 regressors at degree 3,
+    /// about a second on 24,000 rows), which a generic default should not impose.
+    pub frols_individuals: Option<FrolsConfig>,
     /// How the runs' errors are weighed, per output: entry `j` for output `j`, the last entry
     /// for the outputs beyond; empty means [`RunWeighting::Pooled`] for all.
     pub run_weighting: Vec<RunWeighting>,
@@ -203,6 +214,7 @@ impl Default for IdentifyConfig {
             polish_members: 6,
             selection: SelectionRule::default(),
             initial_models: InitialModels::default(),
+            frols_individuals: None,
             run_weighting: Vec::new(),
             free_run_skip: 0,
         }
@@ -229,6 +241,9 @@ impl IdentifyConfig {
                 value: format!("{:?}", self.functions),
                 expected: "at least one function symbol (no variables or constants)",
             });
+        }
+        if let Some(frols) = &self.frols_individuals {
+            frols.validate()?;
         }
         self.filter.validate()
     }
@@ -556,6 +571,17 @@ impl<'a> Identification<'a> {
             InitialModels::Linear => linear_individuals(spec, output, config.mggp.max_genes)?,
         };
         seeds.extend(extra.into_iter().filter(|s| !s.is_empty()));
+        if let Some(frols) = &config.frols_individuals {
+            let fitted = fit_frols_output(spec, train, output, &frols.validate()?)?;
+            let polished = if config.polish_iterations > 0 {
+                polisher(spec, train, output, config, &train_weights, &partners)
+                    .score(fitted.model(), 0.0)
+                    .1
+            } else {
+                fitted.model().clone()
+            };
+            seeds.extend(model_individuals(&polished, &config.mggp));
+        }
         let result = crate::engine::run_seeded(
             &checked,
             &ps,
@@ -574,19 +600,7 @@ impl<'a> Identification<'a> {
 
         // Polish and score the front.
         let t1 = Instant::now();
-        let polish = HorizonFitness::new(
-            spec,
-            train,
-            output,
-            config.objective_on(spec, train, config.polish_starts, train_weights),
-        )
-        .with_solver(horizon_solver().with_max_iterations(config.polish_iterations.max(1)))
-        .with_filter(if config.polish_iterations > 0 {
-            RefineFilter::Always
-        } else {
-            RefineFilter::Never
-        })
-        .with_partners(partners.clone());
+        let polish = polisher(spec, train, output, config, &train_weights, &partners);
         let val_weights = config.run_weights(spec, train, validation, &[output], false)?;
         let validate = (!validation.is_empty()).then(|| {
             HorizonFitness::new(
@@ -683,6 +697,36 @@ impl<'a> Identification<'a> {
             },
         })
     }
+}
+
+/// The fitness of the final polish of output `output`'s models: every polish start, the
+/// polish budget of the configured solver, the partners.
+fn polisher<'a>(
+    spec: &NarxSpec,
+    train: &'a [NarxRun],
+    output: usize,
+    config: &IdentifyConfig,
+    train_weights: &Option<Vec<f64>>,
+    partners: &[(usize, Model)],
+) -> HorizonFitness<'a> {
+    HorizonFitness::new(
+        spec,
+        train,
+        output,
+        config.objective_on(spec, train, config.polish_starts, train_weights.clone()),
+    )
+    .with_solver(
+        config
+            .solver
+            .solver()
+            .with_max_iterations(config.polish_iterations.max(1)),
+    )
+    .with_filter(if config.polish_iterations > 0 {
+        RefineFilter::Always
+    } else {
+        RefineFilter::Never
+    })
+    .with_partners(partners.to_vec())
 }
 
 /// The default solver of a [`HorizonFitness`]: [`HorizonSolver::default`]'s.

@@ -1,0 +1,86 @@
+//! The FROLS model as individuals of the initial population
+//! (`IdentifyConfig::frols_individuals`): the identification starts from the classical
+//! identifier's answer, so its front is never worse than FROLS on the training objective.
+
+use mggp::narx::frols::{FrolsConfig, fit_frols};
+use mggp::narx::identify::{Identification, IdentifyConfig};
+use mggp::narx::{Channel, Coupling, HorizonFitness, NarxRun, NarxSpec, StartSelection};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// A NARX system with a cubic term and output noise, which the random population of a tiny
+/// budget does not find: `y(k) = 0.1 − 0.605 y(k−1) − 0.163 y(k−2)² + 0.588 u(k−1)
+/// − 0.24 u(k−2) + 0.05 u(k−1)² y(k−1) + e(k)`.
+fn runs(seed: u64) -> Vec<NarxRun> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..3)
+        .map(|r| {
+            let u: Vec<f64> = (0..400).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let mut y = vec![0.0; 400];
+            for k in 2..400 {
+                y[k] = 0.1 - 0.605 * y[k - 1] - 0.163 * y[k - 2] * y[k - 2] + 0.588 * u[k - 1]
+                    - 0.24 * u[k - 2]
+                    + 0.05 * u[k - 1] * u[k - 1] * y[k - 1]
+                    + 0.01 * rng.random_range(-1.0..1.0);
+            }
+            NarxRun {
+                name: format!("run{r}"),
+                inputs: vec![u],
+                outputs: vec![y],
+                constants: vec![],
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn the_front_is_never_worse_than_frols_on_the_training_objective() {
+    let spec = NarxSpec::new(
+        vec![Channel::new("u", 1..=3)],
+        vec![Channel::new("y", 1..=3)],
+        vec![],
+        Coupling::Uncoupled,
+    )
+    .unwrap();
+    let train = runs(7);
+    let mut config = IdentifyConfig::default();
+    config.mggp.population_size = 24;
+    config.mggp.generations = 2;
+    config.horizon.horizon = 10;
+    config.frols_individuals = Some(FrolsConfig::default());
+    let found = Identification::new(&spec, &train, 0, &config)
+        .run()
+        .unwrap();
+    let best = found
+        .front
+        .iter()
+        .map(|m| m.horizon_mse)
+        .fold(f64::INFINITY, f64::min);
+
+    let frols = fit_frols(&spec, &train, &FrolsConfig::default().validate().unwrap()).unwrap();
+    let mut objective = config.horizon.clone();
+    objective.starts = StartSelection::All;
+    let frols_mse =
+        HorizonFitness::new(&spec, &train, 0, objective).screen(frols.outputs()[0].model());
+    assert!(frols_mse.is_finite());
+    assert!(
+        best <= frols_mse * (1.0 + 1e-9),
+        "front {best} vs FROLS {frols_mse}"
+    );
+
+    // Without the FROLS individuals the same tiny budget stays well above it: the test
+    // measures what the seeds bring, not what the budget finds.
+    config.frols_individuals = None;
+    let plain = Identification::new(&spec, &train, 0, &config)
+        .run()
+        .unwrap();
+    let plain_best = plain
+        .front
+        .iter()
+        .map(|m| m.horizon_mse)
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        plain_best > 1.5 * frols_mse,
+        "plain {plain_best} vs FROLS {frols_mse}"
+    );
+}
