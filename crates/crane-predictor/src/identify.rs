@@ -11,6 +11,7 @@ use std::time::Duration;
 
 use crane_model::Run;
 use gp_core::{Symbol, Tree};
+use mggp::narx::frols::FrolsConfig;
 use mggp::narx::identify::{self as generic, Identification, IdentifyConfig, InitialModels};
 use mggp::narx::{
     ArxConfig, ArxOrders, MetricsSummary, Predictor, RefineFilter, StartSelection, Term,
@@ -80,6 +81,7 @@ impl IdentifySettings {
             polish_starts: StartSelection::All,
             selection: SelectionRule::default(),
             initial_models: InitialModels::Linear,
+            frols_individuals: Some(FrolsConfig::default()),
             run_weighting: vec![RunWeighting::Auto, RunWeighting::Pooled],
             ..IdentifyConfig::default()
         };
