@@ -15,13 +15,15 @@ use anyhow::{Context, Result, bail};
 use crane_model::paper::{Design, SimulationPlan, StandPlan};
 use crane_model::{DataSet, Run};
 use crane_predictor::export::{self, WeightStyle};
-use crane_predictor::identify::{FrontMember, StepMetrics, arx_terminals, evaluate, fit_arx};
+use crane_predictor::identify::{
+    FrontMember, StepMetrics, arx_terminals, evaluate, fit_arx, fit_frols_pair,
+};
 use crane_predictor::identify::{IdentifiedPair, RunWeighting, identify_pair};
 use crane_predictor::model_file::{ModelFile, ModelKind, StoredModel};
-use crane_predictor::runs::{channel, narx_run, narx_runs, narx_spec};
+use crane_predictor::runs::{channel, narx_run, narx_spec};
 use crane_predictor::terminals::Coupling;
 use crane_predictor::{CraneModel, Identified, IdentifySettings, Output, TerminalConfig, identify};
-use mggp::narx::frols::{FrolsConfig, fit_frols};
+use mggp::narx::frols::FrolsConfig;
 use mggp::narx::{ArxOrders, Predictor};
 
 use crate::paper::{COLUMNS, PaperTables, mean_std};
@@ -811,26 +813,10 @@ struct FrolsFit {
 fn fit_frols_baseline(train: &[Run], terminals: &TerminalConfig) -> Result<FrolsFit> {
     let mut terminals = terminals.clone();
     terminals.coupling = Coupling::Coupled;
-    let spec = narx_spec(&terminals)?;
-    let runs = narx_runs(train, &terminals)?;
     let config = FrolsConfig::default();
-    let fit = fit_frols(&spec, &runs, &config.validate()?)?;
-    let mut models = Vec::new();
-    let mut terms = [0; 2];
-    for output in Output::ALL {
-        let j = channel(output);
-        let o = fit
-            .outputs()
-            .iter()
-            .find(|o| o.output() == j)
-            .with_context(|| format!("FROLS fitted no {output} model"))?;
-        terms[models.len()] = o.terms().len();
-        models.push(CraneModel::from_model(
-            output,
-            terminals.terminals(output),
-            o.model().clone(),
-        )?);
-    }
+    let models = fit_frols_pair(train, &terminals, &config)?;
+    let terms = [0, 1].map(|i| models[i].genes().len() + usize::from(models[i].bias() != 0.0));
+    let models = models.to_vec();
     Ok(FrolsFit {
         config,
         terminals,

@@ -597,6 +597,50 @@ pub fn fit_arx_pair(train: &[Run], config: &ArxConfig) -> Result<[CraneModel; 2]
     Ok([model(Output::Position)?, model(Output::Sway)?])
 }
 
+/// The polynomial NARX baseline of both outputs by FROLS ([`mggp::narx::frols`]) over
+/// `terminals`' regressors, with least-squares weights: the classical identifier the MGGP
+/// models are measured against. With [`Coupling::Coupled`] each output's candidates hold the
+/// lags of both outputs and the two models are iterated jointly.
+///
+/// # Errors
+/// Terminals or runs that do not fit; FROLS's errors (bad settings, non-finite products).
+///
+/// # Examples
+/// ```
+/// use crane_model::paper::SimulationPlan;
+/// use crane_predictor::identify::{evaluate, fit_frols_pair};
+/// use crane_predictor::terminals::{Coupling, TerminalConfig};
+/// use mggp::narx::frols::FrolsConfig;
+/// let data = SimulationPlan { samples: 300, ..SimulationPlan::default() }.generate(1).unwrap();
+/// let train: Vec<_> = data.train().cloned().collect();
+/// let test: Vec<_> = data.test().cloned().collect();
+/// let terminals = TerminalConfig { coupling: Coupling::Coupled, ..TerminalConfig::simulation() };
+/// let config = FrolsConfig { max_terms: 10, ..FrolsConfig::default() };
+/// let [x, alpha] = fit_frols_pair(&train, &terminals, &config).unwrap();
+/// assert!(alpha.genes().len() <= 10);
+/// let table = evaluate(&[&x, &alpha], &terminals, &test, &[10]).unwrap();
+/// assert!(table[1].summary.mean.r_squared > 0.9);
+/// ```
+pub fn fit_frols_pair(
+    train: &[Run],
+    terminals: &TerminalConfig,
+    config: &FrolsConfig,
+) -> Result<[CraneModel; 2], PredictorError> {
+    let spec = narx_spec(terminals)?;
+    let runs = narx_runs(train, terminals)?;
+    let fit = mggp::narx::frols::fit_frols(&spec, &runs, &config.validate()?)?;
+    let model = |o: Output| {
+        let j = channel(o);
+        let fitted = fit
+            .outputs()
+            .iter()
+            .find(|f| f.output() == j)
+            .expect("FROLS fits every output of the specification");
+        CraneModel::from_model(o, terminals.terminals(o), fitted.model().clone())
+    };
+    Ok([model(Output::Position)?, model(Output::Sway)?])
+}
+
 /// The terminal set of ARX models with `config`'s orders and coupling.
 pub fn arx_terminal_config(config: &ArxConfig) -> TerminalConfig {
     TerminalConfig {
