@@ -13,6 +13,7 @@
 pub mod error;
 pub mod export;
 pub mod identify;
+pub mod import;
 pub mod model;
 pub mod model_file;
 pub mod narx_file;

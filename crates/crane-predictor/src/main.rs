@@ -2,6 +2,7 @@
 //! models, predict, evaluate and export them.
 
 use std::fmt::Write as _;
+use std::io::IsTerminal as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -25,7 +26,7 @@ struct Cli {
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long, global = true)]
     threads: Option<usize>,
-    /// Log more (-v: debug, -vv: trace); RUST_LOG overrides.
+    /// Log more (default: info; -v: debug, -vv: trace); RUST_LOG overrides.
     #[arg(short, long, global = true, action = clap::ArgAction::Count)]
     verbose: u8,
     #[command(subcommand)]
@@ -60,6 +61,17 @@ enum Weighting {
     Pooled,
 }
 
+/// When `fit` colours its front table.
+#[derive(Clone, Copy, ValueEnum)]
+enum ColorChoice {
+    /// When standard output is a terminal and `NO_COLOR` is unset or empty.
+    Auto,
+    /// Always (also into a file or a pipe, and whatever `NO_COLOR` says).
+    Always,
+    /// Never.
+    Never,
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum Format {
     /// LaTeX equation with θ symbols and a weights table.
@@ -80,11 +92,13 @@ enum Format {
 enum Command {
     /// Simulate a paper plan into a data set directory.
     Simulate {
+        /// The plan.
         #[arg(long, value_enum, default_value = "simulation")]
         plan: Plan,
         /// Samples per run (default: the plan's 2000).
         #[arg(long)]
         samples: Option<usize>,
+        /// Seed of the plan's excitation signals.
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// Output directory (written with a manifest).
@@ -112,6 +126,43 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Convert a plain CSV with a header (columns t,u,x,alpha by default) into a run file.
+    Import {
+        /// The CSV file: a header row, then one sample per row (extra columns ignored).
+        #[arg(long)]
+        csv: PathBuf,
+        /// Rope length in m (a plain CSV does not hold it).
+        #[arg(long)]
+        l: f64,
+        /// Payload mass in kg (a plain CSV does not hold it).
+        #[arg(long)]
+        m: f64,
+        /// Sample time in s (default: read from the time column, whose steps must all be
+        /// within --ts-tolerance of their median).
+        #[arg(long, conflicts_with_all = ["t_column", "ts_tolerance"])]
+        ts: Option<f64>,
+        /// Relative tolerance of each time step around the median step; below 0.5.
+        #[arg(long, default_value_t = crane_predictor::import::DEFAULT_TS_TOLERANCE)]
+        ts_tolerance: f64,
+        /// Column of the time stamps in s.
+        #[arg(long, default_value = "t")]
+        t_column: String,
+        /// Column of the input (force command).
+        #[arg(long, default_value = "u")]
+        u_column: String,
+        /// Column of the trolley position in m.
+        #[arg(long, default_value = "x")]
+        x_column: String,
+        /// Column of the sway angle in rad.
+        #[arg(long, default_value = "alpha")]
+        alpha_column: String,
+        /// Run name (default: the file stem of --out).
+        #[arg(long)]
+        name: Option<String>,
+        /// Output run file (never the input).
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Fit models on the training runs of a data set.
     Fit {
         /// Data set directory (its `train` runs are used).
@@ -121,20 +172,25 @@ enum Command {
         #[arg(long, value_enum)]
         output: Target,
         /// Coupled models: each sees the lags of both outputs and they are predicted jointly
-        /// (the file then always holds both models).
+        /// (the file then always holds both models). Default: uncoupled.
         #[arg(long)]
         coupled: bool,
         /// Settings preset: `simulation` (Table 2) or `stand` (Table 6).
         #[arg(long, default_value = "simulation")]
         preset: String,
         /// Settings JSON (an `IdentifySettings`, any subset of its fields), layered over the
-        /// preset: the fields it gives replace the preset's, the rest stay.
+        /// preset: the fields it gives replace the preset's, the rest stay (default: the preset
+        /// alone).
         #[arg(long)]
         settings: Option<PathBuf>,
+        /// Population size (default: the settings', else the preset's 200).
         #[arg(long)]
         population: Option<usize>,
+        /// Generations (default: the settings', else the preset's 100).
         #[arg(long)]
         generations: Option<usize>,
+        /// Prediction horizon P of the objective and the choice (default: the settings', else
+        /// the preset's 20).
         #[arg(long)]
         horizon: Option<usize>,
         /// Master seed of the evolution (default: the settings file's, else 1, the seed
@@ -153,31 +209,44 @@ enum Command {
         out: PathBuf,
         /// Also fit the ARX baseline (na = nb = 2, nk = the dead time of the terminal set:
         /// 1 for the simulation preset, 5 for the stand; uncoupled) of the same output(s) and
-        /// write it here.
+        /// write it here (default: no ARX).
         #[arg(long)]
         arx_out: Option<PathBuf>,
+        /// Print the front tables in full: every column, numbers to 5 significant digits, whole
+        /// equations (default: fit 100 columns, equations cut with `…`).
+        #[arg(long)]
+        wide: bool,
+        /// Colour the front tables (the chosen model in green).
+        #[arg(long, value_enum, default_value = "auto")]
+        color: ColorChoice,
     },
     /// Write the k-step-ahead prediction of a run as CSV.
     Predict {
-        #[arg(long)]
-        model: PathBuf,
+        /// Model files: one (a single model, or a pair stored together), or several with one
+        /// model of each output (e.g. an uncoupled position and sway model), predicted side
+        /// by side.
+        #[arg(long, required = true)]
+        model: Vec<PathBuf>,
         /// A run file (CSV).
         #[arg(long)]
         run: PathBuf,
+        /// Steps ahead.
         #[arg(long, default_value_t = 10)]
         steps: usize,
+        /// Output CSV: `k`, then the measured and predicted series of each output.
         #[arg(long)]
         out: PathBuf,
     },
     /// The k-step-ahead metrics table on the test runs of a data set.
     Evaluate {
-        /// Model files (two for a coupled pair).
+        /// Model files, of one terminal set: one (a single model or a pair stored together),
+        /// or several (e.g. an uncoupled position and sway model, fitted apart).
         #[arg(long, required = true)]
         model: Vec<PathBuf>,
         /// Data set directory.
         #[arg(long)]
         data: PathBuf,
-        /// Which runs: `test` (default) or `train`.
+        /// Which runs: `test` or `train`.
         #[arg(long, default_value = "test")]
         role: String,
         /// Steps ahead, comma separated.
@@ -186,8 +255,10 @@ enum Command {
     },
     /// Export a model as equations or code.
     Export {
+        /// The model file.
         #[arg(long)]
         model: PathBuf,
+        /// What to write.
         #[arg(long, value_enum)]
         format: Format,
         /// Which model of the file (default: the first).
@@ -248,6 +319,62 @@ fn run(cli: Cli) -> Result<()> {
             m,
             out,
         } => stand_import(&log, config.as_deref(), &name, l, m, &out),
+        Command::Import {
+            csv,
+            l,
+            m,
+            ts,
+            ts_tolerance,
+            t_column,
+            u_column,
+            x_column,
+            alpha_column,
+            name,
+            out,
+        } => {
+            let sample_time = match ts {
+                Some(ts) => {
+                    check_positive("--ts", ts, "sample time in s")?;
+                    crane_predictor::import::SampleTime::Fixed(ts)
+                }
+                None => {
+                    let max = crane_predictor::import::MAX_TS_TOLERANCE;
+                    if !(0.0..max).contains(&ts_tolerance) {
+                        bail!(
+                            "--ts-tolerance {ts_tolerance:e}: expected a relative tolerance in                              [0, {max})"
+                        );
+                    }
+                    crane_predictor::import::SampleTime::Column {
+                        name: t_column,
+                        tolerance: ts_tolerance,
+                    }
+                }
+            };
+            check_positive("--l", l, "rope length in m")?;
+            check_positive("--m", m, "payload mass in kg")?;
+            let name = match name {
+                Some(n) => n,
+                None => out
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .with_context(|| {
+                        format!(
+                            "--out {}: no file stem to name the run; pass --name",
+                            out.display()
+                        )
+                    })?,
+            };
+            let settings = crane_predictor::import::CsvImport {
+                name,
+                l,
+                m,
+                sample_time,
+                u: u_column,
+                x: x_column,
+                alpha: alpha_column,
+            };
+            import_run(&csv, &settings, &out)
+        }
         Command::Fit {
             data,
             output,
@@ -262,6 +389,8 @@ fn run(cli: Cli) -> Result<()> {
             validation_runs,
             out,
             arx_out,
+            wide,
+            color,
         } => {
             let mut s = fit_settings(&preset, settings.as_deref())?;
             if let Some(v) = population {
@@ -304,7 +433,23 @@ fn run(cli: Cli) -> Result<()> {
                 inputs.push(("--out", out.clone()));
                 check_output("--arx-out", p, &as_refs(&inputs))?;
             }
-            fit(&data, output, &s, validation_runs, &out, arx_out.as_deref())
+            let table = TableStyle {
+                wide,
+                colour: use_colour(
+                    color,
+                    std::io::stdout().is_terminal(),
+                    std::env::var_os("NO_COLOR"),
+                ),
+            };
+            fit(
+                &data,
+                output,
+                &s,
+                validation_runs,
+                &out,
+                arx_out.as_deref(),
+                table,
+            )
         }
         Command::Predict {
             model,
@@ -367,13 +512,8 @@ fn stand_import(
         ("--l", l, "rope length in m"),
         ("--m", m, "payload mass in kg"),
     ] {
-        if let Some(v) = value
-            && !(v.is_finite() && v > 0.0 && v <= crane_model::MAX_MAGNITUDE)
-        {
-            bail!(
-                "{flag} {v:e}: expected a {what}, finite, > 0 and at most {:e}",
-                crane_model::MAX_MAGNITUDE
-            );
+        if let Some(v) = value {
+            check_positive(flag, v, what)?;
         }
     }
     let mut inputs = vec![("--log", log)];
@@ -423,6 +563,27 @@ fn stand_import(
     Ok(())
 }
 
+/// A run constant or sample time given as `flag`: finite, > 0 and at most
+/// [`crane_model::MAX_MAGNITUDE`], as a run file requires.
+fn check_positive(flag: &str, v: f64, what: &str) -> Result<()> {
+    if !(v.is_finite() && v > 0.0 && v <= crane_model::MAX_MAGNITUDE) {
+        bail!(
+            "{flag} {v:e}: expected a {what}, finite, > 0 and at most {:e}",
+            crane_model::MAX_MAGNITUDE
+        );
+    }
+    Ok(())
+}
+
+/// `import`: the plain CSV `csv` as a run file `out`, never over the input.
+fn import_run(csv: &Path, settings: &crane_predictor::import::CsvImport, out: &Path) -> Result<()> {
+    check_output("--out", out, &[("--csv", csv)])?;
+    let run = crane_predictor::import::import_csv(csv, settings)?;
+    run.save(out)?;
+    tracing::info!(samples = run.len(), ts = run.ts, out = %out.display(), "run written");
+    Ok(())
+}
+
 fn load_set(dir: &Path) -> Result<DataSet> {
     DataSet::load(dir).with_context(|| format!("reading data set {}", dir.display()))
 }
@@ -434,6 +595,7 @@ fn fit(
     validation_runs: usize,
     out: &Path,
     arx_out: Option<&Path>,
+    table: TableStyle,
 ) -> Result<()> {
     let set = load_set(data)?;
     // The run files are inputs too (a run's file is `<data>/<name>.csv`).
@@ -533,7 +695,7 @@ fn fit(
             refined = tm.refined,
             "fit done"
         );
-        println!("{} front:\n{}", result.output, front_table(result));
+        println!("{} front:\n{}", result.output, front_table(result, table));
     }
     tracing::info!(total_s = t.elapsed().as_secs_f64(), "fitting done");
     let models = stored
@@ -601,23 +763,140 @@ fn fit_settings(preset: &str, file: Option<&Path>) -> Result<IdentifySettings> {
     Ok(crane_predictor::settings::layer_file(&s, path)?)
 }
 
-fn front_table(r: &identify::Identified) -> String {
-    let mut s = String::from(
-        "   # complexity   one-step MSE    horizon MSE  P-step Theil  validation MSE  validation Theil  equation\n",
-    );
-    for (i, m) in r.front.iter().enumerate() {
-        let mark = if i == r.chosen { '*' } else { ' ' };
-        let or_dash = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4e}"));
+/// How `fit` prints its front tables.
+#[derive(Clone, Copy)]
+struct TableStyle {
+    /// Every column, 5 significant digits, whole equations.
+    wide: bool,
+    /// ANSI colours: the header bold, the chosen row green.
+    colour: bool,
+}
+
+/// The width the default front table fits: a terminal of 100 columns.
+const TABLE_WIDTH: usize = 100;
+
+/// Whether to colour: `--color always` / `never`, else only onto a terminal and only when
+/// `NO_COLOR` is unset or empty (<https://no-color.org>: any non-empty value turns colour
+/// off).
+fn use_colour(choice: ColorChoice, terminal: bool, no_color: Option<std::ffi::OsString>) -> bool {
+    match choice {
+        ColorChoice::Always => true,
+        ColorChoice::Never => false,
+        ColorChoice::Auto => terminal && no_color.is_none_or(|v| v.is_empty()),
+    }
+}
+
+/// `text` cut to at most `width` characters, the cut marked with `…`.
+fn cut(text: &str, width: usize) -> String {
+    if text.chars().count() <= width {
+        return text.to_string();
+    }
+    let mut out: String = text.chars().take(width.saturating_sub(1)).collect();
+    out.push('…');
+    out
+}
+
+/// `model` as [`export::text`] writes it, with the weights to 3 significant digits (the
+/// default front table's equations: `export --format text` gives them in full).
+fn short_equation(model: &crane_predictor::CraneModel) -> String {
+    let ps = model.primitive_set();
+    let mut s = format!("{}(k) = {:.2e}", model.output().symbol(), model.bias());
+    for (g, w) in model.genes().iter().zip(model.weights()) {
+        let body = gp_core::text::to_infix(g, &ps);
+        // A sum or difference needs parentheses after its weight.
+        let body = if matches!(
+            g.root().symbol(),
+            gp_core::Symbol::Add | gp_core::Symbol::Sub
+        ) {
+            format!("({body})")
+        } else {
+            body
+        };
+        let sign = if w.is_sign_negative() { '-' } else { '+' };
+        let _ = write!(s, " {sign} {:.2e}*{body}", w.abs());
+    }
+    s
+}
+
+/// The front of `r`, one member per row, the chosen one marked `*`. By default it fits
+/// [`TABLE_WIDTH`] columns: numbers to 3 significant digits, the validation columns instead of
+/// the one-step MSE when there are validation runs, equations cut; `wide` prints everything
+/// in full.
+fn front_table(r: &identify::Identified, style: TableStyle) -> String {
+    let (bold, green, reset) = if style.colour {
+        ("\x1b[1m", "\x1b[32m", "\x1b[0m")
+    } else {
+        ("", "", "")
+    };
+    let or_dash =
+        |v: Option<f64>, digits: usize| v.map_or("-".to_string(), |v| format!("{v:.digits$e}"));
+    let mut s = String::new();
+    if style.wide {
         let _ = writeln!(
             s,
-            "{mark}{i:>3} {:>10} {:>14.4e} {:>14.4e} {:>13.4e} {:>15} {:>17}  {}",
-            m.complexity,
-            m.one_step_mse,
-            m.horizon_mse,
-            m.horizon_theil,
-            or_dash(m.validation_horizon_mse),
-            or_dash(m.validation_horizon_theil),
-            export::text(&m.model)
+            "{bold}   # complexity   one-step MSE    horizon MSE  P-step Theil  validation MSE  \
+             validation Theil  equation{reset}"
+        );
+        for (i, m) in r.front.iter().enumerate() {
+            let (mark, on, off) = if i == r.chosen {
+                ('*', green, reset)
+            } else {
+                (' ', "", "")
+            };
+            let _ = writeln!(
+                s,
+                "{on}{mark}{i:>3} {:>10} {:>14.4e} {:>14.4e} {:>13.4e} {:>15} {:>17}  {}{off}",
+                m.complexity,
+                m.one_step_mse,
+                m.horizon_mse,
+                m.horizon_theil,
+                or_dash(m.validation_horizon_mse, 4),
+                or_dash(m.validation_horizon_theil, 4),
+                export::text(&m.model)
+            );
+        }
+        return s;
+    }
+    let validation = r
+        .front
+        .iter()
+        .any(|m| m.validation_horizon_mse.is_some() || m.validation_horizon_theil.is_some());
+    // With validation runs the one-step MSE gives way to the validation scores the choice
+    // reads (`--wide` shows both).
+    let mut header = String::from("   #  cplx");
+    if !validation {
+        header += " 1-step MSE";
+    }
+    header += " horiz. MSE    P Theil";
+    if validation {
+        header += "   val. MSE val. Theil";
+    }
+    header += "  equation";
+    let equation_width = TABLE_WIDTH - (header.len() - "equation".len());
+    let _ = writeln!(s, "{bold}{header}{reset}");
+    for (i, m) in r.front.iter().enumerate() {
+        let (mark, on, off) = if i == r.chosen {
+            ('*', green, reset)
+        } else {
+            (' ', "", "")
+        };
+        let _ = write!(s, "{on}{mark}{i:>3} {:>5}", m.complexity);
+        if !validation {
+            let _ = write!(s, " {:>10.2e}", m.one_step_mse);
+        }
+        let _ = write!(s, " {:>10.2e} {:>10.2e}", m.horizon_mse, m.horizon_theil);
+        if validation {
+            let _ = write!(
+                s,
+                " {:>10} {:>10}",
+                or_dash(m.validation_horizon_mse, 2),
+                or_dash(m.validation_horizon_theil, 2)
+            );
+        }
+        let _ = writeln!(
+            s,
+            "  {}{off}",
+            cut(&short_equation(&m.model), equation_width)
         );
     }
     s
@@ -633,57 +912,135 @@ fn load_model(path: &Path) -> Result<ModelFile> {
     })
 }
 
-fn predict(model: &Path, run_path: &Path, steps: usize, out: &Path) -> Result<()> {
+/// One predicted output of `predict`: its model, and its series on the run as the model's
+/// file maps it (`nrun`).
+struct PredictedColumn<'a> {
+    model: &'a crane_predictor::CraneModel,
+    nrun: &'a mggp::narx::NarxRun,
+    series: &'a mggp::narx::PredictedSeries,
+    slot: usize,
+}
+
+impl PredictedColumn<'_> {
+    /// The measured and the predicted value at time `k` (within the series).
+    fn at(&self, k: usize) -> (f64, f64) {
+        let i = k - self.series.first;
+        (
+            self.series.measured(self.nrun, self.slot)[i],
+            self.series.values[self.slot][i],
+        )
+    }
+}
+
+fn predict(model_paths: &[PathBuf], run_path: &Path, steps: usize, out: &Path) -> Result<()> {
     check_steps("--steps", steps)?;
-    check_output("--out", out, &[("--model", model), ("--run", run_path)])?;
-    let file = load_model(model)?;
-    let run = Run::load(run_path)?;
-    let models: Vec<&crane_predictor::CraneModel> = file.models.iter().map(|m| &m.model).collect();
-    let spec = crane_predictor::runs::narx_spec(&file.terminal_config)?;
-    let nrun = crane_predictor::runs::narx_run(&run, &file.terminal_config)?;
-    let pairs: Vec<(usize, &mggp::Model)> = models
+    let mut inputs: Vec<(&str, &Path)> = model_paths
         .iter()
-        .map(|m| (m.output().index(), m.model()))
+        .map(|p| ("--model", p.as_path()))
         .collect();
-    let predictor =
-        mggp::narx::Predictor::new(&spec, &pairs).map_err(crane_predictor::PredictorError::from)?;
-    let series = predictor
-        .k_step(&nrun, steps)
-        .map_err(crane_predictor::PredictorError::from)?;
+    inputs.push(("--run", run_path));
+    check_output("--out", out, &inputs)?;
+    let files: Vec<ModelFile> = model_paths
+        .iter()
+        .map(|p| load_model(p))
+        .collect::<Result<_>>()?;
+    // One model per output over all the files: two sway models side by side would be two
+    // columns of the same name.
+    let mut seen: Vec<(Output, &Path)> = Vec::new();
+    for (file, path) in files.iter().zip(model_paths) {
+        for m in &file.models {
+            let output = m.model.output();
+            if let Some((_, first)) = seen.iter().find(|(o, _)| *o == output) {
+                bail!(
+                    "--model {}: a second {output} model (the first is in {}); give one model \
+                     of each output",
+                    path.display(),
+                    first.display()
+                );
+            }
+            seen.push((output, path));
+        }
+    }
+    let run = Run::load(run_path)?;
+    // Each file is predicted on its own: a pair stored together (coupled or not) is iterated
+    // jointly as it was fitted, and models from different files are uncoupled (a coupled
+    // model's file holds its partner too, so another file cannot add a model of either
+    // output).
+    let mut predicted = Vec::with_capacity(files.len());
+    for file in &files {
+        let spec = crane_predictor::runs::narx_spec(&file.terminal_config)?;
+        let nrun = crane_predictor::runs::narx_run(&run, &file.terminal_config)?;
+        let pairs: Vec<(usize, &mggp::Model)> = file
+            .models
+            .iter()
+            .map(|m| (m.model.output().index(), m.model.model()))
+            .collect();
+        let predictor = mggp::narx::Predictor::new(&spec, &pairs)
+            .map_err(crane_predictor::PredictorError::from)?;
+        let series = predictor
+            .k_step(&nrun, steps)
+            .map_err(crane_predictor::PredictorError::from)?;
+        predicted.push((nrun, series));
+    }
+    let mut columns: Vec<PredictedColumn> = files
+        .iter()
+        .zip(&predicted)
+        .flat_map(|(file, (nrun, series))| {
+            file.models
+                .iter()
+                .enumerate()
+                .map(move |(slot, m)| PredictedColumn {
+                    model: &m.model,
+                    nrun,
+                    series,
+                    slot,
+                })
+        })
+        .collect();
+    columns.sort_by_key(|c| c.model.output().index());
+    // The times every model predicts (files with different lags start at different times).
+    let first = columns.iter().map(|c| c.series.first).max().unwrap_or(0);
+    let end = columns
+        .iter()
+        .map(|c| c.series.first + c.series.len())
+        .min()
+        .unwrap_or(0);
     let mut w = csv::Writer::from_writer(Vec::new());
     let mut header = vec!["k".to_string()];
-    for m in &models {
-        header.push(format!("{}_measured", m.output().symbol()));
-        header.push(format!("{}_predicted_{steps}", m.output().symbol()));
+    for c in &columns {
+        let symbol = c.model.output().symbol();
+        header.push(format!("{symbol}_measured"));
+        header.push(format!("{symbol}_predicted_{steps}"));
     }
     w.write_record(&header)?;
-    for i in 0..series.len() {
-        let mut rec = vec![(series.first + i).to_string()];
-        for slot in 0..models.len() {
-            rec.push(format!("{}", series.measured(&nrun, slot)[i]));
-            rec.push(format!("{}", series.values[slot][i]));
+    for k in first..end {
+        let mut rec = vec![k.to_string()];
+        for c in &columns {
+            let (measured, value) = c.at(k);
+            rec.push(format!("{measured}"));
+            rec.push(format!("{value}"));
         }
         w.write_record(&rec)?;
     }
     let bytes = w.into_inner().context("writing CSV")?;
     write_atomic(out, &bytes)?;
     // A diverged prediction is NaN in the file; say so rather than leave it to be found.
-    for (slot, m) in models.iter().enumerate() {
-        let values = &series.values[slot];
+    for c in &columns {
+        let values: Vec<f64> = (first..end).map(|k| c.at(k).1).collect();
         let diverged = values.iter().filter(|v| !v.is_finite()).count();
-        if let Some(first) = values.iter().position(|v| !v.is_finite()) {
+        if let Some(at) = values.iter().position(|v| !v.is_finite()) {
             eprintln!(
                 "warning: {}: the {steps}-step prediction of the {} diverged at {diverged} of {} \
                  samples (first at k = {}); they are NaN in {}",
                 run_path.display(),
-                m.output(),
+                c.model.output(),
                 values.len(),
-                series.first + first,
+                first + at,
                 out.display()
             );
         }
     }
-    tracing::info!(rows = series.len(), out = %out.display(), "prediction written");
+    tracing::info!(rows = end.saturating_sub(first), out = %out.display(), "prediction written");
     Ok(())
 }
 
@@ -1268,6 +1625,35 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn colour_only_on_a_terminal_without_no_color() {
+        use std::ffi::OsString;
+        for (choice, terminal, no_color, want) in [
+            (ColorChoice::Auto, true, None, true),
+            (ColorChoice::Auto, false, None, false),
+            (ColorChoice::Auto, true, Some(""), true),
+            (ColorChoice::Auto, true, Some("1"), false),
+            (ColorChoice::Auto, true, Some("false"), false),
+            (ColorChoice::Always, false, Some("1"), true),
+            (ColorChoice::Never, true, None, false),
+        ] {
+            let env = no_color.map(OsString::from);
+            assert_eq!(
+                use_colour(choice, terminal, env),
+                want,
+                "{terminal} {no_color:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn cut_marks_the_cut_and_counts_characters() {
+        assert_eq!(cut("abc", 3), "abc");
+        assert_eq!(cut("abcd", 3), "ab…");
+        assert_eq!(cut("ααα", 3), "ααα");
+        assert_eq!(cut("αααα", 2), "α…");
     }
 
     #[test]
