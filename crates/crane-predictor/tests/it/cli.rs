@@ -73,10 +73,8 @@ fn simulate_fit_evaluate_predict_export() {
         "--arx-out",
         s(&arx),
     ]);
-    assert!(
-        table.contains("complexity") && table.contains('*'),
-        "{table}"
-    );
+    assert!(table.contains("cplx") && table.contains('*'), "{table}");
+    assert_fits(&table, 100);
     let stored = std::fs::read_to_string(&model).unwrap();
     let json: serde_json::Value = serde_json::from_str(&stored).unwrap();
     assert_eq!(
@@ -901,4 +899,411 @@ fn model_file_corpus() {
 
 fn strs(v: &[String]) -> Vec<&str> {
     v.iter().map(String::as_str).collect()
+}
+
+/// Every line of `text` has at most `width` characters and no escape sequence.
+fn assert_fits(text: &str, width: usize) {
+    for line in text.lines() {
+        assert!(
+            line.chars().count() <= width,
+            "{} characters: {line}",
+            line.chars().count()
+        );
+        assert!(!line.contains('\x1b'), "colour in a pipe: {line:?}");
+    }
+}
+
+/// `fit` of `output` on `data` with a tiny budget, into `out`; its standard output.
+fn tiny_fit(data: &Path, output: &str, out: &Path, extra: &[&str]) -> String {
+    let mut args = vec![
+        "fit",
+        "--data",
+        s(data),
+        "--output",
+        output,
+        "--population",
+        "12",
+        "--generations",
+        "1",
+        "--horizon",
+        "5",
+        "--out",
+        s(out),
+    ];
+    args.extend_from_slice(extra);
+    ok(&args)
+}
+
+#[test]
+fn fit_table_fits_a_terminal_and_colours_only_when_asked() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, _) = small_set(dir.path());
+    let model = dir.path().join("sway.json");
+    // Into a pipe: 100 columns at most, no colour, also with validation columns.
+    let table = tiny_fit(&data, "sway", &model, &["--validation-runs", "2"]);
+    assert!(
+        table.contains("val. Theil") && table.contains("cplx"),
+        "{table}"
+    );
+    assert_fits(&table, 100);
+    let narrow = tiny_fit(&data, "position", &dir.path().join("p.json"), &[]);
+    assert!(
+        narrow.contains("1-step MSE") && !narrow.contains("val."),
+        "{narrow}"
+    );
+    assert_fits(&narrow, 100);
+    // NO_COLOR (any non-empty value) never adds colour; `--color always` does.
+    let o = Command::new(env!("CARGO_BIN_EXE_crane-predictor"))
+        .args([
+            "fit",
+            "--data",
+            s(&data),
+            "--output",
+            "sway",
+            "--population",
+            "12",
+            "--generations",
+            "1",
+            "--horizon",
+            "5",
+            "--validation-runs",
+            "2",
+            "--out",
+            s(&model),
+        ])
+        .env("RUST_LOG", "warn")
+        .env("NO_COLOR", "1")
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert_eq!(String::from_utf8(o.stdout).unwrap(), table);
+    // `--wide --color always`: every column, the whole equation of the stored model, the
+    // chosen row green.
+    let wide = tiny_fit(
+        &data,
+        "sway",
+        &model,
+        &["--validation-runs", "2", "--wide", "--color", "always"],
+    );
+    let equation = ok(&["export", "--model", s(&model), "--format", "text"]);
+    let chosen = wide
+        .lines()
+        .find(|l| l.starts_with("\x1b[32m*"))
+        .unwrap_or_else(|| panic!("no green chosen row:\n{wide}"));
+    assert!(
+        chosen.ends_with(&format!("  {}\x1b[0m", equation.trim_end())),
+        "{chosen}"
+    );
+    assert!(
+        wide.contains("\x1b[1m   # complexity   one-step MSE"),
+        "{wide}"
+    );
+    assert!(wide.contains("validation Theil"), "{wide}");
+    // The same fit: the narrow table's rows are the wide table's members.
+    assert_eq!(
+        wide.lines().filter(|l| l.contains("alpha(k) =")).count(),
+        table.lines().filter(|l| l.contains("alpha(k) =")).count()
+    );
+}
+
+/// The columns of a run file as a plain CSV: `t` (from `t0` in steps of the run's `ts`, as
+/// a logger writes them), then `u,x,alpha` under the given names, in another order.
+fn plain_csv(run: &crane_model::Run, t0: f64, names: [&str; 4]) -> String {
+    let [t, u, x, alpha] = names;
+    let mut text = format!("{alpha},{t},{u},note,{x}\n");
+    for k in 0..run.len() {
+        text += &format!(
+            "{},{},{},k{k},{}\n",
+            run.alpha[k],
+            t0 + k as f64 * run.ts,
+            run.u[k],
+            run.x[k]
+        );
+    }
+    text
+}
+
+#[test]
+fn import_reads_a_plain_csv_into_a_run_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, run_path) = small_set(dir.path());
+    let run = crane_model::Run::load(&run_path).unwrap();
+    let csv = dir.path().join("plain.csv");
+    std::fs::write(&csv, plain_csv(&run, 12.5, ["t", "u", "x", "alpha"])).unwrap();
+    let out = dir.path().join("lab-01.csv");
+    ok(&[
+        "import",
+        "--csv",
+        s(&csv),
+        "--l",
+        "0.9",
+        "--m",
+        "10",
+        "--out",
+        s(&out),
+    ]);
+    let imported = crane_model::Run::load(&out).unwrap();
+    // The series bit for bit, the sample time from the t column, the name from --out.
+    assert_eq!(imported.name, "lab-01");
+    assert_eq!(imported.ts.to_bits(), run.ts.to_bits(), "{}", imported.ts);
+    assert_eq!(
+        (imported.l.to_bits(), imported.m.to_bits()),
+        (0.9f64.to_bits(), 10f64.to_bits())
+    );
+    assert_eq!(
+        (&imported.u, &imported.x, &imported.alpha),
+        (&run.u, &run.x, &run.alpha)
+    );
+    // Other column names, a given sample time and name.
+    let named = dir.path().join("named.csv");
+    std::fs::write(&named, plain_csv(&run, 0.0, ["time", "F", "pos", "angle"])).unwrap();
+    let out2 = dir.path().join("r2.csv");
+    ok(&[
+        "import",
+        "--csv",
+        s(&named),
+        "--l",
+        "1.3",
+        "--m",
+        "40",
+        "--ts",
+        "0.05",
+        "--u-column",
+        "F",
+        "--x-column",
+        "pos",
+        "--alpha-column",
+        "angle",
+        "--name",
+        "other",
+        "--out",
+        s(&out2),
+    ]);
+    let other = crane_model::Run::load(&out2).unwrap();
+    assert_eq!(
+        (other.name.as_str(), other.ts.to_bits()),
+        ("other", 0.05f64.to_bits())
+    );
+    assert_eq!(other.alpha, run.alpha);
+    // The imported run predicts like the original (the same file but its name).
+    let model = dir.path().join("m.json");
+    write_sway_model(&model, 0.0, 0.99);
+    let (p1, p2) = (dir.path().join("p1.csv"), dir.path().join("p2.csv"));
+    for (r, p) in [(&run_path, &p1), (&out, &p2)] {
+        ok(&[
+            "predict",
+            "--model",
+            s(&model),
+            "--run",
+            s(r),
+            "--out",
+            s(p),
+        ]);
+    }
+    assert_eq!(std::fs::read(&p1).unwrap(), std::fs::read(&p2).unwrap());
+}
+
+#[test]
+fn import_names_the_line_and_column_and_writes_nothing_on_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, run_path) = small_set(dir.path());
+    let run = crane_model::Run::load(&run_path).unwrap();
+    let text = plain_csv(&run, 0.0, ["t", "u", "x", "alpha"]);
+    let out = dir.path().join("r.csv");
+    // `--l 0.9 --m 10` unless `extra` gives them.
+    let import = |csv: &Path, extra: &[&str]| {
+        let mut a = vec!["import", "--csv", s(csv), "--out", s(&out)];
+        for (flag, value) in [("--l", "0.9"), ("--m", "10")] {
+            if !extra.contains(&flag) {
+                a.extend([flag, value]);
+            }
+        }
+        a.extend_from_slice(extra);
+        a.iter().map(|x| x.to_string()).collect::<Vec<_>>()
+    };
+    let write = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    // A dropped sample: the row after the gap (data row 100, line 102), column 2 (`t`).
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines.remove(101);
+    let gap = write("gap.csv", &(lines.join("\n") + "\n"));
+    fails_with(
+        &strs(&import(&gap, &[])),
+        "gap.csv:102:2: column `t`: time 10.1",
+    );
+    // With the sample time given, the time column is not read: the gap is the user's call.
+    ok(&strs(&import(&gap, &["--ts", "0.1"])));
+    std::fs::remove_file(&out).unwrap();
+    // A repeated line.
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines.insert(7, lines[6]);
+    let repeat = write("repeat.csv", &(lines.join("\n") + "\n"));
+    fails_with(&strs(&import(&repeat, &[])), "repeat.csv:8:2: column `t`");
+    fails_with(
+        &strs(&import(&repeat, &[])),
+        "the time stamps must increase",
+    );
+    // A bad cell, a value beyond a run file's range, a missing column.
+    let bad = write("bad.csv", &text.replace(",k3,", ",k3,x"));
+    fails_with(&strs(&import(&bad, &[])), "bad.csv:5:5: column `x`");
+    let huge = write("huge.csv", "t,u,x,alpha\n0,1,0,0\n0.1,5e9,0,0\n");
+    fails_with(
+        &strs(&import(&huge, &[])),
+        "huge.csv:3:2: column `u`: 5e9 exceeds",
+    );
+    let missing = write("missing.csv", "t,u,x\n0,0,0\n");
+    fails_with(&strs(&import(&missing, &[])), "no column `alpha`");
+    // Flags out of range, each named.
+    let good = write("good.csv", &text);
+    for (flags, needle) in [
+        (vec!["--l", "0"], "--l 0e0: expected a rope length in m"),
+        (vec!["--m", "nan"], "--m NaN"),
+        (vec!["--ts=-1"], "--ts -1e0"),
+        (vec!["--ts-tolerance", "0.5"], "--ts-tolerance 5e-1"),
+        (vec!["--name", "a b"], "run name"),
+    ] {
+        fails_with(&strs(&import(&good, &flags)), needle);
+    }
+    fails_with(
+        &strs(&import(&good, &["--ts", "0.1", "--t-column", "time"])),
+        "cannot be used with",
+    );
+    assert!(!out.exists(), "nothing is written on an error");
+    // The output is never the input.
+    let a = [
+        "import",
+        "--csv",
+        s(&good),
+        "--l",
+        "0.9",
+        "--m",
+        "10",
+        "--out",
+        s(&good),
+    ];
+    fails_with(&a, "the same file as --csv");
+    assert_eq!(std::fs::read_to_string(&good).unwrap(), text);
+}
+
+#[test]
+fn predict_writes_an_uncoupled_pair_side_by_side_and_coupled_pairs_as_before() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, run) = small_set(dir.path());
+    let (pos, sway, pair) = (
+        dir.path().join("pos.json"),
+        dir.path().join("sway.json"),
+        dir.path().join("pair.json"),
+    );
+    tiny_fit(&data, "position", &pos, &[]);
+    tiny_fit(&data, "sway", &sway, &[]);
+    tiny_fit(&data, "both", &pair, &["--coupled"]);
+    let predict = |models: &[&Path], out: &Path| {
+        let mut a = vec!["predict".to_string()];
+        for m in models {
+            a.extend(["--model".into(), s(m).into()]);
+        }
+        a.extend(["--run", s(&run), "--steps", "7", "--out", s(out)].map(String::from));
+        a
+    };
+    let read = |p: &Path| std::fs::read_to_string(p).unwrap();
+    let (both, one_x, one_a, reversed) = (
+        dir.path().join("both.csv"),
+        dir.path().join("x.csv"),
+        dir.path().join("a.csv"),
+        dir.path().join("rev.csv"),
+    );
+    ok(&strs(&predict(&[&pos, &sway], &both)));
+    ok(&strs(&predict(&[&pos], &one_x)));
+    ok(&strs(&predict(&[&sway], &one_a)));
+    ok(&strs(&predict(&[&sway, &pos], &reversed)));
+    let both_text = read(&both);
+    assert!(
+        both_text.starts_with("k,x_measured,x_predicted_7,alpha_measured,alpha_predicted_7\n"),
+        "{both_text}"
+    );
+    // Flag order does not matter, and each pair of columns is what one model alone gives.
+    assert_eq!(both_text, read(&reversed));
+    let (x, a) = (read(&one_x), read(&one_a));
+    let rows = |t: &str| t.lines().skip(1).map(String::from).collect::<Vec<_>>();
+    let (x, a, b) = (rows(&x), rows(&a), rows(&both_text));
+    assert_eq!((b.len(), b.len()), (x.len(), a.len()));
+    for ((b, x), a) in b.iter().zip(&x).zip(&a) {
+        let a = a.split_once(',').unwrap().1;
+        assert_eq!(*b, format!("{x},{a}"));
+    }
+    // A coupled pair stored together predicts as before (jointly); with another file it
+    // would give a second model of an output.
+    let coupled = dir.path().join("coupled.csv");
+    ok(&strs(&predict(&[&pair], &coupled)));
+    assert!(read(&coupled).starts_with("k,x_measured,x_predicted_7,alpha_measured,"));
+    fails_with(
+        &strs(&predict(&[&pair, &sway], &coupled)),
+        "a second sway model",
+    );
+    fails_with(
+        &strs(&predict(&[&sway, &sway], &both)),
+        "a second sway model",
+    );
+    // Neither model file is ever the output.
+    fails_with(
+        &strs(&predict(&[&pos, &sway], &sway)),
+        "the same file as --model",
+    );
+    assert!(read(&sway).contains("crane-predictor-model"));
+}
+
+/// Every option of every subcommand either is required (in the usage line) or says its
+/// default in its help.
+#[test]
+fn every_option_shows_its_default() {
+    let top = ok(&["--help"]);
+    let commands: Vec<&str> = top
+        .lines()
+        .skip_while(|l| !l.starts_with("Commands:"))
+        .skip(1)
+        .take_while(|l| !l.is_empty())
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|c| *c != "help")
+        .collect();
+    assert!(commands.len() >= 7, "{top}");
+    for command in commands {
+        let help = ok(&[command, "-h"]);
+        let usage = help.lines().find(|l| l.starts_with("Usage:")).unwrap();
+        let required: Vec<&str> = usage
+            .split_whitespace()
+            .filter(|w| w.starts_with("--"))
+            .collect();
+        // An option's entry: its line, and the description lines after it when clap puts
+        // them on lines of their own.
+        let mut entries: Vec<String> = Vec::new();
+        for line in help
+            .lines()
+            .skip_while(|l| !l.starts_with("Options:"))
+            .skip(1)
+        {
+            if line.trim_start().starts_with('-') {
+                entries.push(line.to_string());
+            } else if let Some(last) = entries.last_mut() {
+                last.push_str(line);
+            }
+        }
+        assert!(!entries.is_empty(), "{help}");
+        for entry in entries {
+            let flag = entry
+                .split_whitespace()
+                .find(|w| w.starts_with("--"))
+                .unwrap()
+                .trim_end_matches("...");
+            if ["--help", "--version"].contains(&flag) || required.contains(&flag) {
+                continue;
+            }
+            assert!(
+                entry.to_lowercase().contains("default"),
+                "{command} {flag}: no default in its help: {entry}"
+            );
+        }
+    }
 }
