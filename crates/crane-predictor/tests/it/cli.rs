@@ -1197,7 +1197,8 @@ fn predict_writes_an_uncoupled_pair_side_by_side_and_coupled_pairs_as_before() {
         dir.path().join("sway.json"),
         dir.path().join("pair.json"),
     );
-    tiny_fit(&data, "position", &pos, &[]);
+    let arx = dir.path().join("arx.json");
+    tiny_fit(&data, "position", &pos, &["--arx-out", s(&arx)]);
     tiny_fit(&data, "sway", &sway, &[]);
     tiny_fit(&data, "both", &pair, &["--coupled"]);
     let predict = |models: &[&Path], out: &Path| {
@@ -1233,6 +1234,34 @@ fn predict_writes_an_uncoupled_pair_side_by_side_and_coupled_pairs_as_before() {
     for ((b, x), a) in b.iter().zip(&x).zip(&a) {
         let a = a.split_once(',').unwrap().1;
         assert_eq!(*b, format!("{x},{a}"));
+    }
+    // Files of different terminal sets (an ARX of lags 1..2 beside a model of lags 1..5):
+    // the rows are the times both predict, each column as its model alone gives it.
+    let (mixed, arx_alone) = (dir.path().join("mixed.csv"), dir.path().join("arx.csv"));
+    ok(&strs(&predict(&[&arx, &sway], &mixed)));
+    ok(&strs(&predict(&[&arx], &arx_alone)));
+    let by_k = |t: &str| -> std::collections::BTreeMap<String, String> {
+        t.lines()
+            .skip(1)
+            .map(|l| {
+                let (k, rest) = l.split_once(',').unwrap();
+                (k.to_string(), rest.to_string())
+            })
+            .collect()
+    };
+    let (mixed, arx_alone, sway_alone) = (
+        by_k(&read(&mixed)),
+        by_k(&read(&arx_alone)),
+        by_k(&read(&one_a)),
+    );
+    assert!(arx_alone.len() > sway_alone.len(), "the ARX starts earlier");
+    assert_eq!(mixed.len(), sway_alone.len());
+    for (k, row) in &mixed {
+        assert_eq!(
+            *row,
+            format!("{},{}", arx_alone[k], sway_alone[k]),
+            "k = {k}"
+        );
     }
     // A coupled pair stored together predicts as before (jointly); with another file it
     // would give a second model of an output.
