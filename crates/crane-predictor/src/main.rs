@@ -872,7 +872,6 @@ fn front_table(r: &identify::Identified, style: TableStyle) -> String {
         header += "   val. MSE val. Theil";
     }
     header += "  equation";
-    let equation_width = TABLE_WIDTH - (header.len() - "equation".len());
     let _ = writeln!(s, "{bold}{header}{reset}");
     for (i, m) in r.front.iter().enumerate() {
         let (mark, on, off) = if i == r.chosen {
@@ -880,23 +879,25 @@ fn front_table(r: &identify::Identified, style: TableStyle) -> String {
         } else {
             (' ', "", "")
         };
-        let _ = write!(s, "{on}{mark}{i:>3} {:>5}", m.complexity);
+        let mut row = format!("{mark}{i:>3} {:>5}", m.complexity);
         if !validation {
-            let _ = write!(s, " {:>10.2e}", m.one_step_mse);
+            let _ = write!(row, " {:>10.2e}", m.one_step_mse);
         }
-        let _ = write!(s, " {:>10.2e} {:>10.2e}", m.horizon_mse, m.horizon_theil);
+        let _ = write!(row, " {:>10.2e} {:>10.2e}", m.horizon_mse, m.horizon_theil);
         if validation {
             let _ = write!(
-                s,
+                row,
                 " {:>10} {:>10}",
                 or_dash(m.validation_horizon_mse, 2),
                 or_dash(m.validation_horizon_theil, 2)
             );
         }
+        // What is left of the width (less if a complexity or an index outgrew its column).
+        let width = TABLE_WIDTH.saturating_sub(row.chars().count() + 2);
         let _ = writeln!(
             s,
-            "  {}{off}",
-            cut(&short_equation(&m.model), equation_width)
+            "{on}{row}  {}{off}",
+            cut(&short_equation(&m.model), width)
         );
     }
     s
@@ -1654,6 +1655,127 @@ mod tests {
         assert_eq!(cut("abcd", 3), "ab…");
         assert_eq!(cut("ααα", 3), "ααα");
         assert_eq!(cut("αααα", 2), "α…");
+    }
+
+    /// A test member: complexity, [one-step MSE, horizon MSE, P-step Theil], the validation
+    /// [horizon MSE, P-step Theil], the number of genes and the weights.
+    type Member = (usize, [f64; 3], Option<[f64; 2]>, usize, f64);
+
+    /// A front of `members` sway models `alpha(k) = b + w·alpha(k-1) + …` with `genes` genes
+    /// and the given scores, the last one chosen.
+    fn front(members: &[Member]) -> identify::Identified {
+        use crane_predictor::{CraneModel, Output};
+        use gp_core::{Symbol, Tree};
+        let config = TerminalConfig::simulation();
+        let terminals = config.terminals(Output::Sway);
+        let front = members
+            .iter()
+            .map(
+                |&(complexity, [one, horizon, theil], validation, genes, w)| {
+                    let gene =
+                        Tree::from_postfix(&[Symbol::Var(5), Symbol::Var(0), Symbol::Add]).unwrap();
+                    let model = CraneModel::new(
+                        Output::Sway,
+                        terminals.clone(),
+                        vec![gene; genes],
+                        w,
+                        vec![w; genes],
+                    )
+                    .unwrap();
+                    identify::FrontMember {
+                        model,
+                        complexity,
+                        one_step_mse: one,
+                        horizon_mse: horizon,
+                        validation_horizon_mse: validation.map(|v| v[0]),
+                        horizon_theil: theil,
+                        validation_horizon_theil: validation.map(|v| v[1]),
+                        free_run_rms: horizon,
+                        validation_free_run_rms: None,
+                    }
+                },
+            )
+            .collect::<Vec<_>>();
+        identify::Identified {
+            output: Output::Sway,
+            chosen: front.len() - 1,
+            front,
+            partner: None,
+            generations: 1,
+            timings: Default::default(),
+        }
+    }
+
+    /// Without the escape sequences of [`front_table`]'s colours.
+    fn plain(text: &str) -> String {
+        ["\x1b[1m", "\x1b[32m", "\x1b[0m"]
+            .iter()
+            .fold(text.to_string(), |t, e| t.replace(e, ""))
+    }
+
+    fn score() -> impl proptest::strategy::Strategy<Value = f64> {
+        use proptest::prelude::*;
+        prop_oneof![
+            0.0..10.0f64,
+            1e-300..1e-200f64,
+            1e200..f64::MAX,
+            Just(f64::NAN),
+            Just(f64::INFINITY),
+            Just(0.0),
+        ]
+    }
+
+    proptest::proptest! {
+        /// Any front, any scores (NaN, infinity, extreme magnitudes), any equation length and
+        /// a complexity up to the engine's limits: the default table fits 100 columns, one
+        /// row per member with the chosen one marked, colour only adds escape sequences, and
+        /// the wide table has the full equation.
+        #[test]
+        fn the_default_front_table_fits_100_columns(
+            members in proptest::collection::vec(
+                (
+                    0usize..100_000_000,
+                    [score(), score(), score()],
+                    proptest::option::of([score(), score()]),
+                    1usize..12,
+                    -1e6..1e6f64,
+                ),
+                1..12,
+            ),
+        ) {
+            let r = front(&members);
+            for colour in [false, true] {
+                let text = front_table(&r, TableStyle { wide: false, colour });
+                let text = if colour {
+                    proptest::prop_assert!(text.contains("\x1b[32m*"));
+                    plain(&text)
+                } else {
+                    proptest::prop_assert!(!text.contains('\x1b'));
+                    text
+                };
+                proptest::prop_assert_eq!(text.lines().count(), members.len() + 1);
+                for line in text.lines() {
+                    proptest::prop_assert!(line.chars().count() <= TABLE_WIDTH, "{}", line);
+                }
+                proptest::prop_assert_eq!(text.lines().filter(|l| l.starts_with('*')).count(), 1);
+                let validation = members.iter().any(|m| m.2.is_some());
+                proptest::prop_assert_eq!(text.contains("val. Theil"), validation);
+                proptest::prop_assert_eq!(text.contains("1-step MSE"), !validation);
+            }
+            let wide = front_table(&r, TableStyle { wide: true, colour: false });
+            for (line, m) in wide.lines().skip(1).zip(&r.front) {
+                proptest::prop_assert!(line.ends_with(&export::text(&m.model)), "{}", line);
+            }
+        }
+    }
+
+    #[test]
+    fn short_equations_round_the_weights() {
+        let r = front(&[(3, [1.0; 3], None, 2, -0.000123456)]);
+        assert_eq!(
+            short_equation(&r.front[0].model),
+            "alpha(k) = -1.23e-4 - 1.23e-4*(alpha(k-1) + u(k-1)) - 1.23e-4*(alpha(k-1) + u(k-1))"
+        );
     }
 
     #[test]
