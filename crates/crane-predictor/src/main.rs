@@ -352,6 +352,7 @@ fn run(cli: Cli) -> Result<()> {
             };
             check_positive("--l", l, "rope length in m")?;
             check_positive("--m", m, "payload mass in kg")?;
+            let from_stem = name.is_none();
             let name = match name {
                 Some(n) => n,
                 None => out
@@ -373,7 +374,7 @@ fn run(cli: Cli) -> Result<()> {
                 x: x_column,
                 alpha: alpha_column,
             };
-            import_run(&csv, &settings, &out)
+            import_run(&csv, &settings, &out, from_stem)
         }
         Command::Fit {
             data,
@@ -575,10 +576,31 @@ fn check_positive(flag: &str, v: f64, what: &str) -> Result<()> {
     Ok(())
 }
 
-/// `import`: the plain CSV `csv` as a run file `out`, never over the input.
-fn import_run(csv: &Path, settings: &crane_predictor::import::CsvImport, out: &Path) -> Result<()> {
+/// `import`: the plain CSV `csv` as a run file `out`, never over the input; `from_stem`: the
+/// run is named after `out` (a bad name then says so).
+fn import_run(
+    csv: &Path,
+    settings: &crane_predictor::import::CsvImport,
+    out: &Path,
+    from_stem: bool,
+) -> Result<()> {
     check_output("--out", out, &[("--csv", csv)])?;
-    let run = crane_predictor::import::import_csv(csv, settings)?;
+    let run = crane_predictor::import::import_csv(csv, settings).map_err(|e| {
+        let bad_name = matches!(
+            &e,
+            crane_predictor::PredictorError::Crane(crane_model::Error::Invalid { what, .. })
+                if what == "run name"
+        );
+        let e = anyhow::Error::new(e);
+        if bad_name && from_stem {
+            e.context(format!(
+                "the run is named after --out {}; pass --name",
+                out.display()
+            ))
+        } else {
+            e
+        }
+    })?;
     run.save(out)?;
     tracing::info!(samples = run.len(), ts = run.ts, out = %out.display(), "run written");
     Ok(())

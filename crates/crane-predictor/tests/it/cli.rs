@@ -1171,6 +1171,22 @@ fn import_names_the_line_and_column_and_writes_nothing_on_error() {
         &strs(&import(&good, &["--ts", "0.1", "--t-column", "time"])),
         "cannot be used with",
     );
+    // A run named after --out whose stem cannot be a run name.
+    let spaced = dir.path().join("lab run.csv");
+    let a = [
+        "import",
+        "--csv",
+        s(&good),
+        "--l",
+        "0.9",
+        "--m",
+        "10",
+        "--out",
+        s(&spaced),
+    ];
+    fails_with(&a, "the run is named after --out");
+    fails_with(&a, "pass --name");
+    assert!(!spaced.exists());
     assert!(!out.exists(), "nothing is written on an error");
     // The output is never the input.
     let a = [
