@@ -115,6 +115,7 @@ pub fn import_csv(path: &Path, import: &CsvImport) -> Result<Run, PredictorError
     if let SampleTime::Column { name, .. } = &import.sample_time {
         names.push(name.as_str());
     }
+    check_header(path, &names)?;
     let mut columns = table::read_columns(path, &names, None)?.values;
     let csv_error = |name: &str, row: usize, message: String| {
         let (line, column) = locate(path, name, row);
@@ -167,6 +168,39 @@ pub fn import_csv(path: &Path, import: &CsvImport) -> Result<Run, PredictorError
     };
     run.validate()?;
     Ok(run)
+}
+
+/// A first line of numbers only (none of them a requested column name) is data, not the
+/// required header: say so, rather than "no column `u`; the header has [\"0\", \"1.5\"]".
+/// Other problems are left to [`table::read_columns`].
+fn check_header(path: &Path, names: &[&str]) -> Result<(), PredictorError> {
+    use std::io::{BufRead as _, Read as _};
+    let Ok(file) = std::fs::File::open(path) else {
+        return Ok(());
+    };
+    // At most a few kB: a first line longer than that is no plain header of numbers anyway.
+    let mut first = Vec::new();
+    let _ = std::io::BufReader::new(file)
+        .take(4096)
+        .read_until(b'\n', &mut first);
+    let first = String::from_utf8_lossy(&first);
+    let fields: Vec<&str> = first.trim_end().split(',').map(str::trim).collect();
+    // Columns may be named by numbers: then a numeric first line can be the header.
+    let numeric = fields.iter().all(|f| f.parse::<f64>().is_ok())
+        && !fields.iter().any(|f| names.contains(f));
+    if numeric && !first.trim().is_empty() {
+        return Err(PredictorError::Csv {
+            path: path.to_path_buf(),
+            line: 1,
+            column: None,
+            message: format!(
+                "the first line holds numbers only: expected a header row naming the columns \
+                 (`{}`)",
+                names.join("`, `")
+            ),
+        });
+    }
+    Ok(())
 }
 
 fn check_settings(import: &CsvImport) -> Result<(), PredictorError> {
@@ -363,6 +397,11 @@ mod tests {
                 "log.csv:3:3: column `x`: 2e9 exceeds the largest magnitude of a run file",
             ),
             ("t,u,x\n0,0,0\n", "no column `alpha`"),
+            (
+                "0,1,0,0\n0.1,0,0,0\n",
+                "log.csv:1: the first line holds numbers only: expected a header row naming the \
+                 columns (`u`, `x`, `alpha`, `t`)",
+            ),
             (
                 "t,u,x,alpha\n0,0,0,0\n1,0,nan,0\n",
                 "log.csv:3:3: column `x`",
