@@ -90,7 +90,7 @@ impl CsvImport {
 ///
 /// # Errors
 /// [`PredictorError::InvalidSettings`] for `l`, `m`, a fixed sample time or a tolerance out of
-/// range; the [`table::read_columns`] errors; [`PredictorError::Csv`] naming the line and
+/// range, or one column named for two series; the [`table::read_columns`] errors; [`PredictorError::Csv`] naming the line and
 /// column of a value beyond [`crane_model::MAX_MAGNITUDE`], of a time step off the sample
 /// time, or a file with one data row and no fixed sample time; [`PredictorError::Crane`] for
 /// a name that cannot be a file stem or a run longer than [`crane_model::MAX_SAMPLES`].
@@ -216,6 +216,21 @@ fn check_settings(import: &CsvImport) -> Result<(), PredictorError> {
         if !(v.is_finite() && v > 0.0 && v <= max) {
             return Err(PredictorError::InvalidSettings {
                 reason: format!("{what} {v:e}: expected a finite number > 0 and at most {max:e}"),
+            });
+        }
+    }
+    // One column for two series is a slip (`--x-column u`), not a model of anything.
+    let mut columns = vec![("u", &import.u), ("x", &import.x), ("alpha", &import.alpha)];
+    if let SampleTime::Column { name, .. } = &import.sample_time {
+        columns.push(("t", name));
+    }
+    for (i, (a, name)) in columns.iter().enumerate() {
+        if let Some((b, _)) = columns[i + 1..].iter().find(|(_, n)| n == name) {
+            return Err(PredictorError::InvalidSettings {
+                reason: format!(
+                    "{a} and {b} are both read from column `{name}`: expected a column of its \
+                     own for each"
+                ),
             });
         }
     }
@@ -440,6 +455,13 @@ mod tests {
                 "tolerance 5e-1",
             ),
             (CsvImport::new("a/b", 1.0, 1.0), "run name"),
+            (
+                CsvImport {
+                    alpha: "t".into(),
+                    ..CsvImport::new("r", 1.0, 1.0)
+                },
+                "alpha and t are both read from column `t`",
+            ),
         ] {
             let e = import(text, &settings).unwrap_err();
             assert!(e.contains(want), "{e}");
