@@ -1482,6 +1482,8 @@ fn front_table(s: &mut String, front: &[FrontMember], chosen: usize) -> Result<(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crane_predictor::runs::narx_runs;
+    use mggp::narx::frols::fit_frols;
 
     /// The wrapped FROLS models are the fitted ones, each under its own output: scored by the
     /// harness's `evaluate` one step ahead on the training runs, they reproduce the selection's

@@ -119,7 +119,8 @@ pub fn model_individuals(model: &Model, limits: &MggpConfig) -> Vec<Vec<Tree>> {
 
 /// `w × gene` (the gene itself when `w = 1`).
 fn weighted(gene: &Tree, w: f64) -> Tree {
-    if w == 1.0 {
+    // Only a weight of exactly one leaves the gene's values unchanged.
+    if w.to_bits() == 1.0f64.to_bits() {
         return gene.clone();
     }
     let mut s = Vec::with_capacity(gene.len() + 2);
