@@ -9,12 +9,13 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
 use crane_model::{DataSet, Role, Run};
+use crane_predictor::Output;
 use crane_predictor::export::{self, WeightStyle};
 use crane_predictor::identify::{self, IdentifySettings, Progress};
 use crane_predictor::model_file::{ModelFile, ModelKind, StoredModel, write_atomic};
-use crane_predictor::{Output, TerminalConfig};
 use indicatif::{ProgressBar, ProgressStyle};
-use mggp::narx::ArxOrders;
+use mggp::narx::frols::{FrolsConfig, StopCriterion};
+use mggp::narx::{ArxConfig, ArxOrders};
 
 #[derive(Parser)]
 #[command(
@@ -59,6 +60,77 @@ enum Weighting {
     Balanced,
     /// Every start alike: the paper's eq. 4.
     Pooled,
+}
+
+/// What `fit` identifies.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Method {
+    /// Multi-gene genetic programming (the paper's method).
+    Mggp,
+    /// The least-squares ARX baseline (eqs. 13–14): na = nb = 2, nk = the dead time of the
+    /// terminal set (1 for the simulation preset, 5 for the stand), no bias; coupled with
+    /// --coupled.
+    Arx,
+    /// The polynomial NARX baseline over the terminal set's lags and run constants, its terms
+    /// chosen by forward orthogonal regression with the error reduction ratio (FROLS).
+    Frols,
+}
+
+impl Method {
+    fn name(self) -> &'static str {
+        match self {
+            Method::Mggp => "mggp",
+            Method::Arx => "arx",
+            Method::Frols => "frols",
+        }
+    }
+}
+
+/// Which prefix of the FROLS selection path `fit --method frols` keeps.
+#[derive(Clone, Copy, ValueEnum)]
+enum CriterionArg {
+    /// Akaike's information criterion.
+    Aic,
+    /// The Bayesian information criterion.
+    Bic,
+    /// The final prediction error.
+    Fpe,
+    /// The law of iterated logarithm criterion.
+    Lilc,
+    /// Every term up to `--max-terms`.
+    Cap,
+}
+
+/// The settings only `fit --method frols` reads (as `narx fit`'s): given with another
+/// method they are an error.
+#[derive(Clone, Copy, Default)]
+struct FrolsArgs {
+    degree: Option<usize>,
+    max_terms: Option<usize>,
+    criterion: Option<CriterionArg>,
+}
+
+impl FrolsArgs {
+    fn any(self) -> bool {
+        self.degree.is_some() || self.max_terms.is_some() || self.criterion.is_some()
+    }
+
+    /// The FROLS settings: the flags given, [`FrolsConfig::default`]'s for the rest.
+    fn config(self) -> FrolsConfig {
+        let d = FrolsConfig::default();
+        FrolsConfig {
+            degree: self.degree.unwrap_or(d.degree),
+            max_terms: self.max_terms.unwrap_or(d.max_terms),
+            criterion: match self.criterion.unwrap_or(CriterionArg::Aic) {
+                CriterionArg::Aic => StopCriterion::Aic,
+                CriterionArg::Bic => StopCriterion::Bic,
+                CriterionArg::Fpe => StopCriterion::Fpe,
+                CriterionArg::Lilc => StopCriterion::Lilc,
+                CriterionArg::Cap => StopCriterion::TermCap,
+            },
+            ..d
+        }
+    }
 }
 
 /// When `fit` colours its front table.
@@ -175,6 +247,19 @@ enum Command {
         /// (the file then always holds both models). Default: uncoupled.
         #[arg(long)]
         coupled: bool,
+        /// MGGP, or a baseline over the terminal set's lags: the least-squares ARX or the
+        /// FROLS polynomial NARX (the flags of the evolution then are an error).
+        #[arg(long, value_enum, default_value = "mggp")]
+        method: Method,
+        /// FROLS: largest monomial degree of the candidate terms [default: 3].
+        #[arg(long)]
+        degree: Option<usize>,
+        /// FROLS: length of the selection path, the most terms a model keeps [default: 30].
+        #[arg(long)]
+        max_terms: Option<usize>,
+        /// FROLS: which prefix of the selection path is kept [default: aic].
+        #[arg(long, value_enum)]
+        criterion: Option<CriterionArg>,
         /// Settings preset: `simulation` (Table 2) or `stand` (Table 6).
         #[arg(long, default_value = "simulation")]
         preset: String,
@@ -380,6 +465,10 @@ fn run(cli: Cli) -> Result<()> {
             data,
             output,
             coupled,
+            method,
+            degree,
+            max_terms,
+            criterion,
             preset,
             settings,
             population,
@@ -393,6 +482,50 @@ fn run(cli: Cli) -> Result<()> {
             wide,
             color,
         } => {
+            let frols = FrolsArgs {
+                degree,
+                max_terms,
+                criterion,
+            };
+            if frols.any() && method != Method::Frols {
+                bail!("--degree, --max-terms and --criterion need --method frols");
+            }
+            if method != Method::Mggp {
+                // The evolution's flags: a baseline would silently ignore them.
+                let given: Vec<&str> = [
+                    ("--population", population.is_some()),
+                    ("--generations", generations.is_some()),
+                    ("--horizon", horizon.is_some()),
+                    ("--seed", seed.is_some()),
+                    ("--run-weighting", run_weighting.is_some()),
+                    ("--validation-runs", validation_runs != 0),
+                    ("--arx-out", arx_out.is_some()),
+                ]
+                .into_iter()
+                .filter_map(|(flag, given)| given.then_some(flag))
+                .collect();
+                if let Some((last, rest)) = given.split_last() {
+                    let (flags, verb, pronoun) = if rest.is_empty() {
+                        (last.to_string(), "needs", "it")
+                    } else {
+                        (format!("{} and {last}", rest.join(", ")), "need", "them")
+                    };
+                    bail!(
+                        "{flags} {verb} --method mggp; --method {} does not use {pronoun}",
+                        method.name()
+                    );
+                }
+            }
+            let fit_method = match method {
+                Method::Mggp => FitMethod::Mggp,
+                Method::Arx => FitMethod::Arx,
+                Method::Frols => {
+                    let c = frols.config();
+                    c.validate()
+                        .map_err(crane_predictor::PredictorError::from)?;
+                    FitMethod::Frols(c)
+                }
+            };
             let mut s = fit_settings(&preset, settings.as_deref())?;
             if let Some(v) = population {
                 s.identify.mggp.population_size = v;
@@ -446,6 +579,7 @@ fn run(cli: Cli) -> Result<()> {
                 &data,
                 output,
                 &s,
+                &fit_method,
                 validation_runs,
                 &out,
                 arx_out.as_deref(),
@@ -610,10 +744,23 @@ fn load_set(dir: &Path) -> Result<DataSet> {
     DataSet::load(dir).with_context(|| format!("reading data set {}", dir.display()))
 }
 
+/// What `fit` identifies, with the settings only that method reads.
+enum FitMethod {
+    /// MGGP (the settings' evolution).
+    Mggp,
+    /// The ARX baseline with the paper's orders and the terminal set's dead time.
+    Arx,
+    /// The FROLS polynomial NARX baseline.
+    Frols(FrolsConfig),
+}
+
+// The command line's fit: one argument per flag group.
+#[allow(clippy::too_many_arguments)]
 fn fit(
     data: &Path,
     target: Target,
     settings: &IdentifySettings,
+    method: &FitMethod,
     validation_runs: usize,
     out: &Path,
     arx_out: Option<&Path>,
@@ -644,7 +791,142 @@ fn fit(
         );
     }
     let (fit_runs, val_runs) = train.split_at(train.len() - validation_runs);
-    check_run_lengths(fit_runs, val_runs, settings)?;
+    let outputs: Vec<Output> = match target {
+        Target::Position => vec![Output::Position],
+        Target::Sway => vec![Output::Sway],
+        Target::Both => Output::ALL.to_vec(),
+    };
+    let t = Instant::now();
+    let file = match method {
+        FitMethod::Mggp => {
+            check_run_lengths(fit_runs, val_runs, settings)?;
+            fit_mggp(fit_runs, val_runs, &outputs, settings, table)?
+        }
+        FitMethod::Arx => {
+            let config = ArxConfig {
+                orders: ArxOrders::paper(settings.terminals.dead_time()),
+                coupling: settings.terminals.coupling,
+                ..ArxConfig::paper()
+            };
+            tracing::info!(runs = fit_runs.len(), coupling = ?config.coupling, "fitting ARX");
+            let pair = identify::fit_arx_pair(fit_runs, &config)?;
+            ModelFile {
+                kind: ModelKind::Arx,
+                terminal_config: identify::arx_terminal_config(&config),
+                models: baseline_models(pair, &outputs, config.coupling),
+                settings: serde_json::to_value(config)?,
+                seed: None,
+            }
+        }
+        FitMethod::Frols(config) => {
+            let terminals = &settings.terminals;
+            tracing::info!(runs = fit_runs.len(), coupling = ?terminals.coupling, degree = config.degree, "fitting FROLS");
+            let pair = identify::fit_frols_pair(fit_runs, terminals, config)?;
+            let models = baseline_models(pair, &outputs, terminals.coupling);
+            for m in &models {
+                println!(
+                    "{} FROLS: {} terms kept of at most {} (degree at most {}, criterion {})",
+                    m.model.output(),
+                    m.model.genes().len(),
+                    config.max_terms,
+                    config.degree,
+                    criterion_name(config.criterion)
+                );
+            }
+            ModelFile {
+                kind: ModelKind::Frols,
+                terminal_config: terminals.clone(),
+                models,
+                settings: serde_json::json!({ "frols": config }),
+                seed: None,
+            }
+        }
+    };
+    tracing::info!(total_s = t.elapsed().as_secs_f64(), "fitting done");
+    print!("{}", stored_models(&file.models, table.wide));
+    file.save(out)?;
+    tracing::info!(out = %out.display(), "model file written");
+    if let Some(p) = arx_out {
+        // The paper's orders, the input lags from the terminal set's dead time (the stand's
+        // input acts after 5 samples).
+        let orders = ArxOrders::paper(settings.terminals.dead_time());
+        let models = outputs
+            .iter()
+            .map(|&o| {
+                Ok(StoredModel {
+                    model: identify::fit_arx(fit_runs, o, orders)?,
+                    metrics: Default::default(),
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let file = ModelFile {
+            kind: ModelKind::Arx,
+            terminal_config: identify::arx_terminals(orders),
+            models,
+            settings: serde_json::to_value(orders)?,
+            seed: None,
+        };
+        file.save(p)?;
+        tracing::info!(out = %p.display(), "ARX model file written");
+    }
+    Ok(())
+}
+
+/// The `--criterion` value of a stop criterion.
+fn criterion_name(c: StopCriterion) -> String {
+    match c {
+        StopCriterion::Aic => "aic".into(),
+        StopCriterion::Bic => "bic".into(),
+        StopCriterion::Fpe => "fpe".into(),
+        StopCriterion::Lilc => "lilc".into(),
+        StopCriterion::TermCap => "cap".into(),
+        other => format!("{other:?}"),
+    }
+}
+
+/// The models of a baseline pair (position, sway) a file stores: both when coupled (each
+/// needs the other to predict), else those of `outputs`.
+fn baseline_models(
+    pair: [crane_predictor::CraneModel; 2],
+    outputs: &[Output],
+    coupling: crane_predictor::terminals::Coupling,
+) -> Vec<StoredModel> {
+    let coupled = coupling == crane_predictor::terminals::Coupling::Coupled;
+    pair.into_iter()
+        .filter(|m| coupled || outputs.contains(&m.output()))
+        .map(|model| StoredModel {
+            metrics: [("terms".to_string(), model.genes().len() as f64)].into(),
+            model,
+        })
+        .collect()
+}
+
+/// The lines `fit` prints for the models it stores, one each: `stored `, then the equation
+/// as [`export::text`] writes it (`wide`: what the file holds, weights in full) or, by
+/// default, with 3 significant digits and cut to [`TABLE_WIDTH`] columns.
+fn stored_models(models: &[StoredModel], wide: bool) -> String {
+    let mut s = String::new();
+    for m in models {
+        let line = if wide {
+            format!("stored {}", export::text(&m.model))
+        } else {
+            cut(&format!("stored {}", short_equation(&m.model)), TABLE_WIDTH)
+        };
+        let _ = writeln!(s, "{line}");
+    }
+    s
+}
+
+/// `fit --method mggp`: the evolution of `outputs` (a coupled pair together), its front
+/// tables, and the file of the models to store: the chosen ones, after the joint polish of a
+/// coupled pair, with a coupled single model's partner.
+fn fit_mggp(
+    fit_runs: &[Run],
+    val_runs: &[Run],
+    outputs: &[Output],
+    settings: &IdentifySettings,
+    table: TableStyle,
+) -> Result<ModelFile> {
     tracing::info!(runs = fit_runs.len(), validation = val_runs.len(), population = settings.identify.mggp.population_size, generations = settings.identify.mggp.generations, coupling = ?settings.terminals.coupling, "fitting");
     let bar = ProgressBar::new(settings.identify.mggp.generations as u64);
     bar.set_style(
@@ -661,12 +943,6 @@ fn fit(
             "best horizon MSE {:.4e}, front {}",
             p.best_error, p.front_size
         ));
-    };
-    let t = Instant::now();
-    let outputs: Vec<Output> = match target {
-        Target::Position => vec![Output::Position],
-        Target::Sway => vec![Output::Sway],
-        Target::Both => Output::ALL.to_vec(),
     };
     // The identified fronts, and the models to store (with a coupled model's partner).
     let (results, stored): (Vec<identify::Identified>, Vec<crane_predictor::CraneModel>) =
@@ -719,7 +995,6 @@ fn fit(
         );
         println!("{} front:\n{}", result.output, front_table(result, table));
     }
-    tracing::info!(total_s = t.elapsed().as_secs_f64(), "fitting done");
     let models = stored
         .into_iter()
         .map(|model| {
@@ -739,39 +1014,13 @@ fn fit(
             StoredModel { model, metrics }
         })
         .collect();
-    let file = ModelFile {
+    Ok(ModelFile {
         kind: ModelKind::Mggp,
         terminal_config: settings.terminals.clone(),
         models,
         settings: serde_json::to_value(settings)?,
         seed: Some(settings.identify.mggp.seed),
-    };
-    file.save(out)?;
-    tracing::info!(out = %out.display(), "model file written");
-    if let Some(p) = arx_out {
-        // The paper's orders, the input lags from the terminal set's dead time (the stand's
-        // input acts after 5 samples).
-        let orders = ArxOrders::paper(settings.terminals.dead_time());
-        let models = outputs
-            .iter()
-            .map(|&o| {
-                Ok(StoredModel {
-                    model: identify::fit_arx(fit_runs, o, orders)?,
-                    metrics: Default::default(),
-                })
-            })
-            .collect::<Result<Vec<_>>>()?;
-        let file = ModelFile {
-            kind: ModelKind::Arx,
-            terminal_config: identify::arx_terminals(orders),
-            models,
-            settings: serde_json::to_value(orders)?,
-            seed: None,
-        };
-        file.save(p)?;
-        tracing::info!(out = %p.display(), "ARX model file written");
-    }
-    Ok(())
+    })
 }
 
 /// The settings of `fit`: the preset, with a settings file's fields layered over it, and the
@@ -955,22 +1204,11 @@ impl PredictedColumn<'_> {
     }
 }
 
-fn predict(model_paths: &[PathBuf], run_path: &Path, steps: usize, out: &Path) -> Result<()> {
-    check_steps("--steps", steps)?;
-    let mut inputs: Vec<(&str, &Path)> = model_paths
-        .iter()
-        .map(|p| ("--model", p.as_path()))
-        .collect();
-    inputs.push(("--run", run_path));
-    check_output("--out", out, &inputs)?;
-    let files: Vec<ModelFile> = model_paths
-        .iter()
-        .map(|p| load_model(p))
-        .collect::<Result<_>>()?;
-    // One model per output over all the files: two sway models side by side would be two
-    // columns of the same name.
+/// Refuses a second model of an output over all the files (`paths` in the same order): two
+/// sway models side by side would be two columns, or two rows, of the same name.
+fn one_model_per_output(files: &[ModelFile], paths: &[PathBuf]) -> Result<()> {
     let mut seen: Vec<(Output, &Path)> = Vec::new();
-    for (file, path) in files.iter().zip(model_paths) {
+    for (file, path) in files.iter().zip(paths) {
         for m in &file.models {
             let output = m.model.output();
             if let Some((_, first)) = seen.iter().find(|(o, _)| *o == output) {
@@ -984,15 +1222,22 @@ fn predict(model_paths: &[PathBuf], run_path: &Path, steps: usize, out: &Path) -
             seen.push((output, path));
         }
     }
-    let run = Run::load(run_path)?;
-    // Each file is predicted on its own: a pair stored together (coupled or not) is iterated
-    // jointly as it was fitted, and models from different files are uncoupled (a coupled
-    // model's file holds its partner too, so another file cannot add a model of either
-    // output).
+    Ok(())
+}
+
+/// The `steps`-ahead prediction of `run` by each file on its own, with the run as that
+/// file's terminal set maps it. A pair stored together (coupled or not) is iterated jointly
+/// as it was fitted; models from different files are uncoupled (a coupled model's file holds
+/// its partner too, so another file cannot add a model of either output).
+fn predict_files(
+    files: &[ModelFile],
+    run: &Run,
+    steps: usize,
+) -> Result<Vec<(mggp::narx::NarxRun, mggp::narx::PredictedSeries)>> {
     let mut predicted = Vec::with_capacity(files.len());
-    for file in &files {
+    for file in files {
         let spec = crane_predictor::runs::narx_spec(&file.terminal_config)?;
-        let nrun = crane_predictor::runs::narx_run(&run, &file.terminal_config)?;
+        let nrun = crane_predictor::runs::narx_run(run, &file.terminal_config)?;
         let pairs: Vec<(usize, &mggp::Model)> = file
             .models
             .iter()
@@ -1005,9 +1250,18 @@ fn predict(model_paths: &[PathBuf], run_path: &Path, steps: usize, out: &Path) -
             .map_err(crane_predictor::PredictorError::from)?;
         predicted.push((nrun, series));
     }
-    let mut columns: Vec<PredictedColumn> = files
+    Ok(predicted)
+}
+
+/// The columns of `predicted` (one per model, in file order) and the times every one of
+/// them predicts, `first..end` (files with different lags start at different times).
+fn common_columns<'a>(
+    files: &'a [ModelFile],
+    predicted: &'a [(mggp::narx::NarxRun, mggp::narx::PredictedSeries)],
+) -> (Vec<PredictedColumn<'a>>, std::ops::Range<usize>) {
+    let columns: Vec<PredictedColumn> = files
         .iter()
-        .zip(&predicted)
+        .zip(predicted)
         .flat_map(|(file, (nrun, series))| {
             file.models
                 .iter()
@@ -1020,14 +1274,33 @@ fn predict(model_paths: &[PathBuf], run_path: &Path, steps: usize, out: &Path) -
                 })
         })
         .collect();
-    columns.sort_by_key(|c| c.model.output().index());
-    // The times every model predicts (files with different lags start at different times).
     let first = columns.iter().map(|c| c.series.first).max().unwrap_or(0);
     let end = columns
         .iter()
         .map(|c| c.series.first + c.series.len())
         .min()
         .unwrap_or(0);
+    (columns, first..end.max(first))
+}
+
+fn predict(model_paths: &[PathBuf], run_path: &Path, steps: usize, out: &Path) -> Result<()> {
+    check_steps("--steps", steps)?;
+    let mut inputs: Vec<(&str, &Path)> = model_paths
+        .iter()
+        .map(|p| ("--model", p.as_path()))
+        .collect();
+    inputs.push(("--run", run_path));
+    check_output("--out", out, &inputs)?;
+    let files: Vec<ModelFile> = model_paths
+        .iter()
+        .map(|p| load_model(p))
+        .collect::<Result<_>>()?;
+    one_model_per_output(&files, model_paths)?;
+    let run = Run::load(run_path)?;
+    let predicted = predict_files(&files, &run, steps)?;
+    let (mut columns, rows) = common_columns(&files, &predicted);
+    columns.sort_by_key(|c| c.model.output().index());
+    let (first, end) = (rows.start, rows.end);
     let mut w = csv::Writer::from_writer(Vec::new());
     let mut header = vec!["k".to_string()];
     for c in &columns {
@@ -1075,14 +1348,7 @@ fn evaluate(model_paths: &[PathBuf], data: &Path, role: &str, steps: &[usize]) -
         .iter()
         .map(|p| load_model(p))
         .collect::<Result<_>>()?;
-    let config: TerminalConfig = files[0].terminal_config.clone();
-    if files.iter().any(|f| f.terminal_config != config) {
-        bail!("the model files use different terminal sets; evaluate them separately");
-    }
-    let models: Vec<&crane_predictor::CraneModel> = files
-        .iter()
-        .flat_map(|f| f.models.iter().map(|m| &m.model))
-        .collect();
+    one_model_per_output(&files, model_paths)?;
     let set = load_set(data)?;
     let role = match role {
         "test" => Role::Test,
@@ -1093,7 +1359,18 @@ fn evaluate(model_paths: &[PathBuf], data: &Path, role: &str, steps: &[usize]) -
     if runs.is_empty() {
         bail!("{}: no runs with that role", data.display());
     }
-    let table = identify::evaluate(&models, &config, &runs, steps)?;
+    let lags: Vec<usize> = files.iter().map(|f| f.terminal_config.max_lag()).collect();
+    if lags.iter().any(|&l| l != lags[0]) {
+        eprintln!(
+            "note: the model files' lags differ (largest lag per file: {}): every model is scored on \
+             the samples all of them predict",
+            lags.iter()
+                .map(usize::to_string)
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    let table = common_metrics(&files, &runs, steps)?;
     println!(
         "output    steps   Theil (NMSE)          normalised MSE        R²                    FIT %           diverged"
     );
@@ -1135,6 +1412,54 @@ fn evaluate(model_paths: &[PathBuf], data: &Path, role: &str, steps: &[usize]) -
         );
     }
     Ok(())
+}
+
+/// One row of `evaluate`'s table: the `steps`-ahead metrics of one model on every run.
+struct EvaluatedRow {
+    steps: usize,
+    output: Output,
+    per_run: Vec<mggp::narx::Metrics>,
+    summary: mggp::narx::MetricsSummary,
+}
+
+/// The k-step metrics of every model of `files` (in file order) on `runs` for each `k` in
+/// `steps`, each file predicted on its own as `predict` does, every model scored on the
+/// samples all of them predict: models of the same lags on their whole series (as
+/// [`identify::evaluate`]), a model of shorter lags on the later start of the others.
+fn common_metrics(files: &[ModelFile], runs: &[Run], steps: &[usize]) -> Result<Vec<EvaluatedRow>> {
+    let models = files.iter().map(|f| f.models.len()).sum::<usize>();
+    let mut rows = Vec::new();
+    for &k in steps {
+        let mut per_model = vec![Vec::with_capacity(runs.len()); models];
+        for run in runs {
+            let predicted = predict_files(files, run, k)?;
+            let (columns, times) = common_columns(files, &predicted);
+            if times.is_empty() {
+                bail!(
+                    "run {} ({} samples): no sample that every model predicts {k} steps ahead",
+                    run.name,
+                    run.len()
+                );
+            }
+            for (column, out) in columns.iter().zip(&mut per_model) {
+                let (measured, predicted): (Vec<f64>, Vec<f64>) =
+                    times.clone().map(|i| column.at(i)).unzip();
+                out.push(mggp::narx::Metrics::of(&measured, &predicted));
+            }
+        }
+        let outputs = files
+            .iter()
+            .flat_map(|f| f.models.iter().map(|m| m.model.output()));
+        for (output, per_run) in outputs.zip(per_model) {
+            rows.push(EvaluatedRow {
+                steps: k,
+                output,
+                summary: mggp::narx::MetricsSummary::of(&per_run),
+                per_run,
+            });
+        }
+    }
+    Ok(rows)
 }
 
 fn export_model(
@@ -1686,7 +2011,7 @@ mod tests {
     /// A front of `members` sway models `alpha(k) = b + w·alpha(k-1) + …` with `genes` genes
     /// and the given scores, the last one chosen.
     fn front(members: &[Member]) -> identify::Identified {
-        use crane_predictor::{CraneModel, Output};
+        use crane_predictor::{CraneModel, Output, TerminalConfig};
         use gp_core::{Symbol, Tree};
         let config = TerminalConfig::simulation();
         let terminals = config.terminals(Output::Sway);

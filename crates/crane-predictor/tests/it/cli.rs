@@ -1300,6 +1300,366 @@ fn predict_writes_an_uncoupled_pair_side_by_side_and_coupled_pairs_as_before() {
     assert!(read(&sway).contains("crane-predictor-model"));
 }
 
+/// `fit --method frols` of `output` on `data` into `out`, with `extra` flags; its output.
+fn frols_fit(data: &Path, output: &str, out: &Path, extra: &[&str]) -> String {
+    let mut args = vec![
+        "fit",
+        "--data",
+        s(data),
+        "--output",
+        output,
+        "--method",
+        "frols",
+        "--out",
+        s(out),
+    ];
+    args.extend_from_slice(extra);
+    ok(&args)
+}
+
+/// The `stored …` lines of a fit's printout.
+fn stored_lines(printout: &str) -> Vec<&str> {
+    printout
+        .lines()
+        .filter(|l| l.starts_with("stored "))
+        .collect()
+}
+
+/// `export --format text` of the `output` model of `model`, without the newline.
+fn exported(model: &Path, output: &str) -> String {
+    ok(&[
+        "export",
+        "--model",
+        s(model),
+        "--format",
+        "text",
+        "--output",
+        output,
+    ])
+    .trim_end()
+    .to_string()
+}
+
+#[test]
+fn fit_frols_writes_the_library_baseline_that_every_subcommand_reads() {
+    use crane_predictor::identify::fit_frols_pair;
+    use crane_predictor::{ModelFile, ModelKind, TerminalConfig};
+    use mggp::narx::frols::{FrolsConfig, StopCriterion};
+    let dir = tempfile::tempdir().unwrap();
+    let (data, run) = small_set(dir.path());
+    let set = crane_model::DataSet::load(&data).unwrap();
+    let train: Vec<crane_model::Run> = set.train().cloned().collect();
+    // The file holds what the library fits on the training runs, bit for bit, with the
+    // preset's terminals and `--coupled`.
+    let pair = dir.path().join("pair.json");
+    let printout = frols_fit(&data, "both", &pair, &["--coupled", "--wide"]);
+    let file = ModelFile::load(&pair).unwrap();
+    assert_eq!(file.kind, ModelKind::Frols);
+    let terminals = TerminalConfig {
+        coupling: crane_predictor::Coupling::Coupled,
+        ..TerminalConfig::simulation()
+    };
+    assert_eq!(file.terminal_config, terminals);
+    let expected = fit_frols_pair(&train, &terminals, &FrolsConfig::default()).unwrap();
+    assert_eq!(file.models.len(), 2);
+    for (stored, want) in file.models.iter().zip(&expected) {
+        let m = &stored.model;
+        assert_eq!(m.output(), want.output());
+        assert_eq!(
+            crane_predictor::export::text(m),
+            crane_predictor::export::text(want)
+        );
+        let bits = |m: &crane_predictor::CraneModel| -> Vec<u64> {
+            std::iter::once(m.bias())
+                .chain(m.weights().iter().copied())
+                .map(f64::to_bits)
+                .collect()
+        };
+        assert_eq!(bits(m), bits(want));
+    }
+    // The printout names each model's terms and shows exactly what is stored.
+    for output in ["position", "sway"] {
+        assert!(
+            printout.contains(&format!("{output} FROLS: ")),
+            "{printout}"
+        );
+    }
+    assert_eq!(
+        stored_lines(&printout),
+        [
+            format!("stored {}", exported(&pair, "position")),
+            format!("stored {}", exported(&pair, "sway")),
+        ]
+    );
+    // predict, evaluate and export read it like any model file.
+    let eval = ok(&[
+        "evaluate",
+        "--model",
+        s(&pair),
+        "--data",
+        s(&data),
+        "--steps",
+        "10",
+    ]);
+    for output in ["position", "sway"] {
+        assert!(
+            eval.lines()
+                .any(|l| l.starts_with(output) && l.ends_with(" 0/4")),
+            "{eval}"
+        );
+    }
+    let csv = dir.path().join("pred.csv");
+    ok(&[
+        "predict",
+        "--model",
+        s(&pair),
+        "--run",
+        s(&run),
+        "--out",
+        s(&csv),
+    ]);
+    assert!(
+        std::fs::read_to_string(&csv)
+            .unwrap()
+            .starts_with("k,x_measured,x_predicted_10,alpha_measured,alpha_predicted_10\n")
+    );
+    let c = ok(&["export", "--model", s(&pair), "--format", "c"]);
+    assert!(c.contains("crane_position("), "{c}");
+    // The FROLS flags: degree 2 means no monomial of three factors, `cap` keeps the whole
+    // path of 4 terms (the constant among them); uncoupled, one output is stored alone.
+    let small = dir.path().join("small.json");
+    frols_fit(
+        &data,
+        "sway",
+        &small,
+        &["--degree", "2", "--max-terms", "4", "--criterion", "cap"],
+    );
+    let file = ModelFile::load(&small).unwrap();
+    assert_eq!(file.models.len(), 1);
+    let m = &file.models[0].model;
+    assert_eq!(m.output(), crane_predictor::Output::Sway);
+    let config = FrolsConfig {
+        degree: 2,
+        max_terms: 4,
+        criterion: StopCriterion::TermCap,
+        ..FrolsConfig::default()
+    };
+    let [_, want] = fit_frols_pair(&train, &TerminalConfig::simulation(), &config).unwrap();
+    assert_eq!(
+        crane_predictor::export::text(m),
+        crane_predictor::export::text(&want)
+    );
+    assert!((3..=4).contains(&m.genes().len()), "{}", m.genes().len());
+    let ps = m.primitive_set();
+    for g in m.genes() {
+        let text = gp_core::text::to_infix(g, &ps);
+        assert!(text.matches(" * ").count() <= 1, "{text}");
+    }
+    assert_eq!(
+        file.settings["frols"],
+        serde_json::to_value(&config).unwrap()
+    );
+    // Flags of another method are an error, and so is a bad FROLS setting.
+    let out = dir.path().join("bad.json");
+    for (extra, needle) in [
+        (
+            vec!["--method", "mggp", "--degree", "2"],
+            "--degree, --max-terms and --criterion need --method frols",
+        ),
+        (
+            vec!["--method", "arx", "--criterion", "bic"],
+            "need --method frols",
+        ),
+        (
+            vec!["--method", "frols", "--population", "10"],
+            "--population needs --method mggp; --method frols does not use it",
+        ),
+        (
+            vec!["--method", "arx", "--seed", "2", "--validation-runs", "1"],
+            "--seed and --validation-runs need --method mggp",
+        ),
+        (vec!["--method", "frols", "--degree", "0"], "degree"),
+        (vec!["--method", "frols", "--max-terms", "0"], "max_terms"),
+    ] {
+        let mut args = vec![
+            "fit",
+            "--data",
+            s(&data),
+            "--output",
+            "sway",
+            "--out",
+            s(&out),
+        ];
+        args.extend(extra);
+        fails_with(&args, needle);
+    }
+    assert!(!out.exists());
+}
+
+#[test]
+fn fit_method_arx_stores_the_paper_baseline_coupled_or_not() {
+    use crane_predictor::identify::{arx_terminal_config, fit_arx_pair};
+    use crane_predictor::{ModelFile, ModelKind};
+    use mggp::narx::{ArxConfig, Coupling};
+    let dir = tempfile::tempdir().unwrap();
+    let (data, _) = small_set(dir.path());
+    let set = crane_model::DataSet::load(&data).unwrap();
+    let train: Vec<crane_model::Run> = set.train().cloned().collect();
+    for (coupling, flags, output, stored) in [
+        (Coupling::Uncoupled, vec![], "position", 1),
+        (Coupling::Coupled, vec!["--coupled"], "sway", 2),
+    ] {
+        let out = dir.path().join("arx.json");
+        let mut args = vec![
+            "fit",
+            "--data",
+            s(&data),
+            "--output",
+            output,
+            "--method",
+            "arx",
+            "--out",
+            s(&out),
+        ];
+        args.extend(flags);
+        let printout = ok(&args);
+        let file = ModelFile::load(&out).unwrap();
+        assert_eq!(file.kind, ModelKind::Arx);
+        let config = ArxConfig {
+            coupling,
+            ..ArxConfig::paper()
+        };
+        assert_eq!(file.terminal_config, arx_terminal_config(&config));
+        assert_eq!(file.models.len(), stored);
+        let pair = fit_arx_pair(&train, &config).unwrap();
+        for m in &file.models {
+            let want = pair
+                .iter()
+                .find(|w| w.output() == m.model.output())
+                .unwrap();
+            assert_eq!(
+                crane_predictor::export::text(&m.model),
+                crane_predictor::export::text(want)
+            );
+        }
+        assert_eq!(stored_lines(&printout).len(), stored, "{printout}");
+        assert_fits(&printout, 100);
+    }
+}
+
+#[test]
+fn evaluate_scores_files_of_different_lags_on_the_samples_all_predict() {
+    use mggp::narx::{Metrics, MetricsSummary};
+    let dir = tempfile::tempdir().unwrap();
+    let (data, _) = small_set(dir.path());
+    // An ARX position model (lags up to 2) beside a FROLS sway model (lags up to 5).
+    let (arx, sway) = (dir.path().join("arx.json"), dir.path().join("sway.json"));
+    ok(&[
+        "fit",
+        "--data",
+        s(&data),
+        "--output",
+        "position",
+        "--method",
+        "arx",
+        "--out",
+        s(&arx),
+    ]);
+    frols_fit(&data, "sway", &sway, &[]);
+    let evaluate = |models: &[&Path]| {
+        let mut a = vec!["evaluate".to_string()];
+        for m in models {
+            a.extend(["--model".into(), s(m).into()]);
+        }
+        a.extend(["--data", s(&data), "--steps", "10"].map(String::from));
+        ok(&strs(&a))
+    };
+    let row = |table: &str, output: &str| -> String {
+        table
+            .lines()
+            .find(|l| l.starts_with(output))
+            .unwrap_or_else(|| panic!("no {output} row in\n{table}"))
+            .to_string()
+    };
+    let mixed = evaluate(&[&arx, &sway]);
+    // Sway, of the longer lags, is scored on all its samples, as alone; position only on
+    // the samples sway predicts too: as the columns `predict` writes for both files.
+    assert_eq!(row(&mixed, "sway"), row(&evaluate(&[&sway]), "sway"));
+    let position = row(&mixed, "position");
+    assert_ne!(position, row(&evaluate(&[&arx]), "position"));
+    let set = crane_model::DataSet::load(&data).unwrap();
+    let per_run: Vec<Metrics> = set
+        .test()
+        .map(|run| {
+            let csv = dir.path().join(format!("{}.pred.csv", run.name));
+            ok(&[
+                "predict",
+                "--model",
+                s(&arx),
+                "--model",
+                s(&sway),
+                "--run",
+                s(&data.join(format!("{}.csv", run.name))),
+                "--steps",
+                "10",
+                "--out",
+                s(&csv),
+            ]);
+            let text = std::fs::read_to_string(&csv).unwrap();
+            let mut lines = text.lines();
+            assert!(
+                lines
+                    .next()
+                    .unwrap()
+                    .starts_with("k,x_measured,x_predicted_10,")
+            );
+            let (y, yhat): (Vec<f64>, Vec<f64>) = lines
+                .map(|l| {
+                    let f: Vec<f64> = l.split(',').map(|v| v.parse().unwrap()).collect();
+                    (f[1], f[2])
+                })
+                .unzip();
+            Metrics::of(&y, &yhat)
+        })
+        .collect();
+    let theil = MetricsSummary::of(&per_run).mean.theil;
+    assert!(
+        position.contains(&format!("   {theil:.4e} ± ")),
+        "{theil:.4e}: {position}"
+    );
+}
+
+#[test]
+fn fit_prints_the_models_it_stores_after_the_joint_polish() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, _) = small_set(dir.path());
+    // A coupled pair: the stored models are the chosen ones after the joint polish.
+    let pair = dir.path().join("pair.json");
+    let wide = tiny_fit(
+        &data,
+        "both",
+        &pair,
+        &["--coupled", "--wide", "--seed", "4"],
+    );
+    assert_eq!(
+        stored_lines(&wide),
+        [
+            format!("stored {}", exported(&pair, "position")),
+            format!("stored {}", exported(&pair, "sway")),
+        ],
+        "{wide}"
+    );
+    // By default the lines fit the table's 100 columns; a coupled single model's file holds
+    // its partner, printed too.
+    let one = dir.path().join("one.json");
+    let narrow = tiny_fit(&data, "sway", &one, &["--coupled"]);
+    let lines = stored_lines(&narrow);
+    assert_eq!(lines.len(), 2, "{narrow}");
+    assert!(lines[0].starts_with("stored alpha(k) = "), "{narrow}");
+    assert!(lines[1].starts_with("stored x(k) = "), "{narrow}");
+    assert_fits(&narrow, 100);
+}
+
 /// Every option of every subcommand either is required (in the usage line) or says its
 /// default in its help.
 #[test]
