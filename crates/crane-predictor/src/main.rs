@@ -324,8 +324,9 @@ enum Command {
     },
     /// The k-step-ahead metrics table on the test runs of a data set.
     Evaluate {
-        /// Model files, of one terminal set: one (a single model or a pair stored together),
-        /// or several (e.g. an uncoupled position and sway model, fitted apart).
+        /// Model files: one (a single model or a pair stored together), or several with one
+        /// model of each output (e.g. an uncoupled position and sway model, fitted apart, or
+        /// files of different lags), every model scored on the samples all of them predict.
         #[arg(long, required = true)]
         model: Vec<PathBuf>,
         /// Data set directory.
