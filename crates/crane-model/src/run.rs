@@ -143,7 +143,7 @@ impl Run {
             if !(v.is_finite() && v > 0.0 && v <= MAX_MAGNITUDE) {
                 return Err(Error::invalid(
                     format!("{what} of run {}", self.name),
-                    format!("finite, > 0 and at most {MAX_MAGNITUDE:e}, got {v}"),
+                    format!("finite, > 0 and at most {MAX_MAGNITUDE:e}, got {v:e}"),
                 ));
             }
         }
@@ -168,7 +168,7 @@ impl Run {
                 return Err(Error::invalid(
                     format!("series {what} of run {}", self.name),
                     format!(
-                        "finite values of magnitude at most {MAX_MAGNITUDE:e}, got {} at sample {k}",
+                        "finite values of magnitude at most {MAX_MAGNITUDE:e}, got {:e} at sample {k}",
                         series[k]
                     ),
                 ));
@@ -519,7 +519,7 @@ pub(crate) fn metadata_number(
     match raw.parse::<f64>() {
         Ok(v) if v.is_finite() && v > 0.0 && v <= MAX_MAGNITUDE => Ok(v),
         Ok(v) => Err(bad(format!(
-            "a number of {unit} > 0 and at most {MAX_MAGNITUDE:e} (got {v})"
+            "a number of {unit} > 0 and at most {MAX_MAGNITUDE:e} (got {v:e})"
         ))),
         Err(_) => {
             let first = raw.split_whitespace().next().unwrap_or_default();
@@ -1473,6 +1473,38 @@ mod tests {
         let mut r = run();
         r.dx = Some(vec![0.0; 3]);
         assert!(r.validate().is_err());
+    }
+
+    /// Large and tiny values are quoted in the short exponent form: a 1e300 rope length or
+    /// sample is not written out as 301 digits.
+    #[test]
+    fn invalid_values_are_quoted_short() {
+        let shown = |r: &Run| r.validate().unwrap_err().to_string();
+        let mut r = run();
+        r.l = 1e300;
+        let e = shown(&r);
+        assert!(e.ends_with("finite, > 0 and at most 1e9, got 1e300"), "{e}");
+        let mut r = run();
+        r.ts = -2.5e-7;
+        assert!(shown(&r).ends_with("got -2.5e-7"), "{}", shown(&r));
+        let mut r = run();
+        r.m = f64::NAN;
+        assert!(shown(&r).ends_with("got NaN"), "{}", shown(&r));
+        let mut r = run();
+        r.alpha[2] = -f64::MAX;
+        let e = shown(&r);
+        assert!(
+            e.ends_with("got -1.7976931348623157e308 at sample 2"),
+            "{e}"
+        );
+        assert!(e.len() < 200, "{e}");
+        let mut r = run();
+        r.u[0] = f64::INFINITY;
+        assert!(shown(&r).ends_with("got inf at sample 0"), "{}", shown(&r));
+        // The metadata parser quotes the value it refuses the same way.
+        let p = metadata_number("1e300", "l", "metres").unwrap_err();
+        let e = format!("{p:?}");
+        assert!(e.contains("(got 1e300)"), "{e}");
     }
 
     #[test]
