@@ -16,6 +16,7 @@ pub mod identify;
 pub mod model;
 pub mod model_file;
 pub mod narx_file;
+pub mod paths;
 pub mod realtime;
 pub mod runs;
 pub mod settings;

@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 use gp_core::Symbol;
 use gp_core::functions::{AQ_EPS, EXP_CLAMP, LARGE, LOG_EPS};
 
-use super::{Exportable, check_exportable, exp_literal, render, used_functions};
+use super::{Exportable, Language, check_exportable, exp_literal, render, used_functions};
 use crate::error::PredictorError;
 
 /// Header comment lines shared by every language: what the function computes and which
@@ -36,7 +36,7 @@ fn header(model: &impl Exportable, array_name: Option<&str>) -> Vec<String> {
 
 /// Identifiers of the terminals a model's genes read, with their indices, in index order.
 /// (index, identifier, name) of each terminal the genes read, in index order.
-fn used_terminals(model: &impl Exportable) -> Vec<(usize, String, String)> {
+pub(super) fn used_terminals(model: &impl Exportable) -> Vec<(usize, String, String)> {
     let mut used: Vec<u16> = model.genes().iter().flat_map(|g| g.variables()).collect();
     used.sort_unstable();
     used.dedup();
@@ -83,7 +83,7 @@ fn signed_literal(x: f64) -> String {
 }
 
 /// Helper-function name suffix of a function symbol (`aq`, `psqrt`, …).
-fn helper_name(s: Symbol) -> &'static str {
+pub(super) fn helper_name(s: Symbol) -> &'static str {
     match s {
         Symbol::Aq => "aq",
         Symbol::Square => "square",
@@ -104,7 +104,8 @@ fn helper_name(s: Symbol) -> &'static str {
 /// predictions bit-identical to the library's.
 ///
 /// # Errors
-/// [`PredictorError::Export`] when a number is not finite or `name` is not an identifier.
+/// [`PredictorError::Export`] when a number is not finite, `name` fails
+/// [`super::check_function_name`], or a terminal's identifier would not compile.
 ///
 /// # Examples
 /// ```
@@ -118,7 +119,7 @@ fn helper_name(s: Symbol) -> &'static str {
 /// assert!(code.contains("pos_aq(u_k1, x_k1)"));
 /// ```
 pub fn c(model: &impl Exportable, name: &str) -> Result<String, PredictorError> {
-    check_exportable(model, name)?;
+    check_exportable(model, name, Language::C)?;
     let upper = name.to_ascii_uppercase();
     let mut s = String::new();
     s.push_str("/*\n");
@@ -189,9 +190,10 @@ pub fn c(model: &impl Exportable, name: &str) -> Result<String, PredictorError> 
 /// functions, so the text can be pasted anywhere).
 ///
 /// # Errors
-/// [`PredictorError::Export`] when a number is not finite or `name` is not an identifier.
+/// [`PredictorError::Export`] when a number is not finite, `name` fails
+/// [`super::check_function_name`], or a terminal's identifier would not compile.
 pub fn rust(model: &impl Exportable, name: &str) -> Result<String, PredictorError> {
-    check_exportable(model, name)?;
+    check_exportable(model, name, Language::Rust)?;
     let mut s = String::new();
     for l in header(model, Some("t")) {
         let _ = writeln!(s, "/// {l}");
@@ -270,9 +272,10 @@ fn st_literal(x: f64) -> String {
 /// `|a| > 20` where `tanh` is ±1 to double precision.
 ///
 /// # Errors
-/// [`PredictorError::Export`] when a number is not finite or `name` is not an identifier.
+/// [`PredictorError::Export`] when a number is not finite, `name` fails
+/// [`super::check_function_name`], or a terminal's identifier would not compile.
 pub fn structured_text(model: &impl Exportable, name: &str) -> Result<String, PredictorError> {
-    check_exportable(model, name)?;
+    check_exportable(model, name, Language::StructuredText)?;
     let upper = name.to_ascii_uppercase();
     let mut s = String::new();
     for l in header(model, None) {

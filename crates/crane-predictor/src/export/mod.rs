@@ -19,9 +19,11 @@
 
 mod code;
 mod equation;
+mod names;
 
 pub use code::{c, rust, structured_text};
 pub use equation::{WeightStyle, latex, text};
+pub use names::{Language, MAX_NAME_CHARS, check_function_name, is_reserved};
 
 use gp_core::{PrimitiveSet, Symbol, Tree};
 use mggp::Model;
@@ -167,9 +169,16 @@ pub fn default_name(model: &CraneModel) -> String {
     format!("crane_{}", model.output())
 }
 
-/// Checks that a model can be written as code: finite bias, weights and constants, and a
-/// function name that is a plain identifier.
-fn check_exportable(model: &impl Exportable, name: &str) -> Result<(), PredictorError> {
+/// Checks that a model can be written as code in `language`: finite bias, weights and
+/// constants; a function name that passes [`check_function_name`]; and terminal identifiers
+/// that compile there: no reserved word of the language, and none equal to a name the
+/// generated code declares itself (`t`, `y`, `gene1`…, the helper functions, C's
+/// `NAME_NUM_TERMINALS`; in Structured Text, which ignores case, the block's name too).
+fn check_exportable(
+    model: &impl Exportable,
+    name: &str,
+    language: Language,
+) -> Result<(), PredictorError> {
     let finite = model.bias().is_finite()
         && model.weights().iter().all(|w| w.is_finite())
         && model.genes().iter().all(|g| {
@@ -181,14 +190,68 @@ fn check_exportable(model: &impl Exportable, name: &str) -> Result<(), Predictor
             reason: "the bias, a weight or a constant is not finite".into(),
         });
     }
-    let ok = name.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
-        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
-    if !ok {
-        return Err(PredictorError::Export {
-            reason: format!(
-                "function name `{name}` is not an identifier (letters, digits, `_`, starting with a letter)"
-            ),
-        });
+    check_function_name(name, language)?;
+    let fold = |s: &str| match language {
+        Language::StructuredText => s.to_ascii_uppercase(),
+        Language::C | Language::Rust => s.to_string(),
+    };
+    // The names the generated code declares besides the terminals, and what each is.
+    let mut own: Vec<(String, String)> = vec![("y".into(), "the output variable".into())];
+    own.extend((1..=model.genes().len()).map(|g| (format!("gene{g}"), format!("gene {g}"))));
+    let upper = name.to_ascii_uppercase();
+    match language {
+        Language::C => own.push((format!("{upper}_NUM_TERMINALS"), "a macro".into())),
+        Language::StructuredText => own.push((name.into(), "the function block".into())),
+        Language::Rust => {}
+    }
+    if language != Language::StructuredText {
+        own.push(("t".into(), "the terminal array".into()));
+    }
+    for f in used_functions(model) {
+        if matches!(f, Symbol::Add | Symbol::Sub | Symbol::Mul | Symbol::Neg) {
+            continue;
+        }
+        let helper = code::helper_name(f);
+        let written = match language {
+            Language::C => format!("{name}_{helper}"),
+            Language::Rust => helper.to_string(),
+            Language::StructuredText => format!("{upper}_{}", helper.to_ascii_uppercase()),
+        };
+        own.push((written, format!("the helper function of {helper}")));
+    }
+    let own: Vec<(String, String)> = own.into_iter().map(|(n, w)| (fold(&n), w)).collect();
+    // C and Rust declare the terminals the genes read; Structured Text declares them all.
+    let declared: Vec<usize> = match language {
+        Language::StructuredText => (0..model.terminal_idents().len()).collect(),
+        Language::C | Language::Rust => code::used_terminals(model)
+            .into_iter()
+            .map(|(i, _, _)| i)
+            .collect(),
+    };
+    let (idents, names) = (model.terminal_idents(), model.terminal_names());
+    for i in declared {
+        let ident = &idents[i];
+        let clash = |what: &str| {
+            let shown: String = names[i].chars().take(MAX_NAME_CHARS).collect();
+            Err(PredictorError::Export {
+                reason: format!(
+                    "terminal `{shown}` is written as `{ident}`, {what} in {}; rename the \
+                     channel or constant",
+                    language.name()
+                ),
+            })
+        };
+        if is_reserved(ident, language) {
+            return clash("a reserved word");
+        }
+        if let Some((_, what)) = own.iter().find(|(n, _)| *n == fold(ident)) {
+            return clash(&format!("the name of {what}"));
+        }
+        if language == Language::StructuredText
+            && let Some(j) = (0..i).find(|&j| fold(&idents[j]) == fold(ident))
+        {
+            return clash(&format!("like terminal `{}` (case is ignored)", names[j]));
+        }
     }
     Ok(())
 }
