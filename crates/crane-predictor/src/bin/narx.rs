@@ -7,10 +7,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
-use crane_predictor::export::{self, NarxExport, WeightStyle};
+use crane_predictor::data_arg::DataArg;
+use crane_predictor::export::{self, Language, NarxExport, WeightStyle, check_function_name};
 use crane_predictor::model_file::{ModelKind, write_atomic};
 use crane_predictor::narx_file::{NarxModelFile, NarxStoredModel};
-use crane_predictor::table::read_columns;
+use crane_predictor::paths::check_output;
 use gp_core::Symbol;
 use mggp::narx::frols::{FrolsConfig, StopCriterion, fit_frols};
 use mggp::narx::identify::{
@@ -19,6 +20,22 @@ use mggp::narx::identify::{
 use mggp::narx::{
     ArxConfig, ArxGrid, Channel, Coupling, Metrics, NarxRun, NarxSpec, RunConstant, select_arx,
 };
+
+/// The most worker threads `--threads` starts (results do not depend on the number).
+const MAX_THREADS: usize = 1024;
+/// The largest `--steps`, and the largest `--skip`: lags plus steps never overflow.
+const MAX_STEPS: usize = 10_000_000;
+/// The largest lag, and the largest dead time, of `--lags` and `--delay`, in samples.
+const MAX_LAG: usize = 10_000;
+/// The most lags one channel lists.
+const MAX_LAGS_PER_CHANNEL: usize = 1000;
+/// The largest FROLS `--max-terms`.
+const MAX_TERMS: usize = 10_000;
+/// The most FROLS candidate terms per output, `C(regressors + degree, degree)`: each is
+/// scored against every row at every step of the selection.
+const MAX_CANDIDATES: u128 = 1_000_000;
+/// The largest `--ts` (and the smallest is above 0).
+const MAX_SAMPLE_TIME: f64 = 1e9;
 
 #[derive(Parser)]
 #[command(
@@ -262,8 +279,9 @@ fn main() {
 
 fn run(cli: Cli) -> Result<()> {
     if let Some(n) = cli.threads {
-        if n == 0 || n > 1024 {
-            bail!("--threads {n}: expected 1..1024 threads");
+        // Rayon starts every thread up front: 2^64 - 1 of them would never finish starting.
+        if n == 0 || n > MAX_THREADS {
+            bail!("--threads {n}: expected 1..{MAX_THREADS} threads");
         }
         rayon::ThreadPoolBuilder::new()
             .num_threads(n)
@@ -309,8 +327,25 @@ fn run(cli: Cli) -> Result<()> {
             let frols_config = frols.config();
             if matches!(method, Method::Frols) {
                 frols_config.validate()?;
+                if frols_config.max_terms > MAX_TERMS {
+                    bail!(
+                        "--max-terms {}: expected at most {MAX_TERMS}",
+                        frols_config.max_terms
+                    );
+                }
+            }
+            if let Some(t) = ts
+                && !(t.is_finite() && t > 0.0 && t <= MAX_SAMPLE_TIME)
+            {
+                bail!(
+                    "--ts {t:e}: expected a sample time, finite, > 0 and at most \
+                     {MAX_SAMPLE_TIME:e}"
+                );
             }
             let spec = build_spec(&inputs, &outputs, &constants, &lags, &delays, coupled)?;
+            if matches!(method, Method::Frols) {
+                check_candidates(&spec, frols_config.degree)?;
+            }
             let mut config = IdentifyConfig::default();
             config.mggp.population_size = population;
             config.mggp.generations = generations;
@@ -335,18 +370,32 @@ fn run(cli: Cli) -> Result<()> {
             if let Some(path) = &settings {
                 config = layer_settings(&config, path)?;
             }
-            let settings_path = settings.clone();
             config.validate()?;
-            let inputs: Vec<PathBuf> = train
+            if config.free_run_skip > MAX_STEPS {
+                bail!(
+                    "--skip {} (or the settings' free_run_skip): expected at most {MAX_STEPS}",
+                    config.free_run_skip
+                );
+            }
+            // Every input is known before a file is opened: the output is checked first.
+            let train = parse_data(&train)?;
+            let validation = parse_data(&validation)?;
+            let mut sources: Vec<(&str, &Path)> = train
                 .iter()
-                .chain(&validation)
-                .map(|a| data_file(a))
-                .chain(settings_path)
+                .map(|d| ("--train", d.path.as_path()))
+                .chain(
+                    validation
+                        .iter()
+                        .map(|d| ("--validation", d.path.as_path())),
+                )
                 .collect();
-            refuse_inputs(&out, &inputs)?;
-            check_writable(&out)?;
+            sources.extend(settings.as_deref().map(|p| ("--settings", p)));
+            check_output("--out", &out, &sources)?;
             let train = load_runs(&spec, &train)?;
             let validation = load_runs(&spec, &validation)?;
+            if matches!(method, Method::Mggp) && matches!(config.objective, Objective::Horizon) {
+                check_run_lengths(&spec, &train, &validation, config.horizon.horizon)?;
+            }
             let file = match method {
                 Method::Mggp => fit_mggp(&spec, &train, &validation, &config)?,
                 Method::Arx => fit_arx(&spec, &train, &validation)?,
@@ -378,38 +427,66 @@ fn run(cli: Cli) -> Result<()> {
             model,
             format,
             name,
-        } => {
-            let file = NarxModelFile::load(&model)?;
-            for m in &file.models {
-                let view = NarxExport {
-                    spec: &file.spec,
-                    output: m.output,
-                    model: &m.model,
-                };
-                let function = name.clone().unwrap_or_else(|| {
-                    let out: String = file.spec.outputs()[m.output]
-                        .name
-                        .chars()
-                        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-                        .collect();
-                    format!("narx_{out}")
-                });
-                let text = match format.as_str() {
-                    "text" => export::text(&view),
-                    "latex" => export::latex(&view, WeightStyle::Symbolic),
-                    "latex-numeric" => export::latex(&view, WeightStyle::Numeric { digits: 5 }),
-                    "c" => export::c(&view, &function)?,
-                    "rust" => export::rust(&view, &function)?,
-                    "st" => export::structured_text(&view, &function)?,
-                    other => bail!(
-                        "--format {other}: expected text, latex, latex-numeric, c, rust or st"
-                    ),
-                };
-                println!("{text}");
-            }
-            Ok(())
-        }
+        } => export_model(&model, &format, name.as_deref()),
     }
+}
+
+/// Prints every model of a file as `format`; the format and a function name are checked
+/// before the file is read.
+fn export_model(model: &Path, format: &str, name: Option<&str>) -> Result<()> {
+    let language = match format {
+        "text" | "latex" | "latex-numeric" => None,
+        "c" => Some(Language::C),
+        "rust" => Some(Language::Rust),
+        "st" => Some(Language::StructuredText),
+        other => {
+            let shown: String = other.chars().take(40).collect();
+            bail!("--format {shown}: expected text, latex, latex-numeric, c, rust or st")
+        }
+    };
+    if let (Some(name), Some(language)) = (name, language) {
+        check_function_name(name, language).context("--name")?;
+    }
+    let file = NarxModelFile::load(model)?;
+    for m in &file.models {
+        let view = NarxExport {
+            spec: &file.spec,
+            output: m.output,
+            model: &m.model,
+        };
+        let function = name.map_or_else(
+            || {
+                let out: String = file.spec.outputs()[m.output]
+                    .name
+                    .chars()
+                    .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+                    .collect();
+                format!("narx_{out}")
+            },
+            str::to_string,
+        );
+        // A generator's error (a terminal whose identifier would not compile) names the
+        // file and the model.
+        let code = |r: Result<String, crane_predictor::PredictorError>| {
+            r.with_context(|| {
+                format!(
+                    "{}: the model of {}",
+                    model.display(),
+                    file.spec.outputs()[m.output].name
+                )
+            })
+        };
+        let text = match language {
+            None if format == "text" => export::text(&view),
+            None if format == "latex" => export::latex(&view, WeightStyle::Symbolic),
+            None => export::latex(&view, WeightStyle::Numeric { digits: 5 }),
+            Some(Language::C) => code(export::c(&view, &function))?,
+            Some(Language::Rust) => code(export::rust(&view, &function))?,
+            Some(Language::StructuredText) => code(export::structured_text(&view, &function))?,
+        };
+        println!("{text}");
+    }
+    Ok(())
 }
 
 fn parse_function(name: &str) -> Result<Symbol> {
@@ -433,31 +510,52 @@ fn parse_function(name: &str) -> Result<Symbol> {
     })
 }
 
-/// Lags `1..5`, `3` (1..3) or `1,2,5`.
+/// Lags `1..5`, `3` (1..3) or `1,2,5`: each in `1..=MAX_LAG`, at most
+/// `MAX_LAGS_PER_CHANNEL` of them (checked before any list is built).
 fn parse_lags(text: &str) -> Result<Vec<usize>> {
-    let bad = || format!("lags `{text}`: expected `A..B`, `N` (1..N) or `A,B,C` with lags >= 1");
+    let shown: String = text.chars().take(40).collect();
+    let bad = || {
+        format!(
+            "lags `{shown}`: expected `A..B`, `N` (1..N) or `A,B,C` with lags 1..={MAX_LAG}, at \
+             most {MAX_LAGS_PER_CHANNEL} of them"
+        )
+    };
+    let lag = |t: &str| -> Result<usize> {
+        t.trim()
+            .parse::<usize>()
+            .ok()
+            .filter(|l| (1..=MAX_LAG).contains(l))
+            .with_context(bad)
+    };
     let lags: Vec<usize> = if let Some((a, b)) = text.split_once("..") {
-        let a: usize = a.trim().parse().with_context(bad)?;
-        let b: usize = b.trim().trim_start_matches('=').parse().with_context(bad)?;
+        let (a, b) = (lag(a)?, lag(b.trim().trim_start_matches('='))?);
+        if a > b || b - a >= MAX_LAGS_PER_CHANNEL {
+            bail!(bad());
+        }
         (a..=b).collect()
     } else if text.contains(',') {
-        text.split(',')
-            .map(|t| t.trim().parse::<usize>().with_context(bad))
-            .collect::<Result<_>>()?
+        let parts: Vec<&str> = text.split(',').collect();
+        if parts.len() > MAX_LAGS_PER_CHANNEL {
+            bail!(bad());
+        }
+        parts.into_iter().map(lag).collect::<Result<_>>()?
     } else {
-        let n: usize = text.trim().parse().with_context(bad)?;
+        let n = lag(text)?;
+        if n > MAX_LAGS_PER_CHANNEL {
+            bail!(bad());
+        }
         (1..=n).collect()
     };
-    if lags.is_empty() || lags.contains(&0) || lags.len() > 1000 {
-        bail!(bad());
-    }
     Ok(lags)
 }
 
 fn key_value<'a>(arg: &'a str, flag: &str) -> Result<(&'a str, &'a str)> {
     arg.split_once('=')
         .map(|(k, v)| (k.trim(), v.trim()))
-        .with_context(|| format!("{flag} `{arg}`: expected NAME=VALUE"))
+        .with_context(|| {
+            let shown: String = arg.chars().take(60).collect();
+            format!("{flag} `{shown}`: expected NAME=VALUE")
+        })
 }
 
 fn build_spec(
@@ -484,10 +582,13 @@ fn build_spec(
         let n: usize = value
             .parse()
             .ok()
-            .filter(|&n| (1..=10_000).contains(&n))
-            .with_context(|| format!("--delay {d}: expected a dead time of 1..10000 samples"))?;
+            .filter(|&n| (1..=MAX_LAG).contains(&n))
+            .with_context(|| {
+                format!("--delay {d}: expected a dead time of 1..={MAX_LAG} samples")
+            })?;
         let l = lag_of.entry(name).or_insert_with(|| (1..=3).collect());
         let first = l.iter().copied().min().unwrap_or(1);
+        // Lags and dead time are at most MAX_LAG each: the shifted lags stay below 2·MAX_LAG.
         for v in l.iter_mut() {
             *v = *v - first + n;
         }
@@ -516,144 +617,121 @@ fn build_spec(
     )?)
 }
 
-/// Parses a DATA argument and reads its run.
-fn load_run(spec: &NarxSpec, arg: &str) -> Result<NarxRun> {
-    let mut parts = arg.split(',');
-    let head = parts.next().unwrap_or_default();
-    let (path, rows) = match head.rsplit_once(':') {
-        Some((p, r)) if r.contains("..") => {
-            let (a, b) = r.split_once("..").unwrap_or_default();
-            let parse = |v: &str| {
-                v.trim()
-                    .parse::<usize>()
-                    .with_context(|| format!("data `{arg}`: row range `{r}`, expected A..B"))
-            };
-            (p, Some(parse(a)?..parse(b)?))
+/// Refuses a FROLS degree whose candidate set, `C(r + degree, degree)` monomials over an
+/// output's `r` regressors (with the constant), exceeds [`MAX_CANDIDATES`].
+fn check_candidates(spec: &NarxSpec, degree: usize) -> Result<()> {
+    for o in 0..spec.outputs().len() {
+        let r = spec.regressors(o).len() as u128;
+        // C(r + i, i) = C(r + i - 1, i - 1) · (r + i) / i, exact at every step.
+        let mut count: Option<u128> = Some(1);
+        for i in 1..=degree as u128 {
+            count = count
+                .and_then(|c| c.checked_mul(r + i))
+                .map(|c| c / i)
+                .filter(|&c| c <= MAX_CANDIDATES);
         }
-        _ => (head, None),
-    };
-    let mut column: BTreeMap<String, String> = BTreeMap::new();
-    let mut constant: BTreeMap<String, f64> = BTreeMap::new();
-    for kv in parts {
-        let (k, v) = key_value(kv, "data")?;
-        if spec.constants().iter().any(|c| c.name == k) {
-            let x: f64 = v
-                .parse()
-                .ok()
-                .filter(|x: &f64| x.is_finite())
-                .with_context(|| {
-                    format!("data `{arg}`: constant {k} = `{v}`, expected a finite number")
-                })?;
-            constant.insert(k.to_string(), x);
-        } else if spec
-            .inputs()
-            .iter()
-            .chain(spec.outputs())
-            .any(|c| c.name == k)
-        {
-            column.insert(k.to_string(), v.to_string());
-        } else {
-            bail!("data `{arg}`: `{k}` is no channel or run constant");
-        }
-    }
-    let names: Vec<String> = spec
-        .inputs()
-        .iter()
-        .chain(spec.outputs())
-        .map(|c| {
-            column
-                .get(&c.name)
-                .cloned()
-                .unwrap_or_else(|| c.name.clone())
-        })
-        .collect();
-    let refs: Vec<&str> = names.iter().map(String::as_str).collect();
-    let cols = read_columns(Path::new(path), &refs, rows.clone())?;
-    let constants = spec
-        .constants()
-        .iter()
-        .map(|c| {
-            constant.get(&c.name).copied().with_context(|| {
-                format!(
-                    "data `{arg}`: no value of run constant {} (add `,{}=VALUE`)",
-                    c.name, c.name
-                )
-            })
-        })
-        .collect::<Result<Vec<f64>>>()?;
-    let mut values = cols.values.into_iter();
-    let inputs: Vec<Vec<f64>> = values.by_ref().take(spec.inputs().len()).collect();
-    let outputs: Vec<Vec<f64>> = values.collect();
-    let run = NarxRun {
-        name: arg.to_string(),
-        inputs,
-        outputs,
-        constants,
-    };
-    run.validate(spec)?;
-    if run.len() <= spec.max_lag() {
-        bail!(
-            "data `{arg}`: {} samples, not more than the largest lag {}: nothing to fit or score",
-            run.len(),
-            spec.max_lag()
-        );
-    }
-    Ok(run)
-}
-
-fn load_runs(spec: &NarxSpec, args: &[String]) -> Result<Vec<NarxRun>> {
-    args.iter().map(|a| load_run(spec, a)).collect()
-}
-
-fn layer_settings(config: &IdentifyConfig, path: &Path) -> Result<IdentifyConfig> {
-    Ok(crane_predictor::settings::layer_file(config, path)?)
-}
-
-/// The file of a DATA argument (`FILE[:A..B][,…]`).
-fn data_file(arg: &str) -> PathBuf {
-    let head = arg.split(',').next().unwrap_or_default();
-    let path = match head.rsplit_once(':') {
-        Some((p, r)) if r.contains("..") => p,
-        _ => head,
-    };
-    PathBuf::from(path)
-}
-
-/// Refuses an output that is one of the command's inputs (the same file after resolving
-/// links), so that an output never destroys an input.
-fn refuse_inputs(out: &Path, inputs: &[PathBuf]) -> Result<()> {
-    let Ok(target) = out.canonicalize() else {
-        return Ok(()); // does not exist yet: it cannot be an input
-    };
-    for input in inputs {
-        if input.canonicalize().is_ok_and(|i| i == target) {
+        if count.is_none() {
             bail!(
-                "--out {}: is one of the command's inputs ({})",
-                out.display(),
-                input.display()
+                "--degree {degree}: the {} regressors of output {} give more than \
+                 {MAX_CANDIDATES} candidate terms; lower the degree or the lags",
+                r,
+                spec.outputs()[o].name
             );
         }
     }
     Ok(())
 }
 
-/// Refuses an output that cannot be written, before a long fit: a folder that does not
-/// exist, or an existing path that is not a regular file.
-fn check_writable(out: &Path) -> Result<()> {
-    if let Ok(meta) = std::fs::symlink_metadata(out)
-        && !meta.file_type().is_file()
-    {
-        bail!("--out {}: exists and is not a regular file", out.display());
+/// Parses DATA arguments (no file is opened).
+fn parse_data(args: &[String]) -> Result<Vec<DataArg>> {
+    Ok(args
+        .iter()
+        .map(|a| DataArg::parse(a))
+        .collect::<Result<_, _>>()?)
+}
+
+fn load_runs(spec: &NarxSpec, args: &[DataArg]) -> Result<Vec<NarxRun>> {
+    Ok(args
+        .iter()
+        .map(|a| a.load(spec))
+        .collect::<Result<_, _>>()?)
+}
+
+fn layer_settings(config: &IdentifyConfig, path: &Path) -> Result<IdentifyConfig> {
+    Ok(crane_predictor::settings::layer_file(config, path)?)
+}
+
+/// Names the training and validation runs too short for the lags and the horizon (they give
+/// no start of the horizon objective): a warning for each, and an error when no training
+/// run, or no validation run, is left.
+fn check_run_lengths(
+    spec: &NarxSpec,
+    train: &[NarxRun],
+    validation: &[NarxRun],
+    horizon: usize,
+) -> Result<()> {
+    let lags = spec.max_lag();
+    let needed = lags.saturating_add(horizon);
+    for (what, runs) in [("training", train), ("validation", validation)] {
+        let short: Vec<&NarxRun> = runs.iter().filter(|r| r.len() < needed).collect();
+        if short.is_empty() {
+            continue;
+        }
+        // At most a few names: a message stays short whatever the data.
+        const SHOWN: usize = 5;
+        let mut names = short
+            .iter()
+            .take(SHOWN)
+            .map(|r| format!("`{}` ({} samples)", r.name, r.len()))
+            .collect::<Vec<_>>()
+            .join(", ");
+        if short.len() > SHOWN {
+            names += &format!(" and {} more", short.len() - SHOWN);
+        }
+        if short.len() == runs.len() {
+            bail!(
+                "every {what} run is too short for lags up to {lags} and a horizon of \
+                 {horizon} (at least {needed} samples needed): {names}"
+            );
+        }
+        eprintln!(
+            "warning: {} {what} run(s) too short for lags up to {lags} and a horizon of \
+             {horizon} (at least {needed} samples) give no start of the objective: {names}",
+            short.len()
+        );
     }
-    let dir = match out.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    if !dir.is_dir() {
+    Ok(())
+}
+
+/// `--steps`: `free` (the free run, `None`) or a number of steps ahead in `1..=MAX_STEPS`.
+fn parse_steps(text: &str) -> Result<Option<usize>> {
+    let t = text.trim();
+    if t == "free" {
+        return Ok(None);
+    }
+    let shown: String = t.chars().take(40).collect();
+    t.parse::<usize>()
+        .ok()
+        .filter(|k| (1..=MAX_STEPS).contains(k))
+        .map(Some)
+        .with_context(|| format!("--steps {shown}: expected 1..={MAX_STEPS} steps ahead or `free`"))
+}
+
+/// `--skip` of evaluate: at most [`MAX_STEPS`].
+fn check_skip(skip: usize) -> Result<()> {
+    if skip > MAX_STEPS {
+        bail!("--skip {skip}: expected at most {MAX_STEPS} samples");
+    }
+    Ok(())
+}
+
+/// Refuses a fitted model whose objective is not finite: it predicts nothing useful, and
+/// nothing is written.
+fn check_finite_objective(output: &str, what: &str, values: &[(&str, f64)]) -> Result<()> {
+    if let Some((name, v)) = values.iter().find(|(_, v)| !v.is_finite()) {
         bail!(
-            "--out {}: folder {} does not exist",
-            out.display(),
-            dir.display()
+            "the {what} model of {output} has a non-finite {name} ({v}): the training data do \
+             not give a usable model; nothing was written"
         );
     }
     Ok(())
@@ -686,6 +764,14 @@ fn fit_mggp(
         println!("{} front (* chosen):", spec.outputs()[o].name);
         println!("{}", front_table(found, &ps));
         let c = found.chosen();
+        check_finite_objective(
+            &spec.outputs()[o].name,
+            "chosen",
+            &[
+                ("one-step MSE", c.one_step_mse),
+                ("objective", c.horizon_mse),
+            ],
+        )?;
         let mut metrics = BTreeMap::new();
         metrics.insert("horizon_mse".into(), c.horizon_mse);
         metrics.insert("horizon_theil".into(), c.horizon_theil);
@@ -710,9 +796,6 @@ fn fit_mggp(
     })
 }
 
-/// The ARX model with bias whose orders (`na, nb ∈ 1..=4`, the delay from the
-/// specification's dead time) give the lowest free-run error on the validation runs (the
-/// training runs when none are given), coupled when the specification is.
 /// Prints the models a fit stores, one equation each.
 fn print_stored(spec: &NarxSpec, models: &[NarxStoredModel]) {
     for m in models {
@@ -725,6 +808,9 @@ fn print_stored(spec: &NarxSpec, models: &[NarxStoredModel]) {
     }
 }
 
+/// The ARX model with bias whose orders (`na, nb ∈ 1..=4`, the delay from the
+/// specification's dead time) give the lowest free-run error on the validation runs (the
+/// training runs when none are given), coupled when the specification is.
 fn fit_arx(spec: &NarxSpec, train: &[NarxRun], validation: &[NarxRun]) -> Result<NarxModelFile> {
     let template = ArxConfig {
         coupling: spec.coupling(),
@@ -744,6 +830,10 @@ fn fit_arx(spec: &NarxSpec, train: &[NarxRun], validation: &[NarxRun]) -> Result
         &template,
     )?;
     let o = choice.config.orders;
+    if let Some((_, score)) = choice.scores.iter().find(|(orders, _)| *orders == o) {
+        let outputs: Vec<&str> = spec.outputs().iter().map(|c| c.name.as_str()).collect();
+        check_finite_objective(&outputs.join(", "), "ARX", &[("free-run NRMSE", *score)])?;
+    }
     println!(
         "ARX orders na = {}, nb = {}, nk = {} (free-run NRMSE per candidate:)",
         o.na, o.nb, o.nk
@@ -787,6 +877,11 @@ fn fit_frols_file(
     let checked = frols.validate()?;
     let fit = fit_frols(spec, train, &checked)?;
     for o in fit.outputs() {
+        check_finite_objective(
+            &spec.outputs()[o.output()].name,
+            "FROLS",
+            &[("one-step MSE", o.ls_mse())],
+        )?;
         let names = spec.regressors(o.output()).names().to_vec();
         println!(
             "{}: {} of {} candidate terms kept ({} rows, {} dependent), one-step MSE {:.4e}",
@@ -822,6 +917,12 @@ fn fit_frols_file(
                 );
             }
             polish_cost = reports.iter().map(|r| r.final_cost).collect();
+            if let Some(c) = polish_cost.iter().find(|c| !c.is_finite()) {
+                bail!(
+                    "the polished FROLS model has a non-finite horizon cost ({c}); nothing \
+                     was written"
+                );
+            }
             polished
         }
     };
@@ -884,43 +985,69 @@ fn front_table(found: &mggp::narx::identify::Identified, ps: &gp_core::Primitive
 }
 
 fn evaluate(model: &Path, data: &[String], steps: &[String], skip: usize) -> Result<()> {
+    // Every flag is checked before a file is read.
+    let steps: Vec<(String, Option<usize>)> = steps
+        .iter()
+        .map(|s| Ok((s.trim().to_string(), parse_steps(s)?)))
+        .collect::<Result<_>>()?;
+    check_skip(skip)?;
+    let data = parse_data(data)?;
     let file = NarxModelFile::load(model)?;
-    let runs = load_runs(&file.spec, data)?;
+    let runs = load_runs(&file.spec, &data)?;
     let predictor = file.predictor()?;
     println!(
         "steps   output        RMS          NRMSE        FIT %      Theil        R²   diverged"
     );
-    for step in steps {
-        let free = step.trim() == "free";
-        let k: usize = if free {
-            0
-        } else {
-            step.trim()
-                .parse()
-                .ok()
-                .filter(|&k| (1..=1_000_000).contains(&k))
-                .with_context(|| format!("--steps {step}: expected 1..1000000 or `free`"))?
-        };
+    for (step, k) in &steps {
         for (slot, m) in file.models.iter().enumerate() {
             let (mut y, mut yhat, mut diverged) = (Vec::new(), Vec::new(), 0usize);
+            // (run, diverged samples, first diverged k) of each run that diverged.
+            let mut diverged_runs: Vec<(&str, usize, usize)> = Vec::new();
             for run in &runs {
-                let series = if free {
-                    predictor.simulate(run)?
-                } else {
-                    predictor.k_step(run, k)?
+                let series = match k {
+                    None => predictor.simulate(run)?,
+                    Some(k) => predictor.k_step(run, *k)?,
                 };
                 let measured = series.measured(run, slot);
                 let from = skip.saturating_sub(series.first).min(measured.len());
-                for (a, b) in measured[from..].iter().zip(&series.values[slot][from..]) {
+                let (mut n, mut first) = (0usize, None);
+                for (i, (a, b)) in measured[from..]
+                    .iter()
+                    .zip(&series.values[slot][from..])
+                    .enumerate()
+                {
                     if b.is_finite() {
                         y.push(*a);
                         yhat.push(*b);
                     } else {
-                        diverged += 1;
+                        n += 1;
+                        first.get_or_insert(series.first + from + i);
                     }
+                }
+                if let Some(first) = first {
+                    diverged += n;
+                    diverged_runs.push((run.name.as_str(), n, first));
                 }
             }
             let name = &file.spec.outputs()[m.output].name;
+            if !diverged_runs.is_empty() {
+                const SHOWN: usize = 5;
+                let mut listed = diverged_runs
+                    .iter()
+                    .take(SHOWN)
+                    .map(|(r, n, first)| format!("`{r}` ({n} samples, first at k = {first})"))
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                if diverged_runs.len() > SHOWN {
+                    listed += &format!(" and {} more", diverged_runs.len() - SHOWN);
+                }
+                eprintln!(
+                    "warning: the {step}-step prediction of {name} diverged (NaN or infinite) \
+                     on {} of {} runs, left out of the scores: {listed}",
+                    diverged_runs.len(),
+                    runs.len()
+                );
+            }
             if y.is_empty() {
                 println!(
                     "{step:>5}   {name:<10} no finite prediction ({diverged} diverged samples)"
@@ -938,7 +1065,7 @@ fn evaluate(model: &Path, data: &[String], steps: &[String], skip: usize) -> Res
             );
         }
     }
-    if steps.iter().any(|s| s.trim() == "free") {
+    if steps.iter().any(|(_, k)| k.is_none()) {
         let rms = free_run_rms(&predictor, &runs, skip)?;
         for (m, r) in file.models.iter().zip(rms) {
             println!(
@@ -951,20 +1078,20 @@ fn evaluate(model: &Path, data: &[String], steps: &[String], skip: usize) -> Res
 }
 
 fn predict(model: &Path, data: &str, steps: &str, out: &Path) -> Result<()> {
+    // Every flag, and the output against the inputs, before a file is read.
+    let k = parse_steps(steps)?;
+    let data = DataArg::parse(data)?;
+    check_output(
+        "--out",
+        out,
+        &[("--model", model), ("--data", data.path.as_path())],
+    )?;
     let file = NarxModelFile::load(model)?;
-    let run = load_run(&file.spec, data)?;
-    refuse_inputs(out, &[model.to_path_buf(), data_file(data)])?;
-    check_writable(out)?;
+    let run = data.load(&file.spec)?;
     let predictor = file.predictor()?;
-    let series = if steps == "free" {
-        predictor.simulate(&run)?
-    } else {
-        let k: usize = steps
-            .parse()
-            .ok()
-            .filter(|&k| (1..=1_000_000).contains(&k))
-            .with_context(|| format!("--steps {steps}: expected 1..1000000 or `free`"))?;
-        predictor.k_step(&run, k)?
+    let series = match k {
+        None => predictor.simulate(&run)?,
+        Some(k) => predictor.k_step(&run, k)?,
     };
     let mut s = String::from("k");
     for m in &file.models {
@@ -972,21 +1099,31 @@ fn predict(model: &Path, data: &str, steps: &str, out: &Path) -> Result<()> {
         let _ = write!(s, ",{name},{name}_predicted");
     }
     s.push('\n');
-    let mut diverged = 0;
     for i in 0..series.len() {
         let _ = write!(s, "{}", series.first + i);
         for (slot, m) in file.models.iter().enumerate() {
             let p = series.values[slot][i];
-            if !p.is_finite() {
-                diverged += 1;
-            }
             let _ = write!(s, ",{},{}", run.outputs[m.output][series.first + i], p);
         }
         s.push('\n');
     }
     write_atomic(out, s.as_bytes())?;
-    if diverged > 0 {
-        eprintln!("warning: {diverged} predicted samples diverged (written as NaN)");
+    // A diverged prediction is NaN in the file; say so rather than leave it to be found.
+    let what = k.map_or("free-run".to_string(), |k| format!("{k}-step"));
+    for (slot, m) in file.models.iter().enumerate() {
+        let values = &series.values[slot];
+        if let Some(first) = values.iter().position(|v| !v.is_finite()) {
+            eprintln!(
+                "warning: {}: the {what} prediction of {} diverged at {} of {} samples (first \
+                 at k = {}); they are NaN or inf in {}",
+                run.name,
+                file.spec.outputs()[m.output].name,
+                values.iter().filter(|v| !v.is_finite()).count(),
+                values.len(),
+                series.first + first,
+                out.display()
+            );
+        }
     }
     eprintln!("wrote {}", out.display());
     Ok(())
