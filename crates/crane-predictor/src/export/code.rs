@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 use gp_core::Symbol;
 use gp_core::functions::{AQ_EPS, EXP_CLAMP, LARGE, LOG_EPS};
 
-use super::{Exportable, Language, check_exportable, exp_literal, render, used_functions};
+use super::{Exportable, Language, Piece, check_exportable, exp_literal, render, used_functions};
 use crate::error::PredictorError;
 
 /// Header comment lines shared by every language: what the function computes and which
@@ -49,13 +49,15 @@ pub(super) fn used_terminals(model: &impl Exportable) -> Vec<(usize, String, Str
         .collect()
 }
 
-/// Renders a gene with binary operators infix and fully parenthesised; functions by name.
+/// Renders a gene with binary operators infix and fully parenthesised; other functions as
+/// calls `callee(f)(a, b)`.
 fn infix_code(
     tree: &gp_core::Tree,
     idents: &[String],
     literal: &dyn Fn(f64) -> String,
-    call: &dyn Fn(Symbol, &[String]) -> String,
+    callee: &dyn Fn(Symbol) -> String,
 ) -> String {
+    let text = |t: &str| Piece::Text(t.to_string());
     render(
         tree,
         |s| match s {
@@ -63,12 +65,26 @@ fn infix_code(
             Symbol::Const(c) => literal(c),
             other => unreachable!("{other:?} is not a terminal"),
         },
-        |s, a| match s {
-            Symbol::Add => format!("({} + {})", a[0], a[1]),
-            Symbol::Sub => format!("({} - {})", a[0], a[1]),
-            Symbol::Mul => format!("({} * {})", a[0], a[1]),
-            Symbol::Neg => format!("(-{})", a[0]),
-            other => call(other, a),
+        |s| {
+            let infix =
+                |op: &str| vec![text("("), Piece::Arg(0), text(op), Piece::Arg(1), text(")")];
+            match s {
+                Symbol::Add => infix(" + "),
+                Symbol::Sub => infix(" - "),
+                Symbol::Mul => infix(" * "),
+                Symbol::Neg => vec![text("(-"), Piece::Arg(0), text(")")],
+                other => {
+                    let mut p = vec![Piece::Text(format!("{}(", callee(other)))];
+                    for a in 0..other.arity() {
+                        if a > 0 {
+                            p.push(text(", "));
+                        }
+                        p.push(Piece::Arg(a));
+                    }
+                    p.push(text(")"));
+                    p
+                }
+            }
         },
     )
 }
@@ -169,7 +185,7 @@ pub fn c(model: &impl Exportable, name: &str) -> Result<String, PredictorError> 
         let _ = writeln!(s, "    const double {ident} = t[{i}]; /* {term} */");
     }
     let idents = model.terminal_idents();
-    let call = |f: Symbol, a: &[String]| format!("{name}_{}({})", helper_name(f), a.join(", "));
+    let call = |f: Symbol| format!("{name}_{}", helper_name(f));
     for (g, gene) in model.genes().iter().enumerate() {
         let _ = writeln!(
             s,
@@ -232,7 +248,7 @@ pub fn rust(model: &impl Exportable, name: &str) -> Result<String, PredictorErro
         let _ = writeln!(s, "    let {ident} = t[{i}]; // {term}");
     }
     let idents = model.terminal_idents();
-    let call = |f: Symbol, a: &[String]| format!("{}({})", helper_name(f), a.join(", "));
+    let call = |f: Symbol| helper_name(f).to_string();
     for (g, gene) in model.genes().iter().enumerate() {
         let _ = writeln!(
             s,
@@ -344,13 +360,7 @@ pub fn structured_text(model: &impl Exportable, name: &str) -> Result<String, Pr
         s.push_str("END_VAR\n");
     }
     let idents = model.terminal_idents();
-    let call = |f: Symbol, a: &[String]| {
-        format!(
-            "{upper}_{}({})",
-            helper_name(f).to_ascii_uppercase(),
-            a.join(", ")
-        )
-    };
+    let call = |f: Symbol| format!("{upper}_{}", helper_name(f).to_ascii_uppercase());
     for (g, gene) in model.genes().iter().enumerate() {
         let _ = writeln!(
             s,
@@ -370,6 +380,48 @@ pub fn structured_text(model: &impl Exportable, name: &str) -> Result<String, Pr
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    use crate::export::NarxExport;
+    use gp_core::Tree;
+    use mggp::Model;
+    use mggp::narx::{Channel, Coupling, NarxSpec};
+
+    /// A gene summing 200 000 terms (a left-deep tree that deep) renders in every language
+    /// without overflowing the stack, exactly as the obvious closed form writes it.
+    #[test]
+    fn a_very_deep_gene_renders_whole() {
+        let n = 200_000;
+        let mut postfix = vec![Symbol::Var(0)];
+        for _ in 1..n {
+            postfix.extend([Symbol::Var(0), Symbol::Add]);
+        }
+        let gene = Tree::from_postfix(&postfix).unwrap();
+        let spec = NarxSpec::new(
+            vec![Channel::new("u", [1])],
+            vec![Channel::new("y", [1])],
+            vec![],
+            Coupling::Uncoupled,
+        )
+        .unwrap();
+        let model = Model::new(vec![gene], 0.0, vec![1.0]);
+        let view = NarxExport {
+            spec: &spec,
+            output: 0,
+            model: &model,
+        };
+        let expected = format!("{}u_k1{}", "(".repeat(n - 1), " + u_k1)".repeat(n - 1));
+        for (code, prefix) in [
+            (c(&view, "f").unwrap(), "    const double gene1 = "),
+            (rust(&view, "f").unwrap(), "    let gene1 = "),
+            (structured_text(&view, "f").unwrap(), "gene1 := "),
+        ] {
+            let line = code
+                .lines()
+                .find_map(|l| l.strip_prefix(prefix))
+                .expect("a gene line");
+            assert_eq!(line.strip_suffix(';'), Some(expected.as_str()));
+        }
+    }
 
     #[test]
     fn st_literals_have_a_decimal_point() {

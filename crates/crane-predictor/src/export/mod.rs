@@ -270,24 +270,52 @@ fn used_functions(model: &impl Exportable) -> Vec<Symbol> {
         .collect()
 }
 
-/// Renders a postfix tree bottom-up with a string stack. `leaf` renders terminals, `apply`
-/// a function applied to its rendered arguments.
+/// A piece of the text of a function node in [`render`]: fixed text, or argument `n`.
+enum Piece {
+    /// Text written as it is.
+    Text(String),
+    /// The rendering of the node's `n`-th argument.
+    Arg(usize),
+}
+
+/// Renders a postfix tree into one string, top down with an explicit stack: `leaf` renders
+/// terminals, `template` a function node as pieces of text around its arguments. Each node
+/// is visited once and each piece written once, so the time is linear in the output's
+/// length and the depth costs heap, not call stack (a gene summing 200 000 terms renders in
+/// one pass; a bottom-up rendering that pastes argument strings together copies the whole
+/// left operand at every level, quadratic time).
 fn render(
     tree: &gp_core::Tree,
     mut leaf: impl FnMut(Symbol) -> String,
-    mut apply: impl FnMut(Symbol, &[String]) -> String,
+    mut template: impl FnMut(Symbol) -> Vec<Piece>,
 ) -> String {
-    let mut stack: Vec<String> = Vec::with_capacity(tree.len());
-    for s in tree.symbols() {
-        let arity = s.arity();
-        if arity == 0 {
-            stack.push(leaf(s));
-        } else {
-            let args = stack.split_off(stack.len() - arity);
-            stack.push(apply(s, &args));
+    enum Task {
+        Node(usize),
+        Text(String),
+    }
+    let mut out = String::with_capacity(8 * tree.len());
+    let mut tasks = vec![Task::Node(tree.len() - 1)];
+    while let Some(task) = tasks.pop() {
+        match task {
+            Task::Text(t) => out.push_str(&t),
+            Task::Node(i) => {
+                let s = tree.nodes()[i].symbol();
+                if s.arity() == 0 {
+                    out.push_str(&leaf(s));
+                    continue;
+                }
+                let children = tree.children(i);
+                // Pushed in reverse: the first piece is popped first.
+                for piece in template(s).into_iter().rev() {
+                    tasks.push(match piece {
+                        Piece::Text(t) => Task::Text(t),
+                        Piece::Arg(n) => Task::Node(children[n]),
+                    });
+                }
+            }
         }
     }
-    stack.pop().expect("a tree has a root")
+    out
 }
 
 /// `f64` in the shortest exponent form that parses back exactly, e.g. `1e-4`, `-8.1689e-6`:
@@ -299,6 +327,178 @@ fn exp_literal(x: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use mggp::narx::{Channel, Coupling, RunConstant};
+
+    /// The code of a model `bias + 1·G` over the inputs (lag 1), output `level` and the run
+    /// constants `constants`, reading variable `var` through `function`, in `language`.
+    fn export_with(
+        constants: &[&str],
+        inputs: &[&str],
+        var: u16,
+        function: Option<Symbol>,
+        language: Language,
+    ) -> Result<String, PredictorError> {
+        let spec = NarxSpec::new(
+            inputs.iter().map(|n| Channel::new(*n, [1])).collect(),
+            vec![Channel::new("level", [1])],
+            constants.iter().map(|c| RunConstant::new(*c)).collect(),
+            Coupling::Uncoupled,
+        )
+        .unwrap();
+        let mut postfix = vec![Symbol::Var(var)];
+        if let Some(f) = function {
+            postfix.extend(std::iter::repeat_n(Symbol::Var(var), f.arity() - 1));
+            postfix.push(f);
+        }
+        let model = Model::new(vec![Tree::from_postfix(&postfix).unwrap()], 0.5, vec![1.0]);
+        let view = NarxExport {
+            spec: &spec,
+            output: 0,
+            model: &model,
+        };
+        match language {
+            Language::C => c(&view, "f"),
+            Language::Rust => rust(&view, "f"),
+            Language::StructuredText => structured_text(&view, "f"),
+        }
+    }
+
+    /// Terminal identifiers that would not compile are refused, naming the terminal; the
+    /// same names are fine where the language allows them.
+    #[test]
+    fn terminal_identifiers_that_would_not_compile_are_refused() {
+        use Language::{C, Rust, StructuredText as St};
+        // Regressors: u(k-1) = 0, level(k-1) = 1, then the constants from 2.
+        for (constants, inputs, var, function, language, want) in [
+            (
+                &["int"][..],
+                &["u"][..],
+                2,
+                None,
+                C,
+                Some("terminal `int` is written as `int`, a reserved word in C"),
+            ),
+            (&["int"], &["u"], 2, None, Rust, None),
+            (
+                &["fn"],
+                &["u"],
+                2,
+                None,
+                Rust,
+                Some("a reserved word in Rust"),
+            ),
+            (&["NAN"], &["u"], 2, None, C, Some("a reserved word in C")),
+            (
+                &["Var"],
+                &["u"],
+                2,
+                None,
+                St,
+                Some("a reserved word in Structured Text"),
+            ),
+            (&["gene1"], &["u"], 2, None, C, Some("the name of gene 1")),
+            (
+                &["y"],
+                &["u"],
+                2,
+                None,
+                Rust,
+                Some("the name of the output variable"),
+            ),
+            (
+                &["t"],
+                &["u"],
+                2,
+                None,
+                C,
+                Some("the name of the terminal array"),
+            ),
+            (&["t"], &["u"], 2, None, St, None),
+            (
+                &["aq"],
+                &["u"],
+                2,
+                Some(Symbol::Aq),
+                Rust,
+                Some("the helper function of aq"),
+            ),
+            (&["aq"], &["u"], 2, None, Rust, None),
+            (
+                &["f_psqrt"],
+                &["u"],
+                2,
+                Some(Symbol::Sqrt),
+                C,
+                Some("the helper function of psqrt"),
+            ),
+            (
+                &["F_NUM_TERMINALS"],
+                &["u"],
+                2,
+                None,
+                C,
+                Some("the name of a macro"),
+            ),
+            (
+                &["F"],
+                &["u"],
+                2,
+                None,
+                St,
+                Some("the name of the function block"),
+            ),
+            (&["F"], &["u"], 2, None, C, None),
+            // Structured Text ignores case: `a_k1` and `A_k1` are one name there.
+            (
+                &[],
+                &["a", "A"],
+                0,
+                None,
+                St,
+                Some("like terminal `a(k-1)` (case is ignored)"),
+            ),
+            (&[], &["a", "A"], 0, None, C, None),
+        ] {
+            let r = export_with(constants, inputs, var, function, language);
+            match want {
+                None => assert!(
+                    r.is_ok(),
+                    "{constants:?} {inputs:?} in {}: {r:?}",
+                    language.name()
+                ),
+                Some(want) => {
+                    let e = r.unwrap_err().to_string();
+                    assert!(e.contains(want), "{constants:?} {inputs:?}: {e}");
+                }
+            }
+        }
+    }
+
+    /// The library refuses each language's reserved words as function names, not only the
+    /// command lines.
+    #[test]
+    fn reserved_function_names_are_refused_by_the_library() {
+        let spec = NarxSpec::new(
+            vec![],
+            vec![Channel::new("y", [1])],
+            vec![],
+            Coupling::Uncoupled,
+        )
+        .unwrap();
+        let model = Model::new(vec![Tree::leaf(Symbol::Var(0))], 0.0, vec![0.5]);
+        let v = NarxExport {
+            spec: &spec,
+            output: 0,
+            model: &model,
+        };
+        let e = rust(&v, "fn").unwrap_err().to_string();
+        assert!(e.contains("`fn` is a reserved word in Rust"), "{e}");
+        let e = c(&v, "double").unwrap_err().to_string();
+        assert!(e.contains("`double` is a reserved word in C"), "{e}");
+        let e = structured_text(&v, "end_var").unwrap_err().to_string();
+        assert!(e.contains("a reserved word in Structured Text"), "{e}");
+        assert!(c(&v, "fn").is_ok() && structured_text(&v, "fn").is_ok());
+    }
 
     #[test]
     fn exp_literal_round_trips() {
