@@ -59,31 +59,50 @@ pub fn read_columns(
     names: &[&str],
     rows: Option<Range<usize>>,
 ) -> Result<Columns, PredictorError> {
-    let bytes = std::fs::read(path).map_err(|source| PredictorError::Io {
+    use std::io::{Read as _, Seek as _};
+    let io = |source| PredictorError::Io {
         path: path.to_path_buf(),
         source,
-    })?;
+    };
     let err = |line: u64, column: Option<usize>, message: String| PredictorError::Csv {
         path: path.to_path_buf(),
         line,
         column,
         message,
     };
-    if !bytes.is_empty() && !bytes.ends_with(b"\n") {
-        let lines = bytes.iter().filter(|&&b| b == b'\n').count() as u64 + 1;
-        return Err(err(
-            lines,
-            None,
-            "the last line has no line end: the file may be cut short (add a final newline if \
-             it is complete)"
-                .into(),
-        ));
+    // The file is streamed: memory stays at one record, whatever the file's size.
+    let mut file = std::fs::File::open(path).map_err(io)?;
+    let len = file.metadata().map_err(io)?.len();
+    if len > 0 {
+        let mut last = [0u8];
+        file.seek(std::io::SeekFrom::Start(len - 1)).map_err(io)?;
+        file.read_exact(&mut last).map_err(io)?;
+        if last[0] != b'\n' {
+            file.rewind().map_err(io)?;
+            let mut lines = 1u64;
+            let mut buf = vec![0u8; 1 << 16];
+            loop {
+                let n = file.read(&mut buf).map_err(io)?;
+                if n == 0 {
+                    break;
+                }
+                lines += buf[..n].iter().filter(|&&b| b == b'\n').count() as u64;
+            }
+            return Err(err(
+                lines,
+                None,
+                "the last line has no line end: the file may be cut short (add a final newline \
+                 if it is complete)"
+                    .into(),
+            ));
+        }
+        file.rewind().map_err(io)?;
     }
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(true)
         .flexible(true)
         .trim(csv::Trim::All)
-        .from_reader(bytes.as_slice());
+        .from_reader(std::io::BufReader::new(file));
     let header = reader
         .headers()
         .map_err(|e| err(1, None, format!("unreadable header: {e}")))?
@@ -134,8 +153,9 @@ pub fn read_columns(
                         line,
                         None,
                         format!(
-                            "the row has {} fields, column `{name}` is field {}",
+                            "the row has {} fields, column `{}` is field {}",
                             record.len(),
+                            excerpt(name),
                             i + 1
                         ),
                     ));
@@ -144,7 +164,7 @@ pub fn read_columns(
                     err(
                         line,
                         Some(i + 1),
-                        format!("column `{name}`: `{}` {what}", excerpt(cell)),
+                        format!("column `{}`: `{}` {what}", excerpt(name), excerpt(cell)),
                     )
                 };
                 let v: f64 = cell.parse().map_err(|_| cell_err("is not a number"))?;
@@ -262,6 +282,115 @@ mod tests {
                 proptest::prop_assert!(e.contains(&format!("data.csv:{}", row + 2)), "{}", e);
             }
         }
+    }
+
+    /// The line an error names: the number after `data.csv:`.
+    fn error_line(e: &str) -> Option<u64> {
+        let rest = &e[e.find("data.csv:")? + "data.csv:".len()..];
+        let digits: String = rest.chars().take_while(char::is_ascii_digit).collect();
+        digits.parse().ok()
+    }
+
+    /// A valid file of `rows` data rows: a quoted header with an extra column, CRLF or LF.
+    fn valid_file(rows: usize, crlf: bool) -> Vec<u8> {
+        let end = if crlf { "\r\n" } else { "\n" };
+        let mut s = format!("\"t\",\"u\",\"y\"{end}");
+        for k in 0..rows {
+            s += &format!(
+                "{k},{},{:e}{end}",
+                k as f64 * 0.5 - 1.0,
+                1.0 / (k as f64 + 3.0)
+            );
+        }
+        s.into_bytes()
+    }
+
+    proptest::proptest! {
+        /// A valid file with a few bytes replaced, inserted or deleted anywhere (header,
+        /// separators, line ends, quotes): columns of equal length of finite values, or one
+        /// short error naming the file and a line of it, never a panic.
+        #[test]
+        fn mutated_files_are_read_or_refused_at_a_line(
+            rows in 1usize..12,
+            crlf in proptest::bool::ANY,
+            edits in proptest::collection::vec((0usize..1000, 0u8..3, proptest::num::u8::ANY), 1..4),
+        ) {
+            let mut bytes = valid_file(rows, crlf);
+            for (at, op, b) in edits {
+                let at = at % (bytes.len() + 1);
+                match op {
+                    0 if at < bytes.len() => bytes[at] = b,
+                    1 => bytes.insert(at, b),
+                    _ if at < bytes.len() => { bytes.remove(at); }
+                    _ => bytes.push(b),
+                }
+            }
+            let lines = bytes.iter().filter(|&&b| b == b'\n').count() as u64 + 1;
+            let dir = tempfile::tempdir().unwrap();
+            let path = dir.path().join("data.csv");
+            std::fs::write(&path, &bytes).unwrap();
+            match read_columns(&path, &["u", "y"], None) {
+                Ok(c) => {
+                    proptest::prop_assert_eq!(c.values[0].len(), c.values[1].len());
+                    proptest::prop_assert!(!c.values[0].is_empty());
+                    proptest::prop_assert!(
+                        c.values.iter().flatten().all(|v| v.is_finite() && v.abs() <= MAX_MAGNITUDE)
+                    );
+                }
+                Err(e) => {
+                    let e = e.to_string();
+                    proptest::prop_assert!(e.len() < 600, "{} bytes: {}", e.len(), e);
+                    let line = error_line(&e);
+                    proptest::prop_assert!(
+                        line.is_some_and(|l| (1..=lines).contains(&l)),
+                        "{} (the file has {} lines)", e, lines
+                    );
+                }
+            }
+        }
+
+        /// Row ranges: inside the data they give exactly those rows; outside, an error.
+        #[test]
+        fn row_ranges_give_those_rows(rows in 1usize..20, a in 0usize..25, n in 0usize..25) {
+            let dir = tempfile::tempdir().unwrap();
+            let path = dir.path().join("data.csv");
+            std::fs::write(&path, valid_file(rows, false)).unwrap();
+            let range = a..a + n;
+            match read_columns(&path, &["t"], Some(range.clone())) {
+                Ok(c) => {
+                    proptest::prop_assert!(n > 0 && a + n <= rows);
+                    let want: Vec<f64> = range.map(|k| k as f64).collect();
+                    proptest::prop_assert_eq!(&c.values[0], &want);
+                    proptest::prop_assert_eq!(c.first_row, a);
+                }
+                Err(e) => {
+                    proptest::prop_assert!(n == 0 || a + n > rows);
+                    proptest::prop_assert!(e.to_string().contains("row range"), "{}", e);
+                }
+            }
+        }
+    }
+
+    /// Long column names and cells are quoted short, whatever their size; a file of one
+    /// 4 MB line is refused with a short error.
+    #[test]
+    fn long_names_and_lines_are_quoted_short() {
+        let long = "n".repeat(100_000);
+        let (_d, p) = file(&format!("u,{long}\n1\n"));
+        let e = read_columns(&p, &["u", &long], None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("the row has 1 fields") && e.len() < 300, "{e}");
+        let (_d, p) = file(&format!("u,{long}\n1,x\n"));
+        let e = read_columns(&p, &[&long], None).unwrap_err().to_string();
+        assert!(e.contains("`x` is not a number") && e.len() < 300, "{e}");
+        let (_d, p) = file(&"7".repeat(4 << 20));
+        let e = read_columns(&p, &["u"], None).unwrap_err().to_string();
+        assert!(
+            e.contains("data.csv:1: the last line has no line end"),
+            "{e}"
+        );
+        assert!(e.len() < 300, "{} bytes", e.len());
     }
 
     #[test]
