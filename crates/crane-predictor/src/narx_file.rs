@@ -27,6 +27,13 @@ pub const NARX_FORMAT: &str = "narx-model";
 /// The version this build writes and reads.
 pub const NARX_FORMAT_VERSION: u32 = 1;
 
+/// The largest lag a generic model file may give, in samples (the `narx` command line
+/// writes lags below 20 000): iterating a model needs this many samples of history.
+pub const MAX_FILE_LAG: usize = 1_000_000;
+
+/// The most lags one channel of a generic model file may list.
+pub const MAX_FILE_LAGS: usize = 10_000;
+
 /// One stored model of a [`NarxModelFile`].
 #[derive(Clone, Debug)]
 pub struct NarxStoredModel {
@@ -236,8 +243,25 @@ impl NarxModelFile {
         let value: serde_json::Value = serde_json::from_str(text).map_err(json_err)?;
         check_format(&value, NARX_FORMAT, NARX_FORMAT_VERSION)?;
         let file: FileV1 = serde_json::from_value(value).map_err(json_err)?;
-        // The specification is checked again as if built by hand.
+        // The specification is checked again as if built by hand, its sizes first.
         let s = file.spec;
+        for (kind, channels) in [("inputs", s.inputs()), ("outputs", s.outputs())] {
+            for (i, c) in channels.iter().enumerate() {
+                let field = || format!("spec.{kind}[{i}].lags");
+                if c.lags.len() > MAX_FILE_LAGS {
+                    return Err(invalid(
+                        field(),
+                        format!("{} lags, expected at most {MAX_FILE_LAGS}", c.lags.len()),
+                    ));
+                }
+                if let Some(l) = c.lags.iter().find(|&&l| l > MAX_FILE_LAG) {
+                    return Err(invalid(
+                        field(),
+                        format!("lag {l}, expected at most {MAX_FILE_LAG}"),
+                    ));
+                }
+            }
+        }
         let spec = NarxSpec::new(
             s.inputs().to_vec(),
             s.outputs().to_vec(),
@@ -311,5 +335,172 @@ impl NarxModelFile {
             source,
         })?;
         Self::from_json_named(&text, path)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use gp_core::{Symbol, Tree};
+    use mggp::narx::{Channel, Coupling, RunConstant};
+    use proptest::strategy::Strategy as _;
+
+    /// A valid file: two inputs, a coupled pair of outputs, a run constant.
+    fn valid_text() -> String {
+        let spec = NarxSpec::new(
+            vec![Channel::new("pump", [1, 2]), Channel::new("valve", [3])],
+            vec![Channel::new("level", 1..=2), Channel::new("flow", [1])],
+            vec![RunConstant::new("area")],
+            Coupling::Coupled,
+        )
+        .unwrap();
+        let n = spec.regressors(0).len() as u16;
+        let gene = |a: u16, b: u16| {
+            Tree::from_postfix(&[Symbol::Var(a), Symbol::Var(b), Symbol::Aq, Symbol::Sqrt]).unwrap()
+        };
+        let models = (0..2)
+            .map(|o| NarxStoredModel {
+                output: o,
+                model: Model::new(
+                    vec![gene(0, n - 1), gene(2, 1), Tree::leaf(Symbol::Const(-0.25))],
+                    0.1 * o as f64,
+                    vec![0.5, -1.5e-3, 2.0],
+                ),
+                metrics: [("horizon_mse".to_string(), 0.01)].into_iter().collect(),
+            })
+            .collect();
+        NarxModelFile {
+            kind: ModelKind::Mggp,
+            spec,
+            sample_time: Some(0.5),
+            models,
+            settings: serde_json::json!({"population": 10}),
+            seed: Some(3),
+        }
+        .to_json()
+        .unwrap()
+    }
+
+    #[test]
+    fn the_valid_file_round_trips() {
+        let text = valid_text();
+        let back = NarxModelFile::from_json(&text).unwrap();
+        assert_eq!(back.to_json().unwrap(), text);
+    }
+
+    #[test]
+    fn sizes_are_checked_before_the_spec() {
+        let text = valid_text().replacen(
+            "\"lags\": [\n          1,",
+            "\"lags\": [\n          99999999999,",
+            1,
+        );
+        let e = NarxModelFile::from_json(&text).unwrap_err().to_string();
+        assert!(
+            e.contains("lag 99999999999, expected at most 1000000"),
+            "{e}"
+        );
+        let mut v: serde_json::Value = serde_json::from_str(&valid_text()).unwrap();
+        v["spec"]["inputs"][0]["lags"] = (1..=MAX_FILE_LAGS + 1).collect::<Vec<_>>().into();
+        let e = NarxModelFile::from_json(&v.to_string())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`spec.inputs[0].lags`: 10001 lags"), "{e}");
+    }
+
+    /// A loaded file is consistent: its models form a predictor and it writes back to a
+    /// file that loads to the same text.
+    fn check_loaded(file: &NarxModelFile) -> Result<(), proptest::test_runner::TestCaseError> {
+        proptest::prop_assert!(file.predictor().is_ok());
+        let text = file.to_json().unwrap();
+        let again = NarxModelFile::from_json(&text).unwrap();
+        proptest::prop_assert_eq!(again.to_json().unwrap(), text);
+        Ok(())
+    }
+
+    proptest::proptest! {
+        /// Any text: a consistent file or one short error, never a panic.
+        #[test]
+        fn arbitrary_text_never_panics(text in "\\PC{0,300}") {
+            match NarxModelFile::from_json(&text) {
+                Ok(f) => check_loaded(&f)?,
+                Err(e) => proptest::prop_assert!(e.to_string().len() < 600),
+            }
+        }
+
+        /// The valid file with a few characters replaced, inserted or deleted: a consistent
+        /// file or one short error, never a panic.
+        #[test]
+        fn mutated_files_never_panic(
+            edits in proptest::collection::vec((0usize..4000, 0u8..3, proptest::char::any()), 1..4),
+        ) {
+            let mut chars: Vec<char> = valid_text().chars().collect();
+            for (at, op, c) in edits {
+                let at = at % chars.len();
+                match op {
+                    0 => chars[at] = c,
+                    1 => chars.insert(at, c),
+                    _ => { chars.remove(at); }
+                }
+            }
+            let text: String = chars.into_iter().collect();
+            match NarxModelFile::from_json(&text) {
+                Ok(f) => check_loaded(&f)?,
+                Err(e) => {
+                    let e = e.to_string();
+                    proptest::prop_assert!(e.len() < 600, "{} bytes: {}", e.len(), e);
+                }
+            }
+        }
+
+        /// One JSON value of the valid file replaced by an arbitrary one (a number, a
+        /// string, a list, an object): a consistent file or an error naming what is wrong.
+        #[test]
+        fn a_replaced_value_is_accepted_or_refused(
+            pick in 0usize..1000,
+            replacement in proptest::prop_oneof![
+                proptest::num::f64::ANY.prop_map(|x| serde_json::json!(x)),
+                proptest::num::i64::ANY.prop_map(|x| serde_json::json!(x)),
+                "\\PC{0,20}".prop_map(|s| serde_json::json!(s)),
+                "[a-z(),+*0-9 .-]{0,30}".prop_map(|s| serde_json::json!(s)),
+                proptest::collection::vec(0u64..5, 0..4).prop_map(|v| serde_json::json!(v)),
+                proptest::strategy::Just(serde_json::json!(null)),
+                proptest::strategy::Just(serde_json::json!({})),
+            ],
+        ) {
+            let mut v: serde_json::Value = serde_json::from_str(&valid_text()).unwrap();
+            let mut slots = Vec::new();
+            collect_pointers(&v, String::new(), &mut slots);
+            let at = &slots[pick % slots.len()];
+            *v.pointer_mut(at).unwrap() = replacement;
+            match NarxModelFile::from_json(&v.to_string()) {
+                Ok(f) => check_loaded(&f)?,
+                Err(e) => {
+                    let e = e.to_string();
+                    proptest::prop_assert!(e.len() < 600, "{} bytes: {}", e.len(), e);
+                }
+            }
+        }
+    }
+
+    /// JSON pointers of every value below `v`.
+    fn collect_pointers(v: &serde_json::Value, at: String, out: &mut Vec<String>) {
+        match v {
+            serde_json::Value::Object(m) => {
+                for (k, x) in m {
+                    let p = format!("{at}/{}", k.replace('~', "~0").replace('/', "~1"));
+                    out.push(p.clone());
+                    collect_pointers(x, p, out);
+                }
+            }
+            serde_json::Value::Array(a) => {
+                for (i, x) in a.iter().enumerate() {
+                    let p = format!("{at}/{i}");
+                    out.push(p.clone());
+                    collect_pointers(x, p, out);
+                }
+            }
+            _ => {}
+        }
     }
 }
