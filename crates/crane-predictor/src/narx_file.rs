@@ -137,7 +137,10 @@ impl NarxModelFile {
             if self.models[..i].iter().any(|o| o.output == m.output) {
                 return Err(invalid(
                     "models",
-                    format!("two models of output {}", m.output),
+                    format!(
+                        "two models of output `{}`, expected at most one per output",
+                        self.spec.outputs()[m.output].name
+                    ),
                 ));
             }
             let n = self.spec.regressors(m.output).len();
@@ -242,7 +245,15 @@ impl NarxModelFile {
         };
         let value: serde_json::Value = serde_json::from_str(text).map_err(json_err)?;
         check_format(&value, NARX_FORMAT, NARX_FORMAT_VERSION)?;
-        let file: FileV1 = serde_json::from_value(value).map_err(json_err)?;
+        let file: FileV1 = match serde_json::from_value(value) {
+            Ok(f) => f,
+            // A value has no positions: the text is parsed again for the line and column.
+            Err(e) => {
+                return Err(json_err(
+                    serde_json::from_str::<FileV1>(text).err().unwrap_or(e),
+                ));
+            }
+        };
         // The specification is checked again as if built by hand, its sizes first.
         let s = file.spec;
         for (kind, channels) in [("inputs", s.inputs()), ("outputs", s.outputs())] {

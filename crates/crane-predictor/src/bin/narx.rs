@@ -447,7 +447,7 @@ fn export_model(model: &Path, format: &str, name: Option<&str>) -> Result<()> {
     if let (Some(name), Some(language)) = (name, language) {
         check_function_name(name, language).context("--name")?;
     }
-    let file = NarxModelFile::load(model)?;
+    let file = load_model(model)?;
     for m in &file.models {
         let view = NarxExport {
             spec: &file.spec,
@@ -640,6 +640,16 @@ fn check_candidates(spec: &NarxSpec, degree: usize) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Reads a model file; every error names it (those about a field or the version carry no
+/// path of their own).
+fn load_model(path: &Path) -> Result<NarxModelFile> {
+    use crane_predictor::PredictorError as E;
+    NarxModelFile::load(path).map_err(|e| match e {
+        E::Io { .. } | E::ModelJson { .. } => e.into(),
+        other => anyhow::Error::new(other).context(path.display().to_string()),
+    })
 }
 
 /// Parses DATA arguments (no file is opened).
@@ -992,11 +1002,12 @@ fn evaluate(model: &Path, data: &[String], steps: &[String], skip: usize) -> Res
         .collect::<Result<_>>()?;
     check_skip(skip)?;
     let data = parse_data(data)?;
-    let file = NarxModelFile::load(model)?;
+    let file = load_model(model)?;
     let runs = load_runs(&file.spec, &data)?;
     let predictor = file.predictor()?;
-    println!(
-        "steps   output        RMS          NRMSE        FIT %      Theil        R²   diverged"
+    // The table is printed whole once every row is computed: an error prints no part of it.
+    let mut table = String::from(
+        "steps   output        RMS          NRMSE        FIT %      Theil        R²   diverged\n",
     );
     for (step, k) in &steps {
         for (slot, m) in file.models.iter().enumerate() {
@@ -1041,21 +1052,24 @@ fn evaluate(model: &Path, data: &[String], steps: &[String], skip: usize) -> Res
                 if diverged_runs.len() > SHOWN {
                     listed += &format!(" and {} more", diverged_runs.len() - SHOWN);
                 }
+                let what = k.map_or("free-run".to_string(), |k| format!("{k}-step"));
                 eprintln!(
-                    "warning: the {step}-step prediction of {name} diverged (NaN or infinite) \
+                    "warning: the {what} prediction of {name} diverged (NaN or infinite) \
                      on {} of {} runs, left out of the scores: {listed}",
                     diverged_runs.len(),
                     runs.len()
                 );
             }
             if y.is_empty() {
-                println!(
+                let _ = writeln!(
+                    table,
                     "{step:>5}   {name:<10} no finite prediction ({diverged} diverged samples)"
                 );
                 continue;
             }
             let metrics = Metrics::of(&y, &yhat);
-            println!(
+            let _ = writeln!(
+                table,
                 "{step:>5}   {name:<10} {:>11.4e} {:>12.4e} {:>9.2} {:>12.4e} {:>9.4} {diverged:>8}",
                 metrics.mse.sqrt(),
                 metrics.normalized_mse.sqrt(),
@@ -1068,12 +1082,14 @@ fn evaluate(model: &Path, data: &[String], steps: &[String], skip: usize) -> Res
     if steps.iter().any(|(_, k)| k.is_none()) {
         let rms = free_run_rms(&predictor, &runs, skip)?;
         for (m, r) in file.models.iter().zip(rms) {
-            println!(
+            let _ = writeln!(
+                table,
                 "free-run RMS of {} after {skip} samples: {r:.6}",
                 file.spec.outputs()[m.output].name
             );
         }
     }
+    print!("{table}");
     Ok(())
 }
 
@@ -1086,7 +1102,7 @@ fn predict(model: &Path, data: &str, steps: &str, out: &Path) -> Result<()> {
         out,
         &[("--model", model), ("--data", data.path.as_path())],
     )?;
-    let file = NarxModelFile::load(model)?;
+    let file = load_model(model)?;
     let run = data.load(&file.spec)?;
     let predictor = file.predictor()?;
     let series = match k {

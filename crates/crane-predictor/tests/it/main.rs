@@ -5,5 +5,6 @@ mod common;
 mod export;
 mod model_file;
 mod narx_cli;
+mod narx_robust;
 mod pipeline;
 mod realtime;
