@@ -346,6 +346,21 @@ fn run(cli: Cli) -> Result<()> {
             if matches!(method, Method::Frols) {
                 check_candidates(&spec, frols_config.degree)?;
             }
+            // Every input is known before a file is opened: the output is checked before any
+            // of them (the settings too) is read.
+            let train = parse_data(&train)?;
+            let validation = parse_data(&validation)?;
+            let mut sources: Vec<(&str, &Path)> = train
+                .iter()
+                .map(|d| ("--train", d.path.as_path()))
+                .chain(
+                    validation
+                        .iter()
+                        .map(|d| ("--validation", d.path.as_path())),
+                )
+                .collect();
+            sources.extend(settings.as_deref().map(|p| ("--settings", p)));
+            check_output("--out", &out, &sources)?;
             let mut config = IdentifyConfig::default();
             config.mggp.population_size = population;
             config.mggp.generations = generations;
@@ -377,20 +392,6 @@ fn run(cli: Cli) -> Result<()> {
                     config.free_run_skip
                 );
             }
-            // Every input is known before a file is opened: the output is checked first.
-            let train = parse_data(&train)?;
-            let validation = parse_data(&validation)?;
-            let mut sources: Vec<(&str, &Path)> = train
-                .iter()
-                .map(|d| ("--train", d.path.as_path()))
-                .chain(
-                    validation
-                        .iter()
-                        .map(|d| ("--validation", d.path.as_path())),
-                )
-                .collect();
-            sources.extend(settings.as_deref().map(|p| ("--settings", p)));
-            check_output("--out", &out, &sources)?;
             let train = load_runs(&spec, &train)?;
             let validation = load_runs(&spec, &validation)?;
             if matches!(method, Method::Mggp) && matches!(config.objective, Objective::Horizon) {
