@@ -440,10 +440,10 @@ fn export_model(model: &Path, format: &str, name: Option<&str>) -> Result<()> {
         "c" => Some(Language::C),
         "rust" => Some(Language::Rust),
         "st" => Some(Language::StructuredText),
-        other => {
-            let shown: String = other.chars().take(40).collect();
-            bail!("--format {shown}: expected text, latex, latex-numeric, c, rust or st")
-        }
+        other => bail!(
+            "--format {}: expected text, latex, latex-numeric, c, rust or st",
+            short(other)
+        ),
     };
     if let (Some(name), Some(language)) = (name, language) {
         check_function_name(name, language).context("--name")?;
@@ -505,8 +505,9 @@ fn parse_function(name: &str) -> Result<Symbol> {
         "exp" => Symbol::Exp,
         "log" => Symbol::Log,
         other => bail!(
-            "--functions: unknown function `{other}`, expected add, sub, mul, aq, neg, square, \
-             sqrt, sin, cos, tanh, exp or log"
+            "--functions: unknown function `{}`, expected add, sub, mul, aq, neg, square, sqrt, \
+             sin, cos, tanh, exp or log",
+            short(other)
         ),
     })
 }
@@ -514,7 +515,7 @@ fn parse_function(name: &str) -> Result<Symbol> {
 /// Lags `1..5`, `3` (1..3) or `1,2,5`: each in `1..=MAX_LAG`, at most
 /// `MAX_LAGS_PER_CHANNEL` of them (checked before any list is built).
 fn parse_lags(text: &str) -> Result<Vec<usize>> {
-    let shown: String = text.chars().take(40).collect();
+    let shown = short(text);
     let bad = || {
         format!(
             "lags `{shown}`: expected `A..B`, `N` (1..N) or `A,B,C` with lags 1..={MAX_LAG}, at \
@@ -550,6 +551,15 @@ fn parse_lags(text: &str) -> Result<Vec<usize>> {
     Ok(lags)
 }
 
+/// At most 40 characters of a flag's text, for an error message.
+fn short(text: &str) -> String {
+    let mut s: String = text.chars().take(40).collect();
+    if text.chars().nth(40).is_some() {
+        s.push('…');
+    }
+    s
+}
+
 fn key_value<'a>(arg: &'a str, flag: &str) -> Result<(&'a str, &'a str)> {
     arg.split_once('=')
         .map(|(k, v)| (k.trim(), v.trim()))
@@ -571,21 +581,28 @@ fn build_spec(
     for l in lags {
         let (name, value) = key_value(l, "--lags")?;
         if !inputs.iter().chain(outputs).any(|c| c == name) {
-            bail!("--lags {l}: `{name}` is neither an --input nor an --output");
+            bail!(
+                "--lags {}: `{}` is neither an --input nor an --output",
+                short(l),
+                short(name)
+            );
         }
         lag_of.insert(name, parse_lags(value)?);
     }
     for d in delays {
         let (name, value) = key_value(d, "--delay")?;
         if !inputs.iter().any(|c| c == name) {
-            bail!("--delay {d}: `{name}` is not an --input");
+            bail!("--delay {}: `{}` is not an --input", short(d), short(name));
         }
         let n: usize = value
             .parse()
             .ok()
             .filter(|&n| (1..=MAX_LAG).contains(&n))
             .with_context(|| {
-                format!("--delay {d}: expected a dead time of 1..={MAX_LAG} samples")
+                format!(
+                    "--delay {}: expected a dead time of 1..={MAX_LAG} samples",
+                    short(d)
+                )
             })?;
         let l = lag_of.entry(name).or_insert_with(|| (1..=3).collect());
         let first = l.iter().copied().min().unwrap_or(1);
@@ -720,7 +737,7 @@ fn parse_steps(text: &str) -> Result<Option<usize>> {
     if t == "free" {
         return Ok(None);
     }
-    let shown: String = t.chars().take(40).collect();
+    let shown = short(t);
     t.parse::<usize>()
         .ok()
         .filter(|k| (1..=MAX_STEPS).contains(k))

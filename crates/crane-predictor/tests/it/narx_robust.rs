@@ -23,13 +23,16 @@ fn narx(args: &[&str]) -> Output {
 fn fails_with(args: &[&str], want: &str) {
     let o = narx(args);
     let e = String::from_utf8_lossy(&o.stderr);
+    // The arguments, each shortened: some are 100 000 characters long.
+    let args: Vec<String> = args.iter().map(|a| a.chars().take(80).collect()).collect();
+    let e_short: String = e.chars().take(2000).collect();
     assert!(!o.status.success(), "{args:?} should fail");
-    assert!(e.starts_with("error: "), "{args:?}: {e}");
+    assert!(e.starts_with("error: "), "{args:?}: {e_short}");
     assert!(
         e.contains(want),
-        "{args:?}:\n  got      {e}\n  expected {want}"
+        "{args:?}:\n  got      {e_short}\n  expected {want}"
     );
-    assert!(!e.contains("panicked"), "{e}");
+    assert!(!e.contains("panicked"), "{e_short}");
     assert!(e.len() < 600, "{args:?}: {} bytes", e.len());
 }
 
@@ -498,4 +501,72 @@ fn names_that_would_not_compile_are_refused() {
     );
     let o = narx(&["export", "--model", s(&c), "--format", "rust"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// A flag of 100 000 characters gives an error that quotes a short excerpt of it.
+#[test]
+fn long_flag_texts_are_quoted_short() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let train = data(d, "train.csv", 30);
+    let m = model(d, "m.json", 0.0, 0.5);
+    let out = d.join("out.json");
+    let long = "q".repeat(100_000);
+    let fit = |extra: &[&str], want: &str| {
+        let mut args = vec!["fit", "--input", "u", "--output", "y", "--out", s(&out)];
+        args.extend_from_slice(extra);
+        fails_with(&args, want);
+    };
+    let with_train = |flag: &str, value: String| {
+        vec!["--train".to_string(), s(&train).into(), flag.into(), value]
+    };
+    for (args, want) in [
+        (
+            with_train("--lags", format!("{long}=1")),
+            "is neither an --input nor an --output",
+        ),
+        (with_train("--lags", format!("y={long}")), "lags `qqqq"),
+        (
+            with_train("--delay", format!("{long}=1")),
+            "is not an --input",
+        ),
+        (
+            with_train("--functions", long.clone()),
+            "unknown function `qqqq",
+        ),
+        (
+            vec!["--train".into(), format!("{},u={long}", s(&train))],
+            "no column `qqqq",
+        ),
+        (
+            vec!["--train".into(), format!("{},{long}=1", s(&train))],
+            "is no channel or run constant",
+        ),
+        (
+            vec!["--train".into(), format!("{}:{long}..1", s(&train))],
+            "row range `qqqq",
+        ),
+    ] {
+        fit(&args.iter().map(String::as_str).collect::<Vec<_>>(), want);
+    }
+    fails_with(
+        &["export", "--model", s(&m), "--format", &long],
+        "--format qqqq",
+    );
+    fails_with(
+        &["export", "--model", s(&m), "--format", "c", "--name", &long],
+        "function name: 100000 characters, expected at most 63",
+    );
+    fails_with(
+        &[
+            "export",
+            "--model",
+            s(&m),
+            "--format",
+            "c",
+            "--name",
+            &format!("a-{long}"),
+        ],
+        "is not an identifier",
+    );
 }
