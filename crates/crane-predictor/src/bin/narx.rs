@@ -1127,21 +1127,25 @@ fn predict(model: &Path, data: &str, steps: &str, out: &Path) -> Result<()> {
         None => predictor.simulate(&run)?,
         Some(k) => predictor.k_step(&run, k)?,
     };
-    let mut s = String::from("k");
+    // Through the CSV writer: a channel name with a `,` or a quote is quoted, not split.
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut header = vec!["k".to_string()];
     for m in &file.models {
         let name = &file.spec.outputs()[m.output].name;
-        let _ = write!(s, ",{name},{name}_predicted");
+        header.push(name.clone());
+        header.push(format!("{name}_predicted"));
     }
-    s.push('\n');
+    w.write_record(&header)?;
     for i in 0..series.len() {
-        let _ = write!(s, "{}", series.first + i);
+        let mut record = vec![(series.first + i).to_string()];
         for (slot, m) in file.models.iter().enumerate() {
-            let p = series.values[slot][i];
-            let _ = write!(s, ",{},{}", run.outputs[m.output][series.first + i], p);
+            record.push(run.outputs[m.output][series.first + i].to_string());
+            record.push(series.values[slot][i].to_string());
         }
-        s.push('\n');
+        w.write_record(&record)?;
     }
-    write_atomic(out, s.as_bytes())?;
+    let s = w.into_inner().context("writing the prediction CSV")?;
+    write_atomic(out, &s)?;
     // A diverged prediction is NaN in the file; say so rather than leave it to be found.
     let what = k.map_or("free-run".to_string(), |k| format!("{k}-step"));
     for (slot, m) in file.models.iter().enumerate() {
