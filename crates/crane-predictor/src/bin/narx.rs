@@ -1166,3 +1166,111 @@ fn predict(model: &Path, data: &str, steps: &str, out: &Path) -> Result<()> {
     eprintln!("wrote {}", out.display());
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lags_parse_and_are_bounded() {
+        assert_eq!(parse_lags("1..3").unwrap(), [1, 2, 3]);
+        assert_eq!(parse_lags("2..=4").unwrap(), [2, 3, 4]);
+        assert_eq!(parse_lags("3").unwrap(), [1, 2, 3]);
+        assert_eq!(parse_lags(" 1, 2 ,5").unwrap(), [1, 2, 5]);
+        assert_eq!(parse_lags("9991..10000").unwrap().len(), 10);
+        for bad in [
+            "",
+            "0",
+            "0..2",
+            "3..1",
+            "1..10001",
+            "1..1001",
+            "1001",
+            "1,,2",
+            "x",
+            "-1",
+            "1..2..3",
+            "18446744073709551615",
+            "1..18446744073709551615",
+        ] {
+            assert!(parse_lags(bad).is_err(), "{bad:?}");
+        }
+        let many = (1..=1001)
+            .map(|l| l.to_string())
+            .collect::<Vec<_>>()
+            .join(",");
+        assert!(parse_lags(&many).is_err());
+    }
+
+    #[test]
+    fn steps_parse_and_are_bounded() {
+        assert_eq!(parse_steps("free").unwrap(), None);
+        assert_eq!(parse_steps(" 10 ").unwrap(), Some(10));
+        assert_eq!(parse_steps("10000000").unwrap(), Some(MAX_STEPS));
+        for bad in ["0", "10000001", "", "1.5", "-1", "Free", "1e3"] {
+            let e = parse_steps(bad).unwrap_err().to_string();
+            assert!(
+                e.contains("expected 1..=10000000 steps ahead or `free`"),
+                "{e}"
+            );
+        }
+    }
+
+    /// The candidate count against a brute-force count of the monomials.
+    #[test]
+    fn candidate_counts_are_binomials() {
+        let spec = |lags: usize| {
+            NarxSpec::new(
+                vec![Channel::new("u", 1..=lags)],
+                vec![Channel::new("y", [1])],
+                vec![],
+                Coupling::Uncoupled,
+            )
+            .unwrap()
+        };
+        // u(k-1..k-9) and y(k-1): 10 regressors; C(10 + 5, 5) = 3003 with the constant.
+        assert_eq!(
+            mggp::narx::frols::candidate_monomials(10, 5, true).len(),
+            3003
+        );
+        assert!(check_candidates(&spec(9), 5).is_ok());
+        // 303 regressors at degree 3: C(306, 3) = 4 728 720 > 10^6.
+        let e = check_candidates(&spec(302), 3).unwrap_err().to_string();
+        assert!(
+            e.contains("the 303 regressors of output y give more than 1000000"),
+            "{e}"
+        );
+        // C(102, 2) = 5151 is fine; degree 8 over 65 535 regressors overflows no integer.
+        assert!(check_candidates(&spec(100), 2).is_ok());
+        assert!(check_candidates(&spec(10_000), 8).is_err());
+    }
+
+    #[test]
+    fn non_finite_objectives_are_refused() {
+        assert!(check_finite_objective("y", "chosen", &[("a", 1.0), ("b", 0.0)]).is_ok());
+        for v in [f64::NAN, f64::INFINITY] {
+            let e = check_finite_objective("y", "chosen", &[("a", 1.0), ("objective", v)])
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("the chosen model of y has a non-finite objective"),
+                "{e}"
+            );
+            assert!(e.contains("nothing was written"), "{e}");
+        }
+    }
+
+    proptest::proptest! {
+        /// Any text: lags within the documented limits, or an error quoting it short.
+        #[test]
+        fn any_lag_text_is_bounded(text in "\\PC{0,60}|[0-9]{1,25}(\\.\\.=?[0-9]{1,25})?") {
+            match parse_lags(&text) {
+                Ok(l) => {
+                    proptest::prop_assert!(!l.is_empty() && l.len() <= MAX_LAGS_PER_CHANNEL);
+                    proptest::prop_assert!(l.iter().all(|v| (1..=MAX_LAG).contains(v)));
+                }
+                Err(e) => proptest::prop_assert!(e.to_string().len() < 300),
+            }
+        }
+    }
+}
