@@ -10,6 +10,7 @@
 //! predictor ([`realtime`]).
 #![deny(missing_docs)]
 
+pub mod data_arg;
 pub mod error;
 pub mod export;
 pub mod identify;
@@ -17,6 +18,7 @@ pub mod import;
 pub mod model;
 pub mod model_file;
 pub mod narx_file;
+pub mod paths;
 pub mod realtime;
 pub mod runs;
 pub mod settings;
