@@ -17,8 +17,7 @@
 
 use std::ops::ControlFlow;
 
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand::Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -156,16 +155,9 @@ const INIT: u64 = 0;
 const SELECT: u64 = 1;
 const VARY: u64 = 2;
 
-/// SplitMix64 finaliser (Steele, Lea, Flood 2014): a bijective 64-bit mixer.
-fn splitmix64(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-/// The ChaCha8 stream of one task: its key is a SplitMix64 hash of the master seed and the
-/// task path (e.g. `[tag, generation, slot]`), so it depends on nothing but those numbers.
+/// The ChaCha8 stream of one task (e.g. `[tag, generation, slot]`): the workspace's one
+/// derivation of random streams, [`rng_streams::stream`], re-exported under this name so the
+/// driver's public path stays. It depends on nothing but the master seed and the path.
 ///
 /// # Examples
 /// ```
@@ -174,19 +166,9 @@ fn splitmix64(mut z: u64) -> u64 {
 /// let a: u64 = task_rng(42, &[1, 2]).random();
 /// assert_eq!(a, task_rng(42, &[1, 2]).random::<u64>());
 /// assert_ne!(a, task_rng(42, &[2, 1]).random::<u64>());
+/// assert_eq!(a, rng_streams::stream(42, &[1, 2]).random::<u64>());
 /// ```
-pub fn task_rng(seed: u64, path: &[u64]) -> ChaCha8Rng {
-    let mut h = splitmix64(seed);
-    for &p in path {
-        h = splitmix64(h ^ splitmix64(p.wrapping_add(0x632B_E59B_D9B4_E019)));
-    }
-    let mut key = [0u8; 32];
-    for chunk in key.chunks_exact_mut(8) {
-        h = splitmix64(h);
-        chunk.copy_from_slice(&h.to_le_bytes());
-    }
-    ChaCha8Rng::from_seed(key)
-}
+pub use rng_streams::stream as task_rng;
 
 /// Runs NSGA-II on `problem`.
 ///

@@ -115,10 +115,10 @@ fn hypervolumes(result: &Nsga2Result<Vec<f64>, [f64; 2]>) -> (f64, f64) {
     )
 }
 
-fn zdt_run(kind: Zdt, seed: u64) -> Nsga2Result<Vec<f64>, [f64; 2]> {
+fn zdt_run(kind: Zdt, seed: u64, generations: usize) -> Nsga2Result<Vec<f64>, [f64; 2]> {
     let config = Nsga2Config {
         population_size: 100,
-        generations: 450,
+        generations,
         tournament_size: 2,
         seed,
         archive_capacity: None,
@@ -133,8 +133,11 @@ fn zdt_run(kind: Zdt, seed: u64) -> Nsga2Result<Vec<f64>, [f64; 2]> {
 fn zdt1_reaches_99_percent_of_true_hypervolume() {
     // True front f2 = 1 − √f1, f1 ∈ [0, 1]: HV w.r.t. (1, 1) = 1 − ∫₀¹ (1 − √x) dx = 2/3.
     let truth = 2.0 / 3.0;
-    let result = zdt_run(Zdt::One, 1);
-    assert_eq!(result.evaluations, 100 * 451);
+    // 600 generations: at 450 the 99% bar held for only about half of the seeds (seeds
+    // 1–10 measured: 97.7–99.6% with the driver's former SplitMix streams, 98.2–99.5% with
+    // `rng_streams::stream`), so seed 1 passing was luck; at 600 all ten give 99.70–99.86%.
+    let result = zdt_run(Zdt::One, 1, 600);
+    assert_eq!(result.evaluations, 100 * 601);
     let (hv, population_hv) = hypervolumes(&result);
     eprintln!(
         "ZDT1: archive HV {hv:.6} ({:.2}%), population HV {population_hv:.6}",
@@ -155,7 +158,7 @@ fn zdt1_reaches_99_percent_of_true_hypervolume() {
 fn zdt2_reaches_99_percent_of_true_hypervolume() {
     // True front f2 = 1 − f1², f1 ∈ [0, 1]: HV w.r.t. (1, 1) = 1 − ∫₀¹ (1 − x²) dx = 1/3.
     let truth = 1.0 / 3.0;
-    let result = zdt_run(Zdt::Two, 2);
+    let result = zdt_run(Zdt::Two, 2, 450);
     let (hv, population_hv) = hypervolumes(&result);
     eprintln!(
         "ZDT2: archive HV {hv:.6} ({:.2}%), population HV {population_hv:.6}",
