@@ -25,12 +25,12 @@
 //!   the segments stops, on a usable track of ±2 m around the start; the first 2 s at rest
 //!   for the sway zero.
 //!
-//! Random streams: one `ChaCha8Rng` seeded with the seed, a separate stream
-//! (`set_stream`) per purpose: stream `i` for training run `i`'s input, 100 for the shared
-//! test input, 200 for the design of the training points, `300 + i` for the stand noise of
-//! run `i`.
+//! Random streams: one ChaCha8 stream per purpose, `rng_streams::stream(seed, &[purpose])`
+//! (the workspace's one derivation): purpose `i` for training run `i`'s input, 100 for the
+//! shared test input, 200 for the design of the training points, `300 + i` for the stand
+//! noise of run `i`.
 
-use rand::{RngExt, SeedableRng};
+use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
@@ -50,10 +50,10 @@ const INPUT_TEST_STREAM: u64 = 100;
 const DESIGN_STREAM: u64 = 200;
 const NOISE_STREAM: u64 = 300;
 
-fn stream(seed: u64, stream: u64) -> ChaCha8Rng {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(stream);
-    rng
+/// The stream of one purpose: the workspace's one derivation of random streams,
+/// [`rng_streams::stream`], with the purpose as a one-element path.
+fn stream(seed: u64, purpose: u64) -> ChaCha8Rng {
+    rng_streams::stream(seed, &[purpose])
 }
 
 /// How many random Latin hypercubes the design picks its training points from.
