@@ -29,7 +29,6 @@
 use gp_core::Tree;
 use gp_core::eval::Evaluator;
 use rand::RngExt;
-use rand::SeedableRng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -45,6 +44,11 @@ pub const DEFAULT_DIVERGENCE_FACTOR: f64 = 10.0;
 
 /// Default number of starts evaluated together (see the module docs).
 pub const DEFAULT_BLOCK_LEN: usize = 512;
+
+/// The path tag of the start subsample's stream ([`StartSelection::Subsample`]): ASCII
+/// `"SUBSAMPL"`, a one-element path, so its path differs from every `[generation, slot]` path
+/// of the engine even when the two seeds are equal.
+const SUBSAMPLE_STREAM: u64 = u64::from_be_bytes(*b"SUBSAMPL");
 
 /// A fed-back output regressor of one model: variable `var` is the prediction of slot `slot`
 /// `lag` steps back.
@@ -633,7 +637,9 @@ pub enum StartSelection {
     All,
     /// A deterministic subsample: the starts are cut into segments of `segment_len`
     /// consecutive starts, and `ceil(fraction · segments)` of them (at least one) are drawn
-    /// without replacement by a ChaCha8 stream seeded with `seed`, then kept in time order.
+    /// without replacement by the ChaCha8 stream `gp_core::rng::stream(seed, &[SUBSAMPLE_STREAM])`
+    /// (the workspace's one derivation of streams, with a tag of its own), then kept in time
+    /// order.
     /// Contiguous segments keep the evaluation batched and copy-free.
     Subsample {
         /// Starts per segment (≥ 1).
@@ -741,7 +747,7 @@ impl Starts {
         if let StartSelection::Subsample { fraction, seed, .. } = selection {
             let keep =
                 ((fraction * segments.len() as f64).ceil() as usize).clamp(1, segments.len());
-            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let mut rng = gp_core::rng::stream(seed, &[SUBSAMPLE_STREAM]);
             // Partial Fisher–Yates over indices, then back to time order.
             let mut idx: Vec<usize> = (0..segments.len()).collect();
             for i in 0..keep {
