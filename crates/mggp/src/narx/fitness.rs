@@ -30,6 +30,7 @@ use super::data::NarxRun;
 use super::error::NarxError;
 use super::metrics::variance;
 use super::objective::{HorizonConfig, HorizonObjective, refine};
+use super::predict::DivergenceBounds;
 use super::spec::NarxSpec;
 use crate::fitness::{Candidate, Evaluation, Fitness};
 use crate::model::Model;
@@ -152,6 +153,8 @@ pub struct HorizonFitness<'a> {
     lm: LevenbergMarquardt,
     filter: RefineFilter,
     refine_limit: usize,
+    /// Bounds fixed beforehand; `None`: from `runs`.
+    divergence_bounds: Option<DivergenceBounds>,
     counters: Counters,
 }
 
@@ -169,6 +172,7 @@ impl<'a> HorizonFitness<'a> {
             lm: super::identify::horizon_solver(),
             filter: RefineFilter::default(),
             refine_limit: usize::MAX,
+            divergence_bounds: None,
             counters: Counters::default(),
         }
     }
@@ -199,6 +203,15 @@ impl<'a> HorizonFitness<'a> {
         self
     }
 
+    /// Judges divergence against `bounds` fixed beforehand instead of the range of its runs
+    /// (see [`HorizonObjective::with_divergence_bounds`]): how the runs other than the
+    /// training runs are scored on the training runs' range. Bounds that do not fit the
+    /// specification make every objective fail, so every score `+∞`.
+    pub fn with_divergence_bounds(mut self, bounds: DivergenceBounds) -> Self {
+        self.divergence_bounds = Some(bounds);
+        self
+    }
+
     /// The work done so far.
     pub fn report(&self) -> FitnessReport {
         let c = &self.counters;
@@ -210,11 +223,24 @@ impl<'a> HorizonFitness<'a> {
         }
     }
 
-    /// The objective of `model` (with the partners, if any).
+    /// The objective of `model` (with the partners, if any, and the fixed divergence bounds,
+    /// if set).
     ///
     /// # Errors
-    /// As [`HorizonObjective::with_partners`].
+    /// As [`HorizonObjective::with_partners`] and
+    /// [`HorizonObjective::with_divergence_bounds`].
     pub fn objective<'m>(&'m self, model: &'m Model) -> Result<HorizonObjective<'m>, NarxError> {
+        let objective = self.objective_with_own_bounds(model)?;
+        match &self.divergence_bounds {
+            Some(b) => objective.with_divergence_bounds(b),
+            None => Ok(objective),
+        }
+    }
+
+    fn objective_with_own_bounds<'m>(
+        &'m self,
+        model: &'m Model,
+    ) -> Result<HorizonObjective<'m>, NarxError> {
         if self.partners.is_empty() {
             HorizonObjective::new(&self.spec, self.runs, self.output, model, &self.config)
         } else {

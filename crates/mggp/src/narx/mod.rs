@@ -75,7 +75,7 @@ pub use objective::{
     HorizonConfig, HorizonObjective, JacobianMode, RefineReport, refine, refine_joint,
 };
 pub use predict::{
-    DEFAULT_BLOCK_LEN, DEFAULT_DIVERGENCE_FACTOR, HorizonPrediction, PredictedSeries, Predictor,
-    Segment, StartSelection, Starts,
+    DEFAULT_BLOCK_LEN, DEFAULT_DIVERGENCE_FACTOR, DivergenceBounds, HorizonPrediction,
+    OutputBounds, PredictedSeries, Predictor, Segment, StartSelection, Starts,
 };
 pub use spec::{Channel, Coupling, NarxSpec, RegressorSpec, RunConstant, Term};

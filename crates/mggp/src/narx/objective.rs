@@ -62,8 +62,8 @@ use super::data::{NarxRun, validate_runs};
 use super::error::NarxError;
 use super::metrics::variance;
 use super::predict::{
-    DEFAULT_BLOCK_LEN, DEFAULT_DIVERGENCE_FACTOR, Recursion, Segment, SensOut, StartSelection,
-    Starts, Workspace, split_by_segments,
+    DEFAULT_BLOCK_LEN, DEFAULT_DIVERGENCE_FACTOR, DivergenceBounds, Recursion, Segment, SensOut,
+    StartSelection, Starts, Workspace, split_by_segments,
 };
 use super::spec::NarxSpec;
 use crate::model::Model;
@@ -352,6 +352,25 @@ impl<'a> HorizonObjective<'a> {
             config: config.clone(),
             initial,
         })
+    }
+
+    /// Judges divergence against `bounds` fixed beforehand (usually
+    /// [`DivergenceBounds::from_runs`] over the training runs) instead of the range of this
+    /// objective's runs; the configured divergence factor still applies. For scoring runs
+    /// other than the training runs (validation, test) on the training runs' range.
+    ///
+    /// # Errors
+    /// [`NarxError::ModelMismatch`] when `bounds` has not one entry per output of the
+    /// specification.
+    pub fn with_divergence_bounds(
+        mut self,
+        bounds: &DivergenceBounds,
+    ) -> Result<HorizonObjective<'a>, NarxError> {
+        bounds.check_outputs(&self.recursion.spec)?;
+        self.bounds = self
+            .recursion
+            .fixed_bounds(bounds, self.config.divergence_factor);
+        Ok(self)
     }
 
     /// Runs `work` on every start segment with its piece of `items` (on rayon when

@@ -22,7 +22,13 @@
 //!
 //! **Divergence.** A prediction is *diverged* when it is not finite or lies farther than
 //! `divergence_factor × R` from the midpoint of the measured output's range, `R` being the
-//! range (max − min) of that output over the runs given (at least `1e-9·max(1, |max|, |min|)`).
+//! range (max − min) of that output (at least `1e-9·max(1, |max|, |min|)`). By default the
+//! range is taken over the runs given (for [`Predictor::k_step`] and
+//! [`Predictor::simulate`]: the one run predicted). A run's own range needs all its future
+//! measurements and moves with the data being judged, so a test run, or a prediction in real
+//! time, should use [`DivergenceBounds`] fixed beforehand, usually
+//! [`DivergenceBounds::from_runs`] over the training runs
+//! ([`Predictor::with_divergence_bounds`]); the factor still applies.
 //! A diverged value is replaced by NaN, which then propagates along its start's recursion; the
 //! horizon objective turns any NaN into the worst objective `+∞`. Nothing panics.
 
@@ -366,14 +372,27 @@ impl<'a> Recursion<'a> {
         self.slots
             .iter()
             .map(|s| {
-                let (lo, hi) = runs
-                    .iter()
-                    .flat_map(|r| r.outputs[s.output].iter().copied())
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                        (a.min(v), b.max(v))
-                    });
-                let range = (hi - lo).max(1e-9 * lo.abs().max(hi.abs()).max(1.0));
+                let (lo, hi) = measured_range(runs, s.output);
+                let range = (hi - lo).max(range_floor(lo, hi));
                 (0.5 * (lo + hi), factor * range)
+            })
+            .collect()
+    }
+
+    /// Divergence bounds `(midpoint, half-width)` per slot from bounds fixed beforehand.
+    ///
+    /// # Panics
+    /// If `bounds` has no entry for a slot's output: callers check
+    /// [`DivergenceBounds::check_outputs`] against the specification first.
+    #[track_caller]
+    pub(crate) fn fixed_bounds(&self, bounds: &DivergenceBounds, factor: f64) -> Vec<(f64, f64)> {
+        self.slots
+            .iter()
+            .map(|s| {
+                let b = bounds.outputs[s.output];
+                // 2·half_range is the range exactly (a power-of-two scaling), so bounds from
+                // the same runs give the same half-width as `bounds` bit for bit.
+                (b.midpoint, factor * (2.0 * b.half_range))
             })
             .collect()
     }
@@ -862,6 +881,172 @@ impl PredictedSeries {
     }
 }
 
+/// `(min, max)` of output `output`'s measured samples over `runs` (`(+∞, −∞)` when there are
+/// none).
+fn measured_range(runs: &[NarxRun], output: usize) -> (f64, f64) {
+    runs.iter()
+        .flat_map(|r| r.outputs[output].iter().copied())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        })
+}
+
+/// The smallest range a divergence bound uses, `1e-9·max(1, |lo|, |hi|)`: a constant output
+/// (range 0) would otherwise call every prediction that is not exactly the constant diverged.
+fn range_floor(lo: f64, hi: f64) -> f64 {
+    1e-9 * lo.abs().max(hi.abs()).max(1.0)
+}
+
+/// The divergence bound of one output: predictions farther than `divergence_factor × 2 ×
+/// half_range` from `midpoint` are diverged (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct OutputBounds {
+    /// Middle of the measured range, `(max + min) / 2`.
+    pub midpoint: f64,
+    /// Half the measured range, `(max − min) / 2`; finite and `> 0`.
+    pub half_range: f64,
+}
+
+/// Divergence bounds fixed beforehand, one [`OutputBounds`] per output channel of a
+/// [`NarxSpec`] (in the specification's order), so that runs other than the training runs
+/// (validation, test, a prediction in real time) are judged against the same range as the
+/// training runs instead of their own (see the module docs and
+/// [`Predictor::with_divergence_bounds`]).
+///
+/// Built by [`DivergenceBounds::from_runs`] or checked by [`DivergenceBounds::new`]; a file
+/// is checked the same way when it is read (serde), so every value held is finite with a
+/// half-range `> 0`.
+///
+/// # Examples
+/// ```
+/// use mggp::narx::{Channel, Coupling, DivergenceBounds, NarxRun, NarxSpec};
+/// let spec = NarxSpec::new(vec![Channel::new("u", [1])], vec![Channel::new("y", [1])],
+///                          vec![], Coupling::Uncoupled).unwrap();
+/// let run = NarxRun { name: "train".into(), inputs: vec![vec![0.0; 4]],
+///                     outputs: vec![vec![1.0, 3.0, 2.0, 5.0]], constants: vec![] };
+/// let b = DivergenceBounds::from_runs(&spec, &[run]).unwrap();
+/// assert_eq!(b.outputs()[0].midpoint, 3.0);
+/// assert_eq!(b.outputs()[0].half_range, 2.0);
+/// let json = serde_json::to_string(&b).unwrap();
+/// assert_eq!(serde_json::from_str::<DivergenceBounds>(&json).unwrap(), b);
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "UncheckedBounds", into = "UncheckedBounds")]
+pub struct DivergenceBounds {
+    outputs: Vec<OutputBounds>,
+}
+
+/// The serialised form of [`DivergenceBounds`], checked on the way in.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct UncheckedBounds {
+    outputs: Vec<OutputBounds>,
+}
+
+impl TryFrom<UncheckedBounds> for DivergenceBounds {
+    type Error = NarxError;
+    fn try_from(raw: UncheckedBounds) -> Result<Self, NarxError> {
+        DivergenceBounds::new(raw.outputs)
+    }
+}
+
+impl From<DivergenceBounds> for UncheckedBounds {
+    fn from(b: DivergenceBounds) -> Self {
+        UncheckedBounds { outputs: b.outputs }
+    }
+}
+
+impl DivergenceBounds {
+    /// Bounds given per output, checked.
+    ///
+    /// # Errors
+    /// [`NarxError::InvalidConfig`] naming the output when a midpoint is not finite or a
+    /// half-range is not finite and `> 0`, or when no output is given.
+    pub fn new(outputs: Vec<OutputBounds>) -> Result<DivergenceBounds, NarxError> {
+        if outputs.is_empty() {
+            return Err(NarxError::InvalidConfig {
+                name: "divergence_bounds",
+                value: "no outputs".into(),
+                expected: "one bound per output channel",
+            });
+        }
+        for (j, b) in outputs.iter().enumerate() {
+            if !b.midpoint.is_finite() {
+                return Err(NarxError::InvalidConfig {
+                    name: "divergence_bounds.midpoint",
+                    value: format!("output {j}: {}", b.midpoint),
+                    expected: "a finite number",
+                });
+            }
+            if !(b.half_range.is_finite() && b.half_range > 0.0) {
+                return Err(NarxError::InvalidConfig {
+                    name: "divergence_bounds.half_range",
+                    value: format!("output {j}: {}", b.half_range),
+                    expected: "finite and > 0",
+                });
+            }
+        }
+        Ok(DivergenceBounds { outputs })
+    }
+
+    /// The bounds of every output channel of `spec` over the measured outputs of `runs`
+    /// (usually the training runs): midpoint and half of `max − min` over all their samples.
+    ///
+    /// A constant output (range 0) gets the range `1e-9·max(1, |max|, |min|)` instead, the
+    /// same floor the default bounds use, so that the bounds equal the default ones of the
+    /// same runs bit for bit.
+    ///
+    /// # Errors
+    /// A run's validation error ([`validate_runs`]), and [`NarxError::NoData`] when an output
+    /// has no sample in any run.
+    pub fn from_runs(spec: &NarxSpec, runs: &[NarxRun]) -> Result<DivergenceBounds, NarxError> {
+        validate_runs(spec, runs)?;
+        let outputs = spec
+            .outputs()
+            .iter()
+            .enumerate()
+            .map(|(j, channel)| {
+                let (lo, hi) = measured_range(runs, j);
+                if lo > hi {
+                    return Err(NarxError::NoData {
+                        reason: format!(
+                            "output `{}` has no sample in the {} runs given, so it has no range",
+                            channel.name,
+                            runs.len()
+                        ),
+                    });
+                }
+                let range = (hi - lo).max(range_floor(lo, hi));
+                Ok(OutputBounds {
+                    midpoint: 0.5 * (lo + hi),
+                    half_range: 0.5 * range,
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        DivergenceBounds::new(outputs)
+    }
+
+    /// The bounds, one per output channel, in the specification's order.
+    pub fn outputs(&self) -> &[OutputBounds] {
+        &self.outputs
+    }
+
+    /// Whether these bounds have one entry per output of `spec`.
+    pub(crate) fn check_outputs(&self, spec: &NarxSpec) -> Result<(), NarxError> {
+        let n = spec.outputs().len();
+        if self.outputs.len() == n {
+            Ok(())
+        } else {
+            Err(NarxError::ModelMismatch {
+                reason: format!(
+                    "divergence bounds for {} outputs, the specification has {n}",
+                    self.outputs.len()
+                ),
+            })
+        }
+    }
+}
+
 /// One or several output models, iterated jointly: the user-facing prediction entry point.
 ///
 /// # Examples
@@ -889,6 +1074,8 @@ pub struct Predictor<'a> {
     recursion: Recursion<'a>,
     params: Vec<f64>,
     divergence_factor: f64,
+    /// Bounds fixed beforehand; `None`: from the runs predicted.
+    divergence_bounds: Option<DivergenceBounds>,
     parallel: bool,
 }
 
@@ -907,6 +1094,7 @@ impl<'a> Predictor<'a> {
             recursion,
             params,
             divergence_factor: DEFAULT_DIVERGENCE_FACTOR,
+            divergence_bounds: None,
             parallel: true,
         })
     }
@@ -935,6 +1123,63 @@ impl<'a> Predictor<'a> {
         self
     }
 
+    /// Judges divergence against `bounds` fixed beforehand (usually
+    /// [`DivergenceBounds::from_runs`] over the training runs) instead of the range of the runs
+    /// predicted; the divergence factor still applies. Without it (the default) the bounds
+    /// come from the runs predicted (see the module docs).
+    ///
+    /// # Errors
+    /// [`NarxError::ModelMismatch`] when `bounds` has not one entry per output of the
+    /// specification.
+    ///
+    /// # Examples
+    /// A test run that climbs far beyond the training range: judged by its own range the
+    /// model's free run never diverges; judged by the training range it does.
+    /// ```
+    /// use gp_core::{Symbol, Tree};
+    /// use mggp::Model;
+    /// use mggp::narx::{Channel, Coupling, DivergenceBounds, NarxRun, NarxSpec, Predictor};
+    /// let spec = NarxSpec::new(vec![Channel::new("u", [1])], vec![Channel::new("y", [1])],
+    ///                          vec![], Coupling::Uncoupled).unwrap();
+    /// // y(k) = y(k-1) + u(k-1): an integrator.
+    /// let model = Model::new(vec![Tree::leaf(Symbol::Var(0)), Tree::leaf(Symbol::Var(1))],
+    ///                        0.0, vec![1.0, 1.0]);
+    /// let run = |name: &str, n: usize, step: f64| {
+    ///     let u = vec![step; n];
+    ///     let y: Vec<f64> = (0..n).map(|k| step * k as f64).collect();
+    ///     NarxRun { name: name.into(), inputs: vec![u], outputs: vec![y], constants: vec![] }
+    /// };
+    /// let train = run("train", 10, 0.1); // y in [0, 0.9]
+    /// let test = run("test", 200, 1.0); // y in [0, 199]
+    /// let bounds = DivergenceBounds::from_runs(&spec, &[train]).unwrap();
+    /// let own = Predictor::single(&spec, 0, &model).unwrap();
+    /// assert!(own.simulate(&test).unwrap().values[0].iter().all(|v| v.is_finite()));
+    /// let fixed = own.clone().with_divergence_bounds(bounds).unwrap();
+    /// assert!(fixed.simulate(&test).unwrap().values[0].iter().any(|v| v.is_nan()));
+    /// ```
+    pub fn with_divergence_bounds(
+        mut self,
+        bounds: DivergenceBounds,
+    ) -> Result<Predictor<'a>, NarxError> {
+        bounds.check_outputs(&self.recursion.spec)?;
+        self.divergence_bounds = Some(bounds);
+        Ok(self)
+    }
+
+    /// The bounds fixed by [`Predictor::with_divergence_bounds`], if any.
+    pub fn divergence_bounds(&self) -> Option<&DivergenceBounds> {
+        self.divergence_bounds.as_ref()
+    }
+
+    /// The `(midpoint, half-width)` per slot for predicting `runs`.
+    fn bounds(&self, runs: &[NarxRun]) -> Vec<(f64, f64)> {
+        match &self.divergence_bounds {
+            // Checked against the specification when set.
+            Some(b) => self.recursion.fixed_bounds(b, self.divergence_factor),
+            None => self.recursion.bounds(runs, self.divergence_factor),
+        }
+    }
+
     /// Whether segments run on rayon (default true; results are identical either way).
     pub fn with_parallel(mut self, parallel: bool) -> Predictor<'a> {
         self.parallel = parallel;
@@ -952,7 +1197,8 @@ impl<'a> Predictor<'a> {
     }
 
     /// Iterated predictions over horizons `1..=horizon` from every start of `runs` chosen by
-    /// `selection` (see [`Starts::new`]); divergence bounds come from `runs`.
+    /// `selection` (see [`Starts::new`]); divergence bounds come from `runs` unless fixed by
+    /// [`Predictor::with_divergence_bounds`].
     ///
     /// # Errors
     /// A run's validation error, or [`Starts::new`]'s.
@@ -970,7 +1216,7 @@ impl<'a> Predictor<'a> {
             selection,
             DEFAULT_BLOCK_LEN,
         )?;
-        let bounds = self.recursion.bounds(runs, self.divergence_factor);
+        let bounds = self.bounds(runs);
         let values =
             self.recursion
                 .predict_all(runs, &starts, &self.params, &bounds, self.parallel);
@@ -1005,7 +1251,7 @@ impl<'a> Predictor<'a> {
             StartSelection::All,
             DEFAULT_BLOCK_LEN,
         )?;
-        let bounds = self.recursion.bounds(runs, self.divergence_factor);
+        let bounds = self.bounds(runs);
         let values =
             self.recursion
                 .predict_all(runs, &starts, &self.params, &bounds, self.parallel);
@@ -1060,7 +1306,7 @@ impl<'a> Predictor<'a> {
             len: 1,
         };
         let m = self.recursion.slots.len();
-        let bounds = self.recursion.bounds(runs, self.divergence_factor);
+        let bounds = self.bounds(runs);
         let mut pred = vec![0.0; horizon * m];
         self.recursion.run_segment(
             &mut Workspace::default(),
@@ -1108,6 +1354,279 @@ impl<'a> Predictor<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::narx::spec::{Channel, Coupling};
+    use gp_core::Symbol;
+    use proptest::prelude::*;
+
+    /// One input `u`, two outputs `x` and `a` with lags 1 and 2, coupled or not.
+    fn spec2(coupling: Coupling) -> NarxSpec {
+        NarxSpec::new(
+            vec![Channel::new("u", [1])],
+            vec![Channel::new("x", [1, 2]), Channel::new("a", [1, 2])],
+            vec![],
+            coupling,
+        )
+        .unwrap()
+    }
+
+    fn run2(name: &str, u: Vec<f64>, x: Vec<f64>, a: Vec<f64>) -> NarxRun {
+        NarxRun {
+            name: name.into(),
+            inputs: vec![u],
+            outputs: vec![x, a],
+            constants: vec![],
+        }
+    }
+
+    /// `y(k) = y(k−1) + u(k−1)`, an integrator, as a model of output 0 (variables of
+    /// [`spec2`] uncoupled: 0 = u(k−1), 1 = x(k−1), 2 = x(k−2)).
+    fn integrator() -> Model {
+        Model::new(
+            vec![Tree::leaf(Symbol::Var(0)), Tree::leaf(Symbol::Var(1))],
+            0.0,
+            vec![1.0, 1.0],
+        )
+    }
+
+    /// A ramp `x(k) = step·k` driven by `u = step`, which the integrator predicts exactly.
+    fn ramp(name: &str, n: usize, step: f64) -> NarxRun {
+        run2(
+            name,
+            vec![step; n],
+            (0..n).map(|k| step * k as f64).collect(),
+            vec![0.0; n],
+        )
+    }
+
+    fn diverged(values: &[f64]) -> usize {
+        values.iter().filter(|v| v.is_nan()).count()
+    }
+
+    /// A test run whose own range is huge: judged by its own range the integrator never
+    /// diverges (it predicts the run exactly); judged by the training range (x in [0, 0.9],
+    /// so beyond 0.45 ± 10·0.9) it does, from x = 9.45 on, in every prediction kind.
+    #[test]
+    fn training_bounds_report_divergence_own_bounds_do_not() {
+        let spec = spec2(Coupling::Uncoupled);
+        let model = integrator();
+        let train = ramp("train", 10, 0.1);
+        let test = ramp("test", 300, 1.0);
+        let bounds = DivergenceBounds::from_runs(&spec, std::slice::from_ref(&train)).unwrap();
+        assert_eq!(bounds.outputs()[0].midpoint, 0.45);
+        assert_eq!(bounds.outputs()[0].half_range, 0.45);
+        let own = Predictor::single(&spec, 0, &model).unwrap();
+        let fixed = own.clone().with_divergence_bounds(bounds.clone()).unwrap();
+        assert!(own.divergence_bounds().is_none());
+        assert_eq!(fixed.divergence_bounds(), Some(&bounds));
+
+        let free_own = own.simulate(&test).unwrap();
+        assert_eq!(diverged(&free_own.values[0]), 0);
+        assert_eq!(free_own.values[0], &test.outputs[0][free_own.first..]);
+        let free_fixed = fixed.simulate(&test).unwrap();
+        // x(k) = k is diverged once k − 0.45 > 9, i.e. from time 10 on (NaN then propagates
+        // to the end).
+        let first_nan = free_fixed.values[0]
+            .iter()
+            .position(|v| v.is_nan())
+            .unwrap();
+        assert_eq!(first_nan + free_fixed.first, 10);
+        assert_eq!(diverged(&free_fixed.values[0]), 300 - 10);
+
+        let k_own = own.k_step(&test, 5).unwrap();
+        assert_eq!(diverged(&k_own.values[0]), 0);
+        let k_fixed = fixed.k_step(&test, 5).unwrap();
+        assert!(diverged(&k_fixed.values[0]) > 250);
+
+        let runs = [train.clone(), test.clone()];
+        let h_own = own.predict_horizons(&runs, 3, StartSelection::All).unwrap();
+        let h_fixed = fixed
+            .predict_horizons(&runs, 3, StartSelection::All)
+            .unwrap();
+        let count = |h: &HorizonPrediction| {
+            (0..h.starts().len())
+                .filter(|&i| h.get(0, i, 3).is_nan())
+                .count()
+        };
+        assert_eq!(count(&h_own), 0);
+        assert!(count(&h_fixed) > 250);
+        // The training run itself stays inside its own bounds either way.
+        // (Its starts 2..=7 are the first six.)
+        assert!((0..6).all(|i| h_fixed.get(0, i, 3).is_finite()));
+    }
+
+    /// The factor still applies to fixed bounds: at factor 1000 the same test run is inside.
+    #[test]
+    fn the_factor_scales_fixed_bounds() {
+        let spec = spec2(Coupling::Uncoupled);
+        let model = integrator();
+        let bounds = DivergenceBounds::from_runs(&spec, &[ramp("train", 10, 0.1)]).unwrap();
+        let p = Predictor::single(&spec, 0, &model)
+            .unwrap()
+            .with_divergence_factor(1000.0)
+            .with_divergence_bounds(bounds)
+            .unwrap();
+        // 0.45 + 1000·0.9 = 900.45 > 299.
+        assert_eq!(
+            diverged(&p.simulate(&ramp("test", 300, 1.0)).unwrap().values[0]),
+            0
+        );
+    }
+
+    #[test]
+    fn bounds_round_trip_through_json_bit_for_bit() {
+        let spec = spec2(Coupling::Coupled);
+        let x: Vec<f64> = (0..40)
+            .map(|k| (k as f64 * 0.37).sin() * 1e-3 + 1.0 / 3.0)
+            .collect();
+        let a: Vec<f64> = (0..40).map(|k| (k as f64 * 0.11).cos() * 7.3e5).collect();
+        let b = DivergenceBounds::from_runs(&spec, &[run2("r", vec![0.0; 40], x, a)]).unwrap();
+        let json = serde_json::to_string(&b).unwrap();
+        let back: DivergenceBounds = serde_json::from_str(&json).unwrap();
+        assert_eq!(back.outputs().len(), 2);
+        for (p, q) in b.outputs().iter().zip(back.outputs()) {
+            assert_eq!(p.midpoint.to_bits(), q.midpoint.to_bits());
+            assert_eq!(p.half_range.to_bits(), q.half_range.to_bits());
+        }
+    }
+
+    #[test]
+    fn bad_bounds_are_clear_errors() {
+        let ob = |midpoint, half_range| OutputBounds {
+            midpoint,
+            half_range,
+        };
+        let field = |r: Result<DivergenceBounds, NarxError>| match r {
+            Err(NarxError::InvalidConfig { name, value, .. }) => format!("{name}: {value}"),
+            other => panic!("expected InvalidConfig, got {other:?}"),
+        };
+        assert_eq!(
+            field(DivergenceBounds::new(vec![ob(0.0, 1.0), ob(f64::NAN, 1.0)])),
+            "divergence_bounds.midpoint: output 1: NaN"
+        );
+        assert_eq!(
+            field(DivergenceBounds::new(vec![ob(0.0, -2.0)])),
+            "divergence_bounds.half_range: output 0: -2"
+        );
+        for bad in [0.0, f64::NAN, f64::INFINITY] {
+            assert!(
+                field(DivergenceBounds::new(vec![ob(0.0, bad)]))
+                    .starts_with("divergence_bounds.half_range: output 0")
+            );
+        }
+        assert!(field(DivergenceBounds::new(vec![ob(f64::INFINITY, 1.0)])).contains("midpoint"));
+        assert!(field(DivergenceBounds::new(vec![])).contains("no outputs"));
+        // A file is checked the same way.
+        let err = serde_json::from_str::<DivergenceBounds>(
+            r#"{"outputs":[{"midpoint":0.0,"half_range":-1.0}]}"#,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("half_range") && err.contains("-1"), "{err}");
+        let err = serde_json::from_str::<DivergenceBounds>(
+            r#"{"outputs":[{"midpoint":0.0,"half_range":1.0}],"extra":1}"#,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("extra"), "{err}");
+        // Bounds of another specification do not fit.
+        let one = DivergenceBounds::new(vec![ob(0.0, 1.0)]).unwrap();
+        let model = integrator();
+        let p = Predictor::single(&spec2(Coupling::Uncoupled), 0, &model).unwrap();
+        assert!(matches!(
+            p.with_divergence_bounds(one),
+            Err(NarxError::ModelMismatch { .. })
+        ));
+    }
+
+    #[test]
+    fn constant_output_gets_the_documented_floor_and_no_runs_is_an_error() {
+        let spec = spec2(Coupling::Uncoupled);
+        let b = DivergenceBounds::from_runs(
+            &spec,
+            &[run2("c", vec![0.0; 5], vec![-3e9; 5], vec![0.5; 5])],
+        )
+        .unwrap();
+        assert_eq!(b.outputs()[0].midpoint, -3e9);
+        assert_eq!(b.outputs()[0].half_range, 0.5 * 1e-9 * 3e9);
+        assert_eq!(b.outputs()[1].half_range, 0.5 * 1e-9);
+        assert!(matches!(
+            DivergenceBounds::from_runs(&spec, &[]),
+            Err(NarxError::NoData { .. })
+        ));
+    }
+
+    /// A linear model of each output with random weights (some stable, some not, so that
+    /// divergence happens): the variables of [`spec2`] are u(k−1), own lags, and in coupled
+    /// mode the other output's lags.
+    fn linear_models(coupling: Coupling, w: &[f64]) -> Vec<Model> {
+        let vars = match coupling {
+            Coupling::Uncoupled => 3,
+            Coupling::Coupled => 5,
+        };
+        (0..2)
+            .map(|o| {
+                let genes = (0..vars)
+                    .map(|v| Tree::leaf(Symbol::Var(v as u16)))
+                    .collect();
+                Model::new(genes, w[o * 6], w[o * 6 + 1..o * 6 + 1 + vars].to_vec())
+            })
+            .collect()
+    }
+
+    fn same_bits(a: &[f64], b: &[f64]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+        /// With bounds fixed to `from_runs` of the runs predicted, every prediction (horizon,
+        /// k-step, free run) equals the default's bit for bit, diverged values included.
+        #[test]
+        fn bounds_from_the_predicted_runs_equal_the_default(
+            coupled in any::<bool>(),
+            w in prop::collection::vec(-1.3f64..1.3, 12),
+            data in prop::collection::vec(-5.0f64..5.0, 3 * 60),
+            n in 8usize..60,
+            scale in prop::sample::select(vec![1e-6, 1.0, 1e4]),
+            horizon in 1usize..6,
+            factor in prop::sample::select(vec![0.05, 1.0, 10.0]),
+        ) {
+            let coupling = if coupled { Coupling::Coupled } else { Coupling::Uncoupled };
+            let spec = spec2(coupling);
+            let col = |c: usize, from: usize, len: usize| -> Vec<f64> {
+                data[c * 60 + from..c * 60 + from + len].iter().map(|v| v * scale).collect()
+            };
+            let runs = [
+                run2("a", col(0, 0, n), col(1, 0, n), col(2, 0, n)),
+                run2("b", col(0, 60 - n, n), col(1, 60 - n, n), col(2, 60 - n, n)),
+            ];
+            let models = linear_models(coupling, &w);
+            let pairs = [(0, &models[0]), (1, &models[1])];
+            let default = Predictor::new(&spec, &pairs).unwrap().with_divergence_factor(factor);
+            let fixed = default
+                .clone()
+                .with_divergence_bounds(DivergenceBounds::from_runs(&spec, &runs).unwrap())
+                .unwrap();
+            let h0 = default.predict_horizons(&runs, horizon, StartSelection::All).unwrap();
+            let h1 = fixed.predict_horizons(&runs, horizon, StartSelection::All).unwrap();
+            prop_assert!(same_bits(&h0.values, &h1.values));
+            for run in &runs {
+                let own = default
+                    .clone()
+                    .with_divergence_bounds(
+                        DivergenceBounds::from_runs(&spec, std::slice::from_ref(run)).unwrap(),
+                    )
+                    .unwrap();
+                let (s0, s1) = (default.simulate(run).unwrap(), own.simulate(run).unwrap());
+                let (k0, k1) = (default.k_step(run, horizon).unwrap(), own.k_step(run, horizon).unwrap());
+                for slot in 0..2 {
+                    prop_assert!(same_bits(&s0.values[slot], &s1.values[slot]));
+                    prop_assert!(same_bits(&k0.values[slot], &k1.values[slot]));
+                }
+            }
+        }
+    }
 
     /// The fused sensitivity passes equal the plain left-to-right sum bit for bit, for any
     /// number of terms (one pass or several), with and without the divergence mask.

@@ -9,7 +9,10 @@
 //! 2. **Polish**: the `polish_members` lowest-error members of the final front are refined
 //!    again on the polish starts (all starts by default); every member is scored on the
 //!    training runs and, when given, on the validation runs: horizon MSE, P-step Theil
-//!    coefficient and free-run RMS.
+//!    coefficient and free-run RMS. Divergence on the validation runs is judged against the
+//!    training runs' range ([`Identified::divergence_bounds`], a [`DivergenceBounds`]), not
+//!    the validation runs' own; score test runs the same way with
+//!    [`Predictor::with_divergence_bounds`].
 //! 3. **Choice** ([`SelectionRule`]).
 //!
 //! **Coupled models** see the lags of every output and are iterated jointly. A candidate for
@@ -71,7 +74,7 @@ use crate::narx::error::NarxError;
 use crate::narx::fitness::{HorizonFitness, RefineFilter};
 use crate::narx::metrics::{MetricsSummary, mse};
 use crate::narx::objective::HorizonConfig;
-use crate::narx::predict::{Predictor, StartSelection};
+use crate::narx::predict::{DivergenceBounds, Predictor, StartSelection};
 use crate::narx::spec::{Coupling, NarxSpec};
 
 /// Largest horizon `P` [`IdentifyConfig::validate`] accepts (as many steps as a run has at
@@ -318,19 +321,22 @@ pub struct FrontMember<M = Model> {
     /// The objective (horizon MSE, eq. 4, or the free-run MSE) on the polish starts of the
     /// training runs.
     pub horizon_mse: f64,
-    /// The same on the validation runs (all starts), if any were given.
+    /// The same on the validation runs (all starts), if any were given, with divergence
+    /// judged against the training runs' range ([`Identified::divergence_bounds`]).
     pub validation_horizon_mse: Option<f64>,
     /// The P-step error on the training runs: the mean over runs of Theil's coefficient of
     /// the `horizon`-step-ahead prediction (iterated with the partners when coupled);
     /// infinity when it diverges or no run is long enough.
     pub horizon_theil: f64,
-    /// The same on the validation runs, if any were given.
+    /// The same on the validation runs, if any were given (divergence judged against the
+    /// training runs' range).
     pub validation_horizon_theil: Option<f64>,
     /// The free-run (simulation) RMS on the training runs in the output's units, pooled over
     /// runs, after the initialisation window ([`IdentifyConfig::free_run_skip`]); infinity
     /// when a free run diverges.
     pub free_run_rms: f64,
-    /// The same on the validation runs, if any were given.
+    /// The same on the validation runs, if any were given (divergence judged against the
+    /// training runs' range).
     pub validation_free_run_rms: Option<f64>,
 }
 
@@ -388,6 +394,10 @@ pub struct Identified {
     pub generations: usize,
     /// Where the time went.
     pub timings: Timings,
+    /// The divergence bounds of the training runs ([`DivergenceBounds::from_runs`]), which
+    /// the validation runs were scored with; give them to
+    /// [`Predictor::with_divergence_bounds`] to score test runs the same way.
+    pub divergence_bounds: DivergenceBounds,
 }
 
 impl Identified {
@@ -505,6 +515,8 @@ impl<'a> Identification<'a> {
             None => default_partners(spec, train, output)?,
         };
         check_partners(spec, output, &partners)?;
+        // Runs other than the training runs are judged against the training range.
+        let divergence_bounds = DivergenceBounds::from_runs(spec, train)?;
         let checked = config.mggp.validate()?;
         let regressors = Regressors::build(spec, output, train)?;
         let ps = spec
@@ -596,6 +608,7 @@ impl<'a> Identification<'a> {
                 config.objective_on(spec, validation, StartSelection::All, val_weights),
             )
             .with_partners(partners.clone())
+            .with_divergence_bounds(divergence_bounds.clone())
         });
         // The members with the lowest evolution error are polished (ties to the simpler).
         let mut by_error: Vec<usize> = (0..result.front.len()).collect();
@@ -632,12 +645,12 @@ impl<'a> Identification<'a> {
                     one_step_mse: mse(regressors.target(), &one_step),
                     horizon_mse,
                     validation_horizon_mse: validate.as_ref().map(|v| v.screen(&model)),
-                    horizon_theil: scores.p_step(train, &model),
+                    horizon_theil: scores.p_step(train, None, &model),
                     validation_horizon_theil: (!validation.is_empty())
-                        .then(|| scores.p_step(validation, &model)),
-                    free_run_rms: scores.free_run(train, &model),
+                        .then(|| scores.p_step(validation, Some(&divergence_bounds), &model)),
+                    free_run_rms: scores.free_run(train, None, &model),
                     validation_free_run_rms: (!validation.is_empty())
-                        .then(|| scores.free_run(validation, &model)),
+                        .then(|| scores.free_run(validation, Some(&divergence_bounds), &model)),
                     model,
                 }
             })
@@ -681,6 +694,7 @@ impl<'a> Identification<'a> {
                 refined: report.refined,
                 phases: result.times,
             },
+            divergence_bounds,
         })
     }
 }
@@ -760,10 +774,26 @@ impl Scoring<'_> {
         models
     }
 
+    /// The predictor of `model` with its partners (the default divergence factor, as
+    /// always for these scores); divergence judged against `bounds` when given (runs other
+    /// than the training runs), else against the runs predicted (the default, kept for the
+    /// training runs so that their scores do not move).
+    fn predictor<'m>(
+        &'m self,
+        model: &'m Model,
+        bounds: Option<&DivergenceBounds>,
+    ) -> Option<Predictor<'m>> {
+        let predictor = Predictor::new(self.spec, &self.models(model)).ok()?;
+        match bounds {
+            Some(b) => predictor.with_divergence_bounds(b.clone()).ok(),
+            None => Some(predictor),
+        }
+    }
+
     /// The mean over `runs` of Theil's coefficient of the P-step-ahead prediction; infinity
     /// when it fails or is not finite.
-    fn p_step(&self, runs: &[NarxRun], model: &Model) -> f64 {
-        let Ok(predictor) = Predictor::new(self.spec, &self.models(model)) else {
+    fn p_step(&self, runs: &[NarxRun], bounds: Option<&DivergenceBounds>, model: &Model) -> f64 {
+        let Some(predictor) = self.predictor(model, bounds) else {
             return f64::INFINITY;
         };
         match predictor.k_step_metrics(runs, self.horizon) {
@@ -773,8 +803,8 @@ impl Scoring<'_> {
     }
 
     /// The pooled free-run RMS over `runs` after the initialisation window.
-    fn free_run(&self, runs: &[NarxRun], model: &Model) -> f64 {
-        let Ok(predictor) = Predictor::new(self.spec, &self.models(model)) else {
+    fn free_run(&self, runs: &[NarxRun], bounds: Option<&DivergenceBounds>, model: &Model) -> f64 {
+        let Some(predictor) = self.predictor(model, bounds) else {
             return f64::INFINITY;
         };
         free_run_rms(&predictor, runs, self.skip).map_or(f64::INFINITY, |r| finite_or_inf(r[0]))
@@ -844,4 +874,68 @@ pub fn free_run_rms(
         });
     }
     Ok(sum.into_iter().map(|s| (s / count as f64).sqrt()).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::narx::spec::Channel;
+
+    /// The validation scores are the scores with the training runs' bounds, which the result
+    /// carries: recomputed through the public API with those bounds they agree bit for bit.
+    #[test]
+    fn validation_runs_are_scored_with_the_training_bounds() {
+        let spec = NarxSpec::new(
+            vec![Channel::new("u", [1])],
+            vec![Channel::new("y", [1])],
+            vec![],
+            Coupling::Uncoupled,
+        )
+        .unwrap();
+        let run = |phase: usize, amplitude: f64| {
+            let u: Vec<f64> = (0..120)
+                .map(|k| amplitude * ((((k + phase) * 37 % 17) as f64) - 8.0) / 8.0)
+                .collect();
+            let mut y = vec![0.0; 120];
+            for k in 1..120 {
+                y[k] = 0.6 * y[k - 1] + 0.5 * u[k - 1] * u[k - 1];
+            }
+            NarxRun {
+                name: format!("run{phase}"),
+                inputs: vec![u],
+                outputs: vec![y],
+                constants: vec![],
+            }
+        };
+        let train = [run(0, 1.0), run(5, 1.0)];
+        // Ten times the input, a hundred times the output: far outside the training range.
+        let validation = [run(3, 10.0)];
+        let mut config = IdentifyConfig::default();
+        config.mggp.population_size = 20;
+        config.mggp.generations = 3;
+        config.horizon.horizon = 5;
+        let found = Identification::new(&spec, &train, 0, &config)
+            .validation(&validation)
+            .run()
+            .unwrap();
+        let bounds = DivergenceBounds::from_runs(&spec, &train).unwrap();
+        assert_eq!(found.divergence_bounds, bounds);
+        for member in &found.front {
+            let fixed = Predictor::single(&spec, 0, &member.model)
+                .unwrap()
+                .with_divergence_bounds(bounds.clone())
+                .unwrap();
+            let want = free_run_rms(&fixed, &validation, config.free_run_skip)
+                .map_or(f64::INFINITY, |r| finite_or_inf(r[0]));
+            let got = member.validation_free_run_rms.unwrap();
+            assert_eq!(got.to_bits(), want.to_bits(), "{got} vs {want}");
+            let theil = fixed
+                .k_step_metrics(&validation, config.horizon.horizon)
+                .map_or(f64::INFINITY, |m| {
+                    finite_or_inf(MetricsSummary::of(&m[0]).mean.theil)
+                });
+            let got = member.validation_horizon_theil.unwrap();
+            assert_eq!(got.to_bits(), theil.to_bits(), "{got} vs {theil}");
+        }
+    }
 }
