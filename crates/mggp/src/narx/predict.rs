@@ -1412,8 +1412,14 @@ mod tests {
         let train = ramp("train", 10, 0.1);
         let test = ramp("test", 300, 1.0);
         let bounds = DivergenceBounds::from_runs(&spec, std::slice::from_ref(&train)).unwrap();
-        assert_eq!(bounds.outputs()[0].midpoint, 0.45);
-        assert_eq!(bounds.outputs()[0].half_range, 0.45);
+        assert_eq!(
+            bounds.outputs()[0].midpoint.to_bits(),
+            (0.5 * (0.1 * 9.0_f64)).to_bits()
+        );
+        assert_eq!(
+            bounds.outputs()[0].half_range.to_bits(),
+            (0.5 * (0.1 * 9.0_f64)).to_bits()
+        );
         let own = Predictor::single(&spec, 0, &model).unwrap();
         let fixed = own.clone().with_divergence_bounds(bounds.clone()).unwrap();
         assert!(own.divergence_bounds().is_none());
@@ -1546,9 +1552,15 @@ mod tests {
             &[run2("c", vec![0.0; 5], vec![-3e9; 5], vec![0.5; 5])],
         )
         .unwrap();
-        assert_eq!(b.outputs()[0].midpoint, -3e9);
-        assert_eq!(b.outputs()[0].half_range, 0.5 * 1e-9 * 3e9);
-        assert_eq!(b.outputs()[1].half_range, 0.5 * 1e-9);
+        assert_eq!(b.outputs()[0].midpoint.to_bits(), (-3e9f64).to_bits());
+        assert_eq!(
+            b.outputs()[0].half_range.to_bits(),
+            (0.5 * (1e-9 * 3e9_f64)).to_bits()
+        );
+        assert_eq!(
+            b.outputs()[1].half_range.to_bits(),
+            (0.5 * 1e-9f64).to_bits()
+        );
         assert!(matches!(
             DivergenceBounds::from_runs(&spec, &[]),
             Err(NarxError::NoData { .. })

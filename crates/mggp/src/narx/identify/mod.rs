@@ -920,6 +920,31 @@ mod tests {
             .unwrap();
         let bounds = DivergenceBounds::from_runs(&spec, &train).unwrap();
         assert_eq!(found.divergence_bounds, bounds);
+        // Validation runs change no training score, nor the models.
+        let alone = Identification::new(&spec, &train, 0, &config)
+            .run()
+            .unwrap();
+        assert_eq!(alone.divergence_bounds, bounds);
+        assert_eq!(alone.front.len(), found.front.len());
+        for (a, b) in alone.front.iter().zip(&found.front) {
+            assert_eq!(a.model.genes(), b.model.genes());
+            let bits = |m: &Model| {
+                m.parameters()
+                    .iter()
+                    .map(|p| p.to_bits())
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(bits(&a.model), bits(&b.model));
+            for (x, y) in [
+                (a.horizon_mse, b.horizon_mse),
+                (a.horizon_theil, b.horizon_theil),
+                (a.free_run_rms, b.free_run_rms),
+                (a.one_step_mse, b.one_step_mse),
+            ] {
+                assert_eq!(x.to_bits(), y.to_bits());
+            }
+            assert!(a.validation_free_run_rms.is_none());
+        }
         for member in &found.front {
             let fixed = Predictor::single(&spec, 0, &member.model)
                 .unwrap()
