@@ -81,7 +81,7 @@ impl IdentifySettings {
             polish_starts: StartSelection::All,
             selection: SelectionRule::default(),
             initial_models: InitialModels::Linear,
-            frols_individuals: Some(FrolsConfig::default()),
+            frols_candidate: Some(FrolsConfig::default()),
             run_weighting: vec![RunWeighting::Auto, RunWeighting::Pooled],
             ..IdentifyConfig::default()
         };

@@ -1,6 +1,5 @@
-//! The FROLS model as individuals of the initial population
-//! (`IdentifyConfig::frols_individuals`): the identification starts from the classical
-//! identifier's answer, so its front is never worse than FROLS on the training objective.
+//! The FROLS model as a candidate of the final front (`IdentifyConfig::frols_candidate`): the
+//! front is never worse than FROLS on the training objective, and the choice can take it.
 
 use mggp::narx::frols::{FrolsConfig, fit_frols};
 use mggp::narx::identify::{Identification, IdentifyConfig};
@@ -47,7 +46,7 @@ fn the_front_is_never_worse_than_frols_on_the_training_objective() {
     config.mggp.population_size = 24;
     config.mggp.generations = 2;
     config.horizon.horizon = 10;
-    config.frols_individuals = Some(FrolsConfig::default());
+    config.frols_candidate = Some(FrolsConfig::default());
     let found = Identification::new(&spec, &train, 0, &config)
         .run()
         .unwrap();
@@ -68,9 +67,9 @@ fn the_front_is_never_worse_than_frols_on_the_training_objective() {
         "front {best} vs FROLS {frols_mse}"
     );
 
-    // Without the FROLS individuals the same tiny budget stays well above it: the test
+    // Without the FROLS candidate the same tiny budget stays well above it: the test
     // measures what the seeds bring, not what the budget finds.
-    config.frols_individuals = None;
+    config.frols_candidate = None;
     let plain = Identification::new(&spec, &train, 0, &config)
         .run()
         .unwrap();

@@ -185,13 +185,17 @@ pub struct IdentifyConfig {
     /// Individuals of the initial population besides the random ones.
     pub initial_models: InitialModels,
     /// When set, the polynomial NARX model that FROLS with these settings fits on the
-    /// training runs, its weights refined like the final polish (same starts, solver budget
-    /// and partners), joins the initial population ([`model_individuals`]: packed into the
-    /// gene limits, and its leading terms alone), so the evolution starts from the classical
-    /// identifier's answer. Default `None`: FROLS's cost grows with the number of
-    /// regressors to the power of the degree (560 candidates for 13 regressors at degree 3,
-    /// about a second on 24,000 rows), which a generic default should not impose.
-    pub frols_individuals: Option<FrolsConfig>,
+    /// training runs ([`crate::narx::frols`]), its weights polished like the front's (same
+    /// starts, budget, solver and partners), joins the final front unless a member at most as
+    /// complex is at least as accurate; the choice then treats it like any member, and a
+    /// coupled system's joint polish refines it with the others. The evolution never beats
+    /// the classical identifier by less than nothing: its front can only gain. Default
+    /// `None`: FROLS's cost grows with the number of regressors to the power of the degree
+    /// (560 candidates for 13 regressors at degree 3, about a second on 24,000 rows), which
+    /// a generic default should not impose. (To start the evolution from such a model
+    /// instead, pass [`model_individuals`] to [`Identification::initial_individuals`]; that
+    /// measured slower, `docs/bench-records/2026-12-17-frols-candidate.md`.)
+    pub frols_candidate: Option<FrolsConfig>,
     /// How the runs' errors are weighed, per output: entry `j` for output `j`, the last entry
     /// for the outputs beyond; empty means [`RunWeighting::Pooled`] for all.
     pub run_weighting: Vec<RunWeighting>,
@@ -217,7 +221,7 @@ impl Default for IdentifyConfig {
             polish_members: 6,
             selection: SelectionRule::default(),
             initial_models: InitialModels::default(),
-            frols_individuals: None,
+            frols_candidate: None,
             run_weighting: Vec::new(),
             free_run_skip: 0,
         }
@@ -245,7 +249,7 @@ impl IdentifyConfig {
                 expected: "at least one function symbol (no variables or constants)",
             });
         }
-        if let Some(frols) = &self.frols_individuals {
+        if let Some(frols) = &self.frols_candidate {
             frols.validate()?;
         }
         self.filter.validate()
@@ -583,17 +587,6 @@ impl<'a> Identification<'a> {
             InitialModels::Linear => linear_individuals(spec, output, config.mggp.max_genes)?,
         };
         seeds.extend(extra.into_iter().filter(|s| !s.is_empty()));
-        if let Some(frols) = &config.frols_individuals {
-            let fitted = fit_frols_output(spec, train, output, &frols.validate()?)?;
-            let polished = if config.polish_iterations > 0 {
-                polisher(spec, train, output, config, &train_weights, &partners)
-                    .score(fitted.model(), 0.0)
-                    .1
-            } else {
-                fitted.model().clone()
-            };
-            seeds.extend(model_individuals(&polished, &config.mggp));
-        }
         let result = crate::engine::run_seeded(
             &checked,
             &ps,
@@ -643,32 +636,48 @@ impl<'a> Identification<'a> {
             horizon: config.horizon.horizon,
             skip: config.free_run_skip,
         };
+        let member = |model: Model, horizon_mse: f64| -> FrontMember {
+            let one_step = model.predict(&columns);
+            FrontMember {
+                complexity: model.complexity(),
+                one_step_mse: mse(regressors.target(), &one_step),
+                horizon_mse,
+                validation_horizon_mse: validate.as_ref().map(|v| v.screen(&model)),
+                horizon_theil: scores.p_step(train, None, &model),
+                validation_horizon_theil: (!validation.is_empty())
+                    .then(|| scores.p_step(validation, Some(&divergence_bounds), &model)),
+                free_run_rms: scores.free_run(train, None, &model),
+                validation_free_run_rms: (!validation.is_empty())
+                    .then(|| scores.free_run(validation, Some(&divergence_bounds), &model)),
+                model,
+            }
+        };
         let mut front: Vec<FrontMember> = result
             .front
             .par_iter()
             .zip(&polish_this)
-            .map(|(member, &go)| {
+            .map(|(m, &go)| {
                 let (horizon_mse, model) = if go {
-                    polish.score(&member.model, 0.0)
+                    polish.score(&m.model, 0.0)
                 } else {
-                    (polish.screen(&member.model), member.model.clone())
+                    (polish.screen(&m.model), m.model.clone())
                 };
-                let one_step = model.predict(&columns);
-                FrontMember {
-                    complexity: model.complexity(),
-                    one_step_mse: mse(regressors.target(), &one_step),
-                    horizon_mse,
-                    validation_horizon_mse: validate.as_ref().map(|v| v.screen(&model)),
-                    horizon_theil: scores.p_step(train, None, &model),
-                    validation_horizon_theil: (!validation.is_empty())
-                        .then(|| scores.p_step(validation, Some(&divergence_bounds), &model)),
-                    free_run_rms: scores.free_run(train, None, &model),
-                    validation_free_run_rms: (!validation.is_empty())
-                        .then(|| scores.free_run(validation, Some(&divergence_bounds), &model)),
-                    model,
-                }
+                member(model, horizon_mse)
             })
             .collect();
+        if let Some(frols) = &config.frols_candidate {
+            // The classical identifier's model, polished like the front, competes in the
+            // choice unless a simpler member is at least as accurate.
+            let fitted = fit_frols_output(spec, train, output, &frols.validate()?)?;
+            let (horizon_mse, model) = polish.score(fitted.model(), 0.0);
+            let complexity = model.complexity();
+            let dominated = front
+                .iter()
+                .any(|m| m.complexity <= complexity && m.horizon_mse <= horizon_mse);
+            if horizon_mse.is_finite() && !dominated {
+                front.push(member(model, horizon_mse));
+            }
+        }
         front.sort_by(|a, b| {
             a.complexity
                 .cmp(&b.complexity)
