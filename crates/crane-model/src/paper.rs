@@ -63,7 +63,7 @@ const DESIGN_CANDIDATES: usize = 100;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Design {
-    /// A maximin Latin hypercube: of [`DESIGN_CANDIDATES`] random Latin hypercubes, the one
+    /// A maximin Latin hypercube: of 100 random Latin hypercubes, the one
     /// whose closest pair of points (in the unit square) is farthest apart (the default). A
     /// single random hypercube can pair short ropes with light loads and long ropes with
     /// heavy ones; a model trained on it never sees a heavy load on a short rope, which is

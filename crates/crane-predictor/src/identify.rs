@@ -63,6 +63,9 @@ impl IdentifySettings {
     ///   variance (a plain ARX already reaches about `1e-6` for position and `1e-4` for
     ///   sway), at most four per generation;
     /// * the linear and the physics individuals join the initial population;
+    /// * the polished degree-3 FROLS model joins the final front as a candidate
+    ///   (`frols_candidate`): without it coupled sway lost to FROLS by 12–14 % at the paper's
+    ///   budget (`docs/bench-records/2026-12-17-frols-candidate.md`);
     /// * the runs are weighed per output: position `Auto` (balanced when uncoupled), sway
     ///   `Pooled`. *Position:* without sway lags, its error is dominated by the load
     ///   reaction `m g α`, which the model cannot see and which grows with the load;
