@@ -19,7 +19,7 @@ use crane_predictor::identify::{
     FrontMember, StepMetrics, arx_terminals, evaluate, fit_arx, fit_frols_pair,
 };
 use crane_predictor::identify::{IdentifiedPair, RunWeighting, identify_pair};
-use crane_predictor::model_file::{ModelFile, ModelKind, StoredModel};
+use crane_predictor::model_file::{ModelFile, ModelKind, StoredModel, training_bounds};
 use crane_predictor::runs::{channel, narx_run, narx_spec};
 use crane_predictor::terminals::Coupling;
 use crane_predictor::{CraneModel, Identified, IdentifySettings, Output, TerminalConfig, identify};
@@ -490,7 +490,7 @@ impl Reproduce {
         stage(key, "figures", &mut timings, t, "SVG + PNG");
 
         let t = Instant::now();
-        self.save_models(&dir, &settings, &arx_config, &fits)?;
+        self.save_models(&dir, &train, &settings, &arx_config, &fits)?;
         if let Some(c) = &coupled {
             let file = ModelFile {
                 kind: ModelKind::Mggp,
@@ -506,6 +506,7 @@ impl Reproduce {
                     .collect(),
                 settings: serde_json::to_value(&c.settings)?,
                 seed: Some(c.settings.identify.mggp.seed),
+                divergence_bounds: Some(training_bounds(&c.settings.terminals, &train)?),
             };
             file.save(&dir.join("mggp-coupled.model.json"))?;
         }
@@ -527,6 +528,7 @@ impl Reproduce {
                 .collect(),
             settings: serde_json::to_value(&frols.config)?,
             seed: None,
+            divergence_bounds: Some(training_bounds(&frols.terminals, &train)?),
         };
         file.save(&dir.join("frols-coupled.model.json"))?;
         stage(key, "model files", &mut timings, t, "JSON");
@@ -617,6 +619,7 @@ impl Reproduce {
     fn save_models(
         &self,
         dir: &Path,
+        train: &[Run],
         settings: &IdentifySettings,
         arx_config: &TerminalConfig,
         fits: &[OutputFit],
@@ -637,6 +640,7 @@ impl Reproduce {
                 .collect(),
             settings: serde_json::to_value(settings)?,
             seed: Some(self.seed),
+            divergence_bounds: Some(training_bounds(&settings.terminals, train)?),
         };
         mggp.save(&dir.join("mggp.model.json"))?;
         let arx = ModelFile {
@@ -648,6 +652,7 @@ impl Reproduce {
                 .collect(),
             settings: serde_json::Value::Null,
             seed: None,
+            divergence_bounds: Some(training_bounds(arx_config, train)?),
         };
         arx.save(&dir.join("arx.model.json"))?;
         Ok(())

@@ -716,3 +716,81 @@ pub fn evaluate(
     }
     Ok(out)
 }
+
+/// [`evaluate`] with divergence bounds fixed beforehand: with `Some(bounds)` (usually a
+/// model file's [`crate::ModelFile::divergence_bounds`], the training runs' range from
+/// [`crate::model_file::training_bounds`]) a prediction is diverged when it leaves the
+/// default factor times that range ([`Predictor::with_divergence_bounds`]), as it would be
+/// in real time; with `None`, against each run's own range, exactly as [`evaluate`].
+///
+/// `bounds` has one entry per output of `narx_spec(terminals)` (`x`, then `alpha`).
+///
+/// # Errors
+/// As [`evaluate`], and bounds of another number of outputs.
+///
+/// # Examples
+/// A sway model `alpha(k) = 1.1·alpha(k-1)` that drifts away from small test swings: judged
+/// by the test runs' own range its 20-step prediction stays finite; judged by a tight
+/// training range it diverges (NaN metrics).
+/// ```
+/// use crane_model::Run;
+/// use crane_predictor::identify::evaluate_with_bounds;
+/// use crane_predictor::model_file::training_bounds;
+/// use crane_predictor::{CraneModel, Output, TerminalConfig};
+/// use gp_core::{Symbol, Tree};
+/// let terminals = TerminalConfig::simulation();
+/// let t = terminals.terminals(Output::Sway);
+/// assert_eq!(t[5].name(), "alpha(k-1)");
+/// let sway = CraneModel::new(Output::Sway, t, vec![Tree::leaf(Symbol::Var(5))], 0.0, vec![1.1])
+///     .unwrap();
+/// let run = |name: &str, scale: f64| Run { name: name.into(), ts: 0.1, l: 1.0, m: 10.0,
+///     u: vec![0.0; 60], x: vec![0.0; 60],
+///     alpha: (0..60).map(|k| scale * (0.3 * k as f64).sin()).collect(), dx: None, dalpha: None };
+/// let test = [run("test", 1.0)];
+/// let own = evaluate_with_bounds(&[&sway], &terminals, &test, &[20], None).unwrap();
+/// assert!(own[0].per_run[0].mse.is_finite());
+/// let bounds = training_bounds(&terminals, &[run("train", 1e-3)]).unwrap();
+/// let fixed = evaluate_with_bounds(&[&sway], &terminals, &test, &[20], Some(&bounds)).unwrap();
+/// assert!(fixed[0].per_run[0].mse.is_nan());
+/// ```
+pub fn evaluate_with_bounds(
+    models: &[&CraneModel],
+    terminals: &TerminalConfig,
+    runs: &[Run],
+    steps: &[usize],
+    bounds: Option<&mggp::narx::DivergenceBounds>,
+) -> Result<Vec<StepMetrics>, PredictorError> {
+    let spec = narx_spec(terminals)?;
+    let nruns = narx_runs(runs, terminals)?;
+    for m in models {
+        if m.terminals() != terminals.terminals(m.output()).as_slice() {
+            return Err(PredictorError::InvalidData {
+                reason: format!(
+                    "the {} model's terminals differ from the terminal set",
+                    m.output()
+                ),
+            });
+        }
+    }
+    let pairs: Vec<(usize, &Model)> = models
+        .iter()
+        .map(|m| (channel(m.output()), m.model()))
+        .collect();
+    let predictor = match bounds {
+        Some(b) => Predictor::new(&spec, &pairs)?.with_divergence_bounds(b.clone())?,
+        None => Predictor::new(&spec, &pairs)?,
+    };
+    let mut out = Vec::new();
+    for &k in steps {
+        let per_slot = predictor.k_step_metrics(&nruns, k)?;
+        for (slot, per_run) in per_slot.into_iter().enumerate() {
+            out.push(StepMetrics {
+                steps: k,
+                output: models[slot].output(),
+                summary: MetricsSummary::of(&per_run),
+                per_run,
+            });
+        }
+    }
+    Ok(out)
+}

@@ -12,7 +12,9 @@ use crane_model::{DataSet, Role, Run};
 use crane_predictor::Output;
 use crane_predictor::export::{self, Language, WeightStyle, check_function_name};
 use crane_predictor::identify::{self, IdentifySettings, Progress};
-use crane_predictor::model_file::{ModelFile, ModelKind, StoredModel, write_atomic};
+use crane_predictor::model_file::{
+    ModelFile, ModelKind, StoredModel, training_bounds, write_atomic,
+};
 use crane_predictor::paths::{check_output, same_file};
 use indicatif::{ProgressBar, ProgressStyle};
 use mggp::narx::frols::{FrolsConfig, StopCriterion};
@@ -818,6 +820,7 @@ fn fit(
                 models: baseline_models(pair, &outputs, config.coupling),
                 settings: serde_json::to_value(config)?,
                 seed: None,
+                divergence_bounds: None,
             }
         }
         FitMethod::Frols(config) => {
@@ -841,8 +844,14 @@ fn fit(
                 models,
                 settings: serde_json::json!({ "frols": config }),
                 seed: None,
+                divergence_bounds: None,
             }
         }
+    };
+    // The training runs' range: `predict` and `evaluate` judge divergence against it.
+    let file = ModelFile {
+        divergence_bounds: Some(training_bounds(&file.terminal_config, fit_runs)?),
+        ..file
     };
     tracing::info!(total_s = t.elapsed().as_secs_f64(), "fitting done");
     print!("{}", stored_models(&file.models, table.wide));
@@ -861,9 +870,11 @@ fn fit(
                 })
             })
             .collect::<Result<Vec<_>>>()?;
+        let terminal_config = identify::arx_terminals(orders);
         let file = ModelFile {
             kind: ModelKind::Arx,
-            terminal_config: identify::arx_terminals(orders),
+            divergence_bounds: Some(training_bounds(&terminal_config, fit_runs)?),
+            terminal_config,
             models,
             settings: serde_json::to_value(orders)?,
             seed: None,
@@ -1022,6 +1033,8 @@ fn fit_mggp(
         models,
         settings: serde_json::to_value(settings)?,
         seed: Some(settings.identify.mggp.seed),
+        // Set by `fit`, as for every method.
+        divergence_bounds: None,
     })
 }
 
@@ -1186,6 +1199,22 @@ fn load_model(path: &Path) -> Result<ModelFile> {
     })
 }
 
+/// Says on standard error which model files have no divergence bounds (version-1 files),
+/// so their predictions are judged against the range of each run predicted.
+fn note_without_bounds(files: &[ModelFile], paths: &[PathBuf]) {
+    for (file, path) in files.iter().zip(paths) {
+        if file.divergence_bounds.is_none() {
+            eprintln!(
+                "note: {} has no divergence bounds (a format-version-1 file): a prediction is \
+                 judged against {} times the range of the run it predicts, not of the training \
+                 runs; fit again to store them",
+                path.display(),
+                mggp::narx::DEFAULT_DIVERGENCE_FACTOR
+            );
+        }
+    }
+}
+
 /// One predicted output of `predict`: its model, and its series on the run as the model's
 /// file maps it (`nrun`).
 struct PredictedColumn<'a> {
@@ -1230,7 +1259,9 @@ fn one_model_per_output(files: &[ModelFile], paths: &[PathBuf]) -> Result<()> {
 /// The `steps`-ahead prediction of `run` by each file on its own, with the run as that
 /// file's terminal set maps it. A pair stored together (coupled or not) is iterated jointly
 /// as it was fitted; models from different files are uncoupled (a coupled model's file holds
-/// its partner too, so another file cannot add a model of either output).
+/// its partner too, so another file cannot add a model of either output). A file's
+/// divergence bounds (the training range), when it has them, judge its predictions
+/// ([`ModelFile::predictor`]); a version-1 file's are judged against the run's own range.
 fn predict_files(
     files: &[ModelFile],
     run: &Run,
@@ -1238,15 +1269,8 @@ fn predict_files(
 ) -> Result<Vec<(mggp::narx::NarxRun, mggp::narx::PredictedSeries)>> {
     let mut predicted = Vec::with_capacity(files.len());
     for file in files {
-        let spec = crane_predictor::runs::narx_spec(&file.terminal_config)?;
         let nrun = crane_predictor::runs::narx_run(run, &file.terminal_config)?;
-        let pairs: Vec<(usize, &mggp::Model)> = file
-            .models
-            .iter()
-            .map(|m| (m.model.output().index(), m.model.model()))
-            .collect();
-        let predictor = mggp::narx::Predictor::new(&spec, &pairs)
-            .map_err(crane_predictor::PredictorError::from)?;
+        let predictor = file.predictor()?;
         let series = predictor
             .k_step(&nrun, steps)
             .map_err(crane_predictor::PredictorError::from)?;
@@ -1298,6 +1322,7 @@ fn predict(model_paths: &[PathBuf], run_path: &Path, steps: usize, out: &Path) -
         .map(|p| load_model(p))
         .collect::<Result<_>>()?;
     one_model_per_output(&files, model_paths)?;
+    note_without_bounds(&files, model_paths);
     let run = Run::load(run_path)?;
     let predicted = predict_files(&files, &run, steps)?;
     let (mut columns, rows) = common_columns(&files, &predicted);
@@ -1351,6 +1376,7 @@ fn evaluate(model_paths: &[PathBuf], data: &Path, role: &str, steps: &[usize]) -
         .map(|p| load_model(p))
         .collect::<Result<_>>()?;
     one_model_per_output(&files, model_paths)?;
+    note_without_bounds(&files, model_paths);
     let set = load_set(data)?;
     let role = match role {
         "test" => Role::Test,

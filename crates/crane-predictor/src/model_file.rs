@@ -6,7 +6,7 @@
 //! ```json
 //! {
 //!   "format": "crane-predictor-model",
-//!   "version": 1,
+//!   "version": 2,
 //!   "kind": "mggp",
 //!   "terminal_config": { "input_lags": [1, 2, 3, 4, 5], "output_lags": [1, 2, 3],
 //!                        "coupling": "uncoupled", "run_constants": true },
@@ -18,9 +18,18 @@
 //!     "genes": ["alpha(k-2)", "1/l * alpha(k-1)", …],
 //!     "bias": 0.0, "weights": [-0.9987, …],
 //!     "metrics": { "horizon_mse": 1.2e-6, … }
-//!   } ]
+//!   } ],
+//!   "divergence_bounds": { "outputs": [ { "midpoint": 0.4, "half_range": 0.5 },
+//!                                       { "midpoint": 0.0, "half_range": 0.1 } ] }
 //! }
 //! ```
+//!
+//! `divergence_bounds` (added in version 2) holds the range of the training runs' measured
+//! outputs, one entry per output of [`crate::runs::narx_spec`] (`x`, then `alpha`), whichever
+//! models the file holds; [`ModelFile::predictor`] judges a prediction diverged against it
+//! (`mggp::narx::Predictor::with_divergence_bounds`), not against the range of the run being
+//! predicted, which would need that run's future measurements. A file without it (every
+//! version-1 file) falls back to the run's own range. Version 1 files still load.
 //!
 //! Genes are infix expressions in the language of `gp_core::text` over the terminal names;
 //! constants and weights are written in the shortest form that reads back to the same `f64`,
@@ -30,18 +39,26 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use crane_model::Run;
 use gp_core::text::{parse_infix, to_infix};
+use mggp::Model;
+use mggp::narx::{DivergenceBounds, Predictor};
 use serde::{Deserialize, Serialize};
 
 use crate::error::PredictorError;
 use crate::model::{CraneModel, primitive_set};
+use crate::runs::{narx_runs, narx_spec};
 use crate::terminals::{Output, Terminal, TerminalConfig};
 
 /// The `format` field of every model file.
 pub const FORMAT: &str = "crane-predictor-model";
 
-/// The format version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The format version this build writes; it reads every version from
+/// [`OLDEST_FORMAT_VERSION`] to this one. Version 2 added `divergence_bounds`.
+pub const FORMAT_VERSION: u32 = 2;
+
+/// The oldest format version this build reads (version 1: no `divergence_bounds`).
+pub const OLDEST_FORMAT_VERSION: u32 = 1;
 
 /// What produced a model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -79,11 +96,15 @@ pub struct ModelFile {
     pub settings: serde_json::Value,
     /// The master seed of the identification, if any.
     pub seed: Option<u64>,
+    /// The divergence bounds of the training runs, one per output of
+    /// [`crate::runs::narx_spec`] (`x`, `alpha`), usually [`training_bounds`]; `None` (a
+    /// version-1 file): predictions are judged against the range of the run predicted.
+    pub divergence_bounds: Option<DivergenceBounds>,
 }
 
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct FileV1 {
+struct FileJson {
     format: String,
     version: u32,
     kind: ModelKind,
@@ -93,6 +114,39 @@ struct FileV1 {
     #[serde(default)]
     settings: serde_json::Value,
     models: Vec<ModelV1>,
+    /// Version 2 on; checked by `DivergenceBounds`'s own deserialisation.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    divergence_bounds: Option<DivergenceBounds>,
+}
+
+/// The divergence bounds of crane training runs (usually those a model was fitted on): the
+/// range of their measured `x` and `alpha` ([`DivergenceBounds::from_runs`] over the runs as
+/// [`narx_runs`] maps them), in the order of [`narx_spec`]'s outputs, for
+/// [`ModelFile::divergence_bounds`].
+///
+/// # Errors
+/// [`PredictorError::InvalidSettings`] for an invalid terminal set,
+/// [`PredictorError::InvalidData`] for a run that does not map, and
+/// [`PredictorError::Narx`] for no runs or runs without samples.
+///
+/// # Examples
+/// ```
+/// use crane_model::Run;
+/// use crane_predictor::TerminalConfig;
+/// use crane_predictor::model_file::training_bounds;
+/// let run = Run { name: "r".into(), ts: 0.1, l: 1.0, m: 10.0, u: vec![0.0; 3],
+///                 x: vec![0.0, 0.5, 1.0], alpha: vec![-0.1, 0.0, 0.1], dx: None, dalpha: None };
+/// let b = training_bounds(&TerminalConfig::simulation(), &[run]).unwrap();
+/// assert_eq!(b.outputs()[0].midpoint, 0.5);
+/// assert_eq!(b.outputs()[1].half_range, 0.1);
+/// ```
+pub fn training_bounds(
+    terminal_config: &TerminalConfig,
+    train: &[Run],
+) -> Result<DivergenceBounds, PredictorError> {
+    let spec = narx_spec(terminal_config)?;
+    let runs = narx_runs(train, terminal_config)?;
+    Ok(DivergenceBounds::from_runs(&spec, &runs)?)
 }
 
 #[derive(Serialize, Deserialize)]
@@ -108,12 +162,14 @@ struct ModelV1 {
 }
 
 /// Checks a model file's `format` and `version` fields before anything else is read, so a
-/// file of another kind or version gets that error, not a list of unknown fields.
+/// file of another kind or version gets that error, not a list of unknown fields; the
+/// version found, one of `oldest..=version`.
 pub(crate) fn check_format(
     value: &serde_json::Value,
     format: &str,
+    oldest: u32,
     version: u32,
-) -> Result<(), PredictorError> {
+) -> Result<u32, PredictorError> {
     match value.get("format").and_then(|f| f.as_str()) {
         Some(f) if f == format => {}
         Some(other) => {
@@ -125,11 +181,26 @@ pub(crate) fn check_format(
         .get("version")
         .and_then(serde_json::Value::as_u64)
         .ok_or_else(|| invalid("version", "missing or not a non-negative integer"))?;
-    if found != u64::from(version) {
-        return Err(PredictorError::UnsupportedVersion {
+    match u32::try_from(found) {
+        Ok(v) if (oldest..=version).contains(&v) => Ok(v),
+        _ => Err(PredictorError::UnsupportedVersion {
             found: u32::try_from(found).unwrap_or(u32::MAX),
             supported: version,
-        });
+        }),
+    }
+}
+
+/// Refuses `divergence_bounds` in a file of a version before the field existed (such a
+/// file was written by hand or by another tool: the field would have been unknown).
+pub(crate) fn check_bounds_version(
+    version: u32,
+    bounds: Option<&DivergenceBounds>,
+) -> Result<(), PredictorError> {
+    if version < 2 && bounds.is_some() {
+        return Err(invalid(
+            "divergence_bounds",
+            format!("not a field of format version {version} (added in version 2)"),
+        ));
     }
     Ok(())
 }
@@ -153,6 +224,29 @@ impl ModelFile {
     /// The outputs of the models, in file order.
     pub fn outputs(&self) -> Vec<Output> {
         self.models.iter().map(|m| m.model.output()).collect()
+    }
+
+    /// A predictor of every stored model, iterated jointly, over
+    /// `runs::narx_spec(&self.terminal_config)` (map runs with [`crate::runs::narx_run`]);
+    /// with the file's [`ModelFile::divergence_bounds`] when it has them, so a prediction is
+    /// diverged when it leaves the training range (times the default divergence factor).
+    ///
+    /// # Errors
+    /// [`PredictorError::InvalidSettings`] for an invalid terminal set,
+    /// [`PredictorError::Narx`] for models that do not form a predictor (a coupled model
+    /// without its partner) or bounds of another number of outputs.
+    pub fn predictor(&self) -> Result<Predictor<'_>, PredictorError> {
+        let spec = narx_spec(&self.terminal_config)?;
+        let pairs: Vec<(usize, &Model)> = self
+            .models
+            .iter()
+            .map(|m| (m.model.output().index(), m.model.model()))
+            .collect();
+        let predictor = Predictor::new(&spec, &pairs)?;
+        Ok(match &self.divergence_bounds {
+            Some(b) => predictor.with_divergence_bounds(b.clone())?,
+            None => predictor,
+        })
     }
 
     /// Serialises to pretty JSON.
@@ -186,7 +280,7 @@ impl ModelFile {
                     .collect(),
             });
         }
-        let file = FileV1 {
+        let file = FileJson {
             format: FORMAT.into(),
             version: FORMAT_VERSION,
             kind: self.kind,
@@ -194,6 +288,7 @@ impl ModelFile {
             seed: self.seed,
             settings: self.settings.clone(),
             models,
+            divergence_bounds: self.divergence_bounds.clone(),
         };
         let mut s =
             serde_json::to_string_pretty(&file).map_err(|e| invalid("<file>", e.to_string()))?;
@@ -201,10 +296,12 @@ impl ModelFile {
         Ok(s)
     }
 
-    /// Checks that the models agree with the terminal set and that no output repeats.
+    /// Checks that the models agree with the terminal set, that no output repeats and that
+    /// the divergence bounds, if any, have one entry per output of the terminal set's
+    /// specification (two: `x` and `alpha`).
     ///
     /// # Errors
-    /// [`PredictorError::InvalidField`] naming the model.
+    /// [`PredictorError::InvalidField`] naming the model or `divergence_bounds`.
     pub fn check(&self) -> Result<(), PredictorError> {
         self.terminal_config
             .validate()
@@ -224,6 +321,15 @@ impl ModelFile {
                 ));
             }
         }
+        if let Some(b) = &self.divergence_bounds {
+            let n = Output::ALL.len();
+            if b.outputs().len() != n {
+                return Err(invalid(
+                    "divergence_bounds.outputs",
+                    format!("{} bounds, expected {n} (x, then alpha)", b.outputs().len()),
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -231,9 +337,12 @@ impl ModelFile {
     ///
     /// # Errors
     /// [`PredictorError::ModelJson`] for malformed JSON or a missing/mistyped field,
-    /// [`PredictorError::UnsupportedVersion`] for a version other than [`FORMAT_VERSION`],
-    /// [`PredictorError::InvalidField`] for a wrong `format`, an unknown terminal, an invalid
-    /// gene expression or an inconsistent model.
+    /// [`PredictorError::UnsupportedVersion`] for a version outside
+    /// [`OLDEST_FORMAT_VERSION`]`..=`[`FORMAT_VERSION`], [`PredictorError::InvalidField`] for
+    /// a wrong `format`, an unknown terminal, an invalid gene expression, an inconsistent
+    /// model, or divergence bounds of the wrong number of outputs or in a version-1 file.
+    /// Bounds that are not finite, or a half-range `<= 0`, are a
+    /// [`PredictorError::ModelJson`] naming the file, the line and the output.
     pub fn from_json(text: &str) -> Result<ModelFile, PredictorError> {
         Self::from_json_named(text, Path::new("<memory>"))
     }
@@ -244,8 +353,17 @@ impl ModelFile {
             message: e.to_string(),
         };
         let value: serde_json::Value = serde_json::from_str(text).map_err(json_err)?;
-        check_format(&value, FORMAT, FORMAT_VERSION)?;
-        let file: FileV1 = serde_json::from_value(value).map_err(json_err)?;
+        let version = check_format(&value, FORMAT, OLDEST_FORMAT_VERSION, FORMAT_VERSION)?;
+        let file: FileJson = match serde_json::from_value(value) {
+            Ok(f) => f,
+            // A value has no positions: the text is parsed again for the line and column.
+            Err(e) => {
+                return Err(json_err(
+                    serde_json::from_str::<FileJson>(text).err().unwrap_or(e),
+                ));
+            }
+        };
+        check_bounds_version(version, file.divergence_bounds.as_ref())?;
         let mut models = Vec::with_capacity(file.models.len());
         for (i, m) in file.models.into_iter().enumerate() {
             let terminals = m
@@ -300,6 +418,7 @@ impl ModelFile {
             models,
             settings: file.settings,
             seed: file.seed,
+            divergence_bounds: file.divergence_bounds,
         };
         out.check()?;
         Ok(out)

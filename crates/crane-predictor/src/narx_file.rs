@@ -4,28 +4,40 @@
 //! a saved file loads back to bit-identical predictions.
 //!
 //! ```json
-//! { "format": "narx-model", "version": 1, "kind": "mggp", "spec": { … },
+//! { "format": "narx-model", "version": 2, "kind": "mggp", "spec": { … },
 //!   "sample_time": 4.0, "seed": 1, "settings": { … },
 //!   "models": [ { "output": "y", "genes": ["u(k-1) * y(k-2)", …], "bias": 0.1,
-//!                 "weights": [ … ], "metrics": { … } } ] }
+//!                 "weights": [ … ], "metrics": { … } } ],
+//!   "divergence_bounds": { "outputs": [ { "midpoint": 2.5, "half_range": 1.5 } ] } }
 //! ```
+//!
+//! `divergence_bounds` (added in version 2) holds the range of the training runs' measured
+//! outputs, one entry per output of the specification (`mggp::narx::DivergenceBounds`);
+//! [`NarxModelFile::predictor`] judges a prediction diverged against it instead of against
+//! the range of the run being predicted, which would need that run's future measurements.
+//! A file without it (every version-1 file) falls back to the run's own range. Version 1
+//! files still load.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use gp_core::text::{parse_infix, to_infix};
 use mggp::Model;
-use mggp::narx::{NarxSpec, Predictor};
+use mggp::narx::{DivergenceBounds, NarxSpec, Predictor};
 use serde::{Deserialize, Serialize};
 
 use crate::error::PredictorError;
-use crate::model_file::{ModelKind, check_format, write_atomic};
+use crate::model_file::{ModelKind, check_bounds_version, check_format, write_atomic};
 
 /// The `format` field of a generic model file.
 pub const NARX_FORMAT: &str = "narx-model";
 
-/// The version this build writes and reads.
-pub const NARX_FORMAT_VERSION: u32 = 1;
+/// The version this build writes; it reads every version from
+/// [`NARX_OLDEST_FORMAT_VERSION`] to this one. Version 2 added `divergence_bounds`.
+pub const NARX_FORMAT_VERSION: u32 = 2;
+
+/// The oldest version this build reads (version 1: no `divergence_bounds`).
+pub const NARX_OLDEST_FORMAT_VERSION: u32 = 1;
 
 /// The largest lag a generic model file may give, in samples (the `narx` command line
 /// writes lags below 20 000): iterating a model needs this many samples of history.
@@ -60,11 +72,15 @@ pub struct NarxModelFile {
     pub settings: serde_json::Value,
     /// The master seed of the identification, if any.
     pub seed: Option<u64>,
+    /// The divergence bounds of the training runs, one per output of `spec`
+    /// ([`DivergenceBounds::from_runs`]); `None` (a version-1 file): predictions are judged
+    /// against the range of the run predicted.
+    pub divergence_bounds: Option<DivergenceBounds>,
 }
 
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct FileV1 {
+struct FileJson {
     format: String,
     version: u32,
     kind: ModelKind,
@@ -76,6 +92,9 @@ struct FileV1 {
     #[serde(default)]
     settings: serde_json::Value,
     models: Vec<ModelV1>,
+    /// Version 2 on; checked by `DivergenceBounds`'s own deserialisation.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    divergence_bounds: Option<DivergenceBounds>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -102,19 +121,28 @@ impl NarxModelFile {
         self.models.iter().map(|m| (m.output, &m.model)).collect()
     }
 
-    /// A predictor of every stored output, iterated jointly.
+    /// A predictor of every stored output, iterated jointly; with the file's
+    /// [`NarxModelFile::divergence_bounds`] when it has them
+    /// ([`Predictor::with_divergence_bounds`]), so a prediction is diverged when it leaves
+    /// the training range (times the default divergence factor).
     ///
     /// # Errors
-    /// As [`Predictor::new`] (never for a file that passed [`NarxModelFile::check`]).
+    /// As [`Predictor::new`] and [`Predictor::with_divergence_bounds`] (never for a file
+    /// that passed [`NarxModelFile::check`]).
     pub fn predictor(&self) -> Result<Predictor<'_>, PredictorError> {
-        Ok(Predictor::new(&self.spec, &self.pairs())?)
+        let predictor = Predictor::new(&self.spec, &self.pairs())?;
+        Ok(match &self.divergence_bounds {
+            Some(b) => predictor.with_divergence_bounds(b.clone())?,
+            None => predictor,
+        })
     }
 
     /// Checks that every model fits the specification, no output repeats, weights are
-    /// finite and the models form a predictor (a coupled model needs its partners).
+    /// finite, the models form a predictor (a coupled model needs its partners) and the
+    /// divergence bounds, if any, have one entry per output of the specification.
     ///
     /// # Errors
-    /// [`PredictorError::InvalidField`] naming the model.
+    /// [`PredictorError::InvalidField`] naming the model or `divergence_bounds`.
     pub fn check(&self) -> Result<(), PredictorError> {
         if self.models.is_empty() {
             return Err(invalid("models", "no model, expected at least one"));
@@ -164,6 +192,18 @@ impl NarxModelFile {
             }
         }
         Predictor::new(&self.spec, &self.pairs()).map_err(|e| invalid("models", e.to_string()))?;
+        if let Some(b) = &self.divergence_bounds {
+            let n = self.spec.outputs().len();
+            if b.outputs().len() != n {
+                return Err(invalid(
+                    "divergence_bounds.outputs",
+                    format!(
+                        "{} bounds, expected {n} (one per output of the spec)",
+                        b.outputs().len()
+                    ),
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -191,7 +231,7 @@ impl NarxModelFile {
                 }
             })
             .collect();
-        let file = FileV1 {
+        let file = FileJson {
             format: NARX_FORMAT.into(),
             version: NARX_FORMAT_VERSION,
             kind: self.kind,
@@ -200,6 +240,7 @@ impl NarxModelFile {
             seed: self.seed,
             settings: self.settings.clone(),
             models,
+            divergence_bounds: self.divergence_bounds.clone(),
         };
         let mut s =
             serde_json::to_string_pretty(&file).map_err(|e| invalid("<file>", e.to_string()))?;
@@ -211,9 +252,13 @@ impl NarxModelFile {
     ///
     /// # Errors
     /// [`PredictorError::ModelJson`] for malformed JSON or a missing/mistyped field,
-    /// [`PredictorError::UnsupportedVersion`], [`PredictorError::InvalidField`] for a wrong
-    /// format, an invalid specification, an unknown output, a gene that does not parse or an
-    /// inconsistent model.
+    /// [`PredictorError::UnsupportedVersion`] for a version outside
+    /// [`NARX_OLDEST_FORMAT_VERSION`]`..=`[`NARX_FORMAT_VERSION`],
+    /// [`PredictorError::InvalidField`] for a wrong format, an invalid specification, an
+    /// unknown output, a gene that does not parse, an inconsistent model, or divergence
+    /// bounds of the wrong number of outputs or in a version-1 file. Bounds that are not
+    /// finite, or a half-range `<= 0`, are a [`PredictorError::ModelJson`] naming the file,
+    /// the line and the output.
     ///
     /// # Examples
     /// ```
@@ -228,7 +273,7 @@ impl NarxModelFile {
     /// let model = Model::new(vec![gene], 0.1, vec![0.1 + 0.2]);
     /// let file = NarxModelFile { kind: ModelKind::Mggp, spec, sample_time: Some(4.0),
     ///     models: vec![NarxStoredModel { output: 0, model, metrics: Default::default() }],
-    ///     settings: serde_json::Value::Null, seed: Some(1) };
+    ///     settings: serde_json::Value::Null, seed: Some(1), divergence_bounds: None };
     /// let text = file.to_json().unwrap();
     /// assert!(text.contains("pump(k-1) * level(k-1)"));
     /// let back = NarxModelFile::from_json(&text).unwrap();
@@ -244,16 +289,22 @@ impl NarxModelFile {
             message: e.to_string(),
         };
         let value: serde_json::Value = serde_json::from_str(text).map_err(json_err)?;
-        check_format(&value, NARX_FORMAT, NARX_FORMAT_VERSION)?;
-        let file: FileV1 = match serde_json::from_value(value) {
+        let version = check_format(
+            &value,
+            NARX_FORMAT,
+            NARX_OLDEST_FORMAT_VERSION,
+            NARX_FORMAT_VERSION,
+        )?;
+        let file: FileJson = match serde_json::from_value(value) {
             Ok(f) => f,
             // A value has no positions: the text is parsed again for the line and column.
             Err(e) => {
                 return Err(json_err(
-                    serde_json::from_str::<FileV1>(text).err().unwrap_or(e),
+                    serde_json::from_str::<FileJson>(text).err().unwrap_or(e),
                 ));
             }
         };
+        check_bounds_version(version, file.divergence_bounds.as_ref())?;
         // The specification is checked again as if built by hand, its sizes first.
         let s = file.spec;
         for (kind, channels) in [("inputs", s.inputs()), ("outputs", s.outputs())] {
@@ -323,6 +374,7 @@ impl NarxModelFile {
             models,
             settings: file.settings,
             seed: file.seed,
+            divergence_bounds: file.divergence_bounds,
         };
         out.check()?;
         Ok(out)
@@ -387,6 +439,19 @@ mod tests {
             models,
             settings: serde_json::json!({"population": 10}),
             seed: Some(3),
+            divergence_bounds: Some(
+                DivergenceBounds::new(vec![
+                    mggp::narx::OutputBounds {
+                        midpoint: 0.25,
+                        half_range: 1.5e-3,
+                    },
+                    mggp::narx::OutputBounds {
+                        midpoint: -2.0,
+                        half_range: 0.1 + 0.2,
+                    },
+                ])
+                .unwrap(),
+            ),
         }
         .to_json()
         .unwrap()

@@ -18,7 +18,8 @@ use mggp::narx::identify::{
     IdentifyConfig, Objective, SelectionRule, free_run_rms, identify_system,
 };
 use mggp::narx::{
-    ArxConfig, ArxGrid, Channel, Coupling, Metrics, NarxRun, NarxSpec, RunConstant, select_arx,
+    ArxConfig, ArxGrid, Channel, Coupling, DEFAULT_DIVERGENCE_FACTOR, DivergenceBounds, Metrics,
+    NarxRun, NarxSpec, RunConstant, select_arx,
 };
 
 /// The most worker threads `--threads` starts (results do not depend on the number).
@@ -670,6 +671,19 @@ fn load_model(path: &Path) -> Result<NarxModelFile> {
     })
 }
 
+/// Says on standard error that a model file has no divergence bounds (a version-1 file),
+/// so its predictions are judged against the range of each run predicted.
+fn note_without_bounds(path: &Path, file: &NarxModelFile) {
+    if file.divergence_bounds.is_none() {
+        eprintln!(
+            "note: {} has no divergence bounds (a format-version-1 file): a prediction is \
+             judged against {DEFAULT_DIVERGENCE_FACTOR} times the range of the run it predicts, \
+             not of the training runs; fit again to store them",
+            path.display()
+        );
+    }
+}
+
 /// Parses DATA arguments (no file is opened).
 fn parse_data(args: &[String]) -> Result<Vec<DataArg>> {
     Ok(args
@@ -814,6 +828,12 @@ fn fit_mggp(
         });
     }
     print_stored(spec, &models);
+    // Every output was identified on the same training runs, so every output's bounds are
+    // those of `DivergenceBounds::from_runs(spec, train)`.
+    let divergence_bounds = match system.outputs.first() {
+        Some(found) => found.divergence_bounds.clone(),
+        None => DivergenceBounds::from_runs(spec, train)?,
+    };
     Ok(NarxModelFile {
         kind: ModelKind::Mggp,
         spec: spec.clone(),
@@ -821,6 +841,7 @@ fn fit_mggp(
         models,
         settings: serde_json::to_value(config)?,
         seed: Some(config.mggp.seed),
+        divergence_bounds: Some(divergence_bounds),
     })
 }
 
@@ -884,6 +905,7 @@ fn fit_arx(spec: &NarxSpec, train: &[NarxRun], validation: &[NarxRun]) -> Result
             metrics: BTreeMap::new(),
         })
         .collect();
+    let divergence_bounds = DivergenceBounds::from_runs(&arx_spec, train)?;
     Ok(NarxModelFile {
         kind: ModelKind::Arx,
         spec: arx_spec,
@@ -891,6 +913,7 @@ fn fit_arx(spec: &NarxSpec, train: &[NarxRun], validation: &[NarxRun]) -> Result
         models,
         settings: serde_json::to_value(choice.config)?,
         seed: None,
+        divergence_bounds: Some(divergence_bounds),
     })
 }
 
@@ -988,6 +1011,7 @@ fn fit_frols_file(
             })),
         }),
         seed: None,
+        divergence_bounds: Some(DivergenceBounds::from_runs(spec, train)?),
     })
 }
 
@@ -1021,6 +1045,7 @@ fn evaluate(model: &Path, data: &[String], steps: &[String], skip: usize) -> Res
     check_skip(skip)?;
     let data = parse_data(data)?;
     let file = load_model(model)?;
+    note_without_bounds(model, &file);
     let runs = load_runs(&file.spec, &data)?;
     let predictor = file.predictor()?;
     // The table is printed whole once every row is computed: an error prints no part of it.
@@ -1121,6 +1146,7 @@ fn predict(model: &Path, data: &str, steps: &str, out: &Path) -> Result<()> {
         &[("--model", model), ("--data", data.path.as_path())],
     )?;
     let file = load_model(model)?;
+    note_without_bounds(model, &file);
     let run = data.load(&file.spec)?;
     let predictor = file.predictor()?;
     let series = match k {

@@ -321,6 +321,7 @@ fn write_sway_model(path: &Path, bias: f64, w: f64) {
         }],
         settings: serde_json::Value::Null,
         seed: None,
+        divergence_bounds: None,
     }
     .save(path)
     .unwrap();

@@ -26,6 +26,7 @@ fn file_of(models: Vec<CraneModel>) -> ModelFile {
             .collect(),
         settings: serde_json::json!({ "population": 200 }),
         seed: Some(42),
+        divergence_bounds: None,
     }
 }
 
@@ -125,13 +126,13 @@ fn field_of(e: &PredictorError) -> &str {
 
 #[test]
 fn bad_files_are_typed_errors_naming_the_field() {
-    let e = edited(|v| v["version"] = 2.into()).unwrap_err();
+    let e = edited(|v| v["version"] = 3.into()).unwrap_err();
     assert!(
         matches!(
             e,
             PredictorError::UnsupportedVersion {
-                found: 2,
-                supported: 1
+                found: 3,
+                supported: 2
             }
         ),
         "{e}"
