@@ -1,5 +1,6 @@
 //! Integration tests of crane-predictor (one test binary, modules beside it).
 
+mod bounds;
 mod cli;
 mod common;
 mod export;

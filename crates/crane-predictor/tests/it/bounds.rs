@@ -1,0 +1,542 @@
+//! Divergence bounds from the training data in both model files and both command lines:
+//! files round-trip them, version-1 files (without them) still load and fall back to the
+//! run's own range, fits store the training runs' range, and `predict`/`evaluate` report a
+//! divergence that the predicted run's own range would hide.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output as ProcessOutput};
+
+use crane_model::{DataSet, Run};
+use crane_predictor::identify::{evaluate, evaluate_with_bounds};
+use crane_predictor::model_file::{FORMAT_VERSION, training_bounds};
+use crane_predictor::narx_file::{NARX_FORMAT_VERSION, NarxModelFile};
+use crane_predictor::{CraneModel, ModelFile, ModelKind, Output, StoredModel, TerminalConfig};
+use gp_core::{Symbol, Tree};
+use mggp::narx::{DivergenceBounds, OutputBounds};
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn run_bin(exe: &str, args: &[&str]) -> ProcessOutput {
+    Command::new(exe)
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .output()
+        .expect("the binary runs")
+}
+
+fn crane(args: &[&str]) -> ProcessOutput {
+    run_bin(env!("CARGO_BIN_EXE_crane-predictor"), args)
+}
+
+fn narx(args: &[&str]) -> ProcessOutput {
+    run_bin(env!("CARGO_BIN_EXE_narx"), args)
+}
+
+/// Runs and expects success; its standard error.
+#[track_caller]
+fn ok_stderr(o: ProcessOutput) -> String {
+    let e = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{e}");
+    e
+}
+
+/// A sway model `alpha(k) = weight·alpha(k-1)` of the simulation terminal set.
+fn sway_model(weight: f64) -> CraneModel {
+    let terminals = TerminalConfig::simulation().terminals(Output::Sway);
+    assert_eq!(terminals[5].name(), "alpha(k-1)");
+    CraneModel::new(
+        Output::Sway,
+        terminals,
+        vec![Tree::leaf(Symbol::Var(5))],
+        0.0,
+        vec![weight],
+    )
+    .unwrap()
+}
+
+fn sway_file(weight: f64, bounds: Option<DivergenceBounds>) -> ModelFile {
+    ModelFile {
+        kind: ModelKind::Mggp,
+        terminal_config: TerminalConfig::simulation(),
+        models: vec![StoredModel {
+            model: sway_model(weight),
+            metrics: Default::default(),
+        }],
+        settings: serde_json::Value::Null,
+        seed: None,
+        divergence_bounds: bounds,
+    }
+}
+
+fn bounds(pairs: &[(f64, f64)]) -> DivergenceBounds {
+    DivergenceBounds::new(
+        pairs
+            .iter()
+            .map(|&(midpoint, half_range)| OutputBounds {
+                midpoint,
+                half_range,
+            })
+            .collect(),
+    )
+    .unwrap()
+}
+
+/// The JSON of `text` as a version-1 file: no `divergence_bounds`, version 1.
+fn as_version_1(text: &str) -> String {
+    let mut v: serde_json::Value = serde_json::from_str(text).unwrap();
+    v.as_object_mut().unwrap().remove("divergence_bounds");
+    v["version"] = 1.into();
+    serde_json::to_string_pretty(&v).unwrap()
+}
+
+#[test]
+fn crane_files_round_trip_their_bounds_bit_for_bit() {
+    // Values with no short decimal form: the file keeps every bit.
+    let b = bounds(&[(0.1 + 0.2, 1.0 / 3.0), (-1e-300, 7.0e-3 / 3.0)]);
+    let file = sway_file(0.5, Some(b.clone()));
+    let text = file.to_json().unwrap();
+    assert!(
+        text.contains(&format!("\"version\": {FORMAT_VERSION}")),
+        "{text}"
+    );
+    assert!(text.contains("\"divergence_bounds\""), "{text}");
+    let back = ModelFile::from_json(&text).unwrap();
+    let got = back.divergence_bounds.clone().unwrap();
+    for (x, y) in got.outputs().iter().zip(b.outputs()) {
+        assert_eq!(x.midpoint.to_bits(), y.midpoint.to_bits());
+        assert_eq!(x.half_range.to_bits(), y.half_range.to_bits());
+    }
+    assert_eq!(back.to_json().unwrap(), text);
+    assert_eq!(back.predictor().unwrap().divergence_bounds(), Some(&b));
+}
+
+#[test]
+fn narx_files_round_trip_their_bounds_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let train = data(dir.path(), "train.csv", 80, 1.0);
+    let m = dir.path().join("m.json");
+    ok_stderr(narx(&[
+        "fit",
+        "--input",
+        "u",
+        "--output",
+        "y",
+        "--train",
+        s(&train),
+        "--method",
+        "arx",
+        "--out",
+        s(&m),
+    ]));
+    let text = std::fs::read_to_string(&m).unwrap();
+    assert!(
+        text.contains(&format!("\"version\": {NARX_FORMAT_VERSION}")),
+        "{text}"
+    );
+    let file = NarxModelFile::from_json(&text).unwrap();
+    assert_eq!(file.to_json().unwrap(), text);
+    let b = file.divergence_bounds.clone().unwrap();
+    assert_eq!(file.predictor().unwrap().divergence_bounds(), Some(&b));
+}
+
+#[test]
+fn version_1_files_load_without_bounds_and_predict_as_before() {
+    let dir = tempfile::tempdir().unwrap();
+    // Crane: a version-1 file (the text a version-1 build wrote) loads, without bounds.
+    let v2 = sway_file(0.5, Some(bounds(&[(0.0, 1.0), (0.0, 1e-3)])));
+    let old = as_version_1(&v2.to_json().unwrap());
+    assert!(old.contains("\"version\": 1"), "{old}");
+    let loaded = ModelFile::from_json(&old).unwrap();
+    assert!(loaded.divergence_bounds.is_none());
+    assert!(loaded.predictor().unwrap().divergence_bounds().is_none());
+    // Saved again it is a version-2 file without bounds, which loads the same way.
+    let again = loaded.to_json().unwrap();
+    assert!(
+        again.contains(&format!("\"version\": {FORMAT_VERSION}")),
+        "{again}"
+    );
+    assert!(!again.contains("divergence_bounds"), "{again}");
+    assert!(
+        ModelFile::from_json(&again)
+            .unwrap()
+            .divergence_bounds
+            .is_none()
+    );
+    // A version-1 file with bounds was not written by any build: refused, naming the field.
+    let mut v: serde_json::Value = serde_json::from_str(&v2.to_json().unwrap()).unwrap();
+    v["version"] = 1.into();
+    let e = ModelFile::from_json(&v.to_string())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("`divergence_bounds`: not a field of format version 1"),
+        "{e}"
+    );
+
+    // Generic: the file the `narx` binary writes, made version 1, loads through the CLI and
+    // predicts what the version-2 file predicts within the training range.
+    let train = data(dir.path(), "train.csv", 80, 1.0);
+    let m2 = dir.path().join("m2.json");
+    ok_stderr(narx(&[
+        "fit",
+        "--input",
+        "u",
+        "--output",
+        "y",
+        "--train",
+        s(&train),
+        "--method",
+        "arx",
+        "--out",
+        s(&m2),
+    ]));
+    let m1 = dir.path().join("m1.json");
+    std::fs::write(&m1, as_version_1(&std::fs::read_to_string(&m2).unwrap())).unwrap();
+    assert!(
+        NarxModelFile::load(&m1)
+            .unwrap()
+            .divergence_bounds
+            .is_none()
+    );
+    let (p1, p2) = (dir.path().join("p1.csv"), dir.path().join("p2.csv"));
+    let e1 = ok_stderr(narx(&[
+        "predict",
+        "--model",
+        s(&m1),
+        "--data",
+        s(&train),
+        "--out",
+        s(&p1),
+    ]));
+    assert!(
+        e1.contains("has no divergence bounds (a format-version-1 file)"),
+        "{e1}"
+    );
+    let e2 = ok_stderr(narx(&[
+        "predict",
+        "--model",
+        s(&m2),
+        "--data",
+        s(&train),
+        "--out",
+        s(&p2),
+    ]));
+    assert!(!e2.contains("no divergence bounds"), "{e2}");
+    assert_eq!(
+        std::fs::read_to_string(&p1).unwrap(),
+        std::fs::read_to_string(&p2).unwrap()
+    );
+}
+
+#[test]
+fn bad_bounds_in_a_file_name_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = sway_file(0.5, Some(bounds(&[(0.0, 1.0), (0.0, 0.1)])));
+    let mut v: serde_json::Value = serde_json::from_str(&good.to_json().unwrap()).unwrap();
+    v["divergence_bounds"]["outputs"][1]["half_range"] = (-0.1).into();
+    let bad = dir.path().join("bad-bounds.json");
+    std::fs::write(&bad, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+    let o = crane(&["export", "--model", s(&bad), "--format", "text"]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        e.contains("bad-bounds.json")
+            && e.contains("divergence_bounds.half_range")
+            && e.contains("output 1: -0.1: expected finite and > 0"),
+        "{e}"
+    );
+    // One bound for the crane's two outputs.
+    v["divergence_bounds"]["outputs"] = serde_json::json!([{"midpoint": 0.0, "half_range": 1.0}]);
+    std::fs::write(&bad, v.to_string()).unwrap();
+    let o = crane(&["evaluate", "--model", s(&bad), "--data", "."]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        e.contains("bad-bounds.json") && e.contains("1 bounds, expected 2 (x, then alpha)"),
+        "{e}"
+    );
+}
+
+/// A data file of `n` rows, `y(k) = 0.8·y(k-1) + 0.3·u(k-1)` with a sine input of amplitude
+/// `amplitude`; the `y` column as written.
+fn data(dir: &Path, name: &str, n: usize, amplitude: f64) -> PathBuf {
+    let mut text = String::from("u,y\n");
+    let mut y = 0.0f64;
+    for k in 0..n {
+        let u = amplitude * (k as f64 * 0.7).sin();
+        text += &format!("{u},{y}\n");
+        y = 0.8 * y + 0.3 * u;
+    }
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// The `y` column of a file written by [`data`].
+fn y_column(path: &Path) -> Vec<f64> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn narx_fit_stores_the_training_range_and_evaluate_judges_by_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let train = data(d, "train.csv", 120, 1.0);
+    // The same system driven 100 times harder: the right model follows it out of the
+    // training range, far beyond 10 training ranges.
+    let test = data(d, "test.csv", 120, 100.0);
+    for method in ["arx", "frols"] {
+        let m = d.join(format!("{method}.json"));
+        ok_stderr(narx(&[
+            "fit",
+            "--input",
+            "u",
+            "--output",
+            "y",
+            "--train",
+            s(&train),
+            "--method",
+            method,
+            "--out",
+            s(&m),
+        ]));
+        // The stored bounds are the training data's range, computed here independently.
+        let y = y_column(&train);
+        let lo = y.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = y.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let file = NarxModelFile::load(&m).unwrap();
+        let b = file.divergence_bounds.clone().unwrap().outputs()[0];
+        assert_eq!(
+            b.midpoint.to_bits(),
+            (0.5 * (lo + hi)).to_bits(),
+            "{method}"
+        );
+        assert_eq!(
+            b.half_range.to_bits(),
+            (0.5 * (hi - lo)).to_bits(),
+            "{method}"
+        );
+
+        // The file's bounds: the free run of the test data diverges, said on standard error.
+        let o = narx(&[
+            "evaluate",
+            "--model",
+            s(&m),
+            "--data",
+            s(&test),
+            "--steps",
+            "free",
+        ]);
+        let e = ok_stderr(o);
+        assert!(
+            e.contains("the free-run prediction of y diverged (NaN or infinite) on 1 of 1 runs"),
+            "{method}: {e}"
+        );
+        let p = d.join("p.csv");
+        let e = ok_stderr(narx(&[
+            "predict",
+            "--model",
+            s(&m),
+            "--data",
+            s(&test),
+            "--out",
+            s(&p),
+        ]));
+        assert!(
+            e.contains("the free-run prediction of y diverged at"),
+            "{method}: {e}"
+        );
+
+        // The same models without bounds (a version-1 file): the test run's own range hides
+        // it, every sample is scored.
+        let old = d.join("old.json");
+        std::fs::write(&old, as_version_1(&std::fs::read_to_string(&m).unwrap())).unwrap();
+        let o = narx(&[
+            "evaluate",
+            "--model",
+            s(&old),
+            "--data",
+            s(&test),
+            "--steps",
+            "free",
+        ]);
+        let table = String::from_utf8_lossy(&o.stdout).into_owned();
+        let e = ok_stderr(o);
+        assert!(!e.contains("diverged"), "{method}: {e}");
+        let row = table.lines().find(|l| l.starts_with(" free")).unwrap();
+        assert!(row.ends_with(" 0"), "{method}: {table}");
+    }
+}
+
+/// A small simulated data set (300 samples per run) in `dir/data`, and one of its test runs.
+fn small_set(dir: &Path) -> (PathBuf, PathBuf) {
+    let data = dir.join("data");
+    ok_stderr(crane(&[
+        "simulate",
+        "--samples",
+        "300",
+        "--seed",
+        "1",
+        "--out",
+        s(&data),
+    ]));
+    let run = data.join("sim-test-l0.9-m10.csv");
+    assert!(run.exists());
+    (data, run)
+}
+
+/// The runs of `runs` with `x` and `alpha` scaled by `factor`.
+fn scaled(runs: &[Run], factor: f64) -> Vec<Run> {
+    runs.iter()
+        .map(|r| Run {
+            x: r.x.iter().map(|v| v * factor).collect(),
+            alpha: r.alpha.iter().map(|v| v * factor).collect(),
+            ..r.clone()
+        })
+        .collect()
+}
+
+#[test]
+fn crane_fit_stores_the_training_range_and_evaluate_judges_by_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, run) = small_set(dir.path());
+    let set = DataSet::load(&data).unwrap();
+    let train: Vec<Run> = set.train().cloned().collect();
+    let test: Vec<Run> = set.test().cloned().collect();
+
+    // `fit` stores the range of the runs it fits on: every training run by default,
+    let m = dir.path().join("arx.json");
+    ok_stderr(crane(&[
+        "fit",
+        "--data",
+        s(&data),
+        "--output",
+        "sway",
+        "--method",
+        "arx",
+        "--out",
+        s(&m),
+    ]));
+    let file = ModelFile::load(&m).unwrap();
+    let want = training_bounds(&file.terminal_config, &train).unwrap();
+    assert_eq!(file.divergence_bounds.as_ref(), Some(&want));
+    // without the held-out validation runs (an evolution of one generation, and the ARX
+    // file beside it).
+    // Only the first training run is fitted on; the others are held out.
+    let held_out = (train.len() - 1).to_string();
+    let mg = dir.path().join("mggp.json");
+    let arx_out = dir.path().join("arx-paper.json");
+    ok_stderr(crane(&[
+        "fit",
+        "--data",
+        s(&data),
+        "--output",
+        "sway",
+        "--population",
+        "12",
+        "--generations",
+        "1",
+        "--horizon",
+        "5",
+        "--validation-runs",
+        &held_out,
+        "--out",
+        s(&mg),
+        "--arx-out",
+        s(&arx_out),
+    ]));
+    let fitted = &train[..1];
+    for path in [&mg, &arx_out] {
+        let file = ModelFile::load(path).unwrap();
+        let want = training_bounds(&file.terminal_config, fitted).unwrap();
+        assert_eq!(
+            file.divergence_bounds.as_ref(),
+            Some(&want),
+            "{}",
+            path.display()
+        );
+        let all = training_bounds(&file.terminal_config, &train).unwrap();
+        assert_ne!(want, all, "the held-out run changes the range");
+    }
+
+    // Persistence, alpha(k) = alpha(k-1): its 20-step prediction is a measured value 20
+    // samples back, so it never leaves a run's own range. Training runs with a sway a
+    // thousand times smaller give bounds the test runs' sway leaves at once.
+    let tight = training_bounds(&TerminalConfig::simulation(), &scaled(&train, 1e-3)).unwrap();
+    let (with, without) = (
+        dir.path().join("with.json"),
+        dir.path().join("without.json"),
+    );
+    sway_file(1.0, Some(tight.clone())).save(&with).unwrap();
+    sway_file(1.0, None).save(&without).unwrap();
+    let n = test.len();
+    let evaluate_cli = |model: &Path| {
+        let o = crane(&[
+            "evaluate",
+            "--model",
+            s(model),
+            "--data",
+            s(&data),
+            "--steps",
+            "20",
+        ]);
+        let table = String::from_utf8_lossy(&o.stdout).into_owned();
+        (ok_stderr(o), table)
+    };
+    let (e, table) = evaluate_cli(&with);
+    assert!(
+        e.contains(&format!("diverged (NaN) on {n} of {n} runs")),
+        "{e}"
+    );
+    let row = table.lines().find(|l| l.starts_with("sway")).unwrap();
+    assert!(row.ends_with(&format!("{n}/{n}")), "{table}");
+    let (e, table) = evaluate_cli(&without);
+    assert!(!e.contains("diverged"), "{e}");
+    assert!(e.contains("has no divergence bounds"), "{e}");
+    let row = table.lines().find(|l| l.starts_with("sway")).unwrap();
+    assert!(row.ends_with(&format!("0/{n}")), "{table}");
+    let out = dir.path().join("p.csv");
+    let e = ok_stderr(crane(&[
+        "predict",
+        "--model",
+        s(&with),
+        "--run",
+        s(&run),
+        "--steps",
+        "20",
+        "--out",
+        s(&out),
+    ]));
+    assert!(
+        e.contains("the 20-step prediction of the sway diverged"),
+        "{e}"
+    );
+
+    // The library agrees: without bounds exactly `evaluate`, with them NaN on every run.
+    let model = sway_model(1.0);
+    let terminals = TerminalConfig::simulation();
+    let plain = evaluate(&[&model], &terminals, &test, &[20]).unwrap();
+    let none = evaluate_with_bounds(&[&model], &terminals, &test, &[20], None).unwrap();
+    for (a, b) in plain[0].per_run.iter().zip(&none[0].per_run) {
+        assert_eq!(a.mse.to_bits(), b.mse.to_bits());
+        assert_eq!(a.theil.to_bits(), b.theil.to_bits());
+    }
+    assert!(plain[0].per_run.iter().all(|m| m.mse.is_finite()));
+    let fixed = evaluate_with_bounds(&[&model], &terminals, &test, &[20], Some(&tight)).unwrap();
+    assert!(fixed[0].per_run.iter().all(|m| m.mse.is_nan()));
+    // Bounds of the training runs themselves: the persistence model stays inside them on the
+    // training runs, so the scores are those of the runs' own ranges.
+    let own = training_bounds(&terminals, &train).unwrap();
+    let on_train = evaluate_with_bounds(&[&model], &terminals, &train, &[20], Some(&own)).unwrap();
+    let plain_train = evaluate(&[&model], &terminals, &train, &[20]).unwrap();
+    for (a, b) in on_train[0].per_run.iter().zip(&plain_train[0].per_run) {
+        assert_eq!(a.mse.to_bits(), b.mse.to_bits());
+    }
+}
