@@ -1322,7 +1322,6 @@ fn predict(model_paths: &[PathBuf], run_path: &Path, steps: usize, out: &Path) -
         .map(|p| load_model(p))
         .collect::<Result<_>>()?;
     one_model_per_output(&files, model_paths)?;
-    note_without_bounds(&files, model_paths);
     let run = Run::load(run_path)?;
     let predicted = predict_files(&files, &run, steps)?;
     let (mut columns, rows) = common_columns(&files, &predicted);
@@ -1363,6 +1362,8 @@ fn predict(model_paths: &[PathBuf], run_path: &Path, steps: usize, out: &Path) -
             );
         }
     }
+    // After the work: an error is the only line of a failed command.
+    note_without_bounds(&files, model_paths);
     tracing::info!(rows = end.saturating_sub(first), out = %out.display(), "prediction written");
     Ok(())
 }
@@ -1376,7 +1377,6 @@ fn evaluate(model_paths: &[PathBuf], data: &Path, role: &str, steps: &[usize]) -
         .map(|p| load_model(p))
         .collect::<Result<_>>()?;
     one_model_per_output(&files, model_paths)?;
-    note_without_bounds(&files, model_paths);
     let set = load_set(data)?;
     let role = match role {
         "test" => Role::Test,
@@ -1439,6 +1439,7 @@ fn evaluate(model_paths: &[PathBuf], data: &Path, role: &str, steps: &[usize]) -
             runs.len()
         );
     }
+    note_without_bounds(&files, model_paths);
     Ok(())
 }
 

@@ -1045,7 +1045,6 @@ fn evaluate(model: &Path, data: &[String], steps: &[String], skip: usize) -> Res
     check_skip(skip)?;
     let data = parse_data(data)?;
     let file = load_model(model)?;
-    note_without_bounds(model, &file);
     let runs = load_runs(&file.spec, &data)?;
     let predictor = file.predictor()?;
     // The table is printed whole once every row is computed: an error prints no part of it.
@@ -1133,6 +1132,8 @@ fn evaluate(model: &Path, data: &[String], steps: &[String], skip: usize) -> Res
         }
     }
     print!("{table}");
+    // After the table: an error is the only line of a failed command.
+    note_without_bounds(model, &file);
     Ok(())
 }
 
@@ -1146,7 +1147,6 @@ fn predict(model: &Path, data: &str, steps: &str, out: &Path) -> Result<()> {
         &[("--model", model), ("--data", data.path.as_path())],
     )?;
     let file = load_model(model)?;
-    note_without_bounds(model, &file);
     let run = data.load(&file.spec)?;
     let predictor = file.predictor()?;
     let series = match k {
@@ -1189,6 +1189,7 @@ fn predict(model: &Path, data: &str, steps: &str, out: &Path) -> Result<()> {
             );
         }
     }
+    note_without_bounds(model, &file);
     eprintln!("wrote {}", out.display());
     Ok(())
 }
