@@ -27,11 +27,11 @@ pub enum PredictorError {
         message: String,
     },
     /// A model file declares a format version this build does not read.
-    #[error("model file has format version {found}, this build reads version {supported}")]
+    #[error("model file has format version {found}, this build reads versions up to {supported}")]
     UnsupportedVersion {
         /// The version in the file.
         found: u32,
-        /// The version this build reads.
+        /// The newest version this build reads (older ones down to the first read too).
         supported: u32,
     },
     /// A field of a model file holds an invalid value.

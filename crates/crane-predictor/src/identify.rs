@@ -688,36 +688,7 @@ pub fn evaluate(
     runs: &[Run],
     steps: &[usize],
 ) -> Result<Vec<StepMetrics>, PredictorError> {
-    let spec = narx_spec(terminals)?;
-    let nruns = narx_runs(runs, terminals)?;
-    for m in models {
-        if m.terminals() != terminals.terminals(m.output()).as_slice() {
-            return Err(PredictorError::InvalidData {
-                reason: format!(
-                    "the {} model's terminals differ from the terminal set",
-                    m.output()
-                ),
-            });
-        }
-    }
-    let pairs: Vec<(usize, &Model)> = models
-        .iter()
-        .map(|m| (channel(m.output()), m.model()))
-        .collect();
-    let predictor = Predictor::new(&spec, &pairs)?;
-    let mut out = Vec::new();
-    for &k in steps {
-        let per_slot = predictor.k_step_metrics(&nruns, k)?;
-        for (slot, per_run) in per_slot.into_iter().enumerate() {
-            out.push(StepMetrics {
-                steps: k,
-                output: models[slot].output(),
-                summary: MetricsSummary::of(&per_run),
-                per_run,
-            });
-        }
-    }
-    Ok(out)
+    evaluate_with_bounds(models, terminals, runs, steps, None)
 }
 
 /// [`evaluate`] with divergence bounds fixed beforehand: with `Some(bounds)` (usually a
