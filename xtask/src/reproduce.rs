@@ -109,6 +109,8 @@ pub struct Reproduce {
     pub threads: Option<usize>,
     /// Skip the coupled models (beyond the paper).
     pub no_coupled: bool,
+    /// Leave the polished FROLS model out of the final fronts (to measure what it brings).
+    pub no_frols_candidate: bool,
     /// How the runs' errors are weighed, for both outputs (default: the settings' default,
     /// position balanced when uncoupled, all else pooled).
     pub run_weighting: Option<RunWeighting>,
@@ -126,6 +128,7 @@ impl Reproduce {
             only: None,
             threads: None,
             no_coupled: false,
+            no_frols_candidate: false,
             run_weighting: None,
         };
         let mut it = args.iter();
@@ -138,6 +141,7 @@ impl Reproduce {
             match a.as_str() {
                 "--quick" => r.quick = true,
                 "--no-coupled" => r.no_coupled = true,
+                "--no-frols-candidate" => r.no_frols_candidate = true,
                 "--seed" => {
                     let v = value("--seed")?;
                     r.seed = v
@@ -261,6 +265,9 @@ impl Reproduce {
             Study::Stand => IdentifySettings::stand(),
         };
         s.identify.mggp.seed = self.seed;
+        if self.no_frols_candidate {
+            s.identify.frols_candidate = None;
+        }
         if let Some(w) = self.run_weighting {
             s.set_run_weighting(w);
         }
@@ -1068,7 +1075,7 @@ fn coupled_section(
 }
 
 /// Usage of the `reproduce` command.
-pub const USAGE: &str = "usage: cargo xtask reproduce [--quick] [--seed N] [--data-seed N] [--design maximin|plain] [--out DIR] [--only sim|stand] [--threads N] [--no-coupled] [--run-weighting pooled|balanced]";
+pub const USAGE: &str = "usage: cargo xtask reproduce [--quick] [--seed N] [--data-seed N] [--design maximin|plain] [--out DIR] [--only sim|stand] [--threads N] [--no-coupled] [--no-frols-candidate] [--run-weighting pooled|balanced]";
 
 fn stage(study: &str, name: &str, timings: &mut Vec<(String, Duration)>, t: Instant, what: &str) {
     let d = t.elapsed();
