@@ -182,6 +182,53 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
+/// The FROLS candidate of the identification pipeline (`IdentifyConfig::frols_candidate`),
+/// what it adds to a fit: the degree-3 FROLS model of coupled sway (AIC over at most 30 terms)
+/// and its polish as the crane presets polish the front (P = 20 on every start, 20 Nielsen
+/// LM iterations, exact sensitivities, the linear position model as partner), on-CPU time.
+/// `Throughput::Elements` = training rows.
+fn frols_candidate(c: &mut Criterion) {
+    use mggp::narx::frols::fit_frols_output;
+    use mggp::narx::identify::linear_model;
+    use mggp::narx::{HorizonFitness, StartSelection};
+    let spec = spec();
+    let runs = plan_runs(Role::Train);
+    let config = FrolsConfig::default().validate().unwrap();
+    let partner = linear_model(&spec, &runs, 0).unwrap();
+    let horizon = HorizonConfig {
+        horizon: 20,
+        starts: StartSelection::All,
+        ..HorizonConfig::default()
+    };
+    let polish = HorizonFitness::new(&spec, &runs, 1, horizon)
+        .with_solver(LevenbergMarquardt::nielsen_v1().with_max_iterations(20))
+        .with_partners(vec![(0, partner)]);
+    let once = || {
+        let fitted = fit_frols_output(&spec, &runs, 1, &config).unwrap();
+        polish.score(fitted.model(), 0.0)
+    };
+    let (cost, model) = once();
+    eprintln!(
+        "frols candidate: {} genes, horizon MSE after the polish {cost:.4e}",
+        model.genes().len()
+    );
+    let rows: u64 = runs.iter().map(|r| (r.len() - spec.max_lag()) as u64).sum();
+    let mut g = c.benchmark_group("frols_candidate");
+    g.throughput(Throughput::Elements(rows));
+    if process_cpu_time().is_some() {
+        g.bench_function("sway_fit_and_polish_cpu", |b| {
+            b.iter_custom(|iters| {
+                let start = process_cpu_time().expect("checked above");
+                for _ in 0..iters {
+                    black_box(once());
+                }
+                process_cpu_time().expect("checked above") - start
+            })
+        });
+    }
+    g.finish();
+}
+
 /// On-CPU time of the whole process: the first field of every thread's
 /// `/proc/self/task/*/schedstat`, summed (ns), so work done on rayon's workers counts too;
 /// `None` where those files do not exist (non-Linux).
@@ -198,6 +245,6 @@ fn process_cpu_time() -> Option<Duration> {
 criterion_group! {
     name = benches;
     config = benches::config().sample_size(10);
-    targets = bench
+    targets = bench, frols_candidate
 }
 criterion_main!(benches);
