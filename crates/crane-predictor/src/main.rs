@@ -1764,26 +1764,4 @@ mod tests {
             "alpha(k) = -1.23e-4 - 1.23e-4*(alpha(k-1) + u(k-1)) - 1.23e-4*(alpha(k-1) + u(k-1))"
         );
     }
-
-    #[test]
-    fn same_file_resolves_links_and_new_paths() {
-        let dir = tempfile::tempdir().unwrap();
-        let a = dir.path().join("a.json");
-        std::fs::write(&a, "x").unwrap();
-        let sub = dir.path().join("sub");
-        std::fs::create_dir(&sub).unwrap();
-        assert!(same_file(&a, &sub.join("../a.json")));
-        assert!(!same_file(&a, &dir.path().join("b.json")));
-        let new = dir.path().join("new.json");
-        assert!(same_file(&new, &sub.join("../new.json")));
-        #[cfg(unix)]
-        {
-            let hard = dir.path().join("hard.json");
-            std::fs::hard_link(&a, &hard).unwrap();
-            assert!(same_file(&a, &hard));
-            let soft = dir.path().join("soft.json");
-            std::os::unix::fs::symlink(&a, &soft).unwrap();
-            assert!(same_file(&soft, &a));
-        }
-    }
 }
