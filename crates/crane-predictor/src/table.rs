@@ -207,10 +207,11 @@ pub fn read_columns(
 mod tests {
     use super::*;
 
-    fn file(text: &str) -> (tempfile::TempDir, PathBuf) {
+    /// `bytes` written to `data.csv` in a new temporary folder (kept while the guard lives).
+    fn file(bytes: impl AsRef<[u8]>) -> (tempfile::TempDir, PathBuf) {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("data.csv");
-        std::fs::write(&path, text).unwrap();
+        std::fs::write(&path, bytes).unwrap();
         (dir, path)
     }
 
@@ -251,9 +252,7 @@ mod tests {
         /// Any bytes give columns or one short error naming the file, never a panic.
         #[test]
         fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(proptest::num::u8::ANY, 0..400)) {
-            let dir = tempfile::tempdir().unwrap();
-            let path = dir.path().join("data.csv");
-            std::fs::write(&path, &bytes).unwrap();
+            let (_dir, path) = file(&bytes);
             match read_columns(&path, &["u", "y"], None) {
                 Ok(c) => {
                     proptest::prop_assert_eq!(c.values[0].len(), c.values[1].len());
@@ -274,9 +273,7 @@ mod tests {
             for k in 0..5 {
                 lines.push(if k == row { format!("{k},{text}") } else { format!("{k},{}", k * 2) });
             }
-            let dir = tempfile::tempdir().unwrap();
-            let path = dir.path().join("data.csv");
-            std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+            let (_dir, path) = file(lines.join("\n") + "\n");
             if let Err(e) = read_columns(&path, &["u", "y"], None) {
                 let e = e.to_string();
                 proptest::prop_assert!(e.contains(&format!("data.csv:{}", row + 2)), "{}", e);
@@ -326,9 +323,7 @@ mod tests {
                 }
             }
             let lines = bytes.iter().filter(|&&b| b == b'\n').count() as u64 + 1;
-            let dir = tempfile::tempdir().unwrap();
-            let path = dir.path().join("data.csv");
-            std::fs::write(&path, &bytes).unwrap();
+            let (_dir, path) = file(&bytes);
             match read_columns(&path, &["u", "y"], None) {
                 Ok(c) => {
                     proptest::prop_assert_eq!(c.values[0].len(), c.values[1].len());
@@ -352,9 +347,7 @@ mod tests {
         /// Row ranges: inside the data they give exactly those rows; outside, an error.
         #[test]
         fn row_ranges_give_those_rows(rows in 1usize..20, a in 0usize..25, n in 0usize..25) {
-            let dir = tempfile::tempdir().unwrap();
-            let path = dir.path().join("data.csv");
-            std::fs::write(&path, valid_file(rows, false)).unwrap();
+            let (_dir, path) = file(valid_file(rows, false));
             let range = a..a + n;
             match read_columns(&path, &["t"], Some(range.clone())) {
                 Ok(c) => {
@@ -376,15 +369,15 @@ mod tests {
     #[test]
     fn long_names_and_lines_are_quoted_short() {
         let long = "n".repeat(100_000);
-        let (_d, p) = file(&format!("u,{long}\n1\n"));
+        let (_d, p) = file(format!("u,{long}\n1\n"));
         let e = read_columns(&p, &["u", &long], None)
             .unwrap_err()
             .to_string();
         assert!(e.contains("the row has 1 fields") && e.len() < 300, "{e}");
-        let (_d, p) = file(&format!("u,{long}\n1,x\n"));
+        let (_d, p) = file(format!("u,{long}\n1,x\n"));
         let e = read_columns(&p, &[&long], None).unwrap_err().to_string();
         assert!(e.contains("`x` is not a number") && e.len() < 300, "{e}");
-        let (_d, p) = file(&"7".repeat(4 << 20));
+        let (_d, p) = file("7".repeat(4 << 20));
         let e = read_columns(&p, &["u"], None).unwrap_err().to_string();
         assert!(
             e.contains("data.csv:1: the last line has no line end"),
@@ -396,7 +389,7 @@ mod tests {
     #[test]
     fn a_huge_cell_is_quoted_short() {
         let long = "9".repeat(100_000);
-        let (_d, p) = file(&format!("u\n{long}x\n"));
+        let (_d, p) = file(format!("u\n{long}x\n"));
         let e = read_columns(&p, &["u"], None).unwrap_err().to_string();
         assert!(e.len() < 300, "{} bytes", e.len());
     }
