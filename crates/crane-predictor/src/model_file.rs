@@ -164,7 +164,7 @@ struct ModelV1 {
 /// Checks a model file's `format` and `version` fields before anything else is read, so a
 /// file of another kind or version gets that error, not a list of unknown fields; the
 /// version found, one of `oldest..=version`.
-pub(crate) fn check_format(
+fn check_format(
     value: &serde_json::Value,
     format: &str,
     oldest: u32,
@@ -187,6 +187,29 @@ pub(crate) fn check_format(
             found: u32::try_from(found).unwrap_or(u32::MAX),
             supported: version,
         }),
+    }
+}
+
+/// Parses `text`, the contents of the model file `path`, as a file of `format` in versions
+/// `oldest..=version` ([`check_format`] first): the version found and the file. A JSON error
+/// is a [`PredictorError::ModelJson`] naming `path` and serde's line and column.
+pub(crate) fn parse_checked<T: serde::de::DeserializeOwned>(
+    text: &str,
+    path: &Path,
+    format: &str,
+    oldest: u32,
+    version: u32,
+) -> Result<(u32, T), PredictorError> {
+    let json_err = |e: serde_json::Error| PredictorError::ModelJson {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let value: serde_json::Value = serde_json::from_str(text).map_err(json_err)?;
+    let found = check_format(&value, format, oldest, version)?;
+    match serde_json::from_value(value) {
+        Ok(f) => Ok((found, f)),
+        // A value has no positions: the text is parsed again for the line and column.
+        Err(e) => Err(json_err(serde_json::from_str::<T>(text).err().unwrap_or(e))),
     }
 }
 
@@ -348,21 +371,8 @@ impl ModelFile {
     }
 
     fn from_json_named(text: &str, path: &Path) -> Result<ModelFile, PredictorError> {
-        let json_err = |e: serde_json::Error| PredictorError::ModelJson {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        };
-        let value: serde_json::Value = serde_json::from_str(text).map_err(json_err)?;
-        let version = check_format(&value, FORMAT, OLDEST_FORMAT_VERSION, FORMAT_VERSION)?;
-        let file: FileJson = match serde_json::from_value(value) {
-            Ok(f) => f,
-            // A value has no positions: the text is parsed again for the line and column.
-            Err(e) => {
-                return Err(json_err(
-                    serde_json::from_str::<FileJson>(text).err().unwrap_or(e),
-                ));
-            }
-        };
+        let (version, file): (u32, FileJson) =
+            parse_checked(text, path, FORMAT, OLDEST_FORMAT_VERSION, FORMAT_VERSION)?;
         check_bounds_version(version, file.divergence_bounds.as_ref())?;
         let mut models = Vec::with_capacity(file.models.len());
         for (i, m) in file.models.into_iter().enumerate() {

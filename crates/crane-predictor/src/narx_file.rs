@@ -27,7 +27,7 @@ use mggp::narx::{DivergenceBounds, NarxSpec, Predictor};
 use serde::{Deserialize, Serialize};
 
 use crate::error::PredictorError;
-use crate::model_file::{ModelKind, check_bounds_version, check_format, write_atomic};
+use crate::model_file::{ModelKind, check_bounds_version, parse_checked, write_atomic};
 
 /// The `format` field of a generic model file.
 pub const NARX_FORMAT: &str = "narx-model";
@@ -284,26 +284,13 @@ impl NarxModelFile {
     }
 
     fn from_json_named(text: &str, path: &Path) -> Result<NarxModelFile, PredictorError> {
-        let json_err = |e: serde_json::Error| PredictorError::ModelJson {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        };
-        let value: serde_json::Value = serde_json::from_str(text).map_err(json_err)?;
-        let version = check_format(
-            &value,
+        let (version, file): (u32, FileJson) = parse_checked(
+            text,
+            path,
             NARX_FORMAT,
             NARX_OLDEST_FORMAT_VERSION,
             NARX_FORMAT_VERSION,
         )?;
-        let file: FileJson = match serde_json::from_value(value) {
-            Ok(f) => f,
-            // A value has no positions: the text is parsed again for the line and column.
-            Err(e) => {
-                return Err(json_err(
-                    serde_json::from_str::<FileJson>(text).err().unwrap_or(e),
-                ));
-            }
-        };
         check_bounds_version(version, file.divergence_bounds.as_ref())?;
         // The specification is checked again as if built by hand, its sizes first.
         let s = file.spec;
