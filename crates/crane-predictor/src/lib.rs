@@ -10,6 +10,7 @@
 //! predictor ([`realtime`]).
 #![deny(missing_docs)]
 
+pub mod cli_util;
 pub mod data_arg;
 pub mod error;
 pub mod export;

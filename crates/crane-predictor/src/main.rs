@@ -10,6 +10,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
 use crane_model::{DataSet, Role, Run};
 use crane_predictor::Output;
+use crane_predictor::cli_util::{CriterionArg, FrolsFlags, check_run_lengths};
 use crane_predictor::export::{self, Language, WeightStyle, check_function_name};
 use crane_predictor::identify::{self, IdentifySettings, Progress};
 use crane_predictor::model_file::{
@@ -85,53 +86,6 @@ impl Method {
             Method::Mggp => "mggp",
             Method::Arx => "arx",
             Method::Frols => "frols",
-        }
-    }
-}
-
-/// Which prefix of the FROLS selection path `fit --method frols` keeps.
-#[derive(Clone, Copy, ValueEnum)]
-enum CriterionArg {
-    /// Akaike's information criterion.
-    Aic,
-    /// The Bayesian information criterion.
-    Bic,
-    /// The final prediction error.
-    Fpe,
-    /// The law of iterated logarithm criterion.
-    Lilc,
-    /// Every term up to `--max-terms`.
-    Cap,
-}
-
-/// The settings only `fit --method frols` reads (as `narx fit`'s): given with another
-/// method they are an error.
-#[derive(Clone, Copy, Default)]
-struct FrolsArgs {
-    degree: Option<usize>,
-    max_terms: Option<usize>,
-    criterion: Option<CriterionArg>,
-}
-
-impl FrolsArgs {
-    fn any(self) -> bool {
-        self.degree.is_some() || self.max_terms.is_some() || self.criterion.is_some()
-    }
-
-    /// The FROLS settings: the flags given, [`FrolsConfig::default`]'s for the rest.
-    fn config(self) -> FrolsConfig {
-        let d = FrolsConfig::default();
-        FrolsConfig {
-            degree: self.degree.unwrap_or(d.degree),
-            max_terms: self.max_terms.unwrap_or(d.max_terms),
-            criterion: match self.criterion.unwrap_or(CriterionArg::Aic) {
-                CriterionArg::Aic => StopCriterion::Aic,
-                CriterionArg::Bic => StopCriterion::Bic,
-                CriterionArg::Fpe => StopCriterion::Fpe,
-                CriterionArg::Lilc => StopCriterion::Lilc,
-                CriterionArg::Cap => StopCriterion::TermCap,
-            },
-            ..d
         }
     }
 }
@@ -486,7 +440,7 @@ fn run(cli: Cli) -> Result<()> {
             wide,
             color,
         } => {
-            let frols = FrolsArgs {
+            let frols = FrolsFlags {
                 degree,
                 max_terms,
                 criterion,
@@ -803,7 +757,15 @@ fn fit(
     let t = Instant::now();
     let file = match method {
         FitMethod::Mggp => {
-            check_run_lengths(fit_runs, val_runs, settings)?;
+            check_run_lengths(
+                &[
+                    ("training", run_lengths(fit_runs)),
+                    ("validation", run_lengths(val_runs)),
+                ],
+                settings.terminals.max_lag(),
+                settings.horizon(),
+                "are not used",
+            )?;
             fit_mggp(fit_runs, val_runs, &outputs, settings, table)?
         }
         FitMethod::Arx => {
@@ -1569,46 +1531,9 @@ fn as_refs<'a>(inputs: &'a [(&'static str, PathBuf)]) -> Vec<(&'static str, &'a 
     inputs.iter().map(|(f, p)| (*f, p.as_path())).collect()
 }
 
-/// Names the training and validation runs too short for the lags and the horizon (they give
-/// no start of the horizon objective): a warning for each, and an error when no training
-/// run, or no validation run, is left.
-fn check_run_lengths(
-    fit_runs: &[Run],
-    val_runs: &[Run],
-    settings: &IdentifySettings,
-) -> Result<()> {
-    let lags = settings.terminals.max_lag();
-    let horizon = settings.horizon();
-    let needed = lags.saturating_add(horizon);
-    for (what, runs) in [("training", fit_runs), ("validation", val_runs)] {
-        let short: Vec<&Run> = runs.iter().filter(|r| r.len() < needed).collect();
-        if short.is_empty() {
-            continue;
-        }
-        // At most a few names: a message stays short whatever the data set.
-        const SHOWN: usize = 5;
-        let mut names = short
-            .iter()
-            .take(SHOWN)
-            .map(|r| format!("{} ({} samples)", r.name, r.len()))
-            .collect::<Vec<_>>()
-            .join(", ");
-        if short.len() > SHOWN {
-            names += &format!(" and {} more", short.len() - SHOWN);
-        }
-        if short.len() == runs.len() {
-            bail!(
-                "every {what} run is too short for lags up to {lags} and a horizon of \
-                 {horizon} (at least {needed} samples needed): {names}"
-            );
-        }
-        eprintln!(
-            "warning: {} {what} run(s) too short for lags up to {lags} and a horizon of \
-             {horizon} (at least {needed} samples) are not used: {names}",
-            short.len()
-        );
-    }
-    Ok(())
+/// Each run's name and length, for [`check_run_lengths`].
+fn run_lengths(runs: &[Run]) -> Vec<(String, usize)> {
+    runs.iter().map(|r| (r.name.clone(), r.len())).collect()
 }
 
 #[cfg(test)]

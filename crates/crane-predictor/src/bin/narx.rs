@@ -7,13 +7,14 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
+use crane_predictor::cli_util::{CriterionArg, FrolsFlags, check_run_lengths};
 use crane_predictor::data_arg::DataArg;
 use crane_predictor::export::{self, Language, NarxExport, WeightStyle, check_function_name};
 use crane_predictor::model_file::{ModelKind, write_atomic};
 use crane_predictor::narx_file::{NarxModelFile, NarxStoredModel};
 use crane_predictor::paths::check_output;
 use gp_core::Symbol;
-use mggp::narx::frols::{FrolsConfig, StopCriterion, fit_frols};
+use mggp::narx::frols::{FrolsConfig, fit_frols};
 use mggp::narx::identify::{
     IdentifyConfig, Objective, SelectionRule, free_run_rms, identify_system,
 };
@@ -96,49 +97,20 @@ enum Method {
     Frols,
 }
 
-/// Which prefix of the FROLS selection path is kept.
-#[derive(Clone, Copy, ValueEnum)]
-enum CriterionArg {
-    /// Akaike's information criterion.
-    Aic,
-    /// The Bayesian information criterion.
-    Bic,
-    /// The final prediction error.
-    Fpe,
-    /// The law of iterated logarithm criterion.
-    Lilc,
-    /// Every term up to `--max-terms`.
-    Cap,
-}
-
 /// The settings only `--method frols` reads: given with another method they are an error.
 #[derive(Clone, Copy, Default)]
 struct FrolsArgs {
-    degree: Option<usize>,
-    max_terms: Option<usize>,
-    criterion: Option<CriterionArg>,
+    flags: FrolsFlags,
     polish: bool,
 }
 
 impl FrolsArgs {
     fn any(self) -> bool {
-        self.degree.is_some() || self.max_terms.is_some() || self.criterion.is_some() || self.polish
+        self.flags.any() || self.polish
     }
 
     fn config(self) -> FrolsConfig {
-        let d = FrolsConfig::default();
-        FrolsConfig {
-            degree: self.degree.unwrap_or(d.degree),
-            max_terms: self.max_terms.unwrap_or(d.max_terms),
-            criterion: match self.criterion.unwrap_or(CriterionArg::Aic) {
-                CriterionArg::Aic => StopCriterion::Aic,
-                CriterionArg::Bic => StopCriterion::Bic,
-                CriterionArg::Fpe => StopCriterion::Fpe,
-                CriterionArg::Lilc => StopCriterion::Lilc,
-                CriterionArg::Cap => StopCriterion::TermCap,
-            },
-            ..d
-        }
+        self.flags.config()
     }
 }
 
@@ -317,9 +289,11 @@ fn run(cli: Cli) -> Result<()> {
             out,
         } => {
             let frols = FrolsArgs {
-                degree,
-                max_terms,
-                criterion,
+                flags: FrolsFlags {
+                    degree,
+                    max_terms,
+                    criterion,
+                },
                 polish,
             };
             if frols.any() && !matches!(method, Method::Frols) {
@@ -396,7 +370,15 @@ fn run(cli: Cli) -> Result<()> {
             let train = load_runs(&spec, &train)?;
             let validation = load_runs(&spec, &validation)?;
             if matches!(method, Method::Mggp) && matches!(config.objective, Objective::Horizon) {
-                check_run_lengths(&spec, &train, &validation, config.horizon.horizon)?;
+                check_run_lengths(
+                    &[
+                        ("training", run_lengths(&train)),
+                        ("validation", run_lengths(&validation)),
+                    ],
+                    spec.max_lag(),
+                    config.horizon.horizon,
+                    "give no start of the objective",
+                )?;
             }
             let file = match method {
                 Method::Mggp => fit_mggp(&spec, &train, &validation, &config)?,
@@ -703,46 +685,11 @@ fn layer_settings(config: &IdentifyConfig, path: &Path) -> Result<IdentifyConfig
     Ok(crane_predictor::settings::layer_file(config, path)?)
 }
 
-/// Names the training and validation runs too short for the lags and the horizon (they give
-/// no start of the horizon objective): a warning for each, and an error when no training
-/// run, or no validation run, is left.
-fn check_run_lengths(
-    spec: &NarxSpec,
-    train: &[NarxRun],
-    validation: &[NarxRun],
-    horizon: usize,
-) -> Result<()> {
-    let lags = spec.max_lag();
-    let needed = lags.saturating_add(horizon);
-    for (what, runs) in [("training", train), ("validation", validation)] {
-        let short: Vec<&NarxRun> = runs.iter().filter(|r| r.len() < needed).collect();
-        if short.is_empty() {
-            continue;
-        }
-        // At most a few names: a message stays short whatever the data.
-        const SHOWN: usize = 5;
-        let mut names = short
-            .iter()
-            .take(SHOWN)
-            .map(|r| format!("`{}` ({} samples)", r.name, r.len()))
-            .collect::<Vec<_>>()
-            .join(", ");
-        if short.len() > SHOWN {
-            names += &format!(" and {} more", short.len() - SHOWN);
-        }
-        if short.len() == runs.len() {
-            bail!(
-                "every {what} run is too short for lags up to {lags} and a horizon of \
-                 {horizon} (at least {needed} samples needed): {names}"
-            );
-        }
-        eprintln!(
-            "warning: {} {what} run(s) too short for lags up to {lags} and a horizon of \
-             {horizon} (at least {needed} samples) give no start of the objective: {names}",
-            short.len()
-        );
-    }
-    Ok(())
+/// Each run's name (quoted) and length, for [`check_run_lengths`].
+fn run_lengths(runs: &[NarxRun]) -> Vec<(String, usize)> {
+    runs.iter()
+        .map(|r| (format!("`{}`", r.name), r.len()))
+        .collect()
 }
 
 /// `--steps`: `free` (the free run, `None`) or a number of steps ahead in `1..=MAX_STEPS`.

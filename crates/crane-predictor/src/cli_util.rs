@@ -1,0 +1,180 @@
+//! What the two command-line tools, `crane-predictor` and `narx`, share: the FROLS flags of
+//! `fit --method frols` and the check of run lengths against the lags and the horizon.
+//!
+//! Public only because a binary sees no `pub(crate)` item of its library; it is not part of
+//! the curated surface (nothing is re-exported from it) and may change with the tools.
+
+use anyhow::{Result, bail};
+use mggp::narx::frols::{FrolsConfig, StopCriterion};
+
+/// Which prefix of the FROLS selection path `fit --method frols` keeps (`--criterion`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum CriterionArg {
+    /// Akaike's information criterion.
+    Aic,
+    /// The Bayesian information criterion.
+    Bic,
+    /// The final prediction error.
+    Fpe,
+    /// The law of iterated logarithm criterion.
+    Lilc,
+    /// Every term up to `--max-terms`.
+    Cap,
+}
+
+impl From<CriterionArg> for StopCriterion {
+    fn from(c: CriterionArg) -> StopCriterion {
+        match c {
+            CriterionArg::Aic => StopCriterion::Aic,
+            CriterionArg::Bic => StopCriterion::Bic,
+            CriterionArg::Fpe => StopCriterion::Fpe,
+            CriterionArg::Lilc => StopCriterion::Lilc,
+            CriterionArg::Cap => StopCriterion::TermCap,
+        }
+    }
+}
+
+/// The FROLS flags both tools' `fit` takes (`--degree`, `--max-terms`, `--criterion`), as
+/// given: only `--method frols` reads them, so a tool refuses them with another method.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FrolsFlags {
+    /// `--degree`: the largest monomial degree of the candidate terms.
+    pub degree: Option<usize>,
+    /// `--max-terms`: the length of the selection path.
+    pub max_terms: Option<usize>,
+    /// `--criterion`: which prefix of the selection path is kept.
+    pub criterion: Option<CriterionArg>,
+}
+
+impl FrolsFlags {
+    /// Whether any of the flags is given.
+    pub fn any(self) -> bool {
+        self.degree.is_some() || self.max_terms.is_some() || self.criterion.is_some()
+    }
+
+    /// The FROLS settings: the flags given, [`FrolsConfig::default`]'s for the rest (the
+    /// criterion: AIC).
+    pub fn config(self) -> FrolsConfig {
+        let d = FrolsConfig::default();
+        FrolsConfig {
+            degree: self.degree.unwrap_or(d.degree),
+            max_terms: self.max_terms.unwrap_or(d.max_terms),
+            criterion: self.criterion.unwrap_or(CriterionArg::Aic).into(),
+            ..d
+        }
+    }
+}
+
+/// Names the runs too short for lags up to `lags` and a horizon of `horizon` (they give no
+/// start of the horizon objective): a warning on standard error for each set with some
+/// (ending in `unused`, what the tool does with them), and an error when every run of a set
+/// is too short. `sets` are (what, runs) with each run as (its name as the message shows it,
+/// its number of samples), e.g. `("training", ...)`; a set without runs is no error.
+///
+/// # Errors
+///
+/// When every run of a set with runs is too short: the set, the lags, the horizon, the
+/// samples needed and (at most five of) the runs' names.
+pub fn check_run_lengths(
+    sets: &[(&str, Vec<(String, usize)>)],
+    lags: usize,
+    horizon: usize,
+    unused: &str,
+) -> Result<()> {
+    let needed = lags.saturating_add(horizon);
+    for (what, runs) in sets {
+        let short: Vec<&(String, usize)> = runs.iter().filter(|r| r.1 < needed).collect();
+        if short.is_empty() {
+            continue;
+        }
+        // At most a few names: a message stays short whatever the data.
+        const SHOWN: usize = 5;
+        let mut names = short
+            .iter()
+            .take(SHOWN)
+            .map(|(name, len)| format!("{name} ({len} samples)"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        if short.len() > SHOWN {
+            names += &format!(" and {} more", short.len() - SHOWN);
+        }
+        if short.len() == runs.len() {
+            bail!(
+                "every {what} run is too short for lags up to {lags} and a horizon of \
+                 {horizon} (at least {needed} samples needed): {names}"
+            );
+        }
+        eprintln!(
+            "warning: {} {what} run(s) too short for lags up to {lags} and a horizon of \
+             {horizon} (at least {needed} samples) {unused}: {names}",
+            short.len()
+        );
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn runs(lens: &[usize]) -> Vec<(String, usize)> {
+        lens.iter()
+            .enumerate()
+            .map(|(i, &n)| (format!("r{i}"), n))
+            .collect()
+    }
+
+    #[test]
+    fn every_short_run_of_a_set_is_an_error_naming_at_most_five() {
+        let e = check_run_lengths(&[("training", runs(&[3; 7]))], 2, 3, "are not used")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "every training run is too short for lags up to 2 and a horizon of 3 (at least 5 \
+             samples needed): r0 (3 samples), r1 (3 samples), r2 (3 samples), r3 (3 samples), \
+             r4 (3 samples) and 2 more"
+        );
+    }
+
+    #[test]
+    fn some_short_runs_or_none_pass() {
+        let sets = [("training", runs(&[4, 5, 100])), ("validation", runs(&[]))];
+        check_run_lengths(&sets, 2, 3, "are not used").unwrap();
+        // The sum saturates: no run is long enough, and the message says so.
+        let e = check_run_lengths(&[("validation", runs(&[9]))], usize::MAX, 1, "x")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("every validation run"), "{e}");
+        assert!(
+            e.contains(&format!("at least {} samples", usize::MAX)),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn frols_flags_fill_in_the_defaults() {
+        let d = FrolsConfig::default();
+        let none = FrolsFlags::default();
+        assert!(!none.any());
+        let c = none.config();
+        assert_eq!((c.degree, c.max_terms), (d.degree, d.max_terms));
+        assert_eq!(c.criterion, StopCriterion::Aic);
+        let given = FrolsFlags {
+            degree: Some(d.degree + 1),
+            max_terms: None,
+            criterion: Some(CriterionArg::Cap),
+        };
+        assert!(given.any());
+        let c = given.config();
+        assert_eq!((c.degree, c.max_terms), (d.degree + 1, d.max_terms));
+        assert_eq!(c.criterion, StopCriterion::TermCap);
+        for (arg, want) in [
+            (CriterionArg::Bic, StopCriterion::Bic),
+            (CriterionArg::Fpe, StopCriterion::Fpe),
+            (CriterionArg::Lilc, StopCriterion::Lilc),
+        ] {
+            assert_eq!(StopCriterion::from(arg), want);
+        }
+    }
+}
