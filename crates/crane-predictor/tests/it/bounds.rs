@@ -3,8 +3,7 @@
 //! run's own range, fits store the training runs' range, and `predict`/`evaluate` report a
 //! divergence that the predicted run's own range would hide.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output as ProcessOutput};
+use std::path::Path;
 
 use crane_model::{DataSet, Run};
 use crane_predictor::identify::{evaluate, evaluate_with_bounds};
@@ -14,33 +13,7 @@ use crane_predictor::{CraneModel, ModelFile, ModelKind, Output, StoredModel, Ter
 use gp_core::{Symbol, Tree};
 use mggp::narx::{DivergenceBounds, OutputBounds};
 
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-fn run_bin(exe: &str, args: &[&str]) -> ProcessOutput {
-    Command::new(exe)
-        .args(args)
-        .env("RUST_LOG", "warn")
-        .output()
-        .expect("the binary runs")
-}
-
-fn crane(args: &[&str]) -> ProcessOutput {
-    run_bin(env!("CARGO_BIN_EXE_crane-predictor"), args)
-}
-
-fn narx(args: &[&str]) -> ProcessOutput {
-    run_bin(env!("CARGO_BIN_EXE_narx"), args)
-}
-
-/// Runs and expects success; its standard error.
-#[track_caller]
-fn ok_stderr(o: ProcessOutput) -> String {
-    let e = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert!(o.status.success(), "{e}");
-    e
-}
+use crate::util::{CRANE, NARX, narx_fit_args, ok_stderr, s, sine_data, small_set, tiny_fit_args};
 
 /// A sway model `alpha(k) = weight·alpha(k-1)` of the simulation terminal set.
 fn sway_model(weight: f64) -> CraneModel {
@@ -115,21 +88,9 @@ fn crane_files_round_trip_their_bounds_bit_for_bit() {
 #[test]
 fn narx_files_round_trip_their_bounds_bit_for_bit() {
     let dir = tempfile::tempdir().unwrap();
-    let train = data(dir.path(), "train.csv", 80, 1.0);
+    let train = sine_data(dir.path(), "train.csv", 80, 1.0);
     let m = dir.path().join("m.json");
-    ok_stderr(narx(&[
-        "fit",
-        "--input",
-        "u",
-        "--output",
-        "y",
-        "--train",
-        s(&train),
-        "--method",
-        "arx",
-        "--out",
-        s(&m),
-    ]));
+    ok_stderr(NARX.run(&narx_fit_args(s(&train), "arx", &m)));
     let text = std::fs::read_to_string(&m).unwrap();
     assert!(
         text.contains(&format!("\"version\": {NARX_FORMAT_VERSION}")),
@@ -177,21 +138,9 @@ fn version_1_files_load_without_bounds_and_predict_as_before() {
 
     // Generic: the file the `narx` binary writes, made version 1, loads through the CLI and
     // predicts what the version-2 file predicts within the training range.
-    let train = data(dir.path(), "train.csv", 80, 1.0);
+    let train = sine_data(dir.path(), "train.csv", 80, 1.0);
     let m2 = dir.path().join("m2.json");
-    ok_stderr(narx(&[
-        "fit",
-        "--input",
-        "u",
-        "--output",
-        "y",
-        "--train",
-        s(&train),
-        "--method",
-        "arx",
-        "--out",
-        s(&m2),
-    ]));
+    ok_stderr(NARX.run(&narx_fit_args(s(&train), "arx", &m2)));
     let m1 = dir.path().join("m1.json");
     std::fs::write(&m1, as_version_1(&std::fs::read_to_string(&m2).unwrap())).unwrap();
     assert!(
@@ -201,7 +150,7 @@ fn version_1_files_load_without_bounds_and_predict_as_before() {
             .is_none()
     );
     let (p1, p2) = (dir.path().join("p1.csv"), dir.path().join("p2.csv"));
-    let e1 = ok_stderr(narx(&[
+    let e1 = ok_stderr(NARX.run(&[
         "predict",
         "--model",
         s(&m1),
@@ -214,7 +163,7 @@ fn version_1_files_load_without_bounds_and_predict_as_before() {
         e1.contains("has no divergence bounds (a format-version-1 file)"),
         "{e1}"
     );
-    let e2 = ok_stderr(narx(&[
+    let e2 = ok_stderr(NARX.run(&[
         "predict",
         "--model",
         s(&m2),
@@ -238,7 +187,7 @@ fn bad_bounds_in_a_file_name_the_file() {
     v["divergence_bounds"]["outputs"][1]["half_range"] = (-0.1).into();
     let bad = dir.path().join("bad-bounds.json");
     std::fs::write(&bad, serde_json::to_string_pretty(&v).unwrap()).unwrap();
-    let o = crane(&["export", "--model", s(&bad), "--format", "text"]);
+    let o = CRANE.run(&["export", "--model", s(&bad), "--format", "text"]);
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
     assert!(
@@ -250,28 +199,13 @@ fn bad_bounds_in_a_file_name_the_file() {
     // One bound for the crane's two outputs.
     v["divergence_bounds"]["outputs"] = serde_json::json!([{"midpoint": 0.0, "half_range": 1.0}]);
     std::fs::write(&bad, v.to_string()).unwrap();
-    let o = crane(&["evaluate", "--model", s(&bad), "--data", "."]);
+    let o = CRANE.run(&["evaluate", "--model", s(&bad), "--data", "."]);
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
     assert!(
         e.contains("bad-bounds.json") && e.contains("1 bounds, expected 2 (x, then alpha)"),
         "{e}"
     );
-}
-
-/// A data file of `n` rows, `y(k) = 0.8·y(k-1) + 0.3·u(k-1)` with a sine input of amplitude
-/// `amplitude`; the `y` column as written.
-fn data(dir: &Path, name: &str, n: usize, amplitude: f64) -> PathBuf {
-    let mut text = String::from("u,y\n");
-    let mut y = 0.0f64;
-    for k in 0..n {
-        let u = amplitude * (k as f64 * 0.7).sin();
-        text += &format!("{u},{y}\n");
-        y = 0.8 * y + 0.3 * u;
-    }
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
 }
 
 /// The `y` column of a file written by [`data`].
@@ -288,25 +222,13 @@ fn y_column(path: &Path) -> Vec<f64> {
 fn narx_fit_stores_the_training_range_and_evaluate_judges_by_it() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let train = data(d, "train.csv", 120, 1.0);
+    let train = sine_data(d, "train.csv", 120, 1.0);
     // The same system driven 100 times harder: the right model follows it out of the
     // training range, far beyond 10 training ranges.
-    let test = data(d, "test.csv", 120, 100.0);
+    let test = sine_data(d, "test.csv", 120, 100.0);
     for method in ["arx", "frols"] {
         let m = d.join(format!("{method}.json"));
-        ok_stderr(narx(&[
-            "fit",
-            "--input",
-            "u",
-            "--output",
-            "y",
-            "--train",
-            s(&train),
-            "--method",
-            method,
-            "--out",
-            s(&m),
-        ]));
+        ok_stderr(NARX.run(&narx_fit_args(s(&train), method, &m)));
         // The stored bounds are the training data's range, computed here independently.
         let y = y_column(&train);
         let lo = y.iter().copied().fold(f64::INFINITY, f64::min);
@@ -325,7 +247,7 @@ fn narx_fit_stores_the_training_range_and_evaluate_judges_by_it() {
         );
 
         // The file's bounds: the free run of the test data diverges, said on standard error.
-        let o = narx(&[
+        let o = NARX.run(&[
             "evaluate",
             "--model",
             s(&m),
@@ -340,7 +262,7 @@ fn narx_fit_stores_the_training_range_and_evaluate_judges_by_it() {
             "{method}: {e}"
         );
         let p = d.join("p.csv");
-        let e = ok_stderr(narx(&[
+        let e = ok_stderr(NARX.run(&[
             "predict",
             "--model",
             s(&m),
@@ -358,7 +280,7 @@ fn narx_fit_stores_the_training_range_and_evaluate_judges_by_it() {
         // it, every sample is scored.
         let old = d.join("old.json");
         std::fs::write(&old, as_version_1(&std::fs::read_to_string(&m).unwrap())).unwrap();
-        let o = narx(&[
+        let o = NARX.run(&[
             "evaluate",
             "--model",
             s(&old),
@@ -373,23 +295,6 @@ fn narx_fit_stores_the_training_range_and_evaluate_judges_by_it() {
         let row = table.lines().find(|l| l.starts_with(" free")).unwrap();
         assert!(row.ends_with(" 0"), "{method}: {table}");
     }
-}
-
-/// A small simulated data set (300 samples per run) in `dir/data`, and one of its test runs.
-fn small_set(dir: &Path) -> (PathBuf, PathBuf) {
-    let data = dir.join("data");
-    ok_stderr(crane(&[
-        "simulate",
-        "--samples",
-        "300",
-        "--seed",
-        "1",
-        "--out",
-        s(&data),
-    ]));
-    let run = data.join("sim-test-l0.9-m10.csv");
-    assert!(run.exists());
-    (data, run)
 }
 
 /// The runs of `runs` with `x` and `alpha` scaled by `factor`.
@@ -413,7 +318,7 @@ fn crane_fit_stores_the_training_range_and_evaluate_judges_by_it() {
 
     // `fit` stores the range of the runs it fits on: every training run by default,
     let m = dir.path().join("arx.json");
-    ok_stderr(crane(&[
+    ok_stderr(CRANE.run(&[
         "fit",
         "--data",
         s(&data),
@@ -433,25 +338,9 @@ fn crane_fit_stores_the_training_range_and_evaluate_judges_by_it() {
     let held_out = (train.len() - 1).to_string();
     let mg = dir.path().join("mggp.json");
     let arx_out = dir.path().join("arx-paper.json");
-    ok_stderr(crane(&[
-        "fit",
-        "--data",
-        s(&data),
-        "--output",
-        "sway",
-        "--population",
-        "12",
-        "--generations",
-        "1",
-        "--horizon",
-        "5",
-        "--validation-runs",
-        &held_out,
-        "--out",
-        s(&mg),
-        "--arx-out",
-        s(&arx_out),
-    ]));
+    let mut args = tiny_fit_args(&data, "sway", &mg);
+    args.extend(["--validation-runs", &held_out, "--arx-out", s(&arx_out)]);
+    ok_stderr(CRANE.run(&args));
     let fitted = &train[..1];
     for path in [&mg, &arx_out] {
         let file = ModelFile::load(path).unwrap();
@@ -478,7 +367,7 @@ fn crane_fit_stores_the_training_range_and_evaluate_judges_by_it() {
     sway_file(1.0, None).save(&without).unwrap();
     let n = test.len();
     let evaluate_cli = |model: &Path| {
-        let o = crane(&[
+        let o = CRANE.run(&[
             "evaluate",
             "--model",
             s(model),
@@ -503,7 +392,7 @@ fn crane_fit_stores_the_training_range_and_evaluate_judges_by_it() {
     let row = table.lines().find(|l| l.starts_with("sway")).unwrap();
     assert!(row.ends_with(&format!("0/{n}")), "{table}");
     let out = dir.path().join("p.csv");
-    let e = ok_stderr(crane(&[
+    let e = ok_stderr(CRANE.run(&[
         "predict",
         "--model",
         s(&with),

@@ -1,37 +1,8 @@
 //! The built `crane-predictor` binary on a small plan: every subcommand, and clear errors.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn cli(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_crane-predictor"))
-        .args(args)
-        .env("RUST_LOG", "warn")
-        .output()
-        .expect("the binary runs")
-}
-
-fn ok(args: &[&str]) -> String {
-    let o = cli(args);
-    assert!(
-        o.status.success(),
-        "{args:?} failed:\n{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8(o.stdout).unwrap()
-}
-
-fn fails(args: &[&str]) -> String {
-    let o = cli(args);
-    assert!(!o.status.success(), "{args:?} should fail");
-    let err = String::from_utf8(o.stderr).unwrap();
-    assert!(err.starts_with("error"), "{err}");
-    err
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+use crate::util::{CRANE, fixture, s, small_set, tiny_fit_args};
 
 #[test]
 fn simulate_fit_evaluate_predict_export() {
@@ -39,7 +10,7 @@ fn simulate_fit_evaluate_predict_export() {
     let data = dir.path().join("data");
     let model = dir.path().join("sway.json");
     let arx = dir.path().join("arx.json");
-    ok(&[
+    CRANE.ok(&[
         "simulate",
         "--samples",
         "200",
@@ -48,7 +19,7 @@ fn simulate_fit_evaluate_predict_export() {
         "--out",
         s(&data),
     ]);
-    let table = ok(&[
+    let table = CRANE.ok(&[
         "fit",
         "--data",
         s(&data),
@@ -82,7 +53,7 @@ fn simulate_fit_evaluate_predict_export() {
         serde_json::json!(["pooled"]),
         "{stored}"
     );
-    let eval = ok(&[
+    let eval = CRANE.ok(&[
         "evaluate",
         "--model",
         s(&model),
@@ -96,7 +67,7 @@ fn simulate_fit_evaluate_predict_export() {
         2,
         "{eval}"
     );
-    let eval_arx = ok(&[
+    let eval_arx = CRANE.ok(&[
         "evaluate",
         "--model",
         s(&arx),
@@ -112,7 +83,7 @@ fn simulate_fit_evaluate_predict_export() {
         .find(|p| p.to_string_lossy().contains("test"))
         .unwrap();
     let pred = dir.path().join("pred.csv");
-    ok(&[
+    CRANE.ok(&[
         "predict",
         "--model",
         s(&model),
@@ -136,11 +107,11 @@ fn simulate_fit_evaluate_predict_export() {
         ("latex", "\\alpha(k) ="),
         ("text", "alpha(k) ="),
     ] {
-        let text = ok(&["export", "--model", s(&model), "--format", format]);
+        let text = CRANE.ok(&["export", "--model", s(&model), "--format", format]);
         assert!(text.contains(needle), "{format}: {text}");
     }
     // A model for a different output.
-    let e = fails(&[
+    let e = CRANE.fails(&[
         "export",
         "--model",
         s(&model),
@@ -156,7 +127,7 @@ fn simulate_fit_evaluate_predict_export() {
 fn bad_input_gets_one_clear_error_and_a_non_zero_exit() {
     let dir = tempfile::tempdir().unwrap();
     let missing = dir.path().join("missing");
-    let e = fails(&[
+    let e = CRANE.fails(&[
         "fit",
         "--data",
         s(&missing),
@@ -166,7 +137,7 @@ fn bad_input_gets_one_clear_error_and_a_non_zero_exit() {
         s(&dir.path().join("m.json")),
     ]);
     assert!(e.contains("missing"), "{e}");
-    let e = fails(&[
+    let e = CRANE.fails(&[
         "export",
         "--model",
         s(&dir.path().join("none.json")),
@@ -176,9 +147,9 @@ fn bad_input_gets_one_clear_error_and_a_non_zero_exit() {
     assert!(e.contains("none.json"), "{e}");
     let bad = dir.path().join("bad.json");
     std::fs::write(&bad, r#"{"format": "crane-predictor-model", "version": 9}"#).unwrap();
-    let e = fails(&["export", "--model", s(&bad), "--format", "c"]);
+    let e = CRANE.fails(&["export", "--model", s(&bad), "--format", "c"]);
     assert!(e.contains("version 9"), "{e}");
-    let e = fails(&[
+    let e = CRANE.fails(&[
         "fit",
         "--data",
         s(&missing),
@@ -188,7 +159,7 @@ fn bad_input_gets_one_clear_error_and_a_non_zero_exit() {
         "x.json",
     ]);
     assert!(e.contains("trolley"), "{e}");
-    let e = fails(&[
+    let e = CRANE.fails(&[
         "stand-import",
         "--log",
         s(&missing),
@@ -205,7 +176,7 @@ fn coupled_pair_is_fitted_stored_together_and_evaluated_jointly() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
     let pair = dir.path().join("pair.json");
-    ok(&[
+    CRANE.ok(&[
         "simulate",
         "--samples",
         "200",
@@ -214,7 +185,7 @@ fn coupled_pair_is_fitted_stored_together_and_evaluated_jointly() {
         "--out",
         s(&data),
     ]);
-    let tables = ok(&[
+    let tables = CRANE.ok(&[
         "fit",
         "--data",
         s(&data),
@@ -239,7 +210,7 @@ fn coupled_pair_is_fitted_stored_together_and_evaluated_jointly() {
     let text = std::fs::read_to_string(&pair).unwrap();
     let file: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(file["models"].as_array().unwrap().len(), 2);
-    let eval = ok(&[
+    let eval = CRANE.ok(&[
         "evaluate",
         "--model",
         s(&pair),
@@ -257,7 +228,7 @@ fn coupled_pair_is_fitted_stored_together_and_evaluated_jointly() {
     // A single coupled model is stored with its (linear) partner, or it could not be
     // predicted.
     let one = dir.path().join("one.json");
-    ok(&[
+    CRANE.ok(&[
         "fit",
         "--data",
         s(&data),
@@ -276,23 +247,6 @@ fn coupled_pair_is_fitted_stored_together_and_evaluated_jointly() {
     let file: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&one).unwrap()).unwrap();
     assert_eq!(file["models"].as_array().unwrap().len(), 2);
-}
-
-/// `cli` run in `dir`.
-fn cli_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_crane-predictor"))
-        .args(args)
-        .current_dir(dir)
-        .env("RUST_LOG", "warn")
-        .output()
-        .expect("the binary runs")
-}
-
-/// Fails with one clear error (no panic) whose text contains `needle`.
-fn fails_with(args: &[&str], needle: &str) {
-    let e = fails(args);
-    assert!(e.contains(needle), "{args:?}: expected {needle:?} in\n{e}");
-    assert!(!e.contains("panicked"), "{e}");
 }
 
 /// A sway model file over the simulation terminal set: `alpha(k) = bias + w·alpha(k-1)`.
@@ -327,23 +281,6 @@ fn write_sway_model(path: &Path, bias: f64, w: f64) {
     .unwrap();
 }
 
-/// A small simulated data set (300 samples per run) in `dir/data`, and one of its test runs.
-fn small_set(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
-    let data = dir.join("data");
-    ok(&[
-        "simulate",
-        "--samples",
-        "300",
-        "--seed",
-        "1",
-        "--out",
-        s(&data),
-    ]);
-    let run = data.join("sim-test-l0.9-m10.csv");
-    assert!(run.exists());
-    (data, run)
-}
-
 #[test]
 fn outputs_never_replace_inputs_links_or_devices() {
     let dir = tempfile::tempdir().unwrap();
@@ -365,41 +302,41 @@ fn outputs_never_replace_inputs_links_or_devices() {
     };
     // The same file as an input, by its own name, another spelling, a link or a hard link.
     let a = predict(&model);
-    fails_with(&strs(&a), "the same file as --model");
+    CRANE.fails_with(&strs(&a), "the same file as --model");
     let a = predict(&run);
-    fails_with(&strs(&a), "the same file as --run");
+    CRANE.fails_with(&strs(&a), "the same file as --run");
     let a = predict(&data.join("../model.json"));
-    fails_with(&strs(&a), "the same file as --model");
+    CRANE.fails_with(&strs(&a), "the same file as --model");
     #[cfg(unix)]
     {
         let hard = dir.path().join("hard.json");
         std::fs::hard_link(&model, &hard).unwrap();
         let a = predict(&hard);
-        fails_with(&strs(&a), "the same file as --model");
+        CRANE.fails_with(&strs(&a), "the same file as --model");
         // A symbolic link to elsewhere is refused, not followed nor replaced.
         let elsewhere = dir.path().join("elsewhere.csv");
         std::fs::write(&elsewhere, "keep").unwrap();
         let link = dir.path().join("link.csv");
         std::os::unix::fs::symlink(&elsewhere, &link).unwrap();
         let a = predict(&link);
-        fails_with(&strs(&a), "is a symbolic link");
+        CRANE.fails_with(&strs(&a), "is a symbolic link");
         assert!(link.symlink_metadata().unwrap().file_type().is_symlink());
         assert_eq!(std::fs::read_to_string(&elsewhere).unwrap(), "keep");
         // A device is never replaced.
         let a = predict(Path::new("/dev/null"));
-        fails_with(&strs(&a), "is a device");
+        CRANE.fails_with(&strs(&a), "is a device");
         use std::os::unix::fs::FileTypeExt as _;
         let t = std::fs::symlink_metadata("/dev/null").unwrap().file_type();
         assert!(t.is_char_device());
     }
     let a = predict(&data);
-    fails_with(&strs(&a), "is a directory");
+    CRANE.fails_with(&strs(&a), "is a directory");
     let a = predict(&dir.path().join("no/such/folder/p.csv"));
-    fails_with(&strs(&a), "does not exist");
+    CRANE.fails_with(&strs(&a), "does not exist");
     assert_eq!(std::fs::read(&model).unwrap(), model_bytes);
     assert_eq!(std::fs::read(&run).unwrap(), run_bytes);
     // export --out = --model.
-    fails_with(
+    CRANE.fails_with(
         &[
             "export",
             "--model",
@@ -413,14 +350,14 @@ fn outputs_never_replace_inputs_links_or_devices() {
     );
     assert_eq!(std::fs::read(&model).unwrap(), model_bytes);
     // stand-import --out = --log or --config.
-    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/bad-inputs");
+    let corpus = fixture("bad-inputs");
     let log = dir.path().join("gap.log");
     std::fs::copy(corpus.join("stand-gap-one.log"), &log).unwrap();
     let config = dir.path().join("repair.json");
     std::fs::copy(corpus.join("config-repair.json"), &config).unwrap();
     let log_bytes = std::fs::read(&log).unwrap();
     for (out, needle) in [(&log, "--log"), (&config, "--config")] {
-        fails_with(
+        CRANE.fails_with(
             &[
                 "stand-import",
                 "--log",
@@ -443,7 +380,7 @@ fn outputs_never_replace_inputs_links_or_devices() {
     // fit: --arx-out = --out, and an unwritable --out, refused before the (long, default
     // size) fit starts.
     let m = dir.path().join("m.json");
-    fails_with(
+    CRANE.fails_with(
         &[
             "fit",
             "--data",
@@ -457,7 +394,7 @@ fn outputs_never_replace_inputs_links_or_devices() {
         ],
         "--arx-out",
     );
-    fails_with(
+    CRANE.fails_with(
         &[
             "fit",
             "--data",
@@ -469,7 +406,7 @@ fn outputs_never_replace_inputs_links_or_devices() {
         ],
         "does not exist",
     );
-    fails_with(
+    CRANE.fails_with(
         &[
             "fit",
             "--data",
@@ -482,7 +419,7 @@ fn outputs_never_replace_inputs_links_or_devices() {
         "is a directory",
     );
     let run_file = s(&run).to_owned();
-    fails_with(
+    CRANE.fails_with(
         &[
             "fit",
             "--data",
@@ -494,7 +431,7 @@ fn outputs_never_replace_inputs_links_or_devices() {
         ],
         "the same file as the data set's run",
     );
-    fails_with(
+    CRANE.fails_with(
         &[
             "fit",
             "--data",
@@ -525,7 +462,7 @@ fn sizes_are_bounded_with_clear_errors() {
     write_sway_model(&model, 0.0, 0.99);
     let huge = u64::MAX.to_string();
     let out = dir.path().join("p.csv");
-    fails_with(
+    CRANE.fails_with(
         &[
             "predict",
             "--model",
@@ -539,7 +476,7 @@ fn sizes_are_bounded_with_clear_errors() {
         ],
         "--steps 18446744073709551615: expected at most 10000000",
     );
-    fails_with(
+    CRANE.fails_with(
         &[
             "predict",
             "--model",
@@ -553,7 +490,7 @@ fn sizes_are_bounded_with_clear_errors() {
         ],
         "--steps 0: expected at least 1",
     );
-    fails_with(
+    CRANE.fails_with(
         &[
             "evaluate",
             "--model",
@@ -566,7 +503,7 @@ fn sizes_are_bounded_with_clear_errors() {
         "expected at most 10000000",
     );
     for threads in [huge.as_str(), "1025"] {
-        fails_with(
+        CRANE.fails_with(
             &[
                 "--threads",
                 threads,
@@ -579,7 +516,7 @@ fn sizes_are_bounded_with_clear_errors() {
             "expected at most 1024",
         );
     }
-    fails_with(
+    CRANE.fails_with(
         &[
             "simulate",
             "--samples",
@@ -595,7 +532,7 @@ fn sizes_are_bounded_with_clear_errors() {
         ("--population", "expected at most 1000000"),
         ("--generations", "expected at most 1000000"),
     ] {
-        fails_with(
+        CRANE.fails_with(
             &[
                 "fit",
                 "--data",
@@ -617,7 +554,7 @@ fn sizes_are_bounded_with_clear_errors() {
         r#"{"identify": {"mggp": {"population_size": 2000000}}}"#,
     )
     .unwrap();
-    fails_with(
+    CRANE.fails_with(
         &[
             "fit",
             "--data",
@@ -632,7 +569,7 @@ fn sizes_are_bounded_with_clear_errors() {
         "2000000: expected at most 1000000",
     );
     // Training runs shorter than the lags plus the horizon are named; nothing is written.
-    fails_with(
+    CRANE.fails_with(
         &[
             "fit",
             "--data",
@@ -667,7 +604,7 @@ fn export_names_that_would_not_compile_are_refused() {
         ("c", "1x", "expected an identifier"),
         ("rust", "a-b", "expected an identifier"),
     ] {
-        fails_with(
+        CRANE.fails_with(
             &[
                 "export",
                 "--model",
@@ -681,7 +618,7 @@ fn export_names_that_would_not_compile_are_refused() {
         );
     }
     let long = "a".repeat(64);
-    fails_with(
+    CRANE.fails_with(
         &[
             "export",
             "--model",
@@ -694,7 +631,7 @@ fn export_names_that_would_not_compile_are_refused() {
         "64 characters, expected at most 63",
     );
     // A keyword of one language is a fine name in another.
-    let c = ok(&[
+    let c = CRANE.ok(&[
         "export",
         "--model",
         s(&model),
@@ -714,7 +651,7 @@ fn diverged_predictions_are_reported_not_printed_quietly() {
     let model = dir.path().join("unstable.json");
     write_sway_model(&model, 1.0, 2.0);
     let out = dir.path().join("p.csv");
-    let o = cli(&[
+    let o = CRANE.run(&[
         "predict",
         "--model",
         s(&model),
@@ -734,7 +671,7 @@ fn diverged_predictions_are_reported_not_printed_quietly() {
     );
     let csv = std::fs::read_to_string(&out).unwrap();
     assert!(csv.contains("NaN"), "{csv}");
-    let o = cli(&[
+    let o = CRANE.run(&[
         "evaluate",
         "--model",
         s(&model),
@@ -752,7 +689,7 @@ fn diverged_predictions_are_reported_not_printed_quietly() {
     // A stable model: no warning, and the table says 0 of 4.
     let stable = dir.path().join("stable.json");
     write_sway_model(&stable, 0.0, 0.5);
-    let o = cli(&[
+    let o = CRANE.run(&[
         "evaluate",
         "--model",
         s(&stable),
@@ -773,11 +710,11 @@ fn diverged_predictions_are_reported_not_printed_quietly() {
 
 #[test]
 fn stand_import_names_bad_metadata_and_prints_repairs() {
-    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/bad-inputs");
+    let corpus = fixture("bad-inputs");
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("r.csv");
     // `# l: 0.9 m`: the line and what to write, not "no rope length".
-    let o = cli_in(
+    let o = CRANE.run_in(
         &corpus,
         &[
             "stand-import",
@@ -799,7 +736,7 @@ fn stand_import_names_bad_metadata_and_prints_repairs() {
     );
     assert!(!out.exists());
     // The flag replaces the log's value.
-    let o = cli_in(
+    let o = CRANE.run_in(
         &corpus,
         &[
             "stand-import",
@@ -825,7 +762,7 @@ fn stand_import_names_bad_metadata_and_prints_repairs() {
         ("--m", "0", "--m 0e0: expected a payload mass in kg"),
         ("--m", "inf", "--m inf: expected a payload mass in kg"),
     ] {
-        let o = cli_in(
+        let o = CRANE.run_in(
             &corpus,
             &[
                 "stand-import",
@@ -847,7 +784,7 @@ fn stand_import_names_bad_metadata_and_prints_repairs() {
     }
     // A repaired gap is said in words.
     let out2 = dir.path().join("r2.csv");
-    let o = cli_in(
+    let o = CRANE.run_in(
         &corpus,
         &[
             "stand-import",
@@ -877,7 +814,7 @@ fn stand_import_names_bad_metadata_and_prints_repairs() {
 /// The `model` cases of the bad-input corpus: `export` refuses each with its error.
 #[test]
 fn model_file_corpus() {
-    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/bad-inputs");
+    let corpus = fixture("bad-inputs");
     let manifest = std::fs::read_to_string(corpus.join("expected.tsv")).unwrap();
     let mut failures = Vec::new();
     let mut checked = 0;
@@ -885,7 +822,7 @@ fn model_file_corpus() {
         let f: Vec<&str> = line.split('\t').collect();
         let (path, expected) = (f[1], f[2]);
         checked += 1;
-        let o = cli_in(&corpus, &["export", "--model", path, "--format", "text"]);
+        let o = CRANE.run_in(&corpus, &["export", "--model", path, "--format", "text"]);
         let e = String::from_utf8_lossy(&o.stderr);
         if o.status.success() {
             failures.push(format!("{path}: accepted"));
@@ -916,23 +853,9 @@ fn assert_fits(text: &str, width: usize) {
 
 /// `fit` of `output` on `data` with a tiny budget, into `out`; its standard output.
 fn tiny_fit(data: &Path, output: &str, out: &Path, extra: &[&str]) -> String {
-    let mut args = vec![
-        "fit",
-        "--data",
-        s(data),
-        "--output",
-        output,
-        "--population",
-        "12",
-        "--generations",
-        "1",
-        "--horizon",
-        "5",
-        "--out",
-        s(out),
-    ];
+    let mut args = tiny_fit_args(data, output, out);
     args.extend_from_slice(extra);
-    ok(&args)
+    CRANE.ok(&args)
 }
 
 #[test]
@@ -954,25 +877,10 @@ fn fit_table_fits_a_terminal_and_colours_only_when_asked() {
     );
     assert_fits(&narrow, 100);
     // NO_COLOR (any non-empty value) never adds colour; `--color always` does.
-    let o = Command::new(env!("CARGO_BIN_EXE_crane-predictor"))
-        .args([
-            "fit",
-            "--data",
-            s(&data),
-            "--output",
-            "sway",
-            "--population",
-            "12",
-            "--generations",
-            "1",
-            "--horizon",
-            "5",
-            "--validation-runs",
-            "2",
-            "--out",
-            s(&model),
-        ])
-        .env("RUST_LOG", "warn")
+    let o = CRANE
+        .command()
+        .args(tiny_fit_args(&data, "sway", &model))
+        .args(["--validation-runs", "2"])
         .env("NO_COLOR", "1")
         .output()
         .unwrap();
@@ -986,7 +894,7 @@ fn fit_table_fits_a_terminal_and_colours_only_when_asked() {
         &model,
         &["--validation-runs", "2", "--wide", "--color", "always"],
     );
-    let equation = ok(&["export", "--model", s(&model), "--format", "text"]);
+    let equation = CRANE.ok(&["export", "--model", s(&model), "--format", "text"]);
     let chosen = wide
         .lines()
         .find(|l| l.starts_with("\x1b[32m*"))
@@ -1032,7 +940,7 @@ fn import_reads_a_plain_csv_into_a_run_bit_for_bit() {
     let csv = dir.path().join("plain.csv");
     std::fs::write(&csv, plain_csv(&run, 12.5, ["t", "u", "x", "alpha"])).unwrap();
     let out = dir.path().join("lab-01.csv");
-    ok(&[
+    CRANE.ok(&[
         "import",
         "--csv",
         s(&csv),
@@ -1059,7 +967,7 @@ fn import_reads_a_plain_csv_into_a_run_bit_for_bit() {
     let named = dir.path().join("named.csv");
     std::fs::write(&named, plain_csv(&run, 0.0, ["time", "F", "pos", "angle"])).unwrap();
     let out2 = dir.path().join("r2.csv");
-    ok(&[
+    CRANE.ok(&[
         "import",
         "--csv",
         s(&named),
@@ -1091,7 +999,7 @@ fn import_reads_a_plain_csv_into_a_run_bit_for_bit() {
     write_sway_model(&model, 0.0, 0.99);
     let (p1, p2) = (dir.path().join("p1.csv"), dir.path().join("p2.csv"));
     for (r, p) in [(&run_path, &p1), (&out, &p2)] {
-        ok(&[
+        CRANE.ok(&[
             "predict",
             "--model",
             s(&model),
@@ -1131,32 +1039,32 @@ fn import_names_the_line_and_column_and_writes_nothing_on_error() {
     let mut lines: Vec<&str> = text.lines().collect();
     lines.remove(101);
     let gap = write("gap.csv", &(lines.join("\n") + "\n"));
-    fails_with(
+    CRANE.fails_with(
         &strs(&import(&gap, &[])),
         "gap.csv:102:2: column `t`: time 10.1",
     );
     // With the sample time given, the time column is not read: the gap is the user's call.
-    ok(&strs(&import(&gap, &["--ts", "0.1"])));
+    CRANE.ok(&strs(&import(&gap, &["--ts", "0.1"])));
     std::fs::remove_file(&out).unwrap();
     // A repeated line.
     let mut lines: Vec<&str> = text.lines().collect();
     lines.insert(7, lines[6]);
     let repeat = write("repeat.csv", &(lines.join("\n") + "\n"));
-    fails_with(&strs(&import(&repeat, &[])), "repeat.csv:8:2: column `t`");
-    fails_with(
+    CRANE.fails_with(&strs(&import(&repeat, &[])), "repeat.csv:8:2: column `t`");
+    CRANE.fails_with(
         &strs(&import(&repeat, &[])),
         "the time stamps must increase",
     );
     // A bad cell, a value beyond a run file's range, a missing column.
     let bad = write("bad.csv", &text.replace(",k3,", ",k3,x"));
-    fails_with(&strs(&import(&bad, &[])), "bad.csv:5:5: column `x`");
+    CRANE.fails_with(&strs(&import(&bad, &[])), "bad.csv:5:5: column `x`");
     let huge = write("huge.csv", "t,u,x,alpha\n0,1,0,0\n0.1,5e9,0,0\n");
-    fails_with(
+    CRANE.fails_with(
         &strs(&import(&huge, &[])),
         "huge.csv:3:2: column `u`: 5e9 exceeds",
     );
     let missing = write("missing.csv", "t,u,x\n0,0,0\n");
-    fails_with(&strs(&import(&missing, &[])), "no column `alpha`");
+    CRANE.fails_with(&strs(&import(&missing, &[])), "no column `alpha`");
     // Flags out of range, each named.
     let good = write("good.csv", &text);
     for (flags, needle) in [
@@ -1166,9 +1074,9 @@ fn import_names_the_line_and_column_and_writes_nothing_on_error() {
         (vec!["--ts-tolerance", "0.5"], "--ts-tolerance 5e-1"),
         (vec!["--name", "a b"], "run name"),
     ] {
-        fails_with(&strs(&import(&good, &flags)), needle);
+        CRANE.fails_with(&strs(&import(&good, &flags)), needle);
     }
-    fails_with(
+    CRANE.fails_with(
         &strs(&import(&good, &["--ts", "0.1", "--t-column", "time"])),
         "cannot be used with",
     );
@@ -1185,8 +1093,8 @@ fn import_names_the_line_and_column_and_writes_nothing_on_error() {
         "--out",
         s(&spaced),
     ];
-    fails_with(&a, "the run is named after --out");
-    fails_with(&a, "pass --name");
+    CRANE.fails_with(&a, "the run is named after --out");
+    CRANE.fails_with(&a, "pass --name");
     assert!(!spaced.exists());
     assert!(!out.exists(), "nothing is written on an error");
     // The output is never the input.
@@ -1201,7 +1109,7 @@ fn import_names_the_line_and_column_and_writes_nothing_on_error() {
         "--out",
         s(&good),
     ];
-    fails_with(&a, "the same file as --csv");
+    CRANE.fails_with(&a, "the same file as --csv");
     assert_eq!(std::fs::read_to_string(&good).unwrap(), text);
 }
 
@@ -1233,10 +1141,10 @@ fn predict_writes_an_uncoupled_pair_side_by_side_and_coupled_pairs_as_before() {
         dir.path().join("a.csv"),
         dir.path().join("rev.csv"),
     );
-    ok(&strs(&predict(&[&pos, &sway], &both)));
-    ok(&strs(&predict(&[&pos], &one_x)));
-    ok(&strs(&predict(&[&sway], &one_a)));
-    ok(&strs(&predict(&[&sway, &pos], &reversed)));
+    CRANE.ok(&strs(&predict(&[&pos, &sway], &both)));
+    CRANE.ok(&strs(&predict(&[&pos], &one_x)));
+    CRANE.ok(&strs(&predict(&[&sway], &one_a)));
+    CRANE.ok(&strs(&predict(&[&sway, &pos], &reversed)));
     let both_text = read(&both);
     assert!(
         both_text.starts_with("k,x_measured,x_predicted_7,alpha_measured,alpha_predicted_7\n"),
@@ -1255,8 +1163,8 @@ fn predict_writes_an_uncoupled_pair_side_by_side_and_coupled_pairs_as_before() {
     // Files of different terminal sets (an ARX of lags 1..2 beside a model of lags 1..5):
     // the rows are the times both predict, each column as its model alone gives it.
     let (mixed, arx_alone) = (dir.path().join("mixed.csv"), dir.path().join("arx.csv"));
-    ok(&strs(&predict(&[&arx, &sway], &mixed)));
-    ok(&strs(&predict(&[&arx], &arx_alone)));
+    CRANE.ok(&strs(&predict(&[&arx, &sway], &mixed)));
+    CRANE.ok(&strs(&predict(&[&arx], &arx_alone)));
     let by_k = |t: &str| -> std::collections::BTreeMap<String, String> {
         t.lines()
             .skip(1)
@@ -1283,18 +1191,18 @@ fn predict_writes_an_uncoupled_pair_side_by_side_and_coupled_pairs_as_before() {
     // A coupled pair stored together predicts as before (jointly); with another file it
     // would give a second model of an output.
     let coupled = dir.path().join("coupled.csv");
-    ok(&strs(&predict(&[&pair], &coupled)));
+    CRANE.ok(&strs(&predict(&[&pair], &coupled)));
     assert!(read(&coupled).starts_with("k,x_measured,x_predicted_7,alpha_measured,"));
-    fails_with(
+    CRANE.fails_with(
         &strs(&predict(&[&pair, &sway], &coupled)),
         "a second sway model",
     );
-    fails_with(
+    CRANE.fails_with(
         &strs(&predict(&[&sway, &sway], &both)),
         "a second sway model",
     );
     // Neither model file is ever the output.
-    fails_with(
+    CRANE.fails_with(
         &strs(&predict(&[&pos, &sway], &sway)),
         "the same file as --model",
     );
@@ -1315,7 +1223,7 @@ fn frols_fit(data: &Path, output: &str, out: &Path, extra: &[&str]) -> String {
         s(out),
     ];
     args.extend_from_slice(extra);
-    ok(&args)
+    CRANE.ok(&args)
 }
 
 /// The `stored …` lines of a fit's printout.
@@ -1328,17 +1236,18 @@ fn stored_lines(printout: &str) -> Vec<&str> {
 
 /// `export --format text` of the `output` model of `model`, without the newline.
 fn exported(model: &Path, output: &str) -> String {
-    ok(&[
-        "export",
-        "--model",
-        s(model),
-        "--format",
-        "text",
-        "--output",
-        output,
-    ])
-    .trim_end()
-    .to_string()
+    CRANE
+        .ok(&[
+            "export",
+            "--model",
+            s(model),
+            "--format",
+            "text",
+            "--output",
+            output,
+        ])
+        .trim_end()
+        .to_string()
 }
 
 #[test]
@@ -1393,7 +1302,7 @@ fn fit_frols_writes_the_library_baseline_that_every_subcommand_reads() {
         ]
     );
     // predict, evaluate and export read it like any model file.
-    let eval = ok(&[
+    let eval = CRANE.ok(&[
         "evaluate",
         "--model",
         s(&pair),
@@ -1410,7 +1319,7 @@ fn fit_frols_writes_the_library_baseline_that_every_subcommand_reads() {
         );
     }
     let csv = dir.path().join("pred.csv");
-    ok(&[
+    CRANE.ok(&[
         "predict",
         "--model",
         s(&pair),
@@ -1424,7 +1333,7 @@ fn fit_frols_writes_the_library_baseline_that_every_subcommand_reads() {
             .unwrap()
             .starts_with("k,x_measured,x_predicted_10,alpha_measured,alpha_predicted_10\n")
     );
-    let c = ok(&["export", "--model", s(&pair), "--format", "c"]);
+    let c = CRANE.ok(&["export", "--model", s(&pair), "--format", "c"]);
     assert!(c.contains("crane_position("), "{c}");
     // The FROLS flags: degree 2 means no monomial of three factors, `cap` keeps the whole
     // path of 4 terms (the constant among them); uncoupled, one output is stored alone.
@@ -1492,7 +1401,7 @@ fn fit_frols_writes_the_library_baseline_that_every_subcommand_reads() {
             s(&out),
         ];
         args.extend(extra);
-        fails_with(&args, needle);
+        CRANE.fails_with(&args, needle);
     }
     assert!(!out.exists());
 }
@@ -1523,7 +1432,7 @@ fn fit_method_arx_stores_the_paper_baseline_coupled_or_not() {
             s(&out),
         ];
         args.extend(flags);
-        let printout = ok(&args);
+        let printout = CRANE.ok(&args);
         let file = ModelFile::load(&out).unwrap();
         assert_eq!(file.kind, ModelKind::Arx);
         let config = ArxConfig {
@@ -1555,7 +1464,7 @@ fn evaluate_scores_files_of_different_lags_on_the_samples_all_predict() {
     let (data, _) = small_set(dir.path());
     // An ARX position model (lags up to 2) beside a FROLS sway model (lags up to 5).
     let (arx, sway) = (dir.path().join("arx.json"), dir.path().join("sway.json"));
-    ok(&[
+    CRANE.ok(&[
         "fit",
         "--data",
         s(&data),
@@ -1573,7 +1482,7 @@ fn evaluate_scores_files_of_different_lags_on_the_samples_all_predict() {
             a.extend(["--model".into(), s(m).into()]);
         }
         a.extend(["--data", s(&data), "--steps", "10"].map(String::from));
-        ok(&strs(&a))
+        CRANE.ok(&strs(&a))
     };
     let row = |table: &str, output: &str| -> String {
         table
@@ -1593,7 +1502,7 @@ fn evaluate_scores_files_of_different_lags_on_the_samples_all_predict() {
         .test()
         .map(|run| {
             let csv = dir.path().join(format!("{}.pred.csv", run.name));
-            ok(&[
+            CRANE.ok(&[
                 "predict",
                 "--model",
                 s(&arx),
@@ -1665,7 +1574,7 @@ fn fit_prints_the_models_it_stores_after_the_joint_polish() {
 /// default in its help.
 #[test]
 fn every_option_shows_its_default() {
-    let top = ok(&["--help"]);
+    let top = CRANE.ok(&["--help"]);
     let commands: Vec<&str> = top
         .lines()
         .skip_while(|l| !l.starts_with("Commands:"))
@@ -1676,7 +1585,7 @@ fn every_option_shows_its_default() {
         .collect();
     assert!(commands.len() >= 7, "{top}");
     for command in commands {
-        let help = ok(&[command, "-h"]);
+        let help = CRANE.ok(&[command, "-h"]);
         let usage = help.lines().find(|l| l.starts_with("Usage:")).unwrap();
         let required: Vec<&str> = usage
             .split_whitespace()

@@ -9,3 +9,4 @@ mod narx_cli;
 mod narx_robust;
 mod pipeline;
 mod realtime;
+mod util;

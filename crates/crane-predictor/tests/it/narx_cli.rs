@@ -1,41 +1,13 @@
 //! The built `narx` binary on plain CSV data: the real Cascaded Tanks measurements end to end
 //! with a small budget, and clear errors for bad input.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn narx(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_narx"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn ok(args: &[&str]) -> String {
-    let o = narx(args);
-    assert!(
-        o.status.success(),
-        "{args:?} failed:\n{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8(o.stdout).unwrap()
-}
-
-fn fails(args: &[&str]) -> String {
-    let o = narx(args);
-    assert!(!o.status.success(), "{args:?} should fail");
-    String::from_utf8(o.stderr).unwrap()
-}
-
-fn tanks() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/cascaded-tanks/dataBenchmark.csv")
-}
+use crate::util::{NARX, fixture};
 
 #[test]
 fn cascaded_tanks_fit_evaluate_predict_export() {
     let dir = tempfile::tempdir().unwrap();
     let model = dir.path().join("tanks.json");
-    let data = tanks();
+    let data = fixture("cascaded-tanks/dataBenchmark.csv");
     let d = data.to_str().unwrap();
     let train = format!("{d}:0..800,u=uEst,y=yEst");
     let validation = format!("{d}:800..1024,u=uEst,y=yEst");
@@ -43,7 +15,7 @@ fn cascaded_tanks_fit_evaluate_predict_export() {
     let m = model.to_str().unwrap();
     // The same small free-run fit at a given thread count, written to `out`.
     let fit = |threads: &str, out: &str| {
-        ok(&[
+        NARX.ok(&[
             "--threads",
             threads,
             "fit",
@@ -86,7 +58,7 @@ fn cascaded_tanks_fit_evaluate_predict_export() {
     let again = dir.path().join("again.json");
     fit("1", again.to_str().unwrap());
     assert_eq!(text, std::fs::read_to_string(&again).unwrap());
-    let scores = ok(&["evaluate", "--model", m, "--data", &test, "--skip", "50"]);
+    let scores = NARX.ok(&["evaluate", "--model", m, "--data", &test, "--skip", "50"]);
     let rms: f64 = scores
         .lines()
         .find_map(|l| l.strip_prefix("free-run RMS of y after 50 samples: "))
@@ -96,7 +68,7 @@ fn cascaded_tanks_fit_evaluate_predict_export() {
     // Far from a good model at this budget, but a working one: the output's spread is ~2 V.
     assert!(rms.is_finite() && rms < 1.5, "{scores}");
     let pred = dir.path().join("pred.csv");
-    ok(&[
+    NARX.ok(&[
         "predict",
         "--model",
         m,
@@ -108,19 +80,19 @@ fn cascaded_tanks_fit_evaluate_predict_export() {
     let csv = std::fs::read_to_string(&pred).unwrap();
     assert!(csv.starts_with("k,y,y_predicted\n"));
     assert_eq!(csv.lines().count(), 1 + 1024 - 3);
-    let c = ok(&["export", "--model", m, "--format", "c", "--name", "tank"]);
+    let c = NARX.ok(&["export", "--model", m, "--format", "c", "--name", "tank"]);
     assert!(
         c.contains("double tank(const double t[TANK_NUM_TERMINALS])"),
         "{c}"
     );
-    let rs = ok(&["export", "--model", m, "--format", "rust"]);
+    let rs = NARX.ok(&["export", "--model", m, "--format", "rust"]);
     assert!(rs.contains("pub fn narx_y(t: &[f64;"), "{rs}");
-    let st = ok(&["export", "--model", m, "--format", "st"]);
+    let st = NARX.ok(&["export", "--model", m, "--format", "st"]);
     assert!(st.contains("FUNCTION_BLOCK NARX_Y"), "{st}");
-    let eq = ok(&["export", "--model", m, "--format", "latex"]);
+    let eq = NARX.ok(&["export", "--model", m, "--format", "latex"]);
     assert!(eq.contains("y(k) = "), "{eq}");
     // An output that is an input is refused, and the model file is untouched.
-    let e = fails(&["predict", "--model", m, "--data", &test, "--out", m]);
+    let e = NARX.fails(&["predict", "--model", m, "--data", &test, "--out", m]);
     assert!(e.contains("is one of the command's inputs"), "{e}");
     assert_eq!(text, std::fs::read_to_string(&model).unwrap());
 }
@@ -129,9 +101,9 @@ fn cascaded_tanks_fit_evaluate_predict_export() {
 fn an_arx_over_the_same_lags_fits_and_scores() {
     let dir = tempfile::tempdir().unwrap();
     let model = dir.path().join("arx.json");
-    let d = tanks();
+    let d = fixture("cascaded-tanks/dataBenchmark.csv");
     let d = d.to_str().unwrap();
-    ok(&[
+    NARX.ok(&[
         "fit",
         "--input",
         "u",
@@ -144,7 +116,7 @@ fn an_arx_over_the_same_lags_fits_and_scores() {
         "--out",
         model.to_str().unwrap(),
     ]);
-    let scores = ok(&[
+    let scores = NARX.ok(&[
         "evaluate",
         "--model",
         model.to_str().unwrap(),
@@ -225,7 +197,7 @@ fn bad_input_is_one_clear_error_and_writes_nothing() {
     ];
     // An output that is a data file is refused and the data stay as they were.
     let before = std::fs::read(&bad).unwrap();
-    let e = fails(&[
+    let e = NARX.fails(&[
         "fit", "--input", "u", "--output", "y", "--train", b, "--out", b,
     ]);
     assert!(e.contains("is one of the command's inputs"), "{e}");
@@ -233,7 +205,7 @@ fn bad_input_is_one_clear_error_and_writes_nothing() {
     for (extra, want) in cases {
         let mut args: Vec<&str> = vec!["fit", "--input", "u", "--output", "y", "--out", o];
         args.extend(extra.iter().map(String::as_str));
-        let e = fails(&args);
+        let e = NARX.fails(&args);
         assert!(e.contains(want), "{args:?}: {e}");
         assert!(!out.exists(), "{args:?} wrote a model");
     }
@@ -247,7 +219,7 @@ fn a_frols_model_fits_scores_and_matches_its_least_squares() {
     let dir = tempfile::tempdir().unwrap();
     let model = dir.path().join("frols.json");
     let m = model.to_str().unwrap();
-    let d = tanks();
+    let d = fixture("cascaded-tanks/dataBenchmark.csv");
     let d = d.to_str().unwrap();
     let train = format!("{d}:0..800,u=uEst,y=yEst");
     let fit = |threads: &str, out: &str, extra: &[&str]| {
@@ -275,7 +247,7 @@ fn a_frols_model_fits_scores_and_matches_its_least_squares() {
             out,
         ];
         args.extend_from_slice(extra);
-        ok(&args)
+        NARX.ok(&args)
     };
     let table = fit("2", m, &[]);
     // Degree 3 over u(k-1..3), y(k-1..2) and the constant: C(5 + 3, 3) = 56 candidates.
@@ -301,7 +273,7 @@ fn a_frols_model_fits_scores_and_matches_its_least_squares() {
     );
     // One-step predictions of the training rows reproduce the stored least-squares MSE.
     let pred = dir.path().join("pred.csv");
-    ok(&[
+    NARX.ok(&[
         "predict",
         "--model",
         m,
@@ -330,7 +302,7 @@ fn a_frols_model_fits_scores_and_matches_its_least_squares() {
     );
     // A working model of the held-out measurements (the output spans about 2 V).
     let test = format!("{d},u=uVal,y=yVal");
-    let scores = ok(&["evaluate", "--model", m, "--data", &test, "--skip", "50"]);
+    let scores = NARX.ok(&["evaluate", "--model", m, "--data", &test, "--skip", "50"]);
     let rms: f64 = scores
         .lines()
         .find_map(|l| l.strip_prefix("free-run RMS of y after 50 samples: "))
@@ -338,7 +310,7 @@ fn a_frols_model_fits_scores_and_matches_its_least_squares() {
         .parse()
         .unwrap();
     assert!(rms.is_finite() && rms < 1.5, "{scores}");
-    let eq = ok(&["export", "--model", m]);
+    let eq = NARX.ok(&["export", "--model", m]);
     assert!(eq.contains("y(k) = "), "{eq}");
     // The polish never raises the horizon cost it reports.
     let polished = dir.path().join("polished.json");
@@ -361,7 +333,7 @@ fn frols_settings_are_checked_and_refused_for_other_methods() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("m.json");
     let o = out.to_str().unwrap();
-    let d = tanks();
+    let d = fixture("cascaded-tanks/dataBenchmark.csv");
     let train = format!("{},u=uEst,y=yEst", d.to_str().unwrap());
     let cases: [(&[&str], &str); 4] = [
         (&["--method", "frols", "--degree", "0"], "degree = 0"),
@@ -373,7 +345,7 @@ fn frols_settings_are_checked_and_refused_for_other_methods() {
         let mut args = vec!["fit", "--input", "u", "--output", "y", "--train", &train];
         args.extend_from_slice(&["--out", o]);
         args.extend_from_slice(extra);
-        let e = fails(&args);
+        let e = NARX.fails(&args);
         assert!(e.contains(want), "{args:?}: {e}");
         assert!(!out.exists(), "{args:?} wrote a model");
     }

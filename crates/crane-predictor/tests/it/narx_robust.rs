@@ -4,24 +4,13 @@
 //! and fast: no case runs an evolution.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn narx_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_narx"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
-}
-
-fn narx(args: &[&str]) -> Output {
-    narx_in(Path::new("."), args)
-}
+use crate::util::{NARX, fixture, narx_fit_args, s, sine_data};
 
 /// Runs `args`, expects a failure with one short error containing `want` and no panic.
 #[track_caller]
 fn fails_with(args: &[&str], want: &str) {
-    let o = narx(args);
+    let o = NARX.run(args);
     let e = String::from_utf8_lossy(&o.stderr);
     // The arguments, each shortened: some are 100 000 characters long.
     let args: Vec<String> = args.iter().map(|a| a.chars().take(80).collect()).collect();
@@ -34,28 +23,6 @@ fn fails_with(args: &[&str], want: &str) {
     );
     assert!(!e.contains("panicked"), "{e_short}");
     assert!(e.len() < 600, "{args:?}: {} bytes", e.len());
-}
-
-fn corpus_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/bad-inputs")
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-/// A data file of `n` rows, `y(k) = 0.8·y(k-1) + 0.3·u(k-1)` with a sine input.
-fn data(dir: &Path, name: &str, n: usize) -> PathBuf {
-    let mut text = String::from("u,y\n");
-    let mut y = 0.0f64;
-    for k in 0..n {
-        let u = (k as f64 * 0.7).sin();
-        text += &format!("{u},{y}\n");
-        y = 0.8 * y + 0.3 * u;
-    }
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
 }
 
 /// A model file `y(k) = bias + weight·y(k-1)` (input `u` at lag 1, unused).
@@ -77,7 +44,7 @@ fn model(dir: &Path, name: &str, bias: f64, weight: f64) -> PathBuf {
 /// error, and a refused fit writes nothing.
 #[test]
 fn bad_input_corpus() {
-    let dir = corpus_dir();
+    let dir = fixture("bad-inputs");
     let manifest = std::fs::read_to_string(dir.join("expected.tsv")).unwrap();
     let out = tempfile::tempdir().unwrap();
     let m = out.path().join("m.json");
@@ -88,26 +55,11 @@ fn bad_input_corpus() {
         let o = match f[0] {
             "narx-data" => {
                 data_cases += 1;
-                narx_in(
-                    &dir,
-                    &[
-                        "fit",
-                        "--input",
-                        "u",
-                        "--output",
-                        "y",
-                        "--train",
-                        f[1],
-                        "--method",
-                        "arx",
-                        "--out",
-                        s(&m),
-                    ],
-                )
+                NARX.run_in(&dir, &narx_fit_args(f[1], "arx", &m))
             }
             "narx-model" => {
                 model_cases += 1;
-                narx_in(&dir, &["export", "--model", f[1], "--format", "text"])
+                NARX.run_in(&dir, &["export", "--model", f[1], "--format", "text"])
             }
             _ => continue,
         };
@@ -134,7 +86,7 @@ fn bad_input_corpus() {
 fn outputs_never_destroy_inputs() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let train = data(d, "train.csv", 30);
+    let train = sine_data(d, "train.csv", 30, 1.0);
     let m = model(d, "m.json", 0.0, 0.5);
     let settings = d.join("settings.json");
     std::fs::write(&settings, "{}").unwrap();
@@ -224,7 +176,7 @@ fn outputs_never_destroy_inputs() {
 fn every_numeric_flag_is_bounded() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let train = data(d, "train.csv", 30);
+    let train = sine_data(d, "train.csv", 30, 1.0);
     let m = model(d, "m.json", 0.0, 0.5);
     let out = d.join("out.json");
     let max = u64::MAX.to_string();
@@ -371,7 +323,7 @@ fn every_numeric_flag_is_bounded() {
 fn short_runs_are_named() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let short = data(d, "short.csv", 15);
+    let short = sine_data(d, "short.csv", 15, 1.0);
     let out = d.join("m.json");
     fails_with(
         &[
@@ -399,13 +351,13 @@ fn short_runs_are_named() {
 fn diverged_predictions_are_reported() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let train = data(d, "train.csv", 60);
+    let train = sine_data(d, "train.csv", 60, 1.0);
     // y(k) = 1 + 2·y(k-1) doubles every step of a free run: within a few steps it is more
     // than 10 data ranges from the data (mggp::narx's divergence bound), NaN from there on.
     // One step from measured data stays near the data.
     let m = model(d, "unstable.json", 1.0, 2.0);
     let p = d.join("p.csv");
-    let o = narx(&[
+    let o = NARX.run(&[
         "predict",
         "--model",
         s(&m),
@@ -423,7 +375,7 @@ fn diverged_predictions_are_reported() {
     assert!(e.contains("(first at k = "), "{e}");
     let csv = std::fs::read_to_string(&p).unwrap();
     assert!(csv.contains(",NaN\n"), "{csv}");
-    let o = narx(&[
+    let o = NARX.run(&[
         "evaluate",
         "--model",
         s(&m),
@@ -481,7 +433,7 @@ fn names_that_would_not_compile_are_refused() {
         &["export", "--model", s(&m), "--format", "pdf"],
         "--format pdf: expected text",
     );
-    let o = narx(&["export", "--model", s(&m), "--format", "c", "--name", "fn"]);
+    let o = NARX.run(&["export", "--model", s(&m), "--format", "c", "--name", "fn"]);
     assert!(o.status.success());
     assert!(String::from_utf8_lossy(&o.stdout).contains("double fn(const double t["));
     // A run constant named `int` reads as the C identifier `int`.
@@ -499,7 +451,7 @@ fn names_that_would_not_compile_are_refused() {
         "the model of y: cannot export the model: terminal `int` is written as `int`, a reserved \
          word in C",
     );
-    let o = narx(&["export", "--model", s(&c), "--format", "rust"]);
+    let o = NARX.run(&["export", "--model", s(&c), "--format", "rust"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
@@ -508,7 +460,7 @@ fn names_that_would_not_compile_are_refused() {
 fn long_flag_texts_are_quoted_short() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let train = data(d, "train.csv", 30);
+    let train = sine_data(d, "train.csv", 30, 1.0);
     let m = model(d, "m.json", 0.0, 0.5);
     let out = d.join("out.json");
     let long = "q".repeat(100_000);

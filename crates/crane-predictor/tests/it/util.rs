@@ -1,0 +1,157 @@
+//! What the command-line tests share: running the two built binaries, and tiny data written
+//! for them.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// A built binary of this crate.
+#[derive(Clone, Copy)]
+pub struct Bin(&'static str);
+
+/// The `crane-predictor` binary.
+pub const CRANE: Bin = Bin(env!("CARGO_BIN_EXE_crane-predictor"));
+/// The `narx` binary.
+pub const NARX: Bin = Bin(env!("CARGO_BIN_EXE_narx"));
+
+impl Bin {
+    /// The binary as a command, logging warnings only (whatever `RUST_LOG` the tests see).
+    pub fn command(self) -> Command {
+        let mut c = Command::new(self.0);
+        c.env("RUST_LOG", "warn");
+        c
+    }
+
+    /// Runs it with `args`.
+    pub fn run(self, args: &[&str]) -> Output {
+        self.command().args(args).output().expect("the binary runs")
+    }
+
+    /// Runs it with `args` in the folder `dir`.
+    pub fn run_in(self, dir: &Path, args: &[&str]) -> Output {
+        self.command()
+            .args(args)
+            .current_dir(dir)
+            .output()
+            .expect("the binary runs")
+    }
+
+    /// Runs it and expects success; its standard output.
+    #[track_caller]
+    pub fn ok(self, args: &[&str]) -> String {
+        let o = self.run(args);
+        assert!(
+            o.status.success(),
+            "{args:?} failed:\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        String::from_utf8(o.stdout).unwrap()
+    }
+
+    /// Runs it and expects a failure with an error; its standard error.
+    #[track_caller]
+    pub fn fails(self, args: &[&str]) -> String {
+        let o = self.run(args);
+        assert!(!o.status.success(), "{args:?} should fail");
+        let err = String::from_utf8(o.stderr).unwrap();
+        assert!(err.starts_with("error"), "{err}");
+        err
+    }
+
+    /// Fails with one clear error (no panic) whose text contains `needle`.
+    #[track_caller]
+    pub fn fails_with(self, args: &[&str], needle: &str) {
+        let e = self.fails(args);
+        assert!(e.contains(needle), "{args:?}: expected {needle:?} in\n{e}");
+        assert!(!e.contains("panicked"), "{e}");
+    }
+}
+
+/// Expects a finished run to have succeeded; its standard error.
+#[track_caller]
+pub fn ok_stderr(o: Output) -> String {
+    let e = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{e}");
+    e
+}
+
+/// A path as an argument (the tests' paths are UTF-8).
+pub fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// A file or folder of the workspace's `fixtures/`.
+pub fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures")
+        .join(name)
+}
+
+/// A data file `dir/name` of `n` rows, `y(k) = 0.8·y(k-1) + 0.3·u(k-1)` with a sine input
+/// of amplitude `amplitude`.
+pub fn sine_data(dir: &Path, name: &str, n: usize, amplitude: f64) -> PathBuf {
+    let mut text = String::from("u,y\n");
+    let mut y = 0.0f64;
+    for k in 0..n {
+        let u = amplitude * (k as f64 * 0.7).sin();
+        text += &format!("{u},{y}\n");
+        y = 0.8 * y + 0.3 * u;
+    }
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// The arguments of a `narx fit` of `y` from `u` on `train` by `method` (`arx` or `frols`:
+/// no evolution, fast), into `out`.
+pub fn narx_fit_args<'a>(train: &'a str, method: &'a str, out: &'a Path) -> [&'a str; 11] {
+    [
+        "fit",
+        "--input",
+        "u",
+        "--output",
+        "y",
+        "--train",
+        train,
+        "--method",
+        method,
+        "--out",
+        s(out),
+    ]
+}
+
+/// A small simulated data set (300 samples per run) in `dir/data`, and one of its test runs.
+pub fn small_set(dir: &Path) -> (PathBuf, PathBuf) {
+    let data = dir.join("data");
+    CRANE.ok(&[
+        "simulate",
+        "--samples",
+        "300",
+        "--seed",
+        "1",
+        "--out",
+        s(&data),
+    ]);
+    let run = data.join("sim-test-l0.9-m10.csv");
+    assert!(run.exists());
+    (data, run)
+}
+
+/// The arguments of a `crane-predictor fit` of `output` on `data` with a tiny budget (a
+/// population of 12, one generation, a horizon of 5), into `out`.
+pub fn tiny_fit_args<'a>(data: &'a Path, output: &'a str, out: &'a Path) -> Vec<&'a str> {
+    vec![
+        "fit",
+        "--data",
+        s(data),
+        "--output",
+        output,
+        "--population",
+        "12",
+        "--generations",
+        "1",
+        "--horizon",
+        "5",
+        "--out",
+        s(out),
+    ]
+}
