@@ -35,14 +35,18 @@ impl From<CriterionArg> for StopCriterion {
 }
 
 /// The FROLS flags both tools' `fit` takes (`--degree`, `--max-terms`, `--criterion`), as
-/// given: only `--method frols` reads them, so a tool refuses them with another method.
-#[derive(Clone, Copy, Debug, Default)]
+/// given: only `--method frols` reads them, so a tool refuses them with another method. The
+/// field docs are the flags' help.
+#[derive(Clone, Copy, Debug, Default, clap::Args)]
 pub struct FrolsFlags {
-    /// `--degree`: the largest monomial degree of the candidate terms.
+    /// FROLS: largest monomial degree of the candidate terms [default: 3].
+    #[arg(long)]
     pub degree: Option<usize>,
-    /// `--max-terms`: the length of the selection path.
+    /// FROLS: length of the selection path, the most terms a model keeps [default: 30].
+    #[arg(long)]
     pub max_terms: Option<usize>,
-    /// `--criterion`: which prefix of the selection path is kept.
+    /// FROLS: which prefix of the selection path is kept [default: aic].
+    #[arg(long, value_enum)]
     pub criterion: Option<CriterionArg>,
 }
 

@@ -10,7 +10,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
 use crane_model::{DataSet, Role, Run};
 use crane_predictor::Output;
-use crane_predictor::cli_util::{CriterionArg, FrolsFlags, check_run_lengths};
+use crane_predictor::cli_util::{FrolsFlags, check_run_lengths};
 use crane_predictor::export::{self, Language, WeightStyle, check_function_name};
 use crane_predictor::identify::{self, IdentifySettings, Progress};
 use crane_predictor::model_file::{
@@ -208,15 +208,8 @@ enum Command {
         /// FROLS polynomial NARX (the flags of the evolution then are an error).
         #[arg(long, value_enum, default_value = "mggp")]
         method: Method,
-        /// FROLS: largest monomial degree of the candidate terms [default: 3].
-        #[arg(long)]
-        degree: Option<usize>,
-        /// FROLS: length of the selection path, the most terms a model keeps [default: 30].
-        #[arg(long)]
-        max_terms: Option<usize>,
-        /// FROLS: which prefix of the selection path is kept [default: aic].
-        #[arg(long, value_enum)]
-        criterion: Option<CriterionArg>,
+        #[command(flatten)]
+        frols: FrolsFlags,
         /// Settings preset: `simulation` (Table 2) or `stand` (Table 6).
         #[arg(long, default_value = "simulation")]
         preset: String,
@@ -424,9 +417,7 @@ fn run(cli: Cli) -> Result<()> {
             output,
             coupled,
             method,
-            degree,
-            max_terms,
-            criterion,
+            frols,
             preset,
             settings,
             population,
@@ -440,11 +431,6 @@ fn run(cli: Cli) -> Result<()> {
             wide,
             color,
         } => {
-            let frols = FrolsFlags {
-                degree,
-                max_terms,
-                criterion,
-            };
             if frols.any() && method != Method::Frols {
                 bail!("--degree, --max-terms and --criterion need --method frols");
             }

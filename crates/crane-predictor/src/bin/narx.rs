@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
-use crane_predictor::cli_util::{CriterionArg, FrolsFlags, check_run_lengths};
+use crane_predictor::cli_util::{FrolsFlags, check_run_lengths};
 use crane_predictor::data_arg::DataArg;
 use crane_predictor::export::{self, Language, NarxExport, WeightStyle, check_function_name};
 use crane_predictor::model_file::{ModelKind, write_atomic};
@@ -180,15 +180,8 @@ enum Command {
         /// MGGP, a least-squares ARX or a FROLS polynomial NARX over the same lags.
         #[arg(long, value_enum, default_value = "mggp")]
         method: Method,
-        /// FROLS: largest monomial degree of the candidate terms [default: 3].
-        #[arg(long)]
-        degree: Option<usize>,
-        /// FROLS: length of the selection path, the most terms a model keeps [default: 30].
-        #[arg(long)]
-        max_terms: Option<usize>,
-        /// FROLS: which prefix of the selection path is kept [default: aic].
-        #[arg(long, value_enum)]
-        criterion: Option<CriterionArg>,
+        #[command(flatten)]
+        frols_flags: FrolsFlags,
         /// FROLS: refine the kept terms' weights by Levenberg–Marquardt on the horizon
         /// objective (P = --horizon; jointly when --coupled).
         #[arg(long)]
@@ -282,18 +275,12 @@ fn run(cli: Cli) -> Result<()> {
             seed,
             settings,
             method,
-            degree,
-            max_terms,
-            criterion,
+            frols_flags,
             polish,
             out,
         } => {
             let frols = FrolsArgs {
-                flags: FrolsFlags {
-                    degree,
-                    max_terms,
-                    criterion,
-                },
+                flags: frols_flags,
                 polish,
             };
             if frols.any() && !matches!(method, Method::Frols) {
