@@ -185,24 +185,7 @@ fn coupled_pair_is_fitted_stored_together_and_evaluated_jointly() {
         "--out",
         s(&data),
     ]);
-    let tables = CRANE.ok(&[
-        "fit",
-        "--data",
-        s(&data),
-        "--output",
-        "both",
-        "--coupled",
-        "--population",
-        "12",
-        "--generations",
-        "1",
-        "--horizon",
-        "5",
-        "--seed",
-        "2",
-        "--out",
-        s(&pair),
-    ]);
+    let tables = tiny_fit(&data, "both", &pair, &["--coupled", "--seed", "2"]);
     assert!(
         tables.contains("position front") && tables.contains("sway front"),
         "{tables}"
@@ -228,22 +211,7 @@ fn coupled_pair_is_fitted_stored_together_and_evaluated_jointly() {
     // A single coupled model is stored with its (linear) partner, or it could not be
     // predicted.
     let one = dir.path().join("one.json");
-    CRANE.ok(&[
-        "fit",
-        "--data",
-        s(&data),
-        "--output",
-        "sway",
-        "--coupled",
-        "--population",
-        "12",
-        "--generations",
-        "1",
-        "--horizon",
-        "5",
-        "--out",
-        s(&one),
-    ]);
+    tiny_fit(&data, "sway", &one, &["--coupled"]);
     let file: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&one).unwrap()).unwrap();
     assert_eq!(file["models"].as_array().unwrap().len(), 2);

@@ -1,7 +1,7 @@
 //! The built `narx` binary on plain CSV data: the real Cascaded Tanks measurements end to end
 //! with a small budget, and clear errors for bad input.
 
-use crate::util::{NARX, fixture};
+use crate::util::{NARX, fixture, narx_fit, narx_fit_args};
 
 #[test]
 fn cascaded_tanks_fit_evaluate_predict_export() {
@@ -16,36 +16,34 @@ fn cascaded_tanks_fit_evaluate_predict_export() {
     // The same small free-run fit at a given thread count, written to `out`.
     let fit = |threads: &str, out: &str| {
         NARX.ok(&[
-            "--threads",
-            threads,
-            "fit",
-            "--input",
-            "u",
-            "--output",
-            "y",
-            "--train",
-            &train,
-            "--validation",
-            &validation,
-            "--lags",
-            "u=1..3",
-            "--lags",
-            "y=1..2",
-            "--functions",
-            "add,sub,mul,aq,sqrt",
-            "--objective",
-            "free-run",
-            "--choose",
-            "free-run",
-            "--population",
-            "30",
-            "--generations",
-            "4",
-            "--ts",
-            "4",
-            "--out",
-            out,
-        ])
+            &["--threads", threads][..],
+            &narx_fit(
+                &train,
+                &[
+                    "--validation",
+                    &validation,
+                    "--lags",
+                    "u=1..3",
+                    "--lags",
+                    "y=1..2",
+                    "--functions",
+                    "add,sub,mul,aq,sqrt",
+                    "--objective",
+                    "free-run",
+                    "--choose",
+                    "free-run",
+                    "--population",
+                    "30",
+                    "--generations",
+                    "4",
+                    "--ts",
+                    "4",
+                    "--out",
+                    out,
+                ],
+            ),
+        ]
+        .concat())
     };
     let table = fit("2", m);
     assert!(
@@ -103,19 +101,7 @@ fn an_arx_over_the_same_lags_fits_and_scores() {
     let model = dir.path().join("arx.json");
     let d = fixture("cascaded-tanks/dataBenchmark.csv");
     let d = d.to_str().unwrap();
-    NARX.ok(&[
-        "fit",
-        "--input",
-        "u",
-        "--output",
-        "y",
-        "--train",
-        &format!("{d},u=uEst,y=yEst"),
-        "--method",
-        "arx",
-        "--out",
-        model.to_str().unwrap(),
-    ]);
+    NARX.ok(&narx_fit_args(&format!("{d},u=uEst,y=yEst"), "arx", &model));
     let scores = NARX.ok(&[
         "evaluate",
         "--model",
@@ -197,9 +183,7 @@ fn bad_input_is_one_clear_error_and_writes_nothing() {
     ];
     // An output that is a data file is refused and the data stay as they were.
     let before = std::fs::read(&bad).unwrap();
-    let e = NARX.fails(&[
-        "fit", "--input", "u", "--output", "y", "--train", b, "--out", b,
-    ]);
+    let e = NARX.fails(&narx_fit(b, &["--out", b]));
     assert!(e.contains("is one of the command's inputs"), "{e}");
     assert_eq!(before, std::fs::read(&bad).unwrap());
     for (extra, want) in cases {
@@ -223,29 +207,27 @@ fn a_frols_model_fits_scores_and_matches_its_least_squares() {
     let d = d.to_str().unwrap();
     let train = format!("{d}:0..800,u=uEst,y=yEst");
     let fit = |threads: &str, out: &str, extra: &[&str]| {
-        let mut args = vec![
-            "--threads",
-            threads,
-            "fit",
-            "--input",
-            "u",
-            "--output",
-            "y",
-            "--train",
-            &train,
-            "--lags",
-            "u=1..3",
-            "--lags",
-            "y=1..2",
-            "--method",
-            "frols",
-            "--max-terms",
-            "12",
-            "--criterion",
-            "bic",
-            "--out",
-            out,
-        ];
+        let mut args = [
+            &["--threads", threads][..],
+            &narx_fit(
+                &train,
+                &[
+                    "--lags",
+                    "u=1..3",
+                    "--lags",
+                    "y=1..2",
+                    "--method",
+                    "frols",
+                    "--max-terms",
+                    "12",
+                    "--criterion",
+                    "bic",
+                    "--out",
+                    out,
+                ],
+            ),
+        ]
+        .concat();
         args.extend_from_slice(extra);
         NARX.ok(&args)
     };
@@ -342,8 +324,7 @@ fn frols_settings_are_checked_and_refused_for_other_methods() {
         (&["--method", "arx", "--polish"], "need --method frols"),
     ];
     for (extra, want) in cases {
-        let mut args = vec!["fit", "--input", "u", "--output", "y", "--train", &train];
-        args.extend_from_slice(&["--out", o]);
+        let mut args = narx_fit(&train, &["--out", o]);
         args.extend_from_slice(extra);
         let e = NARX.fails(&args);
         assert!(e.contains(want), "{args:?}: {e}");

@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::util::{NARX, fixture, narx_fit_args, s, sine_data};
+use crate::util::{NARX, fixture, narx_fit, narx_fit_args, s, sine_data};
 
 /// Runs `args`, expects a failure with one short error containing `want` and no panic.
 #[track_caller]
@@ -94,21 +94,17 @@ fn outputs_never_destroy_inputs() {
     let before = std::fs::read(&train).unwrap();
     let fit = |out: &Path, want: &str| {
         fails_with(
-            &[
-                "fit",
-                "--input",
-                "u",
-                "--output",
-                "y",
-                "--train",
+            &narx_fit(
                 &format!("{}:0..20", s(&train)),
-                "--validation",
-                &format!("{},y=y", s(&d.join("sub/../train.csv"))),
-                "--settings",
-                s(&settings),
-                "--out",
-                s(out),
-            ],
+                &[
+                    "--validation",
+                    &format!("{},y=y", s(&d.join("sub/../train.csv"))),
+                    "--settings",
+                    s(&settings),
+                    "--out",
+                    s(out),
+                ],
+            ),
             want,
         );
     };
@@ -181,17 +177,7 @@ fn every_numeric_flag_is_bounded() {
     let out = d.join("out.json");
     let max = u64::MAX.to_string();
     let fit = |extra: &[&str], want: &str| {
-        let mut args = vec![
-            "fit",
-            "--input",
-            "u",
-            "--output",
-            "y",
-            "--train",
-            s(&train),
-            "--out",
-            s(&out),
-        ];
+        let mut args = narx_fit(s(&train), &["--out", s(&out)]);
         args.extend_from_slice(extra);
         fails_with(&args, want);
         assert!(!out.exists(), "{extra:?} wrote a model");
@@ -326,19 +312,7 @@ fn short_runs_are_named() {
     let short = sine_data(d, "short.csv", 15, 1.0);
     let out = d.join("m.json");
     fails_with(
-        &[
-            "fit",
-            "--input",
-            "u",
-            "--output",
-            "y",
-            "--train",
-            s(&short),
-            "--horizon",
-            "20",
-            "--out",
-            s(&out),
-        ],
+        &narx_fit(s(&short), &["--horizon", "20", "--out", s(&out)]),
         "every training run is too short for lags up to 3 and a horizon of 20 (at least 23 \
          samples needed): `",
     );

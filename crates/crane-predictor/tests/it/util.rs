@@ -101,22 +101,17 @@ pub fn sine_data(dir: &Path, name: &str, n: usize, amplitude: f64) -> PathBuf {
     p
 }
 
+/// The arguments of a `narx fit` of `y` from `u` on `train`, then `rest`.
+pub fn narx_fit<'a>(train: &'a str, rest: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec!["fit", "--input", "u", "--output", "y", "--train", train];
+    args.extend_from_slice(rest);
+    args
+}
+
 /// The arguments of a `narx fit` of `y` from `u` on `train` by `method` (`arx` or `frols`:
 /// no evolution, fast), into `out`.
-pub fn narx_fit_args<'a>(train: &'a str, method: &'a str, out: &'a Path) -> [&'a str; 11] {
-    [
-        "fit",
-        "--input",
-        "u",
-        "--output",
-        "y",
-        "--train",
-        train,
-        "--method",
-        method,
-        "--out",
-        s(out),
-    ]
+pub fn narx_fit_args<'a>(train: &'a str, method: &'a str, out: &'a Path) -> Vec<&'a str> {
+    narx_fit(train, &["--method", method, "--out", s(out)])
 }
 
 /// A small simulated data set (300 samples per run) in `dir/data`, and one of its test runs.
