@@ -13,7 +13,10 @@ use crane_predictor::{CraneModel, ModelFile, ModelKind, Output, StoredModel, Ter
 use gp_core::{Symbol, Tree};
 use mggp::narx::{DivergenceBounds, OutputBounds};
 
-use crate::util::{CRANE, NARX, narx_fit_args, ok_stderr, s, sine_data, small_set, tiny_fit_args};
+use crate::util::{
+    CRANE, NARX, evaluate_args, narx_fit_args, ok_stderr, predict_args, s, sine_data, small_set,
+    tiny_fit_args,
+};
 
 /// A sway model `alpha(k) = weight·alpha(k-1)` of the simulation terminal set.
 fn sway_model(weight: f64) -> CraneModel {
@@ -367,15 +370,7 @@ fn crane_fit_stores_the_training_range_and_evaluate_judges_by_it() {
     sway_file(1.0, None).save(&without).unwrap();
     let n = test.len();
     let evaluate_cli = |model: &Path| {
-        let o = CRANE.run(&[
-            "evaluate",
-            "--model",
-            s(model),
-            "--data",
-            s(&data),
-            "--steps",
-            "20",
-        ]);
+        let o = CRANE.run(&evaluate_args(model, &data, "20"));
         let table = String::from_utf8_lossy(&o.stdout).into_owned();
         (ok_stderr(o), table)
     };
@@ -392,17 +387,7 @@ fn crane_fit_stores_the_training_range_and_evaluate_judges_by_it() {
     let row = table.lines().find(|l| l.starts_with("sway")).unwrap();
     assert!(row.ends_with(&format!("0/{n}")), "{table}");
     let out = dir.path().join("p.csv");
-    let e = ok_stderr(CRANE.run(&[
-        "predict",
-        "--model",
-        s(&with),
-        "--run",
-        s(&run),
-        "--steps",
-        "20",
-        "--out",
-        s(&out),
-    ]));
+    let e = ok_stderr(CRANE.run(&predict_args(&with, &run, "20", &out)));
     assert!(
         e.contains("the 20-step prediction of the sway diverged"),
         "{e}"

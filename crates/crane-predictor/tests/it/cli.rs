@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use crate::util::{CRANE, fixture, s, small_set, tiny_fit_args};
+use crate::util::{CRANE, evaluate_args, fixture, predict_args, s, small_set, tiny_fit_args};
 
 #[test]
 fn simulate_fit_evaluate_predict_export() {
@@ -67,15 +67,7 @@ fn simulate_fit_evaluate_predict_export() {
         2,
         "{eval}"
     );
-    let eval_arx = CRANE.ok(&[
-        "evaluate",
-        "--model",
-        s(&arx),
-        "--data",
-        s(&data),
-        "--steps",
-        "10",
-    ]);
+    let eval_arx = CRANE.ok(&evaluate_args(&arx, &data, "10"));
     assert!(eval_arx.contains("sway"), "{eval_arx}");
     let run = std::fs::read_dir(&data)
         .unwrap()
@@ -83,17 +75,7 @@ fn simulate_fit_evaluate_predict_export() {
         .find(|p| p.to_string_lossy().contains("test"))
         .unwrap();
     let pred = dir.path().join("pred.csv");
-    CRANE.ok(&[
-        "predict",
-        "--model",
-        s(&model),
-        "--run",
-        s(&run),
-        "--steps",
-        "10",
-        "--out",
-        s(&pred),
-    ]);
+    CRANE.ok(&predict_args(&model, &run, "10", &pred));
     let csv = std::fs::read_to_string(&pred).unwrap();
     assert!(
         csv.starts_with("k,alpha_measured,alpha_predicted_10"),
@@ -193,15 +175,7 @@ fn coupled_pair_is_fitted_stored_together_and_evaluated_jointly() {
     let text = std::fs::read_to_string(&pair).unwrap();
     let file: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(file["models"].as_array().unwrap().len(), 2);
-    let eval = CRANE.ok(&[
-        "evaluate",
-        "--model",
-        s(&pair),
-        "--data",
-        s(&data),
-        "--steps",
-        "10",
-    ]);
+    let eval = CRANE.ok(&evaluate_args(&pair, &data, "10"));
     for output in ["position", "sway"] {
         assert!(
             eval.lines().any(|l| l.starts_with(output)),
@@ -619,17 +593,7 @@ fn diverged_predictions_are_reported_not_printed_quietly() {
     let model = dir.path().join("unstable.json");
     write_sway_model(&model, 1.0, 2.0);
     let out = dir.path().join("p.csv");
-    let o = CRANE.run(&[
-        "predict",
-        "--model",
-        s(&model),
-        "--run",
-        s(&run),
-        "--steps",
-        "20",
-        "--out",
-        s(&out),
-    ]);
+    let o = CRANE.run(&predict_args(&model, &run, "20", &out));
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{stderr}");
     assert!(
@@ -639,15 +603,7 @@ fn diverged_predictions_are_reported_not_printed_quietly() {
     );
     let csv = std::fs::read_to_string(&out).unwrap();
     assert!(csv.contains("NaN"), "{csv}");
-    let o = CRANE.run(&[
-        "evaluate",
-        "--model",
-        s(&model),
-        "--data",
-        s(&data),
-        "--steps",
-        "20",
-    ]);
+    let o = CRANE.run(&evaluate_args(&model, &data, "20"));
     let stderr = String::from_utf8_lossy(&o.stderr);
     let table = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{stderr}");
@@ -657,15 +613,7 @@ fn diverged_predictions_are_reported_not_printed_quietly() {
     // A stable model: no warning, and the table says 0 of 4.
     let stable = dir.path().join("stable.json");
     write_sway_model(&stable, 0.0, 0.5);
-    let o = CRANE.run(&[
-        "evaluate",
-        "--model",
-        s(&stable),
-        "--data",
-        s(&data),
-        "--steps",
-        "20",
-    ]);
+    let o = CRANE.run(&evaluate_args(&stable, &data, "20"));
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(
         o.status.success() && !stderr.contains("diverged"),
@@ -1270,15 +1218,7 @@ fn fit_frols_writes_the_library_baseline_that_every_subcommand_reads() {
         ]
     );
     // predict, evaluate and export read it like any model file.
-    let eval = CRANE.ok(&[
-        "evaluate",
-        "--model",
-        s(&pair),
-        "--data",
-        s(&data),
-        "--steps",
-        "10",
-    ]);
+    let eval = CRANE.ok(&evaluate_args(&pair, &data, "10"));
     for output in ["position", "sway"] {
         assert!(
             eval.lines()

@@ -114,6 +114,41 @@ pub fn narx_fit_args<'a>(train: &'a str, method: &'a str, out: &'a Path) -> Vec<
     narx_fit(train, &["--method", method, "--out", s(out)])
 }
 
+/// The arguments of a `crane-predictor evaluate` of `model` on the data set `data`, `steps`
+/// ahead.
+pub fn evaluate_args<'a>(model: &'a Path, data: &'a Path, steps: &'a str) -> [&'a str; 7] {
+    [
+        "evaluate",
+        "--model",
+        s(model),
+        "--data",
+        s(data),
+        "--steps",
+        steps,
+    ]
+}
+
+/// The arguments of a `crane-predictor predict` of `model` on the run file `run`, `steps`
+/// ahead, into `out`.
+pub fn predict_args<'a>(
+    model: &'a Path,
+    run: &'a Path,
+    steps: &'a str,
+    out: &'a Path,
+) -> [&'a str; 9] {
+    [
+        "predict",
+        "--model",
+        s(model),
+        "--run",
+        s(run),
+        "--steps",
+        steps,
+        "--out",
+        s(out),
+    ]
+}
+
 /// A small simulated data set (300 samples per run) in `dir/data`, and one of its test runs.
 pub fn small_set(dir: &Path) -> (PathBuf, PathBuf) {
     let data = dir.join("data");
