@@ -936,8 +936,9 @@ fn import_names_the_line_and_column_and_writes_nothing_on_error() {
     let text = plain_csv(&run, 0.0, ["t", "u", "x", "alpha"]);
     let out = dir.path().join("r.csv");
     // `--l 0.9 --m 10` unless `extra` gives them.
-    let import = |csv: &Path, extra: &[&str]| {
-        let mut a = vec!["import", "--csv", s(csv), "--out", s(&out)];
+    // Into `to`.
+    let import_to = |csv: &Path, to: &Path, extra: &[&str]| {
+        let mut a = vec!["import", "--csv", s(csv), "--out", s(to)];
         for (flag, value) in [("--l", "0.9"), ("--m", "10")] {
             if !extra.contains(&flag) {
                 a.extend([flag, value]);
@@ -946,6 +947,7 @@ fn import_names_the_line_and_column_and_writes_nothing_on_error() {
         a.extend_from_slice(extra);
         a.iter().map(|x| x.to_string()).collect::<Vec<_>>()
     };
+    let import = |csv: &Path, extra: &[&str]| import_to(csv, &out, extra);
     let write = |name: &str, text: &str| {
         let p = dir.path().join(name);
         std::fs::write(&p, text).unwrap();
@@ -998,34 +1000,14 @@ fn import_names_the_line_and_column_and_writes_nothing_on_error() {
     );
     // A run named after --out whose stem cannot be a run name.
     let spaced = dir.path().join("lab run.csv");
-    let a = [
-        "import",
-        "--csv",
-        s(&good),
-        "--l",
-        "0.9",
-        "--m",
-        "10",
-        "--out",
-        s(&spaced),
-    ];
-    CRANE.fails_with(&a, "the run is named after --out");
-    CRANE.fails_with(&a, "pass --name");
+    let a = import_to(&good, &spaced, &[]);
+    CRANE.fails_with(&strs(&a), "the run is named after --out");
+    CRANE.fails_with(&strs(&a), "pass --name");
     assert!(!spaced.exists());
     assert!(!out.exists(), "nothing is written on an error");
     // The output is never the input.
-    let a = [
-        "import",
-        "--csv",
-        s(&good),
-        "--l",
-        "0.9",
-        "--m",
-        "10",
-        "--out",
-        s(&good),
-    ];
-    CRANE.fails_with(&a, "the same file as --csv");
+    let a = import_to(&good, &good, &[]);
+    CRANE.fails_with(&strs(&a), "the same file as --csv");
     assert_eq!(std::fs::read_to_string(&good).unwrap(), text);
 }
 
