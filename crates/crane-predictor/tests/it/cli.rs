@@ -2,7 +2,9 @@
 
 use std::path::Path;
 
-use crate::util::{CRANE, evaluate_args, fixture, predict_args, s, small_set, tiny_fit_args};
+use crate::util::{
+    CRANE, evaluate_args, fixture, predict_args, s, small_set, tiny_fit_args, training_runs,
+};
 
 #[test]
 fn simulate_fit_evaluate_predict_export() {
@@ -1155,8 +1157,7 @@ fn fit_frols_writes_the_library_baseline_that_every_subcommand_reads() {
     use mggp::narx::frols::{FrolsConfig, StopCriterion};
     let dir = tempfile::tempdir().unwrap();
     let (data, run) = small_set(dir.path());
-    let set = crane_model::DataSet::load(&data).unwrap();
-    let train: Vec<crane_model::Run> = set.train().cloned().collect();
+    let train = training_runs(&data);
     // The file holds what the library fits on the training runs, bit for bit, with the
     // preset's terminals and `--coupled`.
     let pair = dir.path().join("pair.json");
@@ -1303,8 +1304,7 @@ fn fit_method_arx_stores_the_paper_baseline_coupled_or_not() {
     use mggp::narx::{ArxConfig, Coupling};
     let dir = tempfile::tempdir().unwrap();
     let (data, _) = small_set(dir.path());
-    let set = crane_model::DataSet::load(&data).unwrap();
-    let train: Vec<crane_model::Run> = set.train().cloned().collect();
+    let train = training_runs(&data);
     for (coupling, flags, output, stored) in [
         (Coupling::Uncoupled, vec![], "position", 1),
         (Coupling::Coupled, vec!["--coupled"], "sway", 2),

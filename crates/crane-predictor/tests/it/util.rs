@@ -166,6 +166,15 @@ pub fn small_set(dir: &Path) -> (PathBuf, PathBuf) {
     (data, run)
 }
 
+/// The training runs of the data set in `dir`.
+pub fn training_runs(dir: &Path) -> Vec<crane_model::Run> {
+    crane_model::DataSet::load(dir)
+        .unwrap()
+        .train()
+        .cloned()
+        .collect()
+}
+
 /// The arguments of a `crane-predictor fit` of `output` on `data` with a tiny budget (a
 /// population of 12, one generation, a horizon of 5), into `out`.
 pub fn tiny_fit_args<'a>(data: &'a Path, output: &'a str, out: &'a Path) -> Vec<&'a str> {
