@@ -63,6 +63,7 @@ mod metrics;
 mod objective;
 mod predict;
 mod spec;
+mod tune;
 
 pub use arx::{ArxChoice, ArxConfig, ArxGrid, ArxModel, ArxOrders, fit_arx, select_arx};
 pub use data::{NarxRun, Regressors, RowIndex, validate_runs};
@@ -79,3 +80,4 @@ pub use predict::{
     OutputBounds, PredictedSeries, Predictor, Segment, StartSelection, Starts,
 };
 pub use spec::{Channel, Coupling, NarxSpec, RegressorSpec, RunConstant, Term};
+pub use tune::{TuneReport, tune_constants};

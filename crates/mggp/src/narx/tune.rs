@@ -1,0 +1,522 @@
+//! Levenberg–Marquardt over a model's bias, outer weights *and* the numeric constants inside
+//! its genes ([`tune_constants`]).
+//!
+//! [`refine`](super::refine) tunes `θ = [bias, w₁, …, w_n]` only: a gene such as
+//! `sqrt(y(k−1) − c)` keeps the `c` it was drawn with, so an offset or a gain inside a gene is
+//! only as good as its random draw. Here the parameter vector is `[bias, w₁, …, w_n, c₁, …,
+//! c_q]`, the `c`s being every [`gp_core::Symbol::Const`] node of the genes, gene after gene,
+//! each gene's in postfix order (two nodes of equal value are two parameters). The objective is
+//! the one [`HorizonFitness::objective`] builds (eq. 4 over its runs, with its partners and
+//! divergence bounds), so its cost is the `J` that [`refine`](super::refine) minimises.
+//!
+//! **Jacobian.** The columns of the outer parameters are the objective's exact sensitivities
+//! ([`HorizonObjective::exact_jacobian`]); those of the inner constants are central finite
+//! differences from `nlls` ([`nlls::finite_difference_jacobian`], steps relative to each
+//! constant, one-sided where a side diverges): exact sensitivities through the recursion exist
+//! for the outer weights only. With [`JacobianMode::FiniteDifference`](super::JacobianMode)
+//! in the fitness's configuration every column is left to the solver.
+//!
+//! **Never worse.** The result's cost is at most the start's: a start whose prediction
+//! diverges (`+∞`), a solver that ends higher or at NaN, all return the start unchanged. A
+//! diverging prediction scores `+∞` and a diverged row is a NaN residual, as everywhere in
+//! [`super`].
+
+use gp_core::{Symbol, Tree};
+use nlls::{
+    FiniteDifference, FnProblem, LeastSquaresProblem, LevenbergMarquardt, Parallelism,
+    finite_difference_jacobian,
+};
+
+use super::error::NarxError;
+use super::fitness::HorizonFitness;
+use super::objective::{HorizonObjective, JacobianMode};
+use crate::model::Model;
+
+/// What [`tune_constants`] did.
+#[derive(Clone, Debug)]
+pub struct TuneReport {
+    /// The objective's cost at the start (`+∞` if it diverges).
+    pub initial_cost: f64,
+    /// The cost of the returned model, never above `initial_cost`.
+    pub final_cost: f64,
+    /// Number of constants tuned (the `Const` nodes of the genes).
+    pub constants: usize,
+    /// The solver's report; `None` when the start diverged and LM was not run.
+    pub lm: Option<nlls::Report>,
+}
+
+/// Where a constant sits: gene index and node index within the gene.
+type Site = (usize, usize);
+
+/// Every `Const` node of `model`'s genes, gene after gene, in postfix order.
+fn constant_sites(model: &Model) -> Vec<Site> {
+    model
+        .genes()
+        .iter()
+        .enumerate()
+        .flat_map(|(g, tree)| {
+            tree.symbols()
+                .enumerate()
+                .filter(|(_, s)| matches!(s, Symbol::Const(_)))
+                .map(move |(i, _)| (g, i))
+        })
+        .collect()
+}
+
+/// The least-squares problem over `[bias, w…, c…]`: each evaluation puts the constants into
+/// the genes and evaluates the fitness's objective for that model.
+struct TuneProblem<'f, 'a> {
+    fitness: &'f HorizonFitness<'a>,
+    template: &'f Model,
+    sites: Vec<Site>,
+    /// `1 + number of genes`.
+    outer: usize,
+    rows: usize,
+    exact: bool,
+}
+
+impl TuneProblem<'_, '_> {
+    /// The model with the outer parameters and constants of `params`.
+    fn model_at(&self, params: &[f64]) -> Model {
+        let mut genes: Vec<Tree> = self.template.genes().to_vec();
+        for (&(g, i), &c) in self.sites.iter().zip(&params[self.outer..]) {
+            genes[g] = genes[g].with_symbol(i, Symbol::Const(c));
+        }
+        Model::new(genes, params[0], params[1..self.outer].to_vec())
+    }
+
+    /// The cost `J` at `params`; `+∞` when it diverges or no objective can be built.
+    fn cost(&self, params: &[f64]) -> f64 {
+        let model = self.model_at(params);
+        self.fitness
+            .objective(&model)
+            .map_or(f64::INFINITY, |o| o.cost(&params[..self.outer]))
+    }
+}
+
+impl LeastSquaresProblem for TuneProblem<'_, '_> {
+    fn num_params(&self) -> usize {
+        self.outer + self.sites.len()
+    }
+
+    fn num_residuals(&self) -> usize {
+        self.rows
+    }
+
+    fn residuals(&self, params: &[f64], out: &mut [f64]) {
+        let model = self.model_at(params);
+        match self.fitness.objective(&model) {
+            Ok(o) => o.residuals(&params[..self.outer], out),
+            // Cannot happen for constants the solver keeps finite (the genes' structure does
+            // not change); a failed evaluation to the solver.
+            Err(_) => out.fill(f64::NAN),
+        }
+    }
+
+    fn jacobian(&self, params: &[f64], jac: &mut [f64]) -> bool {
+        if !self.exact {
+            return false;
+        }
+        let model = self.model_at(params);
+        let Ok(objective) = self.fitness.objective(&model) else {
+            return false;
+        };
+        let (outer_cols, inner_cols) = jac.split_at_mut(self.rows * self.outer);
+        objective.exact_jacobian(&params[..self.outer], outer_cols);
+        if self.sites.is_empty() {
+            return true;
+        }
+        let outer = &params[..self.outer];
+        let inner = FnProblem::new(self.sites.len(), self.rows, |c: &[f64], out: &mut [f64]| {
+            let mut full = outer.to_vec();
+            full.extend_from_slice(c);
+            self.residuals(&full, out);
+        });
+        // Central differences ignore r0 except for one-sided fallbacks, which need it.
+        let mut r0 = vec![0.0; self.rows];
+        objective.residuals(outer, &mut r0);
+        finite_difference_jacobian(
+            &inner,
+            &params[self.outer..],
+            &r0,
+            FiniteDifference::Central,
+            // The objective itself may run on rayon; columns one after the other keep the
+            // nesting simple (the result is the same in every mode).
+            Parallelism::Sequential,
+            inner_cols,
+        );
+        true
+    }
+}
+
+/// Refines the bias, the outer weights and every numeric constant inside the genes of
+/// `model` by Levenberg–Marquardt on `fitness`'s objective ([`HorizonFitness::objective`]:
+/// eq. 4 over its runs, with its partners and divergence bounds), starting from the model as
+/// it is. See the module docs for the parameter layout and the Jacobian. Deterministic: the
+/// same inputs give the same result at any thread count.
+///
+/// A model without constants is refined over `[bias, w…]` exactly as
+/// [`refine`](super::refine) does on the same objective. The result is never worse than the
+/// start on that objective; a start that diverges is returned unchanged.
+///
+/// # Errors
+/// As [`HorizonFitness::objective`] when no objective can be built for `model` (e.g. it reads
+/// a variable the specification does not have); [`NarxError::Solver`] when `nlls` rejects
+/// the problem or the settings. (A NaN weight or constant in the start is no error: its
+/// predictions are NaN, so its cost is `+∞` and it is returned unchanged.)
+///
+/// # Examples
+/// ```
+/// use gp_core::{Symbol, Tree};
+/// use mggp::Model;
+/// use mggp::narx::{
+///     tune_constants, Channel, Coupling, HorizonConfig, HorizonFitness, NarxRun, NarxSpec,
+/// };
+/// use nlls::LevenbergMarquardt;
+/// let spec = NarxSpec::new(vec![Channel::new("u", [1])], vec![Channel::new("y", [1])],
+///                          vec![], Coupling::Uncoupled).unwrap();
+/// // y(k) = 0.5 y(k−1) + sqrt(u(k−1) + 2)
+/// let u: Vec<f64> = (0..120).map(|k| ((k * 7) % 11) as f64 * 0.15 - 0.5).collect();
+/// let mut y = vec![0.0; 120];
+/// for k in 1..120 { y[k] = 0.5 * y[k - 1] + (u[k - 1] + 2.0).sqrt(); }
+/// let runs = [NarxRun { name: "r".into(), inputs: vec![u], outputs: vec![y], constants: vec![] }];
+/// // Variables: 0 = u(k-1), 1 = y(k-1); the gene sqrt(u(k-1) + c) starts at c = 1.
+/// let gene = Tree::from_postfix(&[Symbol::Var(0), Symbol::Const(1.0), Symbol::Add,
+///                                 Symbol::Sqrt]).unwrap();
+/// let start = Model::new(vec![Tree::leaf(Symbol::Var(1)), gene], 0.0, vec![0.5, 1.0]);
+/// let fitness = HorizonFitness::new(&spec, &runs, 0,
+///                                   HorizonConfig { horizon: 10, ..HorizonConfig::default() });
+/// let lm = LevenbergMarquardt::nielsen_v1().with_max_iterations(200);
+/// let (tuned, report) = tune_constants(&fitness, &start, &lm).unwrap();
+/// assert_eq!(report.constants, 1);
+/// assert!(report.final_cost < 1e-16);
+/// let c = tuned.genes()[1].symbols().find_map(|s| match s {
+///     Symbol::Const(c) => Some(c),
+///     _ => None,
+/// });
+/// assert!((c.unwrap() - 2.0).abs() < 1e-5);
+/// ```
+pub fn tune_constants(
+    fitness: &HorizonFitness<'_>,
+    model: &Model,
+    lm: &LevenbergMarquardt,
+) -> Result<(Model, TuneReport), NarxError> {
+    let objective: HorizonObjective<'_> = fitness.objective(model)?;
+    let problem = TuneProblem {
+        fitness,
+        template: model,
+        sites: constant_sites(model),
+        outer: model.genes().len() + 1,
+        rows: objective.num_residuals(),
+        exact: objective.config().jacobian == JacobianMode::Exact,
+    };
+    let mut start = model.parameters();
+    start.extend(
+        problem
+            .sites
+            .iter()
+            .map(|&(g, i)| match model.genes()[g].nodes()[i].symbol() {
+                Symbol::Const(c) => c,
+                _ => unreachable!("constant_sites lists Const nodes only"),
+            }),
+    );
+    let initial_cost = objective.cost(&start[..problem.outer]);
+    let constants = problem.sites.len();
+    if !initial_cost.is_finite() {
+        return Ok((
+            model.clone(),
+            TuneReport {
+                initial_cost,
+                final_cost: initial_cost,
+                constants,
+                lm: None,
+            },
+        ));
+    }
+    let mut params = start.clone();
+    let report = lm
+        .minimize(&problem, &mut params)
+        .map_err(|e| NarxError::Solver(e.to_string()))?;
+    let final_cost = problem.cost(&params);
+    // `!(a <= b)` also catches NaN.
+    if !(final_cost <= initial_cost) {
+        return Ok((
+            model.clone(),
+            TuneReport {
+                initial_cost,
+                final_cost: initial_cost,
+                constants,
+                lm: Some(report),
+            },
+        ));
+    }
+    Ok((
+        problem.model_at(&params),
+        TuneReport {
+            initial_cost,
+            final_cost,
+            constants,
+            lm: Some(report),
+        },
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::narx::{Channel, Coupling, HorizonConfig, NarxRun, NarxSpec, refine};
+    use proptest::prelude::*;
+
+    fn spec() -> NarxSpec {
+        NarxSpec::new(
+            vec![Channel::new("u", [1])],
+            vec![Channel::new("y", [1])],
+            vec![],
+            Coupling::Uncoupled,
+        )
+        .unwrap()
+    }
+
+    /// `y(k) = 0.5 y(k−1) + sqrt(u(k−1) + 2)` driven by a deterministic input in [−0.5, 1]
+    /// (so `u + c` stays away from the kink of the protected `sqrt(|·|)` for `c` near 1).
+    fn sqrt_runs(n: usize) -> Vec<NarxRun> {
+        let u: Vec<f64> = (0..n)
+            .map(|k| ((k * 7 + k * k % 13) % 11) as f64 * 0.15 - 0.5)
+            .collect();
+        let mut y = vec![0.0; n];
+        for k in 1..n {
+            y[k] = 0.5 * y[k - 1] + (u[k - 1] + 2.0).sqrt();
+        }
+        vec![NarxRun {
+            name: "sqrt".into(),
+            inputs: vec![u],
+            outputs: vec![y],
+            constants: vec![],
+        }]
+    }
+
+    fn sqrt_gene(c: f64) -> Tree {
+        Tree::from_postfix(&[Symbol::Var(0), Symbol::Const(c), Symbol::Add, Symbol::Sqrt]).unwrap()
+    }
+
+    fn consts(model: &Model) -> Vec<f64> {
+        model
+            .genes()
+            .iter()
+            .flat_map(Tree::symbols)
+            .filter_map(|s| match s {
+                Symbol::Const(c) => Some(c),
+                _ => None,
+            })
+            .collect()
+    }
+
+    fn lm() -> LevenbergMarquardt {
+        LevenbergMarquardt::nielsen_v1().with_max_iterations(200)
+    }
+
+    fn free_run(runs: &[NarxRun]) -> HorizonConfig {
+        HorizonConfig {
+            horizon: runs[0].len() - 1,
+            ..HorizonConfig::default()
+        }
+    }
+
+    #[test]
+    fn recovers_the_inner_constant_of_a_sqrt_gene() {
+        let runs = sqrt_runs(200);
+        let spec = spec();
+        for config in [
+            HorizonConfig {
+                horizon: 10,
+                ..HorizonConfig::default()
+            },
+            free_run(&runs),
+        ] {
+            let fitness = HorizonFitness::new(&spec, &runs, 0, config);
+            let start = Model::new(
+                vec![Tree::leaf(Symbol::Var(1)), sqrt_gene(1.0)],
+                0.0,
+                vec![0.5, 1.0],
+            );
+            let (tuned, report) = tune_constants(&fitness, &start, &lm()).unwrap();
+            assert_eq!(report.constants, 1);
+            assert!(report.initial_cost > 1e-3, "{report:?}");
+            assert!(report.final_cost < 1e-18, "{report:?}");
+            assert!(
+                (consts(&tuned)[0] - 2.0).abs() < 1e-6,
+                "{:?}",
+                consts(&tuned)
+            );
+            assert!((tuned.weights()[0] - 0.5).abs() < 1e-6);
+            assert!((tuned.weights()[1] - 1.0).abs() < 1e-6);
+            assert!(tuned.bias().abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn outer_weights_alone_cannot_fit_the_offset() {
+        // The reason for this module: refine keeps c = 1 and stays far from the optimum.
+        let runs = sqrt_runs(200);
+        let spec = spec();
+        let fitness = HorizonFitness::new(&spec, &runs, 0, free_run(&runs));
+        let start = Model::new(
+            vec![Tree::leaf(Symbol::Var(1)), sqrt_gene(1.0)],
+            0.0,
+            vec![0.5, 1.0],
+        );
+        let objective = fitness.objective(&start).unwrap();
+        let (_, refined) = refine(&start, &objective, &lm()).unwrap();
+        let (_, tuned) = tune_constants(&fitness, &start, &lm()).unwrap();
+        assert!(refined.final_cost > 1e-8, "{refined:?}");
+        assert!(tuned.final_cost < 1e-6 * refined.final_cost);
+    }
+
+    #[test]
+    fn without_constants_it_matches_refine() {
+        let runs = sqrt_runs(150);
+        let spec = spec();
+        let fitness = HorizonFitness::new(&spec, &runs, 0, free_run(&runs));
+        let gene = Tree::from_postfix(&[Symbol::Var(0), Symbol::Sqrt]).unwrap();
+        let start = Model::new(vec![Tree::leaf(Symbol::Var(1)), gene], 0.3, vec![0.4, 1.2]);
+        let objective = fitness.objective(&start).unwrap();
+        let (by_refine, r) = refine(&start, &objective, &lm()).unwrap();
+        let (by_tune, t) = tune_constants(&fitness, &start, &lm()).unwrap();
+        assert_eq!(t.constants, 0);
+        assert!(r.final_cost < r.initial_cost);
+        let tol = 1e-9 * r.initial_cost;
+        assert!((t.final_cost - r.final_cost).abs() <= tol, "{t:?} {r:?}");
+        for (a, b) in by_tune.parameters().iter().zip(by_refine.parameters()) {
+            assert!((a - b).abs() < 1e-6, "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn a_diverging_start_is_returned_unchanged() {
+        let runs = sqrt_runs(150);
+        let spec = spec();
+        let fitness = HorizonFitness::new(&spec, &runs, 0, free_run(&runs));
+        // y(k) = 3 y(k−1) + …: the free run explodes past the divergence bound.
+        let start = Model::new(
+            vec![Tree::leaf(Symbol::Var(1)), sqrt_gene(1.0)],
+            0.0,
+            vec![3.0, 1.0],
+        );
+        let (out, report) = tune_constants(&fitness, &start, &lm()).unwrap();
+        assert_eq!(report.initial_cost, f64::INFINITY);
+        assert_eq!(report.final_cost, f64::INFINITY);
+        assert!(report.lm.is_none());
+        assert_eq!(out.parameters(), start.parameters());
+        assert_eq!(consts(&out), consts(&start));
+    }
+
+    #[test]
+    fn a_model_the_objective_cannot_read_is_an_error() {
+        let runs = sqrt_runs(60);
+        let spec = spec();
+        let fitness = HorizonFitness::new(&spec, &runs, 0, free_run(&runs));
+        // Variable 7 does not exist (the spec has two regressors).
+        let start = Model::new(vec![Tree::leaf(Symbol::Var(7))], 0.0, vec![1.0]);
+        assert!(tune_constants(&fitness, &start, &lm()).is_err());
+    }
+
+    #[test]
+    fn a_nan_constant_scores_infinity_and_is_returned_unchanged() {
+        let runs = sqrt_runs(60);
+        let spec = spec();
+        let fitness = HorizonFitness::new(
+            &spec,
+            &runs,
+            0,
+            HorizonConfig {
+                horizon: 5,
+                ..HorizonConfig::default()
+            },
+        );
+        let start = Model::new(vec![sqrt_gene(f64::NAN)], 0.0, vec![1.0]);
+        // The cost at a NaN constant is +∞ (NaN predictions): returned unchanged, not tuned.
+        let (out, report) = tune_constants(&fitness, &start, &lm()).unwrap();
+        assert!(report.lm.is_none());
+        assert!(consts(&out)[0].is_nan());
+    }
+
+    #[test]
+    fn deterministic_and_serial_equals_parallel() {
+        let runs = sqrt_runs(200);
+        let spec = spec();
+        let start = Model::new(
+            vec![Tree::leaf(Symbol::Var(1)), sqrt_gene(0.7)],
+            0.1,
+            vec![0.45, 1.1],
+        );
+        let mut out = Vec::new();
+        for parallel in [true, false, true] {
+            let config = HorizonConfig {
+                horizon: 20,
+                block_len: 16,
+                parallel,
+                ..HorizonConfig::default()
+            };
+            let fitness = HorizonFitness::new(&spec, &runs, 0, config);
+            let lm = LevenbergMarquardt::nielsen_v1().with_max_iterations(5);
+            let (m, r) = tune_constants(&fitness, &start, &lm).unwrap();
+            out.push((m.parameters(), consts(&m), r.final_cost.to_bits()));
+        }
+        assert_eq!(out[0], out[1]);
+        assert_eq!(out[0], out[2]);
+    }
+
+    #[test]
+    fn finite_difference_mode_leaves_every_column_to_the_solver() {
+        let runs = sqrt_runs(200);
+        let spec = spec();
+        let config = HorizonConfig {
+            horizon: 10,
+            jacobian: JacobianMode::FiniteDifference,
+            ..HorizonConfig::default()
+        };
+        let fitness = HorizonFitness::new(&spec, &runs, 0, config);
+        let start = Model::new(
+            vec![Tree::leaf(Symbol::Var(1)), sqrt_gene(1.0)],
+            0.0,
+            vec![0.5, 1.0],
+        );
+        let (tuned, report) = tune_constants(&fitness, &start, &lm()).unwrap();
+        assert!(report.final_cost < 1e-14, "{report:?}");
+        assert!((consts(&tuned)[0] - 2.0).abs() < 1e-4);
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+
+        /// The objective never rises, whatever the start (diverging starts included).
+        #[test]
+        fn the_objective_never_rises(
+            c in -3.0f64..3.0,
+            w0 in -1.5f64..1.5,
+            w1 in -2.0f64..2.0,
+            bias in -1.0f64..1.0,
+            horizon in 1usize..40,
+            iterations in 1usize..20,
+        ) {
+            let runs = sqrt_runs(80);
+            let spec = spec();
+            let fitness = HorizonFitness::new(&spec, &runs, 0, HorizonConfig {
+                horizon,
+                ..HorizonConfig::default()
+            });
+            let start = Model::new(
+                vec![Tree::leaf(Symbol::Var(1)), sqrt_gene(c)],
+                bias,
+                vec![w0, w1],
+            );
+            let lm = LevenbergMarquardt::nielsen_v1().with_max_iterations(iterations);
+            let (out, report) = tune_constants(&fitness, &start, &lm).unwrap();
+            let before = fitness.objective(&start).unwrap().cost(&start.parameters());
+            let after = fitness.objective(&out).unwrap().cost(&out.parameters());
+            prop_assert_eq!(report.initial_cost.to_bits(), before.to_bits());
+            prop_assert_eq!(report.final_cost.to_bits(), after.to_bits());
+            prop_assert!(after <= before, "{} > {}", after, before);
+        }
+    }
+}
