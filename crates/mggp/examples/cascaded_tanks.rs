@@ -65,6 +65,9 @@ cascaded_tanks: Cascaded Tanks study driver (free-run test RMS, protocol of the 
   --refit              after the choice, refine the chosen model's weights by a free-run LM
                        (--polish iterations) on the whole estimation record; report that
   --front              print every front member (with its test RMS, diagnostic only)
+  --tune-constants     after the polish of each polished member, tune its bias, weights and
+                       the constants inside its genes (mggp::narx::tune_constants, --polish
+                       iterations, on the polish objective); pairs with --constants
 ";
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -116,6 +119,7 @@ struct Opts {
     front: bool,
     refit: bool,
     constants: Option<ConstantSpec>,
+    tune_constants: bool,
 }
 
 impl Default for Opts {
@@ -148,6 +152,7 @@ impl Default for Opts {
             front: false,
             refit: false,
             constants: None,
+            tune_constants: false,
         }
     }
 }
@@ -213,6 +218,10 @@ fn parse_args() -> Result<Opts, String> {
         }
         if flag == "--refit" {
             o.refit = true;
+            continue;
+        }
+        if flag == "--tune-constants" {
+            o.tune_constants = true;
             continue;
         }
         let value = args
@@ -722,6 +731,43 @@ fn constant_count(model: &Model) -> usize {
         .count()
 }
 
+/// What `--tune-constants` did over the polished members of one fit.
+#[derive(Default)]
+struct TuneTally {
+    members: usize,
+    constants: usize,
+    before: f64,
+    after: f64,
+    time: std::time::Duration,
+}
+
+impl TuneTally {
+    /// Tunes `model` (already polished) on `polish`'s objective; keeps it when tuning fails.
+    fn tune(
+        &mut self,
+        polish: &HorizonFitness<'_>,
+        model: Model,
+        lm: &LevenbergMarquardt,
+    ) -> Model {
+        let t = Instant::now();
+        let out = match mggp::narx::tune_constants(polish, &model, lm) {
+            Ok((tuned, r)) => {
+                self.members += 1;
+                self.constants += r.constants;
+                self.before += r.initial_cost;
+                self.after += r.final_cost;
+                tuned
+            }
+            Err(e) => {
+                eprintln!("  constant tuning failed ({e}); the polished model stays");
+                model
+            }
+        };
+        self.time += t.elapsed();
+        out
+    }
+}
+
 fn mggp_fit(o: &Opts, d: &Data, seed: u64) -> Result<(f64, f64, usize), String> {
     let spec = narx_spec(&o.u_lags, &o.y_lags)?;
     let lag = spec.max_lag();
@@ -797,10 +843,16 @@ fn mggp_fit(o: &Opts, d: &Data, seed: u64) -> Result<(f64, f64, usize), String> 
             .then(a.cmp(&b))
     });
     let mut members: Vec<Member> = Vec::new();
+    let mut tuning = TuneTally::default();
     for (rank, &i) in by_error.iter().enumerate() {
         let f = &result.front[i];
         let model = if rank < o.polish_members {
-            polish.score(&f.model, 0.0).1
+            let polished = polish.score(&f.model, 0.0).1;
+            if o.tune_constants && o.polish > 0 {
+                tuning.tune(&polish, polished, &solver(o.polish))
+            } else {
+                polished
+            }
         } else {
             f.model.clone()
         };
@@ -869,6 +921,16 @@ fn mggp_fit(o: &Opts, d: &Data, seed: u64) -> Result<(f64, f64, usize), String> 
         polish_time.as_secs_f64()
     );
     println!("  chosen: y = {}", c.model.to_infix(&ps));
+    if o.tune_constants {
+        println!(
+            "  constant tuning: {} members, {} constants, polish cost {:.4e} -> {:.4e} (summed), {:.1} s",
+            tuning.members,
+            tuning.constants,
+            tuning.before,
+            tuning.after,
+            tuning.time.as_secs_f64()
+        );
+    }
     if ps.constants().is_some() {
         println!(
             "  ephemeral constants: {} in the chosen model; {} of {} front members hold some",
