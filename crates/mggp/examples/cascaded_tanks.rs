@@ -68,6 +68,9 @@ cascaded_tanks: Cascaded Tanks study driver (free-run test RMS, protocol of the 
   --tune-constants     after the polish of each polished member, tune its bias, weights and
                        the constants inside its genes (mggp::narx::tune_constants, --polish
                        iterations, on the polish objective); pairs with --constants
+  --sqrt-offsets       with --tune-constants: before tuning, rewrite every sqrt(a) of a
+                       polished member as sqrt(a + c), c = 0 (the same model), so the level
+                       offset of a Torricelli outflow can be tuned
 ";
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -120,6 +123,7 @@ struct Opts {
     refit: bool,
     constants: Option<ConstantSpec>,
     tune_constants: bool,
+    sqrt_offsets: bool,
 }
 
 impl Default for Opts {
@@ -153,6 +157,7 @@ impl Default for Opts {
             refit: false,
             constants: None,
             tune_constants: false,
+            sqrt_offsets: false,
         }
     }
 }
@@ -222,6 +227,10 @@ fn parse_args() -> Result<Opts, String> {
         }
         if flag == "--tune-constants" {
             o.tune_constants = true;
+            continue;
+        }
+        if flag == "--sqrt-offsets" {
+            o.sqrt_offsets = true;
             continue;
         }
         let value = args
@@ -354,6 +363,9 @@ fn parse_args() -> Result<Opts, String> {
             }
             _ => return Err(format!("unknown option {flag} (see --help)")),
         }
+    }
+    if o.sqrt_offsets && !o.tune_constants {
+        return Err("--sqrt-offsets needs --tune-constants (the offsets start at 0)".into());
     }
     Ok(o)
 }
@@ -731,6 +743,27 @@ fn constant_count(model: &Model) -> usize {
         .count()
 }
 
+/// `model` with every `sqrt(a)` of its genes written `sqrt(a + 0)`: the same predictions
+/// (`a + 0.0 == a`), one more constant per `sqrt` for `--tune-constants` to tune.
+fn with_sqrt_offsets(model: &Model) -> Model {
+    let genes = model
+        .genes()
+        .iter()
+        .map(|g| {
+            let mut post = Vec::with_capacity(g.len());
+            for s in g.symbols() {
+                if s == Symbol::Sqrt {
+                    // Postfix: the argument is the subtree just before the sqrt.
+                    post.extend([Symbol::Const(0.0), Symbol::Add]);
+                }
+                post.push(s);
+            }
+            Tree::from_postfix(&post).expect("adding + 0 under a sqrt keeps a valid tree")
+        })
+        .collect();
+    Model::new(genes, model.bias(), model.weights().to_vec())
+}
+
 /// What `--tune-constants` did over the polished members of one fit.
 #[derive(Default)]
 struct TuneTally {
@@ -849,6 +882,11 @@ fn mggp_fit(o: &Opts, d: &Data, seed: u64) -> Result<(f64, f64, usize), String> 
         let model = if rank < o.polish_members {
             let polished = polish.score(&f.model, 0.0).1;
             if o.tune_constants && o.polish > 0 {
+                let polished = if o.sqrt_offsets {
+                    with_sqrt_offsets(&polished)
+                } else {
+                    polished
+                };
                 tuning.tune(&polish, polished, &solver(o.polish))
             } else {
                 polished

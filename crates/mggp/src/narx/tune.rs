@@ -238,8 +238,7 @@ pub fn tune_constants(
         .minimize(&problem, &mut params)
         .map_err(|e| NarxError::Solver(e.to_string()))?;
     let final_cost = problem.cost(&params);
-    // `!(a <= b)` also catches NaN.
-    if !(final_cost <= initial_cost) {
+    if final_cost.is_nan() || final_cost > initial_cost {
         return Ok((
             model.clone(),
             TuneReport {
@@ -403,8 +402,8 @@ mod tests {
             vec![3.0, 1.0],
         );
         let (out, report) = tune_constants(&fitness, &start, &lm()).unwrap();
-        assert_eq!(report.initial_cost, f64::INFINITY);
-        assert_eq!(report.final_cost, f64::INFINITY);
+        assert_eq!(report.initial_cost.to_bits(), f64::INFINITY.to_bits());
+        assert_eq!(report.final_cost.to_bits(), f64::INFINITY.to_bits());
         assert!(report.lm.is_none());
         assert_eq!(out.parameters(), start.parameters());
         assert_eq!(consts(&out), consts(&start));
