@@ -772,6 +772,8 @@ struct TuneTally {
     before: f64,
     after: f64,
     time: std::time::Duration,
+    /// Per tuned member with constants: (constants, LM iterations, termination).
+    runs: Vec<(usize, usize, String)>,
 }
 
 impl TuneTally {
@@ -789,6 +791,12 @@ impl TuneTally {
                 self.constants += r.constants;
                 self.before += r.initial_cost;
                 self.after += r.final_cost;
+                if r.constants > 0 {
+                    let (it, term) = r.lm.as_ref().map_or((0, "diverged start".into()), |l| {
+                        (l.iterations, format!("{:?}", l.termination))
+                    });
+                    self.runs.push((r.constants, it, term));
+                }
                 tuned
             }
             Err(e) => {
@@ -968,6 +976,9 @@ fn mggp_fit(o: &Opts, d: &Data, seed: u64) -> Result<(f64, f64, usize), String> 
             tuning.after,
             tuning.time.as_secs_f64()
         );
+        for (c, it, term) in &tuning.runs {
+            println!("    member with {c} constants: {it} LM iterations, stopped by {term}");
+        }
     }
     if ps.constants().is_some() {
         println!(
