@@ -65,6 +65,12 @@ cascaded_tanks: Cascaded Tanks study driver (free-run test RMS, protocol of the 
   --refit              after the choice, refine the chosen model's weights by a free-run LM
                        (--polish iterations) on the whole estimation record; report that
   --front              print every front member (with its test RMS, diagnostic only)
+  --tune-constants     after the polish of each polished member, tune its bias, weights and
+                       the constants inside its genes (mggp::narx::tune_constants, --polish
+                       iterations, on the polish objective); pairs with --constants
+  --sqrt-offsets       with --tune-constants: before tuning, rewrite every sqrt(a) of a
+                       polished member as sqrt(a + c), c = 0 (the same model), so the level
+                       offset of a Torricelli outflow can be tuned
 ";
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -116,6 +122,8 @@ struct Opts {
     front: bool,
     refit: bool,
     constants: Option<ConstantSpec>,
+    tune_constants: bool,
+    sqrt_offsets: bool,
 }
 
 impl Default for Opts {
@@ -148,6 +156,8 @@ impl Default for Opts {
             front: false,
             refit: false,
             constants: None,
+            tune_constants: false,
+            sqrt_offsets: false,
         }
     }
 }
@@ -213,6 +223,14 @@ fn parse_args() -> Result<Opts, String> {
         }
         if flag == "--refit" {
             o.refit = true;
+            continue;
+        }
+        if flag == "--tune-constants" {
+            o.tune_constants = true;
+            continue;
+        }
+        if flag == "--sqrt-offsets" {
+            o.sqrt_offsets = true;
             continue;
         }
         let value = args
@@ -345,6 +363,9 @@ fn parse_args() -> Result<Opts, String> {
             }
             _ => return Err(format!("unknown option {flag} (see --help)")),
         }
+    }
+    if o.sqrt_offsets && !o.tune_constants {
+        return Err("--sqrt-offsets needs --tune-constants (the offsets start at 0)".into());
     }
     Ok(o)
 }
@@ -722,6 +743,72 @@ fn constant_count(model: &Model) -> usize {
         .count()
 }
 
+/// `model` with every `sqrt(a)` of its genes written `sqrt(a + 0)`: the same predictions
+/// (`a + 0.0 == a`), one more constant per `sqrt` for `--tune-constants` to tune.
+fn with_sqrt_offsets(model: &Model) -> Model {
+    let genes = model
+        .genes()
+        .iter()
+        .map(|g| {
+            let mut post = Vec::with_capacity(g.len());
+            for s in g.symbols() {
+                if s == Symbol::Sqrt {
+                    // Postfix: the argument is the subtree just before the sqrt.
+                    post.extend([Symbol::Const(0.0), Symbol::Add]);
+                }
+                post.push(s);
+            }
+            Tree::from_postfix(&post).expect("adding + 0 under a sqrt keeps a valid tree")
+        })
+        .collect();
+    Model::new(genes, model.bias(), model.weights().to_vec())
+}
+
+/// What `--tune-constants` did over the polished members of one fit.
+#[derive(Default)]
+struct TuneTally {
+    members: usize,
+    constants: usize,
+    before: f64,
+    after: f64,
+    time: std::time::Duration,
+    /// Per tuned member with constants: (constants, LM iterations, termination).
+    runs: Vec<(usize, usize, String)>,
+}
+
+impl TuneTally {
+    /// Tunes `model` (already polished) on `polish`'s objective; keeps it when tuning fails.
+    fn tune(
+        &mut self,
+        polish: &HorizonFitness<'_>,
+        model: Model,
+        lm: &LevenbergMarquardt,
+    ) -> Model {
+        let t = Instant::now();
+        let out = match mggp::narx::tune_constants(polish, &model, lm) {
+            Ok((tuned, r)) => {
+                self.members += 1;
+                self.constants += r.constants;
+                self.before += r.initial_cost;
+                self.after += r.final_cost;
+                if r.constants > 0 {
+                    let (it, term) = r.lm.as_ref().map_or((0, "diverged start".into()), |l| {
+                        (l.iterations, format!("{:?}", l.termination))
+                    });
+                    self.runs.push((r.constants, it, term));
+                }
+                tuned
+            }
+            Err(e) => {
+                eprintln!("  constant tuning failed ({e}); the polished model stays");
+                model
+            }
+        };
+        self.time += t.elapsed();
+        out
+    }
+}
+
 fn mggp_fit(o: &Opts, d: &Data, seed: u64) -> Result<(f64, f64, usize), String> {
     let spec = narx_spec(&o.u_lags, &o.y_lags)?;
     let lag = spec.max_lag();
@@ -797,10 +884,21 @@ fn mggp_fit(o: &Opts, d: &Data, seed: u64) -> Result<(f64, f64, usize), String> 
             .then(a.cmp(&b))
     });
     let mut members: Vec<Member> = Vec::new();
+    let mut tuning = TuneTally::default();
     for (rank, &i) in by_error.iter().enumerate() {
         let f = &result.front[i];
         let model = if rank < o.polish_members {
-            polish.score(&f.model, 0.0).1
+            let polished = polish.score(&f.model, 0.0).1;
+            if o.tune_constants && o.polish > 0 {
+                let polished = if o.sqrt_offsets {
+                    with_sqrt_offsets(&polished)
+                } else {
+                    polished
+                };
+                tuning.tune(&polish, polished, &solver(o.polish))
+            } else {
+                polished
+            }
         } else {
             f.model.clone()
         };
@@ -869,6 +967,19 @@ fn mggp_fit(o: &Opts, d: &Data, seed: u64) -> Result<(f64, f64, usize), String> 
         polish_time.as_secs_f64()
     );
     println!("  chosen: y = {}", c.model.to_infix(&ps));
+    if o.tune_constants {
+        println!(
+            "  constant tuning: {} members, {} constants, polish cost {:.4e} -> {:.4e} (summed), {:.1} s",
+            tuning.members,
+            tuning.constants,
+            tuning.before,
+            tuning.after,
+            tuning.time.as_secs_f64()
+        );
+        for (c, it, term) in &tuning.runs {
+            println!("    member with {c} constants: {it} LM iterations, stopped by {term}");
+        }
+    }
     if ps.constants().is_some() {
         println!(
             "  ephemeral constants: {} in the chosen model; {} of {} front members hold some",
