@@ -82,3 +82,11 @@ pub enum PredictorError {
         reason: String,
     },
 }
+
+/// The whole text of `path`; an [`PredictorError::Io`] naming it when it cannot be read.
+pub(crate) fn read_text(path: &std::path::Path) -> Result<String, PredictorError> {
+    std::fs::read_to_string(path).map_err(|source| PredictorError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}

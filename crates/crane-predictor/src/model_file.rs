@@ -45,7 +45,7 @@ use mggp::Model;
 use mggp::narx::{DivergenceBounds, Predictor};
 use serde::{Deserialize, Serialize};
 
-use crate::error::PredictorError;
+use crate::error::{PredictorError, read_text};
 use crate::model::{CraneModel, primitive_set};
 use crate::runs::{narx_runs, narx_spec};
 use crate::terminals::{Output, Terminal, TerminalConfig};
@@ -447,11 +447,7 @@ impl ModelFile {
     /// # Errors
     /// [`PredictorError::Io`] when the file cannot be read, else as [`ModelFile::from_json`].
     pub fn load(path: &Path) -> Result<ModelFile, PredictorError> {
-        let text = std::fs::read_to_string(path).map_err(|source| PredictorError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Self::from_json_named(&text, path)
+        Self::from_json_named(&read_text(path)?, path)
     }
 }
 

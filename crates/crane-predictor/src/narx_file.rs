@@ -26,7 +26,7 @@ use mggp::Model;
 use mggp::narx::{DivergenceBounds, NarxSpec, Predictor};
 use serde::{Deserialize, Serialize};
 
-use crate::error::PredictorError;
+use crate::error::{PredictorError, read_text};
 use crate::model_file::{ModelKind, check_bounds_version, parse_checked, write_atomic};
 
 /// The `format` field of a generic model file.
@@ -380,11 +380,7 @@ impl NarxModelFile {
     /// # Errors
     /// [`PredictorError::Io`], else as [`NarxModelFile::from_json`].
     pub fn load(path: &Path) -> Result<NarxModelFile, PredictorError> {
-        let text = std::fs::read_to_string(path).map_err(|source| PredictorError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Self::from_json_named(&text, path)
+        Self::from_json_named(&read_text(path)?, path)
     }
 }
 

@@ -5,7 +5,7 @@ use std::path::Path;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-use crate::error::PredictorError;
+use crate::error::{PredictorError, read_text};
 
 /// Layers the JSON settings file at `path` over `base`: objects merge key by key, anything
 /// else replaces, so `{"identify": {"horizon": {"horizon": 30}}}` changes one field and keeps
@@ -29,10 +29,7 @@ pub fn layer_file<T: Serialize + DeserializeOwned>(
     base: &T,
     path: &Path,
 ) -> Result<T, PredictorError> {
-    let text = std::fs::read_to_string(path).map_err(|source| PredictorError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = read_text(path)?;
     let bad = |e: serde_json::Error| PredictorError::InvalidSettings {
         reason: format!("settings file {}: {e}", path.display()),
     };
