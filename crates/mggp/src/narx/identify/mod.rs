@@ -12,7 +12,9 @@
 //!    coefficient and free-run RMS. Divergence on the validation runs is judged against the
 //!    training runs' range ([`Identified::divergence_bounds`], a [`DivergenceBounds`]), not
 //!    the validation runs' own; score test runs the same way with
-//!    [`Predictor::with_divergence_bounds`].
+//!    [`Predictor::with_divergence_bounds`]. With [`IdentifyConfig::frols_candidate`] the
+//!    output's FROLS model, polished the same way, joins the front unless a member at most as
+//!    complex is at least as accurate.
 //! 3. **Choice** ([`SelectionRule`]).
 //!
 //! **Coupled models** see the lags of every output and are iterated jointly. A candidate for
