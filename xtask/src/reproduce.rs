@@ -111,6 +111,8 @@ pub struct Reproduce {
     pub no_coupled: bool,
     /// Leave the polished FROLS model out of the final fronts (to measure what it brings).
     pub no_frols_candidate: bool,
+    /// How many FROLS hybrids join each final front (default: the preset's).
+    pub frols_hybrids: Option<usize>,
     /// How the runs' errors are weighed, for both outputs (default: the settings' default,
     /// position balanced when uncoupled, all else pooled).
     pub run_weighting: Option<RunWeighting>,
@@ -129,6 +131,7 @@ impl Reproduce {
             threads: None,
             no_coupled: false,
             no_frols_candidate: false,
+            frols_hybrids: None,
             run_weighting: None,
         };
         let mut it = args.iter();
@@ -142,6 +145,12 @@ impl Reproduce {
                 "--quick" => r.quick = true,
                 "--no-coupled" => r.no_coupled = true,
                 "--no-frols-candidate" => r.no_frols_candidate = true,
+                "--frols-hybrids" => {
+                    let v = value("--frols-hybrids")?;
+                    r.frols_hybrids = Some(v.parse().with_context(|| {
+                        format!("--frols-hybrids {v}: expected a whole number")
+                    })?);
+                }
                 "--seed" => {
                     let v = value("--seed")?;
                     r.seed = v
@@ -267,6 +276,10 @@ impl Reproduce {
         s.identify.mggp.seed = self.seed;
         if self.no_frols_candidate {
             s.identify.frols_candidate = None;
+            s.identify.frols_hybrids = 0;
+        }
+        if let Some(n) = self.frols_hybrids {
+            s.identify.frols_hybrids = n;
         }
         if let Some(w) = self.run_weighting {
             s.set_run_weighting(w);
@@ -1075,7 +1088,7 @@ fn coupled_section(
 }
 
 /// Usage of the `reproduce` command.
-pub const USAGE: &str = "usage: cargo xtask reproduce [--quick] [--seed N] [--data-seed N] [--design maximin|plain] [--out DIR] [--only sim|stand] [--threads N] [--no-coupled] [--no-frols-candidate] [--run-weighting pooled|balanced]";
+pub const USAGE: &str = "usage: cargo xtask reproduce [--quick] [--seed N] [--data-seed N] [--design maximin|plain] [--out DIR] [--only sim|stand] [--threads N] [--no-coupled] [--no-frols-candidate] [--frols-hybrids N] [--run-weighting pooled|balanced]";
 
 fn stage(study: &str, name: &str, timings: &mut Vec<(String, Duration)>, t: Instant, what: &str) {
     let d = t.elapsed();

@@ -65,7 +65,9 @@ impl IdentifySettings {
     /// * the linear and the physics individuals join the initial population;
     /// * the polished degree-3 FROLS model joins the final front as a candidate
     ///   (`frols_candidate`): without it coupled sway lost to FROLS by 12–14 % at the paper's
-    ///   budget (`docs/bench-records/2026-12-17-frols-candidate.md`);
+    ///   budget (`docs/bench-records/2026-12-17-frols-candidate.md`), and so does one hybrid
+    ///   of its terms with the genes of the most accurate evolved member (`frols_hybrids`;
+    ///   `docs/bench-records/2026-12-17-frols-hybrid.md`);
     /// * the runs are weighed per output: position `Auto` (balanced when uncoupled), sway
     ///   `Pooled`. *Position:* without sway lags, its error is dominated by the load
     ///   reaction `m g α`, which the model cannot see and which grows with the load;
@@ -85,6 +87,7 @@ impl IdentifySettings {
             selection: SelectionRule::default(),
             initial_models: InitialModels::Linear,
             frols_candidate: Some(FrolsConfig::default()),
+            frols_hybrids: 1,
             run_weighting: vec![RunWeighting::Auto, RunWeighting::Pooled],
             ..IdentifyConfig::default()
         };

@@ -1,5 +1,6 @@
 //! The FROLS model as a candidate of the final front (`IdentifyConfig::frols_candidate`): the
-//! front is never worse than FROLS on the training objective, and the choice can take it.
+//! front is never worse than FROLS on the training objective, and the choice can take it; the
+//! hybrids (`IdentifyConfig::frols_hybrids`) fuse its terms with evolved genes.
 
 use mggp::narx::frols::{FrolsConfig, fit_frols};
 use mggp::narx::identify::{Identification, IdentifyConfig};
@@ -82,4 +83,81 @@ fn the_front_is_never_worse_than_frols_on_the_training_objective() {
         plain_best > 1.5 * frols_mse,
         "plain {plain_best} vs FROLS {frols_mse}"
     );
+}
+
+/// A saturating system no cubic polynomial fits over the input's range:
+/// `y(k) = 0.5 y(k−1) + 2 u(k−1)/√(1 + u(k−1)²) + 0.1 u(k−2)` with `u` in `[−4, 4]`.
+fn saturating_runs(seed: u64) -> Vec<NarxRun> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..3)
+        .map(|r| {
+            let u: Vec<f64> = (0..300).map(|_| rng.random_range(-4.0..4.0)).collect();
+            let mut y = vec![0.0; 300];
+            for k in 2..300 {
+                let s = u[k - 1] / (1.0 + u[k - 1] * u[k - 1]).sqrt();
+                y[k] = 0.5 * y[k - 1] + 2.0 * s + 0.1 * u[k - 2];
+            }
+            NarxRun {
+                name: format!("run{r}"),
+                inputs: vec![u],
+                outputs: vec![y],
+                constants: vec![],
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn hybrids_fuse_the_frols_terms_with_evolved_genes() {
+    let spec = NarxSpec::new(
+        vec![Channel::new("u", 1..=2)],
+        vec![Channel::new("y", 1..=2)],
+        vec![],
+        Coupling::Uncoupled,
+    )
+    .unwrap();
+    let train = saturating_runs(3);
+    let mut config = IdentifyConfig::default();
+    config.mggp.population_size = 40;
+    config.mggp.generations = 6;
+    config.mggp.seed = 2;
+    config.horizon.horizon = 5;
+    config.frols_candidate = Some(FrolsConfig::default());
+    let without = Identification::new(&spec, &train, 0, &config)
+        .run()
+        .unwrap();
+    config.frols_hybrids = 2;
+    let with = Identification::new(&spec, &train, 0, &config)
+        .run()
+        .unwrap();
+    let best = |f: &[mggp::narx::identify::FrontMember]| {
+        f.iter()
+            .map(|m| m.horizon_mse)
+            .fold(f64::INFINITY, f64::min)
+    };
+    // The evolution is the same (same seed): the hybrids can only add to the front.
+    assert!(best(&with.front) <= best(&without.front));
+
+    let frols = fit_frols(&spec, &train, &FrolsConfig::default().validate().unwrap()).unwrap();
+    let frols_genes = frols.outputs()[0].model().genes();
+    let hybrid = with
+        .front
+        .iter()
+        .find(|m| {
+            let g = m.model.genes();
+            g.len() > frols_genes.len() && frols_genes.iter().all(|f| g.contains(f))
+        })
+        .expect("a hybrid of the FROLS terms and evolved genes on the front");
+    // Neither identifier alone fits the saturation this well.
+    assert!(
+        hybrid.horizon_mse < 0.5 * best(&without.front),
+        "hybrid {} vs best without {}",
+        hybrid.horizon_mse,
+        best(&without.front)
+    );
+
+    // A hybrid needs the FROLS model.
+    config.frols_candidate = None;
+    let err = config.validate().unwrap_err().to_string();
+    assert!(err.contains("frols_hybrids"), "{err}");
 }

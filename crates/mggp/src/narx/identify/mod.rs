@@ -198,6 +198,14 @@ pub struct IdentifyConfig {
     /// instead, pass [`model_individuals`] to [`Identification::initial_individuals`]; that
     /// measured slower, `docs/bench-records/2026-12-17-frols-candidate.md`.)
     pub frols_candidate: Option<FrolsConfig>,
+    /// With [`IdentifyConfig::frols_candidate`]: this many *hybrid* candidates also join the
+    /// final front, each the FROLS model's terms together with the genes of one of the
+    /// most accurate evolved members (lowest polished horizon MSE first), their weights by
+    /// one-step least squares on all of them and then polished like the front. Gene-level
+    /// crossover of the two identifiers: the polynomial brings the many small terms a
+    /// gene-limited individual cannot hold, the evolved genes what no monomial expresses
+    /// (saturations, quotients). Default 0; each costs one more polish.
+    pub frols_hybrids: usize,
     /// How the runs' errors are weighed, per output: entry `j` for output `j`, the last entry
     /// for the outputs beyond; empty means [`RunWeighting::Pooled`] for all.
     pub run_weighting: Vec<RunWeighting>,
@@ -224,6 +232,7 @@ impl Default for IdentifyConfig {
             selection: SelectionRule::default(),
             initial_models: InitialModels::default(),
             frols_candidate: None,
+            frols_hybrids: 0,
             run_weighting: Vec::new(),
             free_run_skip: 0,
         }
@@ -253,6 +262,14 @@ impl IdentifyConfig {
         }
         if let Some(frols) = &self.frols_candidate {
             frols.validate()?;
+        }
+        if self.frols_hybrids > 0 && self.frols_candidate.is_none() {
+            return Err(NarxError::InvalidConfig {
+                name: "frols_hybrids",
+                value: self.frols_hybrids.to_string(),
+                expected: "0 unless `frols_candidate` is set (a hybrid fuses the FROLS model \
+                           with evolved genes)",
+            });
         }
         self.filter.validate()
     }
@@ -671,13 +688,35 @@ impl<'a> Identification<'a> {
             // The classical identifier's model, polished like the front, competes in the
             // choice unless a simpler member is at least as accurate.
             let fitted = fit_frols_output(spec, train, output, &frols.validate()?)?;
-            let (horizon_mse, model) = polish.score(fitted.model(), 0.0);
-            let complexity = model.complexity();
-            let dominated = front
-                .iter()
-                .any(|m| m.complexity <= complexity && m.horizon_mse <= horizon_mse);
-            if horizon_mse.is_finite() && !dominated {
-                front.push(member(model, horizon_mse));
+            // Hybrids: the FROLS terms with the genes of the most accurate evolved members.
+            let mut evolved: Vec<usize> = (0..front.len())
+                .filter(|&i| front[i].horizon_mse.is_finite())
+                .collect();
+            evolved.sort_by(|&a, &b| {
+                front[a]
+                    .horizon_mse
+                    .total_cmp(&front[b].horizon_mse)
+                    .then(a.cmp(&b))
+            });
+            let mut starts = vec![fitted.model().clone()];
+            for &i in evolved.iter().take(config.frols_hybrids) {
+                starts.push(hybrid_model(
+                    fitted.model(),
+                    &front[i].model,
+                    &columns,
+                    regressors.target(),
+                ));
+            }
+            let scored: Vec<(f64, Model)> =
+                starts.par_iter().map(|m| polish.score(m, 0.0)).collect();
+            for (horizon_mse, model) in scored {
+                let complexity = model.complexity();
+                let dominated = front
+                    .iter()
+                    .any(|m| m.complexity <= complexity && m.horizon_mse <= horizon_mse);
+                if horizon_mse.is_finite() && !dominated {
+                    front.push(member(model, horizon_mse));
+                }
             }
         }
         front.sort_by(|a, b| {
@@ -722,6 +761,25 @@ impl<'a> Identification<'a> {
             divergence_bounds,
         })
     }
+}
+
+/// The genes of `frols` and of `evolved` (those not already among the former) with the
+/// one-step least-squares bias and weights on `columns` (genes the solver drops keep weight
+/// 0: they cost nothing in prediction and the polish may still use them).
+fn hybrid_model(frols: &Model, evolved: &Model, columns: &[&[f64]], target: &[f64]) -> Model {
+    let mut genes: Vec<Tree> = frols.genes().to_vec();
+    for g in evolved.genes() {
+        if !genes.contains(g) {
+            genes.push(g.clone());
+        }
+    }
+    let values: Vec<Vec<f64>> = genes
+        .iter()
+        .map(|g| gp_core::evaluate(g, columns))
+        .collect();
+    let refs: Vec<&[f64]> = values.iter().map(Vec::as_slice).collect();
+    let fit = crate::weights::least_squares(&refs, target);
+    Model::new(genes, fit.bias, fit.weights)
 }
 
 /// The fitness of the final polish of output `output`'s models: every polish start, the
