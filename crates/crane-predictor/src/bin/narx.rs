@@ -38,6 +38,10 @@ const MAX_TERMS: usize = 10_000;
 const MAX_CANDIDATES: u128 = 1_000_000;
 /// The largest `--ts` (and the smallest is above 0).
 const MAX_SAMPLE_TIME: f64 = 1e9;
+/// The most FROLS hybrids (`--frols-hybrids`): each costs a polish like a front member's.
+const MAX_HYBRIDS: usize = 100;
+/// The most Levenberg–Marquardt iterations of the polish (`--polish-iterations`).
+const MAX_ITERATIONS: usize = 100_000;
 
 #[derive(Parser)]
 #[command(
@@ -95,23 +99,6 @@ enum Method {
     /// A polynomial NARX model over the same lags and run constants, its terms chosen by
     /// forward orthogonal regression with the error reduction ratio (FROLS).
     Frols,
-}
-
-/// The settings only `--method frols` reads: given with another method they are an error.
-#[derive(Clone, Copy, Default)]
-struct FrolsArgs {
-    flags: FrolsFlags,
-    polish: bool,
-}
-
-impl FrolsArgs {
-    fn any(self) -> bool {
-        self.flags.any() || self.polish
-    }
-
-    fn config(self) -> FrolsConfig {
-        self.flags.config()
-    }
 }
 
 // Parsed once per process: the size of the largest variant does not matter.
@@ -182,10 +169,22 @@ enum Command {
         method: Method,
         #[command(flatten)]
         frols_flags: FrolsFlags,
-        /// FROLS: refine the kept terms' weights by Levenberg–Marquardt on the horizon
-        /// objective (P = --horizon; jointly when --coupled).
+        /// FROLS: refine the kept terms' weights by Levenberg–Marquardt on the objective
+        /// (`--objective`: P = --horizon, or the free run; jointly when --coupled).
         #[arg(long)]
         polish: bool,
+        /// MGGP: the FROLS model over the same regressors (`--degree`, `--max-terms`,
+        /// `--criterion`), polished like the front, joins the final front as a candidate.
+        #[arg(long)]
+        frols_candidate: bool,
+        /// MGGP with --frols-candidate: this many hybrids, the FROLS terms with the genes of
+        /// one of the most accurate evolved members, join the final front too.
+        #[arg(long, default_value_t = 0)]
+        frols_hybrids: usize,
+        /// Levenberg–Marquardt iterations of the final polish (MGGP's front, FROLS with
+        /// --polish) [default: 50].
+        #[arg(long)]
+        polish_iterations: Option<usize>,
         /// Model file to write (checked to be writable before the fit).
         #[arg(long)]
         out: PathBuf,
@@ -277,17 +276,36 @@ fn run(cli: Cli) -> Result<()> {
             method,
             frols_flags,
             polish,
+            frols_candidate,
+            frols_hybrids,
+            polish_iterations,
             out,
         } => {
-            let frols = FrolsArgs {
-                flags: frols_flags,
-                polish,
-            };
-            if frols.any() && !matches!(method, Method::Frols) {
-                bail!("--degree, --max-terms, --criterion and --polish need --method frols");
+            let uses_frols = matches!(method, Method::Frols) || frols_candidate;
+            if polish && !matches!(method, Method::Frols) {
+                bail!("--polish needs --method frols (MGGP's front is always polished)");
             }
-            let frols_config = frols.config();
-            if matches!(method, Method::Frols) {
+            if frols_flags.any() && !uses_frols {
+                bail!(
+                    "--degree, --max-terms and --criterion need --method frols or --frols-candidate"
+                );
+            }
+            if frols_candidate && !matches!(method, Method::Mggp) {
+                bail!("--frols-candidate needs --method mggp (the candidate joins MGGP's front)");
+            }
+            if frols_hybrids > 0 && !frols_candidate {
+                bail!("--frols-hybrids {frols_hybrids} needs --frols-candidate");
+            }
+            if frols_hybrids > MAX_HYBRIDS {
+                bail!("--frols-hybrids {frols_hybrids}: expected at most {MAX_HYBRIDS}");
+            }
+            if let Some(n) = polish_iterations
+                && n > MAX_ITERATIONS
+            {
+                bail!("--polish-iterations {n}: expected at most {MAX_ITERATIONS}");
+            }
+            let frols_config = frols_flags.config();
+            if uses_frols {
                 frols_config.validate()?;
                 if frols_config.max_terms > MAX_TERMS {
                     bail!(
@@ -305,7 +323,7 @@ fn run(cli: Cli) -> Result<()> {
                 );
             }
             let spec = build_spec(&inputs, &outputs, &constants, &lags, &delays, coupled)?;
-            if matches!(method, Method::Frols) {
+            if uses_frols {
                 check_candidates(&spec, frols_config.degree)?;
             }
             // Every input is known before a file is opened: the output is checked before any
@@ -344,6 +362,13 @@ fn run(cli: Cli) -> Result<()> {
                 ChooseArg::Knee => SelectionRule::Knee,
             };
             config.free_run_skip = skip;
+            if frols_candidate {
+                config.frols_candidate = Some(frols_config.clone());
+                config.frols_hybrids = frols_hybrids;
+            }
+            if let Some(n) = polish_iterations {
+                config.polish_iterations = n;
+            }
             if let Some(path) = &settings {
                 config = layer_settings(&config, path)?;
             }
@@ -894,7 +919,8 @@ fn fit_frols_file(
         Some(config) => {
             let lm = nlls::LevenbergMarquardt::nielsen_v1()
                 .with_max_iterations(config.polish_iterations.max(1));
-            let (polished, reports) = fit.polish(train, &config.horizon, &lm)?;
+            let objective = config.objective_on(spec, train, config.horizon.starts, None);
+            let (polished, reports) = fit.polish(train, &objective, &lm)?;
             for r in &reports {
                 println!(
                     "polish: horizon cost {:.4e} -> {:.4e}",
@@ -940,6 +966,7 @@ fn fit_frols_file(
         settings: serde_json::json!({
             "frols": frols,
             "polish": polish.map(|c| serde_json::json!({
+                "objective": c.objective,
                 "horizon": c.horizon,
                 "polish_iterations": c.polish_iterations,
             })),

@@ -317,11 +317,34 @@ fn frols_settings_are_checked_and_refused_for_other_methods() {
     let o = out.to_str().unwrap();
     let d = fixture("cascaded-tanks/dataBenchmark.csv");
     let train = format!("{},u=uEst,y=yEst", d.to_str().unwrap());
-    let cases: [(&[&str], &str); 4] = [
+    let cases: [(&[&str], &str); 9] = [
         (&["--method", "frols", "--degree", "0"], "degree = 0"),
         (&["--method", "frols", "--max-terms", "0"], "max_terms"),
-        (&["--degree", "2"], "need --method frols"),
-        (&["--method", "arx", "--polish"], "need --method frols"),
+        (
+            &["--degree", "2"],
+            "need --method frols or --frols-candidate",
+        ),
+        (
+            &["--method", "arx", "--polish"],
+            "--polish needs --method frols",
+        ),
+        (&["--polish"], "--polish needs --method frols"),
+        (
+            &["--frols-hybrids", "1"],
+            "--frols-hybrids 1 needs --frols-candidate",
+        ),
+        (
+            &["--method", "arx", "--frols-candidate"],
+            "needs --method mggp",
+        ),
+        (
+            &["--frols-candidate", "--frols-hybrids", "101"],
+            "expected at most 100",
+        ),
+        (
+            &["--polish-iterations", "100001"],
+            "expected at most 100000",
+        ),
     ];
     for (extra, want) in cases {
         let mut args = narx_fit(&train, &["--out", o]);
@@ -330,4 +353,80 @@ fn frols_settings_are_checked_and_refused_for_other_methods() {
         assert!(e.contains(want), "{args:?}: {e}");
         assert!(!out.exists(), "{args:?} wrote a model");
     }
+}
+
+/// `--frols-candidate`: the FROLS model, polished on the free run like the front, competes in
+/// the choice; with a tiny evolution it is the chosen model, and it is the model `--method
+/// frols --polish` writes with the same objective and LM budget.
+#[test]
+fn the_frols_candidate_joins_the_front_of_a_generic_fit() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = fixture("cascaded-tanks/dataBenchmark.csv");
+    let train = format!("{}:0..1024,u=uEst,y=yEst", d.to_str().unwrap());
+    let common = [
+        "--lags",
+        "u=1..5",
+        "--lags",
+        "y=1..2",
+        "--objective",
+        "free-run",
+        "--choose",
+        "free-run",
+    ];
+    let mggp = dir.path().join("mggp.json");
+    let mut args = narx_fit(&train, &common);
+    args.extend_from_slice(&[
+        "--population",
+        "12",
+        "--generations",
+        "2",
+        "--frols-candidate",
+        "--frols-hybrids",
+        "1",
+        "--out",
+        mggp.to_str().unwrap(),
+    ]);
+    let printed = NARX.ok(&args);
+    let frols = dir.path().join("frols.json");
+    let mut args = narx_fit(&train, &common);
+    args.extend_from_slice(&[
+        "--method",
+        "frols",
+        "--polish",
+        "--out",
+        frols.to_str().unwrap(),
+    ]);
+    let polish = NARX.ok(&args);
+    assert!(polish.contains("polish: horizon cost"), "{polish}");
+    let read = |p: &std::path::Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    let (m, f) = (read(&mggp), read(&frols));
+    assert_eq!(m["settings"]["frols_hybrids"], 1, "{}", m["settings"]);
+    let genes = |v: &serde_json::Value| v["models"][0]["genes"].as_array().unwrap().len();
+    // The chosen model has the FROLS model's terms (or more, a hybrid): no evolved member of
+    // two generations of 12 comes near a 30-term polynomial on the free run.
+    assert!(genes(&m) >= genes(&f), "{printed}");
+    let test = format!("{},u=uVal,y=yVal", d.to_str().unwrap());
+    let rms = |p: &std::path::Path| -> f64 {
+        let out = NARX.ok(&[
+            "evaluate",
+            "--model",
+            p.to_str().unwrap(),
+            "--data",
+            &test,
+            "--skip",
+            "50",
+        ]);
+        out.lines()
+            .find_map(|l| l.strip_prefix("free-run RMS of y after 50 samples: "))
+            .expect(&out)
+            .parse()
+            .unwrap()
+    };
+    let (rm, rf) = (rms(&mggp), rms(&frols));
+    assert!(
+        rm.is_finite() && rf.is_finite() && rf < 0.6,
+        "MGGP {rm}, FROLS {rf}"
+    );
 }

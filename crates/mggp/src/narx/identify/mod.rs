@@ -176,7 +176,11 @@ pub struct IdentifyConfig {
     pub solver: HorizonSolver,
     /// LM iterations per candidate during evolution (0: no refinement during evolution).
     pub lm_iterations: usize,
-    /// LM iterations of the final polish (0 skips the polish).
+    /// LM iterations of the final polish (0 skips the polish). Default 50: on Cascaded Tanks
+    /// the free-run polish of a 30-term model stops at an objective 6 % above its converged
+    /// value after 20 iterations and reaches it by 50 (100 and 200 give the same); a
+    /// converged polish costs nothing where it converges sooner. The crane presets keep the
+    /// 20 they were measured with.
     pub polish_iterations: usize,
     /// How many members of the final front are polished: those with the lowest error
     /// objective (the others are only rescored on the polish starts). `usize::MAX` polishes
@@ -227,7 +231,7 @@ impl Default for IdentifyConfig {
             refine_per_generation: 4,
             solver: HorizonSolver::default(),
             lm_iterations: 10,
-            polish_iterations: 20,
+            polish_iterations: 50,
             polish_members: 6,
             selection: SelectionRule::default(),
             initial_models: InitialModels::default(),
@@ -292,8 +296,25 @@ impl IdentifyConfig {
     }
 
     /// The objective's horizon configuration on `runs` for `starts`: the configured horizon,
-    /// or for [`Objective::FreeRun`] one start per run to the end of the shortest.
-    fn objective_on(
+    /// or for [`Objective::FreeRun`] one start per run to the end of the shortest (what the
+    /// evolution and the polish minimise; pass it to [`crate::narx::frols::FrolsModel::polish`]
+    /// to polish a FROLS model on the same objective).
+    ///
+    /// # Examples
+    /// ```
+    /// use mggp::narx::identify::{IdentifyConfig, Objective};
+    /// use mggp::narx::{Channel, Coupling, NarxRun, NarxSpec, StartSelection};
+    /// let spec = NarxSpec::new(vec![Channel::new("u", [1])], vec![Channel::new("y", [1, 2])],
+    ///                          vec![], Coupling::Uncoupled).unwrap();
+    /// let run = NarxRun { name: "r".into(), inputs: vec![vec![0.0; 100]],
+    ///                     outputs: vec![vec![0.0; 100]], constants: vec![] };
+    /// let mut config = IdentifyConfig::default();
+    /// config.objective = Objective::FreeRun;
+    /// let h = config.objective_on(&spec, &[run], StartSelection::All, None);
+    /// assert_eq!(h.horizon, 98); // from the largest lag to the end
+    /// assert_eq!(h.starts, StartSelection::First);
+    /// ```
+    pub fn objective_on(
         &self,
         spec: &NarxSpec,
         runs: &[NarxRun],
