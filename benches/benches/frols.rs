@@ -185,8 +185,9 @@ fn bench(c: &mut Criterion) {
 /// The FROLS candidate of the identification pipeline (`IdentifyConfig::frols_candidate`),
 /// what it adds to a fit: the degree-3 FROLS model of coupled sway (AIC over at most 30 terms)
 /// and its polish as the crane presets polish the front (P = 20 on every start, 20 Nielsen
-/// LM iterations, exact sensitivities, the linear position model as partner), on-CPU time.
-/// `Throughput::Elements` = training rows.
+/// LM iterations, exact sensitivities, the linear position model as partner), on-CPU time;
+/// and the same for one hybrid (`IdentifyConfig::frols_hybrids`: the FROLS terms with 8
+/// evolved genes). `Throughput::Elements` = training rows.
 fn frols_candidate(c: &mut Criterion) {
     use mggp::narx::frols::fit_frols_output;
     use mggp::narx::identify::linear_model;
@@ -221,6 +222,62 @@ fn frols_candidate(c: &mut Criterion) {
                 let start = process_cpu_time().expect("checked above");
                 for _ in 0..iters {
                     black_box(once());
+                }
+                process_cpu_time().expect("checked above") - start
+            })
+        });
+    }
+    // The hybrid (`IdentifyConfig::frols_hybrids`): the same FROLS terms with the 8 genes of
+    // the evolved coupled sway member the paper-budget run fused them with (seed 1,
+    // `docs/bench-records/2026-12-17-frols-hybrid.md`; `ts` dropped with the bench's run
+    // constants), least squares on all 38, then the same polish.
+    let names = spec.regressors(1).names().to_vec();
+    let ps =
+        gp_core::PrimitiveSet::new(names).with_functions(&gp_core::PrimitiveSet::PAPER_FUNCTIONS);
+    let evolved: Vec<gp_core::Tree> = [
+        "1/l * alpha(k-1)",
+        "1/l * alpha(k-2)",
+        "1/l * u(k-1)",
+        "1/l * (x(k-1) - x(k-2) - (x(k-2) - x(k-3)))",
+        "alpha(k-3)",
+        "u(k-1) * alpha(k-1) * u(k-1) * aq(alpha(k-2) * alpha(k-3), aq(x(k-3) + u(k-1), u(k-1))) - x(k-2)",
+        "x(k-2) - x(k-3)",
+        "alpha(k-1)",
+    ]
+    .iter()
+    .map(|t| gp_core::text::parse_infix(t, &ps).unwrap())
+    .collect();
+    let reg = mggp::narx::Regressors::build(&spec, 1, &runs).unwrap();
+    let cols = reg.column_refs();
+    let frols_genes = fit_frols_output(&spec, &runs, 1, &config)
+        .unwrap()
+        .model()
+        .genes()
+        .to_vec();
+    let hybrid = || {
+        let mut genes = frols_genes.clone();
+        for e in &evolved {
+            if !genes.contains(e) {
+                genes.push(e.clone());
+            }
+        }
+        let values: Vec<Vec<f64>> = genes.iter().map(|t| gp_core::evaluate(t, &cols)).collect();
+        let refs: Vec<&[f64]> = values.iter().map(Vec::as_slice).collect();
+        let fit = mggp::least_squares(&refs, reg.target());
+        let model = mggp::Model::new(genes, fit.bias, fit.weights);
+        polish.score(&model, 0.0)
+    };
+    let (hcost, hmodel) = hybrid();
+    eprintln!(
+        "frols hybrid: {} genes, horizon MSE after the polish {hcost:.4e}",
+        hmodel.genes().len()
+    );
+    if process_cpu_time().is_some() {
+        g.bench_function("sway_hybrid_build_and_polish_cpu", |b| {
+            b.iter_custom(|iters| {
+                let start = process_cpu_time().expect("checked above");
+                for _ in 0..iters {
+                    black_box(hybrid());
                 }
                 process_cpu_time().expect("checked above") - start
             })

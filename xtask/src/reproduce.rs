@@ -972,6 +972,18 @@ const TARGETS: [(&str, Output, usize, f64); 8] = [
     ("coupled", Output::Sway, 20, 45.0),
 ];
 
+/// What joins the final fronts besides the evolved members, for the settings line.
+fn candidates_phrase(c: &mggp::narx::identify::IdentifyConfig) -> String {
+    match &c.frols_candidate {
+        None => "no FROLS candidate in the final fronts".into(),
+        Some(f) => format!(
+            "the polished degree-{} FROLS model and {} hybrid(s) of its terms with evolved \
+             genes in the final fronts (`docs/METHOD.md` §3, items 5 and 6)",
+            f.degree, c.frols_hybrids
+        ),
+    }
+}
+
 /// The REPORT.md part on the coupled models and, for the simulation, the accuracy targets.
 fn coupled_section(
     study: Study,
@@ -989,7 +1001,8 @@ fn coupled_section(
          identified first with the linear least-squares sway model as its partner, only to \
          serve as sway's partner; then sway, scored with that position model; then position \
          again, scored with the chosen sway model; then both are refined jointly on the \
-         horizon objective. Same budget and seed as above; at most {} genes per model.\n",
+         horizon objective. Same budget and seed as above; at most {} genes per evolved \
+         model (the FROLS candidate and its hybrids have more).\n",
         c.settings
             .terminals
             .input_lags
@@ -1184,7 +1197,7 @@ fn section(
          crossover {}, mutation {}, horizon P = {}, input lags {:?}, output lags {:?}, \
          {:?}, LM iterations {} during evolution (for at most {} candidates per generation, \
          filter: {}) and {} in the final polish, Jacobian {:?}, run weighting {:?}, choice \
-         rule {:?} (`docs/METHOD.md` §3), seed {}.\n",
+         rule {:?} (`docs/METHOD.md` §3), {}, seed {}.\n",
         settings.identify.mggp.population_size,
         settings.identify.mggp.generations,
         settings.identify.mggp.max_genes,
@@ -1202,6 +1215,7 @@ fn section(
         settings.identify.horizon.jacobian,
         settings.identify.run_weighting,
         settings.identify.selection,
+        candidates_phrase(&settings.identify),
         opts.seed
     )?;
 

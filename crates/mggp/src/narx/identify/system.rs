@@ -36,7 +36,11 @@ pub struct IdentifiedSystem {
 /// two outputs (a crane's position and sway) that is: position with a linear sway partner,
 /// sway with that position model, position again with the chosen sway model, joint polish. A
 /// good partner makes the search for the other output far more effective (on the crane
-/// simulation plan the sway error at 10 steps halves against a linear partner).
+/// simulation plan the sway error at 10 steps halves against a linear partner). The FROLS
+/// candidate and its hybrids ([`IdentifyConfig::frols_candidate`],
+/// [`IdentifyConfig::frols_hybrids`]) join the front of each output's last identification
+/// only: an earlier pass only provides a partner, and a partner of 30-odd genes makes the
+/// next evolution's predictions several times dearer.
 ///
 /// `initial` gives more individuals for the initial population of output `j` at index `j`
 /// (may be shorter than the outputs).
@@ -81,10 +85,18 @@ pub fn identify_system(
     };
     let n = spec.outputs().len();
     let extra = |o: usize| initial.get(o).cloned().unwrap_or_default();
+    // An earlier pass only provides partners: without the FROLS candidate and its hybrids,
+    // whose 30-odd genes would make every prediction of the next output's evolution several
+    // times dearer (a coupled crane pair took 87 % longer with them in every pass).
+    let mut partner_config = config.clone();
+    partner_config.frols_candidate = None;
+    partner_config.frols_hybrids = 0;
     let identify = |o: usize,
                     partners: Option<Vec<(usize, Model)>>,
+                    final_pass: bool,
                     report: &mut dyn FnMut(&Progress)|
      -> Result<Identified, NarxError> {
+        let config = if final_pass { config } else { &partner_config };
         let mut id = Identification::new(spec, train, o, config)
             .validation(validation)
             .initial_individuals(extra(o))
@@ -96,7 +108,7 @@ pub fn identify_system(
     };
     if spec.coupling() == Coupling::Uncoupled {
         let outputs = (0..n)
-            .map(|o| identify(o, None, &mut report))
+            .map(|o| identify(o, None, true, &mut report))
             .collect::<Result<Vec<_>, _>>()?;
         let models = outputs.iter().map(|i| i.chosen().model.clone()).collect();
         return Ok(IdentifiedSystem {
@@ -123,8 +135,9 @@ pub fn identify_system(
     let mut last: Vec<Option<Identified>> = vec![None; n];
     let mut earlier = Vec::new();
     let order: Vec<usize> = (0..n).chain(0..n.saturating_sub(1)).collect();
-    for o in order {
-        let id = identify(o, Some(partners_of(o, &latest)?), &mut report)?;
+    for (i, &o) in order.iter().enumerate() {
+        let final_pass = !order[i + 1..].contains(&o);
+        let id = identify(o, Some(partners_of(o, &latest)?), final_pass, &mut report)?;
         latest[o] = Some(id.chosen().model.clone());
         if let Some(previous) = last[o].replace(id) {
             earlier.push(previous);
