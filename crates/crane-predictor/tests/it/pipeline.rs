@@ -207,8 +207,13 @@ fn coupled_pair_feeds_back_both_outputs_and_is_deterministic() {
         assert_eq!(x.bias().to_bits(), y.bias().to_bits());
     }
     // Sway was scored with a first position model (itself scored with the linear sway
-    // model), the final position front with the chosen sway model.
-    let first = identify::identify(&train[..4], &[], Output::Position, &settings, None).unwrap();
+    // model, and identified without the FROLS candidate and its hybrids: that pass only
+    // provides a partner), the final position front with the chosen sway model.
+    let mut partner_settings = settings.clone();
+    partner_settings.identify.frols_candidate = None;
+    partner_settings.identify.frols_hybrids = 0;
+    let first =
+        identify::identify(&train[..4], &[], Output::Position, &partner_settings, None).unwrap();
     assert_eq!(
         a.sway.partner.as_ref().unwrap().genes(),
         first.chosen().model.genes()
