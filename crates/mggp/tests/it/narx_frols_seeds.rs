@@ -8,20 +8,23 @@ use mggp::narx::{Channel, Coupling, HorizonFitness, NarxRun, NarxSpec, StartSele
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// A NARX system with a cubic term and output noise, which the random population of a tiny
-/// budget does not find: `y(k) = 0.1 − 0.605 y(k−1) − 0.163 y(k−2)² + 0.588 u(k−1)
-/// − 0.24 u(k−2) + 0.05 u(k−1)² y(k−1) + e(k)`.
-fn runs(seed: u64) -> Vec<NarxRun> {
+/// Three runs of `len` samples of a system `y(k) = step(u, y, k, rng)` (from `k = 2`, zero
+/// before) driven by uniform inputs in `[−amplitude, amplitude)`; `rng` serves any noise.
+fn simulated_runs(
+    seed: u64,
+    len: usize,
+    amplitude: f64,
+    step: impl Fn(&[f64], &[f64], usize, &mut ChaCha8Rng) -> f64,
+) -> Vec<NarxRun> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     (0..3)
         .map(|r| {
-            let u: Vec<f64> = (0..400).map(|_| rng.random_range(-1.0..1.0)).collect();
-            let mut y = vec![0.0; 400];
-            for k in 2..400 {
-                y[k] = 0.1 - 0.605 * y[k - 1] - 0.163 * y[k - 2] * y[k - 2] + 0.588 * u[k - 1]
-                    - 0.24 * u[k - 2]
-                    + 0.05 * u[k - 1] * u[k - 1] * y[k - 1]
-                    + 0.01 * rng.random_range(-1.0..1.0);
+            let u: Vec<f64> = (0..len)
+                .map(|_| rng.random_range(-amplitude..amplitude))
+                .collect();
+            let mut y = vec![0.0; len];
+            for k in 2..len {
+                y[k] = step(&u, &y, k, &mut rng);
             }
             NarxRun {
                 name: format!("run{r}"),
@@ -31,6 +34,17 @@ fn runs(seed: u64) -> Vec<NarxRun> {
             }
         })
         .collect()
+}
+
+/// A NARX system with a cubic term and output noise, which the random population of a tiny
+/// budget does not find: `y(k) = 0.1 − 0.605 y(k−1) − 0.163 y(k−2)² + 0.588 u(k−1)
+/// − 0.24 u(k−2) + 0.05 u(k−1)² y(k−1) + e(k)`.
+fn runs(seed: u64) -> Vec<NarxRun> {
+    simulated_runs(seed, 400, 1.0, |u, y, k, rng| {
+        0.1 - 0.605 * y[k - 1] - 0.163 * y[k - 2] * y[k - 2] + 0.588 * u[k - 1] - 0.24 * u[k - 2]
+            + 0.05 * u[k - 1] * u[k - 1] * y[k - 1]
+            + 0.01 * rng.random_range(-1.0..1.0)
+    })
 }
 
 #[test]
@@ -88,23 +102,9 @@ fn the_front_is_never_worse_than_frols_on_the_training_objective() {
 /// A saturating system no cubic polynomial fits over the input's range:
 /// `y(k) = 0.5 y(k−1) + 2 u(k−1)/√(1 + u(k−1)²) + 0.1 u(k−2)` with `u` in `[−4, 4]`.
 fn saturating_runs(seed: u64) -> Vec<NarxRun> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    (0..3)
-        .map(|r| {
-            let u: Vec<f64> = (0..300).map(|_| rng.random_range(-4.0..4.0)).collect();
-            let mut y = vec![0.0; 300];
-            for k in 2..300 {
-                let s = u[k - 1] / (1.0 + u[k - 1] * u[k - 1]).sqrt();
-                y[k] = 0.5 * y[k - 1] + 2.0 * s + 0.1 * u[k - 2];
-            }
-            NarxRun {
-                name: format!("run{r}"),
-                inputs: vec![u],
-                outputs: vec![y],
-                constants: vec![],
-            }
-        })
-        .collect()
+    simulated_runs(seed, 300, 4.0, |u, y, k, _| {
+        0.5 * y[k - 1] + 2.0 * u[k - 1] / (1.0 + u[k - 1] * u[k - 1]).sqrt() + 0.1 * u[k - 2]
+    })
 }
 
 #[test]
