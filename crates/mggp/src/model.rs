@@ -128,6 +128,28 @@ impl Model {
         p
     }
 
+    /// The values of every constant node inside the genes, gene after gene, each gene in
+    /// postfix order (the order [`crate::narx::tune_constants`] tunes them in).
+    ///
+    /// # Examples
+    /// ```
+    /// use gp_core::{Symbol, Tree};
+    /// use mggp::Model;
+    /// let gene = Tree::from_postfix(&[Symbol::Var(0), Symbol::Const(2.5), Symbol::Add]).unwrap();
+    /// let m = Model::new(vec![Tree::leaf(Symbol::Var(1)), gene], 0.0, vec![1.0, 1.0]);
+    /// assert_eq!(m.inner_constants(), vec![2.5]);
+    /// ```
+    pub fn inner_constants(&self) -> Vec<f64> {
+        self.genes
+            .iter()
+            .flat_map(Tree::symbols)
+            .filter_map(|s| match s {
+                Symbol::Const(c) => Some(c),
+                _ => None,
+            })
+            .collect()
+    }
+
     /// Total node count of the genes: the complexity objective of the paper (§3).
     pub fn complexity(&self) -> usize {
         self.genes.iter().map(Tree::len).sum()

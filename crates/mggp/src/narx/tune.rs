@@ -190,11 +190,7 @@ impl LeastSquaresProblem for TuneProblem<'_, '_> {
 /// let (tuned, report) = tune_constants(&fitness, &start, &lm).unwrap();
 /// assert_eq!(report.constants, 1);
 /// assert!(report.final_cost < 1e-16);
-/// let c = tuned.genes()[1].symbols().find_map(|s| match s {
-///     Symbol::Const(c) => Some(c),
-///     _ => None,
-/// });
-/// assert!((c.unwrap() - 2.0).abs() < 1e-5);
+/// assert!((tuned.inner_constants()[0] - 2.0).abs() < 1e-5);
 /// ```
 pub fn tune_constants(
     fitness: &HorizonFitness<'_>,
@@ -210,16 +206,9 @@ pub fn tune_constants(
         rows: objective.num_residuals(),
         exact: objective.config().jacobian == JacobianMode::Exact,
     };
+    // `inner_constants` and `constant_sites` walk the genes in the same order.
     let mut start = model.parameters();
-    start.extend(
-        problem
-            .sites
-            .iter()
-            .map(|&(g, i)| match model.genes()[g].nodes()[i].symbol() {
-                Symbol::Const(c) => c,
-                _ => unreachable!("constant_sites lists Const nodes only"),
-            }),
-    );
+    start.extend(model.inner_constants());
     let initial_cost = objective.cost(&start[..problem.outer]);
     let constants = problem.sites.len();
     if !initial_cost.is_finite() {
@@ -298,16 +287,13 @@ mod tests {
         Tree::from_postfix(&[Symbol::Var(0), Symbol::Const(c), Symbol::Add, Symbol::Sqrt]).unwrap()
     }
 
-    fn consts(model: &Model) -> Vec<f64> {
-        model
-            .genes()
-            .iter()
-            .flat_map(Tree::symbols)
-            .filter_map(|s| match s {
-                Symbol::Const(c) => Some(c),
-                _ => None,
-            })
-            .collect()
+    /// `bias + w_y·y(k−1) + w_s·sqrt(u(k−1) + c)`.
+    fn sqrt_model(bias: f64, w_y: f64, c: f64, w_s: f64) -> Model {
+        Model::new(
+            vec![Tree::leaf(Symbol::Var(1)), sqrt_gene(c)],
+            bias,
+            vec![w_y, w_s],
+        )
     }
 
     fn lm() -> LevenbergMarquardt {
@@ -333,19 +319,15 @@ mod tests {
             free_run(&runs),
         ] {
             let fitness = HorizonFitness::new(&spec, &runs, 0, config);
-            let start = Model::new(
-                vec![Tree::leaf(Symbol::Var(1)), sqrt_gene(1.0)],
-                0.0,
-                vec![0.5, 1.0],
-            );
+            let start = sqrt_model(0.0, 0.5, 1.0, 1.0);
             let (tuned, report) = tune_constants(&fitness, &start, &lm()).unwrap();
             assert_eq!(report.constants, 1);
             assert!(report.initial_cost > 1e-3, "{report:?}");
             assert!(report.final_cost < 1e-18, "{report:?}");
             assert!(
-                (consts(&tuned)[0] - 2.0).abs() < 1e-6,
+                (tuned.inner_constants()[0] - 2.0).abs() < 1e-6,
                 "{:?}",
-                consts(&tuned)
+                tuned.inner_constants()
             );
             assert!((tuned.weights()[0] - 0.5).abs() < 1e-6);
             assert!((tuned.weights()[1] - 1.0).abs() < 1e-6);
@@ -359,11 +341,7 @@ mod tests {
         let runs = sqrt_runs(200);
         let spec = spec();
         let fitness = HorizonFitness::new(&spec, &runs, 0, free_run(&runs));
-        let start = Model::new(
-            vec![Tree::leaf(Symbol::Var(1)), sqrt_gene(1.0)],
-            0.0,
-            vec![0.5, 1.0],
-        );
+        let start = sqrt_model(0.0, 0.5, 1.0, 1.0);
         let objective = fitness.objective(&start).unwrap();
         let (_, refined) = refine(&start, &objective, &lm()).unwrap();
         let (_, tuned) = tune_constants(&fitness, &start, &lm()).unwrap();
@@ -396,17 +374,13 @@ mod tests {
         let spec = spec();
         let fitness = HorizonFitness::new(&spec, &runs, 0, free_run(&runs));
         // y(k) = 3 y(k−1) + …: the free run explodes past the divergence bound.
-        let start = Model::new(
-            vec![Tree::leaf(Symbol::Var(1)), sqrt_gene(1.0)],
-            0.0,
-            vec![3.0, 1.0],
-        );
+        let start = sqrt_model(0.0, 3.0, 1.0, 1.0);
         let (out, report) = tune_constants(&fitness, &start, &lm()).unwrap();
         assert_eq!(report.initial_cost.to_bits(), f64::INFINITY.to_bits());
         assert_eq!(report.final_cost.to_bits(), f64::INFINITY.to_bits());
         assert!(report.lm.is_none());
         assert_eq!(out.parameters(), start.parameters());
-        assert_eq!(consts(&out), consts(&start));
+        assert_eq!(out.inner_constants(), start.inner_constants());
     }
 
     #[test]
@@ -436,18 +410,14 @@ mod tests {
         // The cost at a NaN constant is +∞ (NaN predictions): returned unchanged, not tuned.
         let (out, report) = tune_constants(&fitness, &start, &lm()).unwrap();
         assert!(report.lm.is_none());
-        assert!(consts(&out)[0].is_nan());
+        assert!(out.inner_constants()[0].is_nan());
     }
 
     #[test]
     fn deterministic_and_serial_equals_parallel() {
         let runs = sqrt_runs(200);
         let spec = spec();
-        let start = Model::new(
-            vec![Tree::leaf(Symbol::Var(1)), sqrt_gene(0.7)],
-            0.1,
-            vec![0.45, 1.1],
-        );
+        let start = sqrt_model(0.1, 0.45, 0.7, 1.1);
         let mut out = Vec::new();
         for parallel in [true, false, true] {
             let config = HorizonConfig {
@@ -459,7 +429,7 @@ mod tests {
             let fitness = HorizonFitness::new(&spec, &runs, 0, config);
             let lm = LevenbergMarquardt::nielsen_v1().with_max_iterations(5);
             let (m, r) = tune_constants(&fitness, &start, &lm).unwrap();
-            out.push((m.parameters(), consts(&m), r.final_cost.to_bits()));
+            out.push((m.parameters(), m.inner_constants(), r.final_cost.to_bits()));
         }
         assert_eq!(out[0], out[1]);
         assert_eq!(out[0], out[2]);
@@ -475,14 +445,10 @@ mod tests {
             ..HorizonConfig::default()
         };
         let fitness = HorizonFitness::new(&spec, &runs, 0, config);
-        let start = Model::new(
-            vec![Tree::leaf(Symbol::Var(1)), sqrt_gene(1.0)],
-            0.0,
-            vec![0.5, 1.0],
-        );
+        let start = sqrt_model(0.0, 0.5, 1.0, 1.0);
         let (tuned, report) = tune_constants(&fitness, &start, &lm()).unwrap();
         assert!(report.final_cost < 1e-14, "{report:?}");
-        assert!((consts(&tuned)[0] - 2.0).abs() < 1e-4);
+        assert!((tuned.inner_constants()[0] - 2.0).abs() < 1e-4);
     }
 
     proptest! {
@@ -504,11 +470,7 @@ mod tests {
                 horizon,
                 ..HorizonConfig::default()
             });
-            let start = Model::new(
-                vec![Tree::leaf(Symbol::Var(1)), sqrt_gene(c)],
-                bias,
-                vec![w0, w1],
-            );
+            let start = sqrt_model(bias, w0, c, w1);
             let lm = LevenbergMarquardt::nielsen_v1().with_max_iterations(iterations);
             let (out, report) = tune_constants(&fitness, &start, &lm).unwrap();
             let before = fitness.objective(&start).unwrap().cost(&start.parameters());

@@ -14,18 +14,6 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::narx_util::{close, naive_horizons, random_model, random_run};
 
-fn constants_of(model: &Model) -> Vec<f64> {
-    model
-        .genes()
-        .iter()
-        .flat_map(Tree::symbols)
-        .filter_map(|s| match s {
-            Symbol::Const(c) => Some(c),
-            _ => None,
-        })
-        .collect()
-}
-
 /// x(k) = 0.8 x(k−1) + 0.3 (u(k−1) + 0.5) a(k−1),  a(k) = 0.5 a(k−1) − 0.3 x(k−1) + u(k−1):
 /// the constant 0.5 inside x's gene is recovered from 0.1 while a's model stays fixed and
 /// both are iterated jointly.
@@ -74,7 +62,7 @@ fn recovers_an_inner_constant_with_a_fixed_partner() {
     let (tuned, report) = tune_constants(&fitness, &start, &lm).unwrap();
     assert!(report.initial_cost > 1e-4, "{report:?}");
     assert!(report.final_cost < 1e-18, "{report:?}");
-    assert!((constants_of(&tuned)[0] - 0.5).abs() < 1e-6);
+    assert!((tuned.inner_constants()[0] - 0.5).abs() < 1e-6);
     assert!((tuned.weights()[1] - 0.3).abs() < 1e-6);
     // The cost reported is the fitness's own objective at the returned model.
     let again = fitness.objective(&tuned).unwrap().cost(&tuned.parameters());
@@ -112,7 +100,7 @@ proptest! {
         let lm = LevenbergMarquardt::nielsen_v1().with_max_iterations(iterations);
         let (tuned, report) = tune_constants(&fitness, &model, &lm).unwrap();
         prop_assert!(report.final_cost <= report.initial_cost || report.initial_cost.is_infinite());
-        prop_assert_eq!(report.constants, constants_of(&model).len());
+        prop_assert_eq!(report.constants, model.inner_constants().len());
         for (a, b) in tuned.genes().iter().zip(model.genes()) {
             prop_assert_eq!(a.len(), b.len());
             for (x, y) in a.symbols().zip(b.symbols()) {
