@@ -249,22 +249,13 @@ fn frols_candidate(c: &mut Criterion) {
     .collect();
     let reg = mggp::narx::Regressors::build(&spec, 1, &runs).unwrap();
     let cols = reg.column_refs();
-    let frols_genes = fit_frols_output(&spec, &runs, 1, &config)
+    let frols_model = fit_frols_output(&spec, &runs, 1, &config)
         .unwrap()
         .model()
-        .genes()
-        .to_vec();
+        .clone();
+    let evolved = mggp::Model::new(evolved, 0.0, vec![1.0; 8]);
     let hybrid = || {
-        let mut genes = frols_genes.clone();
-        for e in &evolved {
-            if !genes.contains(e) {
-                genes.push(e.clone());
-            }
-        }
-        let values: Vec<Vec<f64>> = genes.iter().map(|t| gp_core::evaluate(t, &cols)).collect();
-        let refs: Vec<&[f64]> = values.iter().map(Vec::as_slice).collect();
-        let fit = mggp::least_squares(&refs, reg.target());
-        let model = mggp::Model::new(genes, fit.bias, fit.weights);
+        let model = mggp::narx::identify::hybrid_model(&frols_model, &evolved, &cols, reg.target());
         polish.score(&model, 0.0)
     };
     let (hcost, hmodel) = hybrid();

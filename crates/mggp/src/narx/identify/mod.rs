@@ -784,10 +784,32 @@ impl<'a> Identification<'a> {
     }
 }
 
-/// The genes of `frols` and of `evolved` (those not already among the former) with the
-/// one-step least-squares bias and weights on `columns` (genes the solver drops keep weight
-/// 0: they cost nothing in prediction and the polish may still use them).
-fn hybrid_model(frols: &Model, evolved: &Model, columns: &[&[f64]], target: &[f64]) -> Model {
+/// The hybrid of [`IdentifyConfig::frols_hybrids`]: the genes of `frols` and of `evolved`
+/// (those not already among the former) with the one-step least-squares bias and weights on
+/// `columns` against `target` (a [`Regressors`]' [`Regressors::column_refs`] and
+/// [`Regressors::target`]). Genes the solver drops keep weight 0: they cost nothing in
+/// prediction and a polish may still use them.
+///
+/// # Examples
+/// ```
+/// use gp_core::{Symbol, Tree};
+/// use mggp::Model;
+/// use mggp::narx::identify::hybrid_model;
+/// let x: Vec<f64> = (0..50).map(|k| k as f64 / 10.0).collect();
+/// let sq: Vec<f64> = x.iter().map(|v| v * v).collect();
+/// let y: Vec<f64> = x.iter().zip(&sq).map(|(a, b)| 1.0 + 2.0 * a - 0.5 * b).collect();
+/// let v0 = Tree::leaf(Symbol::Var(0));
+/// let frols = Model::new(vec![v0.clone()], 0.0, vec![1.0]);
+/// let evolved = Model::new(vec![v0.clone(), Tree::leaf(Symbol::Var(1))], 0.0, vec![1.0, 1.0]);
+/// let h = hybrid_model(&frols, &evolved, &[&x, &sq], &y);
+/// assert_eq!(h.genes().len(), 2); // `Var(0)` once
+/// assert!((h.weights()[1] + 0.5).abs() < 1e-9 && (h.bias() - 1.0).abs() < 1e-9);
+/// ```
+///
+/// # Panics
+/// If a column's length differs from `target`'s ([`crate::least_squares`]).
+#[track_caller]
+pub fn hybrid_model(frols: &Model, evolved: &Model, columns: &[&[f64]], target: &[f64]) -> Model {
     let mut genes: Vec<Tree> = frols.genes().to_vec();
     for g in evolved.genes() {
         if !genes.contains(g) {
