@@ -8,7 +8,11 @@
 //! `min ‖[J; √(λD)]·h + [r; 0]‖²`, never forming `JᵀJ` or an inverse: `J = QR` once per
 //! Jacobian (faer's Householder QR), then for each trial λ the small `(k+n) × n` system
 //! `[R; √(λD)]·h = [−Qᵀr; 0]` by a second QR (k = min(m, n)). This is the factorisation of
-//! Moré (1978), solved densely because `n` is small.
+//! Moré (1978), solved densely because `n` is small. A tall Jacobian (at least 16,384 rows,
+//! fewer than 512 columns: the horizon objectives of system identification, a million rows
+//! for a coupled pair) is factored by blocks of 4,096 rows of `[J r]`, in parallel, and the
+//! stacked triangles once more (a tall-skinny QR): the same `R` and `Qᵀr` up to signs and
+//! rounding, where one sequential QR of the whole took most of an LM iteration.
 //!
 //! The damping update is the gain-ratio rule of Nielsen (1999), as given by Madsen, Nielsen &
 //! Tingleff (2004, eq. 3.16 and Algorithm 3.16): with the gain ratio
@@ -24,12 +28,45 @@ use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::householder;
 use faer::linalg::qr::no_pivoting::{factor, solve};
 use faer::{Conj, Mat, MatMut, MatRef, Par};
+use rayon::prelude::*;
 
 use crate::fd::{AUTO_PARALLEL_MIN_SECONDS, FdScratch, FiniteDifference, Parallelism};
 use crate::problem::check_dimensions;
 use crate::stats::{Statistics, statistics_from_jacobian};
 use crate::trust::TrustScratch;
 use crate::{LeastSquaresProblem, NllsError};
+
+/// Rows per block of the blocked factorisation of a tall Jacobian ([`tall_blocks`]): a block
+/// of 40 columns fits a core's cache.
+const BLOCK_ROWS: usize = 4096;
+
+/// The number of row blocks a `m × n` Jacobian is factored in, `None` to factor it whole: a
+/// Jacobian of at least four blocks' rows and at most `BLOCK_ROWS / 8` columns. Smaller
+/// problems (every published test problem) keep the one Householder QR, bit for bit.
+fn tall_blocks(m: usize, n: usize) -> Option<usize> {
+    (m >= 4 * BLOCK_ROWS && n < BLOCK_ROWS / 8).then(|| m / BLOCK_ROWS)
+}
+
+/// Householder QR of the column-major `h × w` matrix `a` (`h ≥ w`) in place, `R` in its
+/// upper triangle (faer, sequential: the caller parallelises over blocks).
+fn qr_upper(a: &mut [f64], h: usize, w: usize) {
+    let bs = factor::recommended_block_size::<f64>(h, w).max(1);
+    let mut coeff = Mat::<f64>::zeros(bs, w.min(h));
+    let mut mem = MemBuffer::new(factor::qr_in_place_scratch::<f64>(
+        h,
+        w,
+        bs,
+        Par::Seq,
+        Default::default(),
+    ));
+    factor::qr_in_place(
+        MatMut::from_column_major_slice_mut(a, h, w),
+        coeff.as_mut(),
+        Par::Seq,
+        MemStack::new(&mut mem),
+        Default::default(),
+    );
+}
 
 /// The damping matrix `D` of the step equation `(JᵀJ + λD)·h = −Jᵀr`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -889,6 +926,10 @@ impl Workspace {
         for (c, col) in self.col_norm.iter_mut().zip(self.jac.chunks_exact(m)) {
             *c = col.iter().map(|v| v * v).sum::<f64>().sqrt();
         }
+        if let Some(blocks) = tall_blocks(m, n) {
+            self.factor_by_blocks(blocks);
+            return;
+        }
         let stack = MemStack::new(&mut self.mem);
         factor::qr_in_place(
             MatMut::from_column_major_slice_mut(&mut self.jac, m, n),
@@ -910,6 +951,64 @@ impl Workspace {
         for (j, g) in self.g.iter_mut().enumerate() {
             let col = &self.jac[j * m..j * m + (j + 1).min(k)];
             *g = col.iter().zip(&self.qtr).map(|(a, b)| a * b).sum();
+        }
+    }
+
+    /// [`Self::factor_jacobian`] for a tall Jacobian, by blocks of rows (a tall-skinny QR):
+    /// each block of `[J r]` is factored on its own (in parallel), then the stacked
+    /// triangular factors once more. `R` goes to the upper triangle of `jac`'s first rows,
+    /// `Qᵀr` to `qtr[..n]`: all the iteration reads. Same stability as one Householder QR;
+    /// the blocks only depend on `m`, so the result is the same at any thread count.
+    fn factor_by_blocks(&mut self, blocks: usize) {
+        let (m, n) = (self.m, self.n);
+        let w = n + 1;
+        let (jac, r) = (&self.jac, &self.r);
+        // Block `b` is rows `b·m/blocks .. (b+1)·m/blocks`, each at least `w` rows long.
+        let bounds = |b: usize| (b * m / blocks, (b + 1) * m / blocks);
+        let factor_block = |rows: std::ops::Range<usize>, out: &mut [f64], ld: usize| {
+            let h = rows.len();
+            let mut a = vec![0.0; h * w];
+            for j in 0..n {
+                a[j * h..(j + 1) * h].copy_from_slice(&jac[j * m + rows.start..j * m + rows.end]);
+            }
+            a[n * h..].copy_from_slice(&r[rows]);
+            qr_upper(&mut a, h, w);
+            // The `w × w` triangle into rows `0..w` of a column-major matrix of leading
+            // dimension `ld`.
+            for j in 0..w {
+                for i in 0..=j {
+                    out[j * ld + i] = a[j * h + i];
+                }
+            }
+        };
+        // The stacked triangles: `blocks · w` rows, column-major, zeros below each triangle.
+        let ld = blocks * w;
+        let mut stacked = vec![0.0; ld * w];
+        let parts: Vec<Vec<f64>> = (0..blocks)
+            .into_par_iter()
+            .map(|b| {
+                let (lo, hi) = bounds(b);
+                let mut t = vec![0.0; w * w];
+                factor_block(lo..hi, &mut t, w);
+                t
+            })
+            .collect();
+        for (b, t) in parts.iter().enumerate() {
+            for j in 0..w {
+                stacked[j * ld + b * w..j * ld + b * w + w].copy_from_slice(&t[j * w..(j + 1) * w]);
+            }
+        }
+        qr_upper(&mut stacked, ld, w);
+        for j in 0..n {
+            for i in 0..=j {
+                self.jac[j * m + i] = stacked[j * ld + i];
+            }
+        }
+        for i in 0..n {
+            self.qtr[i] = stacked[n * ld + i];
+        }
+        for (j, g) in self.g.iter_mut().enumerate() {
+            *g = (0..=j).map(|i| self.jac[j * m + i] * self.qtr[i]).sum();
         }
     }
 
@@ -971,5 +1070,117 @@ impl Workspace {
             dh += d * h * h;
         }
         0.5 * rh_sq + lambda * dh
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A tall `m × n` Jacobian and residual of a fixed pseudo-random stream, some columns
+    /// nearly dependent (as genes of one model often are).
+    fn tall(m: usize, n: usize) -> Workspace {
+        let mut ws = Workspace::new(m, n);
+        let mut s = 7u64;
+        let mut next = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for j in 0..n {
+            for i in 0..m {
+                ws.jac[j * m + i] = if j == 1 {
+                    ws.jac[i] + 1e-6 * next()
+                } else {
+                    next() * (j + 1) as f64
+                };
+            }
+        }
+        for v in &mut ws.r {
+            *v = next();
+        }
+        ws
+    }
+
+    /// The blocked factorisation against brute force: `RᵀR = JᵀJ`, `g = Jᵀr` and
+    /// `Rᵀ(Qᵀr) = Jᵀr`, to rounding.
+    #[test]
+    fn blocked_factorisation_agrees_with_the_normal_equations() {
+        let (m, n) = (4 * BLOCK_ROWS + 123, 6);
+        assert!(tall_blocks(m, n).is_some());
+        let mut ws = tall(m, n);
+        let (jac, r) = (ws.jac.clone(), ws.r.clone());
+        ws.factor_jacobian();
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        for a in 0..n {
+            let ja = &jac[a * m..(a + 1) * m];
+            let jtr = dot(ja, &r);
+            assert!(
+                (ws.g[a] - jtr).abs() <= 1e-9 * jtr.abs().max(1.0),
+                "{a}: {} {jtr}",
+                ws.g[a]
+            );
+            assert!((ws.col_norm[a] - dot(ja, ja).sqrt()).abs() <= 1e-12 * ws.col_norm[a]);
+            for b in 0..n {
+                let jtj = dot(ja, &jac[b * m..(b + 1) * m]);
+                let rtr: f64 = (0..=a.min(b))
+                    .map(|i| ws.jac[a * m + i] * ws.jac[b * m + i])
+                    .sum();
+                assert!(
+                    (rtr - jtj).abs() <= 1e-10 * jtj.abs().max(1.0),
+                    "{a},{b}: {rtr} {jtj}"
+                );
+            }
+        }
+        // ‖Qᵀr‖ ≤ ‖r‖: the projection of r on J's columns.
+        assert!(dot(&ws.qtr[..n], &ws.qtr[..n]) <= dot(&r, &r));
+    }
+
+    /// The Gauss–Newton step from the blocked factors solves the linear least-squares problem
+    /// as the whole QR does.
+    #[test]
+    fn blocked_and_whole_factorisations_give_the_same_step() {
+        let (m, n) = (4 * BLOCK_ROWS + 5, 4);
+        let mut blocked = tall(m, n);
+        blocked.factor_jacobian();
+        assert!(blocked.solve_step(1e-3));
+        let mut whole = tall(m, n);
+        // The whole QR, as for a short Jacobian.
+        let (k, jac) = (whole.k, &mut whole.jac);
+        let stack = MemStack::new(&mut whole.mem);
+        factor::qr_in_place(
+            MatMut::from_column_major_slice_mut(jac, m, n),
+            whole.coeff_jac.as_mut(),
+            Par::Seq,
+            stack,
+            Default::default(),
+        );
+        whole.qtr.copy_from_slice(&whole.r);
+        let basis = MatRef::from_column_major_slice(&whole.jac, m, n).subcols(0, k);
+        householder::apply_block_householder_sequence_transpose_on_the_left_in_place_with_conj(
+            basis,
+            whole.coeff_jac.as_ref(),
+            Conj::No,
+            MatMut::from_column_major_slice_mut(&mut whole.qtr, m, 1),
+            Par::Seq,
+            MemStack::new(&mut whole.mem),
+        );
+        whole.diag.copy_from_slice(&blocked.diag);
+        assert!(whole.solve_step(1e-3));
+        for (a, b) in blocked.h.iter().zip(&whole.h) {
+            assert!((a - b).abs() <= 1e-9 * b.abs().max(1e-12), "{a} vs {b}");
+        }
+        assert!(
+            (blocked.predicted_reduction(1e-3) - whole.predicted_reduction(1e-3)).abs()
+                <= 1e-9 * whole.predicted_reduction(1e-3)
+        );
+    }
+
+    #[test]
+    fn only_tall_narrow_jacobians_are_blocked() {
+        assert_eq!(tall_blocks(4 * BLOCK_ROWS - 1, 10), None);
+        assert_eq!(tall_blocks(4 * BLOCK_ROWS, BLOCK_ROWS / 8), None);
+        assert_eq!(tall_blocks(10 * BLOCK_ROWS + 3, 40), Some(10));
     }
 }
