@@ -491,6 +491,14 @@ pub fn identify_pair(
         &initial,
         progress,
     )?;
+    for e in &system.earlier {
+        tracing::info!(
+            output = e.output,
+            evolution_s = e.timings.evolution.as_secs_f64(),
+            polish_s = e.timings.polish.as_secs_f64(),
+            "earlier pass done"
+        );
+    }
     let t = &settings.terminals;
     let mut outputs = system.outputs.into_iter();
     let (Some(position), Some(sway)) = (outputs.next(), outputs.next()) else {

@@ -910,6 +910,10 @@ fn fit_mggp(
         if outputs.len() == 2 {
             let pair =
                 identify::identify_pair(fit_runs, val_runs, settings, Some(&mut on_progress))?;
+            tracing::info!(
+                joint_polish_s = pair.joint_polish.as_secs_f64(),
+                "joint polish done"
+            );
             let models = pair.models.to_vec();
             (vec![pair.position, pair.sway], models)
         } else {
@@ -1590,6 +1594,7 @@ mod tests {
                         validation_horizon_theil: validation.map(|v| v[1]),
                         free_run_rms: horizon,
                         validation_free_run_rms: None,
+                        origin: Default::default(),
                     }
                 },
             )

@@ -220,9 +220,20 @@ fn coupled_pair_feeds_back_both_outputs_and_is_deterministic() {
     );
     let linear = identify::linear_model(&train[..4], Output::Sway, &settings.terminals).unwrap();
     assert_eq!(first.partner.as_ref().unwrap().genes(), linear.genes());
+    // The final position front was scored with sway's evolved choice (the chosen member
+    // unless FROLS or a hybrid was chosen), the joint polish pairs the chosen members.
+    let sway_partner = mggp::narx::identify::partner_index(
+        &a.sway.front,
+        a.sway.chosen,
+        settings.identify.selection,
+    );
+    assert_eq!(
+        a.sway.front[sway_partner].origin,
+        mggp::narx::identify::Origin::Evolved
+    );
     assert_eq!(
         a.position.partner.as_ref().unwrap().genes(),
-        a.sway.chosen().model.genes()
+        a.sway.front[sway_partner].model.genes()
     );
     assert_eq!(a.models[1].genes(), a.sway.chosen().model.genes());
     assert_eq!(a.models[0].output(), Output::Position);

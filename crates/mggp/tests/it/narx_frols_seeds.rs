@@ -148,6 +148,13 @@ fn hybrids_fuse_the_frols_terms_with_evolved_genes() {
             g.len() > frols_genes.len() && frols_genes.iter().all(|f| g.contains(f))
         })
         .expect("a hybrid of the FROLS terms and evolved genes on the front");
+    assert_eq!(hybrid.origin, mggp::narx::identify::Origin::Hybrid);
+    assert!(
+        without
+            .front
+            .iter()
+            .all(|m| m.origin != mggp::narx::identify::Origin::Hybrid)
+    );
     // Neither identifier alone fits the saturation this well.
     assert!(
         hybrid.horizon_mse < 0.5 * best(&without.front),
@@ -160,4 +167,55 @@ fn hybrids_fuse_the_frols_terms_with_evolved_genes() {
     config.frols_candidate = None;
     let err = config.validate().unwrap_err().to_string();
     assert!(err.contains("frols_hybrids"), "{err}");
+}
+
+/// A coupled pair the FROLS candidate fits exactly and a tiny evolution does not:
+/// `a(k) = 0.5 a(k−1) + u(k−1)`, `b(k) = 0.3 b(k−1) + 0.2 a(k−1)² − 0.1 b(k−2) u(k−1)²`.
+#[test]
+fn a_chosen_frols_model_is_not_the_partner_of_the_next_evolution() {
+    use mggp::narx::identify::{Origin, identify_system, partner_index};
+    let spec = NarxSpec::new(
+        vec![Channel::new("u", 1..=2)],
+        vec![Channel::new("a", 1..=2), Channel::new("b", 1..=2)],
+        vec![],
+        Coupling::Coupled,
+    )
+    .unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let train: Vec<NarxRun> = (0..3)
+        .map(|r| {
+            let u: Vec<f64> = (0..300).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let (mut a, mut b) = (vec![0.0; 300], vec![0.0; 300]);
+            for k in 2..300 {
+                a[k] = 0.5 * a[k - 1] + u[k - 1];
+                b[k] = 0.3 * b[k - 1] + 0.2 * a[k - 1] * a[k - 1]
+                    - 0.1 * b[k - 2] * u[k - 1] * u[k - 1];
+            }
+            NarxRun {
+                name: format!("run{r}"),
+                inputs: vec![u],
+                outputs: vec![a, b],
+                constants: vec![],
+            }
+        })
+        .collect();
+    let mut config = IdentifyConfig::default();
+    config.mggp.population_size = 16;
+    config.mggp.generations = 2;
+    config.horizon.horizon = 5;
+    config.frols_candidate = Some(FrolsConfig::default());
+    let system = identify_system(&spec, &train, &[], &config, &[], None).unwrap();
+    let b = &system.outputs[1];
+    assert_ne!(
+        b.chosen().origin,
+        Origin::Evolved,
+        "FROLS or a hybrid is chosen for b"
+    );
+    let partner = partner_index(&b.front, b.chosen, config.selection);
+    assert_eq!(b.front[partner].origin, Origin::Evolved);
+    // a's last evolution ran with b's evolved choice, the stored pair has b's chosen model.
+    let a = &system.outputs[0];
+    assert_eq!(a.partners.len(), 1);
+    assert_eq!(a.partners[0].1.genes(), b.front[partner].model.genes());
+    assert_eq!(system.models[1].genes(), b.chosen().model.genes());
 }

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::FrontMember;
+use super::{FrontMember, Origin};
 
 /// How one model is chosen from the final front.
 ///
@@ -52,7 +52,7 @@ pub const HORIZON_MSE_PARSIMONY_TOLERANCE: f64 = 0.02;
 ///
 /// # Examples
 /// ```
-/// use mggp::narx::identify::{FrontMember, SelectionRule, choose};
+/// use mggp::narx::identify::{FrontMember, Origin, SelectionRule, choose};
 /// use mggp::Model;
 /// use gp_core::{Symbol, Tree};
 /// let member = |complexity: usize, theil: f64| FrontMember {
@@ -65,6 +65,7 @@ pub const HORIZON_MSE_PARSIMONY_TOLERANCE: f64 = 0.02;
 ///     validation_horizon_theil: None,
 ///     free_run_rms: f64::INFINITY,
 ///     validation_free_run_rms: None,
+///     origin: Origin::Evolved,
 /// };
 /// let front = [member(1, 0.30), member(3, 0.1005), member(9, 0.1000)];
 /// assert_eq!(choose(&front, SelectionRule::Parsimonious), 1); // within 1 % of the lowest
@@ -128,4 +129,54 @@ pub fn choose<M>(front: &[FrontMember<M>], rule: SelectionRule) -> usize {
             }
         }
     }
+}
+
+/// The index of the member of `front` that serves as the partner of the other outputs' later
+/// identifications in [`super::identify_system`]: `chosen` if that member is evolved, else
+/// the member `rule` chooses among the evolved ones (`chosen` when none is). A FROLS
+/// candidate or hybrid has 30-odd genes, and a partner is predicted at every step of every
+/// candidate of the next evolution: on a paper-size crane pair a 38-gene sway partner made
+/// the last position evolution 51 % slower.
+///
+/// # Examples
+/// ```
+/// use mggp::narx::identify::{FrontMember, Origin, SelectionRule, partner_index};
+/// use mggp::Model;
+/// use gp_core::{Symbol, Tree};
+/// let member = |complexity: usize, theil: f64, origin: Origin| FrontMember {
+///     model: Model::new(vec![Tree::leaf(Symbol::Var(0)); complexity], 0.0, vec![1.0; complexity]),
+///     complexity,
+///     one_step_mse: 0.0,
+///     horizon_mse: theil * theil,
+///     validation_horizon_mse: None,
+///     horizon_theil: theil,
+///     validation_horizon_theil: None,
+///     free_run_rms: f64::INFINITY,
+///     validation_free_run_rms: None,
+///     origin,
+/// };
+/// let front = [member(1, 0.3, Origin::Evolved), member(4, 0.2, Origin::Evolved),
+///              member(30, 0.1, Origin::Hybrid)];
+/// assert_eq!(partner_index(&front, 2, SelectionRule::Parsimonious), 1);
+/// assert_eq!(partner_index(&front, 0, SelectionRule::Parsimonious), 0);
+/// ```
+pub fn partner_index<M: Clone>(
+    front: &[FrontMember<M>],
+    chosen: usize,
+    rule: SelectionRule,
+) -> usize {
+    if front
+        .get(chosen)
+        .is_none_or(|m| m.origin == Origin::Evolved)
+    {
+        return chosen;
+    }
+    let evolved: Vec<usize> = (0..front.len())
+        .filter(|&i| front[i].origin == Origin::Evolved)
+        .collect();
+    if evolved.is_empty() {
+        return chosen;
+    }
+    let members: Vec<FrontMember<M>> = evolved.iter().map(|&i| front[i].clone()).collect();
+    evolved[choose(&members, rule)]
 }

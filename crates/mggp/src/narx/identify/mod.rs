@@ -64,7 +64,9 @@ use nlls::LevenbergMarquardt;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-pub use choice::{HORIZON_MSE_PARSIMONY_TOLERANCE, PARSIMONY_TOLERANCE, SelectionRule, choose};
+pub use choice::{
+    HORIZON_MSE_PARSIMONY_TOLERANCE, PARSIMONY_TOLERANCE, SelectionRule, choose, partner_index,
+};
 pub use linear::{linear_individuals, linear_model};
 pub use seeds::{model_individuals, packed_genes};
 pub use system::{IdentifiedSystem, identify_system};
@@ -397,6 +399,21 @@ pub struct FrontMember<M = Model> {
     /// The same on the validation runs, if any were given (divergence judged against the
     /// training runs' range).
     pub validation_free_run_rms: Option<f64>,
+    /// Where the model comes from: the evolution, FROLS or a hybrid of both.
+    pub origin: Origin,
+}
+
+/// Where a [`FrontMember`] comes from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Origin {
+    /// The evolution's final front.
+    #[default]
+    Evolved,
+    /// The FROLS candidate ([`IdentifyConfig::frols_candidate`]).
+    Frols,
+    /// A hybrid of the FROLS model and an evolved member ([`IdentifyConfig::frols_hybrids`]).
+    Hybrid,
 }
 
 impl<M> FrontMember<M> {
@@ -412,6 +429,7 @@ impl<M> FrontMember<M> {
             validation_horizon_theil: self.validation_horizon_theil,
             free_run_rms: self.free_run_rms,
             validation_free_run_rms: self.validation_free_run_rms,
+            origin: self.origin,
         }
     }
 }
@@ -463,6 +481,12 @@ impl Identified {
     /// The chosen member.
     pub fn chosen(&self) -> &FrontMember {
         &self.front[self.chosen]
+    }
+
+    /// The member [`identify_system`] gives the other outputs' later identifications as their
+    /// partner ([`partner_index`]).
+    pub fn partner(&self, rule: SelectionRule) -> &FrontMember {
+        &self.front[partner_index(&self.front, self.chosen, rule)]
     }
 }
 
@@ -676,7 +700,7 @@ impl<'a> Identification<'a> {
             horizon: config.horizon.horizon,
             skip: config.free_run_skip,
         };
-        let member = |model: Model, horizon_mse: f64| -> FrontMember {
+        let member = |model: Model, horizon_mse: f64, origin: Origin| -> FrontMember {
             let one_step = model.predict(&columns);
             FrontMember {
                 complexity: model.complexity(),
@@ -690,6 +714,7 @@ impl<'a> Identification<'a> {
                 validation_free_run_rms: (!validation.is_empty())
                     .then(|| scores.free_run(validation, Some(&divergence_bounds), &model)),
                 model,
+                origin,
             }
         };
         let mut front: Vec<FrontMember> = result
@@ -702,7 +727,7 @@ impl<'a> Identification<'a> {
                 } else {
                     (polish.screen(&m.model), m.model.clone())
                 };
-                member(model, horizon_mse)
+                member(model, horizon_mse, Origin::Evolved)
             })
             .collect();
         if let Some(frols) = &config.frols_candidate {
@@ -730,13 +755,18 @@ impl<'a> Identification<'a> {
             }
             let scored: Vec<(f64, Model)> =
                 starts.par_iter().map(|m| polish.score(m, 0.0)).collect();
-            for (horizon_mse, model) in scored {
+            for (i, (horizon_mse, model)) in scored.into_iter().enumerate() {
+                let origin = if i == 0 {
+                    Origin::Frols
+                } else {
+                    Origin::Hybrid
+                };
                 let complexity = model.complexity();
                 let dominated = front
                     .iter()
                     .any(|m| m.complexity <= complexity && m.horizon_mse <= horizon_mse);
                 if horizon_mse.is_finite() && !dominated {
-                    front.push(member(model, horizon_mse));
+                    front.push(member(model, horizon_mse, origin));
                 }
             }
         }

@@ -39,8 +39,10 @@ pub struct IdentifiedSystem {
 /// simulation plan the sway error at 10 steps halves against a linear partner). The FROLS
 /// candidate and its hybrids ([`IdentifyConfig::frols_candidate`],
 /// [`IdentifyConfig::frols_hybrids`]) join the front of each output's last identification
-/// only: an earlier pass only provides a partner, and a partner of 30-odd genes makes the
-/// next evolution's predictions several times dearer.
+/// only, and a later identification takes as partner the output's evolved choice
+/// ([`Identified::partner`]) even when a candidate was chosen: a partner of 30-odd genes
+/// makes the next evolution's predictions several times dearer. The joint refinement then
+/// pairs the chosen members.
 ///
 /// `initial` gives more individuals for the initial population of output `j` at index `j`
 /// (may be shorter than the outputs).
@@ -138,7 +140,7 @@ pub fn identify_system(
     for (i, &o) in order.iter().enumerate() {
         let final_pass = !order[i + 1..].contains(&o);
         let id = identify(o, Some(partners_of(o, &latest)?), final_pass, &mut report)?;
-        latest[o] = Some(id.chosen().model.clone());
+        latest[o] = Some(id.partner(config.selection).model.clone());
         if let Some(previous) = last[o].replace(id) {
             earlier.push(previous);
         }
