@@ -17,6 +17,12 @@
 //!   evaluations (counted once at start-up and printed with the digits reached), time on
 //!   the bench thread's CPU clock where available (the machine is shared).
 //!
+//! - `nlls_tall/nielsen_480000x40`: a solve with `Method::Nielsen` of a tall, mildly nonlinear
+//!   problem with an analytic Jacobian (`r = Ap − b + 0.1·sin(Ap)`, 480,000 residuals, 40
+//!   parameters: the size of a 39-term model's horizon polish on the crane plan), where the
+//!   QR of each Jacobian is the cost; throughput in Jacobian rows factored (rows × Jacobians),
+//!   wall time on all threads (the blocked factorisation is parallel).
+//!
 //! Run with `cargo bench -p benches --bench nlls`.
 
 use std::hint::black_box;
@@ -240,9 +246,95 @@ fn bench_nist(c: &mut Criterion) {
     group.finish();
 }
 
+/// `r = A·p − b + 0.1·sin(A·p)` with a fixed pseudo-random `A` (column-major) and `b`.
+struct Tall {
+    m: usize,
+    n: usize,
+    a: Vec<f64>,
+    b: Vec<f64>,
+}
+
+impl Tall {
+    fn new(m: usize, n: usize) -> Self {
+        let mut s = 3u64;
+        let mut next = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let a: Vec<f64> = (0..m * n).map(|_| next()).collect();
+        let b: Vec<f64> = (0..m).map(|_| next()).collect();
+        Self { m, n, a, b }
+    }
+
+    fn ap(&self, p: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; self.m];
+        for (j, &pj) in p.iter().enumerate() {
+            for (o, a) in out.iter_mut().zip(&self.a[j * self.m..(j + 1) * self.m]) {
+                *o += a * pj;
+            }
+        }
+        out
+    }
+}
+
+impl LeastSquaresProblem for Tall {
+    fn num_params(&self) -> usize {
+        self.n
+    }
+    fn num_residuals(&self) -> usize {
+        self.m
+    }
+    fn residuals(&self, p: &[f64], out: &mut [f64]) {
+        for ((o, v), b) in out.iter_mut().zip(self.ap(p)).zip(&self.b) {
+            *o = v - b + 0.1 * v.sin();
+        }
+    }
+    fn jacobian(&self, p: &[f64], jac: &mut [f64]) -> bool {
+        let d: Vec<f64> = self.ap(p).iter().map(|v| 1.0 + 0.1 * v.cos()).collect();
+        for (col, a) in jac.chunks_exact_mut(self.m).zip(self.a.chunks_exact(self.m)) {
+            for ((j, a), d) in col.iter_mut().zip(a).zip(&d) {
+                *j = a * d;
+            }
+        }
+        true
+    }
+}
+
+fn bench_tall(c: &mut Criterion) {
+    let (m, n) = (480_000, 40);
+    let problem = Tall::new(m, n);
+    let lm = LevenbergMarquardt::default()
+        .with_method(nlls::Method::Nielsen)
+        .with_max_iterations(4);
+    let start = vec![1.0; n];
+    let mut p = start.clone();
+    let report = lm.minimize(&problem, &mut p).unwrap();
+    eprintln!(
+        "nlls tall bench: {:?} after {} iterations, {} Jacobians, cost {:.6e} -> {:.6e}",
+        report.termination,
+        report.iterations,
+        report.jacobian_evaluations,
+        report.initial_cost,
+        report.final_cost
+    );
+    let mut group = c.benchmark_group("nlls_tall");
+    group.sample_size(10);
+    group.throughput(Throughput::Elements((m * report.jacobian_evaluations) as u64));
+    group.bench_function("nielsen_480000x40", |b| {
+        b.iter(|| {
+            let mut p = start.clone();
+            black_box(lm.minimize(&problem, &mut p).unwrap());
+            p
+        })
+    });
+    group.finish();
+}
+
 criterion_group! {
     name = benches;
     config = benches::config();
-    targets = bench, bench_nist
+    targets = bench, bench_nist, bench_tall
 }
 criterion_main!(benches);
