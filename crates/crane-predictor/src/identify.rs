@@ -463,9 +463,10 @@ pub struct IdentifiedPair {
 ///
 /// Uncoupled: two independent identifications. Coupled, in three evolutions: position with
 /// the [`linear_model`] of sway as partner (only to serve as sway's partner), then sway with
-/// that position model, then position again with the chosen sway model; finally both chosen
-/// models are refined jointly by LM on the horizon objective of both outputs, each output's
-/// MSE relative to its own before the refinement.
+/// that position model, then position again with the chosen sway model (its evolved choice
+/// when the FROLS candidate or a hybrid is chosen, [`mggp::narx::identify::partner_index`]);
+/// finally both chosen models are refined jointly by LM on the horizon objective of both
+/// outputs, each output's MSE relative to its own before the refinement.
 ///
 /// # Errors
 /// As [`identify`].
