@@ -293,7 +293,10 @@ impl LeastSquaresProblem for Tall {
     }
     fn jacobian(&self, p: &[f64], jac: &mut [f64]) -> bool {
         let d: Vec<f64> = self.ap(p).iter().map(|v| 1.0 + 0.1 * v.cos()).collect();
-        for (col, a) in jac.chunks_exact_mut(self.m).zip(self.a.chunks_exact(self.m)) {
+        for (col, a) in jac
+            .chunks_exact_mut(self.m)
+            .zip(self.a.chunks_exact(self.m))
+        {
             for ((j, a), d) in col.iter_mut().zip(a).zip(&d) {
                 *j = a * d;
             }
@@ -321,7 +324,9 @@ fn bench_tall(c: &mut Criterion) {
     );
     let mut group = c.benchmark_group("nlls_tall");
     group.sample_size(10);
-    group.throughput(Throughput::Elements((m * report.jacobian_evaluations) as u64));
+    group.throughput(Throughput::Elements(
+        (m * report.jacobian_evaluations) as u64,
+    ));
     group.bench_function("nielsen_480000x40", |b| {
         b.iter(|| {
             let mut p = start.clone();

@@ -44,7 +44,7 @@ const BLOCK_ROWS: usize = 4096;
 /// Jacobian of at least four blocks' rows and at most `BLOCK_ROWS / 8` columns. Smaller
 /// problems (every published test problem) keep the one Householder QR, bit for bit.
 fn tall_blocks(m: usize, n: usize) -> Option<usize> {
-    (m >= 4 * BLOCK_ROWS && n < BLOCK_ROWS / 8).then(|| m / BLOCK_ROWS)
+    (m >= 4 * BLOCK_ROWS && n < BLOCK_ROWS / 8).then_some(m / BLOCK_ROWS)
 }
 
 /// Householder QR of the column-major `h × w` matrix `a` (`h ≥ w`) in place, `R` in its
