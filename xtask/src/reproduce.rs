@@ -1000,8 +1000,9 @@ fn coupled_section(
          iterated jointly, each feeding its prediction back into the other. Position is \
          identified first with the linear least-squares sway model as its partner, only to \
          serve as sway's partner; then sway, scored with that position model; then position \
-         again, scored with the chosen sway model; then both are refined jointly on the \
-         horizon objective. Same budget and seed as above; at most {} genes per evolved \
+         again, scored with sway's evolved choice (the chosen sway model unless the FROLS \
+         model or a hybrid is chosen: their 30-odd genes make that evolution about 50 % slower); \
+         then both chosen models are refined jointly on the horizon objective. Same budget and seed as above; at most {} genes per evolved \
          model (the FROLS candidate and its hybrids have more).\n",
         c.settings
             .terminals
