@@ -136,24 +136,35 @@ pub const DEFAULT_MAX_TERMS: usize = 30;
 pub const CHUNK_ROWS: usize = 256;
 /// When the forward selection stops and which prefix of its path is kept (formulas in the
 /// module docs).
+///
+/// In settings and model files it is snake_case like every other setting (`"aic"`,
+/// `{"err_threshold": {"esr": 0.01}}`, `"term_cap"`); the CamelCase names that files written
+/// before 2026-12-17 hold (`"Aic"`, `"TermCap"`, …) still load.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum StopCriterion {
     /// Akaike's information criterion `N ln σ² + 2k` (the default, as in SysIdentPy).
     #[default]
+    #[serde(alias = "Aic")]
     Aic,
     /// The Bayesian information criterion `N ln σ² + k ln N`.
+    #[serde(alias = "Bic")]
     Bic,
     /// The final prediction error `N ln σ² + N ln((N + k)/(N − k))`.
+    #[serde(alias = "Fpe")]
     Fpe,
     /// The law of iterated logarithm criterion `N ln σ² + 2k ln ln N`.
+    #[serde(alias = "Lilc")]
     Lilc,
     /// Stop once the error-to-signal ratio `ESR = 1 − ΣERR` is at most `esr` (Billings' `ρ`,
     /// typically `1e-2`..`1e-4` on noisy data); must lie in `(0, 1)`.
+    #[serde(alias = "ErrThreshold")]
     ErrThreshold {
         /// The threshold `ρ`.
         esr: f64,
     },
     /// Keep every term up to [`FrolsConfig::max_terms`].
+    #[serde(alias = "TermCap")]
     TermCap,
 }
 
@@ -554,6 +565,29 @@ fn least_squares_on(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// snake_case like every other setting; files written with the CamelCase names load.
+    #[test]
+    fn criteria_are_snake_case_in_files_and_old_names_still_load() {
+        let all = [
+            (StopCriterion::Aic, r#""aic""#, r#""Aic""#),
+            (StopCriterion::Bic, r#""bic""#, r#""Bic""#),
+            (StopCriterion::Fpe, r#""fpe""#, r#""Fpe""#),
+            (StopCriterion::Lilc, r#""lilc""#, r#""Lilc""#),
+            (StopCriterion::TermCap, r#""term_cap""#, r#""TermCap""#),
+            (
+                StopCriterion::ErrThreshold { esr: 0.01 },
+                r#"{"err_threshold":{"esr":0.01}}"#,
+                r#"{"ErrThreshold":{"esr":0.01}}"#,
+            ),
+        ];
+        for (c, new, old) in all {
+            assert_eq!(serde_json::to_string(&c).unwrap(), new);
+            assert_eq!(serde_json::from_str::<StopCriterion>(new).unwrap(), c);
+            assert_eq!(serde_json::from_str::<StopCriterion>(old).unwrap(), c);
+        }
+        assert!(serde_json::from_str::<StopCriterion>(r#""AIC""#).is_err());
+    }
 
     #[test]
     fn criteria_match_their_formulas() {
