@@ -256,15 +256,10 @@ struct Tall {
 
 impl Tall {
     fn new(m: usize, n: usize) -> Self {
-        let mut s = 3u64;
-        let mut next = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        let a: Vec<f64> = (0..m * n).map(|_| next()).collect();
-        let b: Vec<f64> = (0..m).map(|_| next()).collect();
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let a: Vec<f64> = (0..m * n).map(|_| rng.random_range(-0.5..0.5)).collect();
+        let b: Vec<f64> = (0..m).map(|_| rng.random_range(-0.5..0.5)).collect();
         Self { m, n, a, b }
     }
 

@@ -457,6 +457,9 @@ pub struct IdentifiedPair {
     pub models: [CraneModel; 2],
     /// Wall time of the joint refinement (zero when uncoupled).
     pub joint_polish: Duration,
+    /// Where the time of the identifications before the last of each output went (coupled:
+    /// the first position pass), in the order run.
+    pub earlier: Vec<(Output, Timings)>,
 }
 
 /// Identifies models of both outputs ([`mggp::narx::identify::identify_system`]).
@@ -492,14 +495,11 @@ pub fn identify_pair(
         &initial,
         progress,
     )?;
-    for e in &system.earlier {
-        tracing::info!(
-            output = e.output,
-            evolution_s = e.timings.evolution.as_secs_f64(),
-            polish_s = e.timings.polish.as_secs_f64(),
-            "earlier pass done"
-        );
-    }
+    let earlier = system
+        .earlier
+        .into_iter()
+        .map(|e| (Output::ALL[e.output], e.timings))
+        .collect();
     let t = &settings.terminals;
     let mut outputs = system.outputs.into_iter();
     let (Some(position), Some(sway)) = (outputs.next(), outputs.next()) else {
@@ -519,6 +519,7 @@ pub fn identify_pair(
             CraneModel::from_model(Output::Sway, t.terminals(Output::Sway), a)?,
         ],
         joint_polish: system.joint_polish,
+        earlier,
     })
 }
 

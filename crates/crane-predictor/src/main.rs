@@ -910,6 +910,14 @@ fn fit_mggp(
         if outputs.len() == 2 {
             let pair =
                 identify::identify_pair(fit_runs, val_runs, settings, Some(&mut on_progress))?;
+            for (output, tm) in &pair.earlier {
+                tracing::info!(
+                    output = %output,
+                    evolution_s = tm.evolution.as_secs_f64(),
+                    polish_s = tm.polish.as_secs_f64(),
+                    "earlier pass done"
+                );
+            }
             tracing::info!(
                 joint_polish_s = pair.joint_polish.as_secs_f64(),
                 "joint polish done"

@@ -922,14 +922,19 @@ impl Workspace {
 
     /// Column norms, `J = QR` in place, `Qᵀr` and the gradient `g = Jᵀr = Rᵀ(Qᵀr)`.
     fn factor_jacobian(&mut self) {
-        let (m, n, k) = (self.m, self.n, self.k);
+        let (m, n) = (self.m, self.n);
         for (c, col) in self.col_norm.iter_mut().zip(self.jac.chunks_exact(m)) {
             *c = col.iter().map(|v| v * v).sum::<f64>().sqrt();
         }
-        if let Some(blocks) = tall_blocks(m, n) {
-            self.factor_by_blocks(blocks);
-            return;
+        match tall_blocks(m, n) {
+            Some(blocks) => self.factor_by_blocks(blocks),
+            None => self.factor_whole(),
         }
+    }
+
+    /// [`Self::factor_jacobian`] by one Householder QR of the whole Jacobian.
+    fn factor_whole(&mut self) {
+        let (m, n, k) = (self.m, self.n, self.k);
         let stack = MemStack::new(&mut self.mem);
         factor::qr_in_place(
             MatMut::from_column_major_slice_mut(&mut self.jac, m, n),
@@ -965,34 +970,26 @@ impl Workspace {
         let (jac, r) = (&self.jac, &self.r);
         // Block `b` is rows `b·m/blocks .. (b+1)·m/blocks`, each at least `w` rows long.
         let bounds = |b: usize| (b * m / blocks, (b + 1) * m / blocks);
-        let factor_block = |rows: std::ops::Range<usize>, out: &mut [f64], ld: usize| {
-            let h = rows.len();
+        // The `w × w` triangle of block `b`, column-major.
+        let triangle = |b: usize| {
+            let (lo, hi) = bounds(b);
+            let h = hi - lo;
             let mut a = vec![0.0; h * w];
             for j in 0..n {
-                a[j * h..(j + 1) * h].copy_from_slice(&jac[j * m + rows.start..j * m + rows.end]);
+                a[j * h..(j + 1) * h].copy_from_slice(&jac[j * m + lo..j * m + hi]);
             }
-            a[n * h..].copy_from_slice(&r[rows]);
+            a[n * h..].copy_from_slice(&r[lo..hi]);
             qr_upper(&mut a, h, w);
-            // The `w × w` triangle into rows `0..w` of a column-major matrix of leading
-            // dimension `ld`.
+            let mut t = vec![0.0; w * w];
             for j in 0..w {
-                for i in 0..=j {
-                    out[j * ld + i] = a[j * h + i];
-                }
+                t[j * w..j * w + j + 1].copy_from_slice(&a[j * h..j * h + j + 1]);
             }
+            t
         };
+        let parts: Vec<Vec<f64>> = (0..blocks).into_par_iter().map(triangle).collect();
         // The stacked triangles: `blocks · w` rows, column-major, zeros below each triangle.
         let ld = blocks * w;
         let mut stacked = vec![0.0; ld * w];
-        let parts: Vec<Vec<f64>> = (0..blocks)
-            .into_par_iter()
-            .map(|b| {
-                let (lo, hi) = bounds(b);
-                let mut t = vec![0.0; w * w];
-                factor_block(lo..hi, &mut t, w);
-                t
-            })
-            .collect();
         for (b, t) in parts.iter().enumerate() {
             for j in 0..w {
                 stacked[j * ld + b * w..j * ld + b * w + w].copy_from_slice(&t[j * w..(j + 1) * w]);
@@ -1000,13 +997,9 @@ impl Workspace {
         }
         qr_upper(&mut stacked, ld, w);
         for j in 0..n {
-            for i in 0..=j {
-                self.jac[j * m + i] = stacked[j * ld + i];
-            }
+            self.jac[j * m..j * m + j + 1].copy_from_slice(&stacked[j * ld..j * ld + j + 1]);
         }
-        for i in 0..n {
-            self.qtr[i] = stacked[n * ld + i];
-        }
+        self.qtr[..n].copy_from_slice(&stacked[n * ld..n * ld + n]);
         for (j, g) in self.g.iter_mut().enumerate() {
             *g = (0..=j).map(|i| self.jac[j * m + i] * self.qtr[i]).sum();
         }
@@ -1146,26 +1139,7 @@ mod tests {
         blocked.factor_jacobian();
         assert!(blocked.solve_step(1e-3));
         let mut whole = tall(m, n);
-        // The whole QR, as for a short Jacobian.
-        let (k, jac) = (whole.k, &mut whole.jac);
-        let stack = MemStack::new(&mut whole.mem);
-        factor::qr_in_place(
-            MatMut::from_column_major_slice_mut(jac, m, n),
-            whole.coeff_jac.as_mut(),
-            Par::Seq,
-            stack,
-            Default::default(),
-        );
-        whole.qtr.copy_from_slice(&whole.r);
-        let basis = MatRef::from_column_major_slice(&whole.jac, m, n).subcols(0, k);
-        householder::apply_block_householder_sequence_transpose_on_the_left_in_place_with_conj(
-            basis,
-            whole.coeff_jac.as_ref(),
-            Conj::No,
-            MatMut::from_column_major_slice_mut(&mut whole.qtr, m, 1),
-            Par::Seq,
-            MemStack::new(&mut whole.mem),
-        );
+        whole.factor_whole();
         whole.diag.copy_from_slice(&blocked.diag);
         assert!(whole.solve_step(1e-3));
         for (a, b) in blocked.h.iter().zip(&whole.h) {

@@ -744,23 +744,23 @@ impl<'a> Identification<'a> {
                     .total_cmp(&front[b].horizon_mse)
                     .then(a.cmp(&b))
             });
-            let mut starts = vec![fitted.model().clone()];
+            let mut starts = vec![(Origin::Frols, fitted.model().clone())];
             for &i in evolved.iter().take(config.frols_hybrids) {
-                starts.push(hybrid_model(
-                    fitted.model(),
-                    &front[i].model,
-                    &columns,
-                    regressors.target(),
+                starts.push((
+                    Origin::Hybrid,
+                    hybrid_model(
+                        fitted.model(),
+                        &front[i].model,
+                        &columns,
+                        regressors.target(),
+                    ),
                 ));
             }
-            let scored: Vec<(f64, Model)> =
-                starts.par_iter().map(|m| polish.score(m, 0.0)).collect();
-            for (i, (horizon_mse, model)) in scored.into_iter().enumerate() {
-                let origin = if i == 0 {
-                    Origin::Frols
-                } else {
-                    Origin::Hybrid
-                };
+            let scored: Vec<(Origin, (f64, Model))> = starts
+                .par_iter()
+                .map(|(origin, m)| (*origin, polish.score(m, 0.0)))
+                .collect();
+            for (origin, (horizon_mse, model)) in scored {
                 let complexity = model.complexity();
                 let dominated = front
                     .iter()
