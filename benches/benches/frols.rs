@@ -21,7 +21,7 @@ use std::time::Duration;
 
 use crane_model::Role;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use mggp::narx::frols::{FrolsConfig, StopCriterion, fit_frols};
+use mggp::narx::frols::{FrolsConfig, StopCriterion, TermScore, fit_frols};
 use mggp::narx::{Channel, Coupling, HorizonConfig, NarxRun, NarxSpec, RunConstant};
 use nlls::LevenbergMarquardt;
 
@@ -61,6 +61,7 @@ fn bench(c: &mut Criterion) {
         max_terms: TERMS,
         criterion: StopCriterion::TermCap,
         constant: true,
+        score: TermScore::OneStepErr,
     }
     .validate()
     .unwrap();
@@ -182,6 +183,76 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
+/// Selection by simulation error (`TermScore::SimulationError`, SEMP's forward selection) on
+/// the Cascaded Tanks estimation record (`fixtures/cascaded-tanks`, 1,024 samples): lags
+/// `u(k-1..6)`, `y(k-1..3)`, degree 3, 220 candidates, a path of 30 terms, on-CPU time (every
+/// thread of the process) and wall time. `Throughput::Elements` = the rows of all free runs
+/// the selection simulates (Σ over steps of the active candidates × rows), so the figure is
+/// per simulated row.
+fn frols_simulation(c: &mut Criterion) {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../fixtures/cascaded-tanks/dataBenchmark.csv"
+    );
+    let text = std::fs::read_to_string(path).expect("the Cascaded Tanks fixture");
+    let (mut u, mut y) = (Vec::new(), Vec::new());
+    for line in text.lines().skip(1).filter(|l| !l.trim().is_empty()) {
+        let f: Vec<&str> = line.trim_end().split(',').collect();
+        u.push(f[0].parse::<f64>().expect("uEst is a number"));
+        y.push(f[2].parse::<f64>().expect("yEst is a number"));
+    }
+    let spec = NarxSpec::new(
+        vec![Channel::new("u", 1..=6)],
+        vec![Channel::new("y", 1..=3)],
+        vec![],
+        Coupling::Uncoupled,
+    )
+    .unwrap();
+    let runs = vec![NarxRun {
+        name: "est".into(),
+        inputs: vec![u],
+        outputs: vec![y],
+        constants: vec![],
+    }];
+    let config = FrolsConfig {
+        degree: 3,
+        max_terms: TERMS,
+        criterion: StopCriterion::TermCap,
+        constant: true,
+        score: TermScore::SimulationError,
+    }
+    .validate()
+    .unwrap();
+    let fit = fit_frols(&spec, &runs, &config).unwrap();
+    let out = &fit.outputs()[0];
+    let steps = out.path().len() as u64;
+    let candidates = out.candidates() as u64;
+    // Step s scores the candidates not yet chosen (none is dependent on this record).
+    let simulated: u64 = (0..steps).map(|s| candidates - s).sum::<u64>() * out.rows() as u64;
+    eprintln!(
+        "frols simulation bench: {} rows, {candidates} candidates, {steps} steps, {} dependent",
+        out.rows(),
+        out.dependent()
+    );
+    let mut g = c.benchmark_group("frols_simulation");
+    g.throughput(Throughput::Elements(simulated));
+    if process_cpu_time().is_some() {
+        g.bench_function("cascaded_tanks_220x30_cpu", |b| {
+            b.iter_custom(|iters| {
+                let start = process_cpu_time().expect("checked above");
+                for _ in 0..iters {
+                    black_box(fit_frols(black_box(&spec), &runs, &config).unwrap());
+                }
+                process_cpu_time().expect("checked above") - start
+            })
+        });
+    }
+    g.bench_function("cascaded_tanks_220x30_wall", |b| {
+        b.iter(|| black_box(fit_frols(black_box(&spec), &runs, &config).unwrap()))
+    });
+    g.finish();
+}
+
 /// The FROLS candidate of the identification pipeline (`IdentifyConfig::frols_candidate`),
 /// what it adds to a fit: the degree-3 FROLS model of coupled sway (AIC over at most 30 terms)
 /// and its polish as the crane presets polish the front (P = 20 on every start, 20 Nielsen
@@ -293,6 +364,6 @@ fn process_cpu_time() -> Option<Duration> {
 criterion_group! {
     name = benches;
     config = benches::config().sample_size(10);
-    targets = bench, frols_candidate
+    targets = bench, frols_candidate, frols_simulation
 }
 criterion_main!(benches);

@@ -5,7 +5,7 @@
 //! the curated surface (nothing is re-exported from it) and may change with the tools.
 
 use anyhow::{Result, bail};
-use mggp::narx::frols::{FrolsConfig, StopCriterion};
+use mggp::narx::frols::{FrolsConfig, StopCriterion, TermScore};
 
 /// Which prefix of the FROLS selection path `fit --method frols` keeps (`--criterion`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -34,6 +34,25 @@ impl From<CriterionArg> for StopCriterion {
     }
 }
 
+/// How the FROLS selection scores a candidate term (`--score`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ScoreArg {
+    /// The error reduction ratio of the one-step prediction (classical FROLS).
+    Err,
+    /// The free-run (simulation) error of the model with the term added (SEMP's forward
+    /// selection): slower, but never picks a model that diverges when run free.
+    Simulation,
+}
+
+impl From<ScoreArg> for TermScore {
+    fn from(s: ScoreArg) -> TermScore {
+        match s {
+            ScoreArg::Err => TermScore::OneStepErr,
+            ScoreArg::Simulation => TermScore::SimulationError,
+        }
+    }
+}
+
 /// The FROLS flags both tools' `fit` takes (`--degree`, `--max-terms`, `--criterion`), as
 /// given: only `--method frols` reads them, so a tool refuses them with another method. The
 /// field docs are the flags' help.
@@ -48,12 +67,18 @@ pub struct FrolsFlags {
     /// FROLS: which prefix of the selection path is kept [default: aic].
     #[arg(long, value_enum)]
     pub criterion: Option<CriterionArg>,
+    /// FROLS: how each selection step scores a candidate term [default: err].
+    #[arg(long, value_enum)]
+    pub score: Option<ScoreArg>,
 }
 
 impl FrolsFlags {
     /// Whether any of the flags is given.
     pub fn any(self) -> bool {
-        self.degree.is_some() || self.max_terms.is_some() || self.criterion.is_some()
+        self.degree.is_some()
+            || self.max_terms.is_some()
+            || self.criterion.is_some()
+            || self.score.is_some()
     }
 
     /// The FROLS settings: the flags given, [`FrolsConfig::default`]'s for the rest (the
@@ -64,6 +89,7 @@ impl FrolsFlags {
             degree: self.degree.unwrap_or(d.degree),
             max_terms: self.max_terms.unwrap_or(d.max_terms),
             criterion: self.criterion.unwrap_or(CriterionArg::Aic).into(),
+            score: self.score.map_or(d.score, TermScore::from),
             ..d
         }
     }
@@ -168,11 +194,19 @@ mod tests {
             degree: Some(d.degree + 1),
             max_terms: None,
             criterion: Some(CriterionArg::Cap),
+            score: None,
         };
         assert!(given.any());
         let c = given.config();
         assert_eq!((c.degree, c.max_terms), (d.degree + 1, d.max_terms));
         assert_eq!(c.criterion, StopCriterion::TermCap);
+        assert_eq!(c.score, TermScore::OneStepErr);
+        let sim = FrolsFlags {
+            score: Some(ScoreArg::Simulation),
+            ..FrolsFlags::default()
+        };
+        assert!(sim.any());
+        assert_eq!(sim.config().score, TermScore::SimulationError);
         for (arg, want) in [
             (CriterionArg::Bic, StopCriterion::Bic),
             (CriterionArg::Fpe, StopCriterion::Fpe),

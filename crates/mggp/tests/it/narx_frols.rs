@@ -2,7 +2,9 @@
 //! recovery, runs that must not be crossed, dependent candidates, bad input, and properties
 //! against brute-force least squares.
 
-use mggp::narx::frols::{FrolsConfig, FrolsModel, StopCriterion, candidate_monomials, fit_frols};
+use mggp::narx::frols::{
+    FrolsConfig, FrolsModel, StopCriterion, TermScore, candidate_monomials, fit_frols,
+};
 use mggp::narx::{
     Channel, Coupling, HorizonConfig, NarxError, NarxRun, NarxSpec, Regressors, RunConstant,
 };
@@ -561,7 +563,7 @@ proptest! {
             outputs: vec![uniform(&mut rng, 30, 2.0).iter().map(|v| v + 0.5).collect()],
             constants: vec![],
         }).collect();
-        let config = FrolsConfig { degree: 2, max_terms: terms, criterion, constant };
+        let config = FrolsConfig { degree: 2, max_terms: terms, criterion, constant, ..FrolsConfig::default() };
         let m = fit(&spec, &runs, config);
         let reg = Regressors::build(&spec, 0, &runs).unwrap();
         let y = reg.target();
@@ -614,5 +616,64 @@ proptest! {
             prop_assert_eq!(vals[kept - 1].to_bits(), min.to_bits());
             prop_assert!(vals[..kept - 1].iter().all(|&v| v > min));
         }
+    }
+}
+
+/// `w(k) = 0.75 w(k−2) + 0.25 u(k−1) − 0.2 w(k−2) u(k−1)`, measured as `y = w + e` with white
+/// output noise `e` (Piroddi & Spinelli 2003, the first example of their method).
+fn oe_runs(seed: u64, n: usize, noise: f64) -> Vec<NarxRun> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let u = uniform(&mut rng, n, 1.0);
+    let mut w = vec![0.0; n];
+    for k in 2..n {
+        w[k] = 0.75 * w[k - 2] + 0.25 * u[k - 1] - 0.2 * w[k - 2] * u[k - 1];
+    }
+    let y = w
+        .iter()
+        .map(|v| v + noise * rng.random_range(-1.0..1.0))
+        .collect();
+    vec![NarxRun {
+        name: "oe".into(),
+        inputs: vec![u],
+        outputs: vec![y],
+        constants: vec![],
+    }]
+}
+
+/// Output-error noise biases the one-step least squares, so ERR picks a term that explains the
+/// noise's echo in the lagged outputs (`u(k-3)` instead of `u(k-1)·y(k-2)`); the simulation
+/// error of SEMP's forward selection still finds the system's terms (the motivation of
+/// Piroddi & Spinelli 2003). Noise ±0.2 on an output of standard deviation about 0.3.
+#[test]
+fn simulation_error_selection_recovers_the_system_under_output_error_noise() {
+    let spec = siso(3);
+    let names = spec.regressors(0).names().to_vec();
+    let mut want = ["u(k-1)", "u(k-1)*y(k-2)", "y(k-2)"];
+    want.sort_unstable();
+    for seed in 1..=4 {
+        let runs = oe_runs(seed, 1000, 0.2);
+        let terms = |score| {
+            let config = FrolsConfig {
+                degree: 2,
+                criterion: StopCriterion::TermCap,
+                max_terms: 3,
+                constant: false,
+                score,
+            };
+            let m = fit(&spec, &runs, config);
+            let mut t: Vec<String> = m.outputs()[0]
+                .terms()
+                .iter()
+                .map(|s| s.term.name(&names))
+                .collect();
+            t.sort();
+            t
+        };
+        assert_eq!(terms(TermScore::SimulationError), want, "seed {seed}");
+        assert_ne!(
+            terms(TermScore::OneStepErr),
+            want,
+            "seed {seed}: ERR is misled here"
+        );
     }
 }

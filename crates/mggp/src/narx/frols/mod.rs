@@ -42,6 +42,25 @@
 //! or an all-zero column. The test is made on the downdated norm for every candidate and again
 //! on the explicit `w` of the one chosen.
 //!
+//! # Selection by simulation error
+//! With [`TermScore::SimulationError`] each step scores a candidate by the free run of the
+//! model it would make instead of by ERR (the forward part of SEMP, Piroddi & Spinelli 2003,
+//! *An identification algorithm for polynomial NARX models based on simulation error
+//! minimization*, Int. J. Control 76(17)): the candidate's column is orthogonalised against
+//! the chosen ones (modified Gram–Schmidt, twice), the one-step least-squares coefficients of
+//! the enlarged set follow from `R θ = Qᵀy`, and that model is run free over every training
+//! row (each run started from its measured outputs before its first row, the other outputs'
+//! lags of a coupled model read from the data). The candidate of smallest free-run sum of
+//! squares is taken; a candidate whose free run is not finite or leaves the divergence
+//! bounds of the training range ([`crate::narx::DEFAULT_DIVERGENCE_FACTOR`] ranges) scores
+//! `+∞`, and the path stops when every candidate does. The recorded `esr` is the free-run
+//! error over `‖y‖²`, `err` its decrease at that step (negative when the best candidate makes
+//! the free run worse), and the criteria use `σ² =` the free-run mean square. One-step
+//! prediction error hides what output-error noise and slow drifts do to a model run free;
+//! the simulation error sees it, at the price of one free run per candidate and step
+//! (candidates in parallel, chosen in candidate order: the path does not depend on the
+//! thread count).
+//!
 //! No centring or scaling: ERR is invariant to the scale of a column, and the constant is a
 //! candidate like any other monomial (as in Billings 2013), so its coefficient is the model's
 //! bias; without it the bias is 0.
@@ -106,9 +125,11 @@ use super::spec::{Coupling, NarxSpec};
 use crate::model::Model;
 use candidates::{CandidateSet, axpy, dot};
 use select::select;
+use simulation::select_by_simulation;
 
 mod candidates;
 mod select;
+mod simulation;
 
 pub use candidates::{Monomial, candidate_monomials};
 
@@ -185,6 +206,22 @@ impl StopCriterion {
     }
 }
 
+/// How each step of the forward selection scores a candidate term (module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TermScore {
+    /// The error reduction ratio of the one-step prediction (FROLS; the default): fast, one
+    /// dot product per candidate and step.
+    #[default]
+    OneStepErr,
+    /// The free-run (simulation) error of the one-step least-squares model with the
+    /// candidate added (the forward part of SEMP, Piroddi & Spinelli 2003): one
+    /// orthogonalisation and one free run of the training rows per candidate and step, so
+    /// several hundred times slower than ERR, but a model that is unstable when run free is
+    /// never chosen and the terms are the ones that matter for simulation.
+    SimulationError,
+}
+
 /// Settings of a FROLS fit: plain data, checked once by [`FrolsConfig::validate`].
 ///
 /// # Examples
@@ -205,6 +242,10 @@ pub struct FrolsConfig {
     pub criterion: StopCriterion,
     /// Whether the constant `1` is a candidate (default true); its coefficient is the bias.
     pub constant: bool,
+    /// How candidates are scored (default [`TermScore::OneStepErr`]; files without the field
+    /// load with the default).
+    #[serde(default)]
+    pub score: TermScore,
 }
 
 impl Default for FrolsConfig {
@@ -214,6 +255,7 @@ impl Default for FrolsConfig {
             max_terms: DEFAULT_MAX_TERMS,
             criterion: StopCriterion::Aic,
             constant: true,
+            score: TermScore::OneStepErr,
         }
     }
 }
@@ -491,7 +533,10 @@ fn fit_output(
     let cols = reg.column_refs();
     let y = reg.target();
     let set = CandidateSet::new(cols.len(), config.degree, config.constant);
-    let sel = select(&set, &cols, y, config)?;
+    let sel = match config.score {
+        TermScore::OneStepErr => select(&set, &cols, y, config)?,
+        TermScore::SimulationError => select_by_simulation(&set, reg, config)?,
+    };
     let kept = match config.criterion {
         StopCriterion::ErrThreshold { .. } | StopCriterion::TermCap => sel.path.len(),
         StopCriterion::Aic | StopCriterion::Bic | StopCriterion::Fpe | StopCriterion::Lilc => {

@@ -6,7 +6,7 @@ use super::{DEPENDENCE_RTOL, EXACT_FIT_RTOL, FrolsConfig, PathStep, StopCriterio
 use crate::narx::error::NarxError;
 
 /// The selection path and the number of dependent candidates at its end.
-pub(super) struct Selection {
+pub(super) struct Path {
     pub(super) path: Vec<PathStep>,
     pub(super) dependent: usize,
 }
@@ -16,7 +16,7 @@ pub(super) fn select(
     cols: &[&[f64]],
     y: &[f64],
     config: &FrolsConfig,
-) -> Result<Selection, NarxError> {
+) -> Result<Path, NarxError> {
     let n = y.len();
     let mut buf = Chunks::new(set);
     let yy = dot(y, y);
@@ -38,7 +38,7 @@ pub(super) fn select(
     let mut r = y.to_vec();
     let cap = config.max_terms.min(n.saturating_sub(1));
     if yy == 0.0 {
-        return Ok(Selection { path, dependent: 0 });
+        return Ok(Path { path, dependent: 0 });
     }
     'path: while path.len() < cap {
         // The candidate of largest ERR whose explicit orthogonal part is not negligible.
@@ -107,5 +107,5 @@ pub(super) fn select(
         basis.push(q);
     }
     let dependent = state.iter().filter(|&&s| s == State::Dependent).count();
-    Ok(Selection { path, dependent })
+    Ok(Path { path, dependent })
 }

@@ -1,0 +1,439 @@
+//! Forward selection by simulation error (the forward part of SEMP, Piroddi & Spinelli 2003):
+//! each step adds the candidate whose one-step least-squares model has the smallest
+//! *free-run* error over the training rows (see the parent module's docs).
+
+use rayon::prelude::*;
+
+use super::candidates::{CandidateSet, State, axpy, dot};
+use super::select::Path;
+use super::{DEPENDENCE_RTOL, EXACT_FIT_RTOL, FrolsConfig, Monomial, PathStep, StopCriterion};
+use crate::narx::data::Regressors;
+use crate::narx::error::NarxError;
+use crate::narx::predict::DEFAULT_DIVERGENCE_FACTOR;
+use crate::narx::spec::Term;
+
+/// What the free runs of the selection need from one output's regressor matrix.
+struct Simulator<'a> {
+    cols: Vec<&'a [f64]>,
+    y: &'a [f64],
+    /// `Some(lag)` for a variable that is the output's own lagged value (fed back).
+    feedback: Vec<Option<usize>>,
+    /// `(first row, rows)` of each run, in row order.
+    runs: Vec<(usize, usize)>,
+    /// Predictions outside `lo..=hi` count as diverged (the bounds of [`crate::narx::Predictor`]
+    /// from the training range).
+    lo: f64,
+    hi: f64,
+}
+
+impl<'a> Simulator<'a> {
+    fn new(reg: &'a Regressors) -> Simulator<'a> {
+        let output = reg.spec().output();
+        let feedback: Vec<Option<usize>> = reg
+            .spec()
+            .terms()
+            .iter()
+            .map(|t| match *t {
+                Term::Output { channel, lag } if channel == output => Some(lag),
+                _ => None,
+            })
+            .collect();
+        let cols = reg.column_refs();
+        let y = reg.target();
+        let mut runs: Vec<(usize, usize)> = Vec::new();
+        for (i, row) in reg.rows().iter().enumerate() {
+            match runs.last_mut() {
+                Some((first, len)) if reg.rows()[*first].run == row.run => *len += 1,
+                _ => runs.push((i, 1)),
+            }
+        }
+        // The measured range of the output: the targets and the own lags, which hold the
+        // samples before the first row of each run.
+        let mut lo = f64::INFINITY;
+        let mut hi = f64::NEG_INFINITY;
+        let own = cols
+            .iter()
+            .zip(&feedback)
+            .filter(|(_, f)| f.is_some())
+            .map(|(c, _)| *c);
+        for v in own.chain(std::iter::once(y)).flatten() {
+            lo = lo.min(*v);
+            hi = hi.max(*v);
+        }
+        let half = 0.5 * (hi - lo).max(1e-9 * lo.abs().max(hi.abs()).max(1.0));
+        let mid = 0.5 * (lo + hi);
+        let reach = DEFAULT_DIVERGENCE_FACTOR * 2.0 * half;
+        Simulator {
+            cols,
+            y,
+            feedback,
+            runs,
+            lo: mid - reach,
+            hi: mid + reach,
+        }
+    }
+
+    /// The sum of squared free-run errors over every row of the model `Σ θᵢ·termᵢ`, each run
+    /// started from its measured outputs before its first row; infinity when a prediction is
+    /// not finite or leaves the divergence bounds.
+    fn sse(&self, terms: &[&Monomial], theta: &[f64], yhat: &mut Vec<f64>) -> f64 {
+        let mut sse = 0.0;
+        for &(first, len) in &self.runs {
+            yhat.clear();
+            for t in 0..len {
+                let i = first + t;
+                let mut pred = 0.0;
+                for (m, &c) in terms.iter().zip(theta) {
+                    let mut p = 1.0;
+                    for &v in m.vars() {
+                        let v = usize::from(v);
+                        p *= match self.feedback[v] {
+                            Some(lag) if t >= lag => yhat[t - lag],
+                            _ => self.cols[v][i],
+                        };
+                    }
+                    pred += c * p;
+                }
+                if !(pred >= self.lo && pred <= self.hi) {
+                    return f64::INFINITY;
+                }
+                yhat.push(pred);
+                let e = self.y[i] - pred;
+                sse += e * e;
+            }
+        }
+        sse
+    }
+}
+
+/// The orthonormal basis of the chosen terms' columns with `R` and `Qᵀy`, so that a
+/// candidate's least-squares model costs one orthogonalisation and a triangular solve.
+struct Basis {
+    q: Vec<Vec<f64>>,
+    /// `r[j]` is column `j` of `R` (length `j + 1`).
+    r: Vec<Vec<f64>>,
+    qy: Vec<f64>,
+}
+
+/// A candidate orthogonalised against the basis: its column of `R` and unit vector.
+struct Orthogonal {
+    r: Vec<f64>,
+    q: Vec<f64>,
+}
+
+impl Basis {
+    /// Orthogonalises `c` (modified Gram–Schmidt, twice); `None` when it is dependent on the
+    /// basis (`‖w‖ ≤ DEPENDENCE_RTOL·‖c‖`).
+    fn orthogonalise(&self, mut w: Vec<f64>) -> Option<Orthogonal> {
+        let cc = dot(&w, &w);
+        let mut r = vec![0.0; self.q.len() + 1];
+        for _ in 0..2 {
+            for (k, q) in self.q.iter().enumerate() {
+                let a = dot(q, &w);
+                axpy(&mut w, -a, q);
+                r[k] += a;
+            }
+        }
+        let ww = dot(&w, &w);
+        // Also refuses a NaN norm.
+        if ww.partial_cmp(&(DEPENDENCE_RTOL * DEPENDENCE_RTOL * cc))
+            != Some(std::cmp::Ordering::Greater)
+        {
+            return None;
+        }
+        let norm = ww.sqrt();
+        w.iter_mut().for_each(|v| *v /= norm);
+        r[self.q.len()] = norm;
+        Some(Orthogonal { r, q: w })
+    }
+
+    /// The least-squares coefficients of the basis' terms plus `extra` (back substitution
+    /// of `R θ = Qᵀy`).
+    fn solve(&self, extra: Option<(&Orthogonal, f64)>) -> Vec<f64> {
+        let k = self.q.len() + usize::from(extra.is_some());
+        let col = |j: usize| -> &[f64] {
+            match extra {
+                Some((o, _)) if j == self.q.len() => &o.r,
+                _ => &self.r[j],
+            }
+        };
+        let mut theta: Vec<f64> = self.qy.clone();
+        if let Some((_, qy)) = extra {
+            theta.push(qy);
+        }
+        for j in (0..k).rev() {
+            theta[j] /= col(j)[j];
+            let t = theta[j];
+            for (i, rij) in col(j)[..j].iter().enumerate() {
+                theta[i] -= rij * t;
+            }
+        }
+        theta
+    }
+
+    fn push(&mut self, o: Orthogonal, y: &[f64]) {
+        self.qy.push(dot(&o.q, y));
+        self.r.push(o.r);
+        self.q.push(o.q);
+    }
+}
+
+/// The forward path by simulation error (parent module docs, "Selection by simulation
+/// error"): at each step every active candidate is added in turn to the chosen terms, the
+/// one-step least-squares coefficients of the enlarged set are computed, and the set is run
+/// free over the training rows; the candidate of smallest free-run error is chosen (ties: the
+/// first in candidate order). Candidates are scored in parallel, the choice made in candidate
+/// order, so the path does not depend on the thread count.
+pub(super) fn select_by_simulation(
+    set: &CandidateSet,
+    reg: &Regressors,
+    config: &FrolsConfig,
+) -> Result<Path, NarxError> {
+    let sim = Simulator::new(reg);
+    let cols = &sim.cols;
+    let y = sim.y;
+    let n = y.len();
+    let yy = dot(y, y);
+    let monomials: Vec<Monomial> = (0..set.len()).map(|j| set.monomial(j)).collect();
+    if let Some(j) = monomials
+        .iter()
+        .position(|m| m.values(cols, n).iter().any(|v| !v.is_finite()))
+    {
+        return Err(NarxError::InvalidConfig {
+            name: "degree",
+            value: format!("{} (candidate {} overflows)", config.degree, j),
+            expected: "a degree whose monomials of the data stay finite: scale the data",
+        });
+    }
+    let mut state = vec![State::Active; set.len()];
+    let mut basis = Basis {
+        q: Vec::new(),
+        r: Vec::new(),
+        qy: Vec::new(),
+    };
+    let mut chosen: Vec<usize> = Vec::new();
+    let mut path: Vec<PathStep> = Vec::new();
+    let cap = config.max_terms.min(n.saturating_sub(1));
+    // The empty model predicts 0 at every row: its free-run error is ‖y‖².
+    let mut previous = yy;
+    if yy == 0.0 {
+        return Ok(Path { path, dependent: 0 });
+    }
+    while path.len() < cap {
+        let scored: Vec<Option<(f64, Orthogonal)>> = (0..set.len())
+            .into_par_iter()
+            .map(|j| {
+                if state[j] != State::Active {
+                    return None;
+                }
+                let o = basis.orthogonalise(monomials[j].values(cols, n))?;
+                let qy = dot(&o.q, y);
+                let theta = basis.solve(Some((&o, qy)));
+                let terms: Vec<&Monomial> = chosen
+                    .iter()
+                    .chain(std::iter::once(&j))
+                    .map(|&i| &monomials[i])
+                    .collect();
+                let sse = sim.sse(&terms, &theta, &mut Vec::with_capacity(n));
+                Some((sse, o))
+            })
+            .collect();
+        let mut best: Option<(usize, f64)> = None;
+        for (j, s) in scored.iter().enumerate() {
+            match s {
+                None if state[j] == State::Active => state[j] = State::Dependent,
+                Some((sse, _)) if best.is_none_or(|(_, b)| *sse < b) => best = Some((j, *sse)),
+                _ => {}
+            }
+        }
+        let Some((j, sse)) = best else { break };
+        if !sse.is_finite() {
+            break;
+        }
+        let Some(Some((_, o))) = scored.into_iter().nth(j) else {
+            unreachable!("the best candidate was scored")
+        };
+        state[j] = State::Chosen;
+        chosen.push(j);
+        basis.push(o, y);
+        let esr = sse / yy;
+        path.push(PathStep {
+            term: monomials[j].clone(),
+            err: (previous - sse) / yy,
+            esr,
+            criterion: config
+                .criterion
+                .information(n, path.len() + 1, sse / n as f64),
+        });
+        previous = sse;
+        let exact = sse <= EXACT_FIT_RTOL * EXACT_FIT_RTOL * yy;
+        let threshold =
+            matches!(config.criterion, StopCriterion::ErrThreshold { esr: rho } if esr <= rho);
+        if exact || threshold {
+            break;
+        }
+    }
+    let dependent = state.iter().filter(|&&s| s == State::Dependent).count();
+    Ok(Path { path, dependent })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{FrolsConfig, TermScore, fit_frols_output, least_squares_on};
+    use super::*;
+    use crate::narx::data::NarxRun;
+    use crate::narx::predict::Predictor;
+    use crate::narx::spec::{Channel, Coupling, NarxSpec};
+    use proptest::prelude::*;
+
+    fn spec() -> NarxSpec {
+        NarxSpec::new(
+            vec![Channel::new("u", 1..=2)],
+            vec![Channel::new("y", 1..=2)],
+            vec![],
+            Coupling::Uncoupled,
+        )
+        .unwrap()
+    }
+
+    /// Two runs of a stable bilinear system with a deterministic wiggle as noise.
+    fn runs(seed: u64) -> Vec<NarxRun> {
+        (0..2)
+            .map(|r| {
+                let n = 120 + 17 * r;
+                let u: Vec<f64> = (0..n)
+                    .map(|k| {
+                        (((k as u64 * 7919 + seed * 104_729 + r as u64) % 97) as f64) / 48.5 - 1.0
+                    })
+                    .collect();
+                let mut y = vec![0.1 * r as f64; n];
+                for k in 2..n {
+                    y[k] = 0.5 * y[k - 1] - 0.2 * y[k - 2]
+                        + 0.4 * u[k - 1]
+                        + 0.1 * u[k - 1] * y[k - 1]
+                        + 0.01 * (((k * 31) % 7) as f64 - 3.0);
+                }
+                NarxRun {
+                    name: format!("r{r}"),
+                    inputs: vec![u],
+                    outputs: vec![y],
+                    constants: vec![],
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_candidate_s_coefficients_are_the_least_squares_ones() {
+        let runs = runs(1);
+        let reg = Regressors::build(&spec(), 0, &runs).unwrap();
+        let cols = reg.column_refs();
+        let set = CandidateSet::new(cols.len(), 2, true);
+        let n = reg.len();
+        let mut basis = Basis {
+            q: Vec::new(),
+            r: Vec::new(),
+            qy: Vec::new(),
+        };
+        let mut terms = Vec::new();
+        for j in [0, 3, 7, 2] {
+            let o = basis
+                .orthogonalise(set.monomial(j).values(&cols, n))
+                .unwrap();
+            let qy = dot(&o.q, reg.target());
+            let theta = basis.solve(Some((&o, qy)));
+            terms.push(set.monomial(j));
+            let (want, _) = least_squares_on(&terms, &cols, reg.target()).unwrap();
+            for (a, b) in theta.iter().zip(&want) {
+                assert!(
+                    (a - b).abs() <= 1e-9 * b.abs().max(1.0),
+                    "{theta:?} vs {want:?}"
+                );
+            }
+            basis.push(o, reg.target());
+        }
+        // A column dependent on the basis is refused.
+        let twice: Vec<f64> = set
+            .monomial(3)
+            .values(&cols, n)
+            .iter()
+            .map(|v| 2.0 * v)
+            .collect();
+        assert!(basis.orthogonalise(twice).is_none());
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+        /// Every step's ESR is the free run of the least-squares model of the path so far, as
+        /// `Predictor::simulate` runs it (brute force against the selection's own simulator).
+        #[test]
+        fn the_path_s_errors_are_the_predictor_s_free_runs(seed in 0u64..1000, degree in 1usize..=3) {
+            let runs = runs(seed);
+            let spec = spec();
+            let config = FrolsConfig {
+                degree,
+                max_terms: 6,
+                criterion: StopCriterion::TermCap,
+                score: TermScore::SimulationError,
+                ..FrolsConfig::default()
+            };
+            let out = fit_frols_output(&spec, &runs, 0, &config.validate().unwrap()).unwrap();
+            let reg = Regressors::build(&spec, 0, &runs).unwrap();
+            let cols = reg.column_refs();
+            let yy = dot(reg.target(), reg.target());
+            prop_assert!(!out.path().is_empty());
+            for k in 1..=out.path().len() {
+                let terms: Vec<Monomial> = out.path()[..k].iter().map(|s| s.term.clone()).collect();
+                let (coefs, _) = least_squares_on(&terms, &cols, reg.target()).unwrap();
+                let mut bias = 0.0;
+                let mut genes = Vec::new();
+                let mut weights = Vec::new();
+                for (t, c) in terms.iter().zip(coefs) {
+                    match t.tree() {
+                        None => bias = c,
+                        Some(g) => { genes.push(g); weights.push(c); }
+                    }
+                }
+                let model = crate::Model::new(genes, bias, weights);
+                let p = Predictor::single(&spec, 0, &model).unwrap();
+                let mut sse = 0.0;
+                for run in &runs {
+                    let free = p.simulate(run).unwrap();
+                    for (yh, y) in free.values[0].iter().zip(&run.outputs[0][free.first..]) {
+                        sse += (y - yh) * (y - yh);
+                    }
+                }
+                let esr = out.path()[k - 1].esr;
+                prop_assert!((esr - sse / yy).abs() <= 1e-9 * esr.max(1e-12), "step {}: {} vs {}", k, esr, sse / yy);
+            }
+        }
+    }
+
+    #[test]
+    fn same_path_at_any_thread_count() {
+        let runs = runs(7);
+        let config = FrolsConfig {
+            max_terms: 8,
+            score: TermScore::SimulationError,
+            ..FrolsConfig::default()
+        }
+        .validate()
+        .unwrap();
+        let fit = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| fit_frols_output(&spec(), &runs, 0, &config).unwrap())
+        };
+        let (a, b) = (fit(1), fit(3));
+        assert_eq!(a.path(), b.path());
+        let bits = |m: &crate::Model| {
+            m.parameters()
+                .iter()
+                .map(|w| w.to_bits())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(bits(a.model()), bits(b.model()));
+    }
+}
