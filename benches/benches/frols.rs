@@ -62,6 +62,7 @@ fn bench(c: &mut Criterion) {
         criterion: StopCriterion::TermCap,
         constant: true,
         score: TermScore::OneStepErr,
+        sqrt_factors: false,
     }
     .validate()
     .unwrap();
@@ -220,6 +221,7 @@ fn frols_simulation(c: &mut Criterion) {
         criterion: StopCriterion::TermCap,
         constant: true,
         score: TermScore::SimulationError,
+        sqrt_factors: false,
     }
     .validate()
     .unwrap();

@@ -70,6 +70,10 @@ pub struct FrolsFlags {
     /// FROLS: how each selection step scores a candidate term [default: err].
     #[arg(long, value_enum)]
     pub score: Option<ScoreArg>,
+    /// FROLS: every regressor also offers the factor sqrt(|x|) to the monomials (e.g.
+    /// u(k-1)*sqrt(y(k-1)), a tank's Torricelli outflow) [default: off].
+    #[arg(long)]
+    pub sqrt_factors: bool,
 }
 
 impl FrolsFlags {
@@ -79,6 +83,7 @@ impl FrolsFlags {
             || self.max_terms.is_some()
             || self.criterion.is_some()
             || self.score.is_some()
+            || self.sqrt_factors
     }
 
     /// The FROLS settings: the flags given, [`FrolsConfig::default`]'s for the rest (the
@@ -90,6 +95,7 @@ impl FrolsFlags {
             max_terms: self.max_terms.unwrap_or(d.max_terms),
             criterion: self.criterion.unwrap_or(CriterionArg::Aic).into(),
             score: self.score.map_or(d.score, TermScore::from),
+            sqrt_factors: self.sqrt_factors,
             ..d
         }
     }
@@ -195,6 +201,7 @@ mod tests {
             max_terms: None,
             criterion: Some(CriterionArg::Cap),
             score: None,
+            sqrt_factors: false,
         };
         assert!(given.any());
         let c = given.config();
@@ -207,6 +214,12 @@ mod tests {
         };
         assert!(sim.any());
         assert_eq!(sim.config().score, TermScore::SimulationError);
+        assert!(!sim.config().sqrt_factors);
+        let roots = FrolsFlags {
+            sqrt_factors: true,
+            ..FrolsFlags::default()
+        };
+        assert!(roots.any() && roots.config().sqrt_factors);
         for (arg, want) in [
             (CriterionArg::Bic, StopCriterion::Bic),
             (CriterionArg::Fpe, StopCriterion::Fpe),

@@ -659,6 +659,7 @@ fn simulation_error_selection_recovers_the_system_under_output_error_noise() {
                 max_terms: 3,
                 constant: false,
                 score,
+                sqrt_factors: false,
             };
             let m = fit(&spec, &runs, config);
             let mut t: Vec<String> = m.outputs()[0]
@@ -676,4 +677,85 @@ fn simulation_error_selection_recovers_the_system_under_output_error_noise() {
             "seed {seed}: ERR is misled here"
         );
     }
+}
+
+/// One tank with Torricelli outflow, `h(k) = h(k−1) − 0.08 √h(k−1) + 0.3 u(k−1)` (Euler, the
+/// level in volts): a square-root term no polynomial holds exactly.
+fn tank_runs(seed: u64) -> Vec<NarxRun> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..2)
+        .map(|r| {
+            let n = 600;
+            // A piecewise-constant pump voltage, held for 20 samples.
+            let mut u = Vec::with_capacity(n);
+            while u.len() < n {
+                let v = rng.random_range(0.0..1.0);
+                u.extend(std::iter::repeat_n(v, 20));
+            }
+            u.truncate(n);
+            let mut h = vec![2.0 + r as f64; n];
+            for k in 1..n {
+                h[k] = h[k - 1] - 0.08 * h[k - 1].sqrt() + 0.3 * u[k - 1];
+            }
+            NarxRun {
+                name: format!("tank{r}"),
+                inputs: vec![u],
+                outputs: vec![h],
+                constants: vec![],
+            }
+        })
+        .collect()
+}
+
+/// With square-root factors FROLS (ERR or simulation error) finds the three terms and their
+/// coefficients and the free run reproduces the data; without them the degree-2 polynomial
+/// only approximates the outflow.
+#[test]
+fn square_root_factors_recover_a_torricelli_tank() {
+    let runs = tank_runs(4);
+    let spec = siso(2);
+    let want = [("y(k-1)", 1.0), ("sqrt(y(k-1))", -0.08), ("u(k-1)", 0.3)];
+    for score in [TermScore::OneStepErr, TermScore::SimulationError] {
+        let config = FrolsConfig {
+            degree: 2,
+            criterion: StopCriterion::Bic,
+            sqrt_factors: true,
+            score,
+            ..FrolsConfig::default()
+        };
+        let m = fit(&spec, &runs, config);
+        // A term the greedy path took early may end with a zero coefficient.
+        let names = spec.regressors(0).names().to_vec();
+        let extra: Vec<String> = m.outputs()[0]
+            .coefficients(&names)
+            .into_iter()
+            .filter(|(n, _)| !want.iter().any(|(w, _)| w == n))
+            .map(|(n, _)| n)
+            .collect();
+        let extra: Vec<&str> = extra.iter().map(String::as_str).collect();
+        check_with_zeros(&m, 0, &want, &extra, 1e-8);
+        let out = &m.outputs()[0];
+        assert_eq!(out.candidates(), 45 - 4); // C(8 + 2, 2) without the 4 squared roots
+        let p = m.predictor().unwrap();
+        for run in &runs {
+            let free = p.simulate(run).unwrap();
+            for (a, b) in free.values[0].iter().zip(&run.outputs[0][free.first..]) {
+                assert!((a - b).abs() < 1e-7, "{a} vs {b}");
+            }
+        }
+    }
+    let plain = fit(
+        &spec,
+        &runs,
+        FrolsConfig {
+            degree: 2,
+            criterion: StopCriterion::Bic,
+            ..FrolsConfig::default()
+        },
+    );
+    assert!(
+        plain.outputs()[0].ls_mse() > 1e-12,
+        "{}",
+        plain.outputs()[0].ls_mse()
+    );
 }

@@ -3,23 +3,32 @@
 //! every candidate with a vector come from the regressor columns, chunk by chunk, without the
 //! candidate matrix (see the parent module's docs).
 
+use gp_core::functions::psqrt;
 use gp_core::{Symbol, Tree};
 use serde::{Deserialize, Serialize};
 
 use super::CHUNK_ROWS;
 
+/// The flag of a [`Monomial`] variable index that stands for the factor `√|x_v|` (gp-core's
+/// protected square root, [`gp_core::functions::psqrt`]) instead of `x_v`:
+/// `v | SQRT_FACTOR` ([`crate::narx::frols::FrolsConfig::sqrt_factors`]).
+pub const SQRT_FACTOR: u16 = 1 << 15;
+
 /// A monomial `x_a·x_b·…` of a model's regressors: the variable indices with repetition,
-/// non-decreasing (empty for the constant `1`).
+/// non-decreasing (empty for the constant `1`); an index with [`SQRT_FACTOR`] set is the
+/// factor `√|x_v|`.
 ///
 /// # Examples
 /// ```
-/// use mggp::narx::frols::Monomial;
+/// use mggp::narx::frols::{Monomial, SQRT_FACTOR};
 /// let m = Monomial::new(vec![2, 0, 2]);
 /// assert_eq!(m.vars(), [0, 2, 2]);
 /// assert_eq!(m.degree(), 3);
 /// let names = ["u".to_string(), "v".to_string(), "y".to_string()];
 /// assert_eq!(m.name(&names), "u*y^2");
 /// assert_eq!(Monomial::constant().name(&names), "1");
+/// let torricelli = Monomial::new(vec![2 | SQRT_FACTOR, 0]);
+/// assert_eq!(torricelli.name(&names), "u*sqrt(y)");
 /// ```
 #[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(from = "Vec<u16>", into = "Vec<u16>")]
@@ -70,9 +79,16 @@ impl Monomial {
     /// left to right); `None` for the constant, which is a model's bias.
     pub fn tree(&self) -> Option<Tree> {
         let (&first, rest) = self.vars.split_first()?;
-        let mut s = vec![Symbol::Var(first)];
+        let factor = |s: &mut Vec<Symbol>, v: u16| {
+            s.push(Symbol::Var(v & !SQRT_FACTOR));
+            if v & SQRT_FACTOR != 0 {
+                s.push(Symbol::Sqrt);
+            }
+        };
+        let mut s = Vec::new();
+        factor(&mut s, first);
         for &v in rest {
-            s.push(Symbol::Var(v));
+            factor(&mut s, v);
             s.push(Symbol::Mul);
         }
         Some(Tree::from_postfix(&s).expect("a product of variables is a valid tree"))
@@ -93,7 +109,12 @@ impl Monomial {
         while i < self.vars.len() {
             let v = self.vars[i];
             let run = self.vars[i..].iter().take_while(|&&w| w == v).count();
-            let n = &names[usize::from(v)];
+            let base = &names[usize::from(v & !SQRT_FACTOR)];
+            let n = if v & SQRT_FACTOR != 0 {
+                format!("sqrt({base})")
+            } else {
+                base.clone()
+            };
             parts.push(if run == 1 {
                 n.clone()
             } else {
@@ -114,13 +135,35 @@ impl Monomial {
         let Some((&first, rest)) = self.vars.split_first() else {
             return vec![1.0; rows];
         };
-        let mut out = columns[usize::from(first)].to_vec();
+        let column = |v: u16| columns[usize::from(v & !SQRT_FACTOR)];
+        let mut out = column(first).to_vec();
+        if first & SQRT_FACTOR != 0 {
+            out.iter_mut().for_each(|x| *x = psqrt(*x));
+        }
         for &v in rest {
-            for (o, x) in out.iter_mut().zip(columns[usize::from(v)]) {
-                *o *= x;
+            let sqrt = v & SQRT_FACTOR != 0;
+            for (o, &x) in out.iter_mut().zip(column(v)) {
+                *o *= if sqrt { psqrt(x) } else { x };
             }
         }
         out
+    }
+
+    /// The value of the monomial from its variables' values: `x(v)` is variable `v`'s value
+    /// (the flag cleared); the factors multiplied left to right as in
+    /// [`Monomial::values`].
+    pub(super) fn value_with(&self, mut x: impl FnMut(usize) -> f64) -> f64 {
+        let mut p = 1.0;
+        for (i, &v) in self.vars.iter().enumerate() {
+            let raw = x(usize::from(v & !SQRT_FACTOR));
+            let f = if v & SQRT_FACTOR != 0 {
+                psqrt(raw)
+            } else {
+                raw
+            };
+            p = if i == 0 { f } else { p * f };
+        }
+        p
     }
 }
 
@@ -144,7 +187,10 @@ pub fn candidate_monomials(n_vars: usize, degree: usize, constant: bool) -> Vec<
 /// `(parent, var)` with a parent of degree `e − 1` (parent 0 is the constant, parent `i + 1`
 /// node `i`), ordered by degree, then lexicographically.
 pub(super) struct CandidateSet {
+    /// Variables of the products: the `base` regressors, then (with square-root factors)
+    /// their square roots.
     pub(super) n_vars: usize,
+    base: usize,
     pub(super) constant: bool,
     nodes: Vec<Node>,
     /// Nodes `0..low` have degree `< d`: they are the parents, kept per chunk.
@@ -159,6 +205,16 @@ struct Node {
 
 impl CandidateSet {
     pub(super) fn new(n_vars: usize, degree: usize, constant: bool) -> CandidateSet {
+        CandidateSet::build(n_vars, n_vars, degree, constant)
+    }
+
+    /// The monomials of `base` regressors and their square roots (variables `base..2·base`,
+    /// named `v | SQRT_FACTOR` by [`CandidateSet::monomial`]), no root twice in a monomial.
+    pub(super) fn with_sqrt(base: usize, degree: usize, constant: bool) -> CandidateSet {
+        CandidateSet::build(2 * base, base, degree, constant)
+    }
+
+    fn build(n_vars: usize, base: usize, degree: usize, constant: bool) -> CandidateSet {
         let mut nodes: Vec<Node> = (0..n_vars)
             .map(|v| Node {
                 parent: 0,
@@ -171,7 +227,12 @@ impl CandidateSet {
             low = nodes.len();
             let start = nodes.len();
             for i in prev.clone() {
-                for v in nodes[i].var..n_vars as u16 {
+                let last = nodes[i].var;
+                for v in last..n_vars as u16 {
+                    // A root twice is |x|, the same column as x for data of one sign.
+                    if v == last && usize::from(v) >= base {
+                        continue;
+                    }
                     nodes.push(Node {
                         parent: i as u32 + 1,
                         var: v,
@@ -182,6 +243,7 @@ impl CandidateSet {
         }
         CandidateSet {
             n_vars,
+            base,
             constant,
             nodes,
             low,
@@ -205,7 +267,13 @@ impl CandidateSet {
         let mut vars = Vec::new();
         let mut at = self.node(j);
         while let Some(i) = at {
-            vars.push(self.nodes[i].var);
+            let v = self.nodes[i].var;
+            let base = self.base as u16;
+            vars.push(if v >= base {
+                (v - base) | SQRT_FACTOR
+            } else {
+                v
+            });
             at = (self.nodes[i].parent as usize).checked_sub(1);
         }
         vars.reverse();
@@ -421,20 +489,47 @@ mod tests {
         let refs: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
         let q: Vec<f64> = (0..n).map(|i| val(i, 7)).collect();
         let set = CandidateSet::new(5, 3, true);
-        let mut buf = Chunks::new(&set);
+        check_projections(&set, &refs, &q);
+        // With square-root factors: variables 5..10 are the roots, the monomials name them
+        // by the flag, and the chunked products read them as columns 5..10.
+        let roots: Vec<Vec<f64>> = cols
+            .iter()
+            .map(|c| c.iter().map(|&x| psqrt(x)).collect())
+            .collect();
+        let all: Vec<&[f64]> = refs
+            .iter()
+            .copied()
+            .chain(roots.iter().map(Vec::as_slice))
+            .collect();
+        let set = CandidateSet::with_sqrt(5, 2, true);
+        assert_eq!(set.len(), 66 - 5); // C(10 + 2, 2) without the 5 squared roots
+        assert!(
+            set.monomial(set.len() - 1)
+                .vars()
+                .iter()
+                .all(|v| v & SQRT_FACTOR != 0)
+        );
+        check_projections(&set, &all, &q);
+    }
+
+    /// The chunked products of `set` on `refs` against plain dot products of each
+    /// monomial's values (which read a root's base column through the flag).
+    fn check_projections(set: &CandidateSet, refs: &[&[f64]], q: &[f64]) {
+        let n = q.len();
+        let mut buf = Chunks::new(set);
         let mut alpha = vec![0.0; set.len()];
         // Every candidate active, then every third one inactive (the groups break up).
         let mut state = vec![State::Active; set.len()];
-        project(&set, &refs, &q, &state, &mut buf, &mut alpha);
+        project(set, refs, q, &state, &mut buf, &mut alpha);
         let all = alpha.clone();
         for j in (0..set.len()).step_by(3) {
             state[j] = State::Chosen;
         }
-        project(&set, &refs, &q, &state, &mut buf, &mut alpha);
-        let (norms, ty) = moments(&set, &refs, &q, &mut buf);
+        project(set, refs, q, &state, &mut buf, &mut alpha);
+        let (norms, ty) = moments(set, refs, q, &mut buf);
         for j in 0..set.len() {
-            let c = set.monomial(j).values(&refs, n);
-            let want: f64 = c.iter().zip(&q).map(|(a, b)| a * b).sum();
+            let c = set.monomial(j).values(refs, n);
+            let want: f64 = c.iter().zip(q).map(|(a, b)| a * b).sum();
             let close = |got: f64| (got - want).abs() <= 1e-12 * want.abs().max(1.0);
             assert!(close(all[j]), "{j}");
             if j % 3 == 0 {
@@ -460,6 +555,21 @@ mod tests {
         assert!(Monomial::constant().tree().is_none());
         let names = ["a".to_string(), "b".to_string()];
         assert_eq!(m.name(&names), "a*b^2");
+        // Square-root factors: the tree is the product of `sqrt(x)` nodes, evaluated as the
+        // values are (gp-core's protected root of |x|).
+        let r = Monomial::new(vec![1 | SQRT_FACTOR, 0, 1 | SQRT_FACTOR]);
+        assert_eq!(r.vars(), [0, 1 | SQRT_FACTOR, 1 | SQRT_FACTOR]);
+        assert_eq!(r.degree(), 3);
+        assert_eq!(r.name(&names), "a*sqrt(b)^2");
+        let t = r.tree().unwrap();
+        assert_eq!(t.len(), 7);
+        assert_eq!(gp_core::evaluate(&t, &[&x0, &x1]), r.values(&[&x0, &x1], 2));
+        for (got, want) in r.values(&[&x0, &x1], 2).iter().zip([2.0 * 5.0, 3.0]) {
+            assert!((got - want).abs() < 1e-12, "{got} vs {want}");
+        }
+        let one = Monomial::new(vec![SQRT_FACTOR]);
+        assert_eq!(one.values(&[&x0, &x1], 2), [2f64.sqrt(), 3f64.sqrt()]);
+        assert_eq!(one.value_with(|v| [9.0, -4.0][v]).to_bits(), 3f64.to_bits());
         let json = serde_json::to_string(&m).unwrap();
         assert_eq!(json, "[0,1,1]");
         let back: Monomial = serde_json::from_str("[1,1,0]").unwrap();

@@ -9,7 +9,9 @@
 //! (input lags, output lags — own or all by [`Coupling`] — and run constants). The candidate
 //! terms are every monomial `x_a·x_b·…` of degree `1..=d` (combinations with repetition,
 //! [`candidate_monomials`]) and, when [`FrolsConfig::constant`] is set, the constant `1`:
-//! `C(n + d, d)` terms with the constant (560 for `n = 13`, `d = 3`). The one-step rows are
+//! `C(n + d, d)` terms with the constant (560 for `n = 13`, `d = 3`). With
+//! [`FrolsConfig::sqrt_factors`] every regressor also offers the factor `√|x_v|`
+//! ([`SQRT_FACTOR`]), no root twice in a monomial. The one-step rows are
 //! [`Regressors::build`]'s: pooled over the runs, lags never cross a run boundary.
 //!
 //! # Selection (ERR)
@@ -113,6 +115,7 @@
 //! ```
 use faer::Mat;
 use faer::linalg::solvers::SolveLstsqCore;
+use gp_core::functions::psqrt;
 use nlls::LevenbergMarquardt;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -131,7 +134,7 @@ mod candidates;
 mod select;
 mod simulation;
 
-pub use candidates::{Monomial, candidate_monomials};
+pub use candidates::{Monomial, SQRT_FACTOR, candidate_monomials};
 
 /// Relative tolerance below which a candidate counts as dependent on the chosen terms: its
 /// part orthogonal to them has `‖w‖ ≤ DEPENDENCE_RTOL·‖c‖`. Its coefficient would be amplified
@@ -246,6 +249,14 @@ pub struct FrolsConfig {
     /// load with the default).
     #[serde(default)]
     pub score: TermScore,
+    /// Whether every regressor `x_v` also offers the factor `√|x_v|` to the monomials
+    /// (default false; files without the field load with the default): the candidates are
+    /// the monomials of degree `1..=d` in the `2n` variables `x_v`, `√|x_v|` in which no root
+    /// appears twice (`(√|x|)² = |x|` would repeat `x` for data of one sign), e.g.
+    /// `u(k-1)·√y(k-1)`, the Torricelli outflow of a tank. A factor `√|x|` is gp-core's
+    /// protected square root ([`gp_core::functions::psqrt`]), so the genes are ordinary trees.
+    #[serde(default)]
+    pub sqrt_factors: bool,
 }
 
 impl Default for FrolsConfig {
@@ -256,6 +267,7 @@ impl Default for FrolsConfig {
             criterion: StopCriterion::Aic,
             constant: true,
             score: TermScore::OneStepErr,
+            sqrt_factors: false,
         }
     }
 }
@@ -532,9 +544,26 @@ fn fit_output(
 ) -> Result<FrolsOutput, NarxError> {
     let cols = reg.column_refs();
     let y = reg.target();
-    let set = CandidateSet::new(cols.len(), config.degree, config.constant);
+    let roots: Vec<Vec<f64>> = if config.sqrt_factors {
+        cols.iter()
+            .map(|c| c.iter().map(|&x| psqrt(x)).collect())
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let set = if config.sqrt_factors {
+        CandidateSet::with_sqrt(cols.len(), config.degree, config.constant)
+    } else {
+        CandidateSet::new(cols.len(), config.degree, config.constant)
+    };
+    // The chunked products read the square roots as variables `n..2n`.
+    let product_cols: Vec<&[f64]> = cols
+        .iter()
+        .copied()
+        .chain(roots.iter().map(Vec::as_slice))
+        .collect();
     let sel = match config.score {
-        TermScore::OneStepErr => select(&set, &cols, y, config)?,
+        TermScore::OneStepErr => select(&set, &product_cols, y, config)?,
         TermScore::SimulationError => select_by_simulation(&set, reg, config)?,
     };
     let kept = match config.criterion {

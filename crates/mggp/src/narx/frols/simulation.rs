@@ -84,14 +84,10 @@ impl<'a> Simulator<'a> {
                 let i = first + t;
                 let mut pred = 0.0;
                 for (m, &c) in terms.iter().zip(theta) {
-                    let mut p = 1.0;
-                    for &v in m.vars() {
-                        let v = usize::from(v);
-                        p *= match self.feedback[v] {
-                            Some(lag) if t >= lag => yhat[t - lag],
-                            _ => self.cols[v][i],
-                        };
-                    }
+                    let p = m.value_with(|v| match self.feedback[v] {
+                        Some(lag) if t >= lag => yhat[t - lag],
+                        _ => self.cols[v][i],
+                    });
                     pred += c * p;
                 }
                 if !(pred >= self.lo && pred <= self.hi) {
