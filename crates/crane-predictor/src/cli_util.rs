@@ -40,7 +40,8 @@ pub enum ScoreArg {
     /// The error reduction ratio of the one-step prediction (classical FROLS).
     Err,
     /// The free-run (simulation) error of the model with the term added (SEMP's forward
-    /// selection): slower, but never picks a model that diverges when run free.
+    /// selection): slower, but never picks a model that diverges when run free; uncoupled
+    /// models only.
     Simulation,
 }
 

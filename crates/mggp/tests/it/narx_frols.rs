@@ -759,3 +759,23 @@ fn square_root_factors_recover_a_torricelli_tank() {
         plain.outputs()[0].ls_mse()
     );
 }
+
+/// Selection by simulation error runs one output free at a time: a coupled specification is a
+/// clear error (naming the setting), not a pair that may diverge when iterated jointly.
+#[test]
+fn simulation_error_selection_refuses_coupled_models() {
+    let runs = mimo_runs(3);
+    let config = FrolsConfig {
+        score: TermScore::SimulationError,
+        ..FrolsConfig::default()
+    }
+    .validate()
+    .unwrap();
+    let err = fit_frols(&mimo_spec(Coupling::Coupled), &runs, &config).unwrap_err();
+    assert!(
+        matches!(err, NarxError::InvalidConfig { name: "score", .. }),
+        "{err}"
+    );
+    assert!(err.to_string().contains("uncoupled"), "{err}");
+    fit_frols(&mimo_spec(Coupling::Uncoupled), &runs, &config).unwrap();
+}

@@ -51,8 +51,10 @@
 //! minimization*, Int. J. Control 76(17)): the candidate's column is orthogonalised against
 //! the chosen ones (modified Gram–Schmidt, twice), the one-step least-squares coefficients of
 //! the enlarged set follow from `R θ = Qᵀy`, and that model is run free over every training
-//! row (each run started from its measured outputs before its first row, the other outputs'
-//! lags of a coupled model read from the data). The candidate of smallest free-run sum of
+//! row (each run started from its measured outputs before its first row). It is for
+//! uncoupled specifications only: a coupled model run free alone would read the other
+//! output from the data, and a pair chosen that way can diverge when iterated jointly
+//! ([`NarxError::InvalidConfig`] for a coupled one). The candidate of smallest free-run sum of
 //! squares is taken; a candidate whose free run is not finite or leaves the divergence
 //! bounds of the training range ([`crate::narx::DEFAULT_DIVERGENCE_FACTOR`] ranges) scores
 //! `+∞`, and the path stops when every candidate does. The recorded `esr` is the free-run
@@ -221,7 +223,8 @@ pub enum TermScore {
     /// candidate added (the forward part of SEMP, Piroddi & Spinelli 2003): one
     /// orthogonalisation and one free run of the training rows per candidate and step, so
     /// several hundred times slower than ERR, but a model that is unstable when run free is
-    /// never chosen and the terms are the ones that matter for simulation.
+    /// never chosen and the terms are the ones that matter for simulation. Uncoupled
+    /// specifications only.
     SimulationError,
 }
 

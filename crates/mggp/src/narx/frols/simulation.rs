@@ -12,7 +12,8 @@ use crate::narx::error::NarxError;
 use crate::narx::predict::DEFAULT_DIVERGENCE_FACTOR;
 use crate::narx::spec::Term;
 
-/// What the free runs of the selection need from one output's regressor matrix.
+/// What the free runs of the selection need from one output's regressor matrix (of a model
+/// that feeds back only its own output).
 struct Simulator<'a> {
     cols: Vec<&'a [f64]>,
     y: &'a [f64],
@@ -185,6 +186,22 @@ pub(super) fn select_by_simulation(
     reg: &Regressors,
     config: &FrolsConfig,
 ) -> Result<Path, NarxError> {
+    let output = reg.spec().output();
+    if let Some(other) = reg.spec().terms().iter().find_map(|t| match *t {
+        Term::Output { channel, .. } if channel != output => Some(channel),
+        _ => None,
+    }) {
+        // Run free alone, a coupled model would read the other output from the data, and a
+        // pair chosen that way can diverge when iterated jointly (it did on the crane plan).
+        return Err(NarxError::InvalidConfig {
+            name: "score",
+            value: format!(
+                "simulation_error for output {output}, whose regressors hold lags of output {other}"
+            ),
+            expected: "an uncoupled specification (each output's model feeds back only its own \
+                       output), or the one-step ERR score for coupled models",
+        });
+    }
     let sim = Simulator::new(reg);
     let cols = &sim.cols;
     let y = sim.y;
