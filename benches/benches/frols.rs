@@ -63,6 +63,7 @@ fn bench(c: &mut Criterion) {
         constant: true,
         score: TermScore::OneStepErr,
         sqrt_factors: false,
+        simulation_window: None,
     }
     .validate()
     .unwrap();
@@ -222,6 +223,7 @@ fn frols_simulation(c: &mut Criterion) {
         constant: true,
         score: TermScore::SimulationError,
         sqrt_factors: false,
+        simulation_window: None,
     }
     .validate()
     .unwrap();

@@ -75,6 +75,11 @@ pub struct FrolsFlags {
     /// u(k-1)*sqrt(y(k-1)), a tank's Torricelli outflow) [default: off].
     #[arg(long)]
     pub sqrt_factors: bool,
+    /// FROLS with --score simulation: run free in windows of this many samples, each
+    /// restarted from the measured outputs (for lightly damped oscillations, e.g. the
+    /// objective's horizon) [default: one free run per run].
+    #[arg(long)]
+    pub simulation_window: Option<usize>,
 }
 
 impl FrolsFlags {
@@ -85,6 +90,7 @@ impl FrolsFlags {
             || self.criterion.is_some()
             || self.score.is_some()
             || self.sqrt_factors
+            || self.simulation_window.is_some()
     }
 
     /// The FROLS settings: the flags given, [`FrolsConfig::default`]'s for the rest (the
@@ -97,6 +103,7 @@ impl FrolsFlags {
             criterion: self.criterion.unwrap_or(CriterionArg::Aic).into(),
             score: self.score.map_or(d.score, TermScore::from),
             sqrt_factors: self.sqrt_factors,
+            simulation_window: self.simulation_window,
             ..d
         }
     }
@@ -203,6 +210,7 @@ mod tests {
             criterion: Some(CriterionArg::Cap),
             score: None,
             sqrt_factors: false,
+            simulation_window: None,
         };
         assert!(given.any());
         let c = given.config();
@@ -221,6 +229,12 @@ mod tests {
             ..FrolsFlags::default()
         };
         assert!(roots.any() && roots.config().sqrt_factors);
+        let window = FrolsFlags {
+            simulation_window: Some(20),
+            ..FrolsFlags::default()
+        };
+        assert!(window.any());
+        assert_eq!(window.config().simulation_window, Some(20));
         for (arg, want) in [
             (CriterionArg::Bic, StopCriterion::Bic),
             (CriterionArg::Fpe, StopCriterion::Fpe),

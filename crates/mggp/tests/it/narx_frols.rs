@@ -660,6 +660,7 @@ fn simulation_error_selection_recovers_the_system_under_output_error_noise() {
                 constant: false,
                 score,
                 sqrt_factors: false,
+                simulation_window: None,
             };
             let m = fit(&spec, &runs, config);
             let mut t: Vec<String> = m.outputs()[0]

@@ -148,23 +148,6 @@ impl Monomial {
         }
         out
     }
-
-    /// The value of the monomial from its variables' values: `x(v)` is variable `v`'s value
-    /// (the flag cleared); the factors multiplied left to right as in
-    /// [`Monomial::values`].
-    pub(super) fn value_with(&self, mut x: impl FnMut(usize) -> f64) -> f64 {
-        let mut p = 1.0;
-        for (i, &v) in self.vars.iter().enumerate() {
-            let raw = x(usize::from(v & !SQRT_FACTOR));
-            let f = if v & SQRT_FACTOR != 0 {
-                psqrt(raw)
-            } else {
-                raw
-            };
-            p = if i == 0 { f } else { p * f };
-        }
-        p
-    }
 }
 
 /// Every monomial of degree `1..=degree` in `n_vars` variables (combinations with
@@ -569,7 +552,6 @@ mod tests {
         }
         let one = Monomial::new(vec![SQRT_FACTOR]);
         assert_eq!(one.values(&[&x0, &x1], 2), [2f64.sqrt(), 3f64.sqrt()]);
-        assert_eq!(one.value_with(|v| [9.0, -4.0][v]).to_bits(), 3f64.to_bits());
         let json = serde_json::to_string(&m).unwrap();
         assert_eq!(json, "[0,1,1]");
         let back: Monomial = serde_json::from_str("[1,1,0]").unwrap();

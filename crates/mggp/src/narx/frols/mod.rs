@@ -59,7 +59,14 @@
 //! bounds of the training range ([`crate::narx::DEFAULT_DIVERGENCE_FACTOR`] ranges) scores
 //! `+∞`, and the path stops when every candidate does. The recorded `esr` is the free-run
 //! error over `‖y‖²`, `err` its decrease at that step (negative when the best candidate makes
-//! the free run worse), and the criteria use `σ² =` the free-run mean square. One-step
+//! the free run worse), and the criteria use `σ² =` the free-run mean square. With
+//! [`FrolsConfig::simulation_window`] `= W` the free run restarts from the measured outputs
+//! every `W` rows (windows of a run, the last one shorter): the error of simulations of up
+//! to `W` steps, at the cost of one free run; `W = 1` scores the one-step error of the
+//! refitted model. The greedy path adds one term at a time, so a model that needs two terms
+//! at once to do anything in a free run (a lightly damped oscillation: `y(k-1)` and
+//! `y(k-2)` together) may start from the wrong terms; a short window or ERR is then the
+//! better score (on the crane's sway it was). One-step
 //! prediction error hides what output-error noise and slow drifts do to a model run free;
 //! the simulation error sees it, at the price of one free run per candidate and step
 //! (candidates in parallel, chosen in candidate order: the path does not depend on the
@@ -260,6 +267,14 @@ pub struct FrolsConfig {
     /// protected square root ([`gp_core::functions::psqrt`]), so the genes are ordinary trees.
     #[serde(default)]
     pub sqrt_factors: bool,
+    /// With [`TermScore::SimulationError`]: run free in windows of this many rows, each
+    /// restarted from the measured outputs before it, instead of one free run per run (the
+    /// default `None`; files without the field load with it). For lightly damped
+    /// oscillations a free run of thousands of samples punishes any phase drift more than a
+    /// model that predicts nothing, so a window of the horizon that matters (e.g. the `P` of
+    /// the objective) scores what the model is for; a window costs nothing extra. At least 1.
+    #[serde(default)]
+    pub simulation_window: Option<usize>,
 }
 
 impl Default for FrolsConfig {
@@ -271,6 +286,7 @@ impl Default for FrolsConfig {
             constant: true,
             score: TermScore::OneStepErr,
             sqrt_factors: false,
+            simulation_window: None,
         }
     }
 }
@@ -280,7 +296,7 @@ impl FrolsConfig {
     ///
     /// # Errors
     /// [`NarxError::InvalidConfig`] naming the field: a degree outside `1..=MAX_DEGREE`,
-    /// `max_terms = 0`, or an ERR threshold outside `(0, 1)`.
+    /// `max_terms = 0`, a simulation window of 0, or an ERR threshold outside `(0, 1)`.
     pub fn validate(&self) -> Result<CheckedFrolsConfig, NarxError> {
         if !(1..=MAX_DEGREE).contains(&self.degree) {
             return Err(NarxError::InvalidConfig {
@@ -294,6 +310,13 @@ impl FrolsConfig {
                 name: "max_terms",
                 value: "0".into(),
                 expected: "at least 1 term",
+            });
+        }
+        if self.simulation_window == Some(0) {
+            return Err(NarxError::InvalidConfig {
+                name: "simulation_window",
+                value: "0".into(),
+                expected: "a window of at least 1 row, or none for one free run per run",
             });
         }
         if let StopCriterion::ErrThreshold { esr } = self.criterion

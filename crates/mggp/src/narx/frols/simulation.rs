@@ -6,11 +6,14 @@ use rayon::prelude::*;
 
 use super::candidates::{CandidateSet, State, axpy, dot};
 use super::select::Path;
-use super::{DEPENDENCE_RTOL, EXACT_FIT_RTOL, FrolsConfig, Monomial, PathStep, StopCriterion};
+use super::{
+    DEPENDENCE_RTOL, EXACT_FIT_RTOL, FrolsConfig, Monomial, PathStep, SQRT_FACTOR, StopCriterion,
+};
 use crate::narx::data::Regressors;
 use crate::narx::error::NarxError;
 use crate::narx::predict::DEFAULT_DIVERGENCE_FACTOR;
 use crate::narx::spec::Term;
+use gp_core::functions::psqrt;
 
 /// What the free runs of the selection need from one output's regressor matrix (of a model
 /// that feeds back only its own output).
@@ -25,10 +28,13 @@ struct Simulator<'a> {
     /// from the training range).
     lo: f64,
     hi: f64,
+    /// Windows of this many rows, each restarted from the measured outputs before it
+    /// (`usize::MAX`: one free run per run).
+    window: usize,
 }
 
 impl<'a> Simulator<'a> {
-    fn new(reg: &'a Regressors) -> Simulator<'a> {
+    fn new(reg: &'a Regressors, window: usize) -> Simulator<'a> {
         let output = reg.spec().output();
         let feedback: Vec<Option<usize>> = reg
             .spec()
@@ -71,24 +77,56 @@ impl<'a> Simulator<'a> {
             runs,
             lo: mid - reach,
             hi: mid + reach,
+            window,
         }
     }
 
+    /// A term split for the free runs: the product of its measured factors (inputs, run
+    /// constants) over every row, and its fed-back factors.
+    fn compile(&self, m: &Monomial) -> SimTerm {
+        let n = self.y.len();
+        let mut fixed = vec![1.0; n];
+        let mut fed = Vec::new();
+        for &v in m.vars() {
+            let var = usize::from(v & !SQRT_FACTOR);
+            let sqrt = v & SQRT_FACTOR != 0;
+            match self.feedback[var] {
+                Some(lag) => fed.push(Fed { lag, var, sqrt }),
+                None => {
+                    for (f, &x) in fixed.iter_mut().zip(self.cols[var]) {
+                        *f *= if sqrt { psqrt(x) } else { x };
+                    }
+                }
+            }
+        }
+        SimTerm { fixed, fed }
+    }
+
     /// The sum of squared free-run errors over every row of the model `Σ θᵢ·termᵢ`, each run
-    /// started from its measured outputs before its first row; infinity when a prediction is
-    /// not finite or leaves the divergence bounds.
-    fn sse(&self, terms: &[&Monomial], theta: &[f64], yhat: &mut Vec<f64>) -> f64 {
+    /// started from its measured outputs before its first row (and again at every window);
+    /// infinity when a prediction is not finite or leaves the divergence bounds.
+    fn sse(&self, terms: &[&SimTerm], theta: &[f64], yhat: &mut Vec<f64>) -> f64 {
         let mut sse = 0.0;
         for &(first, len) in &self.runs {
             yhat.clear();
+            // Rows since the start of the current window.
+            let mut s = 0;
             for t in 0..len {
                 let i = first + t;
+                if s == self.window {
+                    s = 0;
+                }
                 let mut pred = 0.0;
-                for (m, &c) in terms.iter().zip(theta) {
-                    let p = m.value_with(|v| match self.feedback[v] {
-                        Some(lag) if t >= lag => yhat[t - lag],
-                        _ => self.cols[v][i],
-                    });
+                for (term, &c) in terms.iter().zip(theta) {
+                    let mut p = term.fixed[i];
+                    for f in &term.fed {
+                        let x = if s >= f.lag {
+                            yhat[t - f.lag]
+                        } else {
+                            self.cols[f.var][i]
+                        };
+                        p *= if f.sqrt { psqrt(x) } else { x };
+                    }
                     pred += c * p;
                 }
                 if !(pred >= self.lo && pred <= self.hi) {
@@ -97,10 +135,25 @@ impl<'a> Simulator<'a> {
                 yhat.push(pred);
                 let e = self.y[i] - pred;
                 sse += e * e;
+                s += 1;
             }
         }
         sse
     }
+}
+
+/// A fed-back factor of a term: the output `lag` rows back (variable `var` when measured),
+/// or its root.
+struct Fed {
+    lag: usize,
+    var: usize,
+    sqrt: bool,
+}
+
+/// A term of a candidate model as [`Simulator::sse`] reads it.
+struct SimTerm {
+    fixed: Vec<f64>,
+    fed: Vec<Fed>,
 }
 
 /// The orthonormal basis of the chosen terms' columns with `R` and `Qᵀy`, so that a
@@ -202,7 +255,7 @@ pub(super) fn select_by_simulation(
                        output), or the one-step ERR score for coupled models",
         });
     }
-    let sim = Simulator::new(reg);
+    let sim = Simulator::new(reg, config.simulation_window.unwrap_or(usize::MAX));
     let cols = &sim.cols;
     let y = sim.y;
     let n = y.len();
@@ -224,7 +277,8 @@ pub(super) fn select_by_simulation(
         r: Vec::new(),
         qy: Vec::new(),
     };
-    let mut chosen: Vec<usize> = Vec::new();
+    // The chosen terms, split for the free runs.
+    let mut compiled: Vec<SimTerm> = Vec::new();
     let mut path: Vec<PathStep> = Vec::new();
     let cap = config.max_terms.min(n.saturating_sub(1));
     // The empty model predicts 0 at every row: its free-run error is ‖y‖².
@@ -242,11 +296,8 @@ pub(super) fn select_by_simulation(
                 let o = basis.orthogonalise(monomials[j].values(cols, n))?;
                 let qy = dot(&o.q, y);
                 let theta = basis.solve(Some((&o, qy)));
-                let terms: Vec<&Monomial> = chosen
-                    .iter()
-                    .chain(std::iter::once(&j))
-                    .map(|&i| &monomials[i])
-                    .collect();
+                let own = sim.compile(&monomials[j]);
+                let terms: Vec<&SimTerm> = compiled.iter().chain(std::iter::once(&own)).collect();
                 let sse = sim.sse(&terms, &theta, &mut Vec::with_capacity(n));
                 Some((sse, o))
             })
@@ -267,7 +318,7 @@ pub(super) fn select_by_simulation(
             unreachable!("the best candidate was scored")
         };
         state[j] = State::Chosen;
-        chosen.push(j);
+        compiled.push(sim.compile(&monomials[j]));
         basis.push(o, y);
         let esr = sse / yy;
         path.push(PathStep {
@@ -380,7 +431,11 @@ mod tests {
         /// Every step's ESR is the free run of the least-squares model of the path so far, as
         /// `Predictor::simulate` runs it (brute force against the selection's own simulator).
         #[test]
-        fn the_path_s_errors_are_the_predictor_s_free_runs(seed in 0u64..1000, degree in 1usize..=3) {
+        fn the_path_s_errors_are_the_predictor_s_free_runs(
+            seed in 0u64..1000,
+            degree in 1usize..=3,
+            window in prop::option::of(1usize..40),
+        ) {
             let runs = runs(seed);
             let spec = spec();
             let config = FrolsConfig {
@@ -388,6 +443,7 @@ mod tests {
                 max_terms: 6,
                 criterion: StopCriterion::TermCap,
                 score: TermScore::SimulationError,
+                simulation_window: window,
                 ..FrolsConfig::default()
             };
             let out = fit_frols_output(&spec, &runs, 0, &config.validate().unwrap()).unwrap();
@@ -409,11 +465,28 @@ mod tests {
                 }
                 let model = crate::Model::new(genes, bias, weights);
                 let p = Predictor::single(&spec, 0, &model).unwrap();
+                // Each window is the free run of the samples from `lag` before it to its end.
+                let lag = p.max_lag();
                 let mut sse = 0.0;
                 for run in &runs {
-                    let free = p.simulate(run).unwrap();
-                    for (yh, y) in free.values[0].iter().zip(&run.outputs[0][free.first..]) {
-                        sse += (y - yh) * (y - yh);
+                    let rows = run.len() - lag;
+                    let w = window.unwrap_or(rows);
+                    for start in (0..rows).step_by(w) {
+                        let end = (start + w).min(rows) + lag;
+                        let part = NarxRun {
+                            name: run.name.clone(),
+                            inputs: vec![run.inputs[0][start..end].to_vec()],
+                            outputs: vec![run.outputs[0][start..end].to_vec()],
+                            constants: vec![],
+                        };
+                        // The whole run's bounds, as the selection uses.
+                        let p = p.clone().with_divergence_bounds(
+                            crate::narx::predict::DivergenceBounds::from_runs(&spec, &runs).unwrap(),
+                        ).unwrap();
+                        let free = p.simulate(&part).unwrap();
+                        for (yh, y) in free.values[0].iter().zip(&part.outputs[0][free.first..]) {
+                            sse += (y - yh) * (y - yh);
+                        }
                     }
                 }
                 let esr = out.path()[k - 1].esr;
