@@ -893,7 +893,7 @@ fn measured_range(runs: &[NarxRun], output: usize) -> (f64, f64) {
 
 /// The smallest range a divergence bound uses, `1e-9·max(1, |lo|, |hi|)`: a constant output
 /// (range 0) would otherwise call every prediction that is not exactly the constant diverged.
-fn range_floor(lo: f64, hi: f64) -> f64 {
+pub(crate) fn range_floor(lo: f64, hi: f64) -> f64 {
     1e-9 * lo.abs().max(hi.abs()).max(1.0)
 }
 

@@ -11,7 +11,7 @@ use super::{
 };
 use crate::narx::data::Regressors;
 use crate::narx::error::NarxError;
-use crate::narx::predict::DEFAULT_DIVERGENCE_FACTOR;
+use crate::narx::predict::{DEFAULT_DIVERGENCE_FACTOR, range_floor};
 use crate::narx::spec::Term;
 use gp_core::functions::psqrt;
 
@@ -67,7 +67,7 @@ impl<'a> Simulator<'a> {
             lo = lo.min(*v);
             hi = hi.max(*v);
         }
-        let half = 0.5 * (hi - lo).max(1e-9 * lo.abs().max(hi.abs()).max(1.0));
+        let half = 0.5 * (hi - lo).max(range_floor(lo, hi));
         let mid = 0.5 * (lo + hi);
         let reach = DEFAULT_DIVERGENCE_FACTOR * 2.0 * half;
         Simulator {
