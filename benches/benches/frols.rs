@@ -125,17 +125,9 @@ fn bench(c: &mut Criterion) {
 
     let mut g = c.benchmark_group("frols_cpu");
     g.throughput(Throughput::Elements(2 * per_output));
-    if process_cpu_time().is_some() {
-        g.bench_function("fit_two_outputs", |b| {
-            b.iter_custom(|iters| {
-                let start = process_cpu_time().expect("checked above");
-                for _ in 0..iters {
-                    black_box(fit_frols(black_box(&spec), &runs, &config).unwrap());
-                }
-                process_cpu_time().expect("checked above") - start
-            })
-        });
-    }
+    bench_cpu(&mut g, "fit_two_outputs", || {
+        fit_frols(black_box(&spec), &runs, &config).unwrap()
+    });
     // The preset's full constant set (m, g, 1/l, ts): 15 regressors, 816 candidates, of which
     // every multiple of g or ts by the others' monomials is dependent.
     let full_spec = NarxSpec::new(
@@ -164,17 +156,9 @@ fn bench(c: &mut Criterion) {
         full.outputs()[1].dependent()
     );
     g.throughput(Throughput::Elements(full_elements));
-    if process_cpu_time().is_some() {
-        g.bench_function("fit_two_outputs_preset_constants", |b| {
-            b.iter_custom(|iters| {
-                let start = process_cpu_time().expect("checked above");
-                for _ in 0..iters {
-                    black_box(fit_frols(black_box(&full_spec), &full_runs, &config).unwrap());
-                }
-                process_cpu_time().expect("checked above") - start
-            })
-        });
-    }
+    bench_cpu(&mut g, "fit_two_outputs_preset_constants", || {
+        fit_frols(black_box(&full_spec), &full_runs, &config).unwrap()
+    });
     g.finish();
 
     let mut g = c.benchmark_group("frols");
@@ -240,17 +224,9 @@ fn frols_simulation(c: &mut Criterion) {
     );
     let mut g = c.benchmark_group("frols_simulation");
     g.throughput(Throughput::Elements(simulated));
-    if process_cpu_time().is_some() {
-        g.bench_function("cascaded_tanks_220x30_cpu", |b| {
-            b.iter_custom(|iters| {
-                let start = process_cpu_time().expect("checked above");
-                for _ in 0..iters {
-                    black_box(fit_frols(black_box(&spec), &runs, &config).unwrap());
-                }
-                process_cpu_time().expect("checked above") - start
-            })
-        });
-    }
+    bench_cpu(&mut g, "cascaded_tanks_220x30_cpu", || {
+        fit_frols(black_box(&spec), &runs, &config).unwrap()
+    });
     g.bench_function("cascaded_tanks_220x30_wall", |b| {
         b.iter(|| black_box(fit_frols(black_box(&spec), &runs, &config).unwrap()))
     });
@@ -291,17 +267,7 @@ fn frols_candidate(c: &mut Criterion) {
     let rows: u64 = runs.iter().map(|r| (r.len() - spec.max_lag()) as u64).sum();
     let mut g = c.benchmark_group("frols_candidate");
     g.throughput(Throughput::Elements(rows));
-    if process_cpu_time().is_some() {
-        g.bench_function("sway_fit_and_polish_cpu", |b| {
-            b.iter_custom(|iters| {
-                let start = process_cpu_time().expect("checked above");
-                for _ in 0..iters {
-                    black_box(once());
-                }
-                process_cpu_time().expect("checked above") - start
-            })
-        });
-    }
+    bench_cpu(&mut g, "sway_fit_and_polish_cpu", once);
     // The hybrid (`IdentifyConfig::frols_hybrids`): the same FROLS terms with the 8 genes of
     // the evolved coupled sway member the paper-budget run fused them with (seed 1,
     // `docs/bench-records/2026-12-17-frols-hybrid.md`; `ts` dropped with the bench's run
@@ -338,18 +304,29 @@ fn frols_candidate(c: &mut Criterion) {
         "frols hybrid: {} genes, horizon MSE after the polish {hcost:.4e}",
         hmodel.genes().len()
     );
-    if process_cpu_time().is_some() {
-        g.bench_function("sway_hybrid_build_and_polish_cpu", |b| {
-            b.iter_custom(|iters| {
-                let start = process_cpu_time().expect("checked above");
-                for _ in 0..iters {
-                    black_box(hybrid());
-                }
-                process_cpu_time().expect("checked above") - start
-            })
-        });
-    }
+    bench_cpu(&mut g, "sway_hybrid_build_and_polish_cpu", hybrid);
     g.finish();
+}
+
+/// Benchmarks `f` by the on-CPU time of the whole process ([`process_cpu_time`]); skipped
+/// where that clock does not exist.
+fn bench_cpu<R>(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    mut f: impl FnMut() -> R,
+) {
+    if process_cpu_time().is_none() {
+        return;
+    }
+    g.bench_function(name, |b| {
+        b.iter_custom(|iters| {
+            let start = process_cpu_time().expect("checked above");
+            for _ in 0..iters {
+                black_box(f());
+            }
+            process_cpu_time().expect("checked above") - start
+        })
+    });
 }
 
 /// On-CPU time of the whole process: the first field of every thread's

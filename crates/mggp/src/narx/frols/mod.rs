@@ -608,10 +608,24 @@ fn fit_output(
     };
     let terms: Vec<Monomial> = sel.path[..kept].iter().map(|s| s.term.clone()).collect();
     let (coefs, ls_mse) = least_squares_on(&terms, &cols, y)?;
+    Ok(FrolsOutput {
+        output,
+        model: model_of(&terms, &coefs),
+        path: sel.path,
+        kept,
+        candidates: set.len(),
+        dependent: sel.dependent,
+        rows: y.len(),
+        ls_mse,
+    })
+}
+
+/// The model `Σ cᵢ·termᵢ`: the constant's coefficient is the bias, every other term a gene.
+fn model_of(terms: &[Monomial], coefs: &[f64]) -> Model {
     let mut bias = 0.0;
     let mut genes = Vec::new();
     let mut weights = Vec::new();
-    for (t, c) in terms.iter().zip(coefs) {
+    for (t, &c) in terms.iter().zip(coefs) {
         match t.tree() {
             None => bias = c,
             Some(g) => {
@@ -620,16 +634,7 @@ fn fit_output(
             }
         }
     }
-    Ok(FrolsOutput {
-        output,
-        model: Model::new(genes, bias, weights),
-        path: sel.path,
-        kept,
-        candidates: set.len(),
-        dependent: sel.dependent,
-        rows: y.len(),
-        ls_mse,
-    })
+    Model::new(genes, bias, weights)
 }
 
 /// Least squares of `y` on the terms' columns: faer Householder QR on unit-norm columns.

@@ -343,7 +343,7 @@ pub(super) fn select_by_simulation(
 
 #[cfg(test)]
 mod tests {
-    use super::super::{FrolsConfig, TermScore, fit_frols_output, least_squares_on};
+    use super::super::{FrolsConfig, TermScore, fit_frols_output, least_squares_on, model_of};
     use super::*;
     use crate::narx::data::NarxRun;
     use crate::narx::predict::Predictor;
@@ -454,16 +454,7 @@ mod tests {
             for k in 1..=out.path().len() {
                 let terms: Vec<Monomial> = out.path()[..k].iter().map(|s| s.term.clone()).collect();
                 let (coefs, _) = least_squares_on(&terms, &cols, reg.target()).unwrap();
-                let mut bias = 0.0;
-                let mut genes = Vec::new();
-                let mut weights = Vec::new();
-                for (t, c) in terms.iter().zip(coefs) {
-                    match t.tree() {
-                        None => bias = c,
-                        Some(g) => { genes.push(g); weights.push(c); }
-                    }
-                }
-                let model = crate::Model::new(genes, bias, weights);
+                let model = model_of(&terms, &coefs);
                 let p = Predictor::single(&spec, 0, &model).unwrap();
                 // Each window is the free run of the samples from `lag` before it to its end.
                 let lag = p.max_lag();
