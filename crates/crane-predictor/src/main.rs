@@ -432,7 +432,10 @@ fn run(cli: Cli) -> Result<()> {
             color,
         } => {
             if frols.any() && method != Method::Frols {
-                bail!("--degree, --max-terms and --criterion need --method frols");
+                bail!(
+                    "--degree, --max-terms, --criterion, --score, --sqrt-factors and \
+                     --simulation-window need --method frols"
+                );
             }
             if method != Method::Mggp {
                 // The evolution's flags: a baseline would silently ignore them.

@@ -287,7 +287,8 @@ fn run(cli: Cli) -> Result<()> {
             }
             if frols_flags.any() && !uses_frols {
                 bail!(
-                    "--degree, --max-terms and --criterion need --method frols or --frols-candidate"
+                    "--degree, --max-terms, --criterion, --score, --sqrt-factors and \
+                     --simulation-window need --method frols or --frols-candidate"
                 );
             }
             if frols_candidate && !matches!(method, Method::Mggp) {

@@ -1265,10 +1265,14 @@ fn fit_frols_writes_the_library_baseline_that_every_subcommand_reads() {
     for (extra, needle) in [
         (
             vec!["--method", "mggp", "--degree", "2"],
-            "--degree, --max-terms and --criterion need --method frols",
+            "--simulation-window need --method frols",
         ),
         (
             vec!["--method", "arx", "--criterion", "bic"],
+            "need --method frols",
+        ),
+        (
+            vec!["--method", "mggp", "--score", "simulation"],
             "need --method frols",
         ),
         (
