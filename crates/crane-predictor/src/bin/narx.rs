@@ -14,7 +14,7 @@ use crane_predictor::model_file::{ModelKind, write_atomic};
 use crane_predictor::narx_file::{NarxModelFile, NarxStoredModel};
 use crane_predictor::paths::check_output;
 use gp_core::Symbol;
-use mggp::narx::frols::{FrolsConfig, fit_frols};
+use mggp::narx::frols::{FrolsConfig, TermScore, fit_frols};
 use mggp::narx::identify::{
     IdentifyConfig, Objective, SelectionRule, free_run_rms, identify_system,
 };
@@ -903,7 +903,16 @@ fn fit_frols_file(
             o.dependent(),
             o.ls_mse()
         );
-        println!("    # term                         ERR        ESR after");
+        // With the simulation-error score both columns are of the free run (module docs of
+        // `mggp::narx::frols`).
+        match fit.config().score {
+            TermScore::OneStepErr => {
+                println!("    # term                         ERR        ESR after")
+            }
+            TermScore::SimulationError => {
+                println!("    # term                         free ΔESR  free ESR after")
+            }
+        }
         for (i, step) in o.terms().iter().enumerate() {
             println!(
                 "  {:>3} {:<28} {:>10.4e} {:>10.4e}",

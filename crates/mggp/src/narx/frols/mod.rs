@@ -347,9 +347,12 @@ impl CheckedFrolsConfig {
 pub struct PathStep {
     /// The term chosen at this step.
     pub term: Monomial,
-    /// Its error reduction ratio: the fraction of `‖y‖²` it explains beyond the earlier terms.
+    /// Its error reduction ratio: the fraction of `‖y‖²` it explains beyond the earlier terms
+    /// (with [`TermScore::SimulationError`]: the decrease of the free-run `esr` at this step,
+    /// negative when the free run got worse).
     pub err: f64,
-    /// The error-to-signal ratio `‖r‖²/‖y‖² = 1 − ΣERR` after this step.
+    /// The error-to-signal ratio `‖r‖²/‖y‖² = 1 − ΣERR` after this step (with
+    /// [`TermScore::SimulationError`]: the free run's sum of squares over `‖y‖²`).
     pub esr: f64,
     /// The information criterion after this step (`None` for
     /// [`StopCriterion::ErrThreshold`] and [`StopCriterion::TermCap`]).
