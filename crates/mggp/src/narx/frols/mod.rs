@@ -573,26 +573,28 @@ fn fit_output(
 ) -> Result<FrolsOutput, NarxError> {
     let cols = reg.column_refs();
     let y = reg.target();
-    let roots: Vec<Vec<f64>> = if config.sqrt_factors {
-        cols.iter()
-            .map(|c| c.iter().map(|&x| psqrt(x)).collect())
-            .collect()
-    } else {
-        Vec::new()
-    };
     let set = if config.sqrt_factors {
         CandidateSet::with_sqrt(cols.len(), config.degree, config.constant)
     } else {
         CandidateSet::new(cols.len(), config.degree, config.constant)
     };
-    // The chunked products read the square roots as variables `n..2n`.
-    let product_cols: Vec<&[f64]> = cols
-        .iter()
-        .copied()
-        .chain(roots.iter().map(Vec::as_slice))
-        .collect();
     let sel = match config.score {
-        TermScore::OneStepErr => select(&set, &product_cols, y, config)?,
+        TermScore::OneStepErr => {
+            // The chunked products read the square roots as variables `n..2n`.
+            let roots: Vec<Vec<f64>> = if config.sqrt_factors {
+                cols.iter()
+                    .map(|c| c.iter().map(|&x| psqrt(x)).collect())
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            let product_cols: Vec<&[f64]> = cols
+                .iter()
+                .copied()
+                .chain(roots.iter().map(Vec::as_slice))
+                .collect();
+            select(&set, &product_cols, y, config)?
+        }
         TermScore::SimulationError => select_by_simulation(&set, reg, config)?,
     };
     let kept = match config.criterion {

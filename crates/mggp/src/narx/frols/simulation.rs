@@ -165,16 +165,17 @@ struct Basis {
     qy: Vec<f64>,
 }
 
-/// A candidate orthogonalised against the basis: its column of `R` and unit vector.
+/// A candidate orthogonalised against the basis: its column of `R`, unit vector and `q·y`.
 struct Orthogonal {
     r: Vec<f64>,
     q: Vec<f64>,
+    qy: f64,
 }
 
 impl Basis {
-    /// Orthogonalises `c` (modified Gram–Schmidt, twice); `None` when it is dependent on the
-    /// basis (`‖w‖ ≤ DEPENDENCE_RTOL·‖c‖`).
-    fn orthogonalise(&self, mut w: Vec<f64>) -> Option<Orthogonal> {
+    /// Orthogonalises `c` (modified Gram–Schmidt, twice) and projects the target `y` on it;
+    /// `None` when it is dependent on the basis (`‖w‖ ≤ DEPENDENCE_RTOL·‖c‖`).
+    fn orthogonalise(&self, mut w: Vec<f64>, y: &[f64]) -> Option<Orthogonal> {
         let cc = dot(&w, &w);
         let mut r = vec![0.0; self.q.len() + 1];
         for _ in 0..2 {
@@ -194,23 +195,22 @@ impl Basis {
         let norm = ww.sqrt();
         w.iter_mut().for_each(|v| *v /= norm);
         r[self.q.len()] = norm;
-        Some(Orthogonal { r, q: w })
+        let qy = dot(&w, y);
+        Some(Orthogonal { r, q: w, qy })
     }
 
     /// The least-squares coefficients of the basis' terms plus `extra` (back substitution
     /// of `R θ = Qᵀy`).
-    fn solve(&self, extra: Option<(&Orthogonal, f64)>) -> Vec<f64> {
+    fn solve(&self, extra: Option<&Orthogonal>) -> Vec<f64> {
         let k = self.q.len() + usize::from(extra.is_some());
         let col = |j: usize| -> &[f64] {
             match extra {
-                Some((o, _)) if j == self.q.len() => &o.r,
+                Some(o) if j == self.q.len() => &o.r,
                 _ => &self.r[j],
             }
         };
         let mut theta: Vec<f64> = self.qy.clone();
-        if let Some((_, qy)) = extra {
-            theta.push(qy);
-        }
+        theta.extend(extra.map(|o| o.qy));
         for j in (0..k).rev() {
             theta[j] /= col(j)[j];
             let t = theta[j];
@@ -221,8 +221,8 @@ impl Basis {
         theta
     }
 
-    fn push(&mut self, o: Orthogonal, y: &[f64]) {
-        self.qy.push(dot(&o.q, y));
+    fn push(&mut self, o: Orthogonal) {
+        self.qy.push(o.qy);
         self.r.push(o.r);
         self.q.push(o.q);
     }
@@ -293,9 +293,8 @@ pub(super) fn select_by_simulation(
                 if state[j] != State::Active {
                     return None;
                 }
-                let o = basis.orthogonalise(monomials[j].values(cols, n))?;
-                let qy = dot(&o.q, y);
-                let theta = basis.solve(Some((&o, qy)));
+                let o = basis.orthogonalise(monomials[j].values(cols, n), y)?;
+                let theta = basis.solve(Some(&o));
                 let own = sim.compile(&monomials[j]);
                 let terms: Vec<&SimTerm> = compiled.iter().chain(std::iter::once(&own)).collect();
                 let sse = sim.sse(&terms, &theta, &mut Vec::with_capacity(n));
@@ -319,7 +318,7 @@ pub(super) fn select_by_simulation(
         };
         state[j] = State::Chosen;
         compiled.push(sim.compile(&monomials[j]));
-        basis.push(o, y);
+        basis.push(o);
         let esr = sse / yy;
         path.push(PathStep {
             term: monomials[j].clone(),
@@ -402,10 +401,9 @@ mod tests {
         let mut terms = Vec::new();
         for j in [0, 3, 7, 2] {
             let o = basis
-                .orthogonalise(set.monomial(j).values(&cols, n))
+                .orthogonalise(set.monomial(j).values(&cols, n), reg.target())
                 .unwrap();
-            let qy = dot(&o.q, reg.target());
-            let theta = basis.solve(Some((&o, qy)));
+            let theta = basis.solve(Some(&o));
             terms.push(set.monomial(j));
             let (want, _) = least_squares_on(&terms, &cols, reg.target()).unwrap();
             for (a, b) in theta.iter().zip(&want) {
@@ -414,7 +412,7 @@ mod tests {
                     "{theta:?} vs {want:?}"
                 );
             }
-            basis.push(o, reg.target());
+            basis.push(o);
         }
         // A column dependent on the basis is refused.
         let twice: Vec<f64> = set
@@ -423,7 +421,7 @@ mod tests {
             .iter()
             .map(|v| 2.0 * v)
             .collect();
-        assert!(basis.orthogonalise(twice).is_none());
+        assert!(basis.orthogonalise(twice, reg.target()).is_none());
     }
 
     proptest! {
@@ -451,11 +449,16 @@ mod tests {
             let cols = reg.column_refs();
             let yy = dot(reg.target(), reg.target());
             prop_assert!(!out.path().is_empty());
+            // The training runs' bounds, as the selection uses, for every window.
+            let bounds = crate::narx::predict::DivergenceBounds::from_runs(&spec, &runs).unwrap();
             for k in 1..=out.path().len() {
                 let terms: Vec<Monomial> = out.path()[..k].iter().map(|s| s.term.clone()).collect();
                 let (coefs, _) = least_squares_on(&terms, &cols, reg.target()).unwrap();
                 let model = model_of(&terms, &coefs);
-                let p = Predictor::single(&spec, 0, &model).unwrap();
+                let p = Predictor::single(&spec, 0, &model)
+                    .unwrap()
+                    .with_divergence_bounds(bounds.clone())
+                    .unwrap();
                 // Each window is the free run of the samples from `lag` before it to its end.
                 let lag = p.max_lag();
                 let mut sse = 0.0;
@@ -470,10 +473,6 @@ mod tests {
                             outputs: vec![run.outputs[0][start..end].to_vec()],
                             constants: vec![],
                         };
-                        // The whole run's bounds, as the selection uses.
-                        let p = p.clone().with_divergence_bounds(
-                            crate::narx::predict::DivergenceBounds::from_runs(&spec, &runs).unwrap(),
-                        ).unwrap();
                         let free = p.simulate(&part).unwrap();
                         for (yh, y) in free.values[0].iter().zip(&part.outputs[0][free.first..]) {
                             sse += (y - yh) * (y - yh);
