@@ -15,15 +15,20 @@
 //! outputs, one entry per output of the specification (`mggp::narx::DivergenceBounds`);
 //! [`NarxModelFile::predictor`] judges a prediction diverged against it instead of against
 //! the range of the run being predicted, which would need that run's future measurements.
-//! A file without it (every version-1 file) falls back to the run's own range. Version 1
-//! files still load.
+//! A file without it (every version-1 file) falls back to the run's own range.
+//!
+//! `members` (added in version 3) makes the file a median ensemble
+//! (`mggp::narx::Ensemble`): each entry lists one further member's models, of the same
+//! outputs in the same order as `models` (the first member), over the same specification;
+//! the file predicts with the per-sample median of its members' predictions. Files of
+//! versions 1 and 2 still load.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use gp_core::text::{parse_infix, to_infix};
 use mggp::Model;
-use mggp::narx::{DivergenceBounds, NarxSpec, Predictor};
+use mggp::narx::{DivergenceBounds, Ensemble, NarxSpec, Predictor};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{PredictorError, read_text};
@@ -33,8 +38,9 @@ use crate::model_file::{ModelKind, check_bounds_version, parse_checked, write_at
 pub const NARX_FORMAT: &str = "narx-model";
 
 /// The version this build writes; it reads every version from
-/// [`NARX_OLDEST_FORMAT_VERSION`] to this one. Version 2 added `divergence_bounds`.
-pub const NARX_FORMAT_VERSION: u32 = 2;
+/// [`NARX_OLDEST_FORMAT_VERSION`] to this one. Version 2 added `divergence_bounds`,
+/// version 3 `members`.
+pub const NARX_FORMAT_VERSION: u32 = 3;
 
 /// The oldest version this build reads (version 1: no `divergence_bounds`).
 pub const NARX_OLDEST_FORMAT_VERSION: u32 = 1;
@@ -66,8 +72,11 @@ pub struct NarxModelFile {
     pub spec: NarxSpec,
     /// The sample time of the data, when known (seconds or the data's unit).
     pub sample_time: Option<f64>,
-    /// The models, at most one per output.
+    /// The models, at most one per output (the first member of an ensemble).
     pub models: Vec<NarxStoredModel>,
+    /// The further members of a median ensemble, each with a model of every output of
+    /// [`NarxModelFile::models`] in the same order; empty for a single model.
+    pub members: Vec<Vec<NarxStoredModel>>,
     /// The settings of the identification as recorded (`null` when none).
     pub settings: serde_json::Value,
     /// The master seed of the identification, if any.
@@ -92,6 +101,9 @@ struct FileJson {
     #[serde(default)]
     settings: serde_json::Value,
     models: Vec<ModelV1>,
+    /// Version 3 on: the further members of an ensemble.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    members: Vec<Vec<ModelV1>>,
     /// Version 2 on; checked by `DivergenceBounds`'s own deserialisation.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     divergence_bounds: Option<DivergenceBounds>,
@@ -130,15 +142,49 @@ impl NarxModelFile {
     /// As [`Predictor::new`] and [`Predictor::with_divergence_bounds`] (never for a file
     /// that passed [`NarxModelFile::check`]).
     pub fn predictor(&self) -> Result<Predictor<'_>, PredictorError> {
-        let predictor = Predictor::new(&self.spec, &self.pairs())?;
+        self.predictor_of(&self.models)
+    }
+
+    fn predictor_of<'m>(
+        &self,
+        models: &'m [NarxStoredModel],
+    ) -> Result<Predictor<'m>, PredictorError> {
+        let pairs: Vec<(usize, &Model)> = models.iter().map(|m| (m.output, &m.model)).collect();
+        let predictor = Predictor::new(&self.spec, &pairs)?;
         Ok(match &self.divergence_bounds {
             Some(b) => predictor.with_divergence_bounds(b.clone())?,
             None => predictor,
         })
     }
 
+    /// Every member's models, the first member ([`NarxModelFile::models`]) first.
+    pub fn all_members(&self) -> impl Iterator<Item = &[NarxStoredModel]> {
+        std::iter::once(self.models.as_slice()).chain(self.members.iter().map(Vec::as_slice))
+    }
+
+    /// Whether the file is an ensemble of more than one member.
+    pub fn is_ensemble(&self) -> bool {
+        !self.members.is_empty()
+    }
+
+    /// The file's predictor: the median ensemble of its members, each with the file's
+    /// divergence bounds as in [`NarxModelFile::predictor`]. A file of one member predicts
+    /// exactly as its [`NarxModelFile::predictor`].
+    ///
+    /// # Errors
+    /// As [`NarxModelFile::predictor`] (never for a file that passed
+    /// [`NarxModelFile::check`]).
+    pub fn ensemble(&self) -> Result<Ensemble<'_>, PredictorError> {
+        let members = self
+            .all_members()
+            .map(|m| self.predictor_of(m))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Ensemble::new(members)?)
+    }
+
     /// Checks that every model fits the specification, no output repeats, weights are
-    /// finite, the models form a predictor (a coupled model needs its partners) and the
+    /// finite, the models form a predictor (a coupled model needs its partners), every
+    /// further member predicts the outputs of `models` in the same order, and the
     /// divergence bounds, if any, have one entry per output of the specification.
     ///
     /// # Errors
@@ -155,43 +201,33 @@ impl NarxModelFile {
                 format!("{ts}, expected a finite value > 0"),
             ));
         }
-        for (i, m) in self.models.iter().enumerate() {
-            if m.output >= self.spec.outputs().len() {
+        self.check_models("models", &self.models)?;
+        for (j, member) in self.members.iter().enumerate() {
+            let field = format!("members[{j}]");
+            let outputs = |ms: &[NarxStoredModel]| ms.iter().map(|m| m.output).collect::<Vec<_>>();
+            if outputs(member) != outputs(&self.models) {
+                let names = |ms: &[NarxStoredModel]| {
+                    ms.iter()
+                        .map(|m| {
+                            self.spec
+                                .outputs()
+                                .get(m.output)
+                                .map_or("?", |c| c.name.as_str())
+                        })
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                };
                 return Err(invalid(
-                    format!("models[{i}].output"),
-                    "not an output of the spec",
-                ));
-            }
-            if self.models[..i].iter().any(|o| o.output == m.output) {
-                return Err(invalid(
-                    "models",
+                    field,
                     format!(
-                        "two models of output `{}`, expected at most one per output",
-                        self.spec.outputs()[m.output].name
+                        "models of [{}], expected the outputs of `models` in their order: [{}]",
+                        names(member),
+                        names(&self.models)
                     ),
                 ));
             }
-            let n = self.spec.regressors(m.output).len();
-            if let Some(v) = m
-                .model
-                .genes()
-                .iter()
-                .flat_map(|g| g.variables())
-                .find(|&v| usize::from(v) >= n)
-            {
-                return Err(invalid(
-                    format!("models[{i}].genes"),
-                    format!("variable {v} is outside the {n} regressors"),
-                ));
-            }
-            if !(m.model.bias().is_finite() && m.model.weights().iter().all(|w| w.is_finite())) {
-                return Err(invalid(
-                    format!("models[{i}].weights"),
-                    "a bias or weight is not finite",
-                ));
-            }
+            self.check_models(&field, member)?;
         }
-        Predictor::new(&self.spec, &self.pairs()).map_err(|e| invalid("models", e.to_string()))?;
         if let Some(b) = &self.divergence_bounds {
             let n = self.spec.outputs().len();
             if b.outputs().len() != n {
@@ -207,30 +243,76 @@ impl NarxModelFile {
         Ok(())
     }
 
+    /// The checks of [`NarxModelFile::check`] on one member's models, named `field`.
+    fn check_models(&self, field: &str, models: &[NarxStoredModel]) -> Result<(), PredictorError> {
+        for (i, m) in models.iter().enumerate() {
+            if m.output >= self.spec.outputs().len() {
+                return Err(invalid(
+                    format!("{field}[{i}].output"),
+                    "not an output of the spec",
+                ));
+            }
+            if models[..i].iter().any(|o| o.output == m.output) {
+                return Err(invalid(
+                    field,
+                    format!(
+                        "two models of output `{}`, expected at most one per output",
+                        self.spec.outputs()[m.output].name
+                    ),
+                ));
+            }
+            let n = self.spec.regressors(m.output).len();
+            if let Some(v) = m
+                .model
+                .genes()
+                .iter()
+                .flat_map(|g| g.variables())
+                .find(|&v| usize::from(v) >= n)
+            {
+                return Err(invalid(
+                    format!("{field}[{i}].genes"),
+                    format!("variable {v} is outside the {n} regressors"),
+                ));
+            }
+            if !(m.model.bias().is_finite() && m.model.weights().iter().all(|w| w.is_finite())) {
+                return Err(invalid(
+                    format!("{field}[{i}].weights"),
+                    "a bias or weight is not finite",
+                ));
+            }
+        }
+        let pairs: Vec<(usize, &Model)> = models.iter().map(|m| (m.output, &m.model)).collect();
+        Predictor::new(&self.spec, &pairs).map_err(|e| invalid(field, e.to_string()))?;
+        Ok(())
+    }
+
     /// The file as pretty JSON.
     ///
     /// # Errors
     /// As [`NarxModelFile::check`].
     pub fn to_json(&self) -> Result<String, PredictorError> {
         self.check()?;
-        let models = self
-            .models
-            .iter()
-            .map(|m| {
-                let ps = self.spec.regressors(m.output).primitive_set();
-                ModelV1 {
-                    output: self.spec.outputs()[m.output].name.clone(),
-                    genes: m.model.genes().iter().map(|g| to_infix(g, &ps)).collect(),
-                    bias: m.model.bias(),
-                    weights: m.model.weights().to_vec(),
-                    metrics: m
-                        .metrics
-                        .iter()
-                        .map(|(k, v)| (k.clone(), v.is_finite().then_some(*v)))
-                        .collect(),
-                }
-            })
-            .collect();
+        let json = |models: &[NarxStoredModel]| -> Vec<ModelV1> {
+            models
+                .iter()
+                .map(|m| {
+                    let ps = self.spec.regressors(m.output).primitive_set();
+                    ModelV1 {
+                        output: self.spec.outputs()[m.output].name.clone(),
+                        genes: m.model.genes().iter().map(|g| to_infix(g, &ps)).collect(),
+                        bias: m.model.bias(),
+                        weights: m.model.weights().to_vec(),
+                        metrics: m
+                            .metrics
+                            .iter()
+                            .map(|(k, v)| (k.clone(), v.is_finite().then_some(*v)))
+                            .collect(),
+                    }
+                })
+                .collect()
+        };
+        let models = json(&self.models);
+        let members = self.members.iter().map(|m| json(m)).collect();
         let file = FileJson {
             format: NARX_FORMAT.into(),
             version: NARX_FORMAT_VERSION,
@@ -240,6 +322,7 @@ impl NarxModelFile {
             seed: self.seed,
             settings: self.settings.clone(),
             models,
+            members,
             divergence_bounds: self.divergence_bounds.clone(),
         };
         let mut s =
@@ -273,6 +356,7 @@ impl NarxModelFile {
     /// let model = Model::new(vec![gene], 0.1, vec![0.1 + 0.2]);
     /// let file = NarxModelFile { kind: ModelKind::Mggp, spec, sample_time: Some(4.0),
     ///     models: vec![NarxStoredModel { output: 0, model, metrics: Default::default() }],
+    ///     members: vec![],
     ///     settings: serde_json::Value::Null, seed: Some(1), divergence_bounds: None };
     /// let text = file.to_json().unwrap();
     /// assert!(text.contains("pump(k-1) * level(k-1)"));
@@ -318,47 +402,25 @@ impl NarxModelFile {
             s.coupling(),
         )
         .map_err(|e| invalid("spec", e.to_string()))?;
-        let mut models = Vec::with_capacity(file.models.len());
-        for (i, m) in file.models.into_iter().enumerate() {
-            let output = spec.output_index(&m.output).ok_or_else(|| {
-                invalid(
-                    format!("models[{i}].output"),
-                    format!("`{}` is not an output of the spec", m.output),
-                )
-            })?;
-            let ps = spec.regressors(output).primitive_set();
-            let genes = m
-                .genes
-                .iter()
-                .enumerate()
-                .map(|(g, text)| {
-                    parse_infix(text, &ps).map_err(|e| {
-                        let shown: String = text.chars().take(60).collect();
-                        invalid(format!("models[{i}].genes[{g}]"), format!("`{shown}`: {e}"))
-                    })
-                })
-                .collect::<Result<Vec<_>, PredictorError>>()?;
-            if m.weights.len() != genes.len() {
-                return Err(invalid(
-                    format!("models[{i}].weights"),
-                    format!("{} weights for {} genes", m.weights.len(), genes.len()),
-                ));
-            }
-            models.push(NarxStoredModel {
-                output,
-                model: Model::new(genes, m.bias, m.weights),
-                metrics: m
-                    .metrics
-                    .into_iter()
-                    .map(|(k, v)| (k, v.unwrap_or(f64::NAN)))
-                    .collect(),
-            });
+        let models = stored_models(&spec, "models", file.models)?;
+        if version < 3 && !file.members.is_empty() {
+            return Err(invalid(
+                "members",
+                format!("not a field of format version {version} (added in version 3)"),
+            ));
         }
+        let members = file
+            .members
+            .into_iter()
+            .enumerate()
+            .map(|(j, m)| stored_models(&spec, &format!("members[{j}]"), m))
+            .collect::<Result<Vec<_>, _>>()?;
         let out = NarxModelFile {
             kind: file.kind,
             spec,
             sample_time: file.sample_time,
             models,
+            members,
             settings: file.settings,
             seed: file.seed,
             divergence_bounds: file.divergence_bounds,
@@ -382,6 +444,54 @@ impl NarxModelFile {
     pub fn load(path: &Path) -> Result<NarxModelFile, PredictorError> {
         Self::from_json_named(&read_text(path)?, path)
     }
+}
+
+/// The models of one member as read from a file, `field` naming it in errors.
+fn stored_models(
+    spec: &NarxSpec,
+    field: &str,
+    models: Vec<ModelV1>,
+) -> Result<Vec<NarxStoredModel>, PredictorError> {
+    let mut out = Vec::with_capacity(models.len());
+    for (i, m) in models.into_iter().enumerate() {
+        let output = spec.output_index(&m.output).ok_or_else(|| {
+            invalid(
+                format!("{field}[{i}].output"),
+                format!("`{}` is not an output of the spec", m.output),
+            )
+        })?;
+        let ps = spec.regressors(output).primitive_set();
+        let genes = m
+            .genes
+            .iter()
+            .enumerate()
+            .map(|(g, text)| {
+                parse_infix(text, &ps).map_err(|e| {
+                    let shown: String = text.chars().take(60).collect();
+                    invalid(
+                        format!("{field}[{i}].genes[{g}]"),
+                        format!("`{shown}`: {e}"),
+                    )
+                })
+            })
+            .collect::<Result<Vec<_>, PredictorError>>()?;
+        if m.weights.len() != genes.len() {
+            return Err(invalid(
+                format!("{field}[{i}].weights"),
+                format!("{} weights for {} genes", m.weights.len(), genes.len()),
+            ));
+        }
+        out.push(NarxStoredModel {
+            output,
+            model: Model::new(genes, m.bias, m.weights),
+            metrics: m
+                .metrics
+                .into_iter()
+                .map(|(k, v)| (k, v.unwrap_or(f64::NAN)))
+                .collect(),
+        });
+    }
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -414,12 +524,21 @@ mod tests {
                 ),
                 metrics: [("horizon_mse".to_string(), 0.01)].into_iter().collect(),
             })
+            .collect::<Vec<_>>();
+        // A second member: the same genes at other weights.
+        let member = models
+            .iter()
+            .map(|m: &NarxStoredModel| NarxStoredModel {
+                model: Model::new(m.model.genes().to_vec(), -0.5, vec![0.25, 1e-3, -1.0]),
+                ..m.clone()
+            })
             .collect();
         NarxModelFile {
             kind: ModelKind::Mggp,
             spec,
             sample_time: Some(0.5),
             models,
+            members: vec![member],
             settings: serde_json::json!({"population": 10}),
             seed: Some(3),
             divergence_bounds: Some(
@@ -438,6 +557,35 @@ mod tests {
         }
         .to_json()
         .unwrap()
+    }
+
+    /// Further members must predict the first member's outputs in its order, and only a
+    /// version-3 file may have them; the ensemble of a file predicts the median.
+    #[test]
+    fn members_are_checked_and_versioned() {
+        let text = valid_text();
+        let file = NarxModelFile::from_json(&text).unwrap();
+        assert!(file.is_ensemble());
+        let mut swapped = file.clone();
+        swapped.members[0].reverse();
+        let e = swapped.check().unwrap_err().to_string();
+        assert!(
+            e.contains("members[0]") && e.contains("[flow, level]"),
+            "{e}"
+        );
+        let mut short = file.clone();
+        short.members[0].pop();
+        assert!(short.check().is_err());
+        let v2 = text.replace("\"version\": 3", "\"version\": 2");
+        let e = NarxModelFile::from_json(&v2).unwrap_err().to_string();
+        assert!(e.contains("added in version 3"), "{e}");
+        let single = NarxModelFile {
+            members: vec![],
+            ..file.clone()
+        };
+        assert!(!single.is_ensemble());
+        assert!(!single.to_json().unwrap().contains("\"members\""));
+        assert_eq!(file.ensemble().unwrap().members().len(), 2);
     }
 
     #[test]

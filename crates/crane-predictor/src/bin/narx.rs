@@ -15,12 +15,10 @@ use crane_predictor::narx_file::{NarxModelFile, NarxStoredModel};
 use crane_predictor::paths::check_output;
 use gp_core::Symbol;
 use mggp::narx::frols::{FrolsConfig, TermScore, fit_frols};
-use mggp::narx::identify::{
-    IdentifyConfig, Objective, SelectionRule, free_run_rms, identify_system,
-};
+use mggp::narx::identify::{IdentifyConfig, Objective, SelectionRule, identify_system};
 use mggp::narx::{
-    ArxConfig, ArxGrid, Channel, Coupling, DEFAULT_DIVERGENCE_FACTOR, DivergenceBounds, Metrics,
-    NarxRun, NarxSpec, RunConstant, select_arx,
+    ArxConfig, ArxGrid, Channel, Coupling, DEFAULT_DIVERGENCE_FACTOR, DivergenceBounds, LagGrid,
+    Metrics, NarxRun, NarxSpec, RunConstant, embed_model, select_arx,
 };
 
 /// The most worker threads `--threads` starts (results do not depend on the number).
@@ -129,6 +127,13 @@ enum Command {
         /// Dead time of an input in samples, `NAME=N`: its lags are shifted to start at N.
         #[arg(long = "delay", value_name = "NAME=N")]
         delays: Vec<String>,
+        /// A median ensemble over a grid of lag sets: channel NAME keeps the first A, A+1, …,
+        /// B of its lags (`NAME=A..B`, or `NAME=N`); one model is identified at every
+        /// combination (same method, settings and seed) and the file predicts with the
+        /// per-sample median of their predictions. Repeat for several channels
+        /// (default: no ensemble).
+        #[arg(long = "ensemble-lags", value_name = "NAME=A..B")]
+        ensemble_lags: Vec<String>,
         /// Sample time of the data (recorded in the model file).
         #[arg(long)]
         ts: Option<f64>,
@@ -262,6 +267,7 @@ fn run(cli: Cli) -> Result<()> {
             validation,
             lags,
             delays,
+            ensemble_lags,
             ts,
             coupled,
             functions,
@@ -327,6 +333,19 @@ fn run(cli: Cli) -> Result<()> {
             if uses_frols {
                 check_candidates(&spec, frols_config.degree)?;
             }
+            let grid = parse_lag_grid(&ensemble_lags)?;
+            let member_specs = match &grid {
+                Some(grid) => {
+                    if matches!(method, Method::Arx) {
+                        bail!(
+                            "--ensemble-lags needs --method mggp or frols (the ARX fit chooses \
+                             its orders itself)"
+                        );
+                    }
+                    Some(grid.specs(&spec).context("--ensemble-lags")?)
+                }
+                None => None,
+            };
             // Every input is known before a file is opened: the output is checked before any
             // of them (the settings too) is read.
             let train = parse_data(&train)?;
@@ -393,12 +412,18 @@ fn run(cli: Cli) -> Result<()> {
                     "give no start of the objective",
                 )?;
             }
-            let file = match method {
-                Method::Mggp => fit_mggp(&spec, &train, &validation, &config)?,
-                Method::Arx => fit_arx(&spec, &train, &validation)?,
+            let fit = |spec: &NarxSpec| match method {
+                Method::Mggp => fit_mggp(spec, &train, &validation, &config),
+                Method::Arx => fit_arx(spec, &train, &validation),
                 Method::Frols => {
-                    fit_frols_file(&spec, &train, &frols_config, polish.then_some(&config))?
+                    fit_frols_file(spec, &train, &frols_config, polish.then_some(&config))
                 }
+            };
+            let file = match (&grid, member_specs) {
+                (Some(grid), Some(members)) => {
+                    fit_ensemble(&spec, grid, &members, &train, config.free_run_skip, fit)?
+                }
+                _ => fit(&spec)?,
             };
             let file = NarxModelFile {
                 sample_time: ts,
@@ -445,7 +470,31 @@ fn export_model(model: &Path, format: &str, name: Option<&str>) -> Result<()> {
         check_function_name(name, language).context("--name")?;
     }
     let file = load_model(model)?;
-    for m in &file.models {
+    let count = file.members.len() + 1;
+    if file.is_ensemble() {
+        let rule = format!(
+            "median ensemble of {count} members: the prediction is the per-sample median of \
+             the members' predictions, each member iterated on its own output"
+        );
+        println!(
+            "{}",
+            match language {
+                None if format == "text" => rule,
+                None => format!("% {rule}"),
+                Some(Language::C) => format!("/* {rule} */"),
+                Some(Language::Rust) => format!("// {rule}"),
+                Some(Language::StructuredText) => format!("(* {rule} *)"),
+            }
+        );
+    }
+    for (index, m) in file
+        .all_members()
+        .enumerate()
+        .flat_map(|(i, ms)| ms.iter().map(move |m| (i, m)))
+    {
+        if file.is_ensemble() && language.is_none() && format == "text" {
+            println!("member {} of {count}:", index + 1);
+        }
         let view = NarxExport {
             spec: &file.spec,
             output: m.output,
@@ -462,6 +511,12 @@ fn export_model(model: &Path, format: &str, name: Option<&str>) -> Result<()> {
             },
             str::to_string,
         );
+        // Each member's code is its own function: `NAME_1`, `NAME_2`, ...
+        let function = if file.is_ensemble() {
+            format!("{function}_{}", index + 1)
+        } else {
+            function
+        };
         // A generator's error (a terminal whose identifier would not compile) names the
         // file and the model.
         let code = |r: Result<String, crane_predictor::PredictorError>| {
@@ -739,6 +794,107 @@ fn check_finite_objective(output: &str, what: &str, values: &[(&str, f64)]) -> R
     Ok(())
 }
 
+/// `--ensemble-lags` as a grid (`None` when not given).
+fn parse_lag_grid(args: &[String]) -> Result<Option<LagGrid>> {
+    if args.is_empty() {
+        return Ok(None);
+    }
+    let counts = args
+        .iter()
+        .map(|arg| {
+            let (name, range) = key_value(arg, "--ensemble-lags")?;
+            let number = |t: &str| {
+                t.trim().parse::<usize>().with_context(|| {
+                    format!(
+                        "--ensemble-lags {}: `{}` is not a lag count",
+                        short(arg),
+                        short(t)
+                    )
+                })
+            };
+            let (a, b) = match range.split_once("..") {
+                Some((a, b)) => (number(a)?, number(b.trim_start_matches('='))?),
+                None => {
+                    let n = number(range)?;
+                    (n, n)
+                }
+            };
+            Ok((name.to_string(), a..=b))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Some(LagGrid::new(counts)))
+}
+
+/// Fits one model file per member specification with `fit`, embeds every member's models in
+/// `spec` and returns the median ensemble (the first member's file for everything but the
+/// models, with the grid recorded in its settings).
+fn fit_ensemble(
+    spec: &NarxSpec,
+    grid: &LagGrid,
+    members: &[NarxSpec],
+    train: &[NarxRun],
+    skip: usize,
+    fit: impl Fn(&NarxSpec) -> Result<NarxModelFile>,
+) -> Result<NarxModelFile> {
+    let mut files = Vec::with_capacity(members.len());
+    for (i, member) in members.iter().enumerate() {
+        let lags: Vec<String> = member
+            .inputs()
+            .iter()
+            .chain(member.outputs())
+            .map(|c| format!("{} {:?}", c.name, c.lags))
+            .collect();
+        println!(
+            "ensemble member {} of {}: lags {}",
+            i + 1,
+            members.len(),
+            lags.join(", ")
+        );
+        eprintln!("ensemble member {} of {}", i + 1, members.len());
+        let file = fit(member).with_context(|| format!("ensemble member {}", i + 1))?;
+        let embedded = file
+            .models
+            .iter()
+            .map(|m| {
+                Ok(NarxStoredModel {
+                    model: embed_model(member, spec, m.output, &m.model)?,
+                    ..m.clone()
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        files.push((file, embedded));
+    }
+    let mut all = files.into_iter();
+    let (first, models) = all.next().context("an ensemble needs a member")?;
+    let mut settings = first.settings.clone();
+    if let serde_json::Value::Object(map) = &mut settings {
+        map.insert(
+            "ensemble_lags".into(),
+            grid.counts()
+                .iter()
+                .map(|(name, r)| serde_json::json!({"channel": name, "from": r.start(), "to": r.end()}))
+                .collect(),
+        );
+    }
+    let file = NarxModelFile {
+        spec: spec.clone(),
+        models,
+        members: all.map(|(_, m)| m).collect(),
+        settings,
+        divergence_bounds: Some(DivergenceBounds::from_runs(spec, train)?),
+        ..first
+    };
+    let rms = file.ensemble()?.free_run_rms(train, skip)?;
+    for (m, r) in file.models.iter().zip(rms) {
+        println!(
+            "ensemble of {} members: training free-run RMS of {} after {skip} samples: {r:.6}",
+            members.len(),
+            spec.outputs()[m.output].name
+        );
+    }
+    Ok(file)
+}
+
 fn fit_mggp(
     spec: &NarxSpec,
     train: &[NarxRun],
@@ -799,6 +955,7 @@ fn fit_mggp(
         spec: spec.clone(),
         sample_time: None,
         models,
+        members: vec![],
         settings: serde_json::to_value(config)?,
         seed: Some(config.mggp.seed),
         divergence_bounds: Some(divergence_bounds),
@@ -871,6 +1028,7 @@ fn fit_arx(spec: &NarxSpec, train: &[NarxRun], validation: &[NarxRun]) -> Result
         spec: arx_spec,
         sample_time: None,
         models,
+        members: vec![],
         settings: serde_json::to_value(choice.config)?,
         seed: None,
         divergence_bounds: Some(divergence_bounds),
@@ -973,6 +1131,7 @@ fn fit_frols_file(
         spec: spec.clone(),
         sample_time: None,
         models,
+        members: vec![],
         settings: serde_json::json!({
             "frols": frols,
             "polish": polish.map(|c| serde_json::json!({
@@ -1017,7 +1176,8 @@ fn evaluate(model: &Path, data: &[String], steps: &[String], skip: usize) -> Res
     let data = parse_data(data)?;
     let file = load_model(model)?;
     let runs = load_runs(&file.spec, &data)?;
-    let predictor = file.predictor()?;
+    // A single model is an ensemble of one, predicted exactly as alone.
+    let predictor = file.ensemble()?;
     // The table is printed whole once every row is computed: an error prints no part of it.
     let mut table = String::from(
         "steps   output        RMS          NRMSE        FIT %      Theil        R²   diverged\n",
@@ -1093,7 +1253,7 @@ fn evaluate(model: &Path, data: &[String], steps: &[String], skip: usize) -> Res
         }
     }
     if steps.iter().any(|(_, k)| k.is_none()) {
-        let rms = free_run_rms(&predictor, &runs, skip)?;
+        let rms = predictor.free_run_rms(&runs, skip)?;
         for (m, r) in file.models.iter().zip(rms) {
             let _ = writeln!(
                 table,
@@ -1119,7 +1279,7 @@ fn predict(model: &Path, data: &str, steps: &str, out: &Path) -> Result<()> {
     )?;
     let file = load_model(model)?;
     let run = data.load(&file.spec)?;
-    let predictor = file.predictor()?;
+    let predictor = file.ensemble()?;
     let series = match k {
         None => predictor.simulate(&run)?,
         Some(k) => predictor.k_step(&run, k)?,

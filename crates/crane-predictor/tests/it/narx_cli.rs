@@ -430,3 +430,131 @@ fn the_frols_candidate_joins_the_front_of_a_generic_fit() {
         "MGGP {rm}, FROLS {rf}"
     );
 }
+
+/// The rows `k → predicted value` of a `narx predict` CSV of one output.
+fn predicted(path: &std::path::Path) -> std::collections::BTreeMap<usize, f64> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[0].parse().unwrap(), f[2].parse().unwrap())
+        })
+        .collect()
+}
+
+/// `fit --ensemble-lags` identifies one model per lag set of the grid; the file's k-step
+/// prediction is, sample by sample, the median of the predictions of the same fits made one
+/// by one at those lags (k-step values do not depend on where the free run starts). Export
+/// writes every member; a bad grid is one clear error and writes nothing.
+#[test]
+fn a_lag_grid_ensemble_predicts_the_median_of_its_members() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = fixture("cascaded-tanks/dataBenchmark.csv");
+    let d = d.to_str().unwrap();
+    let train = format!("{d}:0..800,u=uEst,y=yEst");
+    let test = format!("{d},u=uVal,y=yVal");
+    let frols = |lags_u: &str, lags_y: &str, out: &std::path::Path, extra: &[&str]| {
+        let mut args = narx_fit(
+            &train,
+            &[
+                "--lags",
+                lags_u,
+                "--lags",
+                lags_y,
+                "--method",
+                "frols",
+                "--degree",
+                "2",
+                "--max-terms",
+                "8",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        );
+        args.extend_from_slice(extra);
+        NARX.ok(&args)
+    };
+    let model = dir.path().join("ensemble.json");
+    let grid = ["--ensemble-lags", "u=2..3", "--ensemble-lags", "y=1..2"];
+    let table = frols("u=1..3", "y=1..2", &model, &grid);
+    assert!(
+        table.contains("ensemble member 4 of 4: lags u [1, 2, 3], y [1, 2]"),
+        "{table}"
+    );
+    assert!(
+        table.contains("ensemble of 4 members: training free-run RMS of y"),
+        "{table}"
+    );
+    let file = crane_predictor::narx_file::NarxModelFile::load(&model).unwrap();
+    assert_eq!(file.members.len(), 3);
+    assert_eq!(file.spec.inputs()[0].lags, vec![1, 2, 3]);
+    let predict = |model: &std::path::Path, out: &std::path::Path| {
+        NARX.ok(&[
+            "predict",
+            "--model",
+            model.to_str().unwrap(),
+            "--data",
+            &test,
+            "--steps",
+            "5",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        predicted(out)
+    };
+    let ensemble = predict(&model, &dir.path().join("ensemble.csv"));
+    let mut singles = Vec::new();
+    for (i, (u, y)) in [
+        ("u=1..2", "y=1..1"),
+        ("u=1..2", "y=1..2"),
+        ("u=1..3", "y=1..1"),
+        ("u=1..3", "y=1..2"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let m = dir.path().join(format!("m{i}.json"));
+        frols(u, y, &m, &[]);
+        singles.push(predict(&m, &dir.path().join(format!("m{i}.csv"))));
+    }
+    assert_eq!(ensemble.len(), 1024 - 3 - 4);
+    for (k, v) in &ensemble {
+        let mut at: Vec<f64> = singles.iter().map(|s| s[k]).collect();
+        at.sort_by(f64::total_cmp);
+        let median = 0.5 * (at[1] + at[2]);
+        assert!(
+            (v - median).abs() <= 1e-12 * median.abs().max(1.0),
+            "k = {k}: {v} vs {median}"
+        );
+    }
+    let m = model.to_str().unwrap();
+    let text = NARX.ok(&["export", "--model", m]);
+    assert!(text.starts_with("median ensemble of 4 members"), "{text}");
+    assert!(text.contains("member 4 of 4:"), "{text}");
+    let c = NARX.ok(&["export", "--model", m, "--format", "c"]);
+    assert!(c.starts_with("/* median ensemble of 4 members"), "{c}");
+    assert!(c.contains("narx_y_1(") && c.contains("narx_y_4("), "{c}");
+    // Bad grids: nothing is written.
+    let out = dir.path().join("bad.json");
+    for (extra, want) in [
+        (vec!["--ensemble-lags", "u=0..2"], "u=0..2 (3 lags)"),
+        (vec!["--ensemble-lags", "u=2..9"], "u=2..9 (3 lags)"),
+        (vec!["--ensemble-lags", "w=1..2"], "`w`"),
+        (vec!["--ensemble-lags", "u=two"], "`two` is not a lag count"),
+        (
+            vec!["--ensemble-lags", "u=1", "--method", "arx"],
+            "--ensemble-lags needs --method mggp or frols",
+        ),
+    ] {
+        let mut args = narx_fit(
+            &train,
+            &["--lags", "u=1..3", "--out", out.to_str().unwrap()],
+        );
+        args.extend_from_slice(&extra);
+        let e = NARX.fails(&args);
+        assert!(e.contains(want), "{extra:?}: {e}");
+        assert!(!out.exists());
+    }
+}

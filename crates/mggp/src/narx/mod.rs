@@ -55,6 +55,7 @@
 
 mod arx;
 mod data;
+mod ensemble;
 mod error;
 mod fitness;
 pub mod frols;
@@ -67,6 +68,7 @@ mod tune;
 
 pub use arx::{ArxChoice, ArxConfig, ArxGrid, ArxModel, ArxOrders, fit_arx, select_arx};
 pub use data::{NarxRun, Regressors, RowIndex, validate_runs};
+pub use ensemble::{Ensemble, LagGrid, MAX_GRID_MEMBERS, embed_model};
 pub use error::NarxError;
 pub use fitness::{FitnessReport, HorizonFitness, RefineFilter};
 pub use metrics::{

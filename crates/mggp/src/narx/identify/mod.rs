@@ -81,7 +81,7 @@ use crate::narx::fitness::{HorizonFitness, RefineFilter};
 use crate::narx::frols::{FrolsConfig, fit_frols_output};
 use crate::narx::metrics::{MetricsSummary, mse};
 use crate::narx::objective::HorizonConfig;
-use crate::narx::predict::{DivergenceBounds, Predictor, StartSelection};
+use crate::narx::predict::{DivergenceBounds, PredictedSeries, Predictor, StartSelection};
 use crate::narx::spec::{Coupling, NarxSpec};
 
 /// Largest horizon `P` [`IdentifyConfig::validate`] accepts (as many steps as a run has at
@@ -1030,15 +1030,32 @@ pub fn free_run_rms(
     runs: &[NarxRun],
     skip: usize,
 ) -> Result<Vec<f64>, NarxError> {
-    let slots = predictor.outputs().len();
+    pooled_free_run_rms(
+        predictor.outputs().len(),
+        predictor.max_lag(),
+        runs,
+        skip,
+        |run| predictor.simulate(run),
+    )
+}
+
+/// [`free_run_rms`] of any free-run `simulate` with `slots` models predicting from
+/// `max_lag` (a single predictor's, an ensemble's).
+pub(crate) fn pooled_free_run_rms(
+    slots: usize,
+    max_lag: usize,
+    runs: &[NarxRun],
+    skip: usize,
+    simulate: impl Fn(&NarxRun) -> Result<PredictedSeries, NarxError>,
+) -> Result<Vec<f64>, NarxError> {
     let mut sum = vec![0.0; slots];
     let mut count = 0usize;
     for run in runs {
-        let from = skip.max(predictor.max_lag());
+        let from = skip.max(max_lag);
         if run.len() <= from {
             continue;
         }
-        let series = predictor.simulate(run)?;
+        let series = simulate(run)?;
         let offset = from - series.first;
         for (slot, s) in sum.iter_mut().enumerate() {
             let measured = series.measured(run, slot);
@@ -1054,8 +1071,7 @@ pub fn free_run_rms(
         return Err(NarxError::NoData {
             reason: format!(
                 "no run has a sample past the initialisation window of {skip} samples and the \
-                 largest lag {}",
-                predictor.max_lag()
+                 largest lag {max_lag}"
             ),
         });
     }
