@@ -433,14 +433,29 @@ mod tests {
 
     #[test]
     fn median_counts_nan_above_every_number() {
-        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
-        assert_eq!(median(&mut [4.0, 1.0, 2.0, 3.0]), 2.5);
-        assert_eq!(median(&mut [f64::NAN, 1.0, 5.0]), 5.0);
-        assert_eq!(median(&mut [f64::INFINITY, 1.0, 5.0]), 5.0);
+        assert_eq!(median(&mut [3.0, 1.0, 2.0]).to_bits(), 2.0f64.to_bits());
+        assert_eq!(
+            median(&mut [4.0, 1.0, 2.0, 3.0]).to_bits(),
+            2.5f64.to_bits()
+        );
+        assert_eq!(
+            median(&mut [f64::NAN, 1.0, 5.0]).to_bits(),
+            5.0f64.to_bits()
+        );
+        assert_eq!(
+            median(&mut [f64::INFINITY, 1.0, 5.0]).to_bits(),
+            5.0f64.to_bits()
+        );
         assert!(median(&mut [f64::NAN, f64::NAN, 5.0]).is_nan());
-        assert_eq!(median(&mut [f64::NAN, 1.0, 2.0, 5.0]), 3.5);
+        assert_eq!(
+            median(&mut [f64::NAN, 1.0, 2.0, 5.0]).to_bits(),
+            3.5f64.to_bits()
+        );
         assert!(median(&mut [f64::NAN, 1.0, f64::NAN, 5.0]).is_nan());
-        assert_eq!(median(&mut [f64::NAN, 1.0, 2.0, 5.0, 9.0]), 5.0);
+        assert_eq!(
+            median(&mut [f64::NAN, 1.0, 2.0, 5.0, 9.0]).to_bits(),
+            5.0f64.to_bits()
+        );
     }
 
     #[test]
