@@ -558,3 +558,59 @@ fn a_lag_grid_ensemble_predicts_the_median_of_its_members() {
         assert!(!out.exists());
     }
 }
+
+/// The Cascaded Tanks protocol (train on the whole estimation record, free run of the test
+/// record scored after its 50-sample initialisation window): the 15-member median ensemble
+/// of simulation-error FROLS models over `u(k-1..2..6)`, `y(k-1..1..3)` simulates the test
+/// record below every published black-box figure (GRU 0.396 V), with nothing chosen on the
+/// test record. Measured 0.3465 V; the single model at the largest lags gives 0.4025 V.
+#[test]
+fn the_cascaded_tanks_ensemble_is_below_the_published_black_box_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = fixture("cascaded-tanks/dataBenchmark.csv");
+    let d = d.to_str().unwrap();
+    let train = format!("{d}:0..1024,u=uEst,y=yEst");
+    let test = format!("{d},u=uVal,y=yVal");
+    let model = dir.path().join("ensemble.json");
+    let m = model.to_str().unwrap();
+    let fit = |extra: &[&str]| {
+        let mut args = narx_fit(
+            &train,
+            &[
+                "--method",
+                "frols",
+                "--score",
+                "simulation",
+                "--criterion",
+                "aic",
+                "--polish",
+                "--objective",
+                "free-run",
+                "--lags",
+                "u=1..6",
+                "--lags",
+                "y=1..3",
+                "--ts",
+                "4",
+                "--out",
+                m,
+            ],
+        );
+        args.extend_from_slice(extra);
+        NARX.ok(&args);
+        let scores = NARX.ok(&["evaluate", "--model", m, "--data", &test, "--skip", "50"]);
+        scores
+            .lines()
+            .find_map(|l| l.strip_prefix("free-run RMS of y after 50 samples: "))
+            .expect(&scores)
+            .parse::<f64>()
+            .unwrap()
+    };
+    let single = fit(&[]);
+    let ensemble = fit(&["--ensemble-lags", "u=2..6", "--ensemble-lags", "y=1..3"]);
+    assert!(ensemble < 0.39, "ensemble {ensemble} V");
+    assert!(
+        ensemble < single,
+        "ensemble {ensemble} V, single {single} V"
+    );
+}
