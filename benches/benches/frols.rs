@@ -175,31 +175,42 @@ fn bench(c: &mut Criterion) {
 /// thread of the process) and wall time. `Throughput::Elements` = the rows of all free runs
 /// the selection simulates (Σ over steps of the active candidates × rows), so the figure is
 /// per simulated row.
-fn frols_simulation(c: &mut Criterion) {
+/// The Cascaded Tanks fixture's estimation (`test = false`) or test record as a run.
+fn tanks_run(test: bool) -> NarxRun {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../fixtures/cascaded-tanks/dataBenchmark.csv"
     );
     let text = std::fs::read_to_string(path).expect("the Cascaded Tanks fixture");
     let (mut u, mut y) = (Vec::new(), Vec::new());
+    let (cu, cy) = if test { (1, 3) } else { (0, 2) };
     for line in text.lines().skip(1).filter(|l| !l.trim().is_empty()) {
         let f: Vec<&str> = line.trim_end().split(',').collect();
-        u.push(f[0].parse::<f64>().expect("uEst is a number"));
-        y.push(f[2].parse::<f64>().expect("yEst is a number"));
+        u.push(f[cu].parse::<f64>().expect("u is a number"));
+        y.push(f[cy].parse::<f64>().expect("y is a number"));
     }
-    let spec = NarxSpec::new(
+    NarxRun {
+        name: if test { "test" } else { "est" }.into(),
+        inputs: vec![u],
+        outputs: vec![y],
+        constants: vec![],
+    }
+}
+
+/// Lags `u(k-1..6)`, `y(k-1..3)` of the Cascaded Tanks benches.
+fn tanks_spec() -> NarxSpec {
+    NarxSpec::new(
         vec![Channel::new("u", 1..=6)],
         vec![Channel::new("y", 1..=3)],
         vec![],
         Coupling::Uncoupled,
     )
-    .unwrap();
-    let runs = vec![NarxRun {
-        name: "est".into(),
-        inputs: vec![u],
-        outputs: vec![y],
-        constants: vec![],
-    }];
+    .unwrap()
+}
+
+fn frols_simulation(c: &mut Criterion) {
+    let spec = tanks_spec();
+    let runs = vec![tanks_run(false)];
     let config = FrolsConfig {
         degree: 3,
         max_terms: TERMS,
@@ -342,9 +353,54 @@ fn process_cpu_time() -> Option<Duration> {
     Some(Duration::from_nanos(ns))
 }
 
+/// The free run of a median ensemble (`mggp::narx::Ensemble`) of the 15 simulation-error
+/// FROLS models over the lag grid `u(k-1..2..6)` × `y(k-1..1..3)` (AIC, not polished) on the
+/// Cascaded Tanks test record, against the free run of one of them alone.
+/// `Throughput::Elements` = simulated rows of all members (members × rows), so the figure is
+/// per member row.
+fn ensemble_simulation(c: &mut Criterion) {
+    use mggp::narx::{Ensemble, LagGrid, Predictor, embed_model};
+    let spec = tanks_spec();
+    let train = vec![tanks_run(false)];
+    let test = tanks_run(true);
+    let config = FrolsConfig {
+        score: TermScore::SimulationError,
+        ..FrolsConfig::default()
+    }
+    .validate()
+    .unwrap();
+    let members = LagGrid::new(vec![("u".into(), 2..=6), ("y".into(), 1..=3)])
+        .specs(&spec)
+        .unwrap();
+    let models: Vec<_> = members
+        .iter()
+        .map(|m| {
+            let fit = fit_frols(m, &train, &config).unwrap();
+            embed_model(m, &spec, 0, fit.outputs()[0].model()).unwrap()
+        })
+        .collect();
+    let predictors: Vec<_> = models
+        .iter()
+        .map(|m| Predictor::single(&spec, 0, m).unwrap())
+        .collect();
+    let single = predictors[predictors.len() - 1].clone();
+    let ensemble = Ensemble::new(predictors).unwrap();
+    let rows = (test.len() - spec.max_lag()) as u64;
+    let mut g = c.benchmark_group("ensemble_simulation");
+    g.throughput(Throughput::Elements(rows * members.len() as u64));
+    g.bench_function("cascaded_tanks_15_members", |b| {
+        b.iter(|| black_box(ensemble.simulate(black_box(&test)).unwrap()))
+    });
+    g.throughput(Throughput::Elements(rows));
+    g.bench_function("cascaded_tanks_one_member", |b| {
+        b.iter(|| black_box(single.simulate(black_box(&test)).unwrap()))
+    });
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = benches::config().sample_size(10);
-    targets = bench, frols_candidate, frols_simulation
+    targets = bench, frols_candidate, frols_simulation, ensemble_simulation
 }
 criterion_main!(benches);

@@ -420,9 +420,15 @@ fn run(cli: Cli) -> Result<()> {
                 }
             };
             let file = match (&grid, member_specs) {
-                (Some(grid), Some(members)) => {
-                    fit_ensemble(&spec, grid, &members, &train, config.free_run_skip, fit)?
-                }
+                (Some(grid), Some(members)) => fit_ensemble(
+                    &spec,
+                    grid,
+                    &members,
+                    &train,
+                    &validation,
+                    config.free_run_skip,
+                    fit,
+                )?,
                 _ => fit(&spec)?,
             };
             let file = NarxModelFile {
@@ -833,6 +839,7 @@ fn fit_ensemble(
     grid: &LagGrid,
     members: &[NarxSpec],
     train: &[NarxRun],
+    validation: &[NarxRun],
     skip: usize,
     fit: impl Fn(&NarxSpec) -> Result<NarxModelFile>,
 ) -> Result<NarxModelFile> {
@@ -884,13 +891,19 @@ fn fit_ensemble(
         divergence_bounds: Some(DivergenceBounds::from_runs(spec, train)?),
         ..first
     };
-    let rms = file.ensemble()?.free_run_rms(train, skip)?;
-    for (m, r) in file.models.iter().zip(rms) {
-        println!(
-            "ensemble of {} members: training free-run RMS of {} after {skip} samples: {r:.6}",
-            members.len(),
-            spec.outputs()[m.output].name
-        );
+    let ensemble = file.ensemble()?;
+    for (what, runs) in [("training", train), ("validation", validation)] {
+        if runs.is_empty() {
+            continue;
+        }
+        let rms = ensemble.free_run_rms(runs, skip)?;
+        for (m, r) in file.models.iter().zip(rms) {
+            println!(
+                "ensemble of {} members: {what} free-run RMS of {} after {skip} samples: {r:.6}",
+                members.len(),
+                spec.outputs()[m.output].name
+            );
+        }
     }
     Ok(file)
 }
