@@ -12,6 +12,7 @@
 use std::ops::RangeInclusive;
 
 use gp_core::{Symbol, Tree};
+use rayon::prelude::*;
 
 use super::data::NarxRun;
 use super::error::NarxError;
@@ -347,12 +348,13 @@ impl<'a> Ensemble<'a> {
 
     fn median_of(
         &self,
-        predict: impl Fn(&Predictor<'a>) -> Result<PredictedSeries, NarxError>,
+        predict: impl Fn(&Predictor<'a>) -> Result<PredictedSeries, NarxError> + Sync,
     ) -> Result<PredictedSeries, NarxError> {
+        // Members on rayon, gathered in member order: the same result at any thread count.
         let mut series = self
             .members
-            .iter()
-            .map(predict)
+            .par_iter()
+            .map(&predict)
             .collect::<Result<Vec<_>, _>>()?;
         if series.len() == 1 {
             return Ok(series.swap_remove(0));
@@ -500,6 +502,46 @@ mod tests {
         let r = run(60);
         assert_eq!(e.simulate(&r).unwrap(), p.simulate(&r).unwrap());
         assert_eq!(e.k_step(&r, 3).unwrap(), p.k_step(&r, 3).unwrap());
+    }
+
+    /// The members run on rayon; the median is the same at any thread count.
+    #[test]
+    fn the_median_does_not_depend_on_the_thread_count() {
+        let full = spec(3, 2);
+        let models: Vec<Model> = (0..5)
+            .map(|i| {
+                let w = 0.1 * i as f64;
+                Model::new(
+                    vec![
+                        Tree::leaf(Symbol::Var(3)),
+                        Tree::from_postfix(&[Symbol::Var(0), Symbol::Var(4), Symbol::Mul]).unwrap(),
+                    ],
+                    0.01 * w,
+                    vec![0.7 + w, 0.3 - w],
+                )
+            })
+            .collect();
+        let ensemble = Ensemble::new(
+            models
+                .iter()
+                .map(|m| Predictor::single(&full, 0, m).unwrap())
+                .collect(),
+        )
+        .unwrap();
+        let r = run(120);
+        let at = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| {
+                    (
+                        ensemble.simulate(&r).unwrap(),
+                        ensemble.k_step(&r, 4).unwrap(),
+                    )
+                })
+        };
+        assert_eq!(at(1), at(3));
     }
 
     #[test]
