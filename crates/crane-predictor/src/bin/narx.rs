@@ -477,20 +477,21 @@ fn export_model(model: &Path, format: &str, name: Option<&str>) -> Result<()> {
     }
     let file = load_model(model)?;
     let count = file.members.len() + 1;
+    // A line of text as a comment of the format (plain for `text`).
+    let comment = |text: String| match language {
+        None if format == "text" => text,
+        None => format!("% {text}"),
+        Some(Language::C) => format!("/* {text} */"),
+        Some(Language::Rust) => format!("// {text}"),
+        Some(Language::StructuredText) => format!("(* {text} *)"),
+    };
     if file.is_ensemble() {
-        let rule = format!(
-            "median ensemble of {count} members: the prediction is the per-sample median of \
-             the members' predictions, each member iterated on its own output"
-        );
         println!(
             "{}",
-            match language {
-                None if format == "text" => rule,
-                None => format!("% {rule}"),
-                Some(Language::C) => format!("/* {rule} */"),
-                Some(Language::Rust) => format!("// {rule}"),
-                Some(Language::StructuredText) => format!("(* {rule} *)"),
-            }
+            comment(format!(
+                "median ensemble of {count} members: the prediction is the per-sample median \
+                 of the members' predictions, each member iterated on its own output"
+            ))
         );
     }
     for (index, m) in file
@@ -498,8 +499,8 @@ fn export_model(model: &Path, format: &str, name: Option<&str>) -> Result<()> {
         .enumerate()
         .flat_map(|(i, ms)| ms.iter().map(move |m| (i, m)))
     {
-        if file.is_ensemble() && language.is_none() && format == "text" {
-            println!("member {} of {count}:", index + 1);
+        if file.is_ensemble() {
+            println!("{}", comment(format!("member {} of {count}:", index + 1)));
         }
         let view = NarxExport {
             spec: &file.spec,
@@ -896,13 +897,19 @@ fn fit_ensemble(
         if runs.is_empty() {
             continue;
         }
-        let rms = ensemble.free_run_rms(runs, skip)?;
-        for (m, r) in file.models.iter().zip(rms) {
-            println!(
-                "ensemble of {} members: {what} free-run RMS of {} after {skip} samples: {r:.6}",
-                members.len(),
-                spec.outputs()[m.output].name
-            );
+        // A score the fits did not need never costs the fitted members.
+        match ensemble.free_run_rms(runs, skip) {
+            Ok(rms) => {
+                for (m, r) in file.models.iter().zip(rms) {
+                    println!(
+                        "ensemble of {} members: {what} free-run RMS of {} after {skip} \
+                         samples: {r:.6}",
+                        members.len(),
+                        spec.outputs()[m.output].name
+                    );
+                }
+            }
+            Err(e) => eprintln!("warning: no {what} free-run RMS of the ensemble: {e}"),
         }
     }
     Ok(file)
