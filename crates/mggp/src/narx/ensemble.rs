@@ -544,6 +544,87 @@ mod tests {
         assert_eq!(at(1), at(3));
     }
 
+    /// A coupled pair: every member iterates its two models jointly; the ensemble's value
+    /// of each output is the median of the members' values of that output.
+    #[test]
+    fn a_coupled_pair_is_the_median_per_output() {
+        let full = NarxSpec::new(
+            vec![Channel::new("u", 1..=2)],
+            vec![Channel::new("a", 1..=2), Channel::new("b", 1..=2)],
+            vec![],
+            Coupling::Coupled,
+        )
+        .unwrap();
+        let members = LagGrid::new(vec![("a".into(), 1..=2), ("b".into(), 1..=2)])
+            .specs(&full)
+            .unwrap();
+        assert_eq!(members.len(), 4);
+        // Member i: a(k) = c·a(k-1) + 0.1·b(k-1) + u(k-1), b(k) = 0.5·a(k-1) + (0.2 + 0.1i)·u(k-2),
+        // written over each member's own regressors (u lags, then a's, then b's).
+        let models: Vec<Vec<Model>> = members
+            .iter()
+            .enumerate()
+            .map(|(i, m)| {
+                let r = m.regressors(0);
+                let at = |t| u16::try_from(r.index_of(t).unwrap()).unwrap();
+                let a1 = at(crate::narx::Term::Output { channel: 0, lag: 1 });
+                let b1 = at(crate::narx::Term::Output { channel: 1, lag: 1 });
+                let c = 0.3 + 0.1 * i as f64;
+                let a = Model::new(
+                    vec![
+                        Tree::leaf(Symbol::Var(a1)),
+                        Tree::leaf(Symbol::Var(b1)),
+                        Tree::leaf(Symbol::Var(0)),
+                    ],
+                    0.0,
+                    vec![c, 0.1, 1.0],
+                );
+                let b = Model::new(
+                    vec![Tree::leaf(Symbol::Var(a1)), Tree::leaf(Symbol::Var(1))],
+                    0.0,
+                    vec![0.5, 0.2 + 0.1 * i as f64],
+                );
+                vec![
+                    embed_model(m, &full, 0, &a).unwrap(),
+                    embed_model(m, &full, 1, &b).unwrap(),
+                ]
+            })
+            .collect();
+        let predictors: Vec<Predictor<'_>> = models
+            .iter()
+            .map(|ms| Predictor::new(&full, &[(0, &ms[0]), (1, &ms[1])]).unwrap())
+            .collect();
+        let n = 60;
+        let u: Vec<f64> = (0..n).map(|k| ((k * 5 % 9) as f64 - 4.0) / 4.0).collect();
+        let run = NarxRun {
+            name: "pair".into(),
+            inputs: vec![u.clone()],
+            outputs: vec![
+                u.iter().map(|v| 2.0 * v).collect(),
+                u.iter().map(|v| v - 1.0).collect(),
+            ],
+            constants: vec![],
+        };
+        let alone: Vec<PredictedSeries> = predictors
+            .iter()
+            .map(|p| p.simulate(&run).unwrap())
+            .collect();
+        let together = Ensemble::new(predictors).unwrap().simulate(&run).unwrap();
+        assert_eq!(together.outputs, vec![0, 1]);
+        for slot in 0..2 {
+            for i in 0..together.len() {
+                let mut v: Vec<f64> = alone.iter().map(|s| s.values[slot][i]).collect();
+                v.sort_by(f64::total_cmp);
+                let m = 0.5 * (v[1] + v[2]);
+                assert_eq!(
+                    together.values[slot][i].to_bits(),
+                    m.to_bits(),
+                    "slot {slot}, i {i}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn members_must_agree_on_outputs_and_lag() {
         let m = Model::new(vec![Tree::leaf(Symbol::Var(0))], 0.0, vec![1.0]);
