@@ -56,14 +56,11 @@ fn plan_runs(role: Role) -> Vec<NarxRun> {
 fn bench(c: &mut Criterion) {
     let spec = spec();
     let runs = plan_runs(Role::Train);
+    // Degree 3 with the constant, the defaults.
     let config = FrolsConfig {
-        degree: 3,
         max_terms: TERMS,
         criterion: StopCriterion::TermCap,
-        constant: true,
-        score: TermScore::OneStepErr,
-        sqrt_factors: false,
-        simulation_window: None,
+        ..FrolsConfig::default()
     }
     .validate()
     .unwrap();
@@ -211,14 +208,12 @@ fn tanks_spec() -> NarxSpec {
 fn frols_simulation(c: &mut Criterion) {
     let spec = tanks_spec();
     let runs = vec![tanks_run(false)];
+    // Degree 3 with the constant, the defaults.
     let config = FrolsConfig {
-        degree: 3,
         max_terms: TERMS,
         criterion: StopCriterion::TermCap,
-        constant: true,
         score: TermScore::SimulationError,
-        sqrt_factors: false,
-        simulation_window: None,
+        ..FrolsConfig::default()
     }
     .validate()
     .unwrap();

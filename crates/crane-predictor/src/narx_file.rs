@@ -130,7 +130,7 @@ fn invalid(field: impl Into<String>, message: impl Into<String>) -> PredictorErr
 impl NarxModelFile {
     /// The models as `(output, model)` pairs, for [`Predictor::new`].
     pub fn pairs(&self) -> Vec<(usize, &Model)> {
-        self.models.iter().map(|m| (m.output, &m.model)).collect()
+        pairs_of(&self.models)
     }
 
     /// A predictor of every stored output, iterated jointly; with the file's
@@ -149,8 +149,7 @@ impl NarxModelFile {
         &self,
         models: &'m [NarxStoredModel],
     ) -> Result<Predictor<'m>, PredictorError> {
-        let pairs: Vec<(usize, &Model)> = models.iter().map(|m| (m.output, &m.model)).collect();
-        let predictor = Predictor::new(&self.spec, &pairs)?;
+        let predictor = Predictor::new(&self.spec, &pairs_of(models))?;
         Ok(match &self.divergence_bounds {
             Some(b) => predictor.with_divergence_bounds(b.clone())?,
             None => predictor,
@@ -281,8 +280,7 @@ impl NarxModelFile {
                 ));
             }
         }
-        let pairs: Vec<(usize, &Model)> = models.iter().map(|m| (m.output, &m.model)).collect();
-        Predictor::new(&self.spec, &pairs).map_err(|e| invalid(field, e.to_string()))?;
+        Predictor::new(&self.spec, &pairs_of(models)).map_err(|e| invalid(field, e.to_string()))?;
         Ok(())
     }
 
@@ -444,6 +442,11 @@ impl NarxModelFile {
     pub fn load(path: &Path) -> Result<NarxModelFile, PredictorError> {
         Self::from_json_named(&read_text(path)?, path)
     }
+}
+
+/// One member's models as `(output, model)` pairs, for [`Predictor::new`].
+fn pairs_of(models: &[NarxStoredModel]) -> Vec<(usize, &Model)> {
+    models.iter().map(|m| (m.output, &m.model)).collect()
 }
 
 /// The models of one member as read from a file, `field` naming it in errors.

@@ -844,7 +844,9 @@ fn fit_ensemble(
     skip: usize,
     fit: impl Fn(&NarxSpec) -> Result<NarxModelFile>,
 ) -> Result<NarxModelFile> {
-    let mut files = Vec::with_capacity(members.len());
+    // The first member's file gives everything but the models.
+    let mut first = None;
+    let mut fitted = Vec::with_capacity(members.len());
     for (i, member) in members.iter().enumerate() {
         let lags: Vec<String> = member
             .inputs()
@@ -860,20 +862,22 @@ fn fit_ensemble(
         );
         eprintln!("ensemble member {} of {}", i + 1, members.len());
         let file = fit(member).with_context(|| format!("ensemble member {}", i + 1))?;
-        let embedded = file
-            .models
-            .iter()
-            .map(|m| {
-                Ok(NarxStoredModel {
-                    model: embed_model(member, spec, m.output, &m.model)?,
-                    ..m.clone()
+        fitted.push(
+            file.models
+                .iter()
+                .map(|m| {
+                    Ok(NarxStoredModel {
+                        model: embed_model(member, spec, m.output, &m.model)?,
+                        ..m.clone()
+                    })
                 })
-            })
-            .collect::<Result<Vec<_>>>()?;
-        files.push((file, embedded));
+                .collect::<Result<Vec<_>>>()?,
+        );
+        first.get_or_insert(file);
     }
-    let mut all = files.into_iter();
-    let (first, models) = all.next().context("an ensemble needs a member")?;
+    let first = first.context("an ensemble needs a member")?;
+    let mut fitted = fitted.into_iter();
+    let models = fitted.next().context("an ensemble needs a member")?;
     let mut settings = first.settings.clone();
     if let serde_json::Value::Object(map) = &mut settings {
         map.insert(
@@ -887,7 +891,7 @@ fn fit_ensemble(
     let file = NarxModelFile {
         spec: spec.clone(),
         models,
-        members: all.map(|(_, m)| m).collect(),
+        members: fitted.collect(),
         settings,
         divergence_bounds: Some(DivergenceBounds::from_runs(spec, train)?),
         ..first
@@ -1203,15 +1207,19 @@ fn evaluate(model: &Path, data: &[String], steps: &[String], skip: usize) -> Res
         "steps   output        RMS          NRMSE        FIT %      Theil        R²   diverged\n",
     );
     for (step, k) in &steps {
+        // Every output of a run comes from one prediction (of every member of an ensemble).
+        let predicted = runs
+            .iter()
+            .map(|run| match k {
+                None => predictor.simulate(run),
+                Some(k) => predictor.k_step(run, *k),
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         for (slot, m) in file.models.iter().enumerate() {
             let (mut y, mut yhat, mut diverged) = (Vec::new(), Vec::new(), 0usize);
             // (run, diverged samples, first diverged k) of each run that diverged.
             let mut diverged_runs: Vec<(&str, usize, usize)> = Vec::new();
-            for run in &runs {
-                let series = match k {
-                    None => predictor.simulate(run)?,
-                    Some(k) => predictor.k_step(run, *k)?,
-                };
+            for (run, series) in runs.iter().zip(&predicted) {
                 let measured = series.measured(run, slot);
                 let from = skip.saturating_sub(series.first).min(measured.len());
                 let (mut n, mut first) = (0usize, None);
