@@ -5,6 +5,7 @@ use gp_core::Limits;
 use serde::{Deserialize, Serialize};
 
 use crate::error::MggpError;
+use crate::local_search::LocalSearch;
 
 /// Largest population [`MggpConfig::validate`] accepts.
 pub const MAX_POPULATION: usize = 1_000_000;
@@ -78,6 +79,9 @@ pub struct MggpConfig {
     pub complexity: ComplexityMeasure,
     /// Master seed of every random stream of the run.
     pub seed: u64,
+    /// The coefficient local search of every new individual's constants
+    /// ([`LocalSearch`]; off by default).
+    pub local_search: LocalSearch,
 }
 
 impl Default for MggpConfig {
@@ -98,6 +102,7 @@ impl Default for MggpConfig {
             reproduction: 0.0,
             complexity: ComplexityMeasure::Nodes,
             seed: 0,
+            local_search: LocalSearch::default(),
         }
     }
 }
@@ -185,6 +190,13 @@ impl MggpConfig {
             if v > limit {
                 return bad(field, v.to_string(), expected);
             }
+        }
+        if !c.local_search.is_off() && c.local_search.max_rows == 0 {
+            return bad(
+                "local_search.max_rows",
+                "0".into(),
+                "at least 1 when the local search is on",
+            );
         }
         for (field, v) in [
             ("max_genes", c.max_genes),

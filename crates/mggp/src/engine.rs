@@ -35,6 +35,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::{CheckedConfig, ComplexityMeasure};
 use crate::error::MggpError;
 use crate::fitness::{Candidate, Evaluation, Fitness, OneStepMse};
+use crate::local_search::{self, Subset};
 use crate::model::Model;
 use crate::variation::{draw_event, random_individual, vary};
 use crate::weights::{LsFit, least_squares};
@@ -327,6 +328,8 @@ pub struct Engine<'a, F> {
     ps: &'a PrimitiveSet,
     data: Dataset<'a>,
     fitness: &'a F,
+    /// The rows of the coefficient local search (`None` when it is off).
+    subset: Option<Subset>,
     pop: Vec<Individual>,
     generation: usize,
     counts: EvaluationCounts,
@@ -373,12 +376,20 @@ impl<'a, F: Fitness> Engine<'a, F> {
             })
             .collect();
         let mut times = PhaseTimes::default();
-        let (pop, counts) = evaluate_all(genes, &[], config, data, fitness, &mut times);
+        let subset = (!c.local_search.is_off())
+            .then(|| Subset::new(data.columns, data.target, c.local_search.max_rows));
+        let ctx = Context {
+            config,
+            data,
+            subset: subset.as_ref(),
+        };
+        let (pop, counts) = evaluate_all(genes, &[], &ctx, fitness, &mut times);
         Ok(Engine {
             config,
             ps,
             data,
             fitness,
+            subset,
             pop,
             generation: 0,
             counts,
@@ -409,14 +420,12 @@ impl<'a, F: Fitness> Engine<'a, F> {
             .map(|slot| make_offspring(&mut stream(c.seed, &[g, slot]), pop, &ranking, ps, config))
             .collect();
         self.times.variation += t0.elapsed();
-        let (children, counts) = evaluate_all(
-            offspring,
-            pop,
+        let ctx = Context {
             config,
-            self.data,
-            self.fitness,
-            &mut self.times,
-        );
+            data: self.data,
+            subset: self.subset.as_ref(),
+        };
+        let (children, counts) = evaluate_all(offspring, pop, &ctx, self.fitness, &mut self.times);
         let t0 = Instant::now();
         self.counts = counts;
         self.total += counts;
@@ -635,18 +644,26 @@ fn same_genes(a: &[Tree], b: &[Tree]) -> bool {
     a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.same_as(y))
 }
 
+/// What the evaluation of new individuals reads.
+struct Context<'c> {
+    config: &'c CheckedConfig,
+    data: Dataset<'c>,
+    subset: Option<&'c Subset>,
+}
+
 /// Evaluates new individuals: an individual whose gene list equals a parent's (or an
 /// earlier sibling's) reuses that evaluation, being the same model; the others get their
-/// gene outputs through the cache (seeded with the genes of `population`), least squares in
-/// parallel, then one [`Fitness::evaluate_batch`] call, all in slot order.
+/// gene outputs through the cache (seeded with the genes of `population`), the coefficient
+/// local search (when on) and least squares in parallel, then one
+/// [`Fitness::evaluate_batch`] call, all in slot order.
 fn evaluate_all<F: Fitness>(
     genes: Vec<Vec<Tree>>,
     population: &[Individual],
-    config: &CheckedConfig,
-    data: Dataset<'_>,
+    ctx: &Context<'_>,
     fitness: &F,
     times: &mut PhaseTimes,
 ) -> (Vec<Individual>, EvaluationCounts) {
+    let data = ctx.data;
     let t0 = Instant::now();
     let rows = data.target.len();
     let mut counts = EvaluationCounts::default();
@@ -719,9 +736,9 @@ fn evaluate_all<F: Fitness>(
     for (t, o) in todo.iter().zip(computed) {
         cache.insert(t.structural_hash(), t, o);
     }
-    let prepared: Vec<Prepared> = fresh_genes
+    let prepared: Vec<(Prepared, u64)> = fresh_genes
         .par_iter()
-        .map(|g| {
+        .map_init(Evaluator::new, |ev, g| {
             let outputs: Vec<Arc<[f64]>> = g
                 .iter()
                 .map(|t| {
@@ -732,9 +749,15 @@ fn evaluate_all<F: Fitness>(
                     )
                 })
                 .collect();
-            prepare(g.clone(), outputs, data)
+            let drawn = prepare(g.clone(), outputs, data);
+            match ctx.subset {
+                Some(subset) => improve_constants(drawn, subset, ctx, ev),
+                None => (drawn, 0),
+            }
         })
         .collect();
+    counts.node_evaluations += prepared.iter().map(|(_, n)| n).sum::<u64>();
+    let prepared: Vec<Prepared> = prepared.into_iter().map(|(p, _)| p).collect();
     let refs: Vec<Vec<&[f64]>> = prepared
         .iter()
         .map(|p| p.outputs.iter().map(|o| &o[..]).collect())
@@ -762,11 +785,13 @@ fn evaluate_all<F: Fitness>(
     );
     drop(candidates);
     drop(refs);
-    let fresh: Vec<Individual> = prepared
-        .into_iter()
+    let finished: Vec<(Individual, u64)> = prepared
+        .into_par_iter()
         .zip(evaluations)
-        .map(|(p, ev)| finish(p, ev, config))
+        .map_init(Evaluator::new, |eval, (p, ev)| finish(p, ev, ctx, eval))
         .collect();
+    counts.node_evaluations += finished.iter().map(|(_, n)| n).sum::<u64>();
+    let fresh: Vec<Individual> = finished.into_iter().map(|(i, _)| i).collect();
     let individuals: Vec<Individual> = sources
         .iter()
         .map(|s| match *s {
@@ -807,11 +832,59 @@ fn prepare(mut genes: Vec<Tree>, mut outputs: Vec<Arc<[f64]>>, data: Dataset<'_>
     }
 }
 
-/// Checks and sanitises the fitness's answer, and measures the complexity.
-fn finish(p: Prepared, mut ev: Evaluation, config: &CheckedConfig) -> Individual {
+/// The coefficient local search of one prepared individual (see [`crate::LocalSearch`]):
+/// its constants tuned on the subset, kept when the least-squares fit on all rows improves.
+/// Returns the individual to use and the node evaluations spent on its tuned genes.
+fn improve_constants(
+    drawn: Prepared,
+    subset: &Subset,
+    ctx: &Context<'_>,
+    ev: &mut Evaluator,
+) -> (Prepared, u64) {
+    let settings = &ctx.config.config().local_search;
+    if !local_search::has_constants(&drawn.genes) {
+        return (drawn, 0);
+    }
+    let Some(tuned) = local_search::tune(&drawn.genes, &drawn.fit, subset, settings) else {
+        return (drawn, 0);
+    };
+    let rows = ctx.data.target.len();
+    let mut work = 0;
+    let outputs: Vec<Arc<[f64]>> = tuned
+        .iter()
+        .zip(&drawn.genes)
+        .zip(&drawn.outputs)
+        .map(|((t, d), o)| {
+            if t.same_as(d) {
+                Arc::clone(o)
+            } else {
+                work += (t.len() * rows) as u64;
+                let mut out = vec![0.0; rows];
+                ev.eval_into(t, ctx.data.columns, &mut out);
+                Arc::from(out)
+            }
+        })
+        .collect();
+    let candidate = prepare(tuned, outputs, ctx.data);
+    if candidate.fit.mse < drawn.fit.mse {
+        (candidate, work)
+    } else {
+        (drawn, work)
+    }
+}
+
+/// Checks and sanitises the fitness's answer, takes the genes it tuned (evaluating them on
+/// the training rows again), and measures the complexity. Returns the individual and the
+/// node evaluations spent on replaced genes.
+fn finish(
+    p: Prepared,
+    mut ev: Evaluation,
+    ctx: &Context<'_>,
+    eval: &mut Evaluator,
+) -> (Individual, u64) {
     let Prepared {
-        genes,
-        outputs,
+        mut genes,
+        mut outputs,
         fit,
     } = p;
     assert_eq!(
@@ -829,19 +902,44 @@ fn finish(p: Prepared, mut ev: Evaluation, config: &CheckedConfig) -> Individual
     } else {
         f64::INFINITY
     };
-    let complexity = match config.config().complexity {
+    let mut work = 0;
+    if let Some(tuned) = ev.genes.take() {
+        assert_eq!(
+            tuned.len(),
+            genes.len(),
+            "Fitness::evaluate returned {} tuned genes for {} genes",
+            tuned.len(),
+            genes.len()
+        );
+        if error.is_finite() {
+            let rows = ctx.data.target.len();
+            for (i, t) in tuned.into_iter().enumerate() {
+                if !t.same_as(&genes[i]) {
+                    work += (t.len() * rows) as u64;
+                    let mut out = vec![0.0; rows];
+                    eval.eval_into(&t, ctx.data.columns, &mut out);
+                    outputs[i] = Arc::from(out);
+                    genes[i] = t;
+                }
+            }
+        }
+    }
+    let complexity = match ctx.config.config().complexity {
         ComplexityMeasure::Nodes => genes.iter().map(Tree::len).sum(),
         ComplexityMeasure::Expressional => genes
             .iter()
             .map(|g| g.nodes().iter().map(|n| n.len()).sum::<usize>())
             .sum(),
     };
-    Individual {
-        genes,
-        outputs,
-        bias: ev.bias,
-        weights: ev.weights,
-        error,
-        complexity,
-    }
+    (
+        Individual {
+            genes,
+            outputs,
+            bias: ev.bias,
+            weights: ev.weights,
+            error,
+            complexity,
+        },
+        work,
+    )
 }

@@ -36,15 +36,25 @@ pub struct Evaluation {
     pub bias: f64,
     /// One weight per gene of [`Candidate::genes`].
     pub weights: Vec<f64>,
+    /// Genes that replace the candidate's in the population (Lamarckian local search: the
+    /// same genes with tuned constants), one per gene of [`Candidate::genes`]; `None` keeps
+    /// the candidate's genes. The engine evaluates replaced genes on the training rows again.
+    pub genes: Option<Vec<Tree>>,
 }
 
 impl Evaluation {
     /// The least-squares parameters with `error`.
     pub fn from_fit(fit: &LsFit, error: f64) -> Evaluation {
+        Evaluation::new(error, fit.bias, fit.weights.clone())
+    }
+
+    /// An evaluation that keeps the candidate's genes.
+    pub fn new(error: f64, bias: f64, weights: Vec<f64>) -> Evaluation {
         Evaluation {
             error,
-            bias: fit.bias,
-            weights: fit.weights.clone(),
+            bias,
+            weights,
+            genes: None,
         }
     }
 }

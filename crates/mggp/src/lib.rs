@@ -31,6 +31,7 @@ mod config;
 mod engine;
 mod error;
 mod fitness;
+mod local_search;
 mod model;
 pub mod narx;
 pub mod variation;
@@ -46,5 +47,6 @@ pub use engine::{
 };
 pub use error::MggpError;
 pub use fitness::{Candidate, Evaluation, Fitness, OneStepMse};
+pub use local_search::{DEFAULT_LOCAL_SEARCH_ROWS, LocalSearch};
 pub use model::Model;
 pub use weights::{CONSTANT_RTOL, LsFit, RANK_RTOL, SEMI_NORMAL_MIN_DIAG, least_squares};

@@ -22,6 +22,7 @@
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
+use gp_core::Tree;
 use nlls::LevenbergMarquardt;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -32,6 +33,7 @@ use super::metrics::variance;
 use super::objective::{HorizonConfig, HorizonObjective, refine};
 use super::predict::DivergenceBounds;
 use super::spec::NarxSpec;
+use super::tune::tune_constants;
 use crate::fitness::{Candidate, Evaluation, Fitness};
 use crate::model::Model;
 
@@ -92,6 +94,23 @@ impl std::fmt::Display for RefineFilter {
             RefineFilter::OneStepNmseBelow(t) => write!(f, "one-step MSE ≤ {t} · var(y)"),
         }
     }
+}
+
+/// Which candidates of a generation LM refines first (at most the refine limit of them,
+/// among those that pass the [`RefineFilter`] and whose objective at their least-squares
+/// weights is finite).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RefineOrder {
+    /// The lowest objective at the least-squares weights first (ties to the earlier).
+    #[default]
+    Screened,
+    /// The lowest one-step least-squares MSE first (ties to the lower screened objective):
+    /// the structures that fit the data best, whatever their weights do when iterated. An
+    /// iterated objective at one-step weights hides what LM can make of a structure — the
+    /// FROLS model of Cascaded Tanks free-runs at 0.45 V with its least-squares weights and
+    /// at 0.13 V once refined —, and the one-step fit is a better guess of it.
+    OneStep,
 }
 
 /// Work done by a [`HorizonFitness`] so far (times are summed over threads).
@@ -155,6 +174,10 @@ pub struct HorizonFitness<'a> {
     refine_limit: usize,
     /// Bounds fixed beforehand; `None`: from `runs`.
     divergence_bounds: Option<DivergenceBounds>,
+    /// Whether a refinement tunes the constants inside the genes too ([`tune_constants`]).
+    tune_constants: bool,
+    /// Which candidates are refined first.
+    refine_order: RefineOrder,
     counters: Counters,
 }
 
@@ -173,8 +196,18 @@ impl<'a> HorizonFitness<'a> {
             filter: RefineFilter::default(),
             refine_limit: usize::MAX,
             divergence_bounds: None,
+            tune_constants: false,
+            refine_order: RefineOrder::default(),
             counters: Counters::default(),
         }
+    }
+
+    /// Whether a refinement also tunes the numeric constants inside the genes
+    /// ([`tune_constants`]: LM over bias, weights and constants) and hands the tuned genes back
+    /// to the population; off by default (bias and weights only, [`refine`]).
+    pub fn with_constant_tuning(mut self, on: bool) -> Self {
+        self.tune_constants = on;
+        self
     }
 
     /// Sets the LM solver settings.
@@ -193,6 +226,12 @@ impl<'a> HorizonFitness<'a> {
     /// filter, the paper's rule; 0: none).
     pub fn with_refine_limit(mut self, limit: usize) -> Self {
         self.refine_limit = limit;
+        self
+    }
+
+    /// Which candidates of a batch are refined first (see [`RefineOrder`]).
+    pub fn with_refine_order(mut self, order: RefineOrder) -> Self {
+        self.refine_order = order;
         self
     }
 
@@ -272,11 +311,16 @@ impl<'a> HorizonFitness<'a> {
     fn refine(&self, model: &Model) -> Option<(f64, Model)> {
         let t0 = Instant::now();
         self.counters.refined.fetch_add(1, Ordering::Relaxed);
-        let out = self
-            .objective(model)
-            .ok()
-            .and_then(|o| refine(model, &o, &self.lm).ok())
-            .map(|(m, r)| (r.final_cost, m));
+        let out = if self.tune_constants && model.inner_constants().iter().len() > 0 {
+            tune_constants(self, model, &self.lm)
+                .ok()
+                .map(|(m, r)| (r.final_cost, m))
+        } else {
+            self.objective(model)
+                .ok()
+                .and_then(|o| refine(model, &o, &self.lm).ok())
+                .map(|(m, r)| (r.final_cost, m))
+        };
         add_time(&self.counters.refinement_nanos, t0);
         out
     }
@@ -307,11 +351,14 @@ fn model_of(c: &Candidate<'_>) -> Model {
     Model::new(c.genes.to_vec(), c.fit.bias, c.fit.weights.clone())
 }
 
-fn evaluation(error: f64, m: &Model) -> Evaluation {
+/// The evaluation of `m`, a refinement of candidate genes `genes`: `m`'s genes go back to
+/// the population when the refinement changed them (tuned constants).
+fn evaluation(error: f64, m: &Model, genes: &[Tree]) -> Evaluation {
+    let changed =
+        m.genes().len() != genes.len() || m.genes().iter().zip(genes).any(|(a, b)| !a.same_as(b));
     Evaluation {
-        error,
-        bias: m.bias(),
-        weights: m.weights().to_vec(),
+        genes: changed.then(|| m.genes().to_vec()),
+        ..Evaluation::new(error, m.bias(), m.weights().to_vec())
     }
 }
 
@@ -322,7 +369,7 @@ impl Fitness for HorizonFitness<'_> {
             &model_of(c),
             one_step_nmse(c, variance(c.target.iter().copied())),
         );
-        evaluation(error, &m)
+        evaluation(error, &m, c.genes)
     }
 
     fn evaluate_batch(&self, candidates: &[Candidate<'_>]) -> Vec<Evaluation> {
@@ -346,18 +393,23 @@ impl Fitness for HorizonFitness<'_> {
             })
             .collect();
         order.sort_by(|&a, &b| screened[a].total_cmp(&screened[b]).then(a.cmp(&b)));
+        if self.refine_order == RefineOrder::OneStep {
+            // Stable order: ties in one-step MSE keep the screened order.
+            order.sort_by(|&a, &b| candidates[a].fit.mse.total_cmp(&candidates[b].fit.mse));
+        }
         order.truncate(self.refine_limit);
         let refined: Vec<Option<(f64, Model)>> =
             order.par_iter().map(|&i| self.refine(&models[i])).collect();
         let mut out: Vec<Evaluation> = models
             .iter()
             .zip(&screened)
-            .map(|(m, &e)| evaluation(e, m))
+            .zip(candidates)
+            .map(|((m, &e), c)| evaluation(e, m, c.genes))
             .collect();
         for (&i, r) in order.iter().zip(refined) {
             // A failed refinement keeps the least-squares evaluation.
             if let Some((e, m)) = r {
-                out[i] = evaluation(e, &m);
+                out[i] = evaluation(e, &m, candidates[i].genes);
             }
         }
         out

@@ -70,7 +70,7 @@ pub use arx::{ArxChoice, ArxConfig, ArxGrid, ArxModel, ArxOrders, fit_arx, selec
 pub use data::{NarxRun, Regressors, RowIndex, validate_runs};
 pub use ensemble::{Ensemble, LagGrid, MAX_GRID_MEMBERS, embed_model};
 pub use error::NarxError;
-pub use fitness::{FitnessReport, HorizonFitness, RefineFilter};
+pub use fitness::{FitnessReport, HorizonFitness, RefineFilter, RefineOrder};
 pub use metrics::{
     Metrics, MetricsSummary, fit_percent, mse, normalized_mse, r_squared, theil_inequality,
 };

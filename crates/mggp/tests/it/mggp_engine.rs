@@ -198,11 +198,7 @@ impl Fitness for ShiftedMae {
             })
             .sum::<f64>()
             / n as f64;
-        Evaluation {
-            error: mae,
-            bias,
-            weights: c.fit.weights.clone(),
-        }
+        Evaluation::new(mae, bias, c.fit.weights.clone())
     }
 }
 
@@ -238,11 +234,7 @@ struct AlwaysInf;
 
 impl Fitness for AlwaysInf {
     fn evaluate(&self, c: &Candidate<'_>) -> Evaluation {
-        Evaluation {
-            error: f64::INFINITY,
-            bias: f64::NAN,
-            weights: vec![f64::NAN; c.genes.len()],
-        }
+        Evaluation::new(f64::INFINITY, f64::NAN, vec![f64::NAN; c.genes.len()])
     }
 }
 
@@ -511,4 +503,111 @@ fn ephemeral_constants_reach_the_evaluated_genes_and_the_front() {
     let none = CountingConstants::default();
     with_data(&q, |d| run(&config, &q.ps, d, &none, Control::default())).unwrap();
     assert_eq!(none.constants.load(Ordering::Relaxed), 0);
+}
+
+/// `y = 2·sqrt(x + 1.7) − 0.5·x` over `x ∈ [0, 4]` with `+ − × sqrt` and constants: the
+/// offset inside the root needs a tuned constant.
+fn offset_problem() -> Problem {
+    let mut p = Problem::new(1, 120, 0.0, 4.0, |x| 2.0 * (x[0] + 1.7).sqrt() - 0.5 * x[0]);
+    p.ps = PrimitiveSet::new(["x0"])
+        .with_functions(&[Symbol::Add, Symbol::Sub, Symbol::Mul, Symbol::Sqrt])
+        .with_constants(gp_core::ConstantSpec {
+            weight: 1.0,
+            low: -1.0,
+            high: 1.0,
+        });
+    p
+}
+
+#[test]
+fn the_local_search_tunes_constants_and_never_does_worse_than_the_draw() {
+    let p = offset_problem();
+    let run_with = |iterations: usize, threads: usize| {
+        let config = MggpConfig {
+            local_search: mggp::LocalSearch {
+                iterations,
+                max_rows: 64,
+            },
+            ..small(3)
+        }
+        .validate()
+        .unwrap();
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| with_data(&p, |d| symbolic_regression(&config, &p.ps, d)).unwrap())
+    };
+    let off = run_with(0, 1);
+    let on = run_with(10, 1);
+    let best = |r: &MggpResult| r.best().unwrap().error;
+    assert!(
+        best(&on) < 1e-3 * best(&off),
+        "local search {} against none {}",
+        best(&on),
+        best(&off)
+    );
+    assert!(best(&on) < 1e-12, "{}", best(&on));
+    // Tuned genes are what the population holds: the front's models predict their error.
+    for m in &on.front {
+        let refs = p.refs();
+        let pred = m.model.predict(&refs);
+        let mse = pred
+            .iter()
+            .zip(&p.target)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f64>()
+            / p.target.len() as f64;
+        approx::assert_relative_eq!(mse, m.error, max_relative = 1e-6, epsilon = 1e-18);
+    }
+    // Deterministic at any thread count.
+    assert_eq!(fingerprint(&on), fingerprint(&run_with(10, 3)));
+}
+
+/// One-step MSE after moving every constant of a candidate to 1.0 (a stand-in for a local
+/// search of its own): the engine must take the genes it returns.
+struct ConstantsToOne;
+
+impl Fitness for ConstantsToOne {
+    fn evaluate(&self, c: &Candidate<'_>) -> Evaluation {
+        let genes: Vec<gp_core::Tree> = c
+            .genes
+            .iter()
+            .map(|g| {
+                let mut t = g.clone();
+                for (i, s) in g.symbols().enumerate() {
+                    if matches!(s, Symbol::Const(_)) {
+                        t = t.with_symbol(i, Symbol::Const(1.0));
+                    }
+                }
+                t
+            })
+            .collect();
+        Evaluation {
+            genes: Some(genes),
+            ..Evaluation::from_fit(c.fit, c.fit.mse)
+        }
+    }
+}
+
+#[test]
+fn genes_a_fitness_returns_replace_the_candidates() {
+    let p = offset_problem();
+    let config = small(5).validate().unwrap();
+    let r = with_data(&p, |d| {
+        run(&config, &p.ps, d, &ConstantsToOne, Control::default())
+    })
+    .unwrap();
+    let constants: Vec<f64> = r
+        .front
+        .iter()
+        .flat_map(|m| m.model.genes())
+        .flat_map(|g| g.symbols())
+        .filter_map(|s| match s {
+            Symbol::Const(c) => Some(c),
+            _ => None,
+        })
+        .collect();
+    assert!(!constants.is_empty(), "the front holds no constant");
+    assert!(constants.iter().all(|&c| c.to_bits() == 1.0_f64.to_bits()), "{constants:?}");
 }

@@ -59,7 +59,7 @@ mod weighting;
 use std::ops::ControlFlow;
 use std::time::{Duration, Instant};
 
-use gp_core::{Symbol, Tree};
+use gp_core::{ConstantSpec, Symbol, Tree};
 use nlls::LevenbergMarquardt;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -77,7 +77,7 @@ use crate::engine::{Control, Dataset, GenerationStats, PhaseTimes};
 use crate::model::Model;
 use crate::narx::data::{NarxRun, Regressors, validate_runs};
 use crate::narx::error::NarxError;
-use crate::narx::fitness::{HorizonFitness, RefineFilter};
+use crate::narx::fitness::{HorizonFitness, RefineFilter, RefineOrder};
 use crate::narx::frols::{FrolsConfig, fit_frols_output};
 use crate::narx::metrics::{MetricsSummary, mse};
 use crate::narx::objective::HorizonConfig;
@@ -157,6 +157,14 @@ pub struct IdentifyConfig {
     pub mggp: MggpConfig,
     /// The function set of the genes (default: the paper's `+ − × aq`).
     pub functions: Vec<Symbol>,
+    /// Ephemeral random constants among the genes' terminals (default: none, the paper's
+    /// terminal set). With [`MggpConfig::local_search`] on, every new individual's
+    /// constants are tuned before it is scored.
+    pub constants: Option<ConstantSpec>,
+    /// Whether every LM refinement (evolution and polish) tunes the numeric constants inside
+    /// the genes with the weights, on the objective itself ([`crate::narx::tune_constants`]),
+    /// the tuned genes going back into the population. Default off.
+    pub tune_constants: bool,
     /// The error objective.
     pub objective: Objective,
     /// The horizon objective: `horizon` (`P`), `starts` of the evolution, Jacobian mode,
@@ -174,6 +182,8 @@ pub struct IdentifyConfig {
     /// the filter with the lowest error under their least-squares weights (ties to the
     /// earlier). `usize::MAX` refines every candidate that passes (the paper).
     pub refine_per_generation: usize,
+    /// Which candidates of a generation are refined first ([`RefineOrder`]).
+    pub refine_order: RefineOrder,
     /// The LM solver of the horizon refinement.
     pub solver: HorizonSolver,
     /// LM iterations per candidate during evolution (0: no refinement during evolution).
@@ -226,11 +236,14 @@ impl Default for IdentifyConfig {
         IdentifyConfig {
             mggp: MggpConfig::default(),
             functions: gp_core::PrimitiveSet::PAPER_FUNCTIONS.to_vec(),
+            constants: None,
+            tune_constants: false,
             objective: Objective::Horizon,
             horizon: HorizonConfig::default(),
             polish_starts: StartSelection::All,
             filter: RefineFilter::Always,
             refine_per_generation: 4,
+            refine_order: RefineOrder::default(),
             solver: HorizonSolver::default(),
             lm_iterations: 10,
             polish_iterations: 50,
@@ -483,9 +496,12 @@ impl Identified {
         &self.front[self.chosen]
     }
 
-    /// The member [`identify_system`] gives the other outputs' later identifications as their
-    /// partner ([`partner_index`]).
-    pub fn partner(&self, rule: SelectionRule) -> &FrontMember {
+    /// The *evolved-only* choice ([`partner_index`]): the chosen member when it is evolved,
+    /// else the member `rule` chooses among the evolved ones — what the pipeline chooses with
+    /// the FROLS candidate and hybrids off (they join the front after the evolution and never
+    /// displace an evolved member). [`identify_system`] gives it to the other outputs' later
+    /// identifications as their partner.
+    pub fn evolved_choice(&self, rule: SelectionRule) -> &FrontMember {
         &self.front[partner_index(&self.front, self.chosen, rule)]
     }
 }
@@ -602,10 +618,13 @@ impl<'a> Identification<'a> {
         let divergence_bounds = DivergenceBounds::from_runs(spec, train)?;
         let checked = config.mggp.validate()?;
         let regressors = Regressors::build(spec, output, train)?;
-        let ps = spec
+        let mut ps = spec
             .regressors(output)
             .primitive_set()
             .with_functions(&config.functions);
+        if let Some(constants) = &config.constants {
+            ps = ps.with_constants(constants.clone());
+        }
         let columns = regressors.column_refs();
         let lm = config
             .solver
@@ -626,7 +645,9 @@ impl<'a> Identification<'a> {
         .with_solver(lm)
         .with_filter(config.filter)
         .with_refine_limit(refine_limit)
-        .with_partners(partners.clone());
+        .with_partners(partners.clone())
+        .with_constant_tuning(config.tune_constants)
+        .with_refine_order(config.refine_order);
         // The horizon objective must be buildable at all (runs long enough for the lags and
         // the horizon): fail before the evolution, not with a front of infinities after it.
         fitness.objective(&probe())?;
@@ -883,6 +904,7 @@ fn polisher<'a>(
         RefineFilter::Never
     })
     .with_partners(partners.to_vec())
+    .with_constant_tuning(config.tune_constants)
 }
 
 /// The default solver of a [`HorizonFitness`]: [`HorizonSolver::default`]'s.

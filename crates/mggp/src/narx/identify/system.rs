@@ -21,7 +21,13 @@ pub struct IdentifiedSystem {
     /// Identifications run before the last of each output (coupled: the first pass of the
     /// outputs identified twice), in the order run.
     pub earlier: Vec<Identified>,
-    /// Wall time of the joint refinement (zero when uncoupled).
+    /// The evolved-only models, in output order: each output's
+    /// [`Identified::evolved_choice`], refined jointly when coupled — what the pipeline gives
+    /// with the FROLS candidate and hybrids off (equal to `models` when they were off or not
+    /// chosen), so a report can show what the evolution found by itself beside the choice.
+    pub evolved: Vec<Model>,
+    /// Wall time of the joint refinements (zero when uncoupled; a second one when a FROLS
+    /// candidate or hybrid was chosen, for `evolved`).
     pub joint_polish: Duration,
 }
 
@@ -113,9 +119,14 @@ pub fn identify_system(
             .map(|o| identify(o, None, true, &mut report))
             .collect::<Result<Vec<_>, _>>()?;
         let models = outputs.iter().map(|i| i.chosen().model.clone()).collect();
+        let evolved = outputs
+            .iter()
+            .map(|i| i.evolved_choice(config.selection).model.clone())
+            .collect();
         return Ok(IdentifiedSystem {
             outputs,
             models,
+            evolved,
             earlier: Vec::new(),
             joint_polish: Duration::ZERO,
         });
@@ -140,7 +151,7 @@ pub fn identify_system(
     for (i, &o) in order.iter().enumerate() {
         let final_pass = !order[i + 1..].contains(&o);
         let id = identify(o, Some(partners_of(o, &latest)?), final_pass, &mut report)?;
-        latest[o] = Some(id.partner(config.selection).model.clone());
+        latest[o] = Some(id.evolved_choice(config.selection).model.clone());
         if let Some(previous) = last[o].replace(id) {
             earlier.push(previous);
         }
@@ -148,12 +159,26 @@ pub fn identify_system(
     let outputs: Vec<Identified> = last.into_iter().flatten().collect();
     let t0 = Instant::now();
     let mut models: Vec<Model> = outputs.iter().map(|i| i.chosen().model.clone()).collect();
+    let all_evolved = outputs
+        .iter()
+        .all(|i| i.chosen == super::partner_index(&i.front, i.chosen, config.selection));
+    let mut evolved: Vec<Model> = outputs
+        .iter()
+        .map(|i| i.evolved_choice(config.selection).model.clone())
+        .collect();
     if config.polish_iterations > 0 {
         joint_polish(spec, train, config, &mut models)?;
+        if !all_evolved {
+            joint_polish(spec, train, config, &mut evolved)?;
+        }
+    }
+    if all_evolved {
+        evolved.clone_from(&models);
     }
     Ok(IdentifiedSystem {
         outputs,
         models,
+        evolved,
         earlier,
         joint_polish: t0.elapsed(),
     })
