@@ -873,6 +873,19 @@ fn improve_constants(
     }
 }
 
+/// Bits of an error's 52-bit fraction that selection reads ([`at_selection_precision`]).
+const SELECTION_FRACTION_BITS: u32 = 36;
+
+/// `error` with its fraction cut to [`SELECTION_FRACTION_BITS`] bits (a relative precision
+/// of `2^-36 ≈ 1.5e-11`): the error objective every comparison of the run reads. Two
+/// candidates whose errors differ by rounding alone — one model with its genes in another
+/// order, or the same data in other units — then tie, and ties go by complexity and index,
+/// so a run does not hang on the last bits of a sum: data given in millivolts instead of
+/// volts (with [`crate::narx::Scaling::Rms`]) evolve the same models.
+fn at_selection_precision(error: f64) -> f64 {
+    f64::from_bits(error.to_bits() & !((1u64 << (52 - SELECTION_FRACTION_BITS)) - 1))
+}
+
 /// Checks and sanitises the fitness's answer, takes the genes it tuned (evaluating them on
 /// the training rows again), and measures the complexity. Returns the individual and the
 /// node evaluations spent on replaced genes.
@@ -898,7 +911,7 @@ fn finish(
         ev = Evaluation::from_fit(&fit, f64::INFINITY);
     }
     let error = if ev.error.is_finite() {
-        ev.error
+        at_selection_precision(ev.error)
     } else {
         f64::INFINITY
     };

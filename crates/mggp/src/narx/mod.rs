@@ -63,6 +63,7 @@ pub mod identify;
 mod metrics;
 mod objective;
 mod predict;
+mod scaling;
 mod spec;
 mod tune;
 
@@ -81,5 +82,6 @@ pub use predict::{
     DEFAULT_BLOCK_LEN, DEFAULT_DIVERGENCE_FACTOR, DivergenceBounds, HorizonPrediction,
     OutputBounds, PredictedSeries, Predictor, Segment, StartSelection, Starts,
 };
+pub use scaling::{ChannelScales, Scaling};
 pub use spec::{Channel, Coupling, NarxSpec, RegressorSpec, RunConstant, Term};
 pub use tune::{TuneReport, tune_constants};

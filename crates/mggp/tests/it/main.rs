@@ -11,5 +11,6 @@ mod narx_predict;
 mod narx_refine;
 mod narx_regressors;
 mod narx_run_weights;
+mod narx_scaling;
 mod narx_tune;
 mod narx_util;

@@ -609,5 +609,8 @@ fn genes_a_fitness_returns_replace_the_candidates() {
         })
         .collect();
     assert!(!constants.is_empty(), "the front holds no constant");
-    assert!(constants.iter().all(|&c| c.to_bits() == 1.0_f64.to_bits()), "{constants:?}");
+    assert!(
+        constants.iter().all(|&c| c.to_bits() == 1.0_f64.to_bits()),
+        "{constants:?}"
+    );
 }

@@ -82,6 +82,7 @@ use crate::narx::frols::{FrolsConfig, fit_frols_output};
 use crate::narx::metrics::{MetricsSummary, mse};
 use crate::narx::objective::HorizonConfig;
 use crate::narx::predict::{DivergenceBounds, PredictedSeries, Predictor, StartSelection};
+use crate::narx::scaling::{ChannelScales, Scaling};
 use crate::narx::spec::{Coupling, NarxSpec};
 
 /// Largest horizon `P` [`IdentifyConfig::validate`] accepts (as many steps as a run has at
@@ -165,6 +166,9 @@ pub struct IdentifyConfig {
     /// the genes with the weights, on the objective itself ([`crate::narx::tune_constants`]),
     /// the tuned genes going back into the population. Default off.
     pub tune_constants: bool,
+    /// How the channels are scaled for the search ([`Scaling`]): the models and scores of
+    /// the result are always in the units of the data given. Default [`Scaling::None`].
+    pub scaling: Scaling,
     /// The error objective.
     pub objective: Objective,
     /// The horizon objective: `horizon` (`P`), `starts` of the evolution, Jacobian mode,
@@ -238,6 +242,7 @@ impl Default for IdentifyConfig {
             functions: gp_core::PrimitiveSet::PAPER_FUNCTIONS.to_vec(),
             constants: None,
             tune_constants: false,
+            scaling: Scaling::None,
             objective: Objective::Horizon,
             horizon: HorizonConfig::default(),
             polish_starts: StartSelection::All,
@@ -609,6 +614,18 @@ impl<'a> Identification<'a> {
         if !validation.is_empty() {
             validate_runs(spec, validation)?;
         }
+        if config.scaling == Scaling::Rms {
+            return run_scaled(Identification {
+                spec,
+                train,
+                validation,
+                output,
+                config,
+                partners,
+                extra,
+                progress,
+            });
+        }
         let partners = match partners {
             Some(p) => p,
             None => default_partners(spec, train, output)?,
@@ -905,6 +922,100 @@ fn polisher<'a>(
     })
     .with_partners(partners.to_vec())
     .with_constant_tuning(config.tune_constants)
+}
+
+/// [`Identification::run`] on channels divided by their RMS over the training runs
+/// ([`Scaling::Rms`], [`ChannelScales`]): the partners go in rewritten over the scaled
+/// channels, the front, its scores and the partners come out rewritten into the user's
+/// units (errors and RMS scaled back, Theil coefficients unchanged: they are ratios), the
+/// front sorted again by the rewritten models' complexity.
+fn run_scaled(id: Identification<'_>) -> Result<Identified, NarxError> {
+    let Identification {
+        spec,
+        train,
+        validation,
+        output,
+        config,
+        partners,
+        extra,
+        mut progress,
+    } = id;
+    // A callback of this call's lifetime (the caller's is tied to the caller's runs).
+    let mut forward = |p: &Progress| {
+        if let Some(f) = progress.as_mut() {
+            f(p);
+        }
+    };
+    let scales = ChannelScales::from_runs(spec, train);
+    let (scaled_train, scaled_validation) =
+        (scales.scale_runs(train), scales.scale_runs(validation));
+    let inner_config = IdentifyConfig {
+        scaling: Scaling::None,
+        ..config.clone()
+    };
+    let scaled_partners = partners.map(|p| {
+        p.iter()
+            .map(|(o, m)| (*o, scales.scale_model(spec, *o, m)))
+            .collect()
+    });
+    let inner = Identification {
+        spec,
+        train: &scaled_train,
+        validation: &scaled_validation,
+        output,
+        config: &inner_config,
+        partners: scaled_partners,
+        extra,
+        progress: Some(&mut forward),
+    };
+    let scaled = inner.run()?;
+    let s = scales.outputs()[output];
+    let unscale_mse = |v: f64| v * s * s;
+    let mut front: Vec<(bool, FrontMember)> = scaled
+        .front
+        .into_iter()
+        .enumerate()
+        .map(|(i, m)| {
+            let model = scales.unscale_model(spec, output, &m.model);
+            (
+                i == scaled.chosen,
+                FrontMember {
+                    complexity: model.complexity(),
+                    one_step_mse: unscale_mse(m.one_step_mse),
+                    horizon_mse: unscale_mse(m.horizon_mse),
+                    validation_horizon_mse: m.validation_horizon_mse.map(unscale_mse),
+                    horizon_theil: m.horizon_theil,
+                    validation_horizon_theil: m.validation_horizon_theil,
+                    free_run_rms: m.free_run_rms * s,
+                    validation_free_run_rms: m.validation_free_run_rms.map(|v| v * s),
+                    model,
+                    origin: m.origin,
+                },
+            )
+        })
+        .collect();
+    front.sort_by(|(_, a), (_, b)| {
+        a.complexity
+            .cmp(&b.complexity)
+            .then(a.horizon_mse.total_cmp(&b.horizon_mse))
+    });
+    let chosen = front
+        .iter()
+        .position(|(c, _)| *c)
+        .expect("the chosen member stays");
+    Ok(Identified {
+        output,
+        front: front.into_iter().map(|(_, m)| m).collect(),
+        chosen,
+        partners: scaled
+            .partners
+            .iter()
+            .map(|(o, m)| (*o, scales.unscale_model(spec, *o, m)))
+            .collect(),
+        generations: scaled.generations,
+        timings: scaled.timings,
+        divergence_bounds: DivergenceBounds::from_runs(spec, train)?,
+    })
 }
 
 /// The default solver of a [`HorizonFitness`]: [`HorizonSolver::default`]'s.
