@@ -33,7 +33,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::weights::LsFit;
 
-/// Settings of the coefficient local search (see the [module docs](self)).
+/// Settings of the coefficient local search: every new individual's constants tuned with its
+/// weights by a few LM iterations on the one-step error (Kommenda et al. 2020), written back
+/// into its genes, and kept when the least squares on all rows improves.
 ///
 /// # Examples
 /// ```

@@ -46,7 +46,7 @@ pub struct IdentifiedSystem {
 /// candidate and its hybrids ([`IdentifyConfig::frols_candidate`],
 /// [`IdentifyConfig::frols_hybrids`]) join the front of each output's last identification
 /// only, and a later identification takes as partner the output's evolved choice
-/// ([`Identified::partner`]) even when a candidate was chosen: a partner of 30-odd genes
+/// ([`Identified::evolved_choice`]) even when a candidate was chosen: a partner of 30-odd genes
 /// makes the next evolution's predictions several times dearer. The joint refinement then
 /// pairs the chosen members.
 ///
