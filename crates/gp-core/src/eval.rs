@@ -17,6 +17,21 @@
 //! compiler vectorises. Nothing is allocated once the evaluator's buffers have grown to the
 //! largest tree seen.
 //!
+//! # SIMD levels and bit-identity
+//! Every pass is compiled once per [`SimdLevel`] and dispatched once per call: the widest
+//! level the CPU supports unless [`SIMD_ENV`] (`GP_CORE_SIMD`) or
+//! [`Evaluator::with_simd_level`] says otherwise. `Baseline` is what the target guarantees
+//! (SSE2's 2 `f64` lanes on x86-64, NEON on aarch64), `Avx2` has 4 lanes, `Avx512` 8;
+//! `Scalar` runs the same kernels one row per chunk. The kernels are the element-wise loops
+//! described above, written once against [`crate::functions`]; pulp's safe dispatch runs
+//! them inside a function with the level's target features, and `#[inline(always)]` down to
+//! every loop lets the compiler vectorise them at that width. So every level computes the
+//! scalar code's bits, row by row: vectorisation only changes how many rows one instruction
+//! handles, `+ − × ÷ sqrt` are correctly rounded in every IEEE 754 vector unit, Rust never
+//! contracts `a * b + c` into a fused multiply–add (so the FMA that comes with AVX2 changes
+//! nothing), and `sin`, `cos`, `tanh`, `exp`, `ln` stay scalar calls per lane to the one
+//! definition of each function.
+//!
 //! # Derivatives and their definitions at non-smooth points
 //! [`Evaluator::eval_with_derivatives`] propagates tangents forward (dual numbers) next to
 //! the values. The partial derivatives are the textbook ones of the functions in
@@ -57,8 +72,13 @@
 //! `θ₁·x + θ₂·y` needs no backward loop at all beyond adding the seed. Subtrees that contain
 //! no wanted variable get no adjoint (the same structural zeros as in forward mode).
 
+mod simd;
+
+pub use simd::{SIMD_ENV, SimdLevel};
+
 use crate::functions::{EXP_CLAMP, LARGE, LOG_EPS, aq, aq_denominator, pexp, plog, psqrt};
 use crate::tree::{Symbol, Tree};
+use simd::Isa;
 
 /// Rows per chunk unless set with [`Evaluator::with_chunk_size`]: 128 rows of `f64` are 1 KiB
 /// per slot, so even deep trees keep their scratch inside a 32 KiB L1 data cache.
@@ -240,6 +260,9 @@ struct DInstr {
 #[derive(Clone, Debug)]
 pub struct Evaluator {
     chunk: usize,
+    /// The instruction-set level the passes run at, and its detected token.
+    level: SimdLevel,
+    isa: Isa,
     program: Vec<Instr>,
     stack: Vec<Operand>,
     scratch: Vec<f64>,
@@ -348,7 +371,13 @@ enum Src<'a> {
 }
 
 impl Evaluator {
-    /// An evaluator with [`DEFAULT_CHUNK`] rows per chunk and empty buffers.
+    /// An evaluator with [`DEFAULT_CHUNK`] rows per chunk, empty buffers and the SIMD level
+    /// of [`SimdLevel::from_env`] (the widest the CPU supports unless [`SIMD_ENV`] says
+    /// otherwise).
+    ///
+    /// # Panics
+    /// If [`SIMD_ENV`] is set to something [`SimdLevel::from_env`] rejects.
+    #[track_caller]
     pub fn new() -> Self {
         Evaluator::with_chunk_size(DEFAULT_CHUNK)
     }
@@ -357,12 +386,15 @@ impl Evaluator {
     /// bit); only speed does.
     ///
     /// # Panics
-    /// If `rows` is 0.
+    /// If `rows` is 0, or as [`Evaluator::new`].
     #[track_caller]
     pub fn with_chunk_size(rows: usize) -> Self {
         assert!(rows > 0, "an evaluator needs at least one row per chunk");
+        let level = SimdLevel::from_env();
         Evaluator {
             chunk: rows,
+            level,
+            isa: Isa::new(level).expect("SimdLevel::from_env returns a supported level"),
             program: Vec::new(),
             stack: Vec::new(),
             scratch: Vec::new(),
@@ -378,9 +410,51 @@ impl Evaluator {
         }
     }
 
+    /// The same evaluator running at `level`: every pass is compiled once per level and
+    /// the level is chosen here, once, so this forces, say, the SSE2 path on an AVX-512
+    /// machine. Results are bit-identical at every level; only speed differs.
+    ///
+    /// # Panics
+    /// If this CPU does not support `level` (see [`SimdLevel::is_supported`]).
+    ///
+    /// # Examples
+    /// ```
+    /// use gp_core::eval::{Evaluator, SimdLevel};
+    /// let ev = Evaluator::new().with_simd_level(SimdLevel::Baseline);
+    /// assert_eq!(ev.simd_level(), SimdLevel::Baseline);
+    /// ```
+    #[track_caller]
+    #[must_use]
+    pub fn with_simd_level(mut self, level: SimdLevel) -> Self {
+        let Some(isa) = Isa::new(level) else {
+            panic!(
+                "this CPU does not support SIMD level {level} (the widest it supports is {})",
+                SimdLevel::detect()
+            );
+        };
+        self.level = level;
+        self.isa = isa;
+        self
+    }
+
+    /// The SIMD level the passes run at.
+    pub fn simd_level(&self) -> SimdLevel {
+        self.level
+    }
+
     /// Rows per chunk.
     pub fn chunk_size(&self) -> usize {
         self.chunk
+    }
+
+    /// Rows per chunk at the current level: [`SimdLevel::Scalar`] runs the same kernels one
+    /// row at a time, so their vector loops never start.
+    fn rows_per_chunk(&self) -> usize {
+        if self.level == SimdLevel::Scalar {
+            1
+        } else {
+            self.chunk
+        }
     }
 
     /// Evaluates `tree` on every row: `columns[v]` is the data column of `Var(v)`, all of
@@ -396,7 +470,7 @@ impl Evaluator {
         let n = out.len();
         check_columns(columns, n);
         let slots = self.compile(tree, columns.len());
-        let chunk = self.chunk;
+        let chunk = self.rows_per_chunk();
         grow(&mut self.scratch, slots * chunk);
         if self.program.is_empty() {
             // A single terminal.
@@ -407,30 +481,62 @@ impl Evaluator {
             }
             return;
         }
+        let isa = self.isa;
+        isa.run(ValuePass {
+            ev: self,
+            columns,
+            out,
+        });
+    }
+
+    /// The chunk loop of [`Evaluator::eval_into`], compiled once per SIMD level through
+    /// [`ValuePass`] (hence `inline(always)`, down to every kernel).
+    #[inline(always)]
+    fn value_chunks(&mut self, columns: &[&[f64]], out: &mut [f64]) {
+        let n = out.len();
+        let chunk = self.rows_per_chunk();
+        let (root, body) = self
+            .program
+            .split_last()
+            .expect("eval_into handles lone terminals itself");
+        debug_assert_eq!(root.slot, 0, "the root is the bottom of the stack");
         let mut start = 0;
         while start < n {
             let len = chunk.min(n - start);
-            for ins in &self.program {
+            let rows = start..start + len;
+            for ins in body {
                 let p = ins.slot;
                 let (lo, hi) = self.scratch.split_at_mut((p + 1) * chunk);
                 let dst = &mut lo[p * chunk..p * chunk + len];
                 let a = match ins.a {
                     Operand::Slot => Src::InPlace,
-                    Operand::Var(v) => Src::Slice(&columns[v][start..start + len]),
+                    Operand::Var(v) => Src::Slice(&columns[v][rows.clone()]),
                     Operand::Const(c) => Src::Const(c),
                 };
                 if ins.op.arity() == 1 {
-                    run_unary(ins.op, dst, a);
+                    run_unary::<false>(ins.op, dst, a);
                 } else {
                     let b = match ins.b {
                         Operand::Slot => Src::Slice(&hi[..len]),
-                        Operand::Var(v) => Src::Slice(&columns[v][start..start + len]),
+                        Operand::Var(v) => Src::Slice(&columns[v][rows.clone()]),
                         Operand::Const(c) => Src::Const(c),
                     };
-                    run_binary(ins.op, dst, a, b);
+                    run_binary::<false>(ins.op, dst, a, b);
                 }
             }
-            store(&mut out[start..start + len], &self.scratch[..len]);
+            // The root writes straight into `out`, canonicalising NaNs on the way: one pass
+            // over the chunk fewer than computing into slot 0 and copying.
+            let src = |o: Operand, slot: usize| match o {
+                Operand::Slot => Src::Slice(&self.scratch[slot * chunk..slot * chunk + len]),
+                Operand::Var(v) => Src::Slice(&columns[v][rows.clone()]),
+                Operand::Const(c) => Src::Const(c),
+            };
+            let dst = &mut out[rows.clone()];
+            if root.op.arity() == 1 {
+                run_unary::<true>(root.op, dst, src(root.a, 0));
+            } else {
+                run_binary::<true>(root.op, dst, src(root.a, 0), src(root.b, 1));
+            }
             start += len;
         }
     }
@@ -490,12 +596,34 @@ impl Evaluator {
             }
         }
         let slots = self.compile_derivatives(tree, columns.len(), wrt);
-        let chunk = self.chunk;
+        let chunk = self.rows_per_chunk();
         grow(&mut self.scratch, slots * chunk);
         grow(&mut self.dscratch, slots * nw * chunk);
         grow(&mut self.tmp, chunk);
         grow(&mut self.dtmp, chunk);
         grow(&mut self.zeros, chunk);
+        let isa = self.isa;
+        isa.run(DerivativePass {
+            ev: self,
+            columns,
+            out,
+            dout,
+            nw,
+        });
+    }
+
+    /// The chunk loop of [`Evaluator::eval_with_derivatives`], compiled once per SIMD level
+    /// through [`DerivativePass`].
+    #[inline(always)]
+    fn derivative_chunks(
+        &mut self,
+        columns: &[&[f64]],
+        out: &mut [f64],
+        dout: &mut [f64],
+        nw: usize,
+    ) {
+        let n = out.len();
+        let chunk = self.rows_per_chunk();
         let mut start = 0;
         while start < n {
             let len = chunk.min(n - start);
@@ -527,7 +655,7 @@ impl Evaluator {
                     a
                 };
                 let y = &mut self.tmp[..len];
-                run_binary(ins.op, y, Src::Slice(a), Src::Slice(b));
+                run_binary::<false>(ins.op, y, Src::Slice(a), Src::Slice(b));
                 let y = &self.tmp[..len];
                 let zeros = &self.zeros[..len];
                 for (j, &l) in live.iter().enumerate() {
@@ -612,9 +740,31 @@ impl Evaluator {
             vars.len()
         );
         self.adjoint.compile(tree, columns.len(), seed, vars);
-        let chunk = self.chunk;
+        let chunk = self.rows_per_chunk();
         grow(&mut self.scratch, self.adjoint.buffers * chunk);
         grow(&mut self.gscratch, vars.len() * chunk);
+        let isa = self.isa;
+        isa.run(AdjointPass {
+            ev: self,
+            tree,
+            columns,
+            out,
+            grad,
+        });
+    }
+
+    /// The chunk loop of [`Evaluator::eval_add_gradient`], compiled once per SIMD level
+    /// through [`AdjointPass`].
+    #[inline(always)]
+    fn adjoint_chunks(
+        &mut self,
+        tree: &Tree,
+        columns: &[&[f64]],
+        out: &mut [f64],
+        grad: &mut [f64],
+    ) {
+        let n = out.len();
+        let chunk = self.rows_per_chunk();
         let prog = &self.adjoint;
         let gscratch = &mut self.gscratch;
         let mut start = 0;
@@ -628,7 +778,7 @@ impl Evaluator {
                     AOperand::Var(v) => Src::Slice(&columns[v][rows.clone()]),
                     AOperand::Const(c) => Src::Const(c),
                 };
-                run_binary(ins.op, &mut hi[..len], src(ins.a), src(ins.b));
+                run_binary::<false>(ins.op, &mut hi[..len], src(ins.a), src(ins.b));
             }
             match prog.operand[tree.len() - 1] {
                 AOperand::Buf(b) => {
@@ -773,6 +923,60 @@ impl Evaluator {
             slots = slots.max(depth);
         }
         slots
+    }
+}
+
+/// [`Evaluator::eval_into`]'s chunk loop as one [`pulp::WithSimd`] operation.
+struct ValuePass<'a, 'c> {
+    ev: &'a mut Evaluator,
+    columns: &'a [&'c [f64]],
+    out: &'a mut [f64],
+}
+
+impl pulp::WithSimd for ValuePass<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        self.ev.value_chunks(self.columns, self.out);
+    }
+}
+
+/// [`Evaluator::eval_with_derivatives`]'s chunk loop as one [`pulp::WithSimd`] operation.
+struct DerivativePass<'a, 'c> {
+    ev: &'a mut Evaluator,
+    columns: &'a [&'c [f64]],
+    out: &'a mut [f64],
+    dout: &'a mut [f64],
+    nw: usize,
+}
+
+impl pulp::WithSimd for DerivativePass<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        self.ev
+            .derivative_chunks(self.columns, self.out, self.dout, self.nw);
+    }
+}
+
+/// [`Evaluator::eval_add_gradient`]'s chunk loop as one [`pulp::WithSimd`] operation.
+struct AdjointPass<'a, 'c> {
+    ev: &'a mut Evaluator,
+    tree: &'a Tree,
+    columns: &'a [&'c [f64]],
+    out: &'a mut [f64],
+    grad: &'a mut [f64],
+}
+
+impl pulp::WithSimd for AdjointPass<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        self.ev
+            .adjoint_chunks(self.tree, self.columns, self.out, self.grad);
     }
 }
 
@@ -940,7 +1144,7 @@ fn children(tree: &Tree, k: usize) -> (usize, Option<usize>) {
 }
 
 /// `dst += scale · adj` (or `+= scale` without an adjoint buffer), canonicalising NaN.
-#[inline]
+#[inline(always)]
 fn adjoint_add(dst: &mut [f64], scale: f64, adj: Option<&[f64]>) {
     match adj {
         Some(a) => {
@@ -996,7 +1200,7 @@ fn adjoint_kernel(
 }
 
 /// One backward step with a partial; the partials are those of [`tangent`] (module docs).
-#[inline]
+#[inline(always)]
 fn adjoint_partial(
     kind: PartialKind,
     dst: &mut [f64],
@@ -1061,9 +1265,14 @@ fn check_columns(columns: &[&[f64]], n: usize) {
     }
 }
 
-/// `dst ← f(a, b)` over one chunk, for every combination of operand sources.
+/// `dst ← f(a, b)` over one chunk, for every combination of operand sources; with `CANON`,
+/// NaN results are stored as the canonical NaN.
 #[inline(always)]
-fn binary(dst: &mut [f64], a: Src<'_>, b: Src<'_>, f: impl Fn(f64, f64) -> f64) {
+fn binary<const CANON: bool>(dst: &mut [f64], a: Src<'_>, b: Src<'_>, f: impl Fn(f64, f64) -> f64) {
+    let f = |x, y| {
+        let r = f(x, y);
+        if CANON { canonical(r) } else { r }
+    };
     match (a, b) {
         (Src::InPlace, Src::Slice(b)) => {
             for (d, &y) in dst.iter_mut().zip(b) {
@@ -1096,9 +1305,13 @@ fn binary(dst: &mut [f64], a: Src<'_>, b: Src<'_>, f: impl Fn(f64, f64) -> f64) 
     }
 }
 
-/// `dst ← f(a)` over one chunk.
+/// `dst ← f(a)` over one chunk; with `CANON`, NaN results are stored as the canonical NaN.
 #[inline(always)]
-fn unary(dst: &mut [f64], a: Src<'_>, f: impl Fn(f64) -> f64) {
+fn unary<const CANON: bool>(dst: &mut [f64], a: Src<'_>, f: impl Fn(f64) -> f64) {
+    let f = |x| {
+        let r = f(x);
+        if CANON { canonical(r) } else { r }
+    };
     match a {
         Src::InPlace => {
             for d in dst.iter_mut() {
@@ -1115,28 +1328,28 @@ fn unary(dst: &mut [f64], a: Src<'_>, f: impl Fn(f64) -> f64) {
 }
 
 /// Dispatches a function symbol (either arity; `b` is ignored by unary ones) to its loop.
-#[inline]
-fn run_binary(op: Symbol, dst: &mut [f64], a: Src<'_>, b: Src<'_>) {
+#[inline(always)]
+fn run_binary<const CANON: bool>(op: Symbol, dst: &mut [f64], a: Src<'_>, b: Src<'_>) {
     match op {
-        Symbol::Add => binary(dst, a, b, |x, y| x + y),
-        Symbol::Sub => binary(dst, a, b, |x, y| x - y),
-        Symbol::Mul => binary(dst, a, b, |x, y| x * y),
-        Symbol::Aq => binary(dst, a, b, aq),
-        _ => run_unary(op, dst, a),
+        Symbol::Add => binary::<CANON>(dst, a, b, |x, y| x + y),
+        Symbol::Sub => binary::<CANON>(dst, a, b, |x, y| x - y),
+        Symbol::Mul => binary::<CANON>(dst, a, b, |x, y| x * y),
+        Symbol::Aq => binary::<CANON>(dst, a, b, aq),
+        _ => run_unary::<CANON>(op, dst, a),
     }
 }
 
-#[inline]
-fn run_unary(op: Symbol, dst: &mut [f64], a: Src<'_>) {
+#[inline(always)]
+fn run_unary<const CANON: bool>(op: Symbol, dst: &mut [f64], a: Src<'_>) {
     match op {
-        Symbol::Neg => unary(dst, a, |x| -x),
-        Symbol::Square => unary(dst, a, |x| x * x),
-        Symbol::Sqrt => unary(dst, a, psqrt),
-        Symbol::Sin => unary(dst, a, f64::sin),
-        Symbol::Cos => unary(dst, a, f64::cos),
-        Symbol::Tanh => unary(dst, a, f64::tanh),
-        Symbol::Exp => unary(dst, a, pexp),
-        Symbol::Log => unary(dst, a, plog),
+        Symbol::Neg => unary::<CANON>(dst, a, |x| -x),
+        Symbol::Square => unary::<CANON>(dst, a, |x| x * x),
+        Symbol::Sqrt => unary::<CANON>(dst, a, psqrt),
+        Symbol::Sin => unary::<CANON>(dst, a, f64::sin),
+        Symbol::Cos => unary::<CANON>(dst, a, f64::cos),
+        Symbol::Tanh => unary::<CANON>(dst, a, f64::tanh),
+        Symbol::Exp => unary::<CANON>(dst, a, pexp),
+        Symbol::Log => unary::<CANON>(dst, a, plog),
         other => unreachable!("{other:?} is not a unary function"),
     }
 }
@@ -1187,6 +1400,7 @@ fn tangent1(a: &[f64], y: &[f64], da: &[f64], dy: &mut [f64], p: impl Fn(f64, f6
 
 /// The tangent of one function application; the partial derivatives are listed in the
 /// module docs.
+#[inline(always)]
 #[allow(clippy::too_many_arguments)] // as `tangent2`
 fn tangent(
     op: Symbol,

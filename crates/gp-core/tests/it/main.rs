@@ -5,6 +5,7 @@ mod eval;
 mod init;
 mod ops;
 mod serde;
+mod simd;
 mod simplify;
 mod strategies;
 mod support;
