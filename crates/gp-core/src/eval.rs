@@ -80,9 +80,13 @@ use crate::functions::{EXP_CLAMP, LARGE, LOG_EPS, aq, aq_denominator, pexp, plog
 use crate::tree::{Symbol, Tree};
 use simd::Isa;
 
-/// Rows per chunk unless set with [`Evaluator::with_chunk_size`]: 128 rows of `f64` are 1 KiB
-/// per slot, so even deep trees keep their scratch inside a 32 KiB L1 data cache.
-pub const DEFAULT_CHUNK: usize = 128;
+/// Rows per chunk unless set with [`Evaluator::with_chunk_size`]: 256 rows of `f64` are 2 KiB
+/// per slot, so a tree with 16 live slots keeps its scratch inside a 32 KiB L1 data cache,
+/// while an AVX-512 loop still runs 32 vector iterations per instruction and chunk (128
+/// rows left the per-instruction overhead visible at 8 lanes: 256 was up to 25 % faster
+/// on the Operon-shaped `+ − ×` trees and no slower anywhere, see
+/// `docs/bench-records/2026-12-24-simd-dispatch.md`).
+pub const DEFAULT_CHUNK: usize = 256;
 
 /// Applies a function symbol to its operands (`b` is ignored by unary functions), following
 /// [`crate::functions`] exactly: the scalar kernel every evaluator shares, also for callers
@@ -274,7 +278,6 @@ pub struct Evaluator {
     live_stack: Vec<bool>,
     dscratch: Vec<f64>,
     tmp: Vec<f64>,
-    dtmp: Vec<f64>,
     zeros: Vec<f64>,
     /// The adjoint program (see [`Evaluator::eval_add_gradient`]) and its compile state.
     adjoint: AdjointProgram,
@@ -403,7 +406,7 @@ impl Evaluator {
             live_stack: Vec::new(),
             dscratch: Vec::new(),
             tmp: Vec::new(),
-            dtmp: Vec::new(),
+
             zeros: Vec::new(),
             adjoint: AdjointProgram::default(),
             gscratch: Vec::new(),
@@ -600,7 +603,6 @@ impl Evaluator {
         grow(&mut self.scratch, slots * chunk);
         grow(&mut self.dscratch, slots * nw * chunk);
         grow(&mut self.tmp, chunk);
-        grow(&mut self.dtmp, chunk);
         grow(&mut self.zeros, chunk);
         let isa = self.isa;
         isa.run(DerivativePass {
@@ -648,37 +650,42 @@ impl Evaluator {
                     }
                     continue;
                 }
-                let a = &self.scratch[p * chunk..p * chunk + len];
-                let b = if ins.op.arity() == 2 {
-                    &self.scratch[(p + 1) * chunk..(p + 1) * chunk + len]
-                } else {
-                    a
-                };
-                let y = &mut self.tmp[..len];
-                run_binary::<false>(ins.op, y, Src::Slice(a), Src::Slice(b));
+                // Partials that read the node's own value need it before `a` is overwritten:
+                // compute it aside, then the tangents, then move it into place. The others
+                // get their tangents first and the value in place, without the copy.
+                let needs_value = partials_read_value(ins.op);
+                if needs_value {
+                    let (a, b) = operands(&self.scratch, ins.op, p, chunk, len);
+                    run_binary::<false>(ins.op, &mut self.tmp[..len], Src::Slice(a), Src::Slice(b));
+                }
+                let (a, b) = operands(&self.scratch, ins.op, p, chunk, len);
                 let y = &self.tmp[..len];
-                let zeros = &self.zeros[..len];
+                let (lo, hi) = self.dscratch.split_at_mut((p + 1) * nw * chunk);
                 for (j, &l) in live.iter().enumerate() {
                     if l == 0 {
                         continue;
                     }
-                    let da_at = (p * nw + j) * chunk;
-                    let db_at = ((p + 1) * nw + j) * chunk;
-                    let da = if l & 1 != 0 {
-                        &self.dscratch[da_at..da_at + len]
-                    } else {
-                        zeros
-                    };
+                    // The tangent replaces `da` in place, row by row (read, then written).
+                    let dy = &mut lo[(p * nw + j) * chunk..][..len];
                     let db = if l & 2 != 0 {
-                        &self.dscratch[db_at..db_at + len]
+                        &hi[j * chunk..j * chunk + len]
                     } else {
-                        zeros
+                        &self.zeros[..len]
                     };
-                    let dy = &mut self.dtmp[..len];
-                    tangent(ins.op, l, a, b, y, da, db, dy);
-                    self.dscratch[da_at..da_at + len].copy_from_slice(&self.dtmp[..len]);
+                    tangent(ins.op, l, a, b, y, dy, db);
                 }
-                self.scratch[p * chunk..p * chunk + len].copy_from_slice(&self.tmp[..len]);
+                let (lo, hi) = self.scratch.split_at_mut((p + 1) * chunk);
+                let slot = &mut lo[p * chunk..p * chunk + len];
+                if needs_value {
+                    slot.copy_from_slice(&self.tmp[..len]);
+                } else {
+                    let b = if ins.op.arity() == 2 {
+                        Src::Slice(&hi[..len])
+                    } else {
+                        Src::Const(0.0) // ignored by unary functions
+                    };
+                    run_binary::<false>(ins.op, slot, Src::InPlace, b);
+                }
             }
             store(&mut out[start..start + len], &self.scratch[..len]);
             for (j, &l) in self.live_stack[..nw].iter().enumerate() {
@@ -1355,7 +1362,8 @@ fn run_unary<const CANON: bool>(op: Symbol, dst: &mut [f64], a: Src<'_>) {
 }
 
 /// `dy ← ∂y/∂a · da + ∂y/∂b · db`, with a term left out entirely when its tangent is
-/// structurally zero (`live` bit 0 for `da`, bit 1 for `db`).
+/// structurally zero (`live` bit 0 for `da`, bit 1 for `db`). `da` is read from `dy` itself
+/// (each row is read before it is written), so the tangent needs no buffer of its own.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)] // one chunk's worth of every operand; a struct would only rename them
 fn tangent2(
@@ -1363,18 +1371,18 @@ fn tangent2(
     a: &[f64],
     b: &[f64],
     y: &[f64],
-    da: &[f64],
-    db: &[f64],
     dy: &mut [f64],
+    db: &[f64],
     pa: impl Fn(f64, f64, f64) -> f64,
     pb: impl Fn(f64, f64, f64) -> f64,
 ) {
     let n = dy.len();
-    let (a, b, y, da, db) = (&a[..n], &b[..n], &y[..n], &da[..n], &db[..n]);
+    let (a, b, y, db) = (&a[..n], &b[..n], &y[..n], &db[..n]);
     match live {
         1 => {
+            // `x * y` and `y * x` are the same IEEE product, so `*=` keeps `∂·da`'s bits.
             for i in 0..n {
-                dy[i] = pa(a[i], b[i], y[i]) * da[i];
+                dy[i] *= pa(a[i], b[i], y[i]);
             }
         }
         2 => {
@@ -1384,66 +1392,76 @@ fn tangent2(
         }
         _ => {
             for i in 0..n {
-                dy[i] = pa(a[i], b[i], y[i]) * da[i] + pb(a[i], b[i], y[i]) * db[i];
+                dy[i] = pa(a[i], b[i], y[i]) * dy[i] + pb(a[i], b[i], y[i]) * db[i];
             }
         }
     }
 }
 
-/// `dy ← f'(a) · da` for a unary function, given `a` and `y = f(a)`.
+/// `dy ← f'(a) · da` for a unary function, given `a` and `y = f(a)`; `da` is read from `dy`.
 #[inline(always)]
-fn tangent1(a: &[f64], y: &[f64], da: &[f64], dy: &mut [f64], p: impl Fn(f64, f64) -> f64) {
-    for (((d, &x), &v), &t) in dy.iter_mut().zip(a).zip(y).zip(da) {
-        *d = p(x, v) * t;
+fn tangent1(a: &[f64], y: &[f64], dy: &mut [f64], p: impl Fn(f64, f64) -> f64) {
+    for ((d, &x), &v) in dy.iter_mut().zip(a).zip(y) {
+        *d *= p(x, v); // the same IEEE product as `p · da`
     }
 }
 
-/// The tangent of one function application; the partial derivatives are listed in the
-/// module docs.
+/// Whether [`tangent`] reads the node's value `y` (so it must be computed first).
+#[inline(always)]
+fn partials_read_value(op: Symbol) -> bool {
+    matches!(op, Symbol::Aq | Symbol::Sqrt | Symbol::Tanh | Symbol::Exp)
+}
+
+/// The operand slots `(a, b)` of a derivative-program step at stack position `p` (`b = a`
+/// for unary functions, which ignore it).
+#[inline(always)]
+fn operands(scratch: &[f64], op: Symbol, p: usize, chunk: usize, len: usize) -> (&[f64], &[f64]) {
+    let a = &scratch[p * chunk..p * chunk + len];
+    let b = if op.arity() == 2 {
+        &scratch[(p + 1) * chunk..(p + 1) * chunk + len]
+    } else {
+        a
+    };
+    (a, b)
+}
+
+/// The tangent of one function application, in place over `da` (see [`tangent2`]); the
+/// partial derivatives are listed in the module docs. `y` is only read by the functions
+/// [`partials_read_value`] names.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)] // as `tangent2`
-fn tangent(
-    op: Symbol,
-    live: u8,
-    a: &[f64],
-    b: &[f64],
-    y: &[f64],
-    da: &[f64],
-    db: &[f64],
-    dy: &mut [f64],
-) {
+fn tangent(op: Symbol, live: u8, a: &[f64], b: &[f64], y: &[f64], dy: &mut [f64], db: &[f64]) {
     match op {
-        Symbol::Add => tangent2(live, a, b, y, da, db, dy, |_, _, _| 1.0, |_, _, _| 1.0),
-        Symbol::Sub => tangent2(live, a, b, y, da, db, dy, |_, _, _| 1.0, |_, _, _| -1.0),
-        Symbol::Mul => tangent2(live, a, b, y, da, db, dy, |_, b, _| b, |a, _, _| a),
+        Symbol::Add => tangent2(live, a, b, y, dy, db, |_, _, _| 1.0, |_, _, _| 1.0),
+        Symbol::Sub => tangent2(live, a, b, y, dy, db, |_, _, _| 1.0, |_, _, _| -1.0),
+        Symbol::Mul => tangent2(live, a, b, y, dy, db, |_, b, _| b, |a, _, _| a),
         Symbol::Aq => tangent2(
             live,
             a,
             b,
             y,
-            da,
-            db,
             dy,
+            db,
             |_, b, _| 1.0 / aq_denominator(b),
             |_, b, y| {
                 let s = aq_denominator(b);
                 -(y / s) * (b / s)
             },
         ),
-        Symbol::Neg => tangent1(a, y, da, dy, |_, _| -1.0),
-        Symbol::Square => tangent1(a, y, da, dy, |a, _| 2.0 * a),
-        Symbol::Sqrt => tangent1(a, y, da, dy, |a, y| {
+        Symbol::Neg => tangent1(a, y, dy, |_, _| -1.0),
+        Symbol::Square => tangent1(a, y, dy, |a, _| 2.0 * a),
+        Symbol::Sqrt => tangent1(a, y, dy, |a, y| {
             if a == 0.0 {
                 0.0
             } else {
                 a.signum() / (2.0 * y)
             }
         }),
-        Symbol::Sin => tangent1(a, y, da, dy, |a, _| a.cos()),
-        Symbol::Cos => tangent1(a, y, da, dy, |a, _| -a.sin()),
-        Symbol::Tanh => tangent1(a, y, da, dy, |_, y| 1.0 - y * y),
-        Symbol::Exp => tangent1(a, y, da, dy, |a, y| if a > EXP_CLAMP { 0.0 } else { y }),
-        Symbol::Log => tangent1(a, y, da, dy, |a, _| {
+        Symbol::Sin => tangent1(a, y, dy, |a, _| a.cos()),
+        Symbol::Cos => tangent1(a, y, dy, |a, _| -a.sin()),
+        Symbol::Tanh => tangent1(a, y, dy, |_, y| 1.0 - y * y),
+        Symbol::Exp => tangent1(a, y, dy, |a, y| if a > EXP_CLAMP { 0.0 } else { y }),
+        Symbol::Log => tangent1(a, y, dy, |a, _| {
             if a.abs() > LARGE {
                 1.0 / a
             } else {
