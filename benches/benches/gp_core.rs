@@ -1,21 +1,23 @@
 //! Benchmarks of `gp-core`: evaluation throughput in node-evaluations per second
 //! (`Throughput::Elements` = nodes × rows, terminals included), for 50 random PTC2 trees of
-//! 10–60 nodes over 10 000 rows of column-major data, with `+ − × aq` and with `+ − ×`, and
-//! the forward-mode pass with one derivative.
+//! 10–60 nodes over 10 000 rows of column-major data, with `+ − × aq` and with `+ − ×`, the
+//! forward-mode pass with one derivative and the reverse sweep by three variables.
 //!
 //! Run with `cargo bench -p benches --bench gp_core`.
 //!
 //! Two groups measure the same work: `gp_core_eval` in wall-clock time (criterion's
-//! default), and `gp_core_eval_cpu` in the benchmark thread's own on-CPU time, read from
-//! `/proc/thread-self/schedstat` (Linux only; the group is skipped elsewhere). On a shared
-//! machine with more runnable threads than cores, wall-clock time mostly measures waiting;
-//! on-CPU time is what "per core" means.
+//! default) at the level `Evaluator::new` picks, and `gp_core_eval_cpu` in the benchmark
+//! thread's own on-CPU time, read from `/proc/thread-self/schedstat` (Linux only; the group
+//! is skipped elsewhere), once per SIMD level the CPU supports (`…/baseline` is the SSE2
+//! path on x86-64, `…/avx2`, `…/avx512`). On a shared machine with more runnable threads
+//! than cores, wall-clock time mostly measures waiting; on-CPU time is what "per core"
+//! means. The Operon-shaped comparison is `gp_core_operon`.
 
 use std::hint::black_box;
 
 use criterion::measurement::WallTime;
 use criterion::{BenchmarkGroup, Criterion, Throughput, criterion_group, criterion_main};
-use gp_core::eval::{Evaluator, Wrt};
+use gp_core::eval::{Evaluator, SimdLevel, Wrt};
 use gp_core::init::ptc2_sized;
 use gp_core::rng::stream;
 use gp_core::{ConstantSpec, PrimitiveSet, Symbol, Tree};
@@ -50,7 +52,19 @@ fn data() -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// One pass over every tree: values only, or value and ∂/∂x0.
+/// What one pass computes per tree.
+#[derive(Clone, Copy)]
+enum Pass {
+    /// Values only (`eval_into`).
+    Values,
+    /// Value and ∂/∂x0 by forward mode (`eval_with_derivatives`).
+    Derivative,
+    /// Value and the gradient by x0, x1 and x2 in one reverse sweep (`eval_add_gradient`,
+    /// what the NARX Jacobian runs).
+    Gradient,
+}
+
+/// One pass over every tree.
 struct Workload {
     trees: Vec<Tree>,
     ev: Evaluator,
@@ -59,21 +73,28 @@ struct Workload {
 }
 
 impl Workload {
-    fn run(&mut self, views: &[&[f64]], derivative: bool) {
+    fn run(&mut self, views: &[&[f64]], pass: Pass) {
         for t in &self.trees {
-            if derivative {
-                self.ev.eval_with_derivatives(
+            match pass {
+                Pass::Values => self.ev.eval_into(t, views, &mut self.out),
+                Pass::Derivative => self.ev.eval_with_derivatives(
                     t,
                     views,
                     &[Wrt::Var(0)],
                     &mut self.out,
+                    &mut self.dout[..ROWS],
+                ),
+                Pass::Gradient => self.ev.eval_add_gradient(
+                    t,
+                    views,
+                    0.5,
+                    &[0, 1, 2],
+                    &mut self.out,
                     &mut self.dout,
-                );
-                black_box(&self.dout);
-            } else {
-                self.ev.eval_into(t, views, &mut self.out);
+                ),
             }
             black_box(&self.out);
+            black_box(&self.dout);
         }
     }
 }
@@ -86,7 +107,7 @@ const SETS: [(&str, &[Symbol]); 2] = [
     ("add_sub_mul", &[Symbol::Add, Symbol::Sub, Symbol::Mul]),
 ];
 
-fn each_workload(mut f: impl FnMut(&str, bool, u64, &mut Workload)) {
+fn each_workload(mut f: impl FnMut(&str, Pass, u64, &mut Workload)) {
     for (name, functions) in SETS {
         let trees = trees(&set(functions), 1);
         let nodes: usize = trees.iter().map(Tree::len).sum();
@@ -94,15 +115,19 @@ fn each_workload(mut f: impl FnMut(&str, bool, u64, &mut Workload)) {
             trees,
             ev: Evaluator::new(),
             out: vec![0.0; ROWS],
-            dout: vec![0.0; ROWS],
+            dout: vec![0.0; 3 * ROWS],
         };
-        for derivative in [false, true] {
-            let label = if derivative {
-                format!("{name}_derivative_x0")
-            } else {
-                name.to_string()
-            };
-            f(&label, derivative, (nodes * ROWS) as u64, &mut w);
+        for (pass, suffix) in [
+            (Pass::Values, ""),
+            (Pass::Derivative, "_derivative_x0"),
+            (Pass::Gradient, "_gradient_x012"),
+        ] {
+            f(
+                &format!("{name}{suffix}"),
+                pass,
+                (nodes * ROWS) as u64,
+                &mut w,
+            );
         }
     }
 }
@@ -111,9 +136,9 @@ fn wall(c: &mut Criterion) {
     let cols = data();
     let views: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
     let mut group: BenchmarkGroup<'_, WallTime> = c.benchmark_group("gp_core_eval");
-    each_workload(|label, derivative, elements, w| {
+    each_workload(|label, pass, elements, w| {
         group.throughput(Throughput::Elements(elements));
-        group.bench_function(label, |b| b.iter(|| w.run(&views, derivative)));
+        group.bench_function(label, |b| b.iter(|| w.run(&views, pass)));
     });
     group.finish();
 }
@@ -125,17 +150,21 @@ fn cpu(c: &mut Criterion) {
     let cols = data();
     let views: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
     let mut group = c.benchmark_group("gp_core_eval_cpu");
-    each_workload(|label, derivative, elements, w| {
+    each_workload(|label, pass, elements, w| {
         group.throughput(Throughput::Elements(elements));
-        group.bench_function(label, |b| {
-            b.iter_custom(|iters| {
-                let start = benches::thread_cpu_time().expect("checked above");
-                for _ in 0..iters {
-                    w.run(&views, derivative);
-                }
-                benches::thread_cpu_time().expect("checked above") - start
-            })
-        });
+        // The scalar level (one row per chunk) is a test oracle, not a path to time.
+        for level in SimdLevel::supported().into_iter().skip(1) {
+            w.ev = Evaluator::new().with_simd_level(level);
+            group.bench_function(format!("{label}/{level}"), |b| {
+                b.iter_custom(|iters| {
+                    let start = benches::thread_cpu_time().expect("checked above");
+                    for _ in 0..iters {
+                        w.run(&views, pass);
+                    }
+                    benches::thread_cpu_time().expect("checked above") - start
+                })
+            });
+        }
     });
     group.finish();
 }
