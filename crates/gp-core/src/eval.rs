@@ -88,6 +88,11 @@ use simd::Isa;
 /// `docs/bench-records/2026-12-24-simd-dispatch.md`).
 pub const DEFAULT_CHUNK: usize = 256;
 
+/// Below this many rows [`Evaluator::eval_into`] runs its program row by row instead of in
+/// chunk kernels: the one-row calls of a NARX free run spent more on the kernels' set-up than
+/// on arithmetic.
+const ROW_BY_ROW: usize = 4;
+
 /// Applies a function symbol to its operands (`b` is ignored by unary functions), following
 /// [`crate::functions`] exactly: the scalar kernel every evaluator shares, also for callers
 /// that run their own interpreter (e.g. an allocation-free real-time predictor).
@@ -268,7 +273,6 @@ pub struct Evaluator {
     level: SimdLevel,
     isa: Isa,
     program: Vec<Instr>,
-    stack: Vec<Operand>,
     scratch: Vec<f64>,
     dprogram: Vec<DInstr>,
     /// Per derivative-program step and target: bit 0 = the step's first operand (or a
@@ -399,7 +403,6 @@ impl Evaluator {
             level,
             isa: Isa::new(level).expect("SimdLevel::from_env returns a supported level"),
             program: Vec::new(),
-            stack: Vec::new(),
             scratch: Vec::new(),
             dprogram: Vec::new(),
             live: Vec::new(),
@@ -477,11 +480,15 @@ impl Evaluator {
         grow(&mut self.scratch, slots * chunk);
         if self.program.is_empty() {
             // A single terminal.
-            match self.stack[0] {
-                Operand::Var(v) => store(out, columns[v]),
-                Operand::Const(c) => out.fill(canonical(c)),
-                Operand::Slot => unreachable!("a lone terminal occupies no slot"),
+            match tree.nodes()[0].symbol() {
+                Symbol::Var(v) => store(out, columns[usize::from(v)]),
+                Symbol::Const(c) => out.fill(canonical(c)),
+                _ => unreachable!("a tree without functions is one terminal"),
             }
+            return;
+        }
+        if n < ROW_BY_ROW {
+            self.value_rows(columns, out);
             return;
         }
         let isa = self.isa;
@@ -490,6 +497,31 @@ impl Evaluator {
             columns,
             out,
         });
+    }
+
+    /// [`Evaluator::eval_into`] for a handful of rows: the compiled program run row by row
+    /// over scalar registers (the first slots of the scratch buffer) with [`apply`], the same
+    /// scalar definitions the kernels use, so the same bits. A chunk kernel's fixed cost per
+    /// instruction (operand selection, loop set-up) dwarfs one row's arithmetic.
+    fn value_rows(&mut self, columns: &[&[f64]], out: &mut [f64]) {
+        let regs = &mut self.scratch;
+        for (r, o) in out.iter_mut().enumerate() {
+            for ins in &self.program {
+                let get = |x: Operand, slot: usize, regs: &[f64]| match x {
+                    Operand::Slot => regs[slot],
+                    Operand::Var(v) => columns[v][r],
+                    Operand::Const(c) => c,
+                };
+                let a = get(ins.a, ins.slot, regs);
+                let b = if ins.op.arity() == 2 {
+                    get(ins.b, ins.slot + 1, regs)
+                } else {
+                    0.0
+                };
+                regs[ins.slot] = apply(ins.op, a, b);
+            }
+            *o = canonical(regs[0]);
+        }
     }
 
     /// The chunk loop of [`Evaluator::eval_into`], compiled once per SIMD level through
@@ -844,13 +876,26 @@ impl Evaluator {
     }
 
     /// Compiles the value program into `self.program`; returns the number of slots. A lone
-    /// terminal compiles to no instruction and is left in `self.stack[0]`.
+    /// terminal compiles to no instruction (see [`Evaluator::eval_into`]).
+    ///
+    /// A function node's operands are read off its children in the tree (the right child
+    /// ends just before it, the left one before the right's cached subtree) and its slot is
+    /// the value-stack depth, a counter: no stack of operands is pushed and popped, which
+    /// stalled on store-to-load forwarding and was a third of a one-row evaluation (the
+    /// NARX free run's case).
     #[track_caller]
     fn compile(&mut self, tree: &Tree, ncols: usize) -> usize {
-        self.program.clear();
-        self.stack.clear();
-        let mut slots = 0;
-        for node in tree.nodes() {
+        let nodes = tree.nodes();
+        let operand = |k: usize| match nodes[k].symbol() {
+            Symbol::Var(v) => Operand::Var(usize::from(v)),
+            Symbol::Const(c) => Operand::Const(c),
+            _ => Operand::Slot,
+        };
+        let program = &mut self.program;
+        program.clear();
+        program.reserve(nodes.len());
+        let (mut depth, mut slots) = (0usize, 0usize);
+        for (k, node) in nodes.iter().enumerate() {
             match node.symbol() {
                 Symbol::Var(v) => {
                     let v = usize::from(v);
@@ -858,23 +903,20 @@ impl Evaluator {
                         v < ncols,
                         "tree uses variable {v} but only {ncols} columns were given"
                     );
-                    self.stack.push(Operand::Var(v));
+                    depth += 1;
                 }
-                Symbol::Const(c) => self.stack.push(Operand::Const(c)),
+                Symbol::Const(_) => depth += 1,
                 op => {
                     let (a, b) = if op.arity() == 1 {
-                        (self.stack.pop(), Some(Operand::Const(0.0)))
+                        (operand(k - 1), Operand::Const(0.0))
                     } else {
-                        let b = self.stack.pop();
-                        (self.stack.pop(), b)
+                        let r = k - 1;
+                        (operand(r - nodes[r].len()), operand(r))
                     };
-                    let (Some(a), Some(b)) = (a, b) else {
-                        unreachable!("a Tree is well-formed postfix")
-                    };
-                    let slot = self.stack.len();
-                    slots = slots.max(slot + 1);
-                    self.program.push(Instr { op, slot, a, b });
-                    self.stack.push(Operand::Slot);
+                    let slot = depth - op.arity();
+                    depth = slot + 1;
+                    slots = slots.max(depth);
+                    program.push(Instr { op, slot, a, b });
                 }
             }
         }
