@@ -444,6 +444,12 @@ impl Evaluator {
     }
 
     /// The SIMD level the passes run at.
+    ///
+    /// # Examples
+    /// ```
+    /// use gp_core::eval::{Evaluator, SimdLevel};
+    /// assert!(SimdLevel::supported().contains(&Evaluator::new().simd_level()));
+    /// ```
     pub fn simd_level(&self) -> SimdLevel {
         self.level
     }

@@ -26,6 +26,11 @@ use pulp::WithSimd;
 /// with [`super::Evaluator::new`] or [`super::Evaluator::with_chunk_size`]: one of `scalar`,
 /// `baseline` (also `sse2`), `avx2`, `avx512`, or `auto` (the default: the best level the
 /// CPU supports). It is read once per process.
+///
+/// # Examples
+/// ```sh
+/// GP_CORE_SIMD=baseline cargo bench -p benches --bench gp_core_operon  # the SSE2 path
+/// ```
 pub const SIMD_ENV: &str = "GP_CORE_SIMD";
 
 /// An instruction-set level the batched [`super::Evaluator`] can run its loops at.
