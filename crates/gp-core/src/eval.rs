@@ -17,6 +17,21 @@
 //! compiler vectorises. Nothing is allocated once the evaluator's buffers have grown to the
 //! largest tree seen.
 //!
+//! # SIMD levels and bit-identity
+//! Every pass is compiled once per [`SimdLevel`] and dispatched once per call: the widest
+//! level the CPU supports unless [`SIMD_ENV`] (`GP_CORE_SIMD`) or
+//! [`Evaluator::with_simd_level`] says otherwise. `Baseline` is what the target guarantees
+//! (SSE2's 2 `f64` lanes on x86-64, NEON on aarch64), `Avx2` has 4 lanes, `Avx512` 8;
+//! `Scalar` runs the same kernels one row per chunk. The kernels are the element-wise loops
+//! described above, written once against [`crate::functions`]; pulp's safe dispatch runs
+//! them inside a function with the level's target features, and `#[inline(always)]` down to
+//! every loop lets the compiler vectorise them at that width. So every level computes the
+//! scalar code's bits, row by row: vectorisation only changes how many rows one instruction
+//! handles, `+ − × ÷ sqrt` are correctly rounded in every IEEE 754 vector unit, Rust never
+//! contracts `a * b + c` into a fused multiply–add (so the FMA that comes with AVX2 changes
+//! nothing), and `sin`, `cos`, `tanh`, `exp`, `ln` stay scalar calls per lane to the one
+//! definition of each function.
+//!
 //! # Derivatives and their definitions at non-smooth points
 //! [`Evaluator::eval_with_derivatives`] propagates tangents forward (dual numbers) next to
 //! the values. The partial derivatives are the textbook ones of the functions in
@@ -57,12 +72,26 @@
 //! `θ₁·x + θ₂·y` needs no backward loop at all beyond adding the seed. Subtrees that contain
 //! no wanted variable get no adjoint (the same structural zeros as in forward mode).
 
+mod simd;
+
+pub use simd::{SIMD_ENV, SimdLevel};
+
 use crate::functions::{EXP_CLAMP, LARGE, LOG_EPS, aq, aq_denominator, pexp, plog, psqrt};
 use crate::tree::{Symbol, Tree};
+use simd::Isa;
 
-/// Rows per chunk unless set with [`Evaluator::with_chunk_size`]: 128 rows of `f64` are 1 KiB
-/// per slot, so even deep trees keep their scratch inside a 32 KiB L1 data cache.
-pub const DEFAULT_CHUNK: usize = 128;
+/// Rows per chunk unless set with [`Evaluator::with_chunk_size`]: 256 rows of `f64` are 2 KiB
+/// per slot, so a tree with 16 live slots keeps its scratch inside a 32 KiB L1 data cache,
+/// while an AVX-512 loop still runs 32 vector iterations per instruction and chunk (128
+/// rows left the per-instruction overhead visible at 8 lanes: 256 was up to 25 % faster
+/// on the Operon-shaped `+ − ×` trees and no slower anywhere, see
+/// `docs/bench-records/2026-12-24-simd-dispatch.md`).
+pub const DEFAULT_CHUNK: usize = 256;
+
+/// Below this many rows [`Evaluator::eval_into`] runs its program row by row instead of in
+/// chunk kernels: the one-row calls of a NARX free run spent more on the kernels' set-up than
+/// on arithmetic.
+const ROW_BY_ROW: usize = 4;
 
 /// Applies a function symbol to its operands (`b` is ignored by unary functions), following
 /// [`crate::functions`] exactly: the scalar kernel every evaluator shares, also for callers
@@ -240,8 +269,10 @@ struct DInstr {
 #[derive(Clone, Debug)]
 pub struct Evaluator {
     chunk: usize,
+    /// The instruction-set level the passes run at, and its detected token.
+    level: SimdLevel,
+    isa: Isa,
     program: Vec<Instr>,
-    stack: Vec<Operand>,
     scratch: Vec<f64>,
     dprogram: Vec<DInstr>,
     /// Per derivative-program step and target: bit 0 = the step's first operand (or a
@@ -251,7 +282,6 @@ pub struct Evaluator {
     live_stack: Vec<bool>,
     dscratch: Vec<f64>,
     tmp: Vec<f64>,
-    dtmp: Vec<f64>,
     zeros: Vec<f64>,
     /// The adjoint program (see [`Evaluator::eval_add_gradient`]) and its compile state.
     adjoint: AdjointProgram,
@@ -348,7 +378,13 @@ enum Src<'a> {
 }
 
 impl Evaluator {
-    /// An evaluator with [`DEFAULT_CHUNK`] rows per chunk and empty buffers.
+    /// An evaluator with [`DEFAULT_CHUNK`] rows per chunk, empty buffers and the SIMD level
+    /// of [`SimdLevel::from_env`] (the widest the CPU supports unless [`SIMD_ENV`] says
+    /// otherwise).
+    ///
+    /// # Panics
+    /// If [`SIMD_ENV`] is set to something [`SimdLevel::from_env`] rejects.
+    #[track_caller]
     pub fn new() -> Self {
         Evaluator::with_chunk_size(DEFAULT_CHUNK)
     }
@@ -357,30 +393,80 @@ impl Evaluator {
     /// bit); only speed does.
     ///
     /// # Panics
-    /// If `rows` is 0.
+    /// If `rows` is 0, or as [`Evaluator::new`].
     #[track_caller]
     pub fn with_chunk_size(rows: usize) -> Self {
         assert!(rows > 0, "an evaluator needs at least one row per chunk");
+        let level = SimdLevel::from_env();
         Evaluator {
             chunk: rows,
+            level,
+            isa: Isa::new(level).expect("SimdLevel::from_env returns a supported level"),
             program: Vec::new(),
-            stack: Vec::new(),
             scratch: Vec::new(),
             dprogram: Vec::new(),
             live: Vec::new(),
             live_stack: Vec::new(),
             dscratch: Vec::new(),
             tmp: Vec::new(),
-            dtmp: Vec::new(),
+
             zeros: Vec::new(),
             adjoint: AdjointProgram::default(),
             gscratch: Vec::new(),
         }
     }
 
+    /// The same evaluator running at `level`: every pass is compiled once per level and
+    /// the level is chosen here, once, so this forces, say, the SSE2 path on an AVX-512
+    /// machine. Results are bit-identical at every level; only speed differs.
+    ///
+    /// # Panics
+    /// If this CPU does not support `level` (see [`SimdLevel::is_supported`]).
+    ///
+    /// # Examples
+    /// ```
+    /// use gp_core::eval::{Evaluator, SimdLevel};
+    /// let ev = Evaluator::new().with_simd_level(SimdLevel::Baseline);
+    /// assert_eq!(ev.simd_level(), SimdLevel::Baseline);
+    /// ```
+    #[track_caller]
+    #[must_use]
+    pub fn with_simd_level(mut self, level: SimdLevel) -> Self {
+        let Some(isa) = Isa::new(level) else {
+            panic!(
+                "this CPU does not support SIMD level {level} (the widest it supports is {})",
+                SimdLevel::detect()
+            );
+        };
+        self.level = level;
+        self.isa = isa;
+        self
+    }
+
+    /// The SIMD level the passes run at.
+    ///
+    /// # Examples
+    /// ```
+    /// use gp_core::eval::{Evaluator, SimdLevel};
+    /// assert!(SimdLevel::supported().contains(&Evaluator::new().simd_level()));
+    /// ```
+    pub fn simd_level(&self) -> SimdLevel {
+        self.level
+    }
+
     /// Rows per chunk.
     pub fn chunk_size(&self) -> usize {
         self.chunk
+    }
+
+    /// Rows per chunk at the current level: [`SimdLevel::Scalar`] runs the same kernels one
+    /// row at a time, so their vector loops never start.
+    fn rows_per_chunk(&self) -> usize {
+        if self.level == SimdLevel::Scalar {
+            1
+        } else {
+            self.chunk
+        }
     }
 
     /// Evaluates `tree` on every row: `columns[v]` is the data column of `Var(v)`, all of
@@ -396,41 +482,102 @@ impl Evaluator {
         let n = out.len();
         check_columns(columns, n);
         let slots = self.compile(tree, columns.len());
-        let chunk = self.chunk;
+        let chunk = self.rows_per_chunk();
         grow(&mut self.scratch, slots * chunk);
         if self.program.is_empty() {
             // A single terminal.
-            match self.stack[0] {
-                Operand::Var(v) => store(out, columns[v]),
-                Operand::Const(c) => out.fill(canonical(c)),
-                Operand::Slot => unreachable!("a lone terminal occupies no slot"),
+            match tree.nodes()[0].symbol() {
+                Symbol::Var(v) => store(out, columns[usize::from(v)]),
+                Symbol::Const(c) => out.fill(canonical(c)),
+                _ => unreachable!("a tree without functions is one terminal"),
             }
             return;
         }
+        if n < ROW_BY_ROW {
+            self.value_rows(columns, out);
+            return;
+        }
+        let isa = self.isa;
+        isa.run(ValuePass {
+            ev: self,
+            columns,
+            out,
+        });
+    }
+
+    /// [`Evaluator::eval_into`] for a handful of rows: the compiled program run row by row
+    /// over scalar registers (the first slots of the scratch buffer) with [`apply`], the same
+    /// scalar definitions the kernels use, so the same bits. A chunk kernel's fixed cost per
+    /// instruction (operand selection, loop set-up) dwarfs one row's arithmetic.
+    fn value_rows(&mut self, columns: &[&[f64]], out: &mut [f64]) {
+        let regs = &mut self.scratch;
+        for (r, o) in out.iter_mut().enumerate() {
+            for ins in &self.program {
+                let get = |x: Operand, slot: usize, regs: &[f64]| match x {
+                    Operand::Slot => regs[slot],
+                    Operand::Var(v) => columns[v][r],
+                    Operand::Const(c) => c,
+                };
+                let a = get(ins.a, ins.slot, regs);
+                let b = if ins.op.arity() == 2 {
+                    get(ins.b, ins.slot + 1, regs)
+                } else {
+                    0.0
+                };
+                regs[ins.slot] = apply(ins.op, a, b);
+            }
+            *o = canonical(regs[0]);
+        }
+    }
+
+    /// The chunk loop of [`Evaluator::eval_into`], compiled once per SIMD level through
+    /// [`ValuePass`] (hence `inline(always)`, down to every kernel).
+    #[inline(always)]
+    fn value_chunks(&mut self, columns: &[&[f64]], out: &mut [f64]) {
+        let n = out.len();
+        let chunk = self.rows_per_chunk();
+        let (root, body) = self
+            .program
+            .split_last()
+            .expect("eval_into handles lone terminals itself");
+        debug_assert_eq!(root.slot, 0, "the root is the bottom of the stack");
         let mut start = 0;
         while start < n {
             let len = chunk.min(n - start);
-            for ins in &self.program {
+            let rows = start..start + len;
+            for ins in body {
                 let p = ins.slot;
                 let (lo, hi) = self.scratch.split_at_mut((p + 1) * chunk);
                 let dst = &mut lo[p * chunk..p * chunk + len];
                 let a = match ins.a {
                     Operand::Slot => Src::InPlace,
-                    Operand::Var(v) => Src::Slice(&columns[v][start..start + len]),
+                    Operand::Var(v) => Src::Slice(&columns[v][rows.clone()]),
                     Operand::Const(c) => Src::Const(c),
                 };
                 if ins.op.arity() == 1 {
-                    run_unary(ins.op, dst, a);
+                    run_unary::<false>(ins.op, dst, a);
                 } else {
                     let b = match ins.b {
                         Operand::Slot => Src::Slice(&hi[..len]),
-                        Operand::Var(v) => Src::Slice(&columns[v][start..start + len]),
+                        Operand::Var(v) => Src::Slice(&columns[v][rows.clone()]),
                         Operand::Const(c) => Src::Const(c),
                     };
-                    run_binary(ins.op, dst, a, b);
+                    run_binary::<false>(ins.op, dst, a, b);
                 }
             }
-            store(&mut out[start..start + len], &self.scratch[..len]);
+            // The root writes straight into `out`, canonicalising NaNs on the way: one pass
+            // over the chunk fewer than computing into slot 0 and copying.
+            let src = |o: Operand, slot: usize| match o {
+                Operand::Slot => Src::Slice(&self.scratch[slot * chunk..slot * chunk + len]),
+                Operand::Var(v) => Src::Slice(&columns[v][rows.clone()]),
+                Operand::Const(c) => Src::Const(c),
+            };
+            let dst = &mut out[rows.clone()];
+            if root.op.arity() == 1 {
+                run_unary::<true>(root.op, dst, src(root.a, 0));
+            } else {
+                run_binary::<true>(root.op, dst, src(root.a, 0), src(root.b, 1));
+            }
             start += len;
         }
     }
@@ -490,12 +637,33 @@ impl Evaluator {
             }
         }
         let slots = self.compile_derivatives(tree, columns.len(), wrt);
-        let chunk = self.chunk;
+        let chunk = self.rows_per_chunk();
         grow(&mut self.scratch, slots * chunk);
         grow(&mut self.dscratch, slots * nw * chunk);
         grow(&mut self.tmp, chunk);
-        grow(&mut self.dtmp, chunk);
         grow(&mut self.zeros, chunk);
+        let isa = self.isa;
+        isa.run(DerivativePass {
+            ev: self,
+            columns,
+            out,
+            dout,
+            nw,
+        });
+    }
+
+    /// The chunk loop of [`Evaluator::eval_with_derivatives`], compiled once per SIMD level
+    /// through [`DerivativePass`].
+    #[inline(always)]
+    fn derivative_chunks(
+        &mut self,
+        columns: &[&[f64]],
+        out: &mut [f64],
+        dout: &mut [f64],
+        nw: usize,
+    ) {
+        let n = out.len();
+        let chunk = self.rows_per_chunk();
         let mut start = 0;
         while start < n {
             let len = chunk.min(n - start);
@@ -520,37 +688,42 @@ impl Evaluator {
                     }
                     continue;
                 }
-                let a = &self.scratch[p * chunk..p * chunk + len];
-                let b = if ins.op.arity() == 2 {
-                    &self.scratch[(p + 1) * chunk..(p + 1) * chunk + len]
-                } else {
-                    a
-                };
-                let y = &mut self.tmp[..len];
-                run_binary(ins.op, y, Src::Slice(a), Src::Slice(b));
+                // Partials that read the node's own value need it before `a` is overwritten:
+                // compute it aside, then the tangents, then move it into place. The others
+                // get their tangents first and the value in place, without the copy.
+                let needs_value = partials_read_value(ins.op);
+                if needs_value {
+                    let (a, b) = operands(&self.scratch, ins.op, p, chunk, len);
+                    run_binary::<false>(ins.op, &mut self.tmp[..len], Src::Slice(a), Src::Slice(b));
+                }
+                let (a, b) = operands(&self.scratch, ins.op, p, chunk, len);
                 let y = &self.tmp[..len];
-                let zeros = &self.zeros[..len];
+                let (lo, hi) = self.dscratch.split_at_mut((p + 1) * nw * chunk);
                 for (j, &l) in live.iter().enumerate() {
                     if l == 0 {
                         continue;
                     }
-                    let da_at = (p * nw + j) * chunk;
-                    let db_at = ((p + 1) * nw + j) * chunk;
-                    let da = if l & 1 != 0 {
-                        &self.dscratch[da_at..da_at + len]
-                    } else {
-                        zeros
-                    };
+                    // The tangent replaces `da` in place, row by row (read, then written).
+                    let dy = &mut lo[(p * nw + j) * chunk..][..len];
                     let db = if l & 2 != 0 {
-                        &self.dscratch[db_at..db_at + len]
+                        &hi[j * chunk..j * chunk + len]
                     } else {
-                        zeros
+                        &self.zeros[..len]
                     };
-                    let dy = &mut self.dtmp[..len];
-                    tangent(ins.op, l, a, b, y, da, db, dy);
-                    self.dscratch[da_at..da_at + len].copy_from_slice(&self.dtmp[..len]);
+                    tangent(ins.op, l, a, b, y, dy, db);
                 }
-                self.scratch[p * chunk..p * chunk + len].copy_from_slice(&self.tmp[..len]);
+                let (lo, hi) = self.scratch.split_at_mut((p + 1) * chunk);
+                let slot = &mut lo[p * chunk..p * chunk + len];
+                if needs_value {
+                    slot.copy_from_slice(&self.tmp[..len]);
+                } else {
+                    let b = if ins.op.arity() == 2 {
+                        Src::Slice(&hi[..len])
+                    } else {
+                        Src::Const(0.0) // ignored by unary functions
+                    };
+                    run_binary::<false>(ins.op, slot, Src::InPlace, b);
+                }
             }
             store(&mut out[start..start + len], &self.scratch[..len]);
             for (j, &l) in self.live_stack[..nw].iter().enumerate() {
@@ -612,9 +785,31 @@ impl Evaluator {
             vars.len()
         );
         self.adjoint.compile(tree, columns.len(), seed, vars);
-        let chunk = self.chunk;
+        let chunk = self.rows_per_chunk();
         grow(&mut self.scratch, self.adjoint.buffers * chunk);
         grow(&mut self.gscratch, vars.len() * chunk);
+        let isa = self.isa;
+        isa.run(AdjointPass {
+            ev: self,
+            tree,
+            columns,
+            out,
+            grad,
+        });
+    }
+
+    /// The chunk loop of [`Evaluator::eval_add_gradient`], compiled once per SIMD level
+    /// through [`AdjointPass`].
+    #[inline(always)]
+    fn adjoint_chunks(
+        &mut self,
+        tree: &Tree,
+        columns: &[&[f64]],
+        out: &mut [f64],
+        grad: &mut [f64],
+    ) {
+        let n = out.len();
+        let chunk = self.rows_per_chunk();
         let prog = &self.adjoint;
         let gscratch = &mut self.gscratch;
         let mut start = 0;
@@ -628,7 +823,7 @@ impl Evaluator {
                     AOperand::Var(v) => Src::Slice(&columns[v][rows.clone()]),
                     AOperand::Const(c) => Src::Const(c),
                 };
-                run_binary(ins.op, &mut hi[..len], src(ins.a), src(ins.b));
+                run_binary::<false>(ins.op, &mut hi[..len], src(ins.a), src(ins.b));
             }
             match prog.operand[tree.len() - 1] {
                 AOperand::Buf(b) => {
@@ -687,13 +882,26 @@ impl Evaluator {
     }
 
     /// Compiles the value program into `self.program`; returns the number of slots. A lone
-    /// terminal compiles to no instruction and is left in `self.stack[0]`.
+    /// terminal compiles to no instruction (see [`Evaluator::eval_into`]).
+    ///
+    /// A function node's operands are read off its children in the tree (the right child
+    /// ends just before it, the left one before the right's cached subtree) and its slot is
+    /// the value-stack depth, a counter: no stack of operands is pushed and popped, which
+    /// stalled on store-to-load forwarding and was a third of a one-row evaluation (the
+    /// NARX free run's case).
     #[track_caller]
     fn compile(&mut self, tree: &Tree, ncols: usize) -> usize {
-        self.program.clear();
-        self.stack.clear();
-        let mut slots = 0;
-        for node in tree.nodes() {
+        let nodes = tree.nodes();
+        let operand = |k: usize| match nodes[k].symbol() {
+            Symbol::Var(v) => Operand::Var(usize::from(v)),
+            Symbol::Const(c) => Operand::Const(c),
+            _ => Operand::Slot,
+        };
+        let program = &mut self.program;
+        program.clear();
+        program.reserve(nodes.len());
+        let (mut depth, mut slots) = (0usize, 0usize);
+        for (k, node) in nodes.iter().enumerate() {
             match node.symbol() {
                 Symbol::Var(v) => {
                     let v = usize::from(v);
@@ -701,23 +909,20 @@ impl Evaluator {
                         v < ncols,
                         "tree uses variable {v} but only {ncols} columns were given"
                     );
-                    self.stack.push(Operand::Var(v));
+                    depth += 1;
                 }
-                Symbol::Const(c) => self.stack.push(Operand::Const(c)),
+                Symbol::Const(_) => depth += 1,
                 op => {
                     let (a, b) = if op.arity() == 1 {
-                        (self.stack.pop(), Some(Operand::Const(0.0)))
+                        (operand(k - 1), Operand::Const(0.0))
                     } else {
-                        let b = self.stack.pop();
-                        (self.stack.pop(), b)
+                        let r = k - 1;
+                        (operand(r - nodes[r].len()), operand(r))
                     };
-                    let (Some(a), Some(b)) = (a, b) else {
-                        unreachable!("a Tree is well-formed postfix")
-                    };
-                    let slot = self.stack.len();
-                    slots = slots.max(slot + 1);
-                    self.program.push(Instr { op, slot, a, b });
-                    self.stack.push(Operand::Slot);
+                    let slot = depth - op.arity();
+                    depth = slot + 1;
+                    slots = slots.max(depth);
+                    program.push(Instr { op, slot, a, b });
                 }
             }
         }
@@ -773,6 +978,60 @@ impl Evaluator {
             slots = slots.max(depth);
         }
         slots
+    }
+}
+
+/// [`Evaluator::eval_into`]'s chunk loop as one [`pulp::WithSimd`] operation.
+struct ValuePass<'a, 'c> {
+    ev: &'a mut Evaluator,
+    columns: &'a [&'c [f64]],
+    out: &'a mut [f64],
+}
+
+impl pulp::WithSimd for ValuePass<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        self.ev.value_chunks(self.columns, self.out);
+    }
+}
+
+/// [`Evaluator::eval_with_derivatives`]'s chunk loop as one [`pulp::WithSimd`] operation.
+struct DerivativePass<'a, 'c> {
+    ev: &'a mut Evaluator,
+    columns: &'a [&'c [f64]],
+    out: &'a mut [f64],
+    dout: &'a mut [f64],
+    nw: usize,
+}
+
+impl pulp::WithSimd for DerivativePass<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        self.ev
+            .derivative_chunks(self.columns, self.out, self.dout, self.nw);
+    }
+}
+
+/// [`Evaluator::eval_add_gradient`]'s chunk loop as one [`pulp::WithSimd`] operation.
+struct AdjointPass<'a, 'c> {
+    ev: &'a mut Evaluator,
+    tree: &'a Tree,
+    columns: &'a [&'c [f64]],
+    out: &'a mut [f64],
+    grad: &'a mut [f64],
+}
+
+impl pulp::WithSimd for AdjointPass<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        self.ev
+            .adjoint_chunks(self.tree, self.columns, self.out, self.grad);
     }
 }
 
@@ -940,7 +1199,7 @@ fn children(tree: &Tree, k: usize) -> (usize, Option<usize>) {
 }
 
 /// `dst += scale · adj` (or `+= scale` without an adjoint buffer), canonicalising NaN.
-#[inline]
+#[inline(always)]
 fn adjoint_add(dst: &mut [f64], scale: f64, adj: Option<&[f64]>) {
     match adj {
         Some(a) => {
@@ -996,7 +1255,7 @@ fn adjoint_kernel(
 }
 
 /// One backward step with a partial; the partials are those of [`tangent`] (module docs).
-#[inline]
+#[inline(always)]
 fn adjoint_partial(
     kind: PartialKind,
     dst: &mut [f64],
@@ -1061,9 +1320,14 @@ fn check_columns(columns: &[&[f64]], n: usize) {
     }
 }
 
-/// `dst ← f(a, b)` over one chunk, for every combination of operand sources.
+/// `dst ← f(a, b)` over one chunk, for every combination of operand sources; with `CANON`,
+/// NaN results are stored as the canonical NaN.
 #[inline(always)]
-fn binary(dst: &mut [f64], a: Src<'_>, b: Src<'_>, f: impl Fn(f64, f64) -> f64) {
+fn binary<const CANON: bool>(dst: &mut [f64], a: Src<'_>, b: Src<'_>, f: impl Fn(f64, f64) -> f64) {
+    let f = |x, y| {
+        let r = f(x, y);
+        if CANON { canonical(r) } else { r }
+    };
     match (a, b) {
         (Src::InPlace, Src::Slice(b)) => {
             for (d, &y) in dst.iter_mut().zip(b) {
@@ -1096,9 +1360,13 @@ fn binary(dst: &mut [f64], a: Src<'_>, b: Src<'_>, f: impl Fn(f64, f64) -> f64) 
     }
 }
 
-/// `dst ← f(a)` over one chunk.
+/// `dst ← f(a)` over one chunk; with `CANON`, NaN results are stored as the canonical NaN.
 #[inline(always)]
-fn unary(dst: &mut [f64], a: Src<'_>, f: impl Fn(f64) -> f64) {
+fn unary<const CANON: bool>(dst: &mut [f64], a: Src<'_>, f: impl Fn(f64) -> f64) {
+    let f = |x| {
+        let r = f(x);
+        if CANON { canonical(r) } else { r }
+    };
     match a {
         Src::InPlace => {
             for d in dst.iter_mut() {
@@ -1115,34 +1383,35 @@ fn unary(dst: &mut [f64], a: Src<'_>, f: impl Fn(f64) -> f64) {
 }
 
 /// Dispatches a function symbol (either arity; `b` is ignored by unary ones) to its loop.
-#[inline]
-fn run_binary(op: Symbol, dst: &mut [f64], a: Src<'_>, b: Src<'_>) {
+#[inline(always)]
+fn run_binary<const CANON: bool>(op: Symbol, dst: &mut [f64], a: Src<'_>, b: Src<'_>) {
     match op {
-        Symbol::Add => binary(dst, a, b, |x, y| x + y),
-        Symbol::Sub => binary(dst, a, b, |x, y| x - y),
-        Symbol::Mul => binary(dst, a, b, |x, y| x * y),
-        Symbol::Aq => binary(dst, a, b, aq),
-        _ => run_unary(op, dst, a),
+        Symbol::Add => binary::<CANON>(dst, a, b, |x, y| x + y),
+        Symbol::Sub => binary::<CANON>(dst, a, b, |x, y| x - y),
+        Symbol::Mul => binary::<CANON>(dst, a, b, |x, y| x * y),
+        Symbol::Aq => binary::<CANON>(dst, a, b, aq),
+        _ => run_unary::<CANON>(op, dst, a),
     }
 }
 
-#[inline]
-fn run_unary(op: Symbol, dst: &mut [f64], a: Src<'_>) {
+#[inline(always)]
+fn run_unary<const CANON: bool>(op: Symbol, dst: &mut [f64], a: Src<'_>) {
     match op {
-        Symbol::Neg => unary(dst, a, |x| -x),
-        Symbol::Square => unary(dst, a, |x| x * x),
-        Symbol::Sqrt => unary(dst, a, psqrt),
-        Symbol::Sin => unary(dst, a, f64::sin),
-        Symbol::Cos => unary(dst, a, f64::cos),
-        Symbol::Tanh => unary(dst, a, f64::tanh),
-        Symbol::Exp => unary(dst, a, pexp),
-        Symbol::Log => unary(dst, a, plog),
+        Symbol::Neg => unary::<CANON>(dst, a, |x| -x),
+        Symbol::Square => unary::<CANON>(dst, a, |x| x * x),
+        Symbol::Sqrt => unary::<CANON>(dst, a, psqrt),
+        Symbol::Sin => unary::<CANON>(dst, a, f64::sin),
+        Symbol::Cos => unary::<CANON>(dst, a, f64::cos),
+        Symbol::Tanh => unary::<CANON>(dst, a, f64::tanh),
+        Symbol::Exp => unary::<CANON>(dst, a, pexp),
+        Symbol::Log => unary::<CANON>(dst, a, plog),
         other => unreachable!("{other:?} is not a unary function"),
     }
 }
 
 /// `dy ← ∂y/∂a · da + ∂y/∂b · db`, with a term left out entirely when its tangent is
-/// structurally zero (`live` bit 0 for `da`, bit 1 for `db`).
+/// structurally zero (`live` bit 0 for `da`, bit 1 for `db`). `da` is read from `dy` itself
+/// (each row is read before it is written), so the tangent needs no buffer of its own.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)] // one chunk's worth of every operand; a struct would only rename them
 fn tangent2(
@@ -1150,18 +1419,18 @@ fn tangent2(
     a: &[f64],
     b: &[f64],
     y: &[f64],
-    da: &[f64],
-    db: &[f64],
     dy: &mut [f64],
+    db: &[f64],
     pa: impl Fn(f64, f64, f64) -> f64,
     pb: impl Fn(f64, f64, f64) -> f64,
 ) {
     let n = dy.len();
-    let (a, b, y, da, db) = (&a[..n], &b[..n], &y[..n], &da[..n], &db[..n]);
+    let (a, b, y, db) = (&a[..n], &b[..n], &y[..n], &db[..n]);
     match live {
         1 => {
+            // `x * y` and `y * x` are the same IEEE product, so `*=` keeps `∂·da`'s bits.
             for i in 0..n {
-                dy[i] = pa(a[i], b[i], y[i]) * da[i];
+                dy[i] *= pa(a[i], b[i], y[i]);
             }
         }
         2 => {
@@ -1171,65 +1440,76 @@ fn tangent2(
         }
         _ => {
             for i in 0..n {
-                dy[i] = pa(a[i], b[i], y[i]) * da[i] + pb(a[i], b[i], y[i]) * db[i];
+                dy[i] = pa(a[i], b[i], y[i]) * dy[i] + pb(a[i], b[i], y[i]) * db[i];
             }
         }
     }
 }
 
-/// `dy ← f'(a) · da` for a unary function, given `a` and `y = f(a)`.
+/// `dy ← f'(a) · da` for a unary function, given `a` and `y = f(a)`; `da` is read from `dy`.
 #[inline(always)]
-fn tangent1(a: &[f64], y: &[f64], da: &[f64], dy: &mut [f64], p: impl Fn(f64, f64) -> f64) {
-    for (((d, &x), &v), &t) in dy.iter_mut().zip(a).zip(y).zip(da) {
-        *d = p(x, v) * t;
+fn tangent1(a: &[f64], y: &[f64], dy: &mut [f64], p: impl Fn(f64, f64) -> f64) {
+    for ((d, &x), &v) in dy.iter_mut().zip(a).zip(y) {
+        *d *= p(x, v); // the same IEEE product as `p · da`
     }
 }
 
-/// The tangent of one function application; the partial derivatives are listed in the
-/// module docs.
+/// Whether [`tangent`] reads the node's value `y` (so it must be computed first).
+#[inline(always)]
+fn partials_read_value(op: Symbol) -> bool {
+    matches!(op, Symbol::Aq | Symbol::Sqrt | Symbol::Tanh | Symbol::Exp)
+}
+
+/// The operand slots `(a, b)` of a derivative-program step at stack position `p` (`b = a`
+/// for unary functions, which ignore it).
+#[inline(always)]
+fn operands(scratch: &[f64], op: Symbol, p: usize, chunk: usize, len: usize) -> (&[f64], &[f64]) {
+    let a = &scratch[p * chunk..p * chunk + len];
+    let b = if op.arity() == 2 {
+        &scratch[(p + 1) * chunk..(p + 1) * chunk + len]
+    } else {
+        a
+    };
+    (a, b)
+}
+
+/// The tangent of one function application, in place over `da` (see [`tangent2`]); the
+/// partial derivatives are listed in the module docs. `y` is only read by the functions
+/// [`partials_read_value`] names.
+#[inline(always)]
 #[allow(clippy::too_many_arguments)] // as `tangent2`
-fn tangent(
-    op: Symbol,
-    live: u8,
-    a: &[f64],
-    b: &[f64],
-    y: &[f64],
-    da: &[f64],
-    db: &[f64],
-    dy: &mut [f64],
-) {
+fn tangent(op: Symbol, live: u8, a: &[f64], b: &[f64], y: &[f64], dy: &mut [f64], db: &[f64]) {
     match op {
-        Symbol::Add => tangent2(live, a, b, y, da, db, dy, |_, _, _| 1.0, |_, _, _| 1.0),
-        Symbol::Sub => tangent2(live, a, b, y, da, db, dy, |_, _, _| 1.0, |_, _, _| -1.0),
-        Symbol::Mul => tangent2(live, a, b, y, da, db, dy, |_, b, _| b, |a, _, _| a),
+        Symbol::Add => tangent2(live, a, b, y, dy, db, |_, _, _| 1.0, |_, _, _| 1.0),
+        Symbol::Sub => tangent2(live, a, b, y, dy, db, |_, _, _| 1.0, |_, _, _| -1.0),
+        Symbol::Mul => tangent2(live, a, b, y, dy, db, |_, b, _| b, |a, _, _| a),
         Symbol::Aq => tangent2(
             live,
             a,
             b,
             y,
-            da,
-            db,
             dy,
+            db,
             |_, b, _| 1.0 / aq_denominator(b),
             |_, b, y| {
                 let s = aq_denominator(b);
                 -(y / s) * (b / s)
             },
         ),
-        Symbol::Neg => tangent1(a, y, da, dy, |_, _| -1.0),
-        Symbol::Square => tangent1(a, y, da, dy, |a, _| 2.0 * a),
-        Symbol::Sqrt => tangent1(a, y, da, dy, |a, y| {
+        Symbol::Neg => tangent1(a, y, dy, |_, _| -1.0),
+        Symbol::Square => tangent1(a, y, dy, |a, _| 2.0 * a),
+        Symbol::Sqrt => tangent1(a, y, dy, |a, y| {
             if a == 0.0 {
                 0.0
             } else {
                 a.signum() / (2.0 * y)
             }
         }),
-        Symbol::Sin => tangent1(a, y, da, dy, |a, _| a.cos()),
-        Symbol::Cos => tangent1(a, y, da, dy, |a, _| -a.sin()),
-        Symbol::Tanh => tangent1(a, y, da, dy, |_, y| 1.0 - y * y),
-        Symbol::Exp => tangent1(a, y, da, dy, |a, y| if a > EXP_CLAMP { 0.0 } else { y }),
-        Symbol::Log => tangent1(a, y, da, dy, |a, _| {
+        Symbol::Sin => tangent1(a, y, dy, |a, _| a.cos()),
+        Symbol::Cos => tangent1(a, y, dy, |a, _| -a.sin()),
+        Symbol::Tanh => tangent1(a, y, dy, |_, y| 1.0 - y * y),
+        Symbol::Exp => tangent1(a, y, dy, |a, y| if a > EXP_CLAMP { 0.0 } else { y }),
+        Symbol::Log => tangent1(a, y, dy, |a, _| {
             if a.abs() > LARGE {
                 1.0 / a
             } else {
