@@ -18,6 +18,11 @@ pub struct Variable {
     pub latex: Option<String>,
     /// Relative probability of drawing this variable among the terminals.
     pub weight: f64,
+    /// Variables of one group are samples of one signal (the lags of a channel): operators
+    /// such as `mggp`'s lag expansion may replace one by a weighted sum of its group. `None`:
+    /// a variable of its own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub group: Option<u32>,
 }
 
 /// Ephemeral random constants: when and how terminals become numbers.
@@ -68,6 +73,7 @@ impl PrimitiveSet {
                     name: n.into(),
                     latex: None,
                     weight: 1.0,
+                    group: None,
                 })
                 .collect(),
             constants: None,
@@ -110,6 +116,38 @@ impl PrimitiveSet {
     pub fn with_variable_weight(mut self, index: usize, weight: f64) -> PrimitiveSet {
         self.variables[index].weight = weight;
         self
+    }
+
+    /// Puts variable `index` in group `group` (see [`Variable::group`]).
+    ///
+    /// # Panics
+    /// If `index` is out of bounds.
+    #[track_caller]
+    pub fn with_group(mut self, index: usize, group: u32) -> PrimitiveSet {
+        self.variables[index].group = Some(group);
+        self
+    }
+
+    /// The variables of `index`'s group in index order, `index` included; just `index` when
+    /// it has no group (or is out of range).
+    ///
+    /// # Examples
+    /// ```
+    /// use gp_core::PrimitiveSet;
+    /// let ps = PrimitiveSet::new(["u1", "u2", "y1", "m"]).with_group(0, 0).with_group(1, 0)
+    ///     .with_group(2, 1);
+    /// assert_eq!(ps.group_of(1), vec![0, 1]);
+    /// assert_eq!(ps.group_of(2), vec![2]);
+    /// assert_eq!(ps.group_of(3), vec![3]);
+    /// ```
+    pub fn group_of(&self, index: u16) -> Vec<u16> {
+        match self.variables.get(usize::from(index)).and_then(|v| v.group) {
+            Some(g) => (0..self.variables.len())
+                .filter(|&i| self.variables[i].group == Some(g))
+                .map(|i| u16::try_from(i).expect("validate() allows at most u16::MAX variables"))
+                .collect(),
+            None => vec![index],
+        }
     }
 
     /// The functions and their relative probabilities.

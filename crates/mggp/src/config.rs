@@ -75,6 +75,10 @@ pub struct MggpConfig {
     pub gene_deletion: f64,
     /// Probability of copying the parent unchanged.
     pub reproduction: f64,
+    /// Probability of a lag expansion: one variable replaced by a filter of its group (the
+    /// lags of its channel) with coefficients for the local search
+    /// ([`crate::variation::lag_expansion`]). Default 0.
+    pub lag_expansion: f64,
     /// The complexity objective.
     pub complexity: ComplexityMeasure,
     /// Master seed of every random stream of the run.
@@ -100,6 +104,7 @@ impl Default for MggpConfig {
             gene_addition: 0.0,
             gene_deletion: 0.0,
             reproduction: 0.0,
+            lag_expansion: 0.0,
             complexity: ComplexityMeasure::Nodes,
             seed: 0,
             local_search: LocalSearch::default(),
@@ -228,6 +233,7 @@ impl MggpConfig {
             ("gene_addition", c.gene_addition),
             ("gene_deletion", c.gene_deletion),
             ("reproduction", c.reproduction),
+            ("lag_expansion", c.lag_expansion),
         ];
         for (field, p) in probs {
             if !(p.is_finite() && (0.0..=1.0).contains(&p)) {

@@ -11,7 +11,7 @@
 
 use gp_core::init::ptc2_sized;
 use gp_core::ops::{subtree_crossover, subtree_mutation};
-use gp_core::{PrimitiveSet, Tree};
+use gp_core::{PrimitiveSet, Symbol, Tree};
 use rand::{Rng, RngExt};
 
 use crate::config::CheckedConfig;
@@ -31,6 +31,10 @@ pub enum Event {
     GeneDeletion,
     /// The parent copied.
     Reproduction,
+    /// One variable of one gene replaced by a weighted sum of its group (the lags of its
+    /// channel), `v + 0·w₁ + 0·w₂ …`: the same model with new constants for the coefficient
+    /// local search to tune ([`lag_expansion`]).
+    LagExpansion,
 }
 
 impl Event {
@@ -51,6 +55,7 @@ pub fn draw_event<R: Rng + ?Sized>(rng: &mut R, config: &CheckedConfig) -> Event
         (c.gene_addition, Event::GeneAddition),
         (c.gene_deletion, Event::GeneDeletion),
         (c.reproduction, Event::Reproduction),
+        (c.lag_expansion, Event::LagExpansion),
     ] {
         acc += p;
         if u < acc {
@@ -149,8 +154,66 @@ pub fn vary<R: Rng + ?Sized>(
             }
         }
         Event::Reproduction => {}
+        Event::LagExpansion => {
+            let i = rng.random_range(0..child.len());
+            child[i] = lag_expansion(rng, &child[i], ps, &limits);
+        }
     }
     dedupe(child)
+}
+
+/// Replaces one variable of `tree` that has a group of at least two (the lags of one
+/// channel, [`PrimitiveSet::group_of`]) by `v + 0·w₁ + 0·w₂ + …` over the other members in
+/// index order: a filter of the channel whose coefficients start where they change nothing,
+/// so the coefficient local search ([`crate::LocalSearch`]) can move them. The tree is
+/// returned unchanged when no variable has such a group or the sum breaks `limits`.
+///
+/// # Examples
+/// ```
+/// use gp_core::{Limits, PrimitiveSet, Symbol, Tree, rng::stream};
+/// use mggp::variation::lag_expansion;
+/// let ps = PrimitiveSet::new(["y1", "y2", "m"]).with_group(0, 0).with_group(1, 0);
+/// let t = Tree::from_postfix(&[Symbol::Var(0), Symbol::Var(2), Symbol::Mul]).unwrap();
+/// let limits = Limits { max_depth: 7, max_size: 31 };
+/// let e = lag_expansion(&mut stream(1, &[]), &t, &ps, &limits);
+/// let text = gp_core::text::to_infix(&e, &ps);
+/// assert_eq!(text, "(y1 + 0 * y2) * m");
+/// ```
+pub fn lag_expansion<R: Rng + ?Sized>(
+    rng: &mut R,
+    tree: &Tree,
+    ps: &PrimitiveSet,
+    limits: &gp_core::Limits,
+) -> Tree {
+    let sites: Vec<(usize, Vec<u16>)> = tree
+        .symbols()
+        .enumerate()
+        .filter_map(|(i, s)| match s {
+            Symbol::Var(v) => {
+                let group = ps.group_of(v);
+                (group.len() > 1).then_some((i, group))
+            }
+            _ => None,
+        })
+        .collect();
+    if sites.is_empty() {
+        return tree.clone();
+    }
+    let (at, group) = &sites[rng.random_range(0..sites.len())];
+    let Symbol::Var(v) = tree.nodes()[*at].symbol() else {
+        unreachable!("sites are variables")
+    };
+    let mut sum = vec![Symbol::Var(v)];
+    for &w in group.iter().filter(|&&w| w != v) {
+        sum.extend([Symbol::Const(0.0), Symbol::Var(w), Symbol::Mul, Symbol::Add]);
+    }
+    let filter = Tree::from_postfix(&sum).expect("a valid sum");
+    let out = tree.replace_subtree(*at, &filter);
+    if limits.admits(&out) {
+        out
+    } else {
+        tree.clone()
+    }
 }
 
 fn mutate<R: Rng + ?Sized>(
@@ -185,6 +248,8 @@ mod tests {
                 low: -1.0,
                 high: 1.0,
             })
+            .with_group(0, 0)
+            .with_group(1, 0)
     }
 
     fn check_valid(genes: &[Tree], config: &CheckedConfig) -> Result<(), TestCaseError> {
@@ -226,13 +291,14 @@ mod tests {
         )
     }
 
-    const EVENTS: [Event; 6] = [
+    const EVENTS: [Event; 7] = [
         Event::HighLevelCrossover,
         Event::LowLevelCrossover,
         Event::Mutation,
         Event::GeneAddition,
         Event::GeneDeletion,
         Event::Reproduction,
+        Event::LagExpansion,
     ];
 
     proptest! {
@@ -267,7 +333,7 @@ mod tests {
         .unwrap();
         let mut rng = stream(3, &[]);
         let n = 20_000;
-        let mut counts = [0usize; 6];
+        let mut counts = [0usize; 7];
         for _ in 0..n {
             let e = draw_event(&mut rng, &config);
             counts[EVENTS.iter().position(|&x| x == e).unwrap()] += 1;
@@ -281,6 +347,7 @@ mod tests {
             (3, 0.05),
             (4, 0.0),
             (5, 0.1),
+            (6, 0.0),
         ] {
             assert!(
                 (freq(i) - want).abs() < 0.018,
@@ -304,6 +371,41 @@ mod tests {
             saw_mix |= c.contains(&b[0]) && c.iter().any(|g| a.contains(g));
         }
         assert!(saw_mix);
+    }
+
+    proptest! {
+        #[test]
+        fn lag_expansion_keeps_every_value_and_the_limits(seed in any::<u64>(), x in prop::collection::vec(-3.0f64..3.0, 3)) {
+            // The coefficients start at 0: the expanded gene computes what the gene did.
+            let ps = ps();
+            let config = MggpConfig::default().validate().unwrap();
+            let mut rng = stream(seed, &[]);
+            let gene = random_gene(&mut rng, &ps, &config);
+            let e = lag_expansion(&mut rng, &gene, &ps, &config.limits());
+            prop_assert!(config.limits().admits(&e));
+            let (a, b) = (gp_core::eval_row(&gene, &x), gp_core::eval_row(&e, &x));
+            prop_assert!(a.to_bits() == b.to_bits() || (a - b).abs() <= 1e-12 * a.abs().max(1.0), "{a} {b}");
+            let vars_in = |t: &Tree, v: u16| t.variables().contains(&v);
+            if !e.same_as(&gene) {
+                // Only group 0 (variables 0 and 1) expands, and into both of its members.
+                prop_assert!(vars_in(&e, 0) && vars_in(&e, 1));
+            }
+        }
+    }
+
+    #[test]
+    fn lag_expansion_leaves_trees_without_groups_alone() {
+        let ps = PrimitiveSet::new(["a", "b"]);
+        let t = Tree::from_postfix(&[Symbol::Var(0), Symbol::Var(1), Symbol::Add]).unwrap();
+        let limits = MggpConfig::default().validate().unwrap().limits();
+        assert!(lag_expansion(&mut stream(1, &[]), &t, &ps, &limits).same_as(&t));
+        // Nor does it break the size limit.
+        let ps = ps.with_group(0, 0).with_group(1, 0);
+        let tight = gp_core::Limits {
+            max_depth: 7,
+            max_size: 3,
+        };
+        assert!(lag_expansion(&mut stream(1, &[]), &t, &ps, &tight).same_as(&t));
     }
 
     #[test]

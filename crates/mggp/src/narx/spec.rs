@@ -206,6 +206,27 @@ impl RegressorSpec {
                 ps = ps.with_latex(i, l.clone());
             }
         }
+        // The lags of one channel form a group (inputs first, then outputs), so variation may
+        // turn one lag into a filter of them (`mggp::variation::Event::LagExpansion`).
+        let inputs = self
+            .terms
+            .iter()
+            .filter_map(|t| match *t {
+                Term::Input { channel, .. } => Some(channel + 1),
+                _ => None,
+            })
+            .max()
+            .unwrap_or(0);
+        for (i, t) in self.terms.iter().enumerate() {
+            let group = match *t {
+                Term::Input { channel, .. } => Some(channel),
+                Term::Output { channel, .. } => Some(inputs + channel),
+                Term::Constant { .. } => None,
+            };
+            if let Some(g) = group {
+                ps = ps.with_group(i, u32::try_from(g).expect("fewer than 2^32 channels"));
+            }
+        }
         ps
     }
 }

@@ -131,6 +131,21 @@ impl HorizonSolver {
     }
 }
 
+/// Which LM refinements of an identification tune the constants inside the genes
+/// ([`IdentifyConfig::tune_constants`]); the tuned genes of the evolution's refinements go
+/// back into the population.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ConstantTuning {
+    /// Bias and weights only (the paper).
+    #[default]
+    Off,
+    /// The final polish of the front only.
+    Polish,
+    /// The evolution's refinements and the polish.
+    Always,
+}
+
 /// Which individuals enter the initial population besides the random (PTC2) ones.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -162,10 +177,11 @@ pub struct IdentifyConfig {
     /// terminal set). With [`MggpConfig::local_search`] on, every new individual's
     /// constants are tuned before it is scored.
     pub constants: Option<ConstantSpec>,
-    /// Whether every LM refinement (evolution and polish) tunes the numeric constants inside
-    /// the genes with the weights, on the objective itself ([`crate::narx::tune_constants`]),
-    /// the tuned genes going back into the population. Default off.
-    pub tune_constants: bool,
+    /// Which LM refinements also tune the numeric constants inside the genes, on the
+    /// objective itself ([`crate::narx::tune_constants`]; central differences for the
+    /// constants, so each costs about two objective evaluations per constant and iteration).
+    /// Default [`ConstantTuning::Off`].
+    pub tune_constants: ConstantTuning,
     /// How the channels are scaled for the search ([`Scaling`]): the models and scores of
     /// the result are always in the units of the data given. Default [`Scaling::None`].
     pub scaling: Scaling,
@@ -241,7 +257,7 @@ impl Default for IdentifyConfig {
             mggp: MggpConfig::default(),
             functions: gp_core::PrimitiveSet::PAPER_FUNCTIONS.to_vec(),
             constants: None,
-            tune_constants: false,
+            tune_constants: ConstantTuning::Off,
             scaling: Scaling::None,
             objective: Objective::Horizon,
             horizon: HorizonConfig::default(),
@@ -663,7 +679,7 @@ impl<'a> Identification<'a> {
         .with_filter(config.filter)
         .with_refine_limit(refine_limit)
         .with_partners(partners.clone())
-        .with_constant_tuning(config.tune_constants)
+        .with_constant_tuning(config.tune_constants == ConstantTuning::Always)
         .with_refine_order(config.refine_order);
         // The horizon objective must be buildable at all (runs long enough for the lags and
         // the horizon): fail before the evolution, not with a front of infinities after it.
@@ -921,7 +937,7 @@ fn polisher<'a>(
         RefineFilter::Never
     })
     .with_partners(partners.to_vec())
-    .with_constant_tuning(config.tune_constants)
+    .with_constant_tuning(config.tune_constants != ConstantTuning::Off)
 }
 
 /// [`Identification::run`] on channels divided by their RMS over the training runs
