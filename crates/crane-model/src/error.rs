@@ -50,6 +50,17 @@ pub enum Error {
     },
 }
 
+impl From<atomic_write::Error> for Error {
+    /// A failed write names its file ([`Error::Io`]); a refused target is an
+    /// [`Error::Invalid`] output path, with the same words.
+    fn from(e: atomic_write::Error) -> Error {
+        match e {
+            atomic_write::Error::Io { path, source } => Error::Io { path, source },
+            other => Error::invalid("output path", other.expected()),
+        }
+    }
+}
+
 /// The specific content problem of an [`Error::Parse`].
 #[derive(Clone, Debug, PartialEq, Error)]
 #[non_exhaustive]

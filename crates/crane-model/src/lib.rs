@@ -21,6 +21,7 @@
 //! ```
 #![deny(missing_docs)]
 
+mod dataset;
 mod error;
 pub mod excitation;
 mod integrate;
@@ -29,10 +30,10 @@ mod plant;
 mod run;
 pub mod stand;
 
+pub use dataset::{DataSet, Entry, Role};
 pub use error::{Error, MAX_QUOTED_CHARS, Problem, Result};
 pub use integrate::{Integrator, Stats, Tolerance};
 pub use plant::{CraneParams, EndStops, Plant, State, Trajectory};
 pub use run::{
-    DATASET_FORMAT, DataSet, Entry, MANIFEST, MAX_MAGNITUDE, MAX_SAMPLES, RUN_FORMAT, Role, Run,
-    write_atomic,
+    DATASET_FORMAT, MANIFEST, MAX_MAGNITUDE, MAX_SAMPLES, RUN_FORMAT, Run, write_atomic,
 };

@@ -34,10 +34,11 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::dataset::{DataSet, Role};
 use crate::error::{Error, Result};
 use crate::excitation::{BandSpec, StepSpec, band_limited_noise, step_sequence};
 use crate::plant::{CraneParams, Plant};
-use crate::run::{DataSet, Role, Run};
+use crate::run::Run;
 use crate::stand::{Emulator, RATED_SPEED, read_log_str};
 
 /// The `(l, m)` of the four test runs (m, kg), shared by both plans.
