@@ -83,10 +83,42 @@ pub enum PredictorError {
     },
 }
 
-/// The whole text of `path`; an [`PredictorError::Io`] naming it when it cannot be read.
-pub(crate) fn read_text(path: &std::path::Path) -> Result<String, PredictorError> {
-    std::fs::read_to_string(path).map_err(|source| PredictorError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
+impl From<narx::Error> for PredictorError {
+    /// The generic application's errors (data files, model files, settings, export) keep
+    /// their variant and their words: the crane model file and the crane command line read
+    /// and write through `narx`, and their errors look as they always did.
+    fn from(e: narx::Error) -> PredictorError {
+        use narx::Error as E;
+        match e {
+            E::Io { path, source } => PredictorError::Io { path, source },
+            E::Write(atomic_write) => match crane_model::Error::from(atomic_write) {
+                crane_model::Error::Io { path, source } => PredictorError::Io { path, source },
+                other => PredictorError::Crane(other),
+            },
+            E::ModelJson { path, message } => PredictorError::ModelJson { path, message },
+            E::UnsupportedVersion { found, supported } => {
+                PredictorError::UnsupportedVersion { found, supported }
+            }
+            E::InvalidField { field, message } => PredictorError::InvalidField { field, message },
+            E::Export { reason } => PredictorError::Export { reason },
+            E::InvalidSettings { reason } => PredictorError::InvalidSettings { reason },
+            E::Narx(e) => PredictorError::Narx(e),
+            E::Mggp(e) => PredictorError::Mggp(e),
+            E::Csv {
+                path,
+                line,
+                column,
+                message,
+            } => PredictorError::Csv {
+                path,
+                line,
+                column,
+                message,
+            },
+            E::InvalidData { reason } => PredictorError::InvalidData { reason },
+            other => PredictorError::InvalidData {
+                reason: other.to_string(),
+            },
+        }
+    }
 }

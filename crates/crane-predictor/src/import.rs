@@ -2,7 +2,7 @@
 //! by name, the sample time read from the time column (checked uniform) or given, the rope
 //! length and payload mass given (a plain CSV does not hold them).
 //!
-//! Cells are read by [`crate::table::read_columns`] (every cell checked, errors naming
+//! Cells are read by [`narx::read_columns`] (every cell checked, errors naming
 //! `file:line:column`); on top of it the series must fit a run file (magnitude at most
 //! [`crane_model::MAX_MAGNITUDE`]) and the time stamps must be evenly spaced.
 
@@ -11,7 +11,6 @@ use std::path::Path;
 use crane_model::Run;
 
 use crate::error::PredictorError;
-use crate::table;
 
 /// The default relative tolerance of the time steps: 0.1 % of the sample time. Time stamps
 /// printed with four or more significant digits of the step pass; a missing, repeated or
@@ -90,7 +89,7 @@ impl CsvImport {
 ///
 /// # Errors
 /// [`PredictorError::InvalidSettings`] for `l`, `m`, a fixed sample time or a tolerance out of
-/// range, or one column named for two series; the [`table::read_columns`] errors; [`PredictorError::Csv`] naming the line and
+/// range, or one column named for two series; the [`narx::read_columns`] errors; [`PredictorError::Csv`] naming the line and
 /// column of a value beyond [`crane_model::MAX_MAGNITUDE`], of a time step off the sample
 /// time, or a file with one data row and no fixed sample time; [`PredictorError::Crane`] for
 /// a name that cannot be a file stem or a run longer than [`crane_model::MAX_SAMPLES`].
@@ -116,7 +115,7 @@ pub fn import_csv(path: &Path, import: &CsvImport) -> Result<Run, PredictorError
         names.push(name.as_str());
     }
     check_header(path, &names)?;
-    let mut columns = table::read_columns(path, &names, None)?.values;
+    let mut columns = narx::read_columns(path, &names, None)?.values;
     let csv_error = |name: &str, row: usize, message: String| {
         let (line, column) = locate(path, name, row);
         PredictorError::Csv {
@@ -172,7 +171,7 @@ pub fn import_csv(path: &Path, import: &CsvImport) -> Result<Run, PredictorError
 
 /// A first line of numbers only (none of them a requested column name) is data, not the
 /// required header: say so, rather than "no column `u`; the header has [\"0\", \"1.5\"]".
-/// Other problems are left to [`table::read_columns`].
+/// Other problems are left to [`narx::read_columns`].
 fn check_header(path: &Path, names: &[&str]) -> Result<(), PredictorError> {
     use std::io::{BufRead as _, Read as _};
     let Ok(file) = std::fs::File::open(path) else {
@@ -299,7 +298,7 @@ fn six_digits(x: f64) -> f64 {
 }
 
 /// The line and 1-based column of data row `row` (0-based) in column `name`, read as
-/// [`table::read_columns`] reads the file (blank lines skipped, quoted fields may span
+/// [`narx::read_columns`] reads the file (blank lines skipped, quoted fields may span
 /// lines), so the position is exact. Only called on an error path.
 fn locate(path: &Path, name: &str, row: usize) -> (u64, Option<usize>) {
     let Ok(bytes) = std::fs::read(path) else {

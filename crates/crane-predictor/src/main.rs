@@ -10,16 +10,14 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
 use crane_model::{DataSet, Role, Run};
 use crane_predictor::Output;
-use crane_predictor::cli_util::{FrolsFlags, check_run_lengths};
 use crane_predictor::export::{self, Language, WeightStyle, check_function_name};
 use crane_predictor::identify::{self, IdentifySettings, Progress};
-use crane_predictor::model_file::{
-    ModelFile, ModelKind, StoredModel, training_bounds, write_atomic,
-};
-use crane_predictor::paths::{check_output, same_file};
+use crane_predictor::model_file::{ModelFile, ModelKind, StoredModel, training_bounds};
 use indicatif::{ProgressBar, ProgressStyle};
 use mggp::narx::frols::{FrolsConfig, StopCriterion};
 use mggp::narx::{ArxConfig, ArxOrders};
+use narx::cli::{FrolsFlags, check_run_lengths};
+use narx::{check_output, same_file, write_atomic};
 
 #[derive(Parser)]
 #[command(
@@ -1009,7 +1007,7 @@ fn fit_settings(preset: &str, file: Option<&Path>) -> Result<IdentifySettings> {
     let Some(path) = file else {
         return Ok(s);
     };
-    Ok(crane_predictor::settings::layer_file(&s, path)?)
+    Ok(narx::layer_file(&s, path)?)
 }
 
 /// How `fit` prints its front tables.
@@ -1484,7 +1482,7 @@ fn export_model(
         })?,
         None => &file.models[0].model,
     };
-    let name = name.unwrap_or_else(|| export::default_name(m));
+    let name = name.unwrap_or_else(|| crane_predictor::default_function_name(m));
     let text = match format {
         Format::Latex => export::latex(m, WeightStyle::Symbolic),
         Format::LatexNumeric => export::latex(m, WeightStyle::Numeric { digits: 5 }),

@@ -45,7 +45,9 @@ use mggp::Model;
 use mggp::narx::{DivergenceBounds, Predictor};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{PredictorError, read_text};
+use narx::{FileFormat, read_text};
+
+use crate::error::PredictorError;
 use crate::model::{CraneModel, primitive_set};
 use crate::runs::{narx_runs, narx_spec};
 use crate::terminals::{Output, Terminal, TerminalConfig};
@@ -60,18 +62,15 @@ pub const FORMAT_VERSION: u32 = 2;
 /// The oldest format version this build reads (version 1: no `divergence_bounds`).
 pub const OLDEST_FORMAT_VERSION: u32 = 1;
 
-/// What produced a model.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ModelKind {
-    /// Multi-gene genetic programming (the paper's method).
-    Mggp,
-    /// The ARX baseline (eqs. 13–14): genes are single lagged terminals.
-    Arx,
-    /// A polynomial NARX model chosen by forward orthogonal regression (FROLS): genes are the
-    /// kept monomials of the regressors.
-    Frols,
-}
+pub use narx::ModelKind;
+
+/// The crane model file's format: [`FORMAT`], versions
+/// [`OLDEST_FORMAT_VERSION`]`..=`[`FORMAT_VERSION`].
+const FILE: FileFormat = FileFormat {
+    name: FORMAT,
+    oldest: OLDEST_FORMAT_VERSION,
+    current: FORMAT_VERSION,
+};
 
 /// One model with its training metrics (name → value; non-finite values are kept as NaN).
 #[derive(Clone, Debug)]
@@ -159,73 +158,6 @@ struct ModelV1 {
     weights: Vec<f64>,
     #[serde(default)]
     metrics: BTreeMap<String, Option<f64>>,
-}
-
-/// Checks a model file's `format` and `version` fields before anything else is read, so a
-/// file of another kind or version gets that error, not a list of unknown fields; the
-/// version found, one of `oldest..=version`.
-fn check_format(
-    value: &serde_json::Value,
-    format: &str,
-    oldest: u32,
-    version: u32,
-) -> Result<u32, PredictorError> {
-    match value.get("format").and_then(|f| f.as_str()) {
-        Some(f) if f == format => {}
-        Some(other) => {
-            return Err(invalid("format", format!("`{other}`, expected `{format}`")));
-        }
-        None => return Err(invalid("format", format!("missing, expected `{format}`"))),
-    }
-    let found = value
-        .get("version")
-        .and_then(serde_json::Value::as_u64)
-        .ok_or_else(|| invalid("version", "missing or not a non-negative integer"))?;
-    match u32::try_from(found) {
-        Ok(v) if (oldest..=version).contains(&v) => Ok(v),
-        _ => Err(PredictorError::UnsupportedVersion {
-            found: u32::try_from(found).unwrap_or(u32::MAX),
-            supported: version,
-        }),
-    }
-}
-
-/// Parses `text`, the contents of the model file `path`, as a file of `format` in versions
-/// `oldest..=version` ([`check_format`] first): the version found and the file. A JSON error
-/// is a [`PredictorError::ModelJson`] naming `path` and serde's line and column.
-pub(crate) fn parse_checked<T: serde::de::DeserializeOwned>(
-    text: &str,
-    path: &Path,
-    format: &str,
-    oldest: u32,
-    version: u32,
-) -> Result<(u32, T), PredictorError> {
-    let json_err = |e: serde_json::Error| PredictorError::ModelJson {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    };
-    let value: serde_json::Value = serde_json::from_str(text).map_err(json_err)?;
-    let found = check_format(&value, format, oldest, version)?;
-    match serde_json::from_value(value) {
-        Ok(f) => Ok((found, f)),
-        // A value has no positions: the text is parsed again for the line and column.
-        Err(e) => Err(json_err(serde_json::from_str::<T>(text).err().unwrap_or(e))),
-    }
-}
-
-/// Refuses `divergence_bounds` in a file of a version before the field existed (such a
-/// file was written by hand or by another tool: the field would have been unknown).
-pub(crate) fn check_bounds_version(
-    version: u32,
-    bounds: Option<&DivergenceBounds>,
-) -> Result<(), PredictorError> {
-    if version < 2 && bounds.is_some() {
-        return Err(invalid(
-            "divergence_bounds",
-            format!("not a field of format version {version} (added in version 2)"),
-        ));
-    }
-    Ok(())
 }
 
 fn invalid(field: impl Into<String>, message: impl Into<String>) -> PredictorError {
@@ -371,9 +303,13 @@ impl ModelFile {
     }
 
     fn from_json_named(text: &str, path: &Path) -> Result<ModelFile, PredictorError> {
-        let (version, file): (u32, FileJson) =
-            parse_checked(text, path, FORMAT, OLDEST_FORMAT_VERSION, FORMAT_VERSION)?;
-        check_bounds_version(version, file.divergence_bounds.as_ref())?;
+        let (version, file): (u32, FileJson) = FILE.parse(text, path)?;
+        FileFormat::refuse_before(
+            "divergence_bounds",
+            file.divergence_bounds.is_some(),
+            version,
+            2,
+        )?;
         let mut models = Vec::with_capacity(file.models.len());
         for (i, m) in file.models.into_iter().enumerate() {
             let terminals = m
@@ -434,12 +370,12 @@ impl ModelFile {
         Ok(out)
     }
 
-    /// Writes the file atomically (see [`write_atomic`]).
+    /// Writes the file atomically ([`narx::write_atomic`]).
     ///
     /// # Errors
     /// As [`ModelFile::to_json`], and [`PredictorError::Io`].
     pub fn save(&self, path: &Path) -> Result<(), PredictorError> {
-        write_atomic(path, self.to_json()?.as_bytes())
+        Ok(narx::write_atomic(path, self.to_json()?.as_bytes())?)
     }
 
     /// Reads a model file.
@@ -449,37 +385,4 @@ impl ModelFile {
     pub fn load(path: &Path) -> Result<ModelFile, PredictorError> {
         Self::from_json_named(&read_text(path)?, path)
     }
-}
-
-/// Writes `bytes` to `path` atomically: the workspace's one implementation,
-/// [`crane_model::write_atomic`]. A fresh temporary file in the same directory, flushed to
-/// disk, then renamed over `path`, so readers see the old file or the new one, never a
-/// partial one; the temporary is removed on every error path. An existing `path` that is not
-/// a regular file (a symbolic link, a directory, a device such as `/dev/null`) is refused,
-/// not replaced.
-///
-/// # Errors
-/// [`PredictorError::Io`] naming the file that failed; [`PredictorError::Crane`] (an
-/// [`crane_model::Error::Invalid`]) for a target that is not a regular file or a path that
-/// does not end in a file name.
-///
-/// # Examples
-/// ```
-/// use crane_predictor::model_file::write_atomic;
-/// let dir = tempfile::tempdir()?;
-/// let path = dir.path().join("out.txt");
-/// write_atomic(&path, b"one")?;
-/// write_atomic(&path, b"two")?;
-/// assert_eq!(std::fs::read(&path)?, b"two");
-/// // A directory is refused, not replaced, and no temporary is left behind.
-/// let err = write_atomic(dir.path(), b"x").unwrap_err().to_string();
-/// assert!(err.contains("is a directory"), "{err}");
-/// assert_eq!(std::fs::read_dir(dir.path())?.count(), 1);
-/// # Ok::<(), Box<dyn std::error::Error>>(())
-/// ```
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), PredictorError> {
-    crane_model::write_atomic(path, bytes).map_err(|e| match e {
-        crane_model::Error::Io { path, source } => PredictorError::Io { path, source },
-        other => PredictorError::Crane(other),
-    })
 }

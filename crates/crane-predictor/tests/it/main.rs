@@ -5,8 +5,7 @@ mod cli;
 mod common;
 mod export;
 mod model_file;
-mod narx_cli;
-mod narx_robust;
+
 mod pipeline;
 mod realtime;
 mod util;

@@ -1,5 +1,5 @@
-//! What the command-line tests share: running the two built binaries, and tiny data written
-//! for them.
+//! What the command-line tests share: running the built `crane-predictor` binary, and tiny
+//! data written for it.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -10,8 +10,6 @@ pub struct Bin(&'static str);
 
 /// The `crane-predictor` binary.
 pub const CRANE: Bin = Bin(env!("CARGO_BIN_EXE_crane-predictor"));
-/// The `narx` binary.
-pub const NARX: Bin = Bin(env!("CARGO_BIN_EXE_narx"));
 
 impl Bin {
     /// The binary as a command, logging warnings only (whatever `RUST_LOG` the tests see).
@@ -84,34 +82,6 @@ pub fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../fixtures")
         .join(name)
-}
-
-/// A data file `dir/name` of `n` rows, `y(k) = 0.8·y(k-1) + 0.3·u(k-1)` with a sine input
-/// of amplitude `amplitude`.
-pub fn sine_data(dir: &Path, name: &str, n: usize, amplitude: f64) -> PathBuf {
-    let mut text = String::from("u,y\n");
-    let mut y = 0.0f64;
-    for k in 0..n {
-        let u = amplitude * (k as f64 * 0.7).sin();
-        text += &format!("{u},{y}\n");
-        y = 0.8 * y + 0.3 * u;
-    }
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
-/// The arguments of a `narx fit` of `y` from `u` on `train`, then `rest`.
-pub fn narx_fit<'a>(train: &'a str, rest: &[&'a str]) -> Vec<&'a str> {
-    let mut args = vec!["fit", "--input", "u", "--output", "y", "--train", train];
-    args.extend_from_slice(rest);
-    args
-}
-
-/// The arguments of a `narx fit` of `y` from `u` on `train` by `method` (`arx` or `frols`:
-/// no evolution, fast), into `out`.
-pub fn narx_fit_args<'a>(train: &'a str, method: &'a str, out: &'a Path) -> Vec<&'a str> {
-    narx_fit(train, &["--method", method, "--out", s(out)])
 }
 
 /// The arguments of a `crane-predictor evaluate` of `model` on the data set `data`, `steps`

@@ -5,7 +5,7 @@
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use crate::error::PredictorError;
+use crate::error::Error;
 
 /// Largest magnitude accepted in a data cell: beyond it squares and products of a few lags
 /// overflow `f64` (1e150² = 1e300), so such a value is refused rather than fitted.
@@ -38,7 +38,7 @@ fn excerpt(s: &str) -> String {
 /// all by default).
 ///
 /// # Errors
-/// [`PredictorError::Io`] when the file cannot be read; [`PredictorError::Csv`] naming the
+/// [`Error::Io`] when the file cannot be read; [`Error::Csv`] naming the
 /// line and column for a missing or repeated column name, a cell that is empty, not a
 /// number, not finite or larger than [`MAX_MAGNITUDE`], a row with too few fields, a last
 /// line without a line end (the file may be cut short), a range outside the data, or no
@@ -49,22 +49,22 @@ fn excerpt(s: &str) -> String {
 /// let dir = tempfile::tempdir().unwrap();
 /// let path = dir.path().join("d.csv");
 /// std::fs::write(&path, "\"t\",\"u\",\"y\",\n0,1.5,2\n4,-1,3e-1\n").unwrap();
-/// let c = crane_predictor::table::read_columns(&path, &["y", "u"], None).unwrap();
+/// let c = narx::read_columns(&path, &["y", "u"], None).unwrap();
 /// assert_eq!(c.values, vec![vec![2.0, 0.3], vec![1.5, -1.0]]);
-/// let e = crane_predictor::table::read_columns(&path, &["v"], None).unwrap_err();
+/// let e = narx::read_columns(&path, &["v"], None).unwrap_err();
 /// assert!(e.to_string().contains("no column `v`"), "{e}");
 /// ```
 pub fn read_columns(
     path: &Path,
     names: &[&str],
     rows: Option<Range<usize>>,
-) -> Result<Columns, PredictorError> {
+) -> Result<Columns, Error> {
     use std::io::{Read as _, Seek as _};
-    let io = |source| PredictorError::Io {
+    let io = |source| Error::Io {
         path: path.to_path_buf(),
         source,
     };
-    let err = |line: u64, column: Option<usize>, message: String| PredictorError::Csv {
+    let err = |line: u64, column: Option<usize>, message: String| Error::Csv {
         path: path.to_path_buf(),
         line,
         column,

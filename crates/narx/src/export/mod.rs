@@ -1,11 +1,13 @@
-//! Export of a crane model as equations and as source code.
+//! Export of a model as equations and as source code: any model that says what its genes,
+//! weights and terminals are ([`Exportable`]: [`NarxExport`] for a model of any system over a
+//! `NarxSpec`; `crane-predictor` implements it for its crane models).
 //!
 //! - [`latex`]: equations like eqs. 15–18 of the paper, with θ symbols and a weights table, or
 //!   with the numeric weights written in;
 //! - [`text`]: the same equation as plain text;
 //! - [`c`], [`rust`], [`structured_text`]: a function (a function block for IEC 61131-3 PLCs)
 //!   computing the one-step prediction `ŷ(k)` from the lagged terminals. Iterate it for
-//!   k-step-ahead prediction as [`crate::realtime::RealtimePredictor`] does.
+//!   k-step-ahead prediction (as `crane-predictor`'s real-time predictor does).
 //!
 //! Every generated program evaluates the genes in the tree's order, fully parenthesised, and
 //! sums `ŷ = θ₀ + θ₁·G₁ + θ₂·G₂ + …` left to right, as the library does; the analytic quotient
@@ -29,12 +31,11 @@ use gp_core::{PrimitiveSet, Symbol, Tree};
 use mggp::Model;
 use mggp::narx::NarxSpec;
 
-use crate::error::PredictorError;
-use crate::model::CraneModel;
+use crate::error::Error;
 
 /// What export needs of a model: its genes and weights, and the names of its output and of
-/// each terminal. Implemented by crane models and by [`NarxExport`] (a model of any system
-/// over a `NarxSpec`).
+/// each terminal. Implemented by [`NarxExport`] (a model of any system over a `NarxSpec`) and
+/// by `crane-predictor`'s crane models.
 pub trait Exportable {
     /// The genes, in order.
     fn genes(&self) -> &[Tree];
@@ -56,43 +57,13 @@ pub trait Exportable {
     fn terminal_idents(&self) -> Vec<String>;
 }
 
-impl Exportable for CraneModel {
-    fn genes(&self) -> &[Tree] {
-        CraneModel::genes(self)
-    }
-    fn bias(&self) -> f64 {
-        CraneModel::bias(self)
-    }
-    fn weights(&self) -> &[f64] {
-        CraneModel::weights(self)
-    }
-    fn primitive_set(&self) -> PrimitiveSet {
-        CraneModel::primitive_set(self)
-    }
-    fn output_name(&self) -> String {
-        self.output().to_string()
-    }
-    fn output_symbol(&self) -> String {
-        self.output().symbol().to_string()
-    }
-    fn output_latex(&self) -> String {
-        self.output().latex().to_string()
-    }
-    fn terminal_names(&self) -> Vec<String> {
-        self.terminals().iter().map(|t| t.name()).collect()
-    }
-    fn terminal_idents(&self) -> Vec<String> {
-        self.terminals().iter().map(|t| t.ident()).collect()
-    }
-}
-
 /// A model of output `output` of a system `spec` (any inputs, outputs and run constants), for
 /// export: terminal names are the specification's regressor names, identifiers are those
 /// names made code-safe (`level(k-2)` → `level_k2`, made distinct where two collide).
 ///
 /// # Examples
 /// ```
-/// use crane_predictor::export::{self, NarxExport};
+/// use narx::export::{self, NarxExport};
 /// use gp_core::{Symbol, Tree};
 /// use mggp::Model;
 /// use mggp::narx::{Channel, Coupling, NarxSpec};
@@ -164,21 +135,12 @@ impl Exportable for NarxExport<'_> {
     }
 }
 
-/// The default name of a generated function: `crane_position` or `crane_sway`.
-pub fn default_name(model: &CraneModel) -> String {
-    format!("crane_{}", model.output())
-}
-
 /// Checks that a model can be written as code in `language`: finite bias, weights and
 /// constants; a function name that passes [`check_function_name`]; and terminal identifiers
 /// that compile there: no reserved word of the language, and none equal to a name the
 /// generated code declares itself (`t`, `y`, `gene1`…, the helper functions, C's
 /// `NAME_NUM_TERMINALS`; in Structured Text, which ignores case, the block's name too).
-fn check_exportable(
-    model: &impl Exportable,
-    name: &str,
-    language: Language,
-) -> Result<(), PredictorError> {
+fn check_exportable(model: &impl Exportable, name: &str, language: Language) -> Result<(), Error> {
     let finite = model.bias().is_finite()
         && model.weights().iter().all(|w| w.is_finite())
         && model.genes().iter().all(|g| {
@@ -186,7 +148,7 @@ fn check_exportable(
                 .all(|s| !matches!(s, Symbol::Const(c) if !c.is_finite()))
         });
     if !finite {
-        return Err(PredictorError::Export {
+        return Err(Error::Export {
             reason: "the bias, a weight or a constant is not finite".into(),
         });
     }
@@ -233,7 +195,7 @@ fn check_exportable(
         let ident = &idents[i];
         let clash = |what: &str| {
             let shown: String = names[i].chars().take(MAX_NAME_CHARS).collect();
-            Err(PredictorError::Export {
+            Err(Error::Export {
                 reason: format!(
                     "terminal `{shown}` is written as `{ident}`, {what} in {}; rename the \
                      channel or constant",
@@ -337,7 +299,7 @@ mod tests {
         var: u16,
         function: Option<Symbol>,
         language: Language,
-    ) -> Result<String, PredictorError> {
+    ) -> Result<String, Error> {
         let spec = NarxSpec::new(
             inputs.iter().map(|n| Channel::new(*n, [1])).collect(),
             vec![Channel::new("level", [1])],

@@ -31,8 +31,8 @@ use mggp::Model;
 use mggp::narx::{DivergenceBounds, Ensemble, NarxSpec, Predictor};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{PredictorError, read_text};
-use crate::model_file::{ModelKind, check_bounds_version, parse_checked, write_atomic};
+use crate::error::{Error, invalid};
+use crate::files::{FileFormat, read_text, write_atomic};
 
 /// The `format` field of a generic model file.
 pub const NARX_FORMAT: &str = "narx-model";
@@ -51,6 +51,27 @@ pub const MAX_FILE_LAG: usize = 1_000_000;
 
 /// The most lags one channel of a generic model file may list.
 pub const MAX_FILE_LAGS: usize = 10_000;
+
+/// The generic model file's format: [`NARX_FORMAT`], versions
+/// [`NARX_OLDEST_FORMAT_VERSION`]`..=`[`NARX_FORMAT_VERSION`].
+const FILE: FileFormat = FileFormat {
+    name: NARX_FORMAT,
+    oldest: NARX_OLDEST_FORMAT_VERSION,
+    current: NARX_FORMAT_VERSION,
+};
+
+/// What produced the models of a model file (the generic one and the crane one alike).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelKind {
+    /// Multi-gene genetic programming.
+    Mggp,
+    /// A least-squares ARX model: genes are single lagged terminals.
+    Arx,
+    /// A polynomial NARX model chosen by forward orthogonal regression (FROLS): genes are the
+    /// kept monomials of the regressors.
+    Frols,
+}
 
 /// One stored model of a [`NarxModelFile`].
 #[derive(Clone, Debug)]
@@ -120,13 +141,6 @@ struct ModelV1 {
     metrics: BTreeMap<String, Option<f64>>,
 }
 
-fn invalid(field: impl Into<String>, message: impl Into<String>) -> PredictorError {
-    PredictorError::InvalidField {
-        field: field.into(),
-        message: message.into(),
-    }
-}
-
 impl NarxModelFile {
     /// The models as `(output, model)` pairs, for [`Predictor::new`].
     pub fn pairs(&self) -> Vec<(usize, &Model)> {
@@ -141,14 +155,11 @@ impl NarxModelFile {
     /// # Errors
     /// As [`Predictor::new`] and [`Predictor::with_divergence_bounds`] (never for a file
     /// that passed [`NarxModelFile::check`]).
-    pub fn predictor(&self) -> Result<Predictor<'_>, PredictorError> {
+    pub fn predictor(&self) -> Result<Predictor<'_>, Error> {
         self.predictor_of(&self.models)
     }
 
-    fn predictor_of<'m>(
-        &self,
-        models: &'m [NarxStoredModel],
-    ) -> Result<Predictor<'m>, PredictorError> {
+    fn predictor_of<'m>(&self, models: &'m [NarxStoredModel]) -> Result<Predictor<'m>, Error> {
         let predictor = Predictor::new(&self.spec, &pairs_of(models))?;
         Ok(match &self.divergence_bounds {
             Some(b) => predictor.with_divergence_bounds(b.clone())?,
@@ -173,7 +184,7 @@ impl NarxModelFile {
     /// # Errors
     /// As [`NarxModelFile::predictor`] (never for a file that passed
     /// [`NarxModelFile::check`]).
-    pub fn ensemble(&self) -> Result<Ensemble<'_>, PredictorError> {
+    pub fn ensemble(&self) -> Result<Ensemble<'_>, Error> {
         let members = self
             .all_members()
             .map(|m| self.predictor_of(m))
@@ -187,8 +198,8 @@ impl NarxModelFile {
     /// divergence bounds, if any, have one entry per output of the specification.
     ///
     /// # Errors
-    /// [`PredictorError::InvalidField`] naming the model or `divergence_bounds`.
-    pub fn check(&self) -> Result<(), PredictorError> {
+    /// [`Error::InvalidField`] naming the model or `divergence_bounds`.
+    pub fn check(&self) -> Result<(), Error> {
         if self.models.is_empty() {
             return Err(invalid("models", "no model, expected at least one"));
         }
@@ -243,7 +254,7 @@ impl NarxModelFile {
     }
 
     /// The checks of [`NarxModelFile::check`] on one member's models, named `field`.
-    fn check_models(&self, field: &str, models: &[NarxStoredModel]) -> Result<(), PredictorError> {
+    fn check_models(&self, field: &str, models: &[NarxStoredModel]) -> Result<(), Error> {
         for (i, m) in models.iter().enumerate() {
             if m.output >= self.spec.outputs().len() {
                 return Err(invalid(
@@ -288,7 +299,7 @@ impl NarxModelFile {
     ///
     /// # Errors
     /// As [`NarxModelFile::check`].
-    pub fn to_json(&self) -> Result<String, PredictorError> {
+    pub fn to_json(&self) -> Result<String, Error> {
         self.check()?;
         let json = |models: &[NarxStoredModel]| -> Vec<ModelV1> {
             models
@@ -332,19 +343,18 @@ impl NarxModelFile {
     /// Parses a generic model file, checking the format and version first.
     ///
     /// # Errors
-    /// [`PredictorError::ModelJson`] for malformed JSON or a missing/mistyped field,
-    /// [`PredictorError::UnsupportedVersion`] for a version outside
+    /// [`Error::ModelJson`] for malformed JSON or a missing/mistyped field,
+    /// [`Error::UnsupportedVersion`] for a version outside
     /// [`NARX_OLDEST_FORMAT_VERSION`]`..=`[`NARX_FORMAT_VERSION`],
-    /// [`PredictorError::InvalidField`] for a wrong format, an invalid specification, an
+    /// [`Error::InvalidField`] for a wrong format, an invalid specification, an
     /// unknown output, a gene that does not parse, an inconsistent model, or divergence
     /// bounds of the wrong number of outputs or in a version-1 file. Bounds that are not
-    /// finite, or a half-range `<= 0`, are a [`PredictorError::ModelJson`] naming the file,
+    /// finite, or a half-range `<= 0`, are a [`Error::ModelJson`] naming the file,
     /// the line and the output.
     ///
     /// # Examples
     /// ```
-    /// use crane_predictor::model_file::ModelKind;
-    /// use crane_predictor::narx_file::{NarxModelFile, NarxStoredModel};
+    /// use narx::{ModelKind, NarxModelFile, NarxStoredModel};
     /// use gp_core::{Symbol, Tree};
     /// use mggp::Model;
     /// use mggp::narx::{Channel, Coupling, NarxSpec};
@@ -361,19 +371,18 @@ impl NarxModelFile {
     /// let back = NarxModelFile::from_json(&text).unwrap();
     /// assert_eq!(back.models[0].model.weights()[0].to_bits(), (0.1f64 + 0.2).to_bits());
     /// ```
-    pub fn from_json(text: &str) -> Result<NarxModelFile, PredictorError> {
+    pub fn from_json(text: &str) -> Result<NarxModelFile, Error> {
         Self::from_json_named(text, Path::new("<memory>"))
     }
 
-    fn from_json_named(text: &str, path: &Path) -> Result<NarxModelFile, PredictorError> {
-        let (version, file): (u32, FileJson) = parse_checked(
-            text,
-            path,
-            NARX_FORMAT,
-            NARX_OLDEST_FORMAT_VERSION,
-            NARX_FORMAT_VERSION,
+    fn from_json_named(text: &str, path: &Path) -> Result<NarxModelFile, Error> {
+        let (version, file): (u32, FileJson) = FILE.parse(text, path)?;
+        FileFormat::refuse_before(
+            "divergence_bounds",
+            file.divergence_bounds.is_some(),
+            version,
+            2,
         )?;
-        check_bounds_version(version, file.divergence_bounds.as_ref())?;
         // The specification is checked again as if built by hand, its sizes first.
         let s = file.spec;
         for (kind, channels) in [("inputs", s.inputs()), ("outputs", s.outputs())] {
@@ -401,12 +410,7 @@ impl NarxModelFile {
         )
         .map_err(|e| invalid("spec", e.to_string()))?;
         let models = stored_models(&spec, "models", file.models)?;
-        if version < 3 && !file.members.is_empty() {
-            return Err(invalid(
-                "members",
-                format!("not a field of format version {version} (added in version 3)"),
-            ));
-        }
+        FileFormat::refuse_before("members", !file.members.is_empty(), version, 3)?;
         let members = file
             .members
             .into_iter()
@@ -430,16 +434,16 @@ impl NarxModelFile {
     /// Writes the file atomically.
     ///
     /// # Errors
-    /// As [`NarxModelFile::to_json`], and [`PredictorError::Io`].
-    pub fn save(&self, path: &Path) -> Result<(), PredictorError> {
+    /// As [`NarxModelFile::to_json`], and [`Error::Io`].
+    pub fn save(&self, path: &Path) -> Result<(), Error> {
         write_atomic(path, self.to_json()?.as_bytes())
     }
 
     /// Reads a generic model file.
     ///
     /// # Errors
-    /// [`PredictorError::Io`], else as [`NarxModelFile::from_json`].
-    pub fn load(path: &Path) -> Result<NarxModelFile, PredictorError> {
+    /// [`Error::Io`], else as [`NarxModelFile::from_json`].
+    pub fn load(path: &Path) -> Result<NarxModelFile, Error> {
         Self::from_json_named(&read_text(path)?, path)
     }
 }
@@ -454,7 +458,7 @@ fn stored_models(
     spec: &NarxSpec,
     field: &str,
     models: Vec<ModelV1>,
-) -> Result<Vec<NarxStoredModel>, PredictorError> {
+) -> Result<Vec<NarxStoredModel>, Error> {
     let mut out = Vec::with_capacity(models.len());
     for (i, m) in models.into_iter().enumerate() {
         let output = spec.output_index(&m.output).ok_or_else(|| {
@@ -477,7 +481,7 @@ fn stored_models(
                     )
                 })
             })
-            .collect::<Result<Vec<_>, PredictorError>>()?;
+            .collect::<Result<Vec<_>, Error>>()?;
         if m.weights.len() != genes.len() {
             return Err(invalid(
                 format!("{field}[{i}].weights"),

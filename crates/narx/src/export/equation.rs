@@ -1,7 +1,7 @@
 //! Equations: LaTeX like eqs. 15–18 of the paper, and plain text.
 //!
 //! Genes are printed by `gp_core::text` (`to_latex`, `to_infix`) against the model's
-//! primitive set, so the equations use the terminal names of [`crate::Terminal`].
+//! primitive set, so the equations use the model's terminal names ([`Exportable`]).
 
 use std::fmt::Write as _;
 
@@ -48,13 +48,18 @@ fn latex_number(x: f64, digits: usize) -> String {
 ///
 /// # Examples
 /// ```
-/// use crane_predictor::{CraneModel, Output, Terminal, export};
 /// use gp_core::{Symbol, Tree};
-/// let terms = vec![Terminal::Output { output: Output::Sway, lag: 1 }, Terminal::InvRopeLength];
+/// use mggp::Model;
+/// use mggp::narx::{Channel, Coupling, NarxSpec, RunConstant};
+/// use narx::export::{self, NarxExport};
+/// let spec = NarxSpec::new(vec![], vec![Channel::new("alpha", [1]).with_latex(r"\alpha")],
+///                          vec![RunConstant::new("1/l").with_latex(r"\frac{1}{l}")],
+///                          Coupling::Uncoupled).unwrap();
 /// let gene = Tree::from_postfix(&[Symbol::Var(1), Symbol::Var(0), Symbol::Mul]).unwrap();
-/// let model = CraneModel::new(Output::Sway, terms, vec![gene], 0.0, vec![-0.1042]).unwrap();
-/// let tex = export::latex(&model, export::WeightStyle::Symbolic);
-/// assert!(tex.contains(r"\alpha(k) = \theta_{1} \frac{1}{l} \cdot \alpha(k-1)"));
+/// let model = Model::new(vec![gene], 0.0, vec![-0.1042]);
+/// let view = NarxExport { spec: &spec, output: 0, model: &model };
+/// let tex = export::latex(&view, export::WeightStyle::Symbolic);
+/// assert!(tex.contains(r"\alpha(k) = \theta_{1} \frac{1}{l} \cdot \alpha(k-1)"), "{tex}");
 /// assert!(tex.contains(r"$\theta_{1}$ & $-0.10420$"));
 /// ```
 pub fn latex(model: &impl Exportable, style: WeightStyle) -> String {

@@ -235,8 +235,8 @@ fn a_frols_model_fits_scores_and_matches_its_least_squares() {
     // Degree 3 over u(k-1..3), y(k-1..2) and the constant: C(5 + 3, 3) = 56 candidates.
     assert!(table.contains("of 56 candidate terms kept"), "{table}");
     assert!(table.contains("stored y(k) ="), "{table}");
-    let file = crane_predictor::narx_file::NarxModelFile::load(&model).unwrap();
-    assert_eq!(file.kind, crane_predictor::ModelKind::Frols);
+    let file = narx::NarxModelFile::load(&model).unwrap();
+    assert_eq!(file.kind, narx::ModelKind::Frols);
     let stored = &file.models[0];
     // Every kept term is a gene, except the constant, which is the bias.
     let terms = stored.metrics["terms"] as usize;
@@ -487,7 +487,7 @@ fn a_lag_grid_ensemble_predicts_the_median_of_its_members() {
         table.contains("ensemble of 4 members: training free-run RMS of y"),
         "{table}"
     );
-    let file = crane_predictor::narx_file::NarxModelFile::load(&model).unwrap();
+    let file = narx::NarxModelFile::load(&model).unwrap();
     assert_eq!(file.members.len(), 3);
     assert_eq!(file.spec.inputs()[0].lags, vec![1, 2, 3]);
     let predict = |model: &std::path::Path, out: &std::path::Path| {

@@ -113,15 +113,15 @@ pub enum OutputError {
 ///   replaced (either would surprise: writing through it changes another file, replacing it
 ///   drops the link), and so is a directory or a device such as `/dev/null`;
 /// - its folder exists and accepts a new file (probed by creating and removing an empty
-///   temporary named as [`crane_model::write_atomic`] names its own, so a killed probe is
-///   cleaned up by the next write).
+///   temporary named as [`atomic_write::write`] names its own, [`atomic_write::probe`], so
+///   a killed probe is cleaned up by the next write).
 ///
 /// # Errors
 /// An [`OutputError`] naming `flag`, `out` and, for a clash, the input.
 ///
 /// # Examples
 /// ```
-/// use crane_predictor::paths::check_output;
+/// use narx::check_output;
 /// let dir = tempfile::tempdir()?;
 /// let model = dir.path().join("model.json");
 /// std::fs::write(&model, "{}")?;
@@ -200,23 +200,14 @@ pub fn check_output(flag: &str, out: &Path, inputs: &[(&str, &Path)]) -> Result<
             });
         }
     }
-    let probe = dir.join(format!(
-        ".{}.{}-{}.tmp",
-        name.to_string_lossy(),
-        std::process::id(),
-        u64::MAX
-    ));
-    std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&probe)
-        .map_err(|source| OutputError::NotWritable {
+    atomic_write::probe(dir, &name.to_string_lossy()).map_err(|source| {
+        OutputError::NotWritable {
             flag: flag_s(),
             out: out.to_path_buf(),
             dir: dir.to_path_buf(),
             source,
-        })?;
-    let _ = std::fs::remove_file(&probe);
+        }
+    })?;
     Ok(())
 }
 
@@ -226,7 +217,7 @@ pub fn check_output(flag: &str, out: &Path, inputs: &[(&str, &Path)]) -> Result<
 ///
 /// # Examples
 /// ```
-/// use crane_predictor::paths::same_file;
+/// use narx::same_file;
 /// let dir = tempfile::tempdir()?;
 /// let a = dir.path().join("a.csv");
 /// std::fs::write(&a, "x")?;

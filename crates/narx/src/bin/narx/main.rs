@@ -7,12 +7,6 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
-use crane_predictor::cli_util::{FrolsFlags, check_run_lengths};
-use crane_predictor::data_arg::DataArg;
-use crane_predictor::export::{self, Language, NarxExport, WeightStyle, check_function_name};
-use crane_predictor::model_file::{ModelKind, write_atomic};
-use crane_predictor::narx_file::{NarxModelFile, NarxStoredModel};
-use crane_predictor::paths::check_output;
 use gp_core::Symbol;
 use mggp::narx::frols::{FrolsConfig, TermScore, fit_frols};
 use mggp::narx::identify::{IdentifyConfig, Objective, SelectionRule, identify_system};
@@ -20,6 +14,9 @@ use mggp::narx::{
     ArxConfig, ArxGrid, Channel, Coupling, DEFAULT_DIVERGENCE_FACTOR, DivergenceBounds, LagGrid,
     Metrics, NarxRun, NarxSpec, RunConstant, embed_model, select_arx,
 };
+use narx::cli::{FrolsFlags, check_run_lengths};
+use narx::export::{self, Language, NarxExport, WeightStyle, check_function_name};
+use narx::{DataArg, ModelKind, NarxModelFile, NarxStoredModel, check_output, write_atomic};
 
 /// The most worker threads `--threads` starts (results do not depend on the number).
 const MAX_THREADS: usize = 1024;
@@ -526,7 +523,7 @@ fn export_model(model: &Path, format: &str, name: Option<&str>) -> Result<()> {
         };
         // A generator's error (a terminal whose identifier would not compile) names the
         // file and the model.
-        let code = |r: Result<String, crane_predictor::PredictorError>| {
+        let code = |r: Result<String, narx::Error>| {
             r.with_context(|| {
                 format!(
                     "{}: the model of {}",
@@ -721,7 +718,7 @@ fn check_candidates(spec: &NarxSpec, degree: usize) -> Result<()> {
 /// Reads a model file; every error names it (those about a field or the version carry no
 /// path of their own).
 fn load_model(path: &Path) -> Result<NarxModelFile> {
-    use crane_predictor::PredictorError as E;
+    use narx::Error as E;
     NarxModelFile::load(path).map_err(|e| match e {
         E::Io { .. } | E::ModelJson { .. } => e.into(),
         other => anyhow::Error::new(other).context(path.display().to_string()),
@@ -757,7 +754,7 @@ fn load_runs(spec: &NarxSpec, args: &[DataArg]) -> Result<Vec<NarxRun>> {
 }
 
 fn layer_settings(config: &IdentifyConfig, path: &Path) -> Result<IdentifyConfig> {
-    Ok(crane_predictor::settings::layer_file(config, path)?)
+    Ok(narx::layer_file(config, path)?)
 }
 
 /// Each run's name (quoted) and length, for [`check_run_lengths`].

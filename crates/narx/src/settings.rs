@@ -5,14 +5,15 @@ use std::path::Path;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-use crate::error::{PredictorError, read_text};
+use crate::error::Error;
+use crate::files::read_text;
 
 /// Layers the JSON settings file at `path` over `base`: objects merge key by key, anything
 /// else replaces, so `{"identify": {"horizon": {"horizon": 30}}}` changes one field and keeps
 /// the rest. Unknown fields are errors when `T` denies them.
 ///
 /// # Errors
-/// [`PredictorError::Io`] when the file cannot be read, [`PredictorError::InvalidSettings`]
+/// [`Error::Io`] when the file cannot be read, [`Error::InvalidSettings`]
 /// naming the file for bad JSON or a field of the wrong shape.
 ///
 /// # Examples
@@ -21,16 +22,13 @@ use crate::error::{PredictorError, read_text};
 /// let dir = tempfile::tempdir().unwrap();
 /// let path = dir.path().join("s.json");
 /// std::fs::write(&path, r#"{"mggp": {"generations": 7}}"#).unwrap();
-/// let c = crane_predictor::settings::layer_file(&IdentifyConfig::default(), &path).unwrap();
+/// let c = narx::layer_file(&IdentifyConfig::default(), &path).unwrap();
 /// assert_eq!(c.mggp.generations, 7);
 /// assert_eq!(c.mggp.population_size, IdentifyConfig::default().mggp.population_size);
 /// ```
-pub fn layer_file<T: Serialize + DeserializeOwned>(
-    base: &T,
-    path: &Path,
-) -> Result<T, PredictorError> {
+pub fn layer_file<T: Serialize + DeserializeOwned>(base: &T, path: &Path) -> Result<T, Error> {
     let text = read_text(path)?;
-    let bad = |e: serde_json::Error| PredictorError::InvalidSettings {
+    let bad = |e: serde_json::Error| Error::InvalidSettings {
         reason: format!("settings file {}: {e}", path.display()),
     };
     let layer: serde_json::Value = serde_json::from_str(&text).map_err(bad)?;

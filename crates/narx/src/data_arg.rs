@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 use mggp::narx::{NarxRun, NarxSpec};
 
-use crate::error::PredictorError;
+use crate::error::Error;
 use crate::table::{MAX_MAGNITUDE, read_columns};
 
 /// At most this many characters of an argument, a name or a value are quoted in an error.
@@ -47,13 +47,13 @@ impl DataArg {
     /// Parses `FILE[:A..B][,NAME=VALUE …]`.
     ///
     /// # Errors
-    /// [`PredictorError::InvalidData`] quoting a short excerpt of the argument: an empty
+    /// [`Error::InvalidData`] quoting a short excerpt of the argument: an empty
     /// file name, a row range that is not `A..B` with `A < B`, a part that is not
     /// `NAME=VALUE`, an empty name, or a name given twice.
     ///
     /// # Examples
     /// ```
-    /// use crane_predictor::data_arg::DataArg;
+    /// use narx::DataArg;
     /// let d = DataArg::parse("tanks.csv:0..800,u=uEst,y=yEst").unwrap();
     /// assert_eq!(d.path, std::path::Path::new("tanks.csv"));
     /// assert_eq!(d.rows, Some(0..800));
@@ -61,10 +61,10 @@ impl DataArg {
     /// let e = DataArg::parse("tanks.csv:800..0").unwrap_err().to_string();
     /// assert!(e.contains("row range `800..0` is empty"), "{e}");
     /// ```
-    pub fn parse(arg: &str) -> Result<DataArg, PredictorError> {
+    pub fn parse(arg: &str) -> Result<DataArg, Error> {
         let label = excerpt(arg);
         let fail = |what: String| {
-            Err(PredictorError::InvalidData {
+            Err(Error::InvalidData {
                 reason: format!(
                     "data `{label}`: {what} (expected FILE[:A..B][,NAME=COLUMN|NAME=VALUE …])"
                 ),
@@ -128,14 +128,14 @@ impl DataArg {
     /// (renamed by an assignment, else the channel's name), one value per run constant.
     ///
     /// # Errors
-    /// [`PredictorError::InvalidData`] for an assignment that names no channel or constant, a
+    /// [`Error::InvalidData`] for an assignment that names no channel or constant, a
     /// constant's value that is not a finite number of magnitude at most
     /// [`MAX_MAGNITUDE`], a missing constant, or a run no longer than the largest lag;
-    /// [`read_columns`]'s errors (file, line, column); [`PredictorError::Narx`] for a run
+    /// [`read_columns`]'s errors (file, line, column); [`Error::Narx`] for a run
     /// that does not fit the specification.
-    pub fn load(&self, spec: &NarxSpec) -> Result<NarxRun, PredictorError> {
+    pub fn load(&self, spec: &NarxSpec) -> Result<NarxRun, Error> {
         let fail = |what: String| {
-            Err(PredictorError::InvalidData {
+            Err(Error::InvalidData {
                 reason: format!("data `{}`: {what}", self.label),
             })
         };

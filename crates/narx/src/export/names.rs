@@ -1,7 +1,7 @@
 //! Function names the generated code can use: identifiers that are no keyword, no name the
 //! generated code already uses, and no name its standard library declares, per language.
 
-use crate::error::PredictorError;
+use crate::error::Error;
 
 /// The languages [`super::c`], [`super::rust`] and [`super::structured_text`] write.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -306,12 +306,12 @@ pub fn is_reserved(name: &str, language: Language) -> bool {
 /// a model.
 ///
 /// # Errors
-/// [`PredictorError::Export`] saying what is wrong; it quotes at most [`MAX_NAME_CHARS`]
+/// [`Error::Export`] saying what is wrong; it quotes at most [`MAX_NAME_CHARS`]
 /// characters of `name`.
 ///
 /// # Examples
 /// ```
-/// use crane_predictor::export::{Language, check_function_name};
+/// use narx::export::{Language, check_function_name};
 /// assert!(check_function_name("crane_sway", Language::Rust).is_ok());
 /// let e = check_function_name("fn", Language::Rust).unwrap_err().to_string();
 /// assert!(e.contains("`fn` is a reserved word in Rust"), "{e}");
@@ -319,8 +319,8 @@ pub fn is_reserved(name: &str, language: Language) -> bool {
 /// assert!(check_function_name("End_If", Language::StructuredText).is_err());
 /// assert!(check_function_name("1x", Language::C).is_err());
 /// ```
-pub fn check_function_name(name: &str, language: Language) -> Result<(), PredictorError> {
-    let fail = |reason: String| Err(PredictorError::Export { reason });
+pub fn check_function_name(name: &str, language: Language) -> Result<(), Error> {
+    let fail = |reason: String| Err(Error::Export { reason });
     let identifier = name.starts_with(|c: char| c.is_ascii_alphabetic())
         && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
     if !identifier {

@@ -1,0 +1,148 @@
+//! Reading and writing the application's files: versioned JSON formats checked before
+//! anything else is read, and atomic writes through the workspace's one writer
+//! (`atomic-write`).
+
+use std::path::Path;
+
+use serde::de::DeserializeOwned;
+
+use crate::error::{Error, invalid};
+
+/// A versioned JSON file format: the `format` tag its files carry and the versions this build
+/// reads (`oldest..=current`; it writes `current`). Both model files (the generic one,
+/// [`crate::NarxModelFile`], and `crane-predictor`'s crane model file) are read through it,
+/// so a file of another kind or version gets that error first, not a list of unknown fields.
+///
+/// # Examples
+/// ```
+/// use narx::FileFormat;
+/// let f = FileFormat { name: "demo", oldest: 1, current: 2 };
+/// let (version, v): (u32, serde_json::Value) =
+///     f.parse(r#"{"format": "demo", "version": 1, "x": 3}"#, "d.json".as_ref()).unwrap();
+/// assert_eq!((version, v["x"].as_u64()), (1, Some(3)));
+/// let e = f.parse::<serde_json::Value>(r#"{"format": "demo", "version": 3}"#, "d.json".as_ref());
+/// assert!(e.unwrap_err().to_string().contains("format version 3, this build reads versions up to 2"));
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FileFormat {
+    /// The `format` field of every file.
+    pub name: &'static str,
+    /// The oldest version this build reads.
+    pub oldest: u32,
+    /// The version this build writes, the newest it reads.
+    pub current: u32,
+}
+
+impl FileFormat {
+    /// Parses `text`, the contents of the file `path`: its `format` and `version` first,
+    /// then the whole file as `T`. Returns the version found.
+    ///
+    /// # Errors
+    /// [`Error::ModelJson`] naming `path` and serde's line and column for malformed JSON or
+    /// a field of the wrong shape; [`Error::InvalidField`] for another `format` or a missing
+    /// version; [`Error::UnsupportedVersion`] for a version outside `oldest..=current`.
+    pub fn parse<T: DeserializeOwned>(&self, text: &str, path: &Path) -> Result<(u32, T), Error> {
+        let json_err = |e: serde_json::Error| Error::ModelJson {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        };
+        let value: serde_json::Value = serde_json::from_str(text).map_err(json_err)?;
+        let found = self.check(&value)?;
+        match serde_json::from_value(value) {
+            Ok(f) => Ok((found, f)),
+            // A value has no positions: the text is parsed again for the line and column.
+            Err(e) => Err(json_err(serde_json::from_str::<T>(text).err().unwrap_or(e))),
+        }
+    }
+
+    /// The version of a file whose `format` is this one, one of `oldest..=current`.
+    fn check(&self, value: &serde_json::Value) -> Result<u32, Error> {
+        let format = self.name;
+        match value.get("format").and_then(|f| f.as_str()) {
+            Some(f) if f == format => {}
+            Some(other) => {
+                return Err(invalid("format", format!("`{other}`, expected `{format}`")));
+            }
+            None => return Err(invalid("format", format!("missing, expected `{format}`"))),
+        }
+        let found = value
+            .get("version")
+            .and_then(serde_json::Value::as_u64)
+            .ok_or_else(|| invalid("version", "missing or not a non-negative integer"))?;
+        match u32::try_from(found) {
+            Ok(v) if (self.oldest..=self.current).contains(&v) => Ok(v),
+            _ => Err(Error::UnsupportedVersion {
+                found: u32::try_from(found).unwrap_or(u32::MAX),
+                supported: self.current,
+            }),
+        }
+    }
+
+    /// Refuses a field that a file of `version` has although it was added in version
+    /// `added` (such a file was written by hand or by another tool: the field would have
+    /// been unknown to the build that wrote `version`).
+    ///
+    /// # Errors
+    /// [`Error::InvalidField`] naming `field` when `present` and `version < added`.
+    ///
+    /// # Examples
+    /// ```
+    /// use narx::FileFormat;
+    /// let e = FileFormat::refuse_before("members", true, 2, 3).unwrap_err();
+    /// assert!(e.to_string().contains("not a field of format version 2 (added in version 3)"));
+    /// assert!(FileFormat::refuse_before("members", false, 2, 3).is_ok());
+    /// ```
+    pub fn refuse_before(
+        field: &str,
+        present: bool,
+        version: u32,
+        added: u32,
+    ) -> Result<(), Error> {
+        if present && version < added {
+            return Err(invalid(
+                field,
+                format!("not a field of format version {version} (added in version {added})"),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The whole text of `path`.
+///
+/// # Errors
+/// [`Error::Io`] naming `path`.
+pub fn read_text(path: &Path) -> Result<String, Error> {
+    std::fs::read_to_string(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Writes `bytes` to `path` atomically through the workspace's one writer,
+/// [`atomic_write::write`]: a fresh temporary file in the same directory, flushed to disk,
+/// then renamed over `path`, so readers see the old file or the new one, never a partial
+/// one; the temporary is removed on every error path. An existing `path` that is not a
+/// regular file (a symbolic link, a directory, a device such as `/dev/null`) is refused, not
+/// replaced.
+///
+/// # Errors
+/// [`Error::Write`] naming the file that failed or was refused.
+///
+/// # Examples
+/// ```
+/// use narx::write_atomic;
+/// let dir = tempfile::tempdir()?;
+/// let path = dir.path().join("out.txt");
+/// write_atomic(&path, b"one")?;
+/// write_atomic(&path, b"two")?;
+/// assert_eq!(std::fs::read(&path)?, b"two");
+/// // A directory is refused, not replaced, and no temporary is left behind.
+/// let err = write_atomic(dir.path(), b"x").unwrap_err().to_string();
+/// assert!(err.contains("is a directory"), "{err}");
+/// assert_eq!(std::fs::read_dir(dir.path())?.count(), 1);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), Error> {
+    Ok(atomic_write::write(path, bytes)?)
+}
