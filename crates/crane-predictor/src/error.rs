@@ -83,6 +83,17 @@ pub enum PredictorError {
     },
 }
 
+impl narx::cli::NamesFile for PredictorError {
+    fn names_file(&self) -> bool {
+        matches!(
+            self,
+            PredictorError::Io { .. }
+                | PredictorError::ModelJson { .. }
+                | PredictorError::Csv { .. }
+        )
+    }
+}
+
 impl From<narx::Error> for PredictorError {
     /// The generic application's errors (data files, model files, settings, export) keep
     /// their variant and their words: the crane model file and the crane command line read

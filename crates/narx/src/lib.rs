@@ -9,20 +9,25 @@
 pub mod cli;
 mod data_arg;
 mod error;
+mod evaluate;
 pub mod export;
 mod files;
+pub mod fit;
 mod model_file;
 mod paths;
+mod predict;
 mod settings;
 mod table;
 
 pub use data_arg::DataArg;
 pub use error::Error;
+pub use evaluate::{DivergedRun, Evaluation, Score, evaluate};
 pub use files::{FileFormat, read_text, write_atomic};
 pub use model_file::{
     MAX_FILE_LAG, MAX_FILE_LAGS, ModelKind, NARX_FORMAT, NARX_FORMAT_VERSION,
     NARX_OLDEST_FORMAT_VERSION, NarxModelFile, NarxStoredModel,
 };
 pub use paths::{OutputError, check_output, same_file};
+pub use predict::{DivergedOutput, Prediction, predict};
 pub use settings::layer_file;
 pub use table::{Columns, MAX_MAGNITUDE, read_columns};

@@ -446,7 +446,8 @@ fn sizes_are_bounded_with_clear_errors() {
         ],
         "expected at most 10000000",
     );
-    for threads in [huge.as_str(), "1025"] {
+    // The same limit and words as `narx` (`narx::cli::Threads`).
+    for threads in [huge.as_str(), "1025", "0"] {
         CRANE.fails_with(
             &[
                 "--threads",
@@ -457,7 +458,7 @@ fn sizes_are_bounded_with_clear_errors() {
                 "--format",
                 "text",
             ],
-            "expected at most 1024",
+            "expected 1..1024 threads",
         );
     }
     CRANE.fails_with(

@@ -1,10 +1,6 @@
-//! What the two command-line tools, `crane-predictor` and `narx`, share: the FROLS flags of
-//! `fit --method frols` and the check of run lengths against the lags and the horizon.
-//!
-//! Public only because a binary sees no `pub(crate)` item of its library; it is not part of
-//! the curated surface (nothing is re-exported from it) and may change with the tools.
+//! The FROLS flags both command lines' `fit` takes (`--degree`, `--max-terms`,
+//! `--criterion`, `--score`, `--sqrt-factors`, `--simulation-window`).
 
-use anyhow::{Result, bail};
 use mggp::narx::frols::{FrolsConfig, StopCriterion, TermScore};
 
 /// Which prefix of the FROLS selection path `fit --method frols` keeps (`--criterion`).
@@ -109,92 +105,9 @@ impl FrolsFlags {
     }
 }
 
-/// Names the runs too short for lags up to `lags` and a horizon of `horizon` (they give no
-/// start of the horizon objective): a warning on standard error for each set with some
-/// (ending in `unused`, what the tool does with them), and an error when every run of a set
-/// is too short. `sets` are (what, runs) with each run as (its name as the message shows it,
-/// its number of samples), e.g. `("training", ...)`; a set without runs is no error.
-///
-/// # Errors
-///
-/// When every run of a set with runs is too short: the set, the lags, the horizon, the
-/// samples needed and (at most five of) the runs' names.
-pub fn check_run_lengths(
-    sets: &[(&str, Vec<(String, usize)>)],
-    lags: usize,
-    horizon: usize,
-    unused: &str,
-) -> Result<()> {
-    let needed = lags.saturating_add(horizon);
-    for (what, runs) in sets {
-        let short: Vec<&(String, usize)> = runs.iter().filter(|r| r.1 < needed).collect();
-        if short.is_empty() {
-            continue;
-        }
-        // At most a few names: a message stays short whatever the data.
-        const SHOWN: usize = 5;
-        let mut names = short
-            .iter()
-            .take(SHOWN)
-            .map(|(name, len)| format!("{name} ({len} samples)"))
-            .collect::<Vec<_>>()
-            .join(", ");
-        if short.len() > SHOWN {
-            names += &format!(" and {} more", short.len() - SHOWN);
-        }
-        if short.len() == runs.len() {
-            bail!(
-                "every {what} run is too short for lags up to {lags} and a horizon of \
-                 {horizon} (at least {needed} samples needed): {names}"
-            );
-        }
-        eprintln!(
-            "warning: {} {what} run(s) too short for lags up to {lags} and a horizon of \
-             {horizon} (at least {needed} samples) {unused}: {names}",
-            short.len()
-        );
-    }
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn runs(lens: &[usize]) -> Vec<(String, usize)> {
-        lens.iter()
-            .enumerate()
-            .map(|(i, &n)| (format!("r{i}"), n))
-            .collect()
-    }
-
-    #[test]
-    fn every_short_run_of_a_set_is_an_error_naming_at_most_five() {
-        let e = check_run_lengths(&[("training", runs(&[3; 7]))], 2, 3, "are not used")
-            .unwrap_err()
-            .to_string();
-        assert_eq!(
-            e,
-            "every training run is too short for lags up to 2 and a horizon of 3 (at least 5 \
-             samples needed): r0 (3 samples), r1 (3 samples), r2 (3 samples), r3 (3 samples), \
-             r4 (3 samples) and 2 more"
-        );
-    }
-
-    #[test]
-    fn some_short_runs_or_none_pass() {
-        let sets = [("training", runs(&[4, 5, 100])), ("validation", runs(&[]))];
-        check_run_lengths(&sets, 2, 3, "are not used").unwrap();
-        // The sum saturates: no run is long enough, and the message says so.
-        let e = check_run_lengths(&[("validation", runs(&[9]))], usize::MAX, 1, "x")
-            .unwrap_err()
-            .to_string();
-        assert!(e.starts_with("every validation run"), "{e}");
-        assert!(
-            e.contains(&format!("at least {} samples", usize::MAX)),
-            "{e}"
-        );
-    }
 
     #[test]
     fn frols_flags_fill_in_the_defaults() {

@@ -1,0 +1,530 @@
+//! `narx fit`: one model per output from training (and validation) data, by MGGP, ARX or
+//! FROLS, or a median ensemble of them over a grid of lag sets, into a model file.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context as _, Result, bail};
+use clap::ValueEnum;
+use mggp::narx::frols::TermScore;
+use mggp::narx::identify::{IdentifyConfig, Objective, SelectionRule};
+use mggp::narx::{NarxRun, NarxSpec};
+use narx::cli::{
+    ColorChoice, Column, FrolsFlags, MAX_STEPS, TableStyle, check_run_lengths, front_table,
+    short_equation, stored_lines,
+};
+use narx::export::{self, NarxExport};
+use narx::fit::{ArxFit, FrolsFit, MggpFit};
+use narx::{NarxModelFile, check_output};
+
+use crate::flags::{build_spec, check_candidates, parse_function, parse_lag_grid};
+
+/// The largest FROLS `--max-terms`.
+const MAX_TERMS: usize = 10_000;
+/// The largest `--ts` (and the smallest is above 0).
+const MAX_SAMPLE_TIME: f64 = 1e9;
+/// The most FROLS hybrids (`--frols-hybrids`): each costs a polish like a front member's.
+const MAX_HYBRIDS: usize = 100;
+/// The most Levenberg–Marquardt iterations of the polish (`--polish-iterations`).
+const MAX_ITERATIONS: usize = 100_000;
+
+/// The error objective of the evolution.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum ObjectiveArg {
+    /// Mean squared error of the 1..P-step iterated predictions from every start (eq. 4).
+    Horizon,
+    /// Free-run simulation error: one start per run, iterated to its end.
+    FreeRun,
+}
+
+/// How the model is chosen from the final front (on the validation data when given).
+#[derive(Clone, Copy, ValueEnum)]
+pub enum ChooseArg {
+    /// The simplest member within 1 % of the lowest P-step Theil coefficient.
+    PStep,
+    /// The simplest member within 1 % of the lowest free-run RMS.
+    FreeRun,
+    /// The simplest member within 2 % of the lowest horizon MSE.
+    HorizonMse,
+    /// The lowest horizon MSE.
+    Lowest,
+    /// The knee of the front.
+    Knee,
+}
+
+/// What `fit` identifies.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum Method {
+    /// Multi-gene genetic programming.
+    Mggp,
+    /// A least-squares ARX model with bias, orders na, nb in 1..4 (delay: the dead time)
+    /// chosen by the free-run error on the validation data (the training data without).
+    Arx,
+    /// A polynomial NARX model over the same lags and run constants, its terms chosen by
+    /// forward orthogonal regression with the error reduction ratio (FROLS).
+    Frols,
+}
+
+/// The arguments of `narx fit`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Input channel names (repeat for several inputs).
+    #[arg(long = "input", required = true)]
+    inputs: Vec<String>,
+    /// Output channel names (repeat for several outputs).
+    #[arg(long = "output", required = true)]
+    outputs: Vec<String>,
+    /// Run constant names (each DATA argument gives its value as NAME=VALUE).
+    #[arg(long = "constant")]
+    constants: Vec<String>,
+    /// Training data (repeat for several runs).
+    #[arg(long = "train", required = true, value_name = "DATA")]
+    train: Vec<String>,
+    /// Validation data: only scores the final front for the choice.
+    #[arg(long = "validation", value_name = "DATA")]
+    validation: Vec<String>,
+    /// Lags of a channel, `NAME=1..5`, `NAME=3` (meaning 1..3) or `NAME=1,2,5`
+    /// (default: 1..3 for every channel).
+    #[arg(long = "lags", value_name = "NAME=LAGS")]
+    lags: Vec<String>,
+    /// Dead time of an input in samples, `NAME=N`: its lags are shifted to start at N.
+    #[arg(long = "delay", value_name = "NAME=N")]
+    delays: Vec<String>,
+    /// A median ensemble over a grid of lag sets: channel NAME keeps the first A, A+1, …,
+    /// B of its lags (`NAME=A..B`, or `NAME=N`); one model is identified at every
+    /// combination (same method, settings and seed) and the file predicts with the
+    /// per-sample median of their predictions. Repeat for several channels
+    /// (default: no ensemble).
+    #[arg(long = "ensemble-lags", value_name = "NAME=A..B")]
+    ensemble_lags: Vec<String>,
+    /// Sample time of the data (recorded in the model file).
+    #[arg(long)]
+    ts: Option<f64>,
+    /// Every output's model sees every output's lags; models are predicted jointly.
+    #[arg(long)]
+    coupled: bool,
+    /// The function set, comma separated: add, sub, mul, aq, neg, square, sqrt, sin, cos,
+    /// tanh, exp, log.
+    #[arg(long, value_delimiter = ',', default_value = "add,sub,mul,aq")]
+    functions: Vec<String>,
+    /// The error objective.
+    #[arg(long, value_enum, default_value = "horizon")]
+    objective: ObjectiveArg,
+    /// The prediction horizon P of the horizon objective and of the P-step choice.
+    #[arg(long, default_value_t = 20)]
+    horizon: usize,
+    /// How the model is chosen from the front.
+    #[arg(long, value_enum, default_value = "p-step")]
+    choose: ChooseArg,
+    /// Samples at the start of each run skipped by the free-run RMS.
+    #[arg(long, default_value_t = 0)]
+    skip: usize,
+    /// Individuals per generation.
+    #[arg(long, default_value_t = 200)]
+    population: usize,
+    /// Generations.
+    #[arg(long, default_value_t = 100)]
+    generations: usize,
+    /// Master seed of the evolution.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Settings JSON (an `IdentifyConfig`, any subset of its fields), layered over the
+    /// settings the flags give.
+    #[arg(long)]
+    settings: Option<PathBuf>,
+    /// MGGP, a least-squares ARX or a FROLS polynomial NARX over the same lags.
+    #[arg(long, value_enum, default_value = "mggp")]
+    method: Method,
+    #[command(flatten)]
+    frols_flags: FrolsFlags,
+    /// FROLS: refine the kept terms' weights by Levenberg–Marquardt on the objective
+    /// (`--objective`: P = --horizon, or the free run; jointly when --coupled).
+    #[arg(long)]
+    polish: bool,
+    /// MGGP: the FROLS model over the same regressors (`--degree`, `--max-terms`,
+    /// `--criterion`), polished like the front, joins the final front as a candidate.
+    #[arg(long)]
+    frols_candidate: bool,
+    /// MGGP with --frols-candidate: this many hybrids, the FROLS terms with the genes of
+    /// one of the most accurate evolved members, join the final front too.
+    #[arg(long, default_value_t = 0)]
+    frols_hybrids: usize,
+    /// Levenberg–Marquardt iterations of the final polish (MGGP's front, FROLS with
+    /// --polish) [default: 50].
+    #[arg(long)]
+    polish_iterations: Option<usize>,
+    /// Model file to write (checked to be writable before the fit).
+    #[arg(long)]
+    out: PathBuf,
+    /// Print the front tables in full: every column, numbers to 5 significant digits, whole
+    /// equations (default: fit 100 columns, equations cut with `…`).
+    #[arg(long)]
+    wide: bool,
+    /// Colour the front tables (the chosen model in green).
+    #[arg(long, value_enum, default_value = "auto")]
+    color: ColorChoice,
+}
+
+/// Checks every flag, then the output against every input (before any file is read), reads
+/// the runs, fits, prints the fronts and the stored models, and writes the file.
+pub fn exec(args: Args) -> Result<()> {
+    let uses_frols = matches!(args.method, Method::Frols) || args.frols_candidate;
+    if args.polish && !matches!(args.method, Method::Frols) {
+        bail!("--polish needs --method frols (MGGP's front is always polished)");
+    }
+    if args.frols_flags.any() && !uses_frols {
+        bail!(
+            "--degree, --max-terms, --criterion, --score, --sqrt-factors and \
+             --simulation-window need --method frols or --frols-candidate"
+        );
+    }
+    if args.frols_candidate && !matches!(args.method, Method::Mggp) {
+        bail!("--frols-candidate needs --method mggp (the candidate joins MGGP's front)");
+    }
+    let hybrids = args.frols_hybrids;
+    if hybrids > 0 && !args.frols_candidate {
+        bail!("--frols-hybrids {hybrids} needs --frols-candidate");
+    }
+    if hybrids > MAX_HYBRIDS {
+        bail!("--frols-hybrids {hybrids}: expected at most {MAX_HYBRIDS}");
+    }
+    if let Some(n) = args.polish_iterations
+        && n > MAX_ITERATIONS
+    {
+        bail!("--polish-iterations {n}: expected at most {MAX_ITERATIONS}");
+    }
+    let frols_config = args.frols_flags.config();
+    if uses_frols {
+        frols_config.validate()?;
+        if frols_config.max_terms > MAX_TERMS {
+            bail!(
+                "--max-terms {}: expected at most {MAX_TERMS}",
+                frols_config.max_terms
+            );
+        }
+    }
+    if let Some(t) = args.ts
+        && !(t.is_finite() && t > 0.0 && t <= MAX_SAMPLE_TIME)
+    {
+        bail!("--ts {t:e}: expected a sample time, finite, > 0 and at most {MAX_SAMPLE_TIME:e}");
+    }
+    let spec = build_spec(
+        &args.inputs,
+        &args.outputs,
+        &args.constants,
+        &args.lags,
+        &args.delays,
+        args.coupled,
+    )?;
+    if uses_frols {
+        check_candidates(&spec, frols_config.degree)?;
+    }
+    let grid = parse_lag_grid(&args.ensemble_lags)?;
+    if let Some(grid) = &grid {
+        if matches!(args.method, Method::Arx) {
+            bail!(
+                "--ensemble-lags needs --method mggp or frols (the ARX fit chooses its orders \
+                 itself)"
+            );
+        }
+        grid.specs(&spec).context("--ensemble-lags")?;
+    }
+    // Every input is known before a file is opened: the output is checked before any of
+    // them (the settings too) is read.
+    let train = super::parse_data(&args.train)?;
+    let validation = super::parse_data(&args.validation)?;
+    let mut sources: Vec<(&str, &Path)> = train
+        .iter()
+        .map(|d| ("--train", d.path.as_path()))
+        .chain(
+            validation
+                .iter()
+                .map(|d| ("--validation", d.path.as_path())),
+        )
+        .collect();
+    sources.extend(args.settings.as_deref().map(|p| ("--settings", p)));
+    check_output("--out", &args.out, &sources)?;
+    let config = settings(&args, &frols_config)?;
+    let load = |data: &[narx::DataArg]| -> Result<Vec<NarxRun>> {
+        Ok(data
+            .iter()
+            .map(|a| a.load(&spec))
+            .collect::<Result<_, _>>()?)
+    };
+    let (train, validation) = (load(&train)?, load(&validation)?);
+    if matches!(args.method, Method::Mggp) && matches!(config.objective, Objective::Horizon) {
+        check_run_lengths(
+            &[
+                ("training", run_lengths(&train)),
+                ("validation", run_lengths(&validation)),
+            ],
+            spec.max_lag(),
+            config.horizon.horizon,
+            "give no start of the objective",
+        )?;
+    }
+    let style = TableStyle {
+        wide: args.wide,
+        colour: args.color.for_stdout(),
+    };
+    let fit = |spec: &NarxSpec| -> Result<NarxModelFile> {
+        let file = match args.method {
+            Method::Mggp => {
+                let fit = narx::fit::mggp(
+                    spec,
+                    &train,
+                    &validation,
+                    &config,
+                    Some(&mut progress(spec)),
+                )?;
+                print_fronts(spec, &fit, style);
+                fit.file
+            }
+            Method::Arx => {
+                let fit = narx::fit::arx(spec, &train, &validation)?;
+                print_arx(&fit);
+                fit.file
+            }
+            Method::Frols => {
+                let fit =
+                    narx::fit::frols(spec, &train, &frols_config, args.polish.then_some(&config))?;
+                print_frols(spec, &fit);
+                fit.file
+            }
+        };
+        print!("{}", stored(&file, style.wide));
+        Ok(file)
+    };
+    let file = match &grid {
+        Some(grid) => {
+            let members = grid.specs(&spec)?.len();
+            let fitted = narx::fit::ensemble(
+                &spec,
+                grid,
+                &train,
+                &validation,
+                config.free_run_skip,
+                |i, member| {
+                    let lags: Vec<String> = member
+                        .inputs()
+                        .iter()
+                        .chain(member.outputs())
+                        .map(|c| format!("{} {:?}", c.name, c.lags))
+                        .collect();
+                    println!(
+                        "ensemble member {} of {members}: lags {}",
+                        i + 1,
+                        lags.join(", ")
+                    );
+                    eprintln!("ensemble member {} of {members}", i + 1);
+                    fit(member).with_context(|| format!("ensemble member {}", i + 1))
+                },
+            )?;
+            let skip = config.free_run_skip;
+            for (what, scores) in &fitted.scores {
+                match scores {
+                    Ok(rms) => {
+                        for (m, r) in fitted.file.models.iter().zip(rms) {
+                            println!(
+                                "ensemble of {} members: {what} free-run RMS of {} after {skip} \
+                                 samples: {r:.6}",
+                                fitted.members,
+                                spec.outputs()[m.output].name
+                            );
+                        }
+                    }
+                    Err(e) => eprintln!("warning: no {what} free-run RMS of the ensemble: {e}"),
+                }
+            }
+            fitted.file
+        }
+        None => fit(&spec)?,
+    };
+    let file = NarxModelFile {
+        sample_time: args.ts,
+        ..file
+    };
+    file.save(&args.out)?;
+    eprintln!("wrote {}", args.out.display());
+    Ok(())
+}
+
+/// The identification settings: the flags', with the settings file layered over them.
+fn settings(args: &Args, frols: &mggp::narx::frols::FrolsConfig) -> Result<IdentifyConfig> {
+    let mut config = IdentifyConfig::default();
+    config.mggp.population_size = args.population;
+    config.mggp.generations = args.generations;
+    config.mggp.seed = args.seed;
+    config.functions = args
+        .functions
+        .iter()
+        .map(|f| parse_function(f))
+        .collect::<Result<_>>()?;
+    config.objective = match args.objective {
+        ObjectiveArg::Horizon => Objective::Horizon,
+        ObjectiveArg::FreeRun => Objective::FreeRun,
+    };
+    config.horizon.horizon = args.horizon;
+    config.selection = match args.choose {
+        ChooseArg::PStep => SelectionRule::Parsimonious,
+        ChooseArg::FreeRun => SelectionRule::ParsimoniousFreeRun,
+        ChooseArg::HorizonMse => SelectionRule::ParsimoniousHorizonMse,
+        ChooseArg::Lowest => SelectionRule::LowestValidationError,
+        ChooseArg::Knee => SelectionRule::Knee,
+    };
+    config.free_run_skip = args.skip;
+    if args.frols_candidate {
+        config.frols_candidate = Some(frols.clone());
+        config.frols_hybrids = args.frols_hybrids;
+    }
+    if let Some(n) = args.polish_iterations {
+        config.polish_iterations = n;
+    }
+    if let Some(path) = &args.settings {
+        config = narx::layer_file(&config, path)?;
+    }
+    config.validate()?;
+    if config.free_run_skip > MAX_STEPS {
+        bail!(
+            "--skip {} (or the settings' free_run_skip): expected at most {MAX_STEPS}",
+            config.free_run_skip
+        );
+    }
+    Ok(config)
+}
+
+/// A progress line on standard error at most every 2 s and after the last generation.
+fn progress(spec: &NarxSpec) -> impl FnMut(&mggp::narx::identify::Progress) + '_ {
+    let mut last = std::time::Instant::now();
+    move |p| {
+        if last.elapsed().as_secs_f64() > 2.0 || p.generation + 1 == p.generations {
+            last = std::time::Instant::now();
+            eprintln!(
+                "{}: generation {}/{}, lowest error {:.4e}, front {}",
+                spec.outputs()[p.output].name,
+                p.generation,
+                p.generations,
+                p.best_error,
+                p.front_size
+            );
+        }
+    }
+}
+
+/// Each output's final front, one member per row, the chosen one marked `*`: complexity,
+/// objective, P-step Theil, free-run RMS (training and validation) and the equation.
+fn print_fronts(spec: &NarxSpec, fit: &MggpFit, style: TableStyle) {
+    let (w, d) = if style.wide { (13, 5) } else { (10, 3) };
+    for (o, found) in fit.system.outputs.iter().enumerate() {
+        let f = &found.front;
+        let columns = [
+            Column::integers(
+                if style.wide { "complexity" } else { "cplx" },
+                if style.wide { 10 } else { 5 },
+                f.iter().map(|m| m.complexity),
+            ),
+            Column::numbers("objective", w, d, f.iter().map(|m| Some(m.horizon_mse))),
+            Column::numbers("P Theil", w, d, f.iter().map(|m| Some(m.horizon_theil))),
+            Column::numbers("free RMS", w, d, f.iter().map(|m| Some(m.free_run_rms))),
+            Column::numbers(
+                "val. free",
+                w,
+                d,
+                f.iter().map(|m| m.validation_free_run_rms),
+            ),
+        ];
+        let equations: Vec<String> = f
+            .iter()
+            .map(|m| {
+                let view = NarxExport {
+                    spec,
+                    output: o,
+                    model: &m.model,
+                };
+                if style.wide {
+                    export::text(&view)
+                } else {
+                    short_equation(&view)
+                }
+            })
+            .collect();
+        println!("{} front (* chosen):", spec.outputs()[o].name);
+        print!("{}", front_table(&columns, &equations, found.chosen, style));
+    }
+}
+
+/// The chosen ARX orders and every candidate's score.
+fn print_arx(fit: &ArxFit) {
+    let o = fit.choice.config.orders;
+    println!(
+        "ARX orders na = {}, nb = {}, nk = {} (free-run NRMSE per candidate:)",
+        o.na, o.nb, o.nk
+    );
+    for (orders, score) in &fit.choice.scores {
+        println!(
+            "  na {} nb {} nk {}: {score:.4e}",
+            orders.na, orders.nb, orders.nk
+        );
+    }
+}
+
+/// Each output's selection path (the terms kept, their error reduction) and the polish.
+fn print_frols(spec: &NarxSpec, fit: &FrolsFit) {
+    for o in fit.selection.outputs() {
+        let names = spec.regressors(o.output()).names().to_vec();
+        println!(
+            "{}: {} of {} candidate terms kept ({} rows, {} dependent), one-step MSE {:.4e}",
+            spec.outputs()[o.output()].name,
+            o.terms().len(),
+            o.candidates(),
+            o.rows(),
+            o.dependent(),
+            o.ls_mse()
+        );
+        // With the simulation-error score both columns are of the free run (module docs of
+        // `mggp::narx::frols`).
+        match fit.selection.config().score {
+            TermScore::OneStepErr => {
+                println!("    # term                         ERR        ESR after")
+            }
+            TermScore::SimulationError => {
+                println!("    # term                         free ΔESR  free ESR after")
+            }
+        }
+        for (i, step) in o.terms().iter().enumerate() {
+            println!(
+                "  {:>3} {:<28} {:>10.4e} {:>10.4e}",
+                i + 1,
+                step.term.name(&names),
+                step.err,
+                step.esr
+            );
+        }
+    }
+    for r in &fit.polish {
+        println!(
+            "polish: horizon cost {:.4e} -> {:.4e}",
+            r.initial_cost, r.final_cost
+        );
+    }
+}
+
+/// The `stored y(k) = …` lines of the models a file holds (of its first member).
+fn stored(file: &NarxModelFile, wide: bool) -> String {
+    let views: Vec<NarxExport> = file
+        .models
+        .iter()
+        .map(|m| NarxExport {
+            spec: &file.spec,
+            output: m.output,
+            model: &m.model,
+        })
+        .collect();
+    stored_lines(&views, wide)
+}
+
+/// Each run's name (quoted) and length, for [`check_run_lengths`].
+fn run_lengths(runs: &[NarxRun]) -> Vec<(String, usize)> {
+    runs.iter()
+        .map(|r| (format!("`{}`", r.name), r.len()))
+        .collect()
+}

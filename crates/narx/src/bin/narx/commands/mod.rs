@@ -1,0 +1,29 @@
+//! The subcommands of `narx`, one file each: its clap `Args` and an `exec`.
+
+pub mod evaluate;
+pub mod export;
+pub mod fit;
+pub mod predict;
+
+use anyhow::Result;
+use narx::{DataArg, NarxModelFile};
+
+/// Parses DATA arguments (no file is opened).
+pub fn parse_data(args: &[String]) -> Result<Vec<DataArg>> {
+    Ok(args
+        .iter()
+        .map(|a| DataArg::parse(a))
+        .collect::<Result<_, _>>()?)
+}
+
+/// Reads the model file `path`; every error names it.
+pub fn load_model(path: &std::path::Path) -> Result<NarxModelFile> {
+    narx::cli::load_model(path, NarxModelFile::load)
+}
+
+/// Says on standard error when the model file `path` has no divergence bounds.
+pub fn note_without_bounds(path: &std::path::Path, file: &NarxModelFile) {
+    if file.divergence_bounds.is_none() {
+        narx::cli::note_without_bounds(path);
+    }
+}
