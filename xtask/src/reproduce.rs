@@ -123,7 +123,8 @@ impl Reproduce {
     pub fn parse(args: &[String]) -> Result<Reproduce> {
         let mut r = Reproduce {
             quick: false,
-            seed: 1,
+            // The seed of the presets, and so of both command lines.
+            seed: IdentifySettings::default().identify.mggp.seed,
             data_seed: None,
             design: Design::Maximin,
             out: PathBuf::from("results"),
@@ -525,8 +526,8 @@ impl Reproduce {
                     })
                     .collect(),
                 settings: serde_json::to_value(&c.settings)?,
-                seed: Some(c.settings.identify.mggp.seed),
                 divergence_bounds: Some(training_bounds(&c.settings.terminals, &train)?),
+                divergence_factor: c.settings.identify.horizon.divergence_factor,
             };
             file.save(&dir.join("mggp-coupled.model.json"))?;
         }
@@ -547,8 +548,8 @@ impl Reproduce {
                 })
                 .collect(),
             settings: serde_json::to_value(&frols.config)?,
-            seed: None,
             divergence_bounds: Some(training_bounds(&frols.terminals, &train)?),
+            divergence_factor: settings.identify.horizon.divergence_factor,
         };
         file.save(&dir.join("frols-coupled.model.json"))?;
         stage(key, "model files", &mut timings, t, "JSON");
@@ -659,8 +660,8 @@ impl Reproduce {
                 .map(|f| stored(&f.identified.chosen().model, &f.mggp_metrics))
                 .collect(),
             settings: serde_json::to_value(settings)?,
-            seed: Some(self.seed),
             divergence_bounds: Some(training_bounds(&settings.terminals, train)?),
+            divergence_factor: settings.identify.horizon.divergence_factor,
         };
         mggp.save(&dir.join("mggp.model.json"))?;
         let arx = ModelFile {
@@ -671,8 +672,8 @@ impl Reproduce {
                 .map(|f| stored(&f.arx, &f.arx_metrics))
                 .collect(),
             settings: serde_json::Value::Null,
-            seed: None,
             divergence_bounds: Some(training_bounds(arx_config, train)?),
+            divergence_factor: settings.identify.horizon.divergence_factor,
         };
         arx.save(&dir.join("arx.model.json"))?;
         Ok(())

@@ -62,6 +62,8 @@ pub fn fit_model_file(
     method: &FitMethod,
     progress: Option<&mut dyn FnMut(&Progress)>,
 ) -> Result<CraneFit, PredictorError> {
+    // Every method's file predicts with the factor of the settings' horizon objective.
+    let divergence_factor = settings.identify.horizon.divergence_factor;
     let mut fit = match method {
         FitMethod::Mggp => fit_mggp(train, validation, outputs, settings, progress)?,
         FitMethod::Arx => {
@@ -76,8 +78,8 @@ pub fn fit_model_file(
                 terminal_config: identify::arx_terminal_config(&config),
                 models: baseline_models(pair, outputs, config.coupling),
                 settings: to_json(&config)?,
-                seed: None,
                 divergence_bounds: None,
+                divergence_factor,
             })
         }
         FitMethod::Frols(config) => {
@@ -88,8 +90,8 @@ pub fn fit_model_file(
                 terminal_config: terminals.clone(),
                 models: baseline_models(pair, outputs, terminals.coupling),
                 settings: serde_json::json!({ "frols": config }),
-                seed: None,
                 divergence_bounds: None,
+                divergence_factor,
             })
         }
     };
@@ -99,7 +101,8 @@ pub fn fit_model_file(
 }
 
 /// The ARX baseline of `outputs` with `orders` (the paper's: na = nb = 2, no bias, the
-/// terminal set's dead time), uncoupled, as a model file with the training runs' bounds.
+/// terminal set's dead time), uncoupled, as a model file with the training runs' bounds that
+/// predicts with `divergence_factor`.
 ///
 /// # Errors
 /// The ARX fit's errors.
@@ -107,6 +110,7 @@ pub fn arx_model_file(
     train: &[Run],
     outputs: &[Output],
     orders: ArxOrders,
+    divergence_factor: f64,
 ) -> Result<ModelFile, PredictorError> {
     let models = outputs
         .iter()
@@ -124,7 +128,7 @@ pub fn arx_model_file(
         terminal_config,
         models,
         settings: to_json(&orders)?,
-        seed: None,
+        divergence_factor,
     })
 }
 
@@ -223,9 +227,9 @@ fn fit_mggp(
         terminal_config: settings.terminals.clone(),
         models,
         settings: to_json(settings)?,
-        seed: Some(settings.identify.mggp.seed),
         // Set by `fit_model_file`, as for every method.
         divergence_bounds: None,
+        divergence_factor: settings.identify.horizon.divergence_factor,
     };
     Ok(CraneFit {
         file,

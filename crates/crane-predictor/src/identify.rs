@@ -11,12 +11,12 @@ use std::time::Duration;
 
 use crane_model::Run;
 use gp_core::{Symbol, Tree};
+use mggp::Model;
 use mggp::narx::frols::FrolsConfig;
-use mggp::narx::identify::{self as generic, Identification, IdentifyConfig, InitialModels};
+use mggp::narx::identify::{self as generic, Identification, IdentifyConfig};
 use mggp::narx::{
     ArxConfig, ArxOrders, MetricsSummary, Predictor, RefineFilter, StartSelection, Term,
 };
-use mggp::{MggpConfig, Model};
 use serde::{Deserialize, Serialize};
 
 use crate::error::PredictorError;
@@ -54,9 +54,10 @@ impl Default for IdentifySettings {
 }
 
 impl IdentifySettings {
-    /// Table 2 (simulation): population 200, 100 generations, P = 20, terminal set
-    /// `u(k-1..k-5)`, `y(k-1..k-3)`, `m`, `g`, `1/l`, `ts`; evolution on 10 % of the starts
-    /// in segments of 50.
+    /// Table 2 (simulation): population 200, 100 generations, P = 20 (the defaults of
+    /// `MggpConfig` and `HorizonConfig`), terminal set `u(k-1..k-5)`, `y(k-1..k-3)`, `m`, `g`,
+    /// `1/l`, `ts`; evolution on 10 % of the starts in segments of 50; the seed of both
+    /// command lines and of `cargo xtask reproduce` (`MggpConfig::default().seed`).
     ///
     /// Beyond the paper, each tuned on crane data (figures: `docs/bench-records/`):
     /// * LM refines only candidates whose one-step MSE is at most `1e-3` of the target's
@@ -76,22 +77,17 @@ impl IdentifySettings {
     ///   steps 29.8 / 30.2, against 38.7–43.0 / 48.1–52.9 pooled). *Sway:* the reference
     ///   ARX predicts sway 20–40 times worse than the models found, so it is no yardstick.
     pub fn simulation() -> IdentifySettings {
+        // The paper's GP settings, P = 20, the LM budget during evolution and the number of
+        // members polished are `IdentifyConfig::default()`'s (their one home); the preset
+        // sets only what differs.
         let mut identify = IdentifyConfig {
-            mggp: MggpConfig::default(),
             filter: RefineFilter::OneStepNmseBelow(1e-3),
-            refine_per_generation: 4,
-            lm_iterations: 10,
             polish_iterations: 20,
-            polish_members: 6,
-            polish_starts: StartSelection::All,
-            selection: SelectionRule::default(),
-            initial_models: InitialModels::Linear,
             frols_candidate: Some(FrolsConfig::default()),
             frols_hybrids: 1,
             run_weighting: vec![RunWeighting::Auto, RunWeighting::Pooled],
             ..IdentifyConfig::default()
         };
-        identify.horizon.horizon = 20;
         identify.horizon.starts = StartSelection::Subsample {
             segment_len: 50,
             fraction: 0.1,

@@ -6,12 +6,11 @@
 //! ```json
 //! {
 //!   "format": "crane-predictor-model",
-//!   "version": 2,
+//!   "version": 3,
 //!   "kind": "mggp",
 //!   "terminal_config": { "input_lags": [1, 2, 3, 4, 5], "output_lags": [1, 2, 3],
 //!                        "coupling": "uncoupled", "run_constants": true },
-//!   "seed": 42,
-//!   "settings": { … the identification settings … },
+//!   "settings": { … the identification settings, the seed in `identify.mggp.seed` … },
 //!   "models": [ {
 //!     "output": "sway",
 //!     "terminals": ["u(k-1)", …, "alpha(k-1)", …, "m", "g", "1/l", "ts"],
@@ -20,7 +19,8 @@
 //!     "metrics": { "horizon_mse": 1.2e-6, … }
 //!   } ],
 //!   "divergence_bounds": { "outputs": [ { "midpoint": 0.4, "half_range": 0.5 },
-//!                                       { "midpoint": 0.0, "half_range": 0.1 } ] }
+//!                                       { "midpoint": 0.0, "half_range": 0.1 } ] },
+//!   "divergence_factor": 10.0
 //! }
 //! ```
 //!
@@ -29,7 +29,12 @@
 //! models the file holds; [`ModelFile::predictor`] judges a prediction diverged against it
 //! (`mggp::narx::Predictor::with_divergence_bounds`), not against the range of the run being
 //! predicted, which would need that run's future measurements. A file without it (every
-//! version-1 file) falls back to the run's own range. Version 1 files still load.
+//! version-1 file) falls back to the run's own range.
+//!
+//! Version 3 stores `divergence_factor`, the factor the models were fitted and predict with
+//! (older files predict with `mggp::narx::DEFAULT_DIVERGENCE_FACTOR`, as they did), and the
+//! seed once, in `settings` (`settings.identify.mggp.seed`): an older file's top-level `seed`
+//! is read into its settings. Files of versions 1 and 2 still load.
 //!
 //! Genes are infix expressions in the language of `gp_core::text` over the terminal names;
 //! constants and weights are written in the shortest form that reads back to the same `f64`,
@@ -56,8 +61,15 @@ use crate::terminals::{Output, Terminal, TerminalConfig};
 pub const FORMAT: &str = "crane-predictor-model";
 
 /// The format version this build writes; it reads every version from
-/// [`OLDEST_FORMAT_VERSION`] to this one. Version 2 added `divergence_bounds`.
-pub const FORMAT_VERSION: u32 = 2;
+/// [`OLDEST_FORMAT_VERSION`] to this one. Version 2 added `divergence_bounds`, version 3
+/// `divergence_factor` (and the seed only in `settings`).
+pub const FORMAT_VERSION: u32 = 3;
+
+/// The version that added `divergence_factor` and stores the seed once, in `settings`.
+const FACTOR_VERSION: u32 = 3;
+
+/// Where the crane settings (`IdentifySettings`) keep the seed.
+const SEED_POINTER: &str = "/identify/mggp/seed";
 
 /// The oldest format version this build reads (version 1: no `divergence_bounds`).
 pub const OLDEST_FORMAT_VERSION: u32 = 1;
@@ -91,14 +103,17 @@ pub struct ModelFile {
     pub terminal_config: TerminalConfig,
     /// The models, at most one per output.
     pub models: Vec<StoredModel>,
-    /// The identification settings as recorded (`null` when none).
+    /// The identification settings as recorded (`null` when none); an MGGP fit's hold its
+    /// seed ([`ModelFile::seed`]).
     pub settings: serde_json::Value,
-    /// The master seed of the identification, if any.
-    pub seed: Option<u64>,
     /// The divergence bounds of the training runs, one per output of
     /// [`crate::runs::narx_spec`] (`x`, `alpha`), usually [`training_bounds`]; `None` (a
     /// version-1 file): predictions are judged against the range of the run predicted.
     pub divergence_bounds: Option<DivergenceBounds>,
+    /// A prediction is diverged beyond this many ranges from the middle of the range
+    /// (`mggp::narx::Predictor::with_divergence_factor`): the factor the models were fitted
+    /// with, [`mggp::narx::DEFAULT_DIVERGENCE_FACTOR`] for a file older than version 3.
+    pub divergence_factor: f64,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -108,7 +123,8 @@ struct FileJson {
     version: u32,
     kind: ModelKind,
     terminal_config: TerminalConfig,
-    #[serde(default)]
+    /// Versions 1 and 2: the seed, also in the settings (version 3: only there).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     seed: Option<u64>,
     #[serde(default)]
     settings: serde_json::Value,
@@ -116,6 +132,9 @@ struct FileJson {
     /// Version 2 on; checked by `DivergenceBounds`'s own deserialisation.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     divergence_bounds: Option<DivergenceBounds>,
+    /// Version 3 on.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    divergence_factor: Option<f64>,
 }
 
 /// The divergence bounds of crane training runs (usually those a model was fitted on): the
@@ -168,6 +187,12 @@ fn invalid(field: impl Into<String>, message: impl Into<String>) -> PredictorErr
 }
 
 impl ModelFile {
+    /// The master seed of the identification, as its settings record it (`None` for a
+    /// baseline, which draws no random number).
+    pub fn seed(&self) -> Option<u64> {
+        FileFormat::seed(&self.settings, SEED_POINTER)
+    }
+
     /// The model of `output`, if the file has one.
     pub fn model(&self, output: Output) -> Option<&CraneModel> {
         self.models
@@ -184,7 +209,8 @@ impl ModelFile {
     /// A predictor of every stored model, iterated jointly, over
     /// `runs::narx_spec(&self.terminal_config)` (map runs with [`crate::runs::narx_run`]);
     /// with the file's [`ModelFile::divergence_bounds`] when it has them, so a prediction is
-    /// diverged when it leaves the training range (times the default divergence factor).
+    /// diverged when it leaves the training range times the file's
+    /// [`ModelFile::divergence_factor`].
     ///
     /// # Errors
     /// [`PredictorError::InvalidSettings`] for an invalid terminal set,
@@ -197,7 +223,8 @@ impl ModelFile {
             .iter()
             .map(|m| (m.model.output().index(), m.model.model()))
             .collect();
-        let predictor = Predictor::new(&spec, &pairs)?;
+        let predictor =
+            Predictor::new(&spec, &pairs)?.with_divergence_factor(self.divergence_factor);
         Ok(match &self.divergence_bounds {
             Some(b) => predictor.with_divergence_bounds(b.clone())?,
             None => predictor,
@@ -240,10 +267,11 @@ impl ModelFile {
             version: FORMAT_VERSION,
             kind: self.kind,
             terminal_config: self.terminal_config.clone(),
-            seed: self.seed,
+            seed: None,
             settings: self.settings.clone(),
             models,
             divergence_bounds: self.divergence_bounds.clone(),
+            divergence_factor: Some(self.divergence_factor),
         };
         let mut s =
             serde_json::to_string_pretty(&file).map_err(|e| invalid("<file>", e.to_string()))?;
@@ -251,13 +279,19 @@ impl ModelFile {
         Ok(s)
     }
 
-    /// Checks that the models agree with the terminal set, that no output repeats and that
-    /// the divergence bounds, if any, have one entry per output of the terminal set's
-    /// specification (two: `x` and `alpha`).
+    /// Checks that the divergence factor is finite and `> 0`, that the models agree with the
+    /// terminal set, that no output repeats and that the divergence bounds, if any, have one
+    /// entry per output of the terminal set's specification (two: `x` and `alpha`).
     ///
     /// # Errors
-    /// [`PredictorError::InvalidField`] naming the model or `divergence_bounds`.
+    /// [`PredictorError::InvalidField`] naming the model, `divergence_factor` or
+    /// `divergence_bounds`.
     pub fn check(&self) -> Result<(), PredictorError> {
+        FileFormat::divergence_factor(
+            Some(self.divergence_factor),
+            FACTOR_VERSION,
+            FACTOR_VERSION,
+        )?;
         self.terminal_config
             .validate()
             .map_err(|e| invalid("terminal_config", e.to_string()))?;
@@ -309,6 +343,16 @@ impl ModelFile {
             file.divergence_bounds.is_some(),
             version,
             2,
+        )?;
+        let divergence_factor =
+            FileFormat::divergence_factor(file.divergence_factor, version, FACTOR_VERSION)?;
+        let mut settings = file.settings;
+        FileFormat::fold_seed(
+            &mut settings,
+            SEED_POINTER,
+            file.seed,
+            version,
+            FACTOR_VERSION,
         )?;
         let mut models = Vec::with_capacity(file.models.len());
         for (i, m) in file.models.into_iter().enumerate() {
@@ -362,9 +406,9 @@ impl ModelFile {
             kind: file.kind,
             terminal_config: file.terminal_config,
             models,
-            settings: file.settings,
-            seed: file.seed,
+            settings,
             divergence_bounds: file.divergence_bounds,
+            divergence_factor,
         };
         out.check()?;
         Ok(out)

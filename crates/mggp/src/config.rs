@@ -76,7 +76,7 @@ pub struct MggpConfig {
     pub reproduction: f64,
     /// The complexity objective.
     pub complexity: ComplexityMeasure,
-    /// Master seed of every random stream of the run.
+    /// Master seed of every random stream of the run (default 1, the command lines' too).
     pub seed: u64,
 }
 
@@ -97,7 +97,7 @@ impl Default for MggpConfig {
             gene_deletion: 0.0,
             reproduction: 0.0,
             complexity: ComplexityMeasure::Nodes,
-            seed: 0,
+            seed: 1,
         }
     }
 }

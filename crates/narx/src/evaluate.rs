@@ -62,7 +62,8 @@ pub struct Evaluation {
 /// let model = Model::new(vec![gp_core::Tree::leaf(gp_core::Symbol::Var(0))], 0.0, vec![0.5]);
 /// let file = NarxModelFile { kind: ModelKind::Mggp, spec, sample_time: None,
 ///     models: vec![NarxStoredModel { output: 0, model, metrics: Default::default() }],
-///     members: vec![], settings: serde_json::Value::Null, seed: None, divergence_bounds: None };
+///     members: vec![], settings: serde_json::Value::Null, divergence_bounds: None,
+///     divergence_factor: 10.0 };
 /// let y: Vec<f64> = (0..20).map(|k| 0.5f64.powi(k)).collect();
 /// let run = NarxRun { name: "r".into(), inputs: vec![], outputs: vec![y], constants: vec![] };
 /// let e = narx::evaluate(&file, &[run], &[Some(1), None], 0).unwrap();

@@ -146,3 +146,110 @@ pub fn read_text(path: &Path) -> Result<String, Error> {
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), Error> {
     Ok(atomic_write::write(path, bytes)?)
 }
+
+impl FileFormat {
+    /// The divergence factor a file of `version` predicts with: `stored` from version
+    /// `since` on (where it must be given), [`mggp::narx::DEFAULT_DIVERGENCE_FACTOR`] for an
+    /// older file (which predicted with it, having no field for another).
+    ///
+    /// # Errors
+    /// [`Error::InvalidField`] naming `divergence_factor`: a factor that is not finite and
+    /// `> 0`, missing from a file of version `since` or later, or given in an older one.
+    ///
+    /// # Examples
+    /// ```
+    /// use narx::FileFormat;
+    /// assert_eq!(FileFormat::divergence_factor(None, 2, 3).unwrap(), 10.0);
+    /// assert_eq!(FileFormat::divergence_factor(Some(4.0), 3, 3).unwrap(), 4.0);
+    /// assert!(FileFormat::divergence_factor(Some(-1.0), 3, 3).is_err());
+    /// assert!(FileFormat::divergence_factor(None, 3, 3).is_err());
+    /// ```
+    pub fn divergence_factor(stored: Option<f64>, version: u32, since: u32) -> Result<f64, Error> {
+        Self::refuse_before("divergence_factor", stored.is_some(), version, since)?;
+        match stored {
+            None if version < since => Ok(mggp::narx::DEFAULT_DIVERGENCE_FACTOR),
+            None => Err(invalid(
+                "divergence_factor",
+                format!(
+                    "missing, expected the factor the models predict with (format version {version})"
+                ),
+            )),
+            Some(f) if f.is_finite() && f > 0.0 => Ok(f),
+            Some(f) => Err(invalid(
+                "divergence_factor",
+                format!("{f}, expected a finite factor > 0"),
+            )),
+        }
+    }
+
+    /// Folds the top-level `seed` of a file of `version` into its `settings`, where the seed
+    /// has been stored once since version `since` (at the JSON pointer `pointer`, e.g.
+    /// `/mggp/seed`): an older file's seed is kept (inserted when the settings lack it, and
+    /// must agree with them when they have it); a newer file has no top-level seed.
+    ///
+    /// # Errors
+    /// [`Error::InvalidField`] naming `seed`: a top-level seed in a file of version `since`
+    /// or later, one that disagrees with the settings' seed, or settings with no room for it
+    /// (a value that is no object on the pointer's path).
+    ///
+    /// # Examples
+    /// ```
+    /// use narx::FileFormat;
+    /// let mut settings = serde_json::json!({"mggp": {"population_size": 9}});
+    /// FileFormat::fold_seed(&mut settings, "/mggp/seed", Some(7), 3, 4).unwrap();
+    /// assert_eq!(settings["mggp"]["seed"], 7);
+    /// assert!(FileFormat::fold_seed(&mut settings, "/mggp/seed", Some(8), 3, 4).is_err());
+    /// assert!(FileFormat::fold_seed(&mut settings, "/mggp/seed", Some(7), 4, 4).is_err());
+    /// ```
+    pub fn fold_seed(
+        settings: &mut serde_json::Value,
+        pointer: &str,
+        seed: Option<u64>,
+        version: u32,
+        since: u32,
+    ) -> Result<(), Error> {
+        let Some(seed) = seed else {
+            return Ok(());
+        };
+        if version >= since {
+            return Err(invalid(
+                "seed",
+                format!(
+                    "not a field of format version {version} (the seed is stored once, in \
+                     `settings`, from version {since})"
+                ),
+            ));
+        }
+        if let Some(found) = settings.pointer(pointer) {
+            return match found.as_u64() {
+                Some(s) if s == seed => Ok(()),
+                _ => Err(invalid(
+                    "seed",
+                    format!("{seed}, but `settings{pointer}` is {found}: a file stores one seed"),
+                )),
+            };
+        }
+        let mut slot = settings;
+        for key in pointer.trim_start_matches('/').split('/') {
+            if slot.is_null() {
+                *slot = serde_json::Value::Object(Default::default());
+            }
+            let Some(map) = slot.as_object_mut() else {
+                return Err(invalid(
+                    "seed",
+                    format!("{seed}, and `settings` has no room for it at `{pointer}`"),
+                ));
+            };
+            slot = map.entry(key).or_insert(serde_json::Value::Null);
+        }
+        *slot = seed.into();
+        Ok(())
+    }
+
+    /// The seed stored at `pointer` of `settings` (see [`FileFormat::fold_seed`]), if any.
+    pub fn seed(settings: &serde_json::Value, pointer: &str) -> Option<u64> {
+        settings
+            .pointer(pointer)
+            .and_then(serde_json::Value::as_u64)
+    }
+}

@@ -13,7 +13,7 @@
 //! let mut y = vec![0.0];
 //! for k in 1..200 { y.push(0.8 * y[k - 1] + 0.3 * u[k - 1] + 0.1); }
 //! let run = NarxRun { name: "r".into(), inputs: vec![u], outputs: vec![y], constants: vec![] };
-//! let fit = narx::fit::arx(&spec, &[run], &[]).unwrap();
+//! let fit = narx::fit::arx(&spec, &[run], &[], 10.0).unwrap();
 //! assert_eq!(fit.file.kind, narx::ModelKind::Arx);
 //! assert!((fit.file.models[0].model.bias() - 0.1).abs() < 1e-9);
 //! ```
@@ -95,8 +95,8 @@ pub fn mggp(
         models,
         members: vec![],
         settings,
-        seed: Some(config.mggp.seed),
         divergence_bounds: Some(divergence_bounds),
+        divergence_factor: config.horizon.divergence_factor,
     };
     Ok(MggpFit { file, system })
 }
@@ -113,11 +113,17 @@ pub struct ArxFit {
 /// The ARX model with bias whose orders (`na, nb ∈ 1..=4`, the delay from the
 /// specification's dead time, [`ArxGrid::around`]) give the lowest free-run error on the
 /// validation runs (the training runs when none are given), coupled when the specification
-/// is.
+/// is; it predicts with `divergence_factor` (the identification settings', usually
+/// [`mggp::narx::DEFAULT_DIVERGENCE_FACTOR`]).
 ///
 /// # Errors
 /// The ARX fit's errors; [`Error::NonFinite`] when the chosen orders' score is not finite.
-pub fn arx(spec: &NarxSpec, train: &[NarxRun], validation: &[NarxRun]) -> Result<ArxFit, Error> {
+pub fn arx(
+    spec: &NarxSpec,
+    train: &[NarxRun],
+    validation: &[NarxRun],
+    divergence_factor: f64,
+) -> Result<ArxFit, Error> {
     let template = ArxConfig {
         coupling: spec.coupling(),
         bias: true,
@@ -163,8 +169,8 @@ pub fn arx(spec: &NarxSpec, train: &[NarxRun], validation: &[NarxRun]) -> Result
         models,
         members: vec![],
         settings,
-        seed: None,
         divergence_bounds: Some(divergence_bounds),
+        divergence_factor,
     };
     Ok(ArxFit { file, choice })
 }
@@ -184,7 +190,8 @@ pub struct FrolsFit {
 
 /// A FROLS polynomial NARX model over the specification's regressors; with `polish`, its
 /// weights refined by the pipeline's polish solver (`LevenbergMarquardt::nielsen_v1`,
-/// `polish.polish_iterations`) on that configuration's objective.
+/// `polish.polish_iterations`) on that configuration's objective. It predicts with
+/// `divergence_factor`.
 ///
 /// # Errors
 /// The FROLS fit's and the polish's errors; [`Error::NonFinite`] when a selected model's
@@ -194,6 +201,7 @@ pub fn frols(
     train: &[NarxRun],
     frols: &FrolsConfig,
     polish: Option<&IdentifyConfig>,
+    divergence_factor: f64,
 ) -> Result<FrolsFit, Error> {
     let checked = frols.validate()?;
     let selection = fit_frols(spec, train, &checked)?;
@@ -263,8 +271,8 @@ pub fn frols(
                 "polish_iterations": c.polish_iterations,
             })),
         }),
-        seed: None,
         divergence_bounds: Some(DivergenceBounds::from_runs(spec, train)?),
+        divergence_factor,
     };
     Ok(FrolsFit {
         file,

@@ -24,7 +24,7 @@ pub use error::Error;
 pub use evaluate::{DivergedRun, Evaluation, Score, evaluate};
 pub use files::{FileFormat, read_text, write_atomic};
 pub use model_file::{
-    MAX_FILE_LAG, MAX_FILE_LAGS, ModelKind, NARX_FORMAT, NARX_FORMAT_VERSION,
+    MAX_LAG, MAX_LAGS_PER_CHANNEL, MAX_SPEC_LAG, ModelKind, NARX_FORMAT, NARX_FORMAT_VERSION,
     NARX_OLDEST_FORMAT_VERSION, NarxModelFile, NarxStoredModel,
 };
 pub use paths::{OutputError, check_output, same_file};

@@ -38,8 +38,8 @@ fn sway_file(weight: f64, bounds: Option<DivergenceBounds>) -> ModelFile {
             metrics: Default::default(),
         }],
         settings: serde_json::Value::Null,
-        seed: None,
         divergence_bounds: bounds,
+        divergence_factor: mggp::narx::DEFAULT_DIVERGENCE_FACTOR,
     }
 }
 
@@ -56,10 +56,12 @@ fn bounds(pairs: &[(f64, f64)]) -> DivergenceBounds {
     .unwrap()
 }
 
-/// The JSON of `text` as a version-1 file: no `divergence_bounds`, version 1.
+/// The JSON of `text` as a version-1 file: no `divergence_bounds` (nor the later
+/// `divergence_factor`), version 1.
 fn as_version_1(text: &str) -> String {
     let mut v: serde_json::Value = serde_json::from_str(text).unwrap();
     v.as_object_mut().unwrap().remove("divergence_bounds");
+    v.as_object_mut().unwrap().remove("divergence_factor");
     v["version"] = 1.into();
     serde_json::to_string_pretty(&v).unwrap()
 }

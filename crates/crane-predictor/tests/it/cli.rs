@@ -218,8 +218,8 @@ fn write_sway_model(path: &Path, bias: f64, w: f64) {
             metrics: Default::default(),
         }],
         settings: serde_json::Value::Null,
-        seed: None,
         divergence_bounds: None,
+        divergence_factor: mggp::narx::DEFAULT_DIVERGENCE_FACTOR,
     }
     .save(path)
     .unwrap();

@@ -4,8 +4,8 @@ mod bounds;
 mod cli;
 mod common;
 mod export;
+mod fit;
 mod model_file;
-
 mod pipeline;
 mod realtime;
 mod util;

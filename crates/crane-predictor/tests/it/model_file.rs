@@ -24,9 +24,9 @@ fn file_of(models: Vec<CraneModel>) -> ModelFile {
                 ]),
             })
             .collect(),
-        settings: serde_json::json!({ "population": 200 }),
-        seed: Some(42),
+        settings: serde_json::json!({ "population": 200, "identify": { "mggp": { "seed": 42 } } }),
         divergence_bounds: None,
+        divergence_factor: 0.1 + 0.2,
     }
 }
 
@@ -69,7 +69,8 @@ proptest! {
         let text = file.to_json().unwrap();
         let back = ModelFile::from_json(&text).unwrap();
         assert_same(&model, &back.models[0].model);
-        prop_assert_eq!(back.seed, Some(42));
+        prop_assert_eq!(back.seed(), Some(42));
+        prop_assert_eq!(back.divergence_factor.to_bits(), (0.1f64 + 0.2).to_bits());
         prop_assert!(back.models[0].metrics["diverged"].is_nan());
         prop_assert_eq!(back.models[0].metrics["horizon_mse"].to_bits(), 1.25e-6f64.to_bits());
         // Saving what was loaded gives the same text.
@@ -126,13 +127,13 @@ fn field_of(e: &PredictorError) -> &str {
 
 #[test]
 fn bad_files_are_typed_errors_naming_the_field() {
-    let e = edited(|v| v["version"] = 3.into()).unwrap_err();
+    let e = edited(|v| v["version"] = 4.into()).unwrap_err();
     assert!(
         matches!(
             e,
             PredictorError::UnsupportedVersion {
-                found: 3,
-                supported: 2
+                found: 4,
+                supported: 3
             }
         ),
         "{e}"

@@ -1,7 +1,13 @@
 //! The FROLS flags both command lines' `fit` takes (`--degree`, `--max-terms`,
 //! `--criterion`, `--score`, `--sqrt-factors`, `--simulation-window`).
 
+use anyhow::{Result, bail};
 use mggp::narx::frols::{FrolsConfig, StopCriterion, TermScore};
+
+use super::with_default;
+
+/// The largest `--max-terms`: each term is a step of the selection over every candidate.
+pub const MAX_TERMS: usize = 10_000;
 
 /// Which prefix of the FROLS selection path `fit --method frols` keeps (`--criterion`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -16,6 +22,19 @@ pub enum CriterionArg {
     Lilc,
     /// Every term up to `--max-terms`.
     Cap,
+}
+
+impl CriterionArg {
+    /// The flag's value of a stop criterion (`cap` for the term cap and any other).
+    pub fn of(c: StopCriterion) -> CriterionArg {
+        match c {
+            StopCriterion::Aic => CriterionArg::Aic,
+            StopCriterion::Bic => CriterionArg::Bic,
+            StopCriterion::Fpe => CriterionArg::Fpe,
+            StopCriterion::Lilc => CriterionArg::Lilc,
+            _ => CriterionArg::Cap,
+        }
+    }
 }
 
 impl From<CriterionArg> for StopCriterion {
@@ -41,6 +60,22 @@ pub enum ScoreArg {
     Simulation,
 }
 
+impl ScoreArg {
+    /// The flag's value of a term score.
+    pub fn of(s: TermScore) -> ScoreArg {
+        match s {
+            TermScore::SimulationError => ScoreArg::Simulation,
+            _ => ScoreArg::Err,
+        }
+    }
+}
+
+/// A value's name on the command line.
+fn value_name(v: impl clap::ValueEnum) -> String {
+    v.to_possible_value()
+        .map_or_else(String::new, |p| p.get_name().to_string())
+}
+
 impl From<ScoreArg> for TermScore {
     fn from(s: ScoreArg) -> TermScore {
         match s {
@@ -55,17 +90,29 @@ impl From<ScoreArg> for TermScore {
 /// field docs are the flags' help.
 #[derive(Clone, Copy, Debug, Default, clap::Args)]
 pub struct FrolsFlags {
-    /// FROLS: largest monomial degree of the candidate terms [default: 3].
-    #[arg(long)]
+    /// FROLS: largest monomial degree of the candidate terms.
+    #[arg(long, help = with_default(
+        "FROLS: largest monomial degree of the candidate terms",
+        FrolsConfig::default().degree,
+    ))]
     pub degree: Option<usize>,
-    /// FROLS: length of the selection path, the most terms a model keeps [default: 30].
-    #[arg(long)]
+    /// FROLS: length of the selection path, the most terms a model keeps.
+    #[arg(long, help = with_default(
+        "FROLS: length of the selection path, the most terms a model keeps",
+        FrolsConfig::default().max_terms,
+    ))]
     pub max_terms: Option<usize>,
-    /// FROLS: which prefix of the selection path is kept [default: aic].
-    #[arg(long, value_enum)]
+    /// FROLS: which prefix of the selection path is kept.
+    #[arg(long, value_enum, help = with_default(
+        "FROLS: which prefix of the selection path is kept",
+        value_name(CriterionArg::of(FrolsConfig::default().criterion)),
+    ))]
     pub criterion: Option<CriterionArg>,
-    /// FROLS: how each selection step scores a candidate term [default: err].
-    #[arg(long, value_enum)]
+    /// FROLS: how each selection step scores a candidate term.
+    #[arg(long, value_enum, help = with_default(
+        "FROLS: how each selection step scores a candidate term",
+        value_name(ScoreArg::of(FrolsConfig::default().score)),
+    ))]
     pub score: Option<ScoreArg>,
     /// FROLS: every regressor also offers the factor sqrt(|x|) to the monomials (e.g.
     /// u(k-1)*sqrt(y(k-1)), a tank's Torricelli outflow) [default: off].
@@ -89,14 +136,27 @@ impl FrolsFlags {
             || self.simulation_window.is_some()
     }
 
-    /// The FROLS settings: the flags given, [`FrolsConfig::default`]'s for the rest (the
-    /// criterion: AIC).
+    /// [`FrolsFlags::config`], checked: [`FrolsConfig::validate`] and at most
+    /// [`MAX_TERMS`] terms.
+    ///
+    /// # Errors
+    /// The configuration's error, or `--max-terms N: expected at most 10000`.
+    pub fn checked_config(self) -> Result<FrolsConfig> {
+        let c = self.config();
+        c.validate()?;
+        if c.max_terms > MAX_TERMS {
+            bail!("--max-terms {}: expected at most {MAX_TERMS}", c.max_terms);
+        }
+        Ok(c)
+    }
+
+    /// The FROLS settings: the flags given, [`FrolsConfig::default`]'s for the rest.
     pub fn config(self) -> FrolsConfig {
         let d = FrolsConfig::default();
         FrolsConfig {
             degree: self.degree.unwrap_or(d.degree),
             max_terms: self.max_terms.unwrap_or(d.max_terms),
-            criterion: self.criterion.unwrap_or(CriterionArg::Aic).into(),
+            criterion: self.criterion.map_or(d.criterion, StopCriterion::from),
             score: self.score.map_or(d.score, TermScore::from),
             sqrt_factors: self.sqrt_factors,
             simulation_window: self.simulation_window,

@@ -12,7 +12,7 @@ mod frols;
 mod table;
 
 pub use export::{ExportFormat, export_file};
-pub use frols::{CriterionArg, FrolsFlags, ScoreArg};
+pub use frols::{CriterionArg, FrolsFlags, MAX_TERMS, ScoreArg};
 pub use table::{
     ColorChoice, Column, TABLE_WIDTH, TableStyle, cut, front_table, short_equation, stored_lines,
 };
@@ -57,6 +57,20 @@ impl Threads {
         }
         Ok(())
     }
+}
+
+/// A flag's help that ends in its default, `HELP [default: VALUE]`, the default read from its
+/// one home (a configuration's `Default`), so the help never states another value than the
+/// code uses. For flags whose value is `None` when not given (the flags layered over a
+/// settings file), which clap's own `default_value` cannot describe.
+///
+/// # Examples
+/// ```
+/// let d = mggp::MggpConfig::default();
+/// assert_eq!(narx::cli::with_default("Generations", d.generations), "Generations [default: 100]");
+/// ```
+pub fn with_default(help: &str, default: impl std::fmt::Display) -> String {
+    format!("{help} [default: {default}]")
 }
 
 /// At most [`QUOTED_CHARS`] characters of a flag's text, the cut marked with `…`.

@@ -614,3 +614,90 @@ fn the_cascaded_tanks_ensemble_is_below_the_published_black_box_figures() {
         "ensemble {ensemble} V, single {single} V"
     );
 }
+
+/// One layering rule for both command lines: the defaults, the settings file over them, the
+/// flags given over both. The model file records the settings the fit ran with.
+#[test]
+fn flags_are_layered_over_the_settings_file_over_the_defaults() {
+    let dir = tempfile::tempdir().unwrap();
+    let train = crate::util::sine_data(dir.path(), "train.csv", 80, 1.0);
+    let settings = dir.path().join("s.json");
+    std::fs::write(
+        &settings,
+        r#"{"mggp": {"population_size": 50, "generations": 1}, "polish_iterations": 3}"#,
+    )
+    .unwrap();
+    let out = dir.path().join("m.json");
+    let train = train.to_str().unwrap();
+    NARX.ok(&narx_fit(
+        train,
+        &[
+            "--settings",
+            settings.to_str().unwrap(),
+            "--population",
+            "12",
+            "--horizon",
+            "5",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    ));
+    let file = narx::NarxModelFile::load(&out).unwrap();
+    let s = &file.settings;
+    // The flag over the file, the file over the default, the default where neither speaks.
+    assert_eq!(s["mggp"]["population_size"], 12);
+    assert_eq!(s["mggp"]["generations"], 1);
+    assert_eq!(s["polish_iterations"], 3);
+    assert_eq!(s["horizon"]["horizon"], 5);
+    let defaults = mggp::narx::identify::IdentifyConfig::default();
+    assert_eq!(file.seed(), Some(defaults.mggp.seed));
+    assert_eq!(s["refine_per_generation"], defaults.refine_per_generation);
+    assert_eq!(
+        file.divergence_factor.to_bits(),
+        defaults.horizon.divergence_factor.to_bits()
+    );
+}
+
+/// The defaults docs/CLI.md gives in its table of `narx fit`'s options are the ones the
+/// binary's help shows, which it reads from their one home (`IdentifyConfig::default()`).
+#[test]
+fn the_documented_defaults_are_the_binarys() {
+    let help = NARX.ok(&["fit", "-h"]);
+    let shown = |flag: &str| -> Option<String> {
+        let entry: String = help
+            .lines()
+            .skip_while(|l| !l.trim_start().starts_with(&format!("{flag} ")))
+            .take(2)
+            .collect();
+        let at = entry.find("[default: ")? + "[default: ".len();
+        Some(entry[at..].split(']').next()?.to_string())
+    };
+    let docs = std::fs::read_to_string(crate::util::fixture("../docs/CLI.md")).unwrap();
+    let table: Vec<&str> = docs
+        .lines()
+        .skip_while(|l| !l.starts_with("### Method, objective, choice"))
+        .filter(|l| l.starts_with("| `--"))
+        .take_while(|l| !l.is_empty())
+        .collect();
+    let mut checked = 0;
+    for row in table {
+        let cells: Vec<&str> = row.split(" | ").collect();
+        let flags: Vec<&str> = cells[0]
+            .trim_start_matches("| ")
+            .split(", ")
+            .map(|f| f.trim_matches('`').split(' ').next().unwrap())
+            .collect();
+        let defaults: Vec<&str> = cells[1].split(", ").map(|d| d.trim_matches('`')).collect();
+        for (flag, documented) in flags.iter().zip(defaults) {
+            if let Some(code) = shown(flag) {
+                assert_eq!(
+                    documented,
+                    code.trim(),
+                    "{flag}: docs/CLI.md says {documented}"
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked >= 8, "only {checked} defaults compared");
+}

@@ -2,5 +2,7 @@
 
 mod bounds;
 mod cli;
+mod fit;
+mod model_file;
 mod robust;
 mod util;

@@ -8,36 +8,24 @@ use anyhow::{Context as _, Result, bail};
 use gp_core::Symbol;
 use mggp::narx::{Channel, Coupling, LagGrid, NarxSpec, RunConstant};
 use narx::cli::short;
+use narx::{MAX_LAG, MAX_LAGS_PER_CHANNEL};
 
-/// The largest lag, and the largest dead time, of `--lags` and `--delay`, in samples.
-pub const MAX_LAG: usize = 10_000;
-/// The most lags one channel lists.
-pub const MAX_LAGS_PER_CHANNEL: usize = 1000;
 /// The most FROLS candidate terms per output, `C(regressors + degree, degree)`: each is
 /// scored against every row at every step of the selection.
 pub const MAX_CANDIDATES: u128 = 1_000_000;
 
-/// A function of `--functions` by its name.
+/// A function of `--functions` by its name ([`Symbol::name`], the names the text of a gene
+/// uses).
 pub fn parse_function(name: &str) -> Result<Symbol> {
-    Ok(match name.trim() {
-        "add" => Symbol::Add,
-        "sub" => Symbol::Sub,
-        "mul" => Symbol::Mul,
-        "aq" => Symbol::Aq,
-        "neg" => Symbol::Neg,
-        "square" => Symbol::Square,
-        "sqrt" => Symbol::Sqrt,
-        "sin" => Symbol::Sin,
-        "cos" => Symbol::Cos,
-        "tanh" => Symbol::Tanh,
-        "exp" => Symbol::Exp,
-        "log" => Symbol::Log,
-        other => bail!(
+    let name = name.trim();
+    match Symbol::FUNCTIONS.iter().find(|f| f.name() == name) {
+        Some(f) => Ok(*f),
+        None => bail!(
             "--functions: unknown function `{}`, expected add, sub, mul, aq, neg, square, sqrt, \
              sin, cos, tanh, exp or log",
-            short(other)
+            short(name)
         ),
-    })
+    }
 }
 
 /// Lags `1..5`, `3` (1..3) or `1,2,5`: each in `1..=`[`MAX_LAG`], at most
@@ -128,7 +116,8 @@ pub fn build_spec(
             })?;
         let l = lag_of.entry(name).or_insert_with(|| (1..=3).collect());
         let first = l.iter().copied().min().unwrap_or(1);
-        // Lags and dead time are at most MAX_LAG each: the shifted lags stay below 2·MAX_LAG.
+        // Lags and dead time are at most MAX_LAG each: the shifted lags stay below
+        // 2·MAX_LAG = MAX_SPEC_LAG, what a model file holds.
         for v in l.iter_mut() {
             *v = *v - first + n;
         }

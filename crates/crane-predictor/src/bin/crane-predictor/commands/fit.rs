@@ -64,6 +64,16 @@ impl Method {
     }
 }
 
+/// The preset's settings every flag of `fit` can change (the simulation preset's; the stand's
+/// differs only in its terminal set): what the help shows.
+static PRESET: std::sync::LazyLock<IdentifySettings> =
+    std::sync::LazyLock::new(IdentifySettings::simulation);
+
+/// A flag's help ending in its default: the settings file's, else the preset's.
+fn preset_default(help: &str, value: impl std::fmt::Display) -> String {
+    format!("{help} (default: the settings', else the preset's {value})")
+}
+
 /// The arguments of `crane-predictor fit`.
 #[derive(clap::Args)]
 pub struct Args {
@@ -91,19 +101,21 @@ pub struct Args {
     /// alone).
     #[arg(long)]
     settings: Option<PathBuf>,
-    /// Population size (default: the settings', else the preset's 200).
-    #[arg(long)]
+    // The flags from here to `--run-weighting` are layered over the settings file, which is
+    // layered over the preset: `None` is "not given". Both presets share these defaults.
+    #[arg(long, help = preset_default("Population size", PRESET.identify.mggp.population_size))]
     population: Option<usize>,
-    /// Generations (default: the settings', else the preset's 100).
-    #[arg(long)]
+    #[arg(long, help = preset_default("Generations", PRESET.identify.mggp.generations))]
     generations: Option<usize>,
-    /// Prediction horizon P of the objective and the choice (default: the settings', else
-    /// the preset's 20).
-    #[arg(long)]
+    #[arg(long, help = preset_default(
+        "Prediction horizon P of the objective and the choice",
+        PRESET.horizon(),
+    ))]
     horizon: Option<usize>,
-    /// Master seed of the evolution (default: the settings file's, else 1, the seed
-    /// `cargo xtask reproduce` uses).
-    #[arg(long)]
+    #[arg(long, help = preset_default(
+        "Master seed of the evolution (also `cargo xtask reproduce`'s)",
+        PRESET.identify.mggp.seed,
+    ))]
     seed: Option<u64>,
     /// How the runs' errors are weighed, for both outputs (overrides the preset and the
     /// settings file; by default position is balanced when uncoupled, all else pooled).
@@ -169,12 +181,7 @@ pub fn exec(args: Args) -> Result<()> {
     let fit_method = match method {
         Method::Mggp => FitMethod::Mggp,
         Method::Arx => FitMethod::Arx,
-        Method::Frols => {
-            let c = args.frols.config();
-            c.validate()
-                .map_err(crane_predictor::PredictorError::from)?;
-            FitMethod::Frols(c)
-        }
+        Method::Frols => FitMethod::Frols(args.frols.checked_config()?),
     };
     let s = settings(&args)?;
     let mut inputs = vec![("--data", args.data.join(crane_model::MANIFEST))];
@@ -191,11 +198,10 @@ pub fn exec(args: Args) -> Result<()> {
     fit(&args, &s, &fit_method, style)
 }
 
-/// The settings of `fit`: the preset, with a settings file's fields layered over it, the
-/// evolution seed 1 unless the file gives one, and the flags over both; every size checked.
+/// The settings of `fit` by the one layering rule of both command lines: the preset, a
+/// settings file's fields over it, the flags given over both; every size checked.
 fn settings(args: &Args) -> Result<IdentifySettings> {
     let mut s = IdentifySettings::preset(&args.preset)?;
-    s.identify.mggp.seed = 1;
     if let Some(path) = &args.settings {
         s = narx::layer_file(&s, path)?;
     }
@@ -331,7 +337,8 @@ fn fit(
         // The paper's orders, the input lags from the terminal set's dead time (the stand's
         // input acts after 5 samples).
         let orders = ArxOrders::paper(settings.terminals.dead_time());
-        arx_model_file(fit_runs, &outputs, orders)?.save(p)?;
+        let factor = settings.identify.horizon.divergence_factor;
+        arx_model_file(fit_runs, &outputs, orders, factor)?.save(p)?;
         tracing::info!(out = %p.display(), "ARX model file written");
     }
     Ok(())

@@ -10,7 +10,7 @@ use mggp::narx::identify::{IdentifyConfig, Objective, SelectionRule};
 use mggp::narx::{NarxRun, NarxSpec};
 use narx::cli::{
     ColorChoice, Column, FrolsFlags, MAX_STEPS, TableStyle, check_run_lengths, front_table,
-    short_equation, stored_lines,
+    short_equation, stored_lines, with_default,
 };
 use narx::export::{self, NarxExport};
 use narx::fit::{ArxFit, FrolsFit, MggpFit};
@@ -18,8 +18,6 @@ use narx::{NarxModelFile, check_output};
 
 use crate::flags::{build_spec, check_candidates, parse_function, parse_lag_grid};
 
-/// The largest FROLS `--max-terms`.
-const MAX_TERMS: usize = 10_000;
 /// The largest `--ts` (and the smallest is above 0).
 const MAX_SAMPLE_TIME: f64 = 1e9;
 /// The most FROLS hybrids (`--frols-hybrids`): each costs a polish like a front member's.
@@ -36,6 +34,20 @@ pub enum ObjectiveArg {
     FreeRun,
 }
 
+impl ObjectiveArg {
+    /// The flag's value of an objective.
+    fn of(o: Objective) -> ObjectiveArg {
+        match o {
+            Objective::FreeRun => ObjectiveArg::FreeRun,
+            _ => ObjectiveArg::Horizon,
+        }
+    }
+
+    fn name(self) -> String {
+        value_name(self)
+    }
+}
+
 /// How the model is chosen from the final front (on the validation data when given).
 #[derive(Clone, Copy, ValueEnum)]
 pub enum ChooseArg {
@@ -50,6 +62,46 @@ pub enum ChooseArg {
     /// The knee of the front.
     Knee,
 }
+
+impl ChooseArg {
+    /// The flag's value of a selection rule.
+    fn of(rule: SelectionRule) -> ChooseArg {
+        match rule {
+            SelectionRule::ParsimoniousFreeRun => ChooseArg::FreeRun,
+            SelectionRule::ParsimoniousHorizonMse => ChooseArg::HorizonMse,
+            SelectionRule::LowestValidationError => ChooseArg::Lowest,
+            SelectionRule::Knee => ChooseArg::Knee,
+            _ => ChooseArg::PStep,
+        }
+    }
+
+    fn name(self) -> String {
+        value_name(self)
+    }
+
+    /// The selection rule of the flag's value.
+    fn rule(self) -> SelectionRule {
+        match self {
+            ChooseArg::PStep => SelectionRule::Parsimonious,
+            ChooseArg::FreeRun => SelectionRule::ParsimoniousFreeRun,
+            ChooseArg::HorizonMse => SelectionRule::ParsimoniousHorizonMse,
+            ChooseArg::Lowest => SelectionRule::LowestValidationError,
+            ChooseArg::Knee => SelectionRule::Knee,
+        }
+    }
+}
+
+/// A value's name on the command line.
+fn value_name(v: impl ValueEnum) -> String {
+    v.to_possible_value()
+        .map_or_else(String::new, |p| p.get_name().to_string())
+}
+
+/// The defaults of every setting a flag of `fit` can change (`IdentifyConfig::default()`,
+/// their one home): what the help shows, and what a flag not given and absent from the
+/// settings file leaves.
+static DEFAULTS: std::sync::LazyLock<IdentifyConfig> =
+    std::sync::LazyLock::new(IdentifyConfig::default);
 
 /// What `fit` identifies.
 #[derive(Clone, Copy, ValueEnum)]
@@ -102,33 +154,38 @@ pub struct Args {
     /// Every output's model sees every output's lags; models are predicted jointly.
     #[arg(long)]
     coupled: bool,
-    /// The function set, comma separated: add, sub, mul, aq, neg, square, sqrt, sin, cos,
-    /// tanh, exp, log.
-    #[arg(long, value_delimiter = ',', default_value = "add,sub,mul,aq")]
-    functions: Vec<String>,
-    /// The error objective.
-    #[arg(long, value_enum, default_value = "horizon")]
-    objective: ObjectiveArg,
-    /// The prediction horizon P of the horizon objective and of the P-step choice.
-    #[arg(long, default_value_t = 20)]
-    horizon: usize,
-    /// How the model is chosen from the front.
-    #[arg(long, value_enum, default_value = "p-step")]
-    choose: ChooseArg,
-    /// Samples at the start of each run skipped by the free-run RMS.
-    #[arg(long, default_value_t = 0)]
-    skip: usize,
-    /// Individuals per generation.
-    #[arg(long, default_value_t = 200)]
-    population: usize,
-    /// Generations.
-    #[arg(long, default_value_t = 100)]
-    generations: usize,
-    /// Master seed of the evolution.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
+    // The flags from here to `--seed`, `--frols-hybrids` and `--polish-iterations` are layered
+    // over the settings file, which is layered over the defaults: `None` is "not given".
+    #[arg(long, value_delimiter = ',', value_name = "F,G,...", help = with_default(
+        "The function set, comma separated: add, sub, mul, aq, neg, square, sqrt, sin, cos, \
+         tanh, exp, log",
+        DEFAULTS.functions.iter().map(|f| f.name()).collect::<Vec<_>>().join(","),
+    ))]
+    functions: Option<Vec<String>>,
+    #[arg(long, value_enum, help = with_default(
+        "The error objective", ObjectiveArg::of(DEFAULTS.objective).name()))]
+    objective: Option<ObjectiveArg>,
+    #[arg(long, help = with_default(
+        "The prediction horizon P of the horizon objective and of the P-step choice",
+        DEFAULTS.horizon.horizon,
+    ))]
+    horizon: Option<usize>,
+    #[arg(long, value_enum, help = with_default(
+        "How the model is chosen from the front", ChooseArg::of(DEFAULTS.selection).name()))]
+    choose: Option<ChooseArg>,
+    #[arg(long, help = with_default(
+        "Samples at the start of each run skipped by the free-run RMS",
+        DEFAULTS.free_run_skip,
+    ))]
+    skip: Option<usize>,
+    #[arg(long, help = with_default("Individuals per generation", DEFAULTS.mggp.population_size))]
+    population: Option<usize>,
+    #[arg(long, help = with_default("Generations", DEFAULTS.mggp.generations))]
+    generations: Option<usize>,
+    #[arg(long, help = with_default("Master seed of the evolution", DEFAULTS.mggp.seed))]
+    seed: Option<u64>,
     /// Settings JSON (an `IdentifyConfig`, any subset of its fields), layered over the
-    /// settings the flags give.
+    /// defaults; the flags given are layered over it (default: the defaults alone).
     #[arg(long)]
     settings: Option<PathBuf>,
     /// MGGP, a least-squares ARX or a FROLS polynomial NARX over the same lags.
@@ -144,13 +201,16 @@ pub struct Args {
     /// `--criterion`), polished like the front, joins the final front as a candidate.
     #[arg(long)]
     frols_candidate: bool,
-    /// MGGP with --frols-candidate: this many hybrids, the FROLS terms with the genes of
-    /// one of the most accurate evolved members, join the final front too.
-    #[arg(long, default_value_t = 0)]
-    frols_hybrids: usize,
-    /// Levenberg–Marquardt iterations of the final polish (MGGP's front, FROLS with
-    /// --polish) [default: 50].
-    #[arg(long)]
+    #[arg(long, help = with_default(
+        "MGGP with --frols-candidate: this many hybrids, the FROLS terms with the genes of one \
+         of the most accurate evolved members, join the final front too",
+        DEFAULTS.frols_hybrids,
+    ))]
+    frols_hybrids: Option<usize>,
+    #[arg(long, help = with_default(
+        "Levenberg–Marquardt iterations of the final polish (MGGP's front, FROLS with --polish)",
+        DEFAULTS.polish_iterations,
+    ))]
     polish_iterations: Option<usize>,
     /// Model file to write (checked to be writable before the fit).
     #[arg(long)]
@@ -180,7 +240,7 @@ pub fn exec(args: Args) -> Result<()> {
     if args.frols_candidate && !matches!(args.method, Method::Mggp) {
         bail!("--frols-candidate needs --method mggp (the candidate joins MGGP's front)");
     }
-    let hybrids = args.frols_hybrids;
+    let hybrids = args.frols_hybrids.unwrap_or(0);
     if hybrids > 0 && !args.frols_candidate {
         bail!("--frols-hybrids {hybrids} needs --frols-candidate");
     }
@@ -192,16 +252,11 @@ pub fn exec(args: Args) -> Result<()> {
     {
         bail!("--polish-iterations {n}: expected at most {MAX_ITERATIONS}");
     }
-    let frols_config = args.frols_flags.config();
-    if uses_frols {
-        frols_config.validate()?;
-        if frols_config.max_terms > MAX_TERMS {
-            bail!(
-                "--max-terms {}: expected at most {MAX_TERMS}",
-                frols_config.max_terms
-            );
-        }
-    }
+    let frols_config = if uses_frols {
+        args.frols_flags.checked_config()?
+    } else {
+        args.frols_flags.config()
+    };
     if let Some(t) = args.ts
         && !(t.is_finite() && t > 0.0 && t <= MAX_SAMPLE_TIME)
     {
@@ -280,13 +335,19 @@ pub fn exec(args: Args) -> Result<()> {
                 fit.file
             }
             Method::Arx => {
-                let fit = narx::fit::arx(spec, &train, &validation)?;
+                let fit =
+                    narx::fit::arx(spec, &train, &validation, config.horizon.divergence_factor)?;
                 print_arx(&fit);
                 fit.file
             }
             Method::Frols => {
-                let fit =
-                    narx::fit::frols(spec, &train, &frols_config, args.polish.then_some(&config))?;
+                let fit = narx::fit::frols(
+                    spec,
+                    &train,
+                    &frols_config,
+                    args.polish.then_some(&config),
+                    config.horizon.divergence_factor,
+                )?;
                 print_frols(spec, &fit);
                 fit.file
             }
@@ -348,39 +409,51 @@ pub fn exec(args: Args) -> Result<()> {
     Ok(())
 }
 
-/// The identification settings: the flags', with the settings file layered over them.
+/// The identification settings by the one layering rule of both command lines: the
+/// defaults, the settings file's fields over them, the flags given over both; then checked.
 fn settings(args: &Args, frols: &mggp::narx::frols::FrolsConfig) -> Result<IdentifyConfig> {
-    let mut config = IdentifyConfig::default();
-    config.mggp.population_size = args.population;
-    config.mggp.generations = args.generations;
-    config.mggp.seed = args.seed;
-    config.functions = args
-        .functions
-        .iter()
-        .map(|f| parse_function(f))
-        .collect::<Result<_>>()?;
-    config.objective = match args.objective {
-        ObjectiveArg::Horizon => Objective::Horizon,
-        ObjectiveArg::FreeRun => Objective::FreeRun,
+    let mut config = match &args.settings {
+        Some(path) => narx::layer_file(&IdentifyConfig::default(), path)?,
+        None => IdentifyConfig::default(),
     };
-    config.horizon.horizon = args.horizon;
-    config.selection = match args.choose {
-        ChooseArg::PStep => SelectionRule::Parsimonious,
-        ChooseArg::FreeRun => SelectionRule::ParsimoniousFreeRun,
-        ChooseArg::HorizonMse => SelectionRule::ParsimoniousHorizonMse,
-        ChooseArg::Lowest => SelectionRule::LowestValidationError,
-        ChooseArg::Knee => SelectionRule::Knee,
-    };
-    config.free_run_skip = args.skip;
+    if let Some(v) = args.population {
+        config.mggp.population_size = v;
+    }
+    if let Some(v) = args.generations {
+        config.mggp.generations = v;
+    }
+    if let Some(v) = args.seed {
+        config.mggp.seed = v;
+    }
+    if let Some(functions) = &args.functions {
+        config.functions = functions
+            .iter()
+            .map(|f| parse_function(f))
+            .collect::<Result<_>>()?;
+    }
+    if let Some(o) = args.objective {
+        config.objective = match o {
+            ObjectiveArg::Horizon => Objective::Horizon,
+            ObjectiveArg::FreeRun => Objective::FreeRun,
+        };
+    }
+    if let Some(h) = args.horizon {
+        config.horizon.horizon = h;
+    }
+    if let Some(c) = args.choose {
+        config.selection = c.rule();
+    }
+    if let Some(skip) = args.skip {
+        config.free_run_skip = skip;
+    }
     if args.frols_candidate {
         config.frols_candidate = Some(frols.clone());
-        config.frols_hybrids = args.frols_hybrids;
+    }
+    if let Some(n) = args.frols_hybrids {
+        config.frols_hybrids = n;
     }
     if let Some(n) = args.polish_iterations {
         config.polish_iterations = n;
-    }
-    if let Some(path) = &args.settings {
-        config = narx::layer_file(&config, path)?;
     }
     config.validate()?;
     if config.free_run_skip > MAX_STEPS {

@@ -1,0 +1,116 @@
+//! The library functions behind `crane-predictor fit`, `predict` and `evaluate`
+//! (`crane_predictor::fit`, `crane_predictor::score`): the files the commands write and the
+//! tables they print, computed without a binary.
+
+use crane_model::paper::SimulationPlan;
+use crane_model::{DataSet, Run};
+use crane_predictor::fit::{FitMethod, arx_model_file, fit_model_file};
+use crane_predictor::identify::{self, IdentifySettings};
+use crane_predictor::model_file::training_bounds;
+use crane_predictor::score::{evaluate_files, predict_files};
+use crane_predictor::terminals::Coupling;
+use crane_predictor::{ModelKind, Output};
+use mggp::narx::ArxOrders;
+
+fn data() -> DataSet {
+    SimulationPlan {
+        samples: 300,
+        ..SimulationPlan::default()
+    }
+    .generate(2)
+    .unwrap()
+}
+
+#[test]
+fn baselines_store_the_outputs_asked_for_or_the_coupled_pair() {
+    let set = data();
+    let train: Vec<Run> = set.train().cloned().collect();
+    let mut settings = IdentifySettings::simulation();
+    settings.identify.horizon.divergence_factor = 4.0;
+    for (method, kind) in [
+        (FitMethod::Arx, ModelKind::Arx),
+        (
+            FitMethod::Frols(mggp::narx::frols::FrolsConfig::default()),
+            ModelKind::Frols,
+        ),
+    ] {
+        let fit = fit_model_file(&train, &[], &[Output::Sway], &settings, &method, None).unwrap();
+        assert_eq!(fit.file.kind, kind);
+        assert_eq!(fit.file.outputs(), [Output::Sway]);
+        assert!(fit.fronts.is_empty() && fit.joint_polish.is_none());
+        assert_eq!(fit.file.divergence_factor.to_bits(), 4f64.to_bits());
+        let want = training_bounds(&fit.file.terminal_config, &train).unwrap();
+        assert_eq!(fit.file.divergence_bounds.as_ref(), Some(&want));
+        let mut coupled = settings.clone();
+        coupled.terminals.coupling = Coupling::Coupled;
+        let pair = fit_model_file(&train, &[], &[Output::Sway], &coupled, &method, None).unwrap();
+        assert_eq!(pair.file.outputs(), Output::ALL);
+    }
+    let arx = arx_model_file(&train, &Output::ALL, ArxOrders::paper(1), 10.0).unwrap();
+    assert_eq!(arx.kind, ModelKind::Arx);
+    assert_eq!(arx.outputs(), Output::ALL);
+    assert_eq!(arx.seed(), None);
+}
+
+#[test]
+fn mggp_fits_record_their_fronts_and_seed() {
+    let set = data();
+    let train: Vec<Run> = set.train().take(4).cloned().collect();
+    let mut settings = IdentifySettings::simulation();
+    settings.identify.mggp.population_size = 12;
+    settings.identify.mggp.generations = 1;
+    settings.identify.horizon.horizon = 5;
+    settings.identify.frols_candidate = None;
+    settings.identify.frols_hybrids = 0;
+    let fit = fit_model_file(
+        &train,
+        &[],
+        &[Output::Position],
+        &settings,
+        &FitMethod::Mggp,
+        None,
+    )
+    .unwrap();
+    assert_eq!(fit.fronts.len(), 1);
+    assert_eq!(fit.file.kind, ModelKind::Mggp);
+    assert_eq!(fit.file.seed(), Some(settings.identify.mggp.seed));
+    assert_eq!(
+        fit.file.model(Output::Position).unwrap().genes(),
+        fit.fronts[0].chosen().model.genes()
+    );
+}
+
+/// Two uncoupled files side by side predict what each predicts alone, and their scores are
+/// `identify::evaluate`'s when their lags agree.
+#[test]
+fn files_are_predicted_and_scored_side_by_side() {
+    let set = data();
+    let train: Vec<Run> = set.train().cloned().collect();
+    let test: Vec<Run> = set.test().cloned().collect();
+    let settings = IdentifySettings::simulation();
+    let files: Vec<_> = Output::ALL
+        .iter()
+        .map(|&o| {
+            fit_model_file(&train, &[], &[o], &settings, &FitMethod::Arx, None)
+                .unwrap()
+                .file
+        })
+        .collect();
+    let p = predict_files(&files, &test[0], 10).unwrap();
+    let csv = String::from_utf8(p.csv).unwrap();
+    assert!(
+        csv.starts_with("k,x_measured,x_predicted_10,alpha_measured,alpha_predicted_10\n"),
+        "{csv}"
+    );
+    assert!(p.diverged.is_empty());
+    let scores = evaluate_files(&files, &test, &[10]).unwrap();
+    for (file, score) in files.iter().zip(&scores) {
+        let m = &file.models[0].model;
+        let alone = identify::evaluate(&[m], &file.terminal_config, &test, &[10]).unwrap();
+        assert_eq!(score.output, m.output());
+        assert_eq!(
+            score.summary.mean.theil.to_bits(),
+            alone[0].summary.mean.theil.to_bits()
+        );
+    }
+}
