@@ -3,11 +3,14 @@
 //! Commands:
 //! - `reproduce`: rebuild the paper's tables and figures from the built-in plans
 //!   (`--quick`, `--seed N`, `--out DIR`, `--only sim|stand`, `--threads N`).
+//! - `study cascaded-tanks`: the Cascaded Tanks benchmark through the library's pipeline,
+//!   writing its bench record (`--quick`, `--seeds 1,2,3`, `--out DIR`).
 //! - `ci`: runs `.ci/run` (format, clippy, docs, tests, a quick reproduction).
 
 mod paper;
 mod plot;
 mod reproduce;
+mod study;
 
 use std::process::{Command, ExitCode};
 
@@ -35,7 +38,7 @@ impl Ci {
     }
 }
 
-const USAGE: &str = "usage: cargo xtask <command>\n\ncommands:\n  reproduce  rebuild the paper's tables and figures (see `cargo xtask reproduce --help`)\n  ci         run .ci/run (fmt, clippy, docs, tests, quick reproduction)";
+const USAGE: &str = "usage: cargo xtask <command>\n\ncommands:\n  reproduce  rebuild the paper's tables and figures (see `cargo xtask reproduce --help`)\n  study      a benchmark study that writes its bench record (`study cascaded-tanks`)\n  ci         run .ci/run (fmt, clippy, docs, tests, quick reproduction)";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -45,6 +48,11 @@ fn main() -> ExitCode {
             return ExitCode::SUCCESS;
         }
         Some("reproduce") => reproduce::Reproduce::parse(&args[1..]).and_then(|r| r.run()),
+        Some("study") if args[1..].iter().any(|a| a == "-h" || a == "--help") => {
+            println!("{}", study::USAGE);
+            return ExitCode::SUCCESS;
+        }
+        Some("study") => study::Study::parse(&args[1..]).and_then(|s| s.run()),
         Some("ci") => Ci.run(),
         Some("-h" | "--help") => {
             println!("{USAGE}");
