@@ -96,7 +96,7 @@ fn bench(c: &mut Criterion) {
 }
 
 fn identify_bench(c: &mut Criterion) {
-    use crane_predictor::identify::{self, IdentifySettings};
+    use crane_predictor::IdentifySettings;
     let data = crane_model::paper::SimulationPlan::default()
         .generate(1)
         .expect("the paper plan simulates");
@@ -115,7 +115,8 @@ fn identify_bench(c: &mut Criterion) {
         g.throughput(Throughput::Elements(400));
         g.bench_function(name, |b| {
             b.iter(|| {
-                let r = identify::identify(&train, &[], Output::Sway, &s, None).expect("fits");
+                let r =
+                    crane_predictor::identify(&train, &[], Output::Sway, &s, None).expect("fits");
                 black_box(r.chosen().horizon_mse)
             })
         });

@@ -159,7 +159,8 @@ impl Study {
             "Settings (`narx::fit::mggp`, the pipeline `narx fit` runs): lags `u(k-1..5)`, \
              `y(k-1..2)`, functions {:?}, objective {:?}, choice {:?}, population {}, {} \
              generations, polish {} iterations, the polished FROLS model (degree {}, {:?}, \
-             {:?}) as a candidate. Machine: {}, {} logical CPUs; {}.\n",
+             {:?}) as a candidate. Machine: {}, {} logical CPUs, shared with other work; run \
+             on {} (UTC); {}.\n",
             config.functions,
             config.objective,
             config.selection,
@@ -171,6 +172,7 @@ impl Study {
             frols_config().score,
             cpu_model(),
             std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get),
+            today(),
             if self.quick {
                 "**quick** budget: a smoke test, not the benchmark's figures"
             } else {
@@ -252,6 +254,24 @@ fn frols_config() -> FrolsConfig {
     let c = FrolsConfig::default();
     debug_assert!(c.criterion == StopCriterion::Aic && c.score == TermScore::OneStepErr);
     c
+}
+
+/// Today's date (UTC) as `YYYY-MM-DD`, from the system clock (the civil-from-days algorithm of
+/// Howard Hinnant's `chrono`-compatible date library).
+fn today() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let z = (secs / 86_400) as i64 + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!("{year:04}-{month:02}-{day:02}")
 }
 
 /// The processor's model name, from `/proc/cpuinfo` where there is one.

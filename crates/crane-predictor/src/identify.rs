@@ -224,8 +224,8 @@ pub type Progress = generic::Progress;
 /// # Examples
 /// ```
 /// use crane_model::paper::SimulationPlan;
-/// use crane_predictor::identify::linear_model;
-/// use crane_predictor::terminals::{Coupling, Output, TerminalConfig};
+/// use crane_predictor::linear_model;
+/// use crane_predictor::{Coupling, Output, TerminalConfig};
 /// let data = SimulationPlan { samples: 300, ..SimulationPlan::default() }.generate(1).unwrap();
 /// let train: Vec<_> = data.train().cloned().collect();
 /// let terminals = TerminalConfig { coupling: Coupling::Coupled, ..TerminalConfig::simulation() };
@@ -261,8 +261,8 @@ pub fn linear_model(
 ///
 /// # Examples
 /// ```
-/// use crane_predictor::identify::physics_individual;
-/// use crane_predictor::terminals::{Coupling, Output, TerminalConfig};
+/// use crane_predictor::physics_individual;
+/// use crane_predictor::{Coupling, Output, TerminalConfig};
 /// let coupled = TerminalConfig { coupling: Coupling::Coupled, ..TerminalConfig::simulation() };
 /// let genes = physics_individual(&coupled, Output::Sway, 8).unwrap();
 /// assert!(genes.len() >= 4 && genes.len() <= 8);
@@ -530,8 +530,8 @@ pub fn identify_pair(
 /// # Examples
 /// ```
 /// use crane_model::paper::SimulationPlan;
-/// use crane_predictor::identify::run_weights;
-/// use crane_predictor::terminals::{Output, TerminalConfig};
+/// use crane_predictor::run_weights;
+/// use crane_predictor::{Output, TerminalConfig};
 /// let data = SimulationPlan { samples: 300, ..SimulationPlan::default() }.generate(1).unwrap();
 /// let train: Vec<_> = data.train().cloned().collect();
 /// let w = run_weights(&train, &train, Output::Position, &TerminalConfig::simulation(), 20).unwrap();
@@ -587,7 +587,7 @@ pub fn fit_arx(
 /// # Examples
 /// ```
 /// use crane_model::paper::SimulationPlan;
-/// use crane_predictor::identify::{arx_terminal_config, evaluate, fit_arx_pair};
+/// use crane_predictor::{arx_terminal_config, evaluate, fit_arx_pair};
 /// use mggp::narx::{ArxConfig, Coupling};
 /// let data = SimulationPlan { samples: 300, ..SimulationPlan::default() }.generate(2).unwrap();
 /// let train: Vec<_> = data.train().cloned().collect();
@@ -620,8 +620,8 @@ pub fn fit_arx_pair(train: &[Run], config: &ArxConfig) -> Result<[CraneModel; 2]
 /// # Examples
 /// ```
 /// use crane_model::paper::SimulationPlan;
-/// use crane_predictor::identify::{evaluate, fit_frols_pair};
-/// use crane_predictor::terminals::{Coupling, TerminalConfig};
+/// use crane_predictor::{evaluate, fit_frols_pair};
+/// use crane_predictor::{Coupling, TerminalConfig};
 /// use mggp::narx::frols::FrolsConfig;
 /// let data = SimulationPlan { samples: 300, ..SimulationPlan::default() }.generate(1).unwrap();
 /// let train: Vec<_> = data.train().cloned().collect();
@@ -717,8 +717,8 @@ pub fn evaluate(
 /// training range it diverges (NaN metrics).
 /// ```
 /// use crane_model::Run;
-/// use crane_predictor::identify::evaluate_with_bounds;
-/// use crane_predictor::model_file::training_bounds;
+/// use crane_predictor::evaluate_with_bounds;
+/// use crane_predictor::training_bounds;
 /// use crane_predictor::{CraneModel, Output, TerminalConfig};
 /// use gp_core::{Symbol, Tree};
 /// let terminals = TerminalConfig::simulation();

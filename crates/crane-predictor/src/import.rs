@@ -96,7 +96,7 @@ impl CsvImport {
 ///
 /// # Examples
 /// ```
-/// use crane_predictor::import::{CsvImport, import_csv};
+/// use crane_predictor::{CsvImport, import_csv};
 /// let dir = tempfile::tempdir().unwrap();
 /// let path = dir.path().join("log.csv");
 /// std::fs::write(&path, "t,u,x,alpha\n5.0,1,0,0\n5.1,0.5,0.01,-0.002\n5.2,0,0.03,-0.004\n")

@@ -188,7 +188,7 @@ impl CraneModel {
 
 /// A primitive set over crane terminals: infix and LaTeX names from the terminals, the
 /// paper's functions plus any other function the genes use.
-pub fn primitive_set(terminals: &[Terminal], genes: &[Tree]) -> PrimitiveSet {
+pub(crate) fn primitive_set(terminals: &[Terminal], genes: &[Tree]) -> PrimitiveSet {
     let mut functions: Vec<Symbol> = PrimitiveSet::PAPER_FUNCTIONS.to_vec();
     for g in genes {
         for s in g.symbols() {

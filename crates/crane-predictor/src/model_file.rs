@@ -151,7 +151,7 @@ struct FileJson {
 /// ```
 /// use crane_model::Run;
 /// use crane_predictor::TerminalConfig;
-/// use crane_predictor::model_file::training_bounds;
+/// use crane_predictor::training_bounds;
 /// let run = Run { name: "r".into(), ts: 0.1, l: 1.0, m: 10.0, u: vec![0.0; 3],
 ///                 x: vec![0.0, 0.5, 1.0], alpha: vec![-0.1, 0.0, 0.1], dx: None, dalpha: None };
 /// let b = training_bounds(&TerminalConfig::simulation(), &[run]).unwrap();

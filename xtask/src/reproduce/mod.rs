@@ -12,17 +12,14 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use crane_model::paper::Design;
+// The façade alone: its signatures' `mggp` types are re-exported with it.
 use crane_predictor::export::{self, WeightStyle};
-use crane_predictor::identify::{
-    FrontMember, StepMetrics, arx_terminals, evaluate, fit_arx, fit_frols_pair,
+use crane_predictor::{
+    ArxOrders, Coupling, CraneModel, FrolsConfig, FrontMember, Identified, IdentifiedPair,
+    IdentifySettings, ModelFile, ModelKind, Output, Predictor, RunWeighting, StepMetrics,
+    StoredModel, TerminalConfig, arx_terminals, channel, evaluate, fit_arx, fit_frols_pair,
+    identify, identify_pair, narx_run, narx_spec, training_bounds,
 };
-use crane_predictor::identify::{IdentifiedPair, RunWeighting, identify_pair};
-use crane_predictor::model_file::{ModelFile, ModelKind, StoredModel, training_bounds};
-use crane_predictor::runs::{channel, narx_run, narx_spec};
-use crane_predictor::terminals::Coupling;
-use crane_predictor::{CraneModel, Identified, IdentifySettings, Output, TerminalConfig, identify};
-use mggp::narx::frols::FrolsConfig;
-use mggp::narx::{ArxOrders, Predictor};
 
 mod report;
 mod run;
@@ -212,7 +209,7 @@ mod tests {
     use super::*;
     use crane_model::paper::SimulationPlan;
     use crane_model::{DataSet, Run};
-    use crane_predictor::runs::narx_runs;
+    use crane_predictor::narx_runs;
     use mggp::narx::frols::fit_frols;
 
     /// The wrapped FROLS models are the fitted ones, each under its own output: scored by the
@@ -296,9 +293,9 @@ mod tests {
     #[test]
     fn wins_counts_runs_with_a_lower_theil() {
         let metrics = |theils: &[f64]| {
-            let per_run: Vec<mggp::narx::Metrics> = theils
+            let per_run: Vec<crane_predictor::Metrics> = theils
                 .iter()
-                .map(|&theil| mggp::narx::Metrics {
+                .map(|&theil| crane_predictor::Metrics {
                     mse: theil,
                     theil,
                     normalized_mse: theil,
@@ -309,7 +306,7 @@ mod tests {
             vec![StepMetrics {
                 steps: 10,
                 output: Output::Sway,
-                summary: mggp::narx::MetricsSummary::of(&per_run),
+                summary: crane_predictor::MetricsSummary::of(&per_run),
                 per_run,
             }]
         };

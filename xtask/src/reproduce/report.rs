@@ -125,7 +125,7 @@ pub(super) const TARGETS: [(&str, Output, usize, f64); 8] = [
 ];
 
 /// What joins the final fronts besides the evolved members, for the settings line.
-pub(super) fn candidates_phrase(c: &mggp::narx::identify::IdentifyConfig) -> String {
+pub(super) fn candidates_phrase(c: &crane_predictor::IdentifyConfig) -> String {
     match &c.frols_candidate {
         None => "no FROLS candidate in the final fronts".into(),
         Some(f) => format!(
@@ -265,7 +265,7 @@ pub(super) fn fmt_num(v: f64) -> String {
     }
 }
 
-pub(super) fn metric(m: &mggp::narx::Metrics, name: &str) -> f64 {
+pub(super) fn metric(m: &crane_predictor::Metrics, name: &str) -> f64 {
     if name == "theil" {
         m.theil
     } else {

@@ -594,7 +594,7 @@ pub(super) struct OutputFit {
 pub(super) fn progress_line<'a>(
     key: &'a str,
     what: &'a str,
-) -> impl FnMut(&crane_predictor::identify::Progress) + 'a {
+) -> impl FnMut(&crane_predictor::Progress) + 'a {
     let mut last = Instant::now();
     move |p| {
         if last.elapsed() > Duration::from_secs(5) || p.generation + 1 == p.generations {

@@ -7,9 +7,9 @@
 use std::path::Path;
 
 use crane_model::{DataSet, Run};
-use crane_predictor::identify::{evaluate, evaluate_with_bounds};
-use crane_predictor::model_file::{FORMAT_VERSION, training_bounds};
 use crane_predictor::{CraneModel, ModelFile, ModelKind, Output, StoredModel, TerminalConfig};
+use crane_predictor::{FORMAT_VERSION, training_bounds};
+use crane_predictor::{evaluate, evaluate_with_bounds};
 use gp_core::{Symbol, Tree};
 use mggp::narx::{DivergenceBounds, OutputBounds};
 

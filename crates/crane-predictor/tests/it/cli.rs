@@ -1153,7 +1153,7 @@ fn exported(model: &Path, output: &str) -> String {
 
 #[test]
 fn fit_frols_writes_the_library_baseline_that_every_subcommand_reads() {
-    use crane_predictor::identify::fit_frols_pair;
+    use crane_predictor::fit_frols_pair;
     use crane_predictor::{ModelFile, ModelKind, TerminalConfig};
     use mggp::narx::frols::{FrolsConfig, StopCriterion};
     let dir = tempfile::tempdir().unwrap();
@@ -1304,8 +1304,8 @@ fn fit_frols_writes_the_library_baseline_that_every_subcommand_reads() {
 
 #[test]
 fn fit_method_arx_stores_the_paper_baseline_coupled_or_not() {
-    use crane_predictor::identify::{arx_terminal_config, fit_arx_pair};
     use crane_predictor::{ModelFile, ModelKind};
+    use crane_predictor::{arx_terminal_config, fit_arx_pair};
     use mggp::narx::{ArxConfig, Coupling};
     let dir = tempfile::tempdir().unwrap();
     let (data, _) = small_set(dir.path());

@@ -4,12 +4,12 @@
 
 use crane_model::paper::SimulationPlan;
 use crane_model::{DataSet, Run};
-use crane_predictor::fit::{FitMethod, arx_model_file, fit_model_file};
-use crane_predictor::identify::{self, IdentifySettings};
-use crane_predictor::model_file::training_bounds;
-use crane_predictor::score::{evaluate_files, predict_files};
-use crane_predictor::terminals::Coupling;
+use crane_predictor::Coupling;
+use crane_predictor::IdentifySettings;
+use crane_predictor::training_bounds;
+use crane_predictor::{FitMethod, arx_model_file, fit_model_file};
 use crane_predictor::{ModelKind, Output};
+use crane_predictor::{evaluate_files, predict_files};
 use mggp::narx::ArxOrders;
 
 fn data() -> DataSet {
@@ -81,7 +81,7 @@ fn mggp_fits_record_their_fronts_and_seed() {
 }
 
 /// Two uncoupled files side by side predict what each predicts alone, and their scores are
-/// `identify::evaluate`'s when their lags agree.
+/// `crane_predictor::evaluate`'s when their lags agree.
 #[test]
 fn files_are_predicted_and_scored_side_by_side() {
     let set = data();
@@ -106,7 +106,7 @@ fn files_are_predicted_and_scored_side_by_side() {
     let scores = evaluate_files(&files, &test, &[10]).unwrap();
     for (file, score) in files.iter().zip(&scores) {
         let m = &file.models[0].model;
-        let alone = identify::evaluate(&[m], &file.terminal_config, &test, &[10]).unwrap();
+        let alone = crane_predictor::evaluate(&[m], &file.terminal_config, &test, &[10]).unwrap();
         assert_eq!(score.output, m.output());
         assert_eq!(
             score.summary.mean.theil.to_bits(),

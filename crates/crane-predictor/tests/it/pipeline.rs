@@ -2,9 +2,9 @@
 
 use crane_model::Run;
 use crane_model::paper::SimulationPlan;
-use crane_predictor::identify::{self, IdentifySettings, SelectionRule};
-use crane_predictor::runs::run_constants;
+use crane_predictor::run_constants;
 use crane_predictor::{History, Output, RealtimePredictor, TerminalConfig};
+use crane_predictor::{IdentifySettings, SelectionRule};
 use mggp::narx::{ArxOrders, StartSelection};
 
 fn plan() -> (Vec<Run>, Vec<Run>) {
@@ -47,7 +47,7 @@ fn identify_is_deterministic_at_any_thread_count_and_picks_by_the_rule() {
             .build()
             .unwrap()
             .install(|| {
-                identify::identify(&train[..4], &train[4..6], Output::Sway, &settings, None)
+                crane_predictor::identify(&train[..4], &train[4..6], Output::Sway, &settings, None)
                     .unwrap()
             })
     };
@@ -82,25 +82,25 @@ fn identify_is_deterministic_at_any_thread_count_and_picks_by_the_rule() {
     assert_eq!(a.timings.candidates + a.timings.reused, 20 * 4);
     assert!(a.timings.refined <= settings.identify.refine_per_generation * 4);
     // The knee rule returns a member of the front too.
-    assert!(identify::choose(&a.front, SelectionRule::Knee) < a.front.len());
+    assert!(crane_predictor::choose(&a.front, SelectionRule::Knee) < a.front.len());
     // The parsimonious rules: the simplest member within the tolerance of the lowest
     // validation error, the P-step Theil coefficient or the horizon MSE.
-    type Key = fn(&identify::FrontMember) -> f64;
+    type Key = fn(&crane_predictor::FrontMember) -> f64;
     let theil: Key = |m| m.validation_horizon_theil.unwrap();
     let mse: Key = |m| m.validation_horizon_mse.unwrap();
     for (rule, key, tolerance) in [
         (
             SelectionRule::Parsimonious,
             theil,
-            identify::PARSIMONY_TOLERANCE,
+            crane_predictor::PARSIMONY_TOLERANCE,
         ),
         (
             SelectionRule::ParsimoniousHorizonMse,
             mse,
-            identify::HORIZON_MSE_PARSIMONY_TOLERANCE,
+            crane_predictor::HORIZON_MSE_PARSIMONY_TOLERANCE,
         ),
     ] {
-        let p = identify::choose(&a.front, rule);
+        let p = crane_predictor::choose(&a.front, rule);
         let best = a.front.iter().map(key).fold(f64::INFINITY, f64::min);
         assert!(best.is_finite(), "{rule:?}");
         assert!(key(&a.front[p]) <= best * (1.0 + tolerance), "{rule:?}");
@@ -116,7 +116,7 @@ fn identify_is_deterministic_at_any_thread_count_and_picks_by_the_rule() {
             (&train[..4], m.horizon_theil),
             (&train[4..6], m.validation_horizon_theil.unwrap()),
         ] {
-            let table = identify::evaluate(
+            let table = crane_predictor::evaluate(
                 &[&m.model],
                 &settings.terminals,
                 runs,
@@ -137,10 +137,10 @@ fn arx_metrics_match_the_real_time_predictor_started_at_every_time() {
         nb: 2,
         nk: 1,
     };
-    let arx = identify::fit_arx(&train, Output::Position, orders).unwrap();
-    let terminals: TerminalConfig = identify::arx_terminals(orders);
+    let arx = crane_predictor::fit_arx(&train, Output::Position, orders).unwrap();
+    let terminals: TerminalConfig = crane_predictor::arx_terminals(orders);
     let k = 7;
-    let table = identify::evaluate(&[&arx], &terminals, &test[..1], &[k]).unwrap();
+    let table = crane_predictor::evaluate(&[&arx], &terminals, &test[..1], &[k]).unwrap();
     assert_eq!(table.len(), 1);
     let m = &table[0].summary.mean;
     assert!(m.r_squared > 0.9, "ARX position R² {}", m.r_squared);
@@ -177,18 +177,18 @@ fn bad_settings_and_runs_are_errors() {
     let (train, _) = plan();
     let mut s = fast();
     s.identify.horizon.horizon = 0;
-    assert!(identify::identify(&train[..2], &[], Output::Position, &s, None).is_err());
+    assert!(crane_predictor::identify(&train[..2], &[], Output::Position, &s, None).is_err());
     let mut s = fast();
     s.identify.mggp.population_size = 0;
-    assert!(identify::identify(&train[..2], &[], Output::Position, &s, None).is_err());
+    assert!(crane_predictor::identify(&train[..2], &[], Output::Position, &s, None).is_err());
     let mut bad = train[0].clone();
     bad.x.pop();
-    assert!(identify::identify(&[bad], &[], Output::Position, &fast(), None).is_err());
+    assert!(crane_predictor::identify(&[bad], &[], Output::Position, &fast(), None).is_err());
 }
 
 #[test]
 fn coupled_pair_feeds_back_both_outputs_and_is_deterministic() {
-    use crane_predictor::terminals::Coupling;
+    use crane_predictor::Coupling;
     let (train, test) = plan();
     let mut settings = fast();
     settings.terminals.coupling = Coupling::Coupled;
@@ -197,7 +197,7 @@ fn coupled_pair_feeds_back_both_outputs_and_is_deterministic() {
             .num_threads(threads)
             .build()
             .unwrap()
-            .install(|| identify::identify_pair(&train[..4], &[], &settings, None).unwrap())
+            .install(|| crane_predictor::identify_pair(&train[..4], &[], &settings, None).unwrap())
     };
     let a = run_with(1);
     let b = run_with(2);
@@ -213,12 +213,14 @@ fn coupled_pair_feeds_back_both_outputs_and_is_deterministic() {
     partner_settings.identify.frols_candidate = None;
     partner_settings.identify.frols_hybrids = 0;
     let first =
-        identify::identify(&train[..4], &[], Output::Position, &partner_settings, None).unwrap();
+        crane_predictor::identify(&train[..4], &[], Output::Position, &partner_settings, None)
+            .unwrap();
     assert_eq!(
         a.sway.partner.as_ref().unwrap().genes(),
         first.chosen().model.genes()
     );
-    let linear = identify::linear_model(&train[..4], Output::Sway, &settings.terminals).unwrap();
+    let linear =
+        crane_predictor::linear_model(&train[..4], Output::Sway, &settings.terminals).unwrap();
     assert_eq!(first.partner.as_ref().unwrap().genes(), linear.genes());
     // The final position front was scored with sway's evolved choice (the chosen member
     // unless FROLS or a hybrid was chosen), the joint polish pairs the chosen members.
@@ -239,8 +241,8 @@ fn coupled_pair_feeds_back_both_outputs_and_is_deterministic() {
     assert_eq!(a.models[0].output(), Output::Position);
     // The joint polish weighs each output by its own error before it: the sum of the
     // outputs' relative errors does not rise (on the polish starts, all of them here).
-    let spec = crane_predictor::runs::narx_spec(&settings.terminals).unwrap();
-    let runs = crane_predictor::runs::narx_runs(&train[..4], &settings.terminals).unwrap();
+    let spec = crane_predictor::narx_spec(&settings.terminals).unwrap();
+    let runs = crane_predictor::narx_runs(&train[..4], &settings.terminals).unwrap();
     let config = mggp::narx::HorizonConfig {
         horizon: settings.horizon(),
         ..mggp::narx::HorizonConfig::default()
@@ -258,7 +260,7 @@ fn coupled_pair_feeds_back_both_outputs_and_is_deterministic() {
     assert!(relative <= 2.0 + 1e-9, "{before:?} -> {after:?}");
     // The pair is predicted jointly; either model alone is not a predictor when it reads
     // the other output.
-    let table = identify::evaluate(
+    let table = crane_predictor::evaluate(
         &[&a.models[0], &a.models[1]],
         &settings.terminals,
         &test[..1],
@@ -268,16 +270,16 @@ fn coupled_pair_feeds_back_both_outputs_and_is_deterministic() {
     assert_eq!(table.len(), 2);
     assert!(table.iter().all(|m| m.summary.mean.theil.is_finite()));
     let reads_other = a.models[1].outputs_read().contains(&Output::Position);
-    let alone = identify::evaluate(&[&a.models[1]], &settings.terminals, &test[..1], &[5]);
+    let alone = crane_predictor::evaluate(&[&a.models[1]], &settings.terminals, &test[..1], &[5]);
     assert_eq!(alone.is_err(), reads_other);
 }
 
 #[test]
 fn partners_must_match_the_coupling() {
-    use crane_predictor::terminals::Coupling;
+    use crane_predictor::Coupling;
     let (train, _) = plan();
     let uncoupled = fast();
-    let x = identify::fit_arx(
+    let x = crane_predictor::fit_arx(
         &train[..2],
         Output::Position,
         ArxOrders {
@@ -287,17 +289,31 @@ fn partners_must_match_the_coupling() {
         },
     )
     .unwrap();
-    let e =
-        identify::identify_with_partner(&train[..2], &[], Output::Sway, Some(&x), &uncoupled, None)
-            .unwrap_err();
+    let e = crane_predictor::identify_with_partner(
+        &train[..2],
+        &[],
+        Output::Sway,
+        Some(&x),
+        &uncoupled,
+        None,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("no partner"), "{e}");
     let mut coupled = fast();
     coupled.terminals.coupling = Coupling::Coupled;
-    let e = identify::identify_with_partner(&train[..2], &[], Output::Sway, None, &coupled, None)
-        .unwrap_err();
+    let e = crane_predictor::identify_with_partner(
+        &train[..2],
+        &[],
+        Output::Sway,
+        None,
+        &coupled,
+        None,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("needs a partner"), "{e}");
-    let alpha = identify::linear_model(&train[..2], Output::Sway, &coupled.terminals).unwrap();
-    let e = identify::identify_with_partner(
+    let alpha =
+        crane_predictor::linear_model(&train[..2], Output::Sway, &coupled.terminals).unwrap();
+    let e = crane_predictor::identify_with_partner(
         &train[..2],
         &[],
         Output::Sway,
@@ -308,9 +324,15 @@ fn partners_must_match_the_coupling() {
     .unwrap_err();
     assert!(e.to_string().contains("must predict the position"), "{e}");
     // An ARX partner has other terminals than the coupled set.
-    let e =
-        identify::identify_with_partner(&train[..2], &[], Output::Sway, Some(&x), &coupled, None)
-            .unwrap_err();
+    let e = crane_predictor::identify_with_partner(
+        &train[..2],
+        &[],
+        Output::Sway,
+        Some(&x),
+        &coupled,
+        None,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("terminals differ"), "{e}");
 }
 
@@ -320,9 +342,9 @@ fn coupled_arx_sees_both_outputs_and_matches_the_uncoupled_fit_when_uncoupled() 
     let (train, test) = plan();
     let paper = ArxConfig::paper();
     // The pair with the paper's (uncoupled) configuration is `fit_arx` for each output.
-    let [x, a] = identify::fit_arx_pair(&train, &paper).unwrap();
-    let x1 = identify::fit_arx(&train, Output::Position, paper.orders).unwrap();
-    let a1 = identify::fit_arx(&train, Output::Sway, paper.orders).unwrap();
+    let [x, a] = crane_predictor::fit_arx_pair(&train, &paper).unwrap();
+    let x1 = crane_predictor::fit_arx(&train, Output::Position, paper.orders).unwrap();
+    let a1 = crane_predictor::fit_arx(&train, Output::Sway, paper.orders).unwrap();
     assert_eq!(x.weights(), x1.weights());
     assert_eq!(a.weights(), a1.weights());
     // Coupled: the sway model reads x lags, so only the pair is a predictor.
@@ -330,18 +352,18 @@ fn coupled_arx_sees_both_outputs_and_matches_the_uncoupled_fit_when_uncoupled() 
         coupling: Coupling::Coupled,
         ..paper
     };
-    let [cx, ca] = identify::fit_arx_pair(&train, &coupled).unwrap();
+    let [cx, ca] = crane_predictor::fit_arx_pair(&train, &coupled).unwrap();
     assert!(ca.outputs_read().contains(&Output::Position));
-    let terminals = identify::arx_terminal_config(&coupled);
-    assert!(identify::evaluate(&[&ca], &terminals, &test, &[10]).is_err());
-    let table = identify::evaluate(&[&cx, &ca], &terminals, &test, &[10]).unwrap();
+    let terminals = crane_predictor::arx_terminal_config(&coupled);
+    assert!(crane_predictor::evaluate(&[&ca], &terminals, &test, &[10]).is_err());
+    let table = crane_predictor::evaluate(&[&cx, &ca], &terminals, &test, &[10]).unwrap();
     assert!(table.iter().all(|m| m.summary.mean.theil.is_finite()));
 }
 
 #[test]
 fn balanced_run_weights_equalise_the_reference_error_and_change_the_objective() {
-    use crane_predictor::identify::{RunWeighting, arx_terminals, run_weights};
-    use crane_predictor::runs::{narx_runs, narx_spec};
+    use crane_predictor::{RunWeighting, arx_terminals, run_weights};
+    use crane_predictor::{narx_runs, narx_spec};
     use mggp::narx::{HorizonConfig, HorizonObjective};
     let (train, test) = plan();
     let terminals = TerminalConfig::simulation();
@@ -353,7 +375,7 @@ fn balanced_run_weights_equalise_the_reference_error_and_change_the_objective() 
         // that leaves fewer than half the runs effective.
         let orders = mggp::narx::identify::reference_arx_orders(&narx_spec(&terminals).unwrap());
         assert_eq!((orders.na, orders.nb, orders.nk), (2, 2, 1));
-        let reference = identify::fit_arx(&train, output, orders).unwrap();
+        let reference = crane_predictor::fit_arx(&train, output, orders).unwrap();
         let tc = arx_terminals(orders);
         let spec = narx_spec(&tc).unwrap();
         let errors: Vec<f64> = test
@@ -364,7 +386,7 @@ fn balanced_run_weights_equalise_the_reference_error_and_change_the_objective() 
                     horizon: 5,
                     ..HorizonConfig::default()
                 };
-                let ch = crane_predictor::runs::channel(output);
+                let ch = crane_predictor::channel(output);
                 let obj =
                     HorizonObjective::new(&spec, &one, ch, reference.model(), &config).unwrap();
                 obj.cost(&reference.model().parameters())
@@ -384,7 +406,7 @@ fn balanced_run_weights_equalise_the_reference_error_and_change_the_objective() 
     }
     // Coupled, the reference is the coupled ARX pair iterated jointly: other weights.
     let coupled = TerminalConfig {
-        coupling: crane_predictor::terminals::Coupling::Coupled,
+        coupling: crane_predictor::Coupling::Coupled,
         ..TerminalConfig::simulation()
     };
     let wc = run_weights(&train, &test, Output::Sway, &coupled, 5).unwrap();
@@ -398,10 +420,10 @@ fn balanced_run_weights_equalise_the_reference_error_and_change_the_objective() 
     // both are deterministic.
     let mut s = fast();
     s.set_run_weighting(RunWeighting::Pooled);
-    let pooled = identify::identify(&train, &test, Output::Position, &s, None).unwrap();
+    let pooled = crane_predictor::identify(&train, &test, Output::Position, &s, None).unwrap();
     s.set_run_weighting(RunWeighting::Balanced);
-    let balanced = identify::identify(&train, &test, Output::Position, &s, None).unwrap();
-    let again = identify::identify(&train, &test, Output::Position, &s, None).unwrap();
+    let balanced = crane_predictor::identify(&train, &test, Output::Position, &s, None).unwrap();
+    let again = crane_predictor::identify(&train, &test, Output::Position, &s, None).unwrap();
     assert_eq!(
         balanced.chosen().model.weights(),
         again.chosen().model.weights()

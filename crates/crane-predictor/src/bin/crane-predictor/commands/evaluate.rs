@@ -26,7 +26,7 @@ pub struct Args {
     steps: Vec<usize>,
 }
 
-/// Scores every model of the files ([`crane_predictor::score::evaluate_files`]) and prints
+/// Scores every model of the files ([`crane_predictor::evaluate_files`]) and prints
 /// the table; the runs whose prediction diverged are named on standard error.
 pub fn exec(args: Args) -> Result<()> {
     for &k in &args.steps {
@@ -54,7 +54,7 @@ pub fn exec(args: Args) -> Result<()> {
                 .join(", ")
         );
     }
-    let table = crane_predictor::score::evaluate_files(&files, &runs, &args.steps)?;
+    let table = crane_predictor::evaluate_files(&files, &runs, &args.steps)?;
     println!(
         "output    steps   Theil (NMSE)          normalised MSE        R²                    FIT %           diverged"
     );

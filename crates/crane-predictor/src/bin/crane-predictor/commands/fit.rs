@@ -9,8 +9,8 @@ use anyhow::{Result, bail};
 use clap::ValueEnum;
 use crane_model::Run;
 use crane_predictor::Output;
-use crane_predictor::fit::{CraneFit, FitMethod, arx_model_file, fit_model_file};
-use crane_predictor::identify::{self, IdentifySettings, Progress};
+use crane_predictor::{CraneFit, FitMethod, arx_model_file, fit_model_file};
+use crane_predictor::{IdentifySettings, Progress};
 use indicatif::{ProgressBar, ProgressStyle};
 use mggp::narx::ArxOrders;
 use mggp::narx::frols::StopCriterion;
@@ -219,12 +219,12 @@ fn settings(args: &Args) -> Result<IdentifySettings> {
     }
     if let Some(w) = args.run_weighting {
         s.set_run_weighting(match w {
-            Weighting::Balanced => identify::RunWeighting::Balanced,
-            Weighting::Pooled => identify::RunWeighting::Pooled,
+            Weighting::Balanced => crane_predictor::RunWeighting::Balanced,
+            Weighting::Pooled => crane_predictor::RunWeighting::Pooled,
         });
     }
     if args.coupled {
-        s.terminals.coupling = crane_predictor::terminals::Coupling::Coupled;
+        s.terminals.coupling = crane_predictor::Coupling::Coupled;
     }
     let sizes = [
         (
@@ -428,7 +428,7 @@ fn criterion_name(c: StopCriterion) -> String {
 /// ([`narx::cli::front_table`]): complexity, the one-step MSE (by default only without
 /// validation runs), horizon MSE, P-step Theil and, with validation runs, their horizon MSE
 /// and P-step Theil.
-fn table(r: &identify::Identified, style: TableStyle) -> String {
+fn table(r: &crane_predictor::Identified, style: TableStyle) -> String {
     let f = &r.front;
     let validation = f
         .iter()
@@ -533,7 +533,7 @@ mod tests {
 
     /// A front of `members` sway models `alpha(k) = b + w·alpha(k-1) + …` with `genes` genes
     /// and the given scores, the last one chosen.
-    fn front(members: &[Member]) -> identify::Identified {
+    fn front(members: &[Member]) -> crane_predictor::Identified {
         use crane_predictor::TerminalConfig;
         use gp_core::{Symbol, Tree};
         let config = TerminalConfig::simulation();
@@ -552,7 +552,7 @@ mod tests {
                         vec![w; genes],
                     )
                     .unwrap();
-                    identify::FrontMember {
+                    crane_predictor::FrontMember {
                         model,
                         complexity,
                         one_step_mse: one,
@@ -567,7 +567,7 @@ mod tests {
                 },
             )
             .collect::<Vec<_>>();
-        identify::Identified {
+        crane_predictor::Identified {
             output: Output::Sway,
             chosen: front.len() - 1,
             front,

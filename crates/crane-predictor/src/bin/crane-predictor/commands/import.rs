@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use anyhow::{Context as _, Result, bail};
-use crane_predictor::import::{CsvImport, MAX_TS_TOLERANCE, SampleTime, import_csv};
+use crane_predictor::{CsvImport, MAX_TS_TOLERANCE, SampleTime, import_csv};
 use narx::check_output;
 
 use super::check_positive;
@@ -26,7 +26,7 @@ pub struct Args {
     #[arg(long, conflicts_with_all = ["t_column", "ts_tolerance"])]
     ts: Option<f64>,
     /// Relative tolerance of each time step around the median step; below 0.5.
-    #[arg(long, default_value_t = crane_predictor::import::DEFAULT_TS_TOLERANCE)]
+    #[arg(long, default_value_t = crane_predictor::DEFAULT_TS_TOLERANCE)]
     ts_tolerance: f64,
     /// Column of the time stamps in s.
     #[arg(long, default_value = "t")]

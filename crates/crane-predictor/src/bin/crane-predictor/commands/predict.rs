@@ -29,7 +29,7 @@ pub struct Args {
 }
 
 /// Checks the flags and the output before reading, predicts the run with every file
-/// ([`crane_predictor::score::predict_files`]) and writes the CSV; a diverged prediction is
+/// ([`crane_predictor::predict_files`]) and writes the CSV; a diverged prediction is
 /// `NaN` in the file and said on standard error.
 pub fn exec(args: Args) -> Result<()> {
     let steps = args.steps;
@@ -43,7 +43,7 @@ pub fn exec(args: Args) -> Result<()> {
     check_output("--out", &args.out, &inputs)?;
     let files = super::load_models(&args.model)?;
     let run = Run::load(&args.run)?;
-    let prediction = crane_predictor::score::predict_files(&files, &run, steps)?;
+    let prediction = crane_predictor::predict_files(&files, &run, steps)?;
     write_atomic(&args.out, &prediction.csv)?;
     // A diverged prediction is NaN in the file; say so rather than leave it to be found.
     for d in &prediction.diverged {
