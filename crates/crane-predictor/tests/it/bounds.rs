@@ -13,6 +13,7 @@ use crane_predictor::{evaluate, evaluate_with_bounds};
 use gp_core::{Symbol, Tree};
 use mggp::narx::{DivergenceBounds, OutputBounds};
 
+use crate::bin::as_version_1;
 use crate::util::{CRANE, evaluate_args, ok_stderr, predict_args, s, small_set, tiny_fit_args};
 
 /// A sway model `alpha(k) = weight·alpha(k-1)` of the simulation terminal set.
@@ -54,16 +55,6 @@ fn bounds(pairs: &[(f64, f64)]) -> DivergenceBounds {
             .collect(),
     )
     .unwrap()
-}
-
-/// The JSON of `text` as a version-1 file: no `divergence_bounds` (nor the later
-/// `divergence_factor`), version 1.
-fn as_version_1(text: &str) -> String {
-    let mut v: serde_json::Value = serde_json::from_str(text).unwrap();
-    v.as_object_mut().unwrap().remove("divergence_bounds");
-    v.as_object_mut().unwrap().remove("divergence_factor");
-    v["version"] = 1.into();
-    serde_json::to_string_pretty(&v).unwrap()
 }
 
 #[test]

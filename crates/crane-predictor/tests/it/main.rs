@@ -1,5 +1,7 @@
 //! Integration tests of crane-predictor (one test binary, modules beside it).
 
+#[path = "../../../narx/tests/it/bin.rs"]
+mod bin;
 mod bounds;
 mod cli;
 mod common;

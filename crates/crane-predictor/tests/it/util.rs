@@ -2,87 +2,11 @@
 //! data written for it.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-/// A built binary of this crate.
-#[derive(Clone, Copy)]
-pub struct Bin(&'static str);
+pub use crate::bin::{Bin, fixture, ok_stderr, s};
 
 /// The `crane-predictor` binary.
-pub const CRANE: Bin = Bin(env!("CARGO_BIN_EXE_crane-predictor"));
-
-impl Bin {
-    /// The binary as a command, logging warnings only (whatever `RUST_LOG` the tests see).
-    pub fn command(self) -> Command {
-        let mut c = Command::new(self.0);
-        c.env("RUST_LOG", "warn");
-        c
-    }
-
-    /// Runs it with `args`.
-    pub fn run(self, args: &[&str]) -> Output {
-        self.command().args(args).output().expect("the binary runs")
-    }
-
-    /// Runs it with `args` in the folder `dir`.
-    pub fn run_in(self, dir: &Path, args: &[&str]) -> Output {
-        self.command()
-            .args(args)
-            .current_dir(dir)
-            .output()
-            .expect("the binary runs")
-    }
-
-    /// Runs it and expects success; its standard output.
-    #[track_caller]
-    pub fn ok(self, args: &[&str]) -> String {
-        let o = self.run(args);
-        assert!(
-            o.status.success(),
-            "{args:?} failed:\n{}",
-            String::from_utf8_lossy(&o.stderr)
-        );
-        String::from_utf8(o.stdout).unwrap()
-    }
-
-    /// Runs it and expects a failure with an error; its standard error.
-    #[track_caller]
-    pub fn fails(self, args: &[&str]) -> String {
-        let o = self.run(args);
-        assert!(!o.status.success(), "{args:?} should fail");
-        let err = String::from_utf8(o.stderr).unwrap();
-        assert!(err.starts_with("error"), "{err}");
-        err
-    }
-
-    /// Fails with one clear error (no panic) whose text contains `needle`.
-    #[track_caller]
-    pub fn fails_with(self, args: &[&str], needle: &str) {
-        let e = self.fails(args);
-        assert!(e.contains(needle), "{args:?}: expected {needle:?} in\n{e}");
-        assert!(!e.contains("panicked"), "{e}");
-    }
-}
-
-/// Expects a finished run to have succeeded; its standard error.
-#[track_caller]
-pub fn ok_stderr(o: Output) -> String {
-    let e = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert!(o.status.success(), "{e}");
-    e
-}
-
-/// A path as an argument (the tests' paths are UTF-8).
-pub fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-/// A file or folder of the workspace's `fixtures/`.
-pub fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../fixtures")
-        .join(name)
-}
+pub const CRANE: Bin = Bin::new(env!("CARGO_BIN_EXE_crane-predictor"));
 
 /// The arguments of a `crane-predictor evaluate` of `model` on the data set `data`, `steps`
 /// ahead.

@@ -7,17 +7,8 @@ use std::path::Path;
 
 use narx::{NARX_FORMAT_VERSION, NarxModelFile};
 
+use crate::bin::as_version_1;
 use crate::util::{NARX, narx_fit_args, ok_stderr, s, sine_data};
-
-/// The JSON of `text` as a version-1 file: no `divergence_bounds` (nor the later
-/// `divergence_factor`), version 1.
-fn as_version_1(text: &str) -> String {
-    let mut v: serde_json::Value = serde_json::from_str(text).unwrap();
-    v.as_object_mut().unwrap().remove("divergence_bounds");
-    v.as_object_mut().unwrap().remove("divergence_factor");
-    v["version"] = 1.into();
-    serde_json::to_string_pretty(&v).unwrap()
-}
 
 #[test]
 fn narx_files_round_trip_their_bounds_bit_for_bit() {

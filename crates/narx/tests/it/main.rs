@@ -1,5 +1,6 @@
 //! Integration tests of narx (one test binary, modules beside it).
 
+mod bin;
 mod bounds;
 mod cli;
 mod fit;
