@@ -81,7 +81,7 @@ pub struct MggpConfig {
     pub lag_expansion: f64,
     /// The complexity objective.
     pub complexity: ComplexityMeasure,
-    /// Master seed of every random stream of the run.
+    /// Master seed of every random stream of the run (default 1, the command lines' too).
     pub seed: u64,
     /// The coefficient local search of every new individual's constants
     /// ([`LocalSearch`]; off by default).
@@ -106,7 +106,7 @@ impl Default for MggpConfig {
             reproduction: 0.0,
             lag_expansion: 0.0,
             complexity: ComplexityMeasure::Nodes,
-            seed: 0,
+            seed: 1,
             local_search: LocalSearch::default(),
         }
     }
