@@ -49,4 +49,4 @@ pub use error::MggpError;
 pub use fitness::{Candidate, Evaluation, Fitness, OneStepMse};
 pub use local_search::{DEFAULT_LOCAL_SEARCH_ROWS, LocalSearch};
 pub use model::Model;
-pub use weights::{CONSTANT_RTOL, LsFit, RANK_RTOL, SEMI_NORMAL_MIN_DIAG, least_squares};
+pub use weights::{BlockLeastSquares, CONSTANT_RTOL, LsFit, RANK_RTOL, least_squares};

@@ -1,34 +1,46 @@
-//! Least-squares weights of a multi-gene model (eq. 2 of the paper): corrected semi-normal
-//! equations when well conditioned, Householder QR on `faer` otherwise.
+//! Least-squares weights of a multi-gene model (eq. 2 of the paper) from the Householder
+//! triangle of `[1 G y]`, accumulated row block by row block, in memory that does not depend
+//! on the number of rows.
 //!
-//! The model is `ŷ = θ0 + Σ θi·Gi` (eq. 1). The bias column is removed by centring: with
-//! `x̃i = (Gi − mean(Gi)) / si` (`si` the norm of the centred column) and `ỹ = y − mean(y)`,
-//! the weights of the centred, unit-norm problem `min ‖X̃β − ỹ‖` give `θi = βi / si` and
-//! `θ0 = mean(y) − Σ θi·mean(Gi)`, the same minimiser as the problem with an explicit column
-//! of ones, but better conditioned and with rank decisions independent of column scale.
+//! The model is `ŷ = θ0 + Σ θi·Gi` (eq. 1). Rows of `[1, G1 … Gn, y]` are merged into the
+//! upper-triangular `R` of a Householder QR ([`linalg::Triangle`]: groups of rows merged by
+//! reflections, `O((n+2)²)` memory, the same bits on every CPU). Everything the fit needs is
+//! in `R`, no second pass over the data:
 //!
-//! Two solvers, one answer. The fast path forms the Gram matrix `X̃ᵀX̃` of the unit columns
-//! (one matrix product), factors it by Cholesky and solves the *corrected* semi-normal
-//! equations: two residual corrections bring the solution to the accuracy of a QR solution
-//! while `X̃` is well conditioned (Björck 1996, §2.6.5). It is used only when every
-//! diagonal entry of the Cholesky factor (the norm of a unit column's part orthogonal to the
-//! columns before it) is at least [`SEMI_NORMAL_MIN_DIAG`]; otherwise faer's column-pivoted
-//! Householder QR of `X̃` solves the problem. On 24 000 rows and 8 genes the fast path takes
-//! 1.0 ms against 5.6 ms for the QR path (3.5 ms for nearly collinear genes), which matters
-//! because every new individual of every generation needs it.
+//! - the first reflector maps the column of ones onto `R[0,0] = ±√m`, so `R[0,j] / R[0,0]` is
+//!   the mean of column `j`, and rows `1..` of `R` are the triangle of the *centred* columns
+//!   (the bias is removed by centring, as with an explicit column of ones);
+//! - a column's raw norm is that of `R[0..=j, j]`, its centred norm `sⱼ` that of
+//!   `R[1..=j, j]`: a column whose centred norm is at most [`CONSTANT_RTOL`] times its raw
+//!   norm is constant and dropped;
+//! - the centred, unit-scaled problem `min ‖X̃β − ỹ‖` (`x̃ⱼ = (Gⱼ − mean)/sⱼ`) has the same
+//!   minimiser as `min ‖M·β − z‖` with `M` the kept columns of rows `1..` of `R` divided by
+//!   their `sⱼ` and `z` the same rows of `y`'s column (`Q` is orthogonal). `M` is at most
+//!   `(n+1) × n`: its column-pivoted QR ([`linalg::pivoted_qr`]) decides the rank on
+//!   purpose, `|R_kk| > RANK_RTOL·|R_00|` ([`RANK_RTOL`]), and the trailing pivoted columns
+//!   depend on the leading ones and get weight 0 (the basic solution of Golub & Van Loan,
+//!   *Matrix Computations*, 4th ed., §5.5.6);
+//! - `θⱼ = βⱼ / sⱼ`, `θ0 = mean(y) − Σ θⱼ·mean(Gⱼ)`, and the residual sum of squares is the
+//!   squared norm of `z`'s entries from the rank on (after the pivoted QR's reflections), so
+//!   the MSE needs no pass over the rows either.
 //!
-//! Rank deficiency is decided on purpose, not left to round-off: in the Householder path,
-//! faer's column-pivoted QR does not truncate, so the numerical rank is the number of leading
-//! diagonal entries of `R` with `|R_kk| > RANK_RTOL·|R_00|` ([`RANK_RTOL`]); the trailing
-//! pivoted columns depend on the leading ones and get weight 0.
+//! A Householder QR is backward stable: the weights are as accurate as those of a QR of the
+//! whole centred matrix, also for nearly collinear genes, at one pass over the rows (on 24 000
+//! rows and 8 genes about 15 ns per row with AVX2, against 42 ns for the earlier corrected
+//! semi-normal equations and 233 ns for the earlier QR fallback, which needed the whole matrix
+//! in memory).
+//!
+//! **Non-finite columns.** A NaN or an infinity in a gene column would poison the columns
+//! after it in `R`; such a column gets weight 0 and the fit is made without it:
+//! [`least_squares`] screens the columns first, [`BlockLeastSquares`] (rows arriving in
+//! blocks, e.g. gene outputs evaluated block by block) notices it at the end and asks for the
+//! rows once more without it. The result is the same bits either way.
 
-use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::householder;
-use faer::{Conj, Mat, Par};
+use linalg::{Triangle, pivoted_qr, solve_upper};
 use serde::{Deserialize, Serialize};
 
 /// Relative tolerance of the rank decision: after centring and scaling every gene column to
-/// unit norm, pivot `k` of the column-pivoted QR (the robust path) counts as independent when
+/// unit norm, pivot `k` of the column-pivoted QR counts as independent when
 /// `|R_kk| > RANK_RTOL·|R_00|`. A column whose component orthogonal to the earlier pivots is
 /// smaller than this fraction of its own norm would get a weight amplified by more than
 /// `1/RANK_RTOL`: such genes are numerical artefacts, not structure. The value sits well above
@@ -36,15 +48,9 @@ use serde::{Deserialize, Serialize};
 /// below any collinearity worth keeping.
 pub const RANK_RTOL: f64 = 1e-10;
 
-/// Smallest diagonal entry of the Cholesky factor of the unit-column Gram matrix for which
-/// [`least_squares`] uses the semi-normal equations: below it (a column whose part orthogonal
-/// to the earlier ones is under 1e-5 of its norm, i.e. a condition number above about 1e5)
-/// the Gram matrix has lost too many digits and the Householder QR decides instead.
-pub const SEMI_NORMAL_MIN_DIAG: f64 = 1e-5;
-
 /// Relative tolerance for a constant gene: a column whose centred norm is at most
 /// `CONSTANT_RTOL` times its raw norm (or which is all zeros) carries no information beyond
-/// the bias and is dropped before the QR.
+/// the bias and is dropped.
 pub const CONSTANT_RTOL: f64 = 1e-12;
 
 /// The result of [`least_squares`].
@@ -57,22 +63,35 @@ pub struct LsFit {
     pub weights: Vec<f64>,
     /// Numerical rank of the centred gene matrix (the number of genes kept).
     pub rank: usize,
-    /// Mean squared one-step residual `mean((y − ŷ)²)`; `f64::INFINITY` when it cannot be
-    /// computed (non-finite `y`, no rows, or an overflowing prediction).
+    /// Mean squared one-step residual `mean((y − ŷ)²)` of the least-squares solution (from
+    /// the triangle, see the module docs); `f64::INFINITY` when it cannot be computed
+    /// (non-finite `y`, no rows, or sums that overflow).
     pub mse: f64,
     /// Indices of the gene columns that got weight 0, ascending: non-finite, constant, or
     /// linearly dependent on the kept ones.
     pub dropped: Vec<usize>,
 }
 
-/// Least-squares bias and weights of `y ≈ θ0 + Σ θi·gene_columns[i]` (see the module docs for
-/// the two solvers).
+impl LsFit {
+    /// Every gene dropped, bias 0, infinite MSE.
+    fn nothing(genes: usize) -> LsFit {
+        LsFit {
+            bias: 0.0,
+            weights: vec![0.0; genes],
+            rank: 0,
+            mse: f64::INFINITY,
+            dropped: (0..genes).collect(),
+        }
+    }
+}
+
+/// Least-squares bias and weights of `y ≈ θ0 + Σ θi·gene_columns[i]` (see the module docs).
 ///
 /// Gene columns with a NaN or infinite entry, constant columns ([`CONSTANT_RTOL`]) and
 /// columns dependent on the others ([`RANK_RTOL`]) get weight 0 and are listed in
 /// [`LsFit::dropped`]. No weight is ever NaN or infinite. When `y` has a non-finite entry or
-/// there are no rows, every gene is dropped, the bias is 0 and the MSE is infinite. Faer runs
-/// sequentially here: callers parallelise over individuals.
+/// there are no rows, every gene is dropped, the bias is 0 and the MSE is infinite. The result
+/// is bit for bit that of [`BlockLeastSquares`] fed the same rows in any blocks, on any CPU.
 ///
 /// # Panics
 /// If a gene column's length differs from `y.len()`.
@@ -93,7 +112,6 @@ pub struct LsFit {
 #[track_caller]
 pub fn least_squares(gene_columns: &[&[f64]], y: &[f64]) -> LsFit {
     let m = y.len();
-    let n = gene_columns.len();
     for (i, c) in gene_columns.iter().enumerate() {
         assert_eq!(
             c.len(),
@@ -102,272 +120,267 @@ pub fn least_squares(gene_columns: &[&[f64]], y: &[f64]) -> LsFit {
             c.len()
         );
     }
-    let all_dropped = || LsFit {
-        bias: 0.0,
-        weights: vec![0.0; n],
-        rank: 0,
-        mse: f64::INFINITY,
-        dropped: (0..n).collect(),
-    };
-    if m == 0 || !y.iter().all(|v| v.is_finite()) {
-        return all_dropped();
-    }
-    let y_mean = mean(y);
-    if !y_mean.is_finite() {
-        return all_dropped();
-    }
-
-    // Screen columns: finite and not constant. `kept` holds (column, mean, scale).
-    let mut kept: Vec<(usize, f64, f64)> = Vec::with_capacity(n);
+    let mut ls = BlockLeastSquares::new(gene_columns.len());
+    // The columns [`BlockLeastSquares`] would find non-finite after a first pass.
     for (i, c) in gene_columns.iter().enumerate() {
-        if let Some((mu, centred, raw)) = moments(c)
-            && centred > CONSTANT_RTOL * raw
-        {
-            kept.push((i, mu, centred));
-        }
-    }
-
-    let mut weights = vec![0.0; n];
-    let mut used = vec![false; n];
-    if !kept.is_empty() {
-        let mut x = Mat::<f64>::zeros(m, kept.len());
-        for (j, &(i, mu, s)) in kept.iter().enumerate() {
-            let inv = 1.0 / s;
-            for (dst, v) in x.col_as_slice_mut(j).iter_mut().zip(gene_columns[i].iter()) {
-                *dst = (v - mu) * inv;
-            }
-        }
-        let yc: Vec<f64> = y.iter().map(|v| v - y_mean).collect();
-        let beta = semi_normal(&x, &yc).unwrap_or_else(|| householder(&x, &yc));
-        for (&(i, _, s), b) in kept.iter().zip(&beta) {
-            let Some(b) = b else { continue };
-            let w = b / s;
-            // A non-finite weight cannot come out of a well-decided rank, but never let one
-            // through: the gene is dropped instead.
-            if w.is_finite() {
-                weights[i] = w;
-                used[i] = true;
-            }
-        }
-    }
-    let bias_raw = y_mean - kept.iter().map(|&(i, mu, _)| weights[i] * mu).sum::<f64>();
-    let bias = if bias_raw.is_finite() { bias_raw } else { 0.0 };
-    let dropped: Vec<usize> = (0..n).filter(|&i| !used[i]).collect();
-    let rank = n - dropped.len();
-    let mse = residual_mse(gene_columns, &weights, bias, y);
-    LsFit {
-        bias,
-        weights,
-        rank,
-        mse,
-        dropped,
-    }
-}
-
-/// The fast path: corrected semi-normal equations (Björck, *Numerical Methods for Least
-/// Squares Problems*, §2.6.5). `R` is the Cholesky factor of the Gram matrix `X̃ᵀX̃`; the
-/// solution of `RᵀR β = X̃ᵀỹ` is corrected twice with the residual (`RᵀR δ = X̃ᵀ(ỹ − X̃β)`),
-/// which brings it to the accuracy of a QR solution while `X̃` is well conditioned. `None`
-/// (use [`householder`]) when a diagonal entry of `R`, the norm of a unit column's part
-/// orthogonal to the columns before it, falls below [`SEMI_NORMAL_MIN_DIAG`]: then the
-/// problem is too ill-conditioned for the Gram matrix, or rank-deficient.
-fn semi_normal(x: &Mat<f64>, y: &[f64]) -> Option<Vec<Option<f64>>> {
-    let k = x.ncols();
-    let gram = x.transpose() * x;
-    // Cholesky, upper: gram = RᵀR, stored row-major in `r`.
-    let mut r = vec![0.0; k * k];
-    for j in 0..k {
-        let mut d = gram[(j, j)];
-        for p in 0..j {
-            d -= r[p * k + j] * r[p * k + j];
-        }
-        if !(d.is_finite() && d > SEMI_NORMAL_MIN_DIAG * SEMI_NORMAL_MIN_DIAG) {
-            return None;
-        }
-        let d = d.sqrt();
-        r[j * k + j] = d;
-        for c in j + 1..k {
-            let mut v = gram[(j, c)];
-            for p in 0..j {
-                v -= r[p * k + j] * r[p * k + c];
-            }
-            r[j * k + c] = v / d;
-        }
-    }
-    let solve = |rhs: &mut [f64]| {
-        // Rᵀ z = rhs, then R β = z.
-        for i in 0..k {
-            let mut v = rhs[i];
-            for p in 0..i {
-                v -= r[p * k + i] * rhs[p];
-            }
-            rhs[i] = v / r[i * k + i];
-        }
-        for i in (0..k).rev() {
-            let mut v = rhs[i];
-            for c in i + 1..k {
-                v -= r[i * k + c] * rhs[c];
-            }
-            rhs[i] = v / r[i * k + i];
-        }
-    };
-    let xt_times = |v: &[f64]| -> Vec<f64> {
-        (0..k)
-            .map(|j| x.col_as_slice(j).iter().zip(v).map(|(a, b)| a * b).sum())
-            .collect()
-    };
-    let mut beta = xt_times(y);
-    solve(&mut beta);
-    let mut resid = vec![0.0; y.len()];
-    for _ in 0..2 {
-        resid.copy_from_slice(y);
-        for (j, b) in beta.iter().enumerate() {
-            for (e, v) in resid.iter_mut().zip(x.col_as_slice(j)) {
-                *e -= b * v;
-            }
-        }
-        let mut delta = xt_times(&resid);
-        solve(&mut delta);
-        for (b, d) in beta.iter_mut().zip(&delta) {
-            *b += d;
-        }
-    }
-    beta.iter()
-        .all(|b| b.is_finite())
-        .then(|| beta.into_iter().map(Some).collect())
-}
-
-/// The robust path: column-pivoted Householder QR of `X̃` (`X̃·P = Q·R`, pivots in
-/// non-increasing order of the remaining column norms). The numerical rank is the number of
-/// leading diagonal entries with `|R_kk| > RANK_RTOL·|R_00|`; the trailing pivoted columns
-/// depend on the leading ones and get `None` (the "basic" solution of Golub & Van Loan,
-/// *Matrix Computations*, 4th ed., §5.5.6).
-fn householder(x: &Mat<f64>, y: &[f64]) -> Vec<Option<f64>> {
-    let (m, k) = (x.nrows(), x.ncols());
-    let mut out = vec![None; k];
-    let qr = x.col_piv_qr();
-    let r = qr.thin_R();
-    let size = m.min(k);
-    let r00 = r[(0, 0)].abs();
-    let rank = (0..size)
-        .take_while(|&j| {
-            let d = r[(j, j)].abs();
-            d.is_finite() && d > RANK_RTOL * r00
-        })
-        .count();
-    if rank == 0 {
-        return out;
-    }
-    // z = Qᵀ·ỹ, then back substitution on the leading rank×rank block of R.
-    let mut z = Mat::<f64>::from_fn(m, 1, |i, _| y[i]);
-    let block = qr.Q_coeff().nrows();
-    let mut buf = MemBuffer::new(
-        householder::apply_block_householder_sequence_transpose_on_the_left_in_place_scratch::<f64>(
-            m, block, 1,
-        ),
-    );
-    householder::apply_block_householder_sequence_transpose_on_the_left_in_place_with_conj(
-        qr.Q_basis(),
-        qr.Q_coeff(),
-        Conj::No,
-        z.as_mut(),
-        Par::Seq,
-        MemStack::new(&mut buf),
-    );
-    let mut beta = vec![0.0; rank];
-    for row in (0..rank).rev() {
-        let mut acc = z[(row, 0)];
-        for (j, b) in beta.iter().enumerate().skip(row + 1) {
-            acc -= r[(row, j)] * b;
-        }
-        beta[row] = acc / r[(row, row)];
-    }
-    let (forward, _) = qr.P().arrays();
-    for (j, b) in beta.into_iter().enumerate() {
-        out[forward[j]] = Some(b);
-    }
-    out
-}
-
-/// `mean((y − bias − Σ wi·ci)²)`, or `f64::INFINITY` when not finite.
-fn residual_mse(columns: &[&[f64]], weights: &[f64], bias: f64, y: &[f64]) -> f64 {
-    // Column by column into a residual buffer: contiguous, vectorisable passes.
-    let mut r: Vec<f64> = y.iter().map(|v| v - bias).collect();
-    for (c, &w) in columns.iter().zip(weights) {
-        // Dropped columns may hold NaN; their weight is exactly zero, skip them.
-        if w.to_bits() != 0 {
-            for (ri, ci) in r.iter_mut().zip(c.iter()) {
-                *ri -= w * ci;
-            }
-        }
-    }
-    let mse = r.iter().map(|e| e * e).sum::<f64>() / y.len() as f64;
-    if mse.is_finite() { mse } else { f64::INFINITY }
-}
-
-/// `(mean, centred norm, raw norm)` of a column in one pass when that is accurate, `None`
-/// when the column has a non-finite entry. The one-pass centred norm `√(Σv² − m·mean²)` loses
-/// digits when the column is nearly constant, which is exactly when the constant test needs
-/// them; then (and on overflow) it is recomputed in two passes.
-fn moments(c: &[f64]) -> Option<(f64, f64, f64)> {
-    let (mut sum, mut sq) = (0.0f64, 0.0f64);
-    for &v in c {
-        sum += v;
-        sq += v * v;
-    }
-    if !sum.is_finite() || !sq.is_finite() {
         if !c.iter().all(|v| v.is_finite()) {
+            ls.exclude(i);
+        }
+    }
+    loop {
+        ls.push_rows(gene_columns, y);
+        if let Some(fit) = ls.finish() {
+            return fit;
+        }
+    }
+}
+
+/// [`least_squares`] with the rows arriving in blocks, in `O(n²)` memory whatever their
+/// number: push every block with [`BlockLeastSquares::push_rows`], then
+/// [`BlockLeastSquares::finish`]. When a gene column turned out to hold a NaN or an infinity
+/// (which poisons the triangle), `finish` returns `None` and the rows must be pushed again
+/// from the first, without that gene ([`BlockLeastSquares::uses`] says which genes are still
+/// read); this happens at most once per gene. The result is bit for bit that of
+/// [`least_squares`] on the whole columns, whatever the blocks.
+///
+/// # Examples
+/// ```
+/// use mggp::{BlockLeastSquares, least_squares};
+/// let x: Vec<f64> = (0..1000).map(|i| (i as f64 * 0.01).sin()).collect();
+/// let mut bad: Vec<f64> = x.iter().map(|v| v * v).collect();
+/// bad[700] = f64::NAN;
+/// let y: Vec<f64> = x.iter().map(|v| 0.5 + 2.0 * v).collect();
+/// let mut ls = BlockLeastSquares::new(2);
+/// let fit = loop {
+///     for lo in (0..1000).step_by(300) {
+///         let hi = (lo + 300).min(1000);
+///         ls.push_rows(&[&x[lo..hi], &bad[lo..hi]], &y[lo..hi]);
+///     }
+///     if let Some(fit) = ls.finish() {
+///         break fit;
+///     }
+///     assert!(!ls.uses(1)); // pushed again without the NaN column
+/// };
+/// assert_eq!(fit, least_squares(&[&x, &bad], &y));
+/// assert_eq!(fit.dropped, [1]);
+/// assert!((fit.weights[0] - 2.0).abs() < 1e-12);
+/// ```
+#[derive(Clone, Debug)]
+pub struct BlockLeastSquares {
+    genes: usize,
+    /// The genes still read, ascending: column `1 + p` of the triangle is gene `active[p]`.
+    active: Vec<usize>,
+    triangle: Triangle,
+    /// Ones for the triangle's first column.
+    ones: Vec<f64>,
+}
+
+impl BlockLeastSquares {
+    /// Least squares on `genes` gene columns, no rows yet.
+    pub fn new(genes: usize) -> BlockLeastSquares {
+        BlockLeastSquares {
+            genes,
+            active: (0..genes).collect(),
+            triangle: Triangle::new(genes + 2),
+            ones: Vec::new(),
+        }
+    }
+
+    /// The number of gene columns.
+    pub fn genes(&self) -> usize {
+        self.genes
+    }
+
+    /// Whether gene `gene`'s rows are still read ([`BlockLeastSquares::push_rows`] ignores
+    /// the others, so they need not be computed).
+    pub fn uses(&self, gene: usize) -> bool {
+        self.active.binary_search(&gene).is_ok()
+    }
+
+    /// Rows pushed since the last restart.
+    pub fn rows(&self) -> usize {
+        self.triangle.rows()
+    }
+
+    /// Appends rows: `gene_blocks[i]` holds gene `i`'s outputs on them (ignored, and may be
+    /// empty, for a gene no longer [used](BlockLeastSquares::uses)), `y` the target.
+    ///
+    /// # Panics
+    /// If there is not one slice per gene, or a used gene's slice differs from `y` in length.
+    #[track_caller]
+    pub fn push_rows(&mut self, gene_blocks: &[&[f64]], y: &[f64]) {
+        assert_eq!(
+            gene_blocks.len(),
+            self.genes,
+            "push_rows: {} gene blocks for {} genes",
+            gene_blocks.len(),
+            self.genes
+        );
+        let len = y.len();
+        if self.ones.len() < len {
+            self.ones.resize(len, 1.0);
+        }
+        let mut cols: Vec<&[f64]> = Vec::with_capacity(self.active.len() + 2);
+        cols.push(&self.ones[..len]);
+        for &g in &self.active {
+            assert_eq!(
+                gene_blocks[g].len(),
+                len,
+                "push_rows: gene {g} has {} rows, y has {len}",
+                gene_blocks[g].len()
+            );
+            cols.push(gene_blocks[g]);
+        }
+        cols.push(y);
+        self.triangle.push_rows(&cols);
+    }
+
+    /// Stops reading gene `gene` and starts from no rows.
+    fn exclude(&mut self, gene: usize) {
+        if let Ok(p) = self.active.binary_search(&gene) {
+            self.active.remove(p);
+        }
+        self.triangle = Triangle::new(self.active.len() + 2);
+    }
+
+    /// The fit of the rows pushed, or `None` when a gene column held a non-finite value (or
+    /// its sums overflowed): then push every row again, from the first (the gene is no longer
+    /// [used](BlockLeastSquares::uses)).
+    pub fn finish(&mut self) -> Option<LsFit> {
+        let m = self.triangle.rows();
+        let w = self.triangle.width();
+        let r = self.triangle.finish().to_vec();
+        if m == 0 || !self.triangle.column_finite(w - 1) {
+            return Some(LsFit::nothing(self.genes));
+        }
+        // Data with a NaN or an infinity: drop every such gene and start again.
+        let bad: Vec<usize> = (0..self.active.len())
+            .filter(|&p| !self.triangle.column_finite(1 + p))
+            .map(|p| self.active[p])
+            .collect();
+        if !bad.is_empty() {
+            for g in bad {
+                self.exclude(g);
+            }
             return None;
         }
-        // Finite entries whose sums overflow: the scaled two-pass path.
-        let mu = mean(c);
-        let raw = stable_norm(c.iter().copied());
-        let centred = stable_norm(c.iter().map(|v| v - mu));
-        return (mu.is_finite() && centred.is_finite()).then_some((mu, centred, raw));
+        // Finite data whose sums overflowed (entries near f64::MAX): the first such column
+        // poisons the ones after it, so drop it and start again.
+        let column = |c: usize| &r[c * w..c * w + c + 1];
+        if let Some(p) =
+            (0..self.active.len()).find(|&p| !column(1 + p).iter().all(|v| v.is_finite()))
+        {
+            let g = self.active[p];
+            self.exclude(g);
+            return None;
+        }
+        if !column(w - 1).iter().all(|v| v.is_finite()) {
+            return Some(LsFit::nothing(self.genes));
+        }
+        let fit = self.solve(&r, m);
+        // The next rows start a new fit.
+        self.triangle.clear();
+        Some(fit)
     }
-    let mf = c.len() as f64;
-    let mu = sum / mf;
-    let one_pass = (sq - mf * mu * mu).max(0.0);
-    // Relative cancellation error is about ε·Σv²/centred²: trust it above 1e-6 of Σv².
-    let centred = if one_pass > 1e-6 * sq && sq > f64::MIN_POSITIVE {
-        one_pass.sqrt()
-    } else {
-        stable_norm(c.iter().map(|v| v - mu))
-    };
-    let raw = if sq > f64::MIN_POSITIVE {
-        sq.sqrt()
-    } else {
-        stable_norm(c.iter().copied())
-    };
-    Some((mu, centred, raw))
+
+    /// The fit from the finite triangle `r` of `[1, active genes, y]` over `m` rows.
+    fn solve(&self, r: &[f64], m: usize) -> LsFit {
+        let w = self.triangle.width();
+        let a = self.active.len();
+        let r00 = r[0];
+        let y_mean = r[(w - 1) * w] / r00;
+        // (gene, mean, centred norm, triangle column) of every non-constant gene.
+        let mut kept: Vec<(usize, f64, f64, usize)> = Vec::with_capacity(a);
+        for (p, &g) in self.active.iter().enumerate() {
+            let c = 1 + p;
+            let col = &r[c * w..c * w + c + 1];
+            let centred = norm(&col[1..]);
+            if centred > CONSTANT_RTOL * norm(col) {
+                kept.push((g, col[0] / r00, centred, c));
+            }
+        }
+        // Rows 1..w of the triangle: the centred problem, `a + 1` rows.
+        let rows = w - 1;
+        let z0: Vec<f64> = r[(w - 1) * w + 1..w * w].to_vec();
+        let (weights, rank, residual) = loop {
+            let mut mat = vec![0.0; rows * kept.len()];
+            for (q, &(_, _, s, c)) in kept.iter().enumerate() {
+                for (dst, v) in mat[q * rows..(q + 1) * rows]
+                    .iter_mut()
+                    .zip(&r[c * w + 1..(c + 1) * w])
+                {
+                    *dst = v / s;
+                }
+            }
+            let mut z = z0.clone();
+            let perm = pivoted_qr(&mut mat, rows, kept.len(), Some(&mut z));
+            let d0 = mat.first().map_or(0.0, |v| v.abs());
+            let rank = (0..kept.len().min(rows))
+                .take_while(|&j| {
+                    let d = mat[j * rows + j].abs();
+                    d.is_finite() && d > RANK_RTOL * d0
+                })
+                .count();
+            let mut beta = z[..rank].to_vec();
+            solve_upper(&mat, rows, rank, &mut beta);
+            // A non-finite weight cannot come out of a well-decided rank, but never let one
+            // through: its gene is dropped and the small problem solved again.
+            let mut weights: Vec<(usize, f64)> = Vec::with_capacity(rank);
+            let mut broken = None;
+            for (j, b) in beta.iter().enumerate() {
+                let q = perm[j];
+                let t = b / kept[q].2;
+                if t.is_finite() {
+                    weights.push((q, t));
+                } else {
+                    broken = Some(q);
+                    break;
+                }
+            }
+            if let Some(q) = broken {
+                kept.remove(q);
+                continue;
+            }
+            let residual: f64 = z[rank..].iter().map(|v| v * v).sum();
+            break (weights, rank, residual);
+        };
+        let mut out = vec![0.0; self.genes];
+        let mut used = vec![false; self.genes];
+        for &(q, t) in &weights {
+            out[kept[q].0] = t;
+            used[kept[q].0] = true;
+        }
+        let mut correction = 0.0;
+        for &(g, mean, _, _) in &kept {
+            if used[g] {
+                correction += out[g] * mean;
+            }
+        }
+        let bias_raw = y_mean - correction;
+        let bias = if bias_raw.is_finite() { bias_raw } else { 0.0 };
+        let mse = residual / m as f64;
+        LsFit {
+            bias,
+            weights: out,
+            rank,
+            mse: if mse.is_finite() { mse } else { f64::INFINITY },
+            dropped: (0..self.genes).filter(|&g| !used[g]).collect(),
+        }
+    }
 }
 
-/// Arithmetic mean; when the plain sum overflows, recomputed on values scaled by the
-/// largest magnitude.
-fn mean(v: &[f64]) -> f64 {
-    let plain = v.iter().sum::<f64>() / v.len() as f64;
-    if plain.is_finite() {
-        return plain;
-    }
-    let scale = v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-    if !scale.is_finite() {
-        return f64::NAN;
-    }
-    scale * (v.iter().map(|x| x / scale).sum::<f64>() / v.len() as f64)
-}
-
-/// Euclidean norm; when the plain sum of squares overflows or underflows to zero, recomputed
-/// with scaling by the largest magnitude.
-fn stable_norm(v: impl Iterator<Item = f64> + Clone) -> f64 {
-    let plain = v.clone().map(|x| x * x).sum::<f64>();
-    if plain.is_finite() && plain > f64::MIN_POSITIVE {
+/// Euclidean norm of a short vector, scaled by its largest magnitude when the plain sum of
+/// squares overflows or underflows.
+fn norm(v: &[f64]) -> f64 {
+    let plain: f64 = v.iter().map(|x| x * x).sum();
+    if plain.is_normal() {
         return plain.sqrt();
     }
-    let scale = v.clone().fold(0.0f64, |a, x| a.max(x.abs()));
-    if scale == 0.0 || !scale.is_finite() {
-        return scale;
+    let big = v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    if big == 0.0 || !big.is_finite() {
+        return big;
     }
-    scale * v.map(|x| (x / scale) * (x / scale)).sum::<f64>().sqrt()
+    big * v.iter().map(|x| (x / big) * (x / big)).sum::<f64>().sqrt()
 }
 
 #[cfg(test)]
@@ -416,53 +429,112 @@ mod tests {
         cols.iter().map(Vec::as_slice).collect()
     }
 
+    /// `mean((y − bias − Σ wᵢcᵢ)²)`: the MSE of given parameters, by a pass over the rows.
+    fn residual_mse(cols: &[Vec<f64>], w: &[f64], bias: f64, y: &[f64]) -> f64 {
+        let m = y.len();
+        (0..m)
+            .map(|r| y[r] - bias - cols.iter().zip(w).map(|(c, w)| w * c[r]).sum::<f64>())
+            .map(|e| e * e)
+            .sum::<f64>()
+            / m as f64
+    }
+
     /// Unit-norm centred columns whose conditioning is set by `eps` (column j mixes column
     /// j−1 with a fresh direction of weight `eps`).
-    fn mixed_columns(seed: u64, n: usize, m: usize, eps: f64) -> Mat<f64> {
+    fn mixed_columns(seed: u64, n: usize, m: usize, eps: f64) -> Vec<Vec<f64>> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut x = Mat::<f64>::zeros(m, n);
+        let mut x: Vec<Vec<f64>> = Vec::with_capacity(n);
         for j in 0..n {
-            for r in 0..m {
-                let fresh: f64 = rng.random_range(-1.0..1.0);
-                x[(r, j)] = if j == 0 {
-                    fresh
-                } else {
-                    x[(r, j - 1)] + eps * fresh
-                };
-            }
-            let c = x.col_as_slice_mut(j);
+            let mut c: Vec<f64> = (0..m)
+                .map(|r| {
+                    let fresh: f64 = rng.random_range(-1.0..1.0);
+                    if j == 0 { fresh } else { x[j - 1][r] + eps * fresh }
+                })
+                .collect();
             let mu = c.iter().sum::<f64>() / m as f64;
             c.iter_mut().for_each(|v| *v -= mu);
             let norm = c.iter().map(|v| v * v).sum::<f64>().sqrt();
             c.iter_mut().for_each(|v| *v /= norm);
+            x.push(c);
         }
         x
+    }
+
+    fn bits(fit: &LsFit) -> (u64, Vec<u64>, usize, u64, Vec<usize>) {
+        (
+            fit.bias.to_bits(),
+            fit.weights.iter().map(|w| w.to_bits()).collect(),
+            fit.rank,
+            fit.mse.to_bits(),
+            fit.dropped.clone(),
+        )
     }
 
     proptest! {
         #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
 
-        // The semi-normal fast path gives the Householder solution (fitted values to 1e-10
-        // of ‖y‖) whenever it accepts a problem, from well to badly conditioned.
+        // The fitted values are those of faer's column-pivoted QR least squares on `[1 X]`
+        // (an independent implementation), from well to badly conditioned genes, and the rank
+        // is full whenever faer's pivots are well above the rank tolerance.
         #[test]
-        fn semi_normal_equations_match_householder(seed in any::<u64>(), n in 1usize..8, m in 20usize..300, log_eps in -7.0f64..0.0) {
+        fn fitted_values_match_faer(seed in any::<u64>(), n in 1usize..8, m in 20usize..300, log_eps in -7.0f64..0.0) {
+            use faer::linalg::solvers::SolveLstsqCore;
             let x = mixed_columns(seed, n, m, 10f64.powf(log_eps));
             let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 1);
             let y: Vec<f64> = (0..m).map(|_| rng.random_range(-1.0..1.0)).collect();
-            let slow = householder(&x, &y);
-            if let Some(fast) = semi_normal(&x, &y) {
-                let fitted = |b: &[Option<f64>]| -> Vec<f64> {
-                    (0..m).map(|r| (0..n).map(|j| x[(r, j)] * b[j].unwrap_or(0.0)).sum()).collect()
-                };
-                let (a, b) = (fitted(&fast), fitted(&slow));
-                let ynorm = y.iter().map(|v| v * v).sum::<f64>().sqrt();
-                let diff = a.iter().zip(&b).map(|(p, q)| (p - q) * (p - q)).sum::<f64>().sqrt();
-                prop_assert!(diff <= 1e-10 * ynorm, "diff {diff} at eps 1e{log_eps}");
-                prop_assert!(slow.iter().all(Option::is_some));
+            let fit = least_squares(&refs(&x), &y);
+            let a = faer::Mat::<f64>::from_fn(m, n + 1, |r, j| if j == 0 { 1.0 } else { x[j - 1][r] });
+            let mut rhs = faer::Mat::<f64>::from_fn(m, 1, |r, _| y[r]);
+            let qr = a.col_piv_qr();
+            qr.solve_lstsq_in_place_with_conj(faer::Conj::No, rhs.as_mut());
+            let theirs: Vec<f64> = (0..m)
+                .map(|r| rhs[(0, 0)] + (0..n).map(|j| x[j][r] * rhs[(j + 1, 0)]).sum::<f64>())
+                .collect();
+            let ours: Vec<f64> = (0..m)
+                .map(|r| fit.bias + (0..n).map(|j| x[j][r] * fit.weights[j]).sum::<f64>())
+                .collect();
+            let ynorm = y.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let diff = ours.iter().zip(&theirs).map(|(p, q)| (p - q) * (p - q)).sum::<f64>().sqrt();
+            prop_assert!(diff <= 1e-9 * ynorm, "diff {diff} at eps 1e{log_eps}");
+            if log_eps > -5.0 {
+                prop_assert_eq!(fit.rank, n);
             }
-            // Conditioning beyond the threshold always goes to Householder.
-            if log_eps < -6.5 && n > 1 {
-                prop_assert!(semi_normal(&x, &y).is_none());
+            // The MSE from the triangle is that of a pass over the rows.
+            let mse = residual_mse(&x, &fit.weights, fit.bias, &y);
+            prop_assert!((fit.mse - mse).abs() <= 1e-9 * mse, "{} vs {mse}", fit.mse);
+        }
+
+        // Blocks of any sizes, a NaN anywhere, at every SIMD level: the same bits.
+        #[test]
+        fn blocks_and_levels_give_the_same_bits(seed in any::<u64>(), n in 0usize..6, m in 0usize..700, cuts in prop::collection::vec(any::<usize>(), 0..6), nan in any::<Option<(usize, usize)>>()) {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let mut cols: Vec<Vec<f64>> = (0..n)
+                .map(|_| (0..m).map(|_| rng.random_range(-3.0..3.0)).collect())
+                .collect();
+            if let Some((c, r)) = nan
+                && n > 0
+                && m > 0
+            {
+                cols[c % n][r % m] = f64::NAN;
+            }
+            let y: Vec<f64> = (0..m).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let whole = bits(&least_squares(&refs(&cols), &y));
+            let mut bounds: Vec<usize> = cuts.iter().map(|c| c % (m + 1)).collect();
+            bounds.extend([0, m]);
+            bounds.sort_unstable();
+            for level in linalg::SimdLevel::supported() {
+                prop_assert_eq!(&bits(&linalg::with_simd_level(level, || least_squares(&refs(&cols), &y))), &whole);
+                let mut ls = linalg::with_simd_level(level, || BlockLeastSquares::new(n));
+                let fit = loop {
+                    for b in bounds.windows(2) {
+                        let blocks: Vec<&[f64]> = cols.iter().map(|c| &c[b[0]..b[1]]).collect();
+                        ls.push_rows(&blocks, &y[b[0]..b[1]]);
+                    }
+                    if let Some(fit) = ls.finish() {
+                        break fit;
+                    }
+                };
+                prop_assert_eq!(&bits(&fit), &whole, "{}", level);
             }
         }
     }
@@ -485,7 +557,7 @@ mod tests {
                 prop_assert!((w - r).abs() < 1e-8 * (1.0 + r.abs()), "{} vs {}", w, r);
             }
             // The MSE is the residual of the reference solution too.
-            let mse_ref = residual_mse(&refs(&cols), &reference[1..], reference[0], &y);
+            let mse_ref = residual_mse(&cols, &reference[1..], reference[0], &y);
             prop_assert!((fit.mse - mse_ref).abs() <= 1e-9 * mse_ref);
         }
 
@@ -495,11 +567,12 @@ mod tests {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             let mut cols: Vec<Vec<f64>> = Vec::new();
             for _ in 0..n {
-                let col = match rng.random_range(0..5) {
+                let col = match rng.random_range(0..6) {
                     0 => vec![rng.random_range(-1.0..1.0); m],
                     1 if !cols.is_empty() => cols[0].iter().map(|v| v * 3.0).collect(),
                     2 => (0..m).map(|i| if i == 0 { f64::NAN } else { 1.0 }).collect(),
                     3 => (0..m).map(|_| rng.random_range(-1e150..1e150)).collect(),
+                    4 => (0..m).map(|_| rng.random_range(-1.0..1.0) * f64::MAX).collect(),
                     _ => (0..m).map(|_| rng.random_range(-1.0..1.0)).collect(),
                 };
                 cols.push(col);
@@ -531,7 +604,7 @@ mod tests {
         for w in &fit.weights {
             assert_relative_eq!(*w, 1.0, epsilon = 1e-10);
         }
-        assert!(fit.mse < 1e-24);
+        assert!(fit.mse < 1e-24, "{}", fit.mse);
     }
 
     #[test]
@@ -559,8 +632,8 @@ mod tests {
         // No genes: the bias is the mean and the MSE the variance.
         let y = [1.0, 2.0, 3.0, 6.0];
         let fit = least_squares(&[], &y);
-        assert_relative_eq!(fit.bias, 3.0);
-        assert_relative_eq!(fit.mse, 3.5);
+        assert_relative_eq!(fit.bias, 3.0, max_relative = 1e-15);
+        assert_relative_eq!(fit.mse, 3.5, max_relative = 1e-15);
         // Non-finite target: everything dropped, infinite MSE, finite parameters.
         let x = [1.0, 2.0, 3.0, 4.0];
         let fit = least_squares(&[&x], &[1.0, f64::NAN, 2.0, 3.0]);
@@ -578,6 +651,12 @@ mod tests {
         let fit = least_squares(&[&a, &b, &c], &[1.0, 0.0, 2.0]);
         assert_eq!(fit.rank, 2);
         assert!(fit.mse < 1e-20);
+        // Finite values whose squares overflow still fit (scaled, not dropped).
+        let big: Vec<f64> = (0..30).map(|i| 1e200 * f64::from(i % 7)).collect();
+        let y: Vec<f64> = big.iter().map(|v| 2.0 + v * 1e-200).collect();
+        let fit = least_squares(&[&big], &y);
+        assert_eq!(fit.rank, 1);
+        assert_relative_eq!(fit.weights[0], 1e-200, max_relative = 1e-12);
     }
 
     #[test]

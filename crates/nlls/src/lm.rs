@@ -5,14 +5,17 @@
 //! With [`Method::Nielsen`] each iteration solves the damped Gauss–Newton system
 //! `(JᵀJ + λD)·h = −Jᵀr` (eq. 5 of the crane paper with `D = I`; Marquardt's
 //! `D = diag(JᵀJ)` by default) as the linear least-squares problem
-//! `min ‖[J; √(λD)]·h + [r; 0]‖²`, never forming `JᵀJ` or an inverse: `J = QR` once per
-//! Jacobian (faer's Householder QR), then for each trial λ the small `(k+n) × n` system
-//! `[R; √(λD)]·h = [−Qᵀr; 0]` by a second QR (k = min(m, n)). This is the factorisation of
-//! Moré (1978), solved densely because `n` is small. A tall Jacobian (at least 16,384 rows,
-//! fewer than 512 columns: the horizon objectives of system identification, a million rows
-//! for a coupled pair) is factored by blocks of 4,096 rows of `[J r]`, in parallel, and the
-//! stacked triangles once more (a tall-skinny QR): the same `R` and `Qᵀr` up to signs and
-//! rounding, where one sequential QR of the whole took most of an LM iteration.
+//! `min ‖[J; √(λD)]·h + [r; 0]‖²`, never forming `JᵀJ` or an inverse: the Householder
+//! triangle of `[J r]` once per Jacobian (`R` and `Qᵀr`, [`linalg::Triangle`]), then for each
+//! trial λ the small `(k+n) × n` system `[R; √(λD)]·h = [−Qᵀr; 0]` by a second triangle
+//! (k = min(m, n)). This is the factorisation of Moré (1978), solved densely because `n` is
+//! small. A tall Jacobian (at least 16,384 rows, fewer than 512 columns: the horizon
+//! objectives of system identification, a million rows for a coupled pair) is factored by
+//! blocks of 4,096 rows of `[J r]`, in parallel, and the block triangles merged in block
+//! order (a tall-skinny QR), where one sequential QR of the whole took most of an LM
+//! iteration. The kernels have one fixed order of operations, so the iterates are the same
+//! bits on every CPU (faer's, used before, picked AVX2 or AVX-512 kernels at run time and
+//! rounded differently on each).
 //!
 //! The damping update is the gain-ratio rule of Nielsen (1999), as given by Madsen, Nielsen &
 //! Tingleff (2004, eq. 3.16 and Algorithm 3.16): with the gain ratio
@@ -24,10 +27,7 @@
 
 use std::time::Instant;
 
-use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
-use faer::linalg::householder;
-use faer::linalg::qr::no_pivoting::{factor, solve};
-use faer::{Conj, Mat, MatMut, MatRef, Par};
+use linalg::Triangle;
 use rayon::prelude::*;
 
 use crate::fd::{AUTO_PARALLEL_MIN_SECONDS, FdScratch, FiniteDifference, Parallelism};
@@ -45,27 +45,6 @@ const BLOCK_ROWS: usize = 4096;
 /// problems (every published test problem) keep the one Householder QR, bit for bit.
 fn tall_blocks(m: usize, n: usize) -> Option<usize> {
     (m >= 4 * BLOCK_ROWS && n < BLOCK_ROWS / 8).then_some(m / BLOCK_ROWS)
-}
-
-/// Householder QR of the column-major `h × w` matrix `a` (`h ≥ w`) in place, `R` in its
-/// upper triangle (faer, sequential: the caller parallelises over blocks).
-fn qr_upper(a: &mut [f64], h: usize, w: usize) {
-    let bs = factor::recommended_block_size::<f64>(h, w).max(1);
-    let mut coeff = Mat::<f64>::zeros(bs, w.min(h));
-    let mut mem = MemBuffer::new(factor::qr_in_place_scratch::<f64>(
-        h,
-        w,
-        bs,
-        Par::Seq,
-        Default::default(),
-    ));
-    factor::qr_in_place(
-        MatMut::from_column_major_slice_mut(a, h, w),
-        coeff.as_mut(),
-        Par::Seq,
-        MemStack::new(&mut mem),
-        Default::default(),
-    );
 }
 
 /// The damping matrix `D` of the step equation `(JᵀJ + λD)·h = −Jᵀr`.
@@ -822,20 +801,23 @@ pub struct Workspace {
     pub(crate) x_new: Vec<f64>,
     pub(crate) r: Vec<f64>,
     pub(crate) r_new: Vec<f64>,
-    /// The Jacobian, then (Nielsen) its QR factors (R in the upper triangle).
+    /// The Jacobian.
     pub(crate) jac: Vec<f64>,
-    qtr: Vec<f64>,
+    /// (Nielsen) the triangle of `[J r]`, `(n+1) × (n+1)` column-major: `R` in the first `n`
+    /// columns, `Qᵀr` in the last.
+    rfac: Vec<f64>,
+    /// The triangle the Jacobian is accumulated in (reused, so factoring allocates nothing).
+    triangle: Triangle,
+    /// The damped step's triangle `[R, −Qᵀr; √(λD), 0]`, its start `[R, −Qᵀr]` and the
+    /// rows `[√(λD), 0]` (`n + 1` columns of `n` rows).
+    damped: Triangle,
+    damped_start: Vec<f64>,
+    damping_rows: Vec<f64>,
     g: Vec<f64>,
     col_norm: Vec<f64>,
     /// The scaling: `diag(JᵀJ)` (Nielsen) or the column norms (trust region).
     pub(crate) diag: Vec<f64>,
-    /// The augmented `(k+n) × n` matrix `[R; √(λD)]` and its right-hand side.
-    aug: Vec<f64>,
-    rhs: Vec<f64>,
     h: Vec<f64>,
-    coeff_jac: Mat<f64>,
-    coeff_aug: Mat<f64>,
-    mem: MemBuffer,
     fd: FdScratch,
     pub(crate) trust: TrustScratch,
 }
@@ -851,21 +833,11 @@ impl std::fmt::Debug for Workspace {
 
 impl Workspace {
     /// Buffers for problems of `num_residuals` residuals and `num_params` parameters
-    /// (about `(4m + 3n)·n + 5m` numbers plus faer's QR scratch).
+    /// (about `(4m + 3n)·n + 5m` numbers).
     pub fn new(num_residuals: usize, num_params: usize) -> Self {
         let (m, n) = (num_residuals, num_params);
         let k = m.min(n);
-        let ka = k + n;
-        let bs_jac = factor::recommended_block_size::<f64>(m.max(1), n.max(1)).max(1);
-        let bs_aug = factor::recommended_block_size::<f64>(ka.max(1), n.max(1)).max(1);
-        let req = StackReq::any_of(&[
-            factor::qr_in_place_scratch::<f64>(m, n, bs_jac, Par::Seq, Default::default()),
-            householder::apply_block_householder_sequence_transpose_on_the_left_in_place_scratch::<
-                f64,
-            >(m, bs_jac, 1),
-            factor::qr_in_place_scratch::<f64>(ka, n, bs_aug, Par::Seq, Default::default()),
-            solve::solve_lstsq_in_place_scratch::<f64>(ka, n, bs_aug, 1, Par::Seq),
-        ]);
+        let w = n + 1;
         Self {
             m,
             n,
@@ -875,16 +847,15 @@ impl Workspace {
             r: vec![0.0; m],
             r_new: vec![0.0; m],
             jac: vec![0.0; m * n],
-            qtr: vec![0.0; m],
+            rfac: vec![0.0; w * w],
+            triangle: Triangle::new(w),
+            damped: Triangle::new(w),
+            damped_start: vec![0.0; w * w],
+            damping_rows: vec![0.0; w * n],
             g: vec![0.0; n],
             col_norm: vec![0.0; n],
             diag: vec![0.0; n],
-            aug: vec![0.0; ka * n],
-            rhs: vec![0.0; ka],
             h: vec![0.0; n],
-            coeff_jac: Mat::zeros(bs_jac, k),
-            coeff_aug: Mat::zeros(bs_aug, n),
-            mem: MemBuffer::new(req),
             fd: FdScratch::new(m, n, FiniteDifference::Central),
             trust: TrustScratch::new(m, n),
         }
@@ -920,140 +891,82 @@ impl Workspace {
         )
     }
 
-    /// Column norms, `J = QR` in place, `Qᵀr` and the gradient `g = Jᵀr = Rᵀ(Qᵀr)`.
+    /// Column norms, the triangle of `[J r]` (`R` and `Qᵀr`) and the gradient
+    /// `g = Jᵀr = Rᵀ(Qᵀr)`.
     fn factor_jacobian(&mut self) {
-        let (m, n) = (self.m, self.n);
+        self.factor_jacobian_by(tall_blocks(self.m, self.n));
+    }
+
+    /// [`Self::factor_jacobian`] by `blocks` row blocks, or whole.
+    fn factor_jacobian_by(&mut self, blocks: Option<usize>) {
+        let (m, n, k) = (self.m, self.n, self.k);
         for (c, col) in self.col_norm.iter_mut().zip(self.jac.chunks_exact(m)) {
-            *c = col.iter().map(|v| v * v).sum::<f64>().sqrt();
+            *c = linalg::dot(col, col).sqrt();
         }
-        match tall_blocks(m, n) {
-            Some(blocks) => self.factor_by_blocks(blocks),
-            None => self.factor_whole(),
-        }
-    }
-
-    /// [`Self::factor_jacobian`] by one Householder QR of the whole Jacobian.
-    fn factor_whole(&mut self) {
-        let (m, n, k) = (self.m, self.n, self.k);
-        let stack = MemStack::new(&mut self.mem);
-        factor::qr_in_place(
-            MatMut::from_column_major_slice_mut(&mut self.jac, m, n),
-            self.coeff_jac.as_mut(),
-            Par::Seq,
-            stack,
-            Default::default(),
-        );
-        self.qtr.copy_from_slice(&self.r);
-        let basis = MatRef::from_column_major_slice(&self.jac, m, n).subcols(0, k);
-        householder::apply_block_householder_sequence_transpose_on_the_left_in_place_with_conj(
-            basis,
-            self.coeff_jac.as_ref(),
-            Conj::No,
-            MatMut::from_column_major_slice_mut(&mut self.qtr, m, 1),
-            Par::Seq,
-            stack,
-        );
-        for (j, g) in self.g.iter_mut().enumerate() {
-            let col = &self.jac[j * m..j * m + (j + 1).min(k)];
-            *g = col.iter().zip(&self.qtr).map(|(a, b)| a * b).sum();
-        }
-    }
-
-    /// [`Self::factor_jacobian`] for a tall Jacobian, by blocks of rows (a tall-skinny QR):
-    /// each block of `[J r]` is factored on its own (in parallel), then the stacked
-    /// triangular factors once more. `R` goes to the upper triangle of `jac`'s first rows,
-    /// `Qᵀr` to `qtr[..n]`: all the iteration reads. Same stability as one Householder QR;
-    /// the blocks only depend on `m`, so the result is the same at any thread count.
-    fn factor_by_blocks(&mut self, blocks: usize) {
-        let (m, n) = (self.m, self.n);
-        let w = n + 1;
         let (jac, r) = (&self.jac, &self.r);
-        // Block `b` is rows `b·m/blocks .. (b+1)·m/blocks`, each at least `w` rows long.
-        let bounds = |b: usize| (b * m / blocks, (b + 1) * m / blocks);
-        // The `w × w` triangle of block `b`, column-major.
-        let triangle = |b: usize| {
-            let (lo, hi) = bounds(b);
-            let h = hi - lo;
-            let mut a = vec![0.0; h * w];
-            for j in 0..n {
-                a[j * h..(j + 1) * h].copy_from_slice(&jac[j * m + lo..j * m + hi]);
-            }
-            a[n * h..].copy_from_slice(&r[lo..hi]);
-            qr_upper(&mut a, h, w);
-            let mut t = vec![0.0; w * w];
-            for j in 0..w {
-                t[j * w..j * w + j + 1].copy_from_slice(&a[j * h..j * h + j + 1]);
-            }
-            t
-        };
-        let parts: Vec<Vec<f64>> = (0..blocks).into_par_iter().map(triangle).collect();
-        // The stacked triangles: `blocks · w` rows, column-major, zeros below each triangle.
-        let ld = blocks * w;
-        let mut stacked = vec![0.0; ld * w];
-        for (b, t) in parts.iter().enumerate() {
-            for j in 0..w {
-                stacked[j * ld + b * w..j * ld + b * w + w].copy_from_slice(&t[j * w..(j + 1) * w]);
+        let column = |c: usize| if c < n { &jac[c * m..(c + 1) * m] } else { &r[..] };
+        match blocks {
+            Some(blocks) => factor_by_blocks(m, n + 1, column, blocks, &mut self.rfac),
+            None => {
+                self.triangle.clear();
+                self.triangle.push_rows_by(m, column);
+                self.rfac.copy_from_slice(self.triangle.finish());
             }
         }
-        qr_upper(&mut stacked, ld, w);
-        for j in 0..n {
-            self.jac[j * m..j * m + j + 1].copy_from_slice(&stacked[j * ld..j * ld + j + 1]);
-        }
-        self.qtr[..n].copy_from_slice(&stacked[n * ld..n * ld + n]);
+        let w = n + 1;
         for (j, g) in self.g.iter_mut().enumerate() {
-            *g = (0..=j).map(|i| self.jac[j * m + i] * self.qtr[i]).sum();
+            let rows = (j + 1).min(k);
+            *g = (0..rows)
+                .map(|i| self.rfac[j * w + i] * self.rfac[n * w + i])
+                .sum();
         }
     }
 
-    /// Solves `[R; √(λD)]·h = [−Qᵀr; 0]` in the least-squares sense into `h`. Returns false
-    /// if the step is not finite (the caller treats it as rejected).
+    /// Solves `[R; √(λD)]·h = [−Qᵀr; 0]` in the least-squares sense into `h`, by the
+    /// triangle of `[R, −Qᵀr]` with the rows `[√(λD), 0]` merged in. Returns false if the
+    /// step is not finite (the caller treats it as rejected).
     fn solve_step(&mut self, lambda: f64) -> bool {
-        let (m, n, k) = (self.m, self.n, self.k);
-        let ka = k + n;
-        self.aug.fill(0.0);
+        let (n, k) = (self.n, self.k);
+        let w = n + 1;
+        // [R, −Qᵀr] with R's rows beyond k (m < n) zero.
+        let start = &mut self.damped_start;
+        start.fill(0.0);
         for j in 0..n {
             let rows = (j + 1).min(k);
-            self.aug[j * ka..j * ka + rows].copy_from_slice(&self.jac[j * m..j * m + rows]);
+            start[j * w..j * w + rows].copy_from_slice(&self.rfac[j * w..j * w + rows]);
+        }
+        for i in 0..k {
+            start[n * w + i] = -self.rfac[n * w + i];
+        }
+        self.damped.set_upper(start);
+        // The n rows [√(λ dⱼ) eⱼ, 0], column by column.
+        let rows = &mut self.damping_rows;
+        rows.fill(0.0);
+        for j in 0..n {
             let d = if self.diag[j] > 0.0 {
                 self.diag[j]
             } else {
                 1.0
             };
-            self.aug[j * ka + k + j] = (lambda * d).sqrt();
+            rows[j * n + j] = (lambda * d).sqrt();
         }
-        for (b, &q) in self.rhs[..k].iter_mut().zip(&self.qtr) {
-            *b = -q;
-        }
-        self.rhs[k..].fill(0.0);
-        let stack = MemStack::new(&mut self.mem);
-        factor::qr_in_place(
-            MatMut::from_column_major_slice_mut(&mut self.aug, ka, n),
-            self.coeff_aug.as_mut(),
-            Par::Seq,
-            stack,
-            Default::default(),
-        );
-        let qr = MatRef::from_column_major_slice(&self.aug, ka, n);
-        solve::solve_lstsq_in_place(
-            qr,
-            self.coeff_aug.as_ref(),
-            qr,
-            MatMut::from_column_major_slice_mut(&mut self.rhs, ka, 1),
-            Par::Seq,
-            stack,
-        );
-        self.h.copy_from_slice(&self.rhs[..n]);
+        let rows = &self.damping_rows;
+        self.damped.push_rows_by(n, |c| &rows[c * n..(c + 1) * n]);
+        let r = self.damped.finish();
+        self.h.copy_from_slice(&r[n * w..n * w + n]);
+        linalg::solve_upper(r, w, n, &mut self.h);
         self.h.iter().all(|v| v.is_finite())
     }
 
     /// `L(0) − L(h) = ½‖Rh‖² + λ·hᵀDh` for the step in `h`.
     fn predicted_reduction(&self, lambda: f64) -> f64 {
-        let (m, n, k) = (self.m, self.n, self.k);
+        let (n, k) = (self.n, self.k);
+        let w = n + 1;
         let mut rh_sq = 0.0;
         for i in 0..k {
             let mut s = 0.0;
             for j in i..n {
-                s += self.jac[j * m + i] * self.h[j];
+                s += self.rfac[j * w + i] * self.h[j];
             }
             rh_sq += s * s;
         }
@@ -1064,6 +977,38 @@ impl Workspace {
         }
         0.5 * rh_sq + lambda * dh
     }
+}
+
+/// The triangle of the tall `m × w` matrix whose column `c` is `column(c)` (`[J r]`) by
+/// `blocks` blocks of rows (a tall-skinny QR): each block's triangle on its own (in
+/// parallel), then merged in block order into `out` (`w × w`). The blocks depend on the row
+/// count alone, so the result is the same at any thread count; the kernels run at the calling
+/// thread's [`linalg::simd_level`] (the same bits at every level).
+fn factor_by_blocks<'c>(
+    m: usize,
+    w: usize,
+    column: impl Fn(usize) -> &'c [f64] + Sync,
+    blocks: usize,
+    out: &mut [f64],
+) {
+    let level = linalg::simd_level();
+    // Block `b` is rows `b·m/blocks .. (b+1)·m/blocks`.
+    let bounds = |b: usize| (b * m / blocks, (b + 1) * m / blocks);
+    let mut parts: Vec<Triangle> = (0..blocks)
+        .into_par_iter()
+        .map(|b| {
+            let (lo, hi) = bounds(b);
+            let mut t = linalg::with_simd_level(level, || Triangle::new(w));
+            t.push_rows_by(hi - lo, |c| &column(c)[lo..hi]);
+            t.finish();
+            t
+        })
+        .collect();
+    let (first, rest) = parts.split_first_mut().expect("at least one block");
+    for t in rest {
+        first.merge(t);
+    }
+    out.copy_from_slice(first.finish());
 }
 
 #[cfg(test)]
@@ -1117,8 +1062,9 @@ mod tests {
             assert!((ws.col_norm[a] - dot(ja, ja).sqrt()).abs() <= 1e-12 * ws.col_norm[a]);
             for b in 0..n {
                 let jtj = dot(ja, &jac[b * m..(b + 1) * m]);
+                let w = n + 1;
                 let rtr: f64 = (0..=a.min(b))
-                    .map(|i| ws.jac[a * m + i] * ws.jac[b * m + i])
+                    .map(|i| ws.rfac[a * w + i] * ws.rfac[b * w + i])
                     .sum();
                 assert!(
                     (rtr - jtj).abs() <= 1e-10 * jtj.abs().max(1.0),
@@ -1127,7 +1073,8 @@ mod tests {
             }
         }
         // ‖Qᵀr‖ ≤ ‖r‖: the projection of r on J's columns.
-        assert!(dot(&ws.qtr[..n], &ws.qtr[..n]) <= dot(&r, &r));
+        let qtr = &ws.rfac[n * (n + 1)..n * (n + 1) + n];
+        assert!(dot(qtr, qtr) <= dot(&r, &r));
     }
 
     /// The Gauss–Newton step from the blocked factors solves the linear least-squares problem
@@ -1139,7 +1086,7 @@ mod tests {
         blocked.factor_jacobian();
         assert!(blocked.solve_step(1e-3));
         let mut whole = tall(m, n);
-        whole.factor_whole();
+        whole.factor_jacobian_by(None);
         whole.diag.copy_from_slice(&blocked.diag);
         assert!(whole.solve_step(1e-3));
         for (a, b) in blocked.h.iter().zip(&whole.h) {
@@ -1148,6 +1095,60 @@ mod tests {
         assert!(
             (blocked.predicted_reduction(1e-3) - whole.predicted_reduction(1e-3)).abs()
                 <= 1e-9 * whole.predicted_reduction(1e-3)
+        );
+    }
+
+    /// The damped step solves `(JᵀJ + λD)·h = −Jᵀr` (Gaussian elimination on the normal
+    /// equations as the independent reference, fine for this well-conditioned Jacobian).
+    #[test]
+    fn the_damped_step_solves_the_normal_equations() {
+        let (m, n) = (300, 5);
+        let mut ws = tall(m, n);
+        for j in 0..m {
+            ws.jac[m + j] = ws.jac[j] + 0.3 * ws.jac[2 * m + j]; // no near-dependence
+        }
+        ws.factor_jacobian();
+        for (d, c) in ws.diag.iter_mut().zip(&ws.col_norm) {
+            *d = c * c;
+        }
+        let lambda = 0.7;
+        assert!(ws.solve_step(lambda));
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        let col = |j: usize| &ws.jac[j * m..(j + 1) * m];
+        let mut a: Vec<Vec<f64>> = (0..n)
+            .map(|i| {
+                let mut row: Vec<f64> = (0..n).map(|j| dot(col(i), col(j))).collect();
+                row[i] += lambda * ws.diag[i];
+                row.push(-dot(col(i), &ws.r));
+                row
+            })
+            .collect();
+        for k in 0..n {
+            for i in k + 1..n {
+                let f = a[i][k] / a[k][k];
+                for j in k..=n {
+                    a[i][j] -= f * a[k][j];
+                }
+            }
+        }
+        let mut h = vec![0.0; n];
+        for k in (0..n).rev() {
+            let s: f64 = (k + 1..n).map(|j| a[k][j] * h[j]).sum();
+            h[k] = (a[k][n] - s) / a[k][k];
+        }
+        for (ours, want) in ws.h.iter().zip(&h) {
+            assert!((ours - want).abs() <= 1e-10 * want.abs().max(1e-3), "{ours} vs {want}");
+        }
+        // L(0) − L(h) = ½‖Rh‖² + λ·hᵀDh from the factors equals its definition
+        // ½‖r‖² − ½‖r + Jh‖² for the exact damped step.
+        let jh_r: Vec<f64> = (0..m)
+            .map(|i| ws.r[i] + (0..n).map(|j| ws.jac[j * m + i] * ws.h[j]).sum::<f64>())
+            .collect();
+        let definition = 0.5 * dot(&ws.r, &ws.r) - 0.5 * dot(&jh_r, &jh_r);
+        let factored = ws.predicted_reduction(lambda);
+        assert!(
+            (factored - definition).abs() <= 1e-9 * factored,
+            "{factored} vs {definition}"
         );
     }
 

@@ -5,14 +5,16 @@
 //! `F = ½Σr²` that is `σ² = 2F/(m − rank)`). It is computed from a column-pivoted QR of the
 //! column-normalised Jacobian `J·S`, `S = diag(1/‖Jⱼ‖)`, so the rank decision does not
 //! depend on the parameters' units: `(JᵀJ)⁻¹ = S·R₁₁⁻¹R₁₁⁻ᵀ·S` on the identifiable columns,
-//! with `R₁₁⁻¹` from triangular solves (no general inverse).
+//! with `R₁₁⁻¹` from triangular solves (no general inverse). The QR is done in two steps,
+//! both with one fixed order of operations (the same bits on every CPU): the Householder
+//! triangle of `J·S` accumulated by rows ([`linalg::Triangle`], no copy of `J`), then the
+//! column-pivoted QR of that `n × n` triangle ([`linalg::pivoted_qr`]), which is the
+//! pivoted QR of `J·S` since `Q` is orthogonal.
 //!
 //! A column whose pivot `|Rᵢᵢ|` is at most [`RANK_TOLERANCE`]·`|R₀₀|` is dependent on the
 //! others: its parameter is not identifiable, its variance is reported as `+∞` and its
 //! covariances with the other parameters as NaN.
 
-use faer::linalg::triangular_solve::solve_upper_triangular_in_place;
-use faer::{Mat, MatRef, Par};
 
 use crate::fd::{FdScratch, FiniteDifference};
 use crate::lm::half_squared_norm;
@@ -137,7 +139,7 @@ pub fn statistics_from_jacobian(
     let scale: Vec<f64> = jac
         .chunks_exact(m.max(1))
         .map(|col| {
-            let c = col.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let c = linalg::dot(col, col).sqrt();
             if c > 0.0 && c.is_finite() {
                 1.0 / c
             } else {
@@ -145,17 +147,31 @@ pub fn statistics_from_jacobian(
             }
         })
         .collect();
-    let js = Mat::from_fn(m, n, |i, j| {
-        let v = jac[j * m + i] * scale[j];
-        if v.is_finite() { v } else { 0.0 }
-    });
-    let qr = js.as_ref().col_piv_qr();
-    let r_factor = qr.thin_R();
-    let (perm, _) = qr.P().arrays();
+    // The triangle of J·S, a block of rows at a time (entries that are not finite count as 0).
+    let mut triangle = linalg::Triangle::new(n);
+    const BLOCK: usize = 512;
+    let mut block = vec![0.0; BLOCK * n];
+    for lo in (0..m).step_by(BLOCK) {
+        let hi = (lo + BLOCK).min(m);
+        let len = hi - lo;
+        for (j, s) in scale.iter().enumerate() {
+            for (dst, &v) in block[j * len..(j + 1) * len]
+                .iter_mut()
+                .zip(&jac[j * m + lo..j * m + hi])
+            {
+                let v = v * s;
+                *dst = if v.is_finite() { v } else { 0.0 };
+            }
+        }
+        triangle.push_rows_by(len, |j| &block[j * len..(j + 1) * len]);
+    }
+    let mut r_factor = triangle.finish().to_vec();
+    let perm = linalg::pivoted_qr(&mut r_factor, n, n, None);
     let k = m.min(n);
-    let r00 = if k > 0 { r_factor[(0, 0)].abs() } else { 0.0 };
+    let diag = |j: usize| r_factor[j * n + j].abs();
+    let r00 = if k > 0 { diag(0) } else { 0.0 };
     let mut rank = 0;
-    while rank < k && r00 > 0.0 && r_factor[(rank, rank)].abs() > RANK_TOLERANCE * r00 {
+    while rank < k && r00 > 0.0 && diag(rank) > RANK_TOLERANCE * r00 {
         rank += 1;
     }
     if m <= rank {
@@ -164,16 +180,14 @@ pub fn statistics_from_jacobian(
     let dof = m - rank;
     let sigma2 = sum_of_squares / dof as f64;
 
-    // X = R₁₁⁻¹ by a triangular solve against the identity; C = X·Xᵀ = (R₁₁ᵀR₁₁)⁻¹.
-    let r11: MatRef<'_, f64> = r_factor.submatrix(0, 0, rank, rank);
-    let mut x = Mat::<f64>::identity(rank, rank);
-    solve_upper_triangular_in_place(r11, x.as_mut(), Par::Seq);
+    // X = R₁₁⁻¹ by triangular solves against the identity; C = X·Xᵀ = (R₁₁ᵀR₁₁)⁻¹.
+    let x = linalg::invert_upper(&r_factor, n, rank);
     let mut covariance = vec![f64::NAN; n * n];
     for a in 0..rank {
         for b in 0..rank {
             let mut c = 0.0;
             for l in a.max(b)..rank {
-                c += x[(a, l)] * x[(b, l)];
+                c += x[l * rank + a] * x[l * rank + b];
             }
             let (pa, pb) = (perm[a], perm[b]);
             covariance[pb * n + pa] = sigma2 * scale[pa] * c * scale[pb];

@@ -95,7 +95,8 @@
 //!
 //! # Coefficients
 //! The kept terms' coefficients are the least-squares solution on their columns (the constant
-//! as a column of ones), by faer's Householder QR after scaling every column to unit norm.
+//! as a column of ones), by a Householder QR ([`linalg::Triangle`], the same bits on every
+//! CPU) after scaling every column to unit norm.
 //! [`FrolsModel::polish`] optionally refines them by Levenberg–Marquardt on the horizon
 //! objective (eq. 4), jointly for coupled models.
 //!
@@ -122,8 +123,6 @@
 //! let c = out.coefficients(&names);
 //! assert!((c[2].1 - 0.1).abs() < 1e-9);
 //! ```
-use faer::Mat;
-use faer::linalg::solvers::SolveLstsqCore;
 use gp_core::functions::psqrt;
 use nlls::LevenbergMarquardt;
 use rayon::prelude::*;
@@ -642,7 +641,9 @@ fn model_of(terms: &[Monomial], coefs: &[f64]) -> Model {
     Model::new(genes, bias, weights)
 }
 
-/// Least squares of `y` on the terms' columns: faer Householder QR on unit-norm columns.
+/// Least squares of `y` on the terms' columns: the Householder triangle of the unit-norm
+/// columns and `y` ([`linalg::Triangle`], the same bits on every CPU), then back
+/// substitution.
 fn least_squares_on(
     terms: &[Monomial],
     cols: &[&[f64]],
@@ -654,11 +655,28 @@ fn least_squares_on(
     }
     let values: Vec<Vec<f64>> = terms.iter().map(|t| t.values(cols, n)).collect();
     let scales: Vec<f64> = values.iter().map(|v| dot(v, v).sqrt()).collect();
-    let a = Mat::<f64>::from_fn(n, terms.len(), |i, j| values[j][i] / scales[j]);
-    let mut rhs = Mat::<f64>::from_fn(n, 1, |i, _| y[i]);
-    a.qr()
-        .solve_lstsq_in_place_with_conj(faer::Conj::No, rhs.as_mut());
-    let coefs: Vec<f64> = (0..terms.len()).map(|j| rhs[(j, 0)] / scales[j]).collect();
+    let k = terms.len();
+    let mut triangle = linalg::Triangle::new(k + 1);
+    // Unit-norm columns, a block of rows at a time (one copy of a block, not of the matrix).
+    let block = 4 * linalg::GROUP_ROWS;
+    let mut unit = vec![0.0; k * block];
+    for lo in (0..n).step_by(block) {
+        let hi = (lo + block).min(n);
+        let len = hi - lo;
+        for (j, (v, s)) in values.iter().zip(&scales).enumerate() {
+            for (dst, x) in unit[j * len..(j + 1) * len].iter_mut().zip(&v[lo..hi]) {
+                *dst = x / s;
+            }
+        }
+        let mut parts: Vec<&[f64]> = unit[..k * len].chunks(len).collect();
+        parts.push(&y[lo..hi]);
+        triangle.push_rows(&parts);
+    }
+    let w = k + 1;
+    let r = triangle.finish();
+    let mut z = r[k * w..k * w + k].to_vec();
+    linalg::solve_upper(r, w, k, &mut z);
+    let coefs: Vec<f64> = z.iter().zip(&scales).map(|(b, s)| b / s).collect();
     if let Some(j) = coefs.iter().position(|c| !c.is_finite()) {
         return Err(NarxError::Solver(format!(
             "the least-squares coefficient of FROLS term {j} is {}, expected a finite value",
