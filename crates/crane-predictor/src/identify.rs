@@ -11,12 +11,12 @@ use std::time::Duration;
 
 use crane_model::Run;
 use gp_core::{Symbol, Tree};
+use mggp::Model;
 use mggp::narx::frols::FrolsConfig;
-use mggp::narx::identify::{self as generic, Identification, IdentifyConfig, InitialModels};
+use mggp::narx::identify::{self as generic, Identification, IdentifyConfig};
 use mggp::narx::{
     ArxConfig, ArxOrders, MetricsSummary, Predictor, RefineFilter, StartSelection, Term,
 };
-use mggp::{MggpConfig, Model};
 use serde::{Deserialize, Serialize};
 
 use crate::error::PredictorError;
@@ -54,9 +54,10 @@ impl Default for IdentifySettings {
 }
 
 impl IdentifySettings {
-    /// Table 2 (simulation): population 200, 100 generations, P = 20, terminal set
-    /// `u(k-1..k-5)`, `y(k-1..k-3)`, `m`, `g`, `1/l`, `ts`; evolution on 10 % of the starts
-    /// in segments of 50.
+    /// Table 2 (simulation): population 200, 100 generations, P = 20 (the defaults of
+    /// `MggpConfig` and `HorizonConfig`), terminal set `u(k-1..k-5)`, `y(k-1..k-3)`, `m`, `g`,
+    /// `1/l`, `ts`; evolution on 10 % of the starts in segments of 50; the seed of both
+    /// command lines and of `cargo xtask reproduce` (`MggpConfig::default().seed`).
     ///
     /// Beyond the paper, each tuned on crane data (figures: `docs/bench-records/`):
     /// * LM refines only candidates whose one-step MSE is at most `1e-3` of the target's
@@ -76,22 +77,17 @@ impl IdentifySettings {
     ///   steps 29.8 / 30.2, against 38.7–43.0 / 48.1–52.9 pooled). *Sway:* the reference
     ///   ARX predicts sway 20–40 times worse than the models found, so it is no yardstick.
     pub fn simulation() -> IdentifySettings {
+        // The paper's GP settings, P = 20, the LM budget during evolution and the number of
+        // members polished are `IdentifyConfig::default()`'s (their one home); the preset
+        // sets only what differs.
         let mut identify = IdentifyConfig {
-            mggp: MggpConfig::default(),
             filter: RefineFilter::OneStepNmseBelow(1e-3),
-            refine_per_generation: 4,
-            lm_iterations: 10,
             polish_iterations: 20,
-            polish_members: 6,
-            polish_starts: StartSelection::All,
-            selection: SelectionRule::default(),
-            initial_models: InitialModels::Linear,
             frols_candidate: Some(FrolsConfig::default()),
             frols_hybrids: 1,
             run_weighting: vec![RunWeighting::Auto, RunWeighting::Pooled],
             ..IdentifyConfig::default()
         };
-        identify.horizon.horizon = 20;
         identify.horizon.starts = StartSelection::Subsample {
             segment_len: 50,
             fraction: 0.1,
@@ -228,8 +224,8 @@ pub type Progress = generic::Progress;
 /// # Examples
 /// ```
 /// use crane_model::paper::SimulationPlan;
-/// use crane_predictor::identify::linear_model;
-/// use crane_predictor::terminals::{Coupling, Output, TerminalConfig};
+/// use crane_predictor::linear_model;
+/// use crane_predictor::{Coupling, Output, TerminalConfig};
 /// let data = SimulationPlan { samples: 300, ..SimulationPlan::default() }.generate(1).unwrap();
 /// let train: Vec<_> = data.train().cloned().collect();
 /// let terminals = TerminalConfig { coupling: Coupling::Coupled, ..TerminalConfig::simulation() };
@@ -265,8 +261,8 @@ pub fn linear_model(
 ///
 /// # Examples
 /// ```
-/// use crane_predictor::identify::physics_individual;
-/// use crane_predictor::terminals::{Coupling, Output, TerminalConfig};
+/// use crane_predictor::physics_individual;
+/// use crane_predictor::{Coupling, Output, TerminalConfig};
 /// let coupled = TerminalConfig { coupling: Coupling::Coupled, ..TerminalConfig::simulation() };
 /// let genes = physics_individual(&coupled, Output::Sway, 8).unwrap();
 /// assert!(genes.len() >= 4 && genes.len() <= 8);
@@ -534,8 +530,8 @@ pub fn identify_pair(
 /// # Examples
 /// ```
 /// use crane_model::paper::SimulationPlan;
-/// use crane_predictor::identify::run_weights;
-/// use crane_predictor::terminals::{Output, TerminalConfig};
+/// use crane_predictor::run_weights;
+/// use crane_predictor::{Output, TerminalConfig};
 /// let data = SimulationPlan { samples: 300, ..SimulationPlan::default() }.generate(1).unwrap();
 /// let train: Vec<_> = data.train().cloned().collect();
 /// let w = run_weights(&train, &train, Output::Position, &TerminalConfig::simulation(), 20).unwrap();
@@ -591,7 +587,7 @@ pub fn fit_arx(
 /// # Examples
 /// ```
 /// use crane_model::paper::SimulationPlan;
-/// use crane_predictor::identify::{arx_terminal_config, evaluate, fit_arx_pair};
+/// use crane_predictor::{arx_terminal_config, evaluate, fit_arx_pair};
 /// use mggp::narx::{ArxConfig, Coupling};
 /// let data = SimulationPlan { samples: 300, ..SimulationPlan::default() }.generate(2).unwrap();
 /// let train: Vec<_> = data.train().cloned().collect();
@@ -624,8 +620,8 @@ pub fn fit_arx_pair(train: &[Run], config: &ArxConfig) -> Result<[CraneModel; 2]
 /// # Examples
 /// ```
 /// use crane_model::paper::SimulationPlan;
-/// use crane_predictor::identify::{evaluate, fit_frols_pair};
-/// use crane_predictor::terminals::{Coupling, TerminalConfig};
+/// use crane_predictor::{evaluate, fit_frols_pair};
+/// use crane_predictor::{Coupling, TerminalConfig};
 /// use mggp::narx::frols::FrolsConfig;
 /// let data = SimulationPlan { samples: 300, ..SimulationPlan::default() }.generate(1).unwrap();
 /// let train: Vec<_> = data.train().cloned().collect();
@@ -721,8 +717,8 @@ pub fn evaluate(
 /// training range it diverges (NaN metrics).
 /// ```
 /// use crane_model::Run;
-/// use crane_predictor::identify::evaluate_with_bounds;
-/// use crane_predictor::model_file::training_bounds;
+/// use crane_predictor::evaluate_with_bounds;
+/// use crane_predictor::training_bounds;
 /// use crane_predictor::{CraneModel, Output, TerminalConfig};
 /// use gp_core::{Symbol, Tree};
 /// let terminals = TerminalConfig::simulation();

@@ -6,12 +6,11 @@
 //! ```json
 //! {
 //!   "format": "crane-predictor-model",
-//!   "version": 2,
+//!   "version": 3,
 //!   "kind": "mggp",
 //!   "terminal_config": { "input_lags": [1, 2, 3, 4, 5], "output_lags": [1, 2, 3],
 //!                        "coupling": "uncoupled", "run_constants": true },
-//!   "seed": 42,
-//!   "settings": { … the identification settings … },
+//!   "settings": { … the identification settings, the seed in `identify.mggp.seed` … },
 //!   "models": [ {
 //!     "output": "sway",
 //!     "terminals": ["u(k-1)", …, "alpha(k-1)", …, "m", "g", "1/l", "ts"],
@@ -20,7 +19,8 @@
 //!     "metrics": { "horizon_mse": 1.2e-6, … }
 //!   } ],
 //!   "divergence_bounds": { "outputs": [ { "midpoint": 0.4, "half_range": 0.5 },
-//!                                       { "midpoint": 0.0, "half_range": 0.1 } ] }
+//!                                       { "midpoint": 0.0, "half_range": 0.1 } ] },
+//!   "divergence_factor": 10.0
 //! }
 //! ```
 //!
@@ -29,7 +29,12 @@
 //! models the file holds; [`ModelFile::predictor`] judges a prediction diverged against it
 //! (`mggp::narx::Predictor::with_divergence_bounds`), not against the range of the run being
 //! predicted, which would need that run's future measurements. A file without it (every
-//! version-1 file) falls back to the run's own range. Version 1 files still load.
+//! version-1 file) falls back to the run's own range.
+//!
+//! Version 3 stores `divergence_factor`, the factor the models were fitted and predict with
+//! (older files predict with `mggp::narx::DEFAULT_DIVERGENCE_FACTOR`, as they did), and the
+//! seed once, in `settings` (`settings.identify.mggp.seed`): an older file's top-level `seed`
+//! is read into its settings. Files of versions 1 and 2 still load.
 //!
 //! Genes are infix expressions in the language of `gp_core::text` over the terminal names;
 //! constants and weights are written in the shortest form that reads back to the same `f64`,
@@ -45,7 +50,9 @@ use mggp::Model;
 use mggp::narx::{DivergenceBounds, Predictor};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{PredictorError, read_text};
+use narx::{FileFormat, read_text};
+
+use crate::error::PredictorError;
 use crate::model::{CraneModel, primitive_set};
 use crate::runs::{narx_runs, narx_spec};
 use crate::terminals::{Output, Terminal, TerminalConfig};
@@ -54,24 +61,28 @@ use crate::terminals::{Output, Terminal, TerminalConfig};
 pub const FORMAT: &str = "crane-predictor-model";
 
 /// The format version this build writes; it reads every version from
-/// [`OLDEST_FORMAT_VERSION`] to this one. Version 2 added `divergence_bounds`.
-pub const FORMAT_VERSION: u32 = 2;
+/// [`OLDEST_FORMAT_VERSION`] to this one. Version 2 added `divergence_bounds`, version 3
+/// `divergence_factor` (and the seed only in `settings`).
+pub const FORMAT_VERSION: u32 = 3;
+
+/// The version that added `divergence_factor` and stores the seed once, in `settings`.
+const FACTOR_VERSION: u32 = 3;
+
+/// Where the crane settings (`IdentifySettings`) keep the seed.
+const SEED_POINTER: &str = "/identify/mggp/seed";
 
 /// The oldest format version this build reads (version 1: no `divergence_bounds`).
 pub const OLDEST_FORMAT_VERSION: u32 = 1;
 
-/// What produced a model.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ModelKind {
-    /// Multi-gene genetic programming (the paper's method).
-    Mggp,
-    /// The ARX baseline (eqs. 13–14): genes are single lagged terminals.
-    Arx,
-    /// A polynomial NARX model chosen by forward orthogonal regression (FROLS): genes are the
-    /// kept monomials of the regressors.
-    Frols,
-}
+pub use narx::ModelKind;
+
+/// The crane model file's format: [`FORMAT`], versions
+/// [`OLDEST_FORMAT_VERSION`]`..=`[`FORMAT_VERSION`].
+const FILE: FileFormat = FileFormat {
+    name: FORMAT,
+    oldest: OLDEST_FORMAT_VERSION,
+    current: FORMAT_VERSION,
+};
 
 /// One model with its training metrics (name → value; non-finite values are kept as NaN).
 #[derive(Clone, Debug)]
@@ -92,14 +103,17 @@ pub struct ModelFile {
     pub terminal_config: TerminalConfig,
     /// The models, at most one per output.
     pub models: Vec<StoredModel>,
-    /// The identification settings as recorded (`null` when none).
+    /// The identification settings as recorded (`null` when none); an MGGP fit's hold its
+    /// seed ([`ModelFile::seed`]).
     pub settings: serde_json::Value,
-    /// The master seed of the identification, if any.
-    pub seed: Option<u64>,
     /// The divergence bounds of the training runs, one per output of
     /// [`crate::runs::narx_spec`] (`x`, `alpha`), usually [`training_bounds`]; `None` (a
     /// version-1 file): predictions are judged against the range of the run predicted.
     pub divergence_bounds: Option<DivergenceBounds>,
+    /// A prediction is diverged beyond this many ranges from the middle of the range
+    /// (`mggp::narx::Predictor::with_divergence_factor`): the factor the models were fitted
+    /// with, [`mggp::narx::DEFAULT_DIVERGENCE_FACTOR`] for a file older than version 3.
+    pub divergence_factor: f64,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -109,7 +123,8 @@ struct FileJson {
     version: u32,
     kind: ModelKind,
     terminal_config: TerminalConfig,
-    #[serde(default)]
+    /// Versions 1 and 2: the seed, also in the settings (version 3: only there).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     seed: Option<u64>,
     #[serde(default)]
     settings: serde_json::Value,
@@ -117,6 +132,9 @@ struct FileJson {
     /// Version 2 on; checked by `DivergenceBounds`'s own deserialisation.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     divergence_bounds: Option<DivergenceBounds>,
+    /// Version 3 on.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    divergence_factor: Option<f64>,
 }
 
 /// The divergence bounds of crane training runs (usually those a model was fitted on): the
@@ -133,7 +151,7 @@ struct FileJson {
 /// ```
 /// use crane_model::Run;
 /// use crane_predictor::TerminalConfig;
-/// use crane_predictor::model_file::training_bounds;
+/// use crane_predictor::training_bounds;
 /// let run = Run { name: "r".into(), ts: 0.1, l: 1.0, m: 10.0, u: vec![0.0; 3],
 ///                 x: vec![0.0, 0.5, 1.0], alpha: vec![-0.1, 0.0, 0.1], dx: None, dalpha: None };
 /// let b = training_bounds(&TerminalConfig::simulation(), &[run]).unwrap();
@@ -161,73 +179,6 @@ struct ModelV1 {
     metrics: BTreeMap<String, Option<f64>>,
 }
 
-/// Checks a model file's `format` and `version` fields before anything else is read, so a
-/// file of another kind or version gets that error, not a list of unknown fields; the
-/// version found, one of `oldest..=version`.
-fn check_format(
-    value: &serde_json::Value,
-    format: &str,
-    oldest: u32,
-    version: u32,
-) -> Result<u32, PredictorError> {
-    match value.get("format").and_then(|f| f.as_str()) {
-        Some(f) if f == format => {}
-        Some(other) => {
-            return Err(invalid("format", format!("`{other}`, expected `{format}`")));
-        }
-        None => return Err(invalid("format", format!("missing, expected `{format}`"))),
-    }
-    let found = value
-        .get("version")
-        .and_then(serde_json::Value::as_u64)
-        .ok_or_else(|| invalid("version", "missing or not a non-negative integer"))?;
-    match u32::try_from(found) {
-        Ok(v) if (oldest..=version).contains(&v) => Ok(v),
-        _ => Err(PredictorError::UnsupportedVersion {
-            found: u32::try_from(found).unwrap_or(u32::MAX),
-            supported: version,
-        }),
-    }
-}
-
-/// Parses `text`, the contents of the model file `path`, as a file of `format` in versions
-/// `oldest..=version` ([`check_format`] first): the version found and the file. A JSON error
-/// is a [`PredictorError::ModelJson`] naming `path` and serde's line and column.
-pub(crate) fn parse_checked<T: serde::de::DeserializeOwned>(
-    text: &str,
-    path: &Path,
-    format: &str,
-    oldest: u32,
-    version: u32,
-) -> Result<(u32, T), PredictorError> {
-    let json_err = |e: serde_json::Error| PredictorError::ModelJson {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    };
-    let value: serde_json::Value = serde_json::from_str(text).map_err(json_err)?;
-    let found = check_format(&value, format, oldest, version)?;
-    match serde_json::from_value(value) {
-        Ok(f) => Ok((found, f)),
-        // A value has no positions: the text is parsed again for the line and column.
-        Err(e) => Err(json_err(serde_json::from_str::<T>(text).err().unwrap_or(e))),
-    }
-}
-
-/// Refuses `divergence_bounds` in a file of a version before the field existed (such a
-/// file was written by hand or by another tool: the field would have been unknown).
-pub(crate) fn check_bounds_version(
-    version: u32,
-    bounds: Option<&DivergenceBounds>,
-) -> Result<(), PredictorError> {
-    if version < 2 && bounds.is_some() {
-        return Err(invalid(
-            "divergence_bounds",
-            format!("not a field of format version {version} (added in version 2)"),
-        ));
-    }
-    Ok(())
-}
-
 fn invalid(field: impl Into<String>, message: impl Into<String>) -> PredictorError {
     PredictorError::InvalidField {
         field: field.into(),
@@ -236,6 +187,12 @@ fn invalid(field: impl Into<String>, message: impl Into<String>) -> PredictorErr
 }
 
 impl ModelFile {
+    /// The master seed of the identification, as its settings record it (`None` for a
+    /// baseline, which draws no random number).
+    pub fn seed(&self) -> Option<u64> {
+        FileFormat::seed(&self.settings, SEED_POINTER)
+    }
+
     /// The model of `output`, if the file has one.
     pub fn model(&self, output: Output) -> Option<&CraneModel> {
         self.models
@@ -252,7 +209,8 @@ impl ModelFile {
     /// A predictor of every stored model, iterated jointly, over
     /// `runs::narx_spec(&self.terminal_config)` (map runs with [`crate::runs::narx_run`]);
     /// with the file's [`ModelFile::divergence_bounds`] when it has them, so a prediction is
-    /// diverged when it leaves the training range (times the default divergence factor).
+    /// diverged when it leaves the training range times the file's
+    /// [`ModelFile::divergence_factor`].
     ///
     /// # Errors
     /// [`PredictorError::InvalidSettings`] for an invalid terminal set,
@@ -265,7 +223,8 @@ impl ModelFile {
             .iter()
             .map(|m| (m.model.output().index(), m.model.model()))
             .collect();
-        let predictor = Predictor::new(&spec, &pairs)?;
+        let predictor =
+            Predictor::new(&spec, &pairs)?.with_divergence_factor(self.divergence_factor);
         Ok(match &self.divergence_bounds {
             Some(b) => predictor.with_divergence_bounds(b.clone())?,
             None => predictor,
@@ -308,10 +267,11 @@ impl ModelFile {
             version: FORMAT_VERSION,
             kind: self.kind,
             terminal_config: self.terminal_config.clone(),
-            seed: self.seed,
+            seed: None,
             settings: self.settings.clone(),
             models,
             divergence_bounds: self.divergence_bounds.clone(),
+            divergence_factor: Some(self.divergence_factor),
         };
         let mut s =
             serde_json::to_string_pretty(&file).map_err(|e| invalid("<file>", e.to_string()))?;
@@ -319,13 +279,19 @@ impl ModelFile {
         Ok(s)
     }
 
-    /// Checks that the models agree with the terminal set, that no output repeats and that
-    /// the divergence bounds, if any, have one entry per output of the terminal set's
-    /// specification (two: `x` and `alpha`).
+    /// Checks that the divergence factor is finite and `> 0`, that the models agree with the
+    /// terminal set, that no output repeats and that the divergence bounds, if any, have one
+    /// entry per output of the terminal set's specification (two: `x` and `alpha`).
     ///
     /// # Errors
-    /// [`PredictorError::InvalidField`] naming the model or `divergence_bounds`.
+    /// [`PredictorError::InvalidField`] naming the model, `divergence_factor` or
+    /// `divergence_bounds`.
     pub fn check(&self) -> Result<(), PredictorError> {
+        FileFormat::divergence_factor(
+            Some(self.divergence_factor),
+            FACTOR_VERSION,
+            FACTOR_VERSION,
+        )?;
         self.terminal_config
             .validate()
             .map_err(|e| invalid("terminal_config", e.to_string()))?;
@@ -371,9 +337,23 @@ impl ModelFile {
     }
 
     fn from_json_named(text: &str, path: &Path) -> Result<ModelFile, PredictorError> {
-        let (version, file): (u32, FileJson) =
-            parse_checked(text, path, FORMAT, OLDEST_FORMAT_VERSION, FORMAT_VERSION)?;
-        check_bounds_version(version, file.divergence_bounds.as_ref())?;
+        let (version, file): (u32, FileJson) = FILE.parse(text, path)?;
+        FileFormat::refuse_before(
+            "divergence_bounds",
+            file.divergence_bounds.is_some(),
+            version,
+            2,
+        )?;
+        let divergence_factor =
+            FileFormat::divergence_factor(file.divergence_factor, version, FACTOR_VERSION)?;
+        let mut settings = file.settings;
+        FileFormat::fold_seed(
+            &mut settings,
+            SEED_POINTER,
+            file.seed,
+            version,
+            FACTOR_VERSION,
+        )?;
         let mut models = Vec::with_capacity(file.models.len());
         for (i, m) in file.models.into_iter().enumerate() {
             let terminals = m
@@ -426,20 +406,20 @@ impl ModelFile {
             kind: file.kind,
             terminal_config: file.terminal_config,
             models,
-            settings: file.settings,
-            seed: file.seed,
+            settings,
             divergence_bounds: file.divergence_bounds,
+            divergence_factor,
         };
         out.check()?;
         Ok(out)
     }
 
-    /// Writes the file atomically (see [`write_atomic`]).
+    /// Writes the file atomically ([`narx::write_atomic`]).
     ///
     /// # Errors
     /// As [`ModelFile::to_json`], and [`PredictorError::Io`].
     pub fn save(&self, path: &Path) -> Result<(), PredictorError> {
-        write_atomic(path, self.to_json()?.as_bytes())
+        Ok(narx::write_atomic(path, self.to_json()?.as_bytes())?)
     }
 
     /// Reads a model file.
@@ -449,37 +429,4 @@ impl ModelFile {
     pub fn load(path: &Path) -> Result<ModelFile, PredictorError> {
         Self::from_json_named(&read_text(path)?, path)
     }
-}
-
-/// Writes `bytes` to `path` atomically: the workspace's one implementation,
-/// [`crane_model::write_atomic`]. A fresh temporary file in the same directory, flushed to
-/// disk, then renamed over `path`, so readers see the old file or the new one, never a
-/// partial one; the temporary is removed on every error path. An existing `path` that is not
-/// a regular file (a symbolic link, a directory, a device such as `/dev/null`) is refused,
-/// not replaced.
-///
-/// # Errors
-/// [`PredictorError::Io`] naming the file that failed; [`PredictorError::Crane`] (an
-/// [`crane_model::Error::Invalid`]) for a target that is not a regular file or a path that
-/// does not end in a file name.
-///
-/// # Examples
-/// ```
-/// use crane_predictor::model_file::write_atomic;
-/// let dir = tempfile::tempdir()?;
-/// let path = dir.path().join("out.txt");
-/// write_atomic(&path, b"one")?;
-/// write_atomic(&path, b"two")?;
-/// assert_eq!(std::fs::read(&path)?, b"two");
-/// // A directory is refused, not replaced, and no temporary is left behind.
-/// let err = write_atomic(dir.path(), b"x").unwrap_err().to_string();
-/// assert!(err.contains("is a directory"), "{err}");
-/// assert_eq!(std::fs::read_dir(dir.path())?.count(), 1);
-/// # Ok::<(), Box<dyn std::error::Error>>(())
-/// ```
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), PredictorError> {
-    crane_model::write_atomic(path, bytes).map_err(|e| match e {
-        crane_model::Error::Io { path, source } => PredictorError::Io { path, source },
-        other => PredictorError::Crane(other),
-    })
 }

@@ -75,9 +75,13 @@ pub struct MggpConfig {
     pub gene_deletion: f64,
     /// Probability of copying the parent unchanged.
     pub reproduction: f64,
+    /// Probability of a lag expansion: one variable replaced by a filter of its group (the
+    /// lags of its channel) with coefficients for the local search
+    /// ([`crate::variation::lag_expansion`]). Default 0.
+    pub lag_expansion: f64,
     /// The complexity objective.
     pub complexity: ComplexityMeasure,
-    /// Master seed of every random stream of the run.
+    /// Master seed of every random stream of the run (default 1, the command lines' too).
     pub seed: u64,
     /// The coefficient local search of every new individual's constants
     /// ([`LocalSearch`]; off by default).
@@ -100,8 +104,9 @@ impl Default for MggpConfig {
             gene_addition: 0.0,
             gene_deletion: 0.0,
             reproduction: 0.0,
+            lag_expansion: 0.0,
             complexity: ComplexityMeasure::Nodes,
-            seed: 0,
+            seed: 1,
             local_search: LocalSearch::default(),
         }
     }
@@ -228,6 +233,7 @@ impl MggpConfig {
             ("gene_addition", c.gene_addition),
             ("gene_deletion", c.gene_deletion),
             ("reproduction", c.reproduction),
+            ("lag_expansion", c.lag_expansion),
         ];
         for (field, p) in probs {
             if !(p.is_finite() && (0.0..=1.0).contains(&p)) {

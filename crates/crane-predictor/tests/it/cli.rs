@@ -218,8 +218,8 @@ fn write_sway_model(path: &Path, bias: f64, w: f64) {
             metrics: Default::default(),
         }],
         settings: serde_json::Value::Null,
-        seed: None,
         divergence_bounds: None,
+        divergence_factor: mggp::narx::DEFAULT_DIVERGENCE_FACTOR,
     }
     .save(path)
     .unwrap();
@@ -446,7 +446,8 @@ fn sizes_are_bounded_with_clear_errors() {
         ],
         "expected at most 10000000",
     );
-    for threads in [huge.as_str(), "1025"] {
+    // The same limit and words as `narx` (`narx::cli::Threads`).
+    for threads in [huge.as_str(), "1025", "0"] {
         CRANE.fails_with(
             &[
                 "--threads",
@@ -457,7 +458,7 @@ fn sizes_are_bounded_with_clear_errors() {
                 "--format",
                 "text",
             ],
-            "expected at most 1024",
+            "expected 1..1024 threads",
         );
     }
     CRANE.fails_with(
@@ -1152,7 +1153,7 @@ fn exported(model: &Path, output: &str) -> String {
 
 #[test]
 fn fit_frols_writes_the_library_baseline_that_every_subcommand_reads() {
-    use crane_predictor::identify::fit_frols_pair;
+    use crane_predictor::fit_frols_pair;
     use crane_predictor::{ModelFile, ModelKind, TerminalConfig};
     use mggp::narx::frols::{FrolsConfig, StopCriterion};
     let dir = tempfile::tempdir().unwrap();
@@ -1303,8 +1304,8 @@ fn fit_frols_writes_the_library_baseline_that_every_subcommand_reads() {
 
 #[test]
 fn fit_method_arx_stores_the_paper_baseline_coupled_or_not() {
-    use crane_predictor::identify::{arx_terminal_config, fit_arx_pair};
     use crane_predictor::{ModelFile, ModelKind};
+    use crane_predictor::{arx_terminal_config, fit_arx_pair};
     use mggp::narx::{ArxConfig, Coupling};
     let dir = tempfile::tempdir().unwrap();
     let (data, _) = small_set(dir.path());

@@ -1,12 +1,13 @@
 //! Integration tests of crane-predictor (one test binary, modules beside it).
 
+#[path = "../../../narx/tests/it/bin.rs"]
+mod bin;
 mod bounds;
 mod cli;
 mod common;
 mod export;
+mod fit;
 mod model_file;
-mod narx_cli;
-mod narx_robust;
 mod pipeline;
 mod realtime;
 mod util;
