@@ -205,7 +205,12 @@ mod tests {
             let (alpha, tau) = reflector(x0, &mut v).unwrap();
             let all: Vec<f64> = std::iter::once(x0).chain(x.iter().copied()).collect();
             let big = all.iter().fold(0.0f64, |a, t| a.max(t.abs()));
-            let norm = big * all.iter().map(|t| (t / big) * (t / big)).sum::<f64>().sqrt();
+            let norm = big
+                * all
+                    .iter()
+                    .map(|t| (t / big) * (t / big))
+                    .sum::<f64>()
+                    .sqrt();
             approx::assert_relative_eq!(alpha.abs(), norm, max_relative = 1e-14);
             // H·[x0; x] = [α; 0]: s = x0 + v·x, first entry x0 − τs, tail x − τs·v.
             let s = x0 + v.iter().zip(&x).map(|(a, b)| a * b).sum::<f64>();

@@ -200,7 +200,10 @@ impl Triangle {
     /// If the widths differ.
     #[track_caller]
     pub fn merge(&mut self, other: &mut Triangle) {
-        assert_eq!(self.width, other.width, "merge: triangles of different widths");
+        assert_eq!(
+            self.width, other.width,
+            "merge: triangles of different widths"
+        );
         self.flush();
         other.flush();
         let w = self.width;
@@ -324,8 +327,7 @@ fn merge_rows<S: pulp::Simd, const T: usize>(
         let v = &*v;
         let mut c = j + 1;
         while c + T <= w {
-            let cols: [&[f64]; T] =
-                std::array::from_fn(|t| &tail[(c + t - j - 1) * ld..][..rows]);
+            let cols: [&[f64]; T] = std::array::from_fn(|t| &tail[(c + t - j - 1) * ld..][..rows]);
             let d = dots::<S, T>(simd, v, cols);
             for (t, dt) in d.into_iter().enumerate() {
                 let at = (c + t) * w + j;

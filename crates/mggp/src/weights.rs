@@ -448,7 +448,11 @@ mod tests {
             let mut c: Vec<f64> = (0..m)
                 .map(|r| {
                     let fresh: f64 = rng.random_range(-1.0..1.0);
-                    if j == 0 { fresh } else { x[j - 1][r] + eps * fresh }
+                    if j == 0 {
+                        fresh
+                    } else {
+                        x[j - 1][r] + eps * fresh
+                    }
                 })
                 .collect();
             let mu = c.iter().sum::<f64>() / m as f64;

@@ -904,7 +904,13 @@ impl Workspace {
             *c = linalg::dot(col, col).sqrt();
         }
         let (jac, r) = (&self.jac, &self.r);
-        let column = |c: usize| if c < n { &jac[c * m..(c + 1) * m] } else { &r[..] };
+        let column = |c: usize| {
+            if c < n {
+                &jac[c * m..(c + 1) * m]
+            } else {
+                &r[..]
+            }
+        };
         match blocks {
             Some(blocks) => factor_by_blocks(m, n + 1, column, blocks, &mut self.rfac),
             None => {
@@ -1137,7 +1143,10 @@ mod tests {
             h[k] = (a[k][n] - s) / a[k][k];
         }
         for (ours, want) in ws.h.iter().zip(&h) {
-            assert!((ours - want).abs() <= 1e-10 * want.abs().max(1e-3), "{ours} vs {want}");
+            assert!(
+                (ours - want).abs() <= 1e-10 * want.abs().max(1e-3),
+                "{ours} vs {want}"
+            );
         }
         // L(0) − L(h) = ½‖Rh‖² + λ·hᵀDh from the factors equals its definition
         // ½‖r‖² − ½‖r + Jh‖² for the exact damped step.

@@ -15,7 +15,6 @@
 //! others: its parameter is not identifiable, its variance is reported as `+∞` and its
 //! covariances with the other parameters as NaN.
 
-
 use crate::fd::{FdScratch, FiniteDifference};
 use crate::lm::half_squared_norm;
 use crate::problem::check_dimensions;

@@ -106,7 +106,11 @@ pub fn merged(a: &[Vec<f64>], b: &[Vec<f64>]) -> Vec<f64> {
     let mut stacked: Vec<Vec<f64>> = rb
         .chunks(w)
         .enumerate()
-        .map(|(c, col)| (0..padded).map(|i| if i <= c { col[i] } else { 0.0 }).collect())
+        .map(|(c, col)| {
+            (0..padded)
+                .map(|i| if i <= c { col[i] } else { 0.0 })
+                .collect()
+        })
         .collect();
     merge(&mut r, &mut stacked);
     r.concat()
