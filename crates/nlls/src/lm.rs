@@ -1104,6 +1104,37 @@ mod tests {
         );
     }
 
+    /// The factors, the gradient and the damped step are the same bits at every SIMD level,
+    /// for the blocked (parallel) factorisation and the whole one, at 1 and 3 threads.
+    #[test]
+    fn factors_and_steps_are_the_same_bits_at_every_level() {
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
+        let run = |level: linalg::SimdLevel, m: usize, blocked: bool| {
+            let mut ws = linalg::with_simd_level(level, || tall(m, 6));
+            ws.factor_jacobian_by(blocked.then(|| tall_blocks(m, 6).expect("tall")));
+            for (d, c) in ws.diag.iter_mut().zip(&ws.col_norm) {
+                *d = c * c;
+            }
+            assert!(ws.solve_step(0.25));
+            [bits(&ws.rfac), bits(&ws.g), bits(&ws.h)]
+        };
+        for (m, blocked) in [(300, false), (4 * BLOCK_ROWS + 77, true)] {
+            let want = run(linalg::SimdLevel::Baseline, m, blocked);
+            for threads in [1, 3] {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                for level in linalg::SimdLevel::supported() {
+                    assert!(
+                        pool.install(|| run(level, m, blocked)) == want,
+                        "m = {m}, {level}, {threads} threads"
+                    );
+                }
+            }
+        }
+    }
+
     /// The damped step solves `(JᵀJ + λD)·h = −Jᵀr` (Gaussian elimination on the normal
     /// equations as the independent reference, fine for this well-conditioned Jacobian).
     #[test]

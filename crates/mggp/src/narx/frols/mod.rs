@@ -694,6 +694,37 @@ fn least_squares_on(
 mod tests {
     use super::*;
 
+    /// The kept terms' least squares give the same bits at every SIMD level (the Householder
+    /// triangle's fixed order; faer's kernels, used before, rounded differently at each).
+    #[test]
+    fn coefficients_are_the_same_bits_at_every_simd_level() {
+        let n = 1500;
+        let x: Vec<f64> = (0..n).map(|k| (k as f64 * 0.013).sin()).collect();
+        let z: Vec<f64> = (0..n)
+            .map(|k| ((k * 7919) % 113) as f64 / 56.5 - 1.0)
+            .collect();
+        let y: Vec<f64> = (0..n)
+            .map(|k| 0.3 + 0.8 * x[k] - 0.25 * x[k] * z[k] + 0.01 * ((k % 5) as f64 - 2.0))
+            .collect();
+        let cols: Vec<&[f64]> = vec![&x, &z];
+        let terms = vec![
+            Monomial::constant(),
+            Monomial::new(vec![0]),
+            Monomial::new(vec![0, 1]),
+            Monomial::new(vec![1, 1]),
+        ];
+        let bits = |(c, mse): (Vec<f64>, f64)| {
+            let mut b: Vec<u64> = c.iter().map(|v| v.to_bits()).collect();
+            b.push(mse.to_bits());
+            b
+        };
+        let want = bits(least_squares_on(&terms, &cols, &y).unwrap());
+        for level in linalg::SimdLevel::supported() {
+            let got = linalg::with_simd_level(level, || least_squares_on(&terms, &cols, &y));
+            assert_eq!(bits(got.unwrap()), want, "{level}");
+        }
+    }
+
     /// snake_case like every other setting; files written with the CamelCase names load.
     #[test]
     fn criteria_are_snake_case_in_files_and_old_names_still_load() {
