@@ -1,5 +1,5 @@
 //! A synthetic polynomial NARX record as CSV, for measuring `narx fit` at any length
-//! (`docs/bench-records/2026-12-24-memory-and-isa.md`): one input `u` and one output `y`,
+//! (`docs/bench-records/2026-12-24-isa-independent-ls.md`): one input `u` and one output `y`,
 //!
 //! `y(k) = 0.5 y(k−1) − 0.2 y(k−2) + 0.1 y(k−3) + 0.4 u(k−1) + 0.2 u(k−2)·y(k−1)
 //!         − 0.1 u(k−3)² + 0.05 e(k)`,

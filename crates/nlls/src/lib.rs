@@ -1,6 +1,7 @@
 //! # nlls
 //!
-//! Nonlinear least squares: Levenberg–Marquardt with finite-difference Jacobians, on faer.
+//! Nonlinear least squares: Levenberg–Marquardt with finite-difference Jacobians; the same
+//! bits on every CPU.
 //!
 //! A problem is `m` residuals `r(p)` of `n` parameters, given by a type implementing
 //! [`LeastSquaresProblem`] or by a closure wrapped in [`FnProblem`]; the solver minimises
@@ -37,8 +38,10 @@
 //! # Ok::<(), nlls::NllsError>(())
 //! ```
 //!
-//! Linear algebra runs sequentially (`faer::Par::Seq`): callers parallelise above the
-//! solver (many solves at once), and finite-difference columns may use rayon.
+//! Linear algebra runs sequentially on `linalg`'s kernels (one fixed order of operations,
+//! so the iterates are the same bits at every SIMD level): callers parallelise above the
+//! solver (many solves at once); finite-difference columns and the row blocks of a tall
+//! Jacobian may use rayon, with the same bits at any thread count.
 #![deny(missing_docs)]
 
 mod error;
