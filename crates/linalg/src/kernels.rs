@@ -60,7 +60,10 @@ pub(crate) fn dots<S: pulp::Simd, const T: usize>(
     v: &[f64],
     cols: [&[f64]; T],
 ) -> [f64; T] {
-    debug_assert!(v.len() % LANES == 0, "dots: length not a multiple of LANES");
+    debug_assert!(
+        v.len().is_multiple_of(LANES),
+        "dots: length not a multiple of LANES"
+    );
     let lanes = S::F64_LANES;
     let regs = LANES / lanes;
     let (v, _) = S::as_simd_f64s(v);

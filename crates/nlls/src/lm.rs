@@ -1138,6 +1138,7 @@ mod tests {
     /// The damped step solves `(JᵀJ + λD)·h = −Jᵀr` (Gaussian elimination on the normal
     /// equations as the independent reference, fine for this well-conditioned Jacobian).
     #[test]
+    #[allow(clippy::needless_range_loop)] // textbook index form, kept obviously correct
     fn the_damped_step_solves_the_normal_equations() {
         let (m, n) = (300, 5);
         let mut ws = tall(m, n);

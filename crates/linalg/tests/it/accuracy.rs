@@ -77,6 +77,7 @@ impl Dd {
 
 /// The least-squares solution by the normal equations in double-double, Gaussian
 /// elimination with partial pivoting.
+#[allow(clippy::needless_range_loop)] // textbook index form, kept obviously correct
 fn reference(cols: &[Vec<f64>], b: &[f64]) -> Vec<f64> {
     let n = cols.len();
     let dot = |x: &[f64], y: &[f64]| {
