@@ -3,7 +3,8 @@
 //! for each, and NSGA-II environmental selection — on 12 000 rows and 14 terminals (the
 //! size of the paper's simulation terminal set), with `+ − × aq`.
 //!
-//! Also least squares alone at the paper's size (24 000 rows, 8 genes), per row.
+//! Also least squares alone at the paper's size (24 000 rows, 8 genes), per row, in wall-clock
+//! time and in on-CPU time at every level of `linalg`'s kernels.
 //!
 //! Run with `cargo bench -p benches --bench mggp`.
 //!
@@ -90,8 +91,8 @@ fn bench(c: &mut Criterion) {
     group.finish();
 
     // Least squares alone, at the paper's size: 24 000 rows (12 runs of 2000 samples), 8
-    // genes; the well-conditioned case takes the semi-normal path, the near-collinear one
-    // (lagged copies of a smooth signal, like x(k-1), x(k-2), x(k-3)) the Householder QR.
+    // genes, well conditioned and near collinear (lagged copies of a smooth signal, like
+    // x(k-1), x(k-2), x(k-3)); the same Householder triangle either way.
     let rows = 24_000;
     let mut rng = stream(12, &[]);
     let genes: Vec<Vec<f64>> = (0..8)
@@ -112,6 +113,35 @@ fn bench(c: &mut Criterion) {
         group.bench_function(name, |b| {
             b.iter(|| black_box(mggp::least_squares(&refs, &y)))
         });
+    }
+    group.finish();
+
+    // The same, in the thread's on-CPU time (least squares is sequential; on a shared
+    // machine wall-clock time mostly measures waiting for a core), at every level of
+    // linalg's kernels the CPU supports (the same bits at each).
+    if benches::thread_cpu_time().is_none() {
+        return;
+    }
+    let mut group = c.benchmark_group("least_squares_cpu");
+    group.throughput(Throughput::Elements(rows as u64));
+    for (name, cols) in [
+        ("24000_rows_8_genes", &genes),
+        ("24000_rows_8_collinear_genes", &lagged),
+    ] {
+        let refs: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
+        for level in linalg::SimdLevel::supported() {
+            group.bench_function(format!("{name}/{level}"), |b| {
+                b.iter_custom(|iters| {
+                    linalg::with_simd_level(level, || {
+                        let start = benches::thread_cpu_time().expect("checked above");
+                        for _ in 0..iters {
+                            black_box(mggp::least_squares(&refs, &y));
+                        }
+                        benches::thread_cpu_time().expect("checked above") - start
+                    })
+                })
+            });
+        }
     }
     group.finish();
 }

@@ -41,7 +41,9 @@ fn main() -> std::io::Result<()> {
     let mut y = vec![0.0f64; samples];
     for k in 3..samples {
         let e: f64 = rng.random_range(-1.0..1.0);
-        y[k] = 0.5 * y[k - 1] - 0.2 * y[k - 2] + 0.1 * y[k - 3] + 0.4 * u[k - 1]
+        y[k] = 0.5 * y[k - 1] - 0.2 * y[k - 2]
+            + 0.1 * y[k - 3]
+            + 0.4 * u[k - 1]
             + 0.2 * u[k - 2] * y[k - 1]
             - 0.1 * u[k - 3] * u[k - 3]
             + 0.05 * e;

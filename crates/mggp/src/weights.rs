@@ -25,10 +25,11 @@
 //!   the MSE needs no pass over the rows either.
 //!
 //! A Householder QR is backward stable: the weights are as accurate as those of a QR of the
-//! whole centred matrix, also for nearly collinear genes, at one pass over the rows (on 24 000
-//! rows and 8 genes about 15 ns per row with AVX2, against 42 ns for the earlier corrected
-//! semi-normal equations and 233 ns for the earlier QR fallback, which needed the whole matrix
-//! in memory).
+//! whole centred matrix, also for nearly collinear genes, at one pass over the rows. On 24 000
+//! rows and 8 genes it takes 12–13 ns per row of on-CPU time with AVX2 or AVX-512 and 21 ns at
+//! the SSE2 baseline, against 50 ns (well conditioned) and 24 ns (near collinear) for the
+//! earlier faer-based semi-normal equations and QR, whose QR needed the whole matrix in memory
+//! (`docs/bench-records/2026-12-24-isa-independent-ls.md`).
 //!
 //! **Non-finite columns.** A NaN or an infinity in a gene column would poison the columns
 //! after it in `R`; such a column gets weight 0 and the fit is made without it:
