@@ -299,11 +299,13 @@ impl LevenbergMarquardt {
         Self::default()
     }
 
-    /// The default solver of versions before the trust region, reproduced bit for bit:
-    /// [`Method::Nielsen`], forward differences, Marquardt damping with τ = 1e-3,
-    /// [`Tolerances::NIELSEN_V1`], 1000 iterations, 100 000 residual evaluations. For
-    /// callers whose results must not change (a test checks it against results recorded
-    /// from that version).
+    /// The default solver of versions before the trust region: [`Method::Nielsen`], forward
+    /// differences, Marquardt damping with τ = 1e-3, [`Tolerances::NIELSEN_V1`], 1000
+    /// iterations, 100 000 residual evaluations. For callers whose results must not change:
+    /// the iteration is that version's, its least squares now run on `linalg` (the same bits
+    /// on every CPU, where faer's differed between AVX2 and AVX-512 machines), and a test
+    /// checks seven MGH problems against one recording at every SIMD level (the
+    /// differences from the faer-era recording are explained in `tests/it/nielsen_v1.rs`).
     ///
     /// # Examples
     ///
@@ -573,8 +575,8 @@ impl LevenbergMarquardt {
         })
     }
 
-    /// Nielsen's damping update (the iteration of versions before the trust region, kept
-    /// bit for bit: [`LevenbergMarquardt::nielsen_v1`]).
+    /// Nielsen's damping update (the iteration of versions before the trust region:
+    /// [`LevenbergMarquardt::nielsen_v1`]).
     fn nielsen<P>(
         &self,
         problem: &P,
