@@ -32,8 +32,19 @@ use crate::simd::{Isa, SimdLevel};
 /// different value gives different rounding.
 pub const GROUP_ROWS: usize = 128;
 
-/// The upper-triangular `R` of a Householder QR of a tall matrix, accumulated from its rows
-/// (see the [module docs](self)).
+/// The upper-triangular `R` of a Householder QR of a tall matrix, accumulated from its rows.
+///
+/// Rows pushed in any number of calls are collected into groups of [`GROUP_ROWS`] (the last,
+/// shorter group padded with zero rows to a multiple of [`LANES`](crate::LANES)), and each
+/// group `B` is merged into `R` by Householder reflections of the stacked `[R; B]`, column by
+/// column (LAPACK's `tpqrt`, unblocked): `O(w²)` memory whatever the number of rows,
+/// backward stable. With the right-hand side `b` as the last column, `R`'s last column holds
+/// `Qᵀb` and `|R[w−1, w−1]|` the least-squares residual norm. [`Triangle::merge`] combines
+/// the triangles of separate row ranges.
+///
+/// **Bits.** The result depends on the rows, their grouping (the row counts between flushes)
+/// and the order of merges only: not on the chunks the rows arrive in, the CPU's
+/// [`SimdLevel`] or the thread.
 ///
 /// # Examples
 /// The least-squares line through four points from the triangle of `[1 t y]`:
