@@ -1,0 +1,438 @@
+//! The MGGP run: PTC2 initialisation, variation, parallel cached evaluation, NSGA-II
+//! selection on (error, complexity), observation and cancellation.
+//!
+//! # Determinism
+//! Every random draw comes from `gp_core::rng::stream(seed, &[generation, slot])`: slot `i`
+//! of generation `g` (generation 0 is the initial population) uses its own stream, so the
+//! offspring do not depend on which thread built them. Gene evaluation and fitness run in
+//! parallel with rayon over independent items whose results are collected in slot order, and
+//! selection is sequential, so the same seed gives bit-identical fronts at any thread count.
+//!
+//! # Gene cache
+//! Gene outputs are shared by `Arc` between the individuals that hold the same gene
+//! (structural identity: `Tree::structural_hash`, confirmed by `Tree::same_as`). Each
+//! generation, the offspring's genes are looked up among the genes of the current
+//! population; only the genes nobody holds yet are evaluated, each once. A new individual
+//! whose whole gene list equals a parent's (or an earlier sibling's) is not evaluated at all:
+//! it is the same model, so it takes that evaluation (counted in
+//! [`EvaluationCounts::reused`]).
+
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::time::Instant;
+
+use gp_core::rng::stream;
+use gp_core::{PrimitiveSet, Tree};
+use pareto::{
+    Ranking, crowded_tournament, environmental_selection, pareto_front, rank_and_crowding,
+};
+use rayon::prelude::*;
+
+use crate::config::CheckedConfig;
+use crate::error::MggpError;
+use crate::fitness::{Fitness, OneStepMse};
+use crate::local_search::Subset;
+use crate::model::Model;
+use crate::variation::{draw_event, random_individual, vary};
+
+/// One evaluated individual of the population.
+#[derive(Clone, Debug)]
+struct Individual {
+    genes: Vec<Tree>,
+    outputs: Vec<Arc<[f64]>>,
+    bias: f64,
+    weights: Vec<f64>,
+    error: f64,
+    complexity: usize,
+}
+
+impl Individual {
+    fn objectives(&self) -> [f64; 2] {
+        [self.error, self.complexity as f64]
+    }
+
+    fn model(&self) -> Model {
+        Model::new(self.genes.clone(), self.bias, self.weights.clone())
+    }
+}
+
+mod evaluate;
+mod stats;
+
+use evaluate::*;
+pub use stats::*;
+
+/// Symbolic regression with the default fitness (one-step least-squares MSE).
+///
+/// # Errors
+/// As [`run`].
+///
+/// # Examples
+/// ```
+/// use gp_core::PrimitiveSet;
+/// use mggp::{Dataset, MggpConfig, symbolic_regression};
+/// let x: Vec<f64> = (0..40).map(|i| i as f64 / 20.0 - 1.0).collect();
+/// let y: Vec<f64> = x.iter().map(|v| v * v + v).collect();
+/// let config = MggpConfig { population_size: 50, generations: 10, seed: 1, ..MggpConfig::default() };
+/// let ps = PrimitiveSet::new(["x"]);
+/// let result = symbolic_regression(&config.validate()?, &ps, Dataset { columns: &[&x], target: &y })?;
+/// let best = result.best().unwrap();
+/// assert!(best.error < 1e-20);
+/// println!("{}", best.model.to_infix(&ps));
+/// # Ok::<(), mggp::MggpError>(())
+/// ```
+pub fn symbolic_regression(
+    config: &CheckedConfig,
+    ps: &PrimitiveSet,
+    data: Dataset<'_>,
+) -> Result<MggpResult, MggpError> {
+    run(config, ps, data, &OneStepMse, Control::default())
+}
+
+/// Runs MGGP: `population_size` PTC2 individuals, then `generations` rounds of
+/// tournament selection, variation, evaluation and NSGA-II environmental selection over
+/// parents and offspring, minimising `[fitness error, complexity]`.
+///
+/// # Errors
+/// [`MggpError::PrimitiveSet`] for an unusable primitive set, [`MggpError::InvalidData`]
+/// for empty or mismatched columns or a non-finite target.
+///
+/// # Panics
+/// If the fitness returns a number of weights different from the number of genes.
+pub fn run<F: Fitness>(
+    config: &CheckedConfig,
+    ps: &PrimitiveSet,
+    data: Dataset<'_>,
+    fitness: &F,
+    control: Control<'_>,
+) -> Result<MggpResult, MggpError> {
+    run_seeded(config, ps, data, fitness, control, &[])
+}
+
+/// As [`run`], with the initial population's first individuals given (`seeds`, e.g. a
+/// linear model or an earlier run's front); the rest are PTC2 individuals as usual. Seeds go
+/// through selection like every other individual: they stay only while they are good.
+///
+/// # Errors
+/// As [`run`]; [`MggpError::InvalidSeed`] for a seed that breaks the configuration's limits
+/// (no genes, more than `max_genes`, a gene deeper than `max_depth` or larger than
+/// `max_gene_size`, an unknown variable) or when there are more seeds than the population.
+///
+/// # Examples
+/// ```
+/// use gp_core::{PrimitiveSet, Symbol, Tree};
+/// use mggp::{Control, Dataset, MggpConfig, OneStepMse, run_seeded};
+/// let x: Vec<f64> = (0..40).map(|i| i as f64 / 20.0 - 1.0).collect();
+/// let y: Vec<f64> = x.iter().map(|v| 2.0 * v + 1.0).collect();
+/// let ps = PrimitiveSet::new(["x"]);
+/// let config = MggpConfig { population_size: 20, generations: 0, ..MggpConfig::default() }
+///     .validate()
+///     .unwrap();
+/// let seed = vec![Tree::leaf(Symbol::Var(0))]; // y = θ0 + θ1·x, exact
+/// let data = Dataset { columns: &[&x], target: &y };
+/// let result = run_seeded(&config, &ps, data, &OneStepMse, Control::default(), &[seed]).unwrap();
+/// assert!(result.best().unwrap().error < 1e-20);
+/// ```
+pub fn run_seeded<F: Fitness>(
+    config: &CheckedConfig,
+    ps: &PrimitiveSet,
+    data: Dataset<'_>,
+    fitness: &F,
+    mut control: Control<'_>,
+    seeds: &[Vec<Tree>],
+) -> Result<MggpResult, MggpError> {
+    let mut engine = Engine::with_seeds(config, ps, data, fitness, seeds)?;
+    let generations = config.config().generations;
+    let mut stopped_early = false;
+    loop {
+        if let Some(obs) = control.observer.as_mut()
+            && engine.observe(|stats| obs(stats)).is_break()
+        {
+            stopped_early = engine.generation() < generations;
+            break;
+        }
+        if engine.generation() == generations {
+            break;
+        }
+        if control.cancel.is_some_and(|f| f.load(Ordering::Relaxed)) {
+            stopped_early = true;
+            break;
+        }
+        engine.step();
+    }
+    Ok(engine.into_result(stopped_early))
+}
+
+/// A run one generation at a time: [`Engine::new`] builds and evaluates the initial
+/// population, each [`Engine::step`] makes and evaluates `population_size` offspring and
+/// keeps the best `population_size` of parents and offspring by NSGA-II. [`run`] drives it
+/// for the configured number of generations; the engine itself has no generation limit.
+pub struct Engine<'a, F> {
+    config: &'a CheckedConfig,
+    ps: &'a PrimitiveSet,
+    data: Dataset<'a>,
+    fitness: &'a F,
+    /// The rows of the coefficient local search (`None` when it is off).
+    subset: Option<Subset>,
+    pop: Vec<Individual>,
+    generation: usize,
+    counts: EvaluationCounts,
+    total: EvaluationCounts,
+    times: PhaseTimes,
+}
+
+impl<'a, F: Fitness> Engine<'a, F> {
+    /// Checks the inputs and evaluates the initial population (generation 0).
+    ///
+    /// # Errors
+    /// As [`run`].
+    pub fn new(
+        config: &'a CheckedConfig,
+        ps: &'a PrimitiveSet,
+        data: Dataset<'a>,
+        fitness: &'a F,
+    ) -> Result<Self, MggpError> {
+        Engine::with_seeds(config, ps, data, fitness, &[])
+    }
+
+    /// As [`Engine::new`], with the first individuals of the initial population given (see
+    /// [`run_seeded`]).
+    ///
+    /// # Errors
+    /// As [`run_seeded`].
+    pub fn with_seeds(
+        config: &'a CheckedConfig,
+        ps: &'a PrimitiveSet,
+        data: Dataset<'a>,
+        fitness: &'a F,
+        seeds: &[Vec<Tree>],
+    ) -> Result<Self, MggpError> {
+        ps.validate()?;
+        data.check(ps)?;
+        let c = config.config();
+        check_seeds(seeds, ps, config)?;
+        // Random slots keep their streams, so adding seeds does not change the others.
+        let genes: Vec<Vec<Tree>> = (0..c.population_size as u64)
+            .into_par_iter()
+            .map(|slot| match seeds.get(slot as usize) {
+                Some(seed) => seed.clone(),
+                None => random_individual(&mut stream(c.seed, &[0, slot]), ps, config),
+            })
+            .collect();
+        let mut times = PhaseTimes::default();
+        let subset = (!c.local_search.is_off())
+            .then(|| Subset::new(data.columns, data.target, c.local_search.max_rows));
+        let ctx = Context {
+            config,
+            data,
+            subset: subset.as_ref(),
+        };
+        let (pop, counts) = evaluate_all(genes, &[], &ctx, fitness, &mut times);
+        Ok(Engine {
+            config,
+            ps,
+            data,
+            fitness,
+            subset,
+            pop,
+            generation: 0,
+            counts,
+            total: counts,
+            times,
+        })
+    }
+
+    /// The number of the current generation (0 before the first step).
+    pub fn generation(&self) -> usize {
+        self.generation
+    }
+
+    /// One generation: tournaments, variation, evaluation, environmental selection. Returns
+    /// the work it did.
+    pub fn step(&mut self) -> EvaluationCounts {
+        let c = self.config.config();
+        let t0 = Instant::now();
+        let objs: Vec<[f64; 2]> = self.pop.iter().map(Individual::objectives).collect();
+        let ranking = rank_and_crowding(&objs);
+        self.times.selection += t0.elapsed();
+        let t0 = Instant::now();
+        self.generation += 1;
+        let g = self.generation as u64;
+        let (pop, ps, config) = (&self.pop, self.ps, self.config);
+        let offspring: Vec<Vec<Tree>> = (0..c.population_size as u64)
+            .into_par_iter()
+            .map(|slot| make_offspring(&mut stream(c.seed, &[g, slot]), pop, &ranking, ps, config))
+            .collect();
+        self.times.variation += t0.elapsed();
+        let ctx = Context {
+            config,
+            data: self.data,
+            subset: self.subset.as_ref(),
+        };
+        let (children, counts) = evaluate_all(offspring, pop, &ctx, self.fitness, &mut self.times);
+        let t0 = Instant::now();
+        self.counts = counts;
+        self.total += counts;
+        let mut all = std::mem::take(&mut self.pop);
+        all.extend(children);
+        let keep = environmental_selection(&selection_objectives(&all), c.population_size);
+        let mut slots: Vec<Option<Individual>> = all.into_iter().map(Some).collect();
+        self.pop = keep
+            .iter()
+            .map(|&i| slots[i].take().expect("indices are distinct"))
+            .collect();
+        self.times.selection += t0.elapsed();
+        counts
+    }
+
+    /// Calls `f` with the statistics of the current generation and returns its answer.
+    pub fn observe<T>(&self, f: impl FnOnce(&GenerationStats<'_>) -> T) -> T {
+        let objs: Vec<[f64; 2]> = self.pop.iter().map(Individual::objectives).collect();
+        let front = front_points(&objs);
+        f(&GenerationStats {
+            generation: self.generation,
+            front: &front,
+            best_error: objs.iter().map(|o| o[0]).fold(f64::INFINITY, f64::min),
+            mean_complexity: objs.iter().map(|o| o[1]).sum::<f64>() / objs.len() as f64,
+            counts: self.counts,
+            total_counts: self.total,
+            times: self.times,
+        })
+    }
+
+    /// The current non-dominated models, by increasing complexity.
+    pub fn front(&self) -> Vec<FrontModel> {
+        final_front(&self.pop)
+    }
+
+    /// The result as of the current generation.
+    pub fn into_result(self, stopped_early: bool) -> MggpResult {
+        MggpResult {
+            front: final_front(&self.pop),
+            generations: self.generation,
+            counts: self.total,
+            times: self.times,
+            stopped_early,
+        }
+    }
+}
+
+fn check_seeds(
+    seeds: &[Vec<Tree>],
+    ps: &PrimitiveSet,
+    config: &CheckedConfig,
+) -> Result<(), MggpError> {
+    let c = config.config();
+    let bad = |index: usize, reason: String| Err(MggpError::InvalidSeed { index, reason });
+    if seeds.len() > c.population_size {
+        return bad(
+            c.population_size,
+            format!(
+                "{} seeds for a population of {}",
+                seeds.len(),
+                c.population_size
+            ),
+        );
+    }
+    let nvars = ps.variables().len();
+    for (i, seed) in seeds.iter().enumerate() {
+        if seed.is_empty() || seed.len() > c.max_genes {
+            return bad(
+                i,
+                format!("{} genes, expected 1 to {}", seed.len(), c.max_genes),
+            );
+        }
+        for (g, tree) in seed.iter().enumerate() {
+            if tree.depth() > c.max_depth || tree.len() > c.max_gene_size {
+                return bad(
+                    i,
+                    format!(
+                        "gene {g} has depth {} and {} nodes, the limits are {} and {}",
+                        tree.depth(),
+                        tree.len(),
+                        c.max_depth,
+                        c.max_gene_size
+                    ),
+                );
+            }
+            if let Some(v) = tree
+                .variables()
+                .into_iter()
+                .find(|&v| usize::from(v) >= nvars)
+            {
+                return bad(
+                    i,
+                    format!("gene {g} uses variable {v}, the primitive set has {nvars}"),
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Objectives for environmental selection: an individual whose objective vector repeats
+/// one met earlier (parents come first) is set to `[∞, ∞]`, so copies survive only when
+/// distinct individuals run out. Without this, copies of the small models of the front crowd
+/// out the population (NSGA-II gives copies one shared front rank) and diversity collapses.
+fn selection_objectives(all: &[Individual]) -> Vec<[f64; 2]> {
+    let mut seen = std::collections::HashSet::with_capacity(all.len());
+    all.iter()
+        .map(|ind| {
+            let o = ind.objectives();
+            if seen.insert((o[0].to_bits(), o[1].to_bits())) {
+                o
+            } else {
+                [f64::INFINITY, f64::INFINITY]
+            }
+        })
+        .collect()
+}
+
+fn make_offspring<R: rand::Rng + ?Sized>(
+    rng: &mut R,
+    pop: &[Individual],
+    ranking: &Ranking,
+    ps: &PrimitiveSet,
+    config: &CheckedConfig,
+) -> Vec<Tree> {
+    let k = config.config().tournament_size;
+    let event = draw_event(rng, config);
+    let a = crowded_tournament(rng, ranking, k);
+    let b = if event.needs_two_parents() {
+        crowded_tournament(rng, ranking, k)
+    } else {
+        a
+    };
+    vary(rng, event, &pop[a].genes, &pop[b].genes, ps, config)
+}
+
+/// `[error, complexity]` of the non-dominated points, by increasing complexity, one per
+/// distinct vector.
+fn front_points(objs: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let mut f: Vec<[f64; 2]> = pareto_front(objs).into_iter().map(|i| objs[i]).collect();
+    f.sort_by(|a, b| a[1].total_cmp(&b[1]).then(a[0].total_cmp(&b[0])));
+    f.dedup_by(|a, b| a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits());
+    f
+}
+
+fn final_front(pop: &[Individual]) -> Vec<FrontModel> {
+    let objs: Vec<[f64; 2]> = pop.iter().map(Individual::objectives).collect();
+    let mut idx = pareto_front(&objs);
+    idx.sort_by(|&a, &b| {
+        objs[a][1]
+            .total_cmp(&objs[b][1])
+            .then(objs[a][0].total_cmp(&objs[b][0]))
+            .then(a.cmp(&b))
+    });
+    idx.dedup_by(|a, b| {
+        objs[*a][0].to_bits() == objs[*b][0].to_bits()
+            && objs[*a][1].to_bits() == objs[*b][1].to_bits()
+    });
+    idx.into_iter()
+        .map(|i| FrontModel {
+            model: pop[i].model(),
+            error: pop[i].error,
+            complexity: pop[i].complexity,
+        })
+        .collect()
+}
