@@ -1,0 +1,342 @@
+//! The configuration of an identification: objective, horizon solver, constant tuning,
+//! initial models and [`IdentifyConfig`], checked once by [`IdentifyConfig::validate`].
+
+use gp_core::{ConstantSpec, Symbol};
+use nlls::LevenbergMarquardt;
+use serde::{Deserialize, Serialize};
+
+use super::choice::SelectionRule;
+use super::weighting::{RunWeighting, run_weights};
+#[cfg(doc)]
+use super::{Identification, linear_individuals, model_individuals};
+use crate::config::MggpConfig;
+use crate::narx::data::NarxRun;
+use crate::narx::error::NarxError;
+use crate::narx::fitness::{RefineFilter, RefineOrder};
+use crate::narx::frols::FrolsConfig;
+use crate::narx::objective::HorizonConfig;
+use crate::narx::predict::StartSelection;
+use crate::narx::scaling::Scaling;
+use crate::narx::spec::NarxSpec;
+
+/// Largest horizon `P` [`IdentifyConfig::validate`] accepts (as many steps as a run has at
+/// most samples in `crane-model`).
+pub const MAX_HORIZON: usize = 10_000_000;
+
+/// The error objective of the evolution and the polish.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Objective {
+    /// The horizon MSE of eq. 4: every start iterated `P` = [`HorizonConfig::horizon`]
+    /// steps (the paper; what k-step-ahead prediction scores).
+    #[default]
+    Horizon,
+    /// Free-run simulation: one start per run, at its largest lag, iterated to the end of
+    /// the shortest training run (to the end of every run when the runs are equally long);
+    /// what simulation benchmarks score. [`HorizonConfig::horizon`] and
+    /// [`HorizonConfig::starts`] are then ignored in the evolution and the polish (the
+    /// P-step Theil coefficient of the front still uses `horizon`).
+    FreeRun,
+}
+
+/// The Levenberg–Marquardt settings of the horizon refinement (evolution, polish, joint
+/// polish).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HorizonSolver {
+    /// `nlls`'s Nielsen preset ([`LevenbergMarquardt::nielsen_v1`]): the settings the
+    /// pipeline was tuned and measured with (the crane reproductions, the run weighting, the
+    /// choice rules). The default, so that results stay as recorded.
+    #[default]
+    Nielsen,
+    /// `nlls`'s default, Moré's trust region with MINPACK's stopping rules (certified
+    /// accuracy on the NIST problems); on the horizon objective its effect is recorded in
+    /// `docs/bench-records/2026-12-17-generic-pipeline.md`.
+    TrustRegion,
+}
+
+impl HorizonSolver {
+    /// The solver settings.
+    pub fn solver(self) -> LevenbergMarquardt {
+        match self {
+            HorizonSolver::Nielsen => LevenbergMarquardt::nielsen_v1(),
+            HorizonSolver::TrustRegion => LevenbergMarquardt::default(),
+        }
+    }
+}
+
+/// Which LM refinements of an identification tune the constants inside the genes
+/// ([`IdentifyConfig::tune_constants`]); the tuned genes of the evolution's refinements go
+/// back into the population.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ConstantTuning {
+    /// Bias and weights only (the paper).
+    #[default]
+    Off,
+    /// The final polish of the front only.
+    Polish,
+    /// The evolution's refinements and the polish.
+    Always,
+}
+
+/// Which individuals enter the initial population besides the random (PTC2) ones.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InitialModels {
+    /// A fully random population (the paper).
+    Random,
+    /// The [`linear_individuals`] (ARX-like models) as well: they give the evolution a
+    /// linear floor. The default, as it costs one or two slots of the population.
+    #[default]
+    Linear,
+}
+
+/// Settings of an identification: one home for each value (the RNG seed is
+/// `mggp.seed`, the horizon `horizon.horizon`, the LM budgets `lm_iterations` and
+/// `polish_iterations`).
+///
+/// The defaults assume nothing about the data: the paper's GP settings (Table 2), the
+/// horizon objective with `P = 20` on every start, at most four LM refinements per
+/// generation without a one-step filter, pooled runs, the choice by the P-step error. Crane
+/// presets live in `crane-predictor`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct IdentifyConfig {
+    /// The GP engine's settings (population, generations, rates, limits, RNG seed).
+    pub mggp: MggpConfig,
+    /// The function set of the genes (default: the paper's `+ − × aq`).
+    pub functions: Vec<Symbol>,
+    /// Ephemeral random constants among the genes' terminals (default: none, the paper's
+    /// terminal set). With [`MggpConfig::local_search`] on, every new individual's
+    /// constants are tuned before it is scored.
+    pub constants: Option<ConstantSpec>,
+    /// Which LM refinements also tune the numeric constants inside the genes, on the
+    /// objective itself ([`crate::narx::tune_constants`]; central differences for the
+    /// constants, so each costs about two objective evaluations per constant and iteration).
+    /// Default [`ConstantTuning::Off`].
+    pub tune_constants: ConstantTuning,
+    /// How the channels are scaled for the search ([`Scaling`]): the models and scores of
+    /// the result are always in the units of the data given. Default [`Scaling::None`].
+    pub scaling: Scaling,
+    /// The error objective.
+    pub objective: Objective,
+    /// The horizon objective: `horizon` (`P`), `starts` of the evolution, Jacobian mode,
+    /// divergence bound, output weights. Its `run_weights`, when given, are used as they are
+    /// (one per training run) instead of the [`IdentifyConfig::run_weighting`] rule.
+    pub horizon: HorizonConfig,
+    /// Start times of the final polish and of the training errors of the front.
+    pub polish_starts: StartSelection,
+    /// Which candidates may be refined by LM during evolution. Default `Always`: with the
+    /// per-generation limit only the most promising few are refined anyway, and a one-step
+    /// threshold tuned on one kind of data (the crane presets use `OneStepNmseBelow(1e-3)`)
+    /// would switch LM off without a word on noisier data.
+    pub filter: RefineFilter,
+    /// At most this many new candidates per generation are refined by LM: those that pass
+    /// the filter with the lowest error under their least-squares weights (ties to the
+    /// earlier). `usize::MAX` refines every candidate that passes (the paper).
+    pub refine_per_generation: usize,
+    /// Which candidates of a generation are refined first ([`RefineOrder`]).
+    pub refine_order: RefineOrder,
+    /// The LM solver of the horizon refinement.
+    pub solver: HorizonSolver,
+    /// LM iterations per candidate during evolution (0: no refinement during evolution).
+    pub lm_iterations: usize,
+    /// LM iterations of the final polish (0 skips the polish). Default 50: on Cascaded Tanks
+    /// the free-run polish of a 30-term model stops at an objective 6 % above its converged
+    /// value after 20 iterations and reaches it by 50 (100 and 200 give the same); a
+    /// converged polish costs nothing where it converges sooner. The crane presets keep the
+    /// 20 they were measured with.
+    pub polish_iterations: usize,
+    /// How many members of the final front are polished: those with the lowest error
+    /// objective (the others are only rescored on the polish starts). `usize::MAX` polishes
+    /// all.
+    pub polish_members: usize,
+    /// How the model is chosen from the front.
+    pub selection: SelectionRule,
+    /// Individuals of the initial population besides the random ones.
+    pub initial_models: InitialModels,
+    /// When set, the polynomial NARX model that FROLS with these settings fits on the
+    /// training runs ([`crate::narx::frols`]), its weights polished like the front's (same
+    /// starts, budget, solver and partners), joins the final front unless a member at most as
+    /// complex is at least as accurate; the choice then treats it like any member, and a
+    /// coupled system's joint polish refines it with the others. The evolution never beats
+    /// the classical identifier by less than nothing: its front can only gain. Default
+    /// `None`: FROLS's cost grows with the number of regressors to the power of the degree
+    /// (560 candidates for 13 regressors at degree 3, about a second on 24,000 rows), which
+    /// a generic default should not impose. (To start the evolution from such a model
+    /// instead, pass [`model_individuals`] to [`Identification::initial_individuals`]; that
+    /// measured slower, `docs/bench-records/2026-12-17-frols-candidate.md`.)
+    pub frols_candidate: Option<FrolsConfig>,
+    /// With [`IdentifyConfig::frols_candidate`]: this many *hybrid* candidates also join the
+    /// final front, each the FROLS model's terms together with the genes of one of the
+    /// most accurate evolved members (lowest polished horizon MSE first), their weights by
+    /// one-step least squares on all of them and then polished like the front. Gene-level
+    /// crossover of the two identifiers: the polynomial brings the many small terms a
+    /// gene-limited individual cannot hold, the evolved genes what no monomial expresses
+    /// (saturations, quotients). Default 0; each costs one more polish.
+    pub frols_hybrids: usize,
+    /// How the runs' errors are weighed, per output: entry `j` for output `j`, the last entry
+    /// for the outputs beyond; empty means [`RunWeighting::Pooled`] for all.
+    pub run_weighting: Vec<RunWeighting>,
+    /// Samples at the start of every run skipped by the free-run RMS of the front (an
+    /// initialisation window, counted from the run's first sample; the largest lag is always
+    /// skipped).
+    pub free_run_skip: usize,
+}
+
+impl Default for IdentifyConfig {
+    fn default() -> Self {
+        IdentifyConfig {
+            mggp: MggpConfig::default(),
+            functions: gp_core::PrimitiveSet::PAPER_FUNCTIONS.to_vec(),
+            constants: None,
+            tune_constants: ConstantTuning::Off,
+            scaling: Scaling::None,
+            objective: Objective::Horizon,
+            horizon: HorizonConfig::default(),
+            polish_starts: StartSelection::All,
+            filter: RefineFilter::Always,
+            refine_per_generation: 4,
+            refine_order: RefineOrder::default(),
+            solver: HorizonSolver::default(),
+            lm_iterations: 10,
+            polish_iterations: 50,
+            polish_members: 6,
+            selection: SelectionRule::default(),
+            initial_models: InitialModels::default(),
+            frols_candidate: None,
+            frols_hybrids: 0,
+            run_weighting: Vec::new(),
+            free_run_skip: 0,
+        }
+    }
+}
+
+impl IdentifyConfig {
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// [`NarxError::InvalidConfig`] naming the field, or the engine's config error.
+    pub fn validate(&self) -> Result<(), NarxError> {
+        self.mggp.validate()?;
+        if self.horizon.horizon == 0 || self.horizon.horizon > MAX_HORIZON {
+            return Err(NarxError::InvalidConfig {
+                name: "horizon",
+                value: self.horizon.horizon.to_string(),
+                expected: "in 1..=10000000",
+            });
+        }
+        if self.functions.is_empty() || self.functions.iter().any(|f| f.arity() == 0) {
+            return Err(NarxError::InvalidConfig {
+                name: "functions",
+                value: format!("{:?}", self.functions),
+                expected: "at least one function symbol (no variables or constants)",
+            });
+        }
+        if let Some(frols) = &self.frols_candidate {
+            frols.validate()?;
+        }
+        if self.frols_hybrids > 0 && self.frols_candidate.is_none() {
+            return Err(NarxError::InvalidConfig {
+                name: "frols_hybrids",
+                value: self.frols_hybrids.to_string(),
+                expected: "0 unless `frols_candidate` is set (a hybrid fuses the FROLS model \
+                           with evolved genes)",
+            });
+        }
+        self.filter.validate()
+    }
+
+    /// The run weighting of output `output`'s model.
+    pub fn run_weighting_of(&self, output: usize) -> RunWeighting {
+        self.run_weighting
+            .get(output)
+            .or(self.run_weighting.last())
+            .copied()
+            .unwrap_or_default()
+    }
+
+    pub(super) fn horizon_with(
+        &self,
+        starts: StartSelection,
+        run_weights: Option<Vec<f64>>,
+    ) -> HorizonConfig {
+        HorizonConfig {
+            starts,
+            run_weights,
+            ..self.horizon.clone()
+        }
+    }
+
+    /// The objective's horizon configuration on `runs` for `starts`: the configured horizon,
+    /// or for [`Objective::FreeRun`] one start per run to the end of the shortest (what the
+    /// evolution and the polish minimise; pass it to [`crate::narx::frols::FrolsModel::polish`]
+    /// to polish a FROLS model on the same objective).
+    ///
+    /// # Examples
+    /// ```
+    /// use mggp::narx::identify::{IdentifyConfig, Objective};
+    /// use mggp::narx::{Channel, Coupling, NarxRun, NarxSpec, StartSelection};
+    /// let spec = NarxSpec::new(vec![Channel::new("u", [1])], vec![Channel::new("y", [1, 2])],
+    ///                          vec![], Coupling::Uncoupled).unwrap();
+    /// let run = NarxRun { name: "r".into(), inputs: vec![vec![0.0; 100]],
+    ///                     outputs: vec![vec![0.0; 100]], constants: vec![] };
+    /// let mut config = IdentifyConfig::default();
+    /// config.objective = Objective::FreeRun;
+    /// let h = config.objective_on(&spec, &[run], StartSelection::All, None);
+    /// assert_eq!(h.horizon, 98); // from the largest lag to the end
+    /// assert_eq!(h.starts, StartSelection::First);
+    /// ```
+    pub fn objective_on(
+        &self,
+        spec: &NarxSpec,
+        runs: &[NarxRun],
+        starts: StartSelection,
+        run_weights: Option<Vec<f64>>,
+    ) -> HorizonConfig {
+        match self.objective {
+            Objective::Horizon => self.horizon_with(starts, run_weights),
+            Objective::FreeRun => {
+                let shortest = runs.iter().map(NarxRun::len).min().unwrap_or(0);
+                HorizonConfig {
+                    horizon: shortest.saturating_sub(spec.max_lag()).max(1),
+                    ..self.horizon_with(StartSelection::First, run_weights)
+                }
+            }
+        }
+    }
+
+    /// The run weights of output `outputs`' models for `runs`, with the reference fitted on
+    /// `train` (averaged over the outputs, a pooled output counting with weight 1 per run);
+    /// `None` when every one is pooled. Explicit `horizon.run_weights` win on the training
+    /// runs.
+    pub(super) fn run_weights(
+        &self,
+        spec: &NarxSpec,
+        train: &[NarxRun],
+        runs: &[NarxRun],
+        outputs: &[usize],
+        on_training_runs: bool,
+    ) -> Result<Option<Vec<f64>>, NarxError> {
+        if on_training_runs && self.horizon.run_weights.is_some() {
+            return Ok(self.horizon.run_weights.clone());
+        }
+        let balanced = |o: &usize| self.run_weighting_of(*o).balances(spec.coupling());
+        if runs.is_empty() || !outputs.iter().any(balanced) {
+            return Ok(None);
+        }
+        let mut total = vec![0.0; runs.len()];
+        for o in outputs {
+            let w = if balanced(o) {
+                run_weights(spec, train, runs, *o, self.horizon.horizon)?
+            } else {
+                vec![1.0; runs.len()]
+            };
+            for (t, w) in total.iter_mut().zip(w) {
+                *t += w / outputs.len() as f64;
+            }
+        }
+        Ok(Some(total))
+    }
+}

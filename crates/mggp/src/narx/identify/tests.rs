@@ -1,0 +1,87 @@
+use super::*;
+use crate::narx::metrics::MetricsSummary;
+use crate::narx::predict::Predictor;
+use crate::narx::spec::Channel;
+
+/// The validation scores are the scores with the training runs' bounds, which the result
+/// carries: recomputed through the public API with those bounds they agree bit for bit.
+#[test]
+fn validation_runs_are_scored_with_the_training_bounds() {
+    let spec = NarxSpec::new(
+        vec![Channel::new("u", [1])],
+        vec![Channel::new("y", [1])],
+        vec![],
+        Coupling::Uncoupled,
+    )
+    .unwrap();
+    let run = |phase: usize, amplitude: f64| {
+        let u: Vec<f64> = (0..120)
+            .map(|k| amplitude * ((((k + phase) * 37 % 17) as f64) - 8.0) / 8.0)
+            .collect();
+        let mut y = vec![0.0; 120];
+        for k in 1..120 {
+            y[k] = 0.6 * y[k - 1] + 0.5 * u[k - 1] * u[k - 1];
+        }
+        NarxRun {
+            name: format!("run{phase}"),
+            inputs: vec![u],
+            outputs: vec![y],
+            constants: vec![],
+        }
+    };
+    let train = [run(0, 1.0), run(5, 1.0)];
+    // Ten times the input, a hundred times the output: far outside the training range.
+    let validation = [run(3, 10.0)];
+    let mut config = IdentifyConfig::default();
+    config.mggp.population_size = 20;
+    config.mggp.generations = 3;
+    config.horizon.horizon = 5;
+    let found = Identification::new(&spec, &train, 0, &config)
+        .validation(&validation)
+        .run()
+        .unwrap();
+    let bounds = DivergenceBounds::from_runs(&spec, &train).unwrap();
+    assert_eq!(found.divergence_bounds, bounds);
+    // Validation runs change no training score, nor the models.
+    let alone = Identification::new(&spec, &train, 0, &config)
+        .run()
+        .unwrap();
+    assert_eq!(alone.divergence_bounds, bounds);
+    assert_eq!(alone.front.len(), found.front.len());
+    for (a, b) in alone.front.iter().zip(&found.front) {
+        assert_eq!(a.model.genes(), b.model.genes());
+        let bits = |m: &Model| {
+            m.parameters()
+                .iter()
+                .map(|p| p.to_bits())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&a.model), bits(&b.model));
+        for (x, y) in [
+            (a.horizon_mse, b.horizon_mse),
+            (a.horizon_theil, b.horizon_theil),
+            (a.free_run_rms, b.free_run_rms),
+            (a.one_step_mse, b.one_step_mse),
+        ] {
+            assert_eq!(x.to_bits(), y.to_bits());
+        }
+        assert!(a.validation_free_run_rms.is_none());
+    }
+    for member in &found.front {
+        let fixed = Predictor::single(&spec, 0, &member.model)
+            .unwrap()
+            .with_divergence_bounds(bounds.clone())
+            .unwrap();
+        let want = free_run_rms(&fixed, &validation, config.free_run_skip)
+            .map_or(f64::INFINITY, |r| finite_or_inf(r[0]));
+        let got = member.validation_free_run_rms.unwrap();
+        assert_eq!(got.to_bits(), want.to_bits(), "{got} vs {want}");
+        let theil = fixed
+            .k_step_metrics(&validation, config.horizon.horizon)
+            .map_or(f64::INFINITY, |m| {
+                finite_or_inf(MetricsSummary::of(&m[0]).mean.theil)
+            });
+        let got = member.validation_horizon_theil.unwrap();
+        assert_eq!(got.to_bits(), theil.to_bits(), "{got} vs {theil}");
+    }
+}
