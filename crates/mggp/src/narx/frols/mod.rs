@@ -140,6 +140,7 @@ use select::select;
 use simulation::select_by_simulation;
 
 mod candidates;
+mod path;
 mod select;
 mod simulation;
 

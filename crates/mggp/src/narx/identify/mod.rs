@@ -450,6 +450,30 @@ pub enum Origin {
     Hybrid,
 }
 
+impl Origin {
+    /// The name files and tables use: `evolved`, `frols`, `hybrid` (as serde writes it).
+    ///
+    /// # Examples
+    /// ```
+    /// use mggp::narx::identify::Origin;
+    /// assert_eq!(Origin::Hybrid.name(), "hybrid");
+    /// assert_eq!(Origin::Frols.to_string(), "frols");
+    /// ```
+    pub fn name(self) -> &'static str {
+        match self {
+            Origin::Evolved => "evolved",
+            Origin::Frols => "frols",
+            Origin::Hybrid => "hybrid",
+        }
+    }
+}
+
+impl std::fmt::Display for Origin {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 impl<M> FrontMember<M> {
     /// The same scores with another model (e.g. the same one wrapped with its terminals).
     pub fn with_model<N>(self, model: N) -> FrontMember<N> {
@@ -509,6 +533,15 @@ pub struct Identified {
     /// the validation runs were scored with; give them to
     /// [`Predictor::with_divergence_bounds`] to score test runs the same way.
     pub divergence_bounds: DivergenceBounds,
+    /// With [`IdentifyConfig::frols_candidate`]: the FROLS candidate's selection path, every
+    /// prefix of it ([`crate::narx::frols::FrolsOutput::path_models`], 1 to `max_terms`
+    /// terms) at its **least-squares** weights (not polished: polishing each prefix would
+    /// cost as much as polishing the front again), scored like the front's unpolished
+    /// members (origin [`Origin::Frols`]), by increasing number of terms; empty without the
+    /// candidate. So a report can show where the evolution stands against the classical
+    /// identifier at every complexity; the polished candidate itself is in `front` unless
+    /// an evolved member dominates it.
+    pub frols_path: Vec<FrontMember>,
 }
 
 impl Identified {
@@ -771,6 +804,7 @@ impl<'a> Identification<'a> {
                 origin,
             }
         };
+        let mut frols_path = Vec::new();
         let mut front: Vec<FrontMember> = result
             .front
             .par_iter()
@@ -788,6 +822,14 @@ impl<'a> Identification<'a> {
             // The classical identifier's model, polished like the front, competes in the
             // choice unless a simpler member is at least as accurate.
             let fitted = fit_frols_output(spec, train, output, &frols.validate()?)?;
+            frols_path = fitted
+                .path_models(spec, train)?
+                .into_par_iter()
+                .map(|m| {
+                    let horizon_mse = polish.screen(&m);
+                    member(m, horizon_mse, Origin::Frols)
+                })
+                .collect();
             // Hybrids: the FROLS terms with the genes of the most accurate evolved members.
             let mut evolved: Vec<usize> = (0..front.len())
                 .filter(|&i| front[i].horizon_mse.is_finite())
@@ -864,6 +906,7 @@ impl<'a> Identification<'a> {
                 phases: result.times,
             },
             divergence_bounds,
+            frols_path,
         })
     }
 }
@@ -987,29 +1030,28 @@ fn run_scaled(id: Identification<'_>) -> Result<Identified, NarxError> {
     let scaled = inner.run()?;
     let s = scales.outputs()[output];
     let unscale_mse = |v: f64| v * s * s;
+    let unscale = |m: FrontMember| {
+        let model = scales.unscale_model(spec, output, &m.model);
+        FrontMember {
+            complexity: model.complexity(),
+            one_step_mse: unscale_mse(m.one_step_mse),
+            horizon_mse: unscale_mse(m.horizon_mse),
+            validation_horizon_mse: m.validation_horizon_mse.map(unscale_mse),
+            horizon_theil: m.horizon_theil,
+            validation_horizon_theil: m.validation_horizon_theil,
+            free_run_rms: m.free_run_rms * s,
+            validation_free_run_rms: m.validation_free_run_rms.map(|v| v * s),
+            model,
+            origin: m.origin,
+        }
+    };
     let mut front: Vec<(bool, FrontMember)> = scaled
         .front
         .into_iter()
         .enumerate()
-        .map(|(i, m)| {
-            let model = scales.unscale_model(spec, output, &m.model);
-            (
-                i == scaled.chosen,
-                FrontMember {
-                    complexity: model.complexity(),
-                    one_step_mse: unscale_mse(m.one_step_mse),
-                    horizon_mse: unscale_mse(m.horizon_mse),
-                    validation_horizon_mse: m.validation_horizon_mse.map(unscale_mse),
-                    horizon_theil: m.horizon_theil,
-                    validation_horizon_theil: m.validation_horizon_theil,
-                    free_run_rms: m.free_run_rms * s,
-                    validation_free_run_rms: m.validation_free_run_rms.map(|v| v * s),
-                    model,
-                    origin: m.origin,
-                },
-            )
-        })
+        .map(|(i, m)| (i == scaled.chosen, unscale(m)))
         .collect();
+    let frols_path = scaled.frols_path.into_iter().map(unscale).collect();
     front.sort_by(|(_, a), (_, b)| {
         a.complexity
             .cmp(&b.complexity)
@@ -1031,6 +1073,7 @@ fn run_scaled(id: Identification<'_>) -> Result<Identified, NarxError> {
         generations: scaled.generations,
         timings: scaled.timings,
         divergence_bounds: DivergenceBounds::from_runs(spec, train)?,
+        frols_path,
     })
 }
 
