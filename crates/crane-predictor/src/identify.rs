@@ -25,7 +25,7 @@ use crate::runs::{channel, narx_runs, narx_spec};
 use crate::terminals::{Coupling, Output, TerminalConfig};
 
 pub use mggp::narx::identify::{
-    HORIZON_MSE_PARSIMONY_TOLERANCE, MIN_EFFECTIVE_RUNS, Objective, PARSIMONY_TOLERANCE,
+    HORIZON_MSE_PARSIMONY_TOLERANCE, MIN_EFFECTIVE_RUNS, Objective, Origin, PARSIMONY_TOLERANCE,
     RunWeighting, SelectionRule, Timings, choose,
 };
 
@@ -171,12 +171,41 @@ pub struct Identified {
     pub generations: usize,
     /// Where the time went.
     pub timings: Timings,
+    /// The FROLS candidate's selection path at least-squares weights, one member per prefix
+    /// (empty without a FROLS candidate): [`mggp::narx::identify::Identified::frols_path`].
+    pub frols_path: Vec<FrontMember>,
 }
 
 impl Identified {
     /// The chosen member.
     pub fn chosen(&self) -> &FrontMember {
         &self.front[self.chosen]
+    }
+
+    /// Index in `front` of the *evolved-only* choice ([`mggp::narx::identify::partner_index`]):
+    /// `chosen` when the chosen member is evolved, else the member `rule` (the settings'
+    /// [`IdentifyConfig::selection`]) chooses among the evolved ones. The FROLS candidate and
+    /// its hybrids join the front after the evolution and never displace an evolved member,
+    /// so this is what the same pipeline chooses with them off.
+    ///
+    /// # Examples
+    /// ```no_run
+    /// use crane_model::paper::SimulationPlan;
+    /// use crane_predictor::{IdentifySettings, Origin, Output, identify};
+    /// let data = SimulationPlan::default().generate(1).unwrap();
+    /// let train: Vec<_> = data.train().cloned().collect();
+    /// let settings = IdentifySettings::simulation();
+    /// let found = identify(&train, &[], Output::Sway, &settings, None).unwrap();
+    /// let evolved = &found.front[found.evolved_index(settings.identify.selection)];
+    /// assert_eq!(evolved.origin, Origin::Evolved);
+    /// ```
+    pub fn evolved_index(&self, rule: SelectionRule) -> usize {
+        generic::partner_index(&self.front, self.chosen, rule)
+    }
+
+    /// The evolved-only choice: the member at [`Identified::evolved_index`].
+    pub fn evolved_choice(&self, rule: SelectionRule) -> &FrontMember {
+        &self.front[self.evolved_index(rule)]
     }
 
     /// The generic result as crane models over `terminals`.
@@ -186,14 +215,16 @@ impl Identified {
     ) -> Result<Identified, PredictorError> {
         let output = Output::from_index(found.output);
         let wrap = |o: Output, m: Model| CraneModel::from_model(o, terminals.terminals(o), m);
-        let front = found
-            .front
-            .into_iter()
-            .map(|m| {
-                let model = wrap(output, m.model.clone())?;
-                Ok(m.with_model(model))
-            })
-            .collect::<Result<_, PredictorError>>()?;
+        let members = |ms: Vec<generic::FrontMember>| {
+            ms.into_iter()
+                .map(|m| {
+                    let model = wrap(output, m.model.clone())?;
+                    Ok(m.with_model(model))
+                })
+                .collect::<Result<Vec<_>, PredictorError>>()
+        };
+        let front = members(found.front)?;
+        let frols_path = members(found.frols_path)?;
         let partner = found
             .partners
             .into_iter()
@@ -207,6 +238,7 @@ impl Identified {
             partner,
             generations: found.generations,
             timings: found.timings,
+            frols_path,
         })
     }
 }
@@ -398,6 +430,30 @@ pub fn identify_with_partner(
     progress: Option<&mut dyn FnMut(&Progress)>,
 ) -> Result<Identified, PredictorError> {
     settings.validate()?;
+    check_partner(settings, output, partner)?;
+    let spec = narx_spec(&settings.terminals)?;
+    let runs = narx_runs(train, &settings.terminals)?;
+    let val_runs = narx_runs(validation, &settings.terminals)?;
+    let partners = partner
+        .map(|p| vec![(channel(p.output()), p.model().clone())])
+        .unwrap_or_default();
+    let mut id = Identification::new(&spec, &runs, channel(output), &settings.identify)
+        .validation(&val_runs)
+        .partners(partners)
+        .initial_individuals(settings.individuals(output)?);
+    if let Some(p) = progress {
+        id = id.progress(p);
+    }
+    Identified::of(id.run()?, &settings.terminals)
+}
+
+/// Whether `partner` fits a model of `output` under `settings`: none when uncoupled, one of
+/// the other output over the same terminal set when coupled.
+fn check_partner(
+    settings: &IdentifySettings,
+    output: Output,
+    partner: Option<&CraneModel>,
+) -> Result<(), PredictorError> {
     let invalid = |reason: String| Err(PredictorError::InvalidSettings { reason });
     match (settings.terminals.coupling, partner) {
         (Coupling::Uncoupled, Some(_)) => {
@@ -425,20 +481,7 @@ pub fn identify_with_partner(
         }
         (Coupling::Uncoupled, None) => {}
     }
-    let spec = narx_spec(&settings.terminals)?;
-    let runs = narx_runs(train, &settings.terminals)?;
-    let val_runs = narx_runs(validation, &settings.terminals)?;
-    let partners = partner
-        .map(|p| vec![(channel(p.output()), p.model().clone())])
-        .unwrap_or_default();
-    let mut id = Identification::new(&spec, &runs, channel(output), &settings.identify)
-        .validation(&val_runs)
-        .partners(partners)
-        .initial_individuals(settings.individuals(output)?);
-    if let Some(p) = progress {
-        id = id.progress(p);
-    }
-    Identified::of(id.run()?, &settings.terminals)
+    Ok(())
 }
 
 /// Models of both outputs, identified together.
@@ -451,6 +494,11 @@ pub struct IdentifiedPair {
     /// The final models, position then sway: the chosen members, refined jointly when
     /// coupled.
     pub models: [CraneModel; 2],
+    /// The *evolved-only* models, position then sway: each output's
+    /// [`Identified::evolved_choice`], refined jointly when coupled — what the pipeline gives
+    /// with the FROLS candidate and hybrids off; equal to `models` when neither output chose
+    /// a candidate ([`mggp::narx::identify::IdentifiedSystem::evolved`]).
+    pub evolved: [CraneModel; 2],
     /// Wall time of the joint refinement (zero when uncoupled).
     pub joint_polish: Duration,
     /// Where the time of the identifications before the last of each output went (coupled:
@@ -501,19 +549,20 @@ pub fn identify_pair(
     let (Some(position), Some(sway)) = (outputs.next(), outputs.next()) else {
         unreachable!("a crane specification has two outputs");
     };
-    let [x, a]: [Model; 2] = system
-        .models
-        .try_into()
-        .map_err(|_| PredictorError::InvalidData {
+    let pair = |models: Vec<Model>| -> Result<[CraneModel; 2], PredictorError> {
+        let [x, a]: [Model; 2] = models.try_into().map_err(|_| PredictorError::InvalidData {
             reason: "expected two models".into(),
         })?;
+        Ok([
+            CraneModel::from_model(Output::Position, t.terminals(Output::Position), x)?,
+            CraneModel::from_model(Output::Sway, t.terminals(Output::Sway), a)?,
+        ])
+    };
     Ok(IdentifiedPair {
         position: Identified::of(position, t)?,
         sway: Identified::of(sway, t)?,
-        models: [
-            CraneModel::from_model(Output::Position, t.terminals(Output::Position), x)?,
-            CraneModel::from_model(Output::Sway, t.terminals(Output::Sway), a)?,
-        ],
+        models: pair(system.models)?,
+        evolved: pair(system.evolved)?,
         joint_polish: system.joint_polish,
         earlier,
     })

@@ -25,7 +25,7 @@
 //!   [`run_constants`], [`GRAVITY`].
 //! - The pipeline for cranes: [`IdentifySettings`] (the presets), [`identify`],
 //!   [`identify_with_partner`], [`identify_pair`] ([`Identified`], [`IdentifiedPair`],
-//!   [`FrontMember`], [`Progress`]), [`linear_model`], [`physics_individual`], [`run_weights`];
+//!   [`FrontMember`], [`Origin`], [`Progress`]), [`linear_model`], [`physics_individual`], [`run_weights`];
 //!   baselines [`fit_arx`], [`fit_arx_pair`], [`fit_frols_pair`], [`arx_terminals`],
 //!   [`arx_terminal_config`]; scores [`evaluate`], [`evaluate_with_bounds`] ([`StepMetrics`]).
 //! - Model files: [`ModelFile`], [`StoredModel`], [`ModelKind`], [`training_bounds`],
@@ -56,8 +56,8 @@ pub use exportable::default_function_name;
 pub use fit::{CraneFit, FitMethod, arx_model_file, fit_model_file};
 pub use identify::{
     FrontMember, HORIZON_MSE_PARSIMONY_TOLERANCE, Identified, IdentifiedPair, IdentifySettings,
-    MIN_EFFECTIVE_RUNS, Objective, PARSIMONY_TOLERANCE, Progress, RunWeighting, SelectionRule,
-    StepMetrics, Timings, arx_terminal_config, arx_terminals, choose, evaluate,
+    MIN_EFFECTIVE_RUNS, Objective, Origin, PARSIMONY_TOLERANCE, Progress, RunWeighting,
+    SelectionRule, StepMetrics, Timings, arx_terminal_config, arx_terminals, choose, evaluate,
     evaluate_with_bounds, fit_arx, fit_arx_pair, fit_frols_pair, identify, identify_pair,
     identify_with_partner, linear_model, physics_individual, run_weights,
 };

@@ -4,7 +4,7 @@ use crane_model::Run;
 use crane_model::paper::SimulationPlan;
 use crane_predictor::run_constants;
 use crane_predictor::{History, Output, RealtimePredictor, TerminalConfig};
-use crane_predictor::{IdentifySettings, SelectionRule};
+use crane_predictor::{IdentifySettings, Origin, SelectionRule};
 use mggp::narx::{ArxOrders, StartSelection};
 
 fn plan() -> (Vec<Run>, Vec<Run>) {
@@ -61,6 +61,33 @@ fn identify_is_deterministic_at_any_thread_count_and_picks_by_the_rule() {
         assert_eq!(x.model.weights(), y.model.weights());
     }
     assert_eq!(a.chosen, b.chosen);
+    // The evolved-only choice is an evolved member, the chosen one itself when that is
+    // evolved.
+    let rule = settings.identify.selection;
+    let evolved = a.evolved_index(rule);
+    assert_eq!(a.front[evolved].origin, Origin::Evolved);
+    assert_eq!(evolved == a.chosen, a.chosen().origin == Origin::Evolved);
+    assert_eq!(
+        a.evolved_choice(rule).model.genes(),
+        a.front[evolved].model.genes()
+    );
+    let mut all_evolved = a.clone();
+    all_evolved.front.retain(|m| m.origin == Origin::Evolved);
+    all_evolved.chosen = crane_predictor::choose(&all_evolved.front, rule);
+    assert_eq!(all_evolved.evolved_index(rule), all_evolved.chosen);
+    // The FROLS candidate's path: one member per prefix at least-squares weights, the
+    // FROLS's own terms, each scored like the front.
+    let frols = settings.identify.frols_candidate.as_ref().unwrap();
+    assert!(!a.frols_path.is_empty() && a.frols_path.len() <= frols.max_terms);
+    for (k, m) in a.frols_path.iter().enumerate() {
+        assert_eq!(m.origin, Origin::Frols);
+        let terms = m.model.genes().len() + usize::from(m.model.bias() != 0.0);
+        assert!(terms == k + 1 || terms == k, "prefix {k}: {terms} terms");
+        assert_eq!(m.complexity, m.model.complexity());
+    }
+    for (x, y) in a.frols_path.iter().zip(&b.frols_path) {
+        assert_eq!(x.horizon_mse.to_bits(), y.horizon_mse.to_bits());
+    }
     // Sorted by complexity; the chosen one has the lowest validation error.
     assert!(
         a.front
@@ -239,6 +266,22 @@ fn coupled_pair_feeds_back_both_outputs_and_is_deterministic() {
     );
     assert_eq!(a.models[1].genes(), a.sway.chosen().model.genes());
     assert_eq!(a.models[0].output(), Output::Position);
+    // The evolved-only pair holds each output's evolved choice (jointly polished: the
+    // same genes), the chosen pair itself when both chosen members are evolved.
+    for (slot, id) in [&a.position, &a.sway].into_iter().enumerate() {
+        let evolved = id.evolved_choice(settings.identify.selection);
+        assert_eq!(a.evolved[slot].genes(), evolved.model.genes());
+        assert_eq!(a.evolved[slot].output(), a.models[slot].output());
+    }
+    if [&a.position, &a.sway]
+        .iter()
+        .all(|id| id.chosen().origin == Origin::Evolved)
+    {
+        for (e, m) in a.evolved.iter().zip(&a.models) {
+            assert_eq!(e.genes(), m.genes());
+            assert_eq!(e.weights(), m.weights());
+        }
+    }
     // The joint polish weighs each output by its own error before it: the sum of the
     // outputs' relative errors does not rise (on the polish starts, all of them here).
     let spec = crane_predictor::narx_spec(&settings.terminals).unwrap();

@@ -574,6 +574,7 @@ mod tests {
             partner: None,
             generations: 1,
             timings: Default::default(),
+            frols_path: Vec::new(),
         }
     }
 
