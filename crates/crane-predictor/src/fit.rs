@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use crane_model::Run;
 use mggp::narx::frols::FrolsConfig;
-use mggp::narx::identify::Timings;
+use mggp::narx::identify::{Origin, Timings};
 use mggp::narx::{ArxConfig, ArxOrders};
 
 use crate::error::PredictorError;
@@ -76,7 +76,7 @@ pub fn fit_model_file(
             baseline(ModelFile {
                 kind: ModelKind::Arx,
                 terminal_config: identify::arx_terminal_config(&config),
-                models: baseline_models(pair, outputs, config.coupling),
+                models: baseline_models(pair, outputs, config.coupling, None),
                 settings: to_json(&config)?,
                 divergence_bounds: None,
                 divergence_factor,
@@ -88,7 +88,7 @@ pub fn fit_model_file(
             baseline(ModelFile {
                 kind: ModelKind::Frols,
                 terminal_config: terminals.clone(),
-                models: baseline_models(pair, outputs, terminals.coupling),
+                models: baseline_models(pair, outputs, terminals.coupling, Some(Origin::Frols)),
                 settings: serde_json::json!({ "frols": config }),
                 divergence_bounds: None,
                 divergence_factor,
@@ -118,6 +118,7 @@ pub fn arx_model_file(
             Ok(StoredModel {
                 model: identify::fit_arx(train, o, orders)?,
                 metrics: Default::default(),
+                origin: None,
             })
         })
         .collect::<Result<Vec<_>, PredictorError>>()?;
@@ -148,11 +149,12 @@ fn to_json(value: &impl serde::Serialize) -> Result<serde_json::Value, Predictor
 }
 
 /// The models of a baseline pair (position, sway) a file stores: both when coupled (each
-/// needs the other to predict), else those of `outputs`.
+/// needs the other to predict), else those of `outputs`; each of `origin`.
 fn baseline_models(
     pair: [CraneModel; 2],
     outputs: &[Output],
     coupling: Coupling,
+    origin: Option<Origin>,
 ) -> Vec<StoredModel> {
     let coupled = coupling == Coupling::Coupled;
     pair.into_iter()
@@ -160,6 +162,7 @@ fn baseline_models(
         .map(|model| StoredModel {
             metrics: [("terms".to_string(), model.genes().len() as f64)].into(),
             model,
+            origin,
         })
         .collect()
 }
@@ -207,8 +210,11 @@ fn fit_mggp(
         .into_iter()
         .map(|model| {
             let mut metrics = BTreeMap::new();
+            // A coupled single model's partner (not identified here) has no known origin.
+            let mut origin = None;
             if let Some(r) = fronts.iter().find(|r| r.output == model.output()) {
                 let chosen = r.chosen();
+                origin = Some(chosen.origin);
                 metrics.insert("one_step_mse".to_string(), chosen.one_step_mse);
                 metrics.insert("horizon_mse".to_string(), chosen.horizon_mse);
                 metrics.insert("horizon_theil".to_string(), chosen.horizon_theil);
@@ -219,7 +225,11 @@ fn fit_mggp(
                     metrics.insert("validation_horizon_theil".to_string(), v);
                 }
             }
-            StoredModel { model, metrics }
+            StoredModel {
+                model,
+                metrics,
+                origin,
+            }
         })
         .collect();
     let file = ModelFile {

@@ -6,7 +6,7 @@
 //! ```json
 //! {
 //!   "format": "crane-predictor-model",
-//!   "version": 3,
+//!   "version": 4,
 //!   "kind": "mggp",
 //!   "terminal_config": { "input_lags": [1, 2, 3, 4, 5], "output_lags": [1, 2, 3],
 //!                        "coupling": "uncoupled", "run_constants": true },
@@ -15,7 +15,7 @@
 //!     "output": "sway",
 //!     "terminals": ["u(k-1)", …, "alpha(k-1)", …, "m", "g", "1/l", "ts"],
 //!     "genes": ["alpha(k-2)", "1/l * alpha(k-1)", …],
-//!     "bias": 0.0, "weights": [-0.9987, …],
+//!     "bias": 0.0, "weights": [-0.9987, …], "origin": "evolved",
 //!     "metrics": { "horizon_mse": 1.2e-6, … }
 //!   } ],
 //!   "divergence_bounds": { "outputs": [ { "midpoint": 0.4, "half_range": 0.5 },
@@ -34,7 +34,14 @@
 //! Version 3 stores `divergence_factor`, the factor the models were fitted and predict with
 //! (older files predict with `mggp::narx::DEFAULT_DIVERGENCE_FACTOR`, as they did), and the
 //! seed once, in `settings` (`settings.identify.mggp.seed`): an older file's top-level `seed`
-//! is read into its settings. Files of versions 1 and 2 still load.
+//! is read into its settings.
+//!
+//! Version 4 stores each model's `origin` (`"evolved"`, `"frols"` or `"hybrid"`:
+//! [`crate::Origin`], which member of the pipeline's front it is), so a reader knows whether
+//! the evolution or the classical identifier produced it; an MGGP fit writes it for every
+//! model, a FROLS baseline `"frols"`, an ARX fit none. In an older file it is unknown
+//! ([`StoredModel::origin`] is `None`: such a file may hold a FROLS candidate or hybrid the
+//! pipeline chose). Files of versions 1 to 3 still load.
 //!
 //! Genes are infix expressions in the language of `gp_core::text` over the terminal names;
 //! constants and weights are written in the shortest form that reads back to the same `f64`,
@@ -47,6 +54,7 @@ use std::path::Path;
 use crane_model::Run;
 use gp_core::text::{parse_infix, to_infix};
 use mggp::Model;
+use mggp::narx::identify::Origin;
 use mggp::narx::{DivergenceBounds, Predictor};
 use serde::{Deserialize, Serialize};
 
@@ -62,8 +70,11 @@ pub const FORMAT: &str = "crane-predictor-model";
 
 /// The format version this build writes; it reads every version from
 /// [`OLDEST_FORMAT_VERSION`] to this one. Version 2 added `divergence_bounds`, version 3
-/// `divergence_factor` (and the seed only in `settings`).
-pub const FORMAT_VERSION: u32 = 3;
+/// `divergence_factor` (and the seed only in `settings`), version 4 each model's `origin`.
+pub const FORMAT_VERSION: u32 = 4;
+
+/// The version that added each model's `origin`.
+const ORIGIN_VERSION: u32 = 4;
 
 /// The version that added `divergence_factor` and stores the seed once, in `settings`.
 const FACTOR_VERSION: u32 = 3;
@@ -91,6 +102,9 @@ pub struct StoredModel {
     pub model: CraneModel,
     /// Training metrics, e.g. `one_step_mse`, `horizon_mse`.
     pub metrics: BTreeMap<String, f64>,
+    /// Where the model comes from in the pipeline's front (evolved, FROLS or hybrid);
+    /// `None` when unknown (a file older than version 4) or not from that pipeline (ARX).
+    pub origin: Option<Origin>,
 }
 
 /// The content of a model file.
@@ -175,6 +189,9 @@ struct ModelV1 {
     genes: Vec<String>,
     bias: f64,
     weights: Vec<f64>,
+    /// Version 4 on.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    origin: Option<Origin>,
     #[serde(default)]
     metrics: BTreeMap<String, Option<f64>>,
 }
@@ -255,6 +272,7 @@ impl ModelFile {
                 genes: cm.genes().iter().map(|g| to_infix(g, &ps)).collect(),
                 bias: cm.bias(),
                 weights: cm.weights().to_vec(),
+                origin: m.origin,
                 metrics: m
                     .metrics
                     .iter()
@@ -354,6 +372,12 @@ impl ModelFile {
             version,
             FACTOR_VERSION,
         )?;
+        FileFormat::refuse_before(
+            "origin",
+            file.models.iter().any(|m| m.origin.is_some()),
+            version,
+            ORIGIN_VERSION,
+        )?;
         let mut models = Vec::with_capacity(file.models.len());
         for (i, m) in file.models.into_iter().enumerate() {
             let terminals = m
@@ -400,7 +424,11 @@ impl ModelFile {
                 .into_iter()
                 .map(|(k, v)| (k, v.unwrap_or(f64::NAN)))
                 .collect();
-            models.push(StoredModel { model, metrics });
+            models.push(StoredModel {
+                model,
+                metrics,
+                origin: m.origin,
+            });
         }
         let out = ModelFile {
             kind: file.kind,

@@ -21,7 +21,7 @@
 use std::collections::BTreeMap;
 
 use mggp::narx::frols::{FrolsConfig, FrolsModel, fit_frols};
-use mggp::narx::identify::{IdentifiedSystem, IdentifyConfig, ProgressFn, identify_system};
+use mggp::narx::identify::{IdentifiedSystem, IdentifyConfig, Origin, ProgressFn, identify_system};
 use mggp::narx::{
     ArxChoice, ArxConfig, ArxGrid, DivergenceBounds, LagGrid, NarxError, NarxRun, NarxSpec,
     RefineReport, embed_model, select_arx,
@@ -77,6 +77,7 @@ pub fn mggp(
             output: o,
             model: model.clone(),
             metrics,
+            origin: Some(c.origin),
         });
     }
     // Every output was identified on the same training runs, so every output's bounds are
@@ -156,6 +157,7 @@ pub fn arx(
             output,
             model: model.clone(),
             metrics: BTreeMap::new(),
+            origin: None,
         })
         .collect();
     let divergence_bounds = DivergenceBounds::from_runs(&arx_spec, train)?;
@@ -254,6 +256,7 @@ pub fn frols(
                 output: o.output(),
                 model: o.model().clone(),
                 metrics,
+                origin: Some(Origin::Frols),
             }
         })
         .collect();

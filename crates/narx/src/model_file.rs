@@ -4,10 +4,10 @@
 //! a saved file loads back to bit-identical predictions.
 //!
 //! ```json
-//! { "format": "narx-model", "version": 4, "kind": "mggp", "spec": { … },
+//! { "format": "narx-model", "version": 5, "kind": "mggp", "spec": { … },
 //!   "sample_time": 4.0, "settings": { "mggp": { "seed": 1, … }, … },
 //!   "models": [ { "output": "y", "genes": ["u(k-1) * y(k-2)", …], "bias": 0.1,
-//!                 "weights": [ … ], "metrics": { … } } ],
+//!                 "weights": [ … ], "origin": "evolved", "metrics": { … } } ],
 //!   "divergence_bounds": { "outputs": [ { "midpoint": 2.5, "half_range": 1.5 } ] },
 //!   "divergence_factor": 10.0 }
 //! ```
@@ -27,14 +27,23 @@
 //! (a prediction is diverged beyond that many training ranges from the middle of the
 //! range); older files predict with `mggp::narx::DEFAULT_DIVERGENCE_FACTOR`, as they did. It
 //! also stores the seed once, in `settings` (`settings.mggp.seed`, where the identification's
-//! settings keep it): an older file's top-level `seed` is read into the settings. Files of
-//! versions 1 to 3 still load.
+//! settings keep it): an older file's top-level `seed` is read into the settings.
+//!
+//! Version 5 stores each model's `origin` (`"evolved"`, `"frols"` or `"hybrid"`,
+//! `mggp::narx::identify::Origin`): which member of the pipeline's front it is, so a reader
+//! knows whether the evolution or the classical identifier produced the chosen model. An
+//! MGGP fit writes it for every model (an ensemble for every member's: the file is an
+//! ensemble when it has `members`), a FROLS fit writes `"frols"`, an ARX fit none. A file
+//! older than version 5 has no origin: [`NarxStoredModel::origin`] is `None`, *unknown*
+//! (such a file may hold a FROLS candidate or hybrid chosen by the pipeline). Files of
+//! versions 1 to 4 still load.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use gp_core::text::{parse_infix, to_infix};
 use mggp::Model;
+use mggp::narx::identify::Origin;
 use mggp::narx::{DivergenceBounds, Ensemble, NarxSpec, Predictor};
 use serde::{Deserialize, Serialize};
 
@@ -46,8 +55,12 @@ pub const NARX_FORMAT: &str = "narx-model";
 
 /// The version this build writes; it reads every version from
 /// [`NARX_OLDEST_FORMAT_VERSION`] to this one. Version 2 added `divergence_bounds`,
-/// version 3 `members`, version 4 `divergence_factor` (and the seed only in `settings`).
-pub const NARX_FORMAT_VERSION: u32 = 4;
+/// version 3 `members`, version 4 `divergence_factor` (and the seed only in `settings`),
+/// version 5 each model's `origin`.
+pub const NARX_FORMAT_VERSION: u32 = 5;
+
+/// The version that added each model's `origin`.
+const ORIGIN_VERSION: u32 = 5;
 
 /// The version that added `divergence_factor` and stores the seed once, in `settings`.
 const FACTOR_VERSION: u32 = 4;
@@ -100,6 +113,10 @@ pub struct NarxStoredModel {
     pub model: Model,
     /// Training metrics (name → value; non-finite values are stored as `null`).
     pub metrics: BTreeMap<String, f64>,
+    /// Where the model comes from in the pipeline's front (evolved, FROLS or hybrid);
+    /// `None` when unknown (a file older than version 5) or not from that pipeline (an ARX
+    /// fit).
+    pub origin: Option<Origin>,
 }
 
 /// The content of a generic model file.
@@ -162,6 +179,9 @@ struct ModelV1 {
     genes: Vec<String>,
     bias: f64,
     weights: Vec<f64>,
+    /// Version 5 on.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    origin: Option<Origin>,
     #[serde(default)]
     metrics: BTreeMap<String, Option<f64>>,
 }
@@ -348,6 +368,7 @@ impl NarxModelFile {
                         genes: m.model.genes().iter().map(|g| to_infix(g, &ps)).collect(),
                         bias: m.model.bias(),
                         weights: m.model.weights().to_vec(),
+                        origin: m.origin,
                         metrics: m
                             .metrics
                             .iter()
@@ -395,18 +416,22 @@ impl NarxModelFile {
     /// use narx::{ModelKind, NarxModelFile, NarxStoredModel};
     /// use gp_core::{Symbol, Tree};
     /// use mggp::Model;
+    /// use mggp::narx::identify::Origin;
     /// use mggp::narx::{Channel, Coupling, NarxSpec};
     /// let spec = NarxSpec::new(vec![Channel::new("pump", [1])], vec![Channel::new("level", 1..=2)],
     ///                          vec![], Coupling::Uncoupled).unwrap();
     /// let gene = Tree::from_postfix(&[Symbol::Var(0), Symbol::Var(1), Symbol::Mul]).unwrap();
     /// let model = Model::new(vec![gene], 0.1, vec![0.1 + 0.2]);
     /// let file = NarxModelFile { kind: ModelKind::Mggp, spec, sample_time: Some(4.0),
-    ///     models: vec![NarxStoredModel { output: 0, model, metrics: Default::default() }],
+    ///     models: vec![NarxStoredModel { output: 0, model, metrics: Default::default(),
+    ///                                    origin: Some(Origin::Evolved) }],
     ///     members: vec![], settings: serde_json::json!({"mggp": {"seed": 1}}),
     ///     divergence_bounds: None, divergence_factor: 10.0 };
     /// let text = file.to_json().unwrap();
     /// assert!(text.contains("pump(k-1) * level(k-1)"));
+    /// assert!(text.contains(r#""origin": "evolved""#));
     /// let back = NarxModelFile::from_json(&text).unwrap();
+    /// assert_eq!(back.models[0].origin, Some(Origin::Evolved));
     /// assert_eq!(back.models[0].model.weights()[0].to_bits(), (0.1f64 + 0.2).to_bits());
     /// assert_eq!(back.seed(), Some(1));
     /// ```
@@ -451,8 +476,14 @@ impl NarxModelFile {
             s.coupling(),
         )
         .map_err(|e| invalid("spec", e.to_string()))?;
-        let models = stored_models(&spec, "models", file.models)?;
         FileFormat::refuse_before("members", !file.members.is_empty(), version, 3)?;
+        let has_origin = file
+            .models
+            .iter()
+            .chain(file.members.iter().flatten())
+            .any(|m| m.origin.is_some());
+        FileFormat::refuse_before("origin", has_origin, version, ORIGIN_VERSION)?;
+        let models = stored_models(&spec, "models", file.models)?;
         let divergence_factor =
             FileFormat::divergence_factor(file.divergence_factor, version, FACTOR_VERSION)?;
         let mut settings = file.settings;
@@ -543,6 +574,7 @@ fn stored_models(
         out.push(NarxStoredModel {
             output,
             model: Model::new(genes, m.bias, m.weights),
+            origin: m.origin,
             metrics: m
                 .metrics
                 .into_iter()

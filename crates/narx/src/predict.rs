@@ -44,7 +44,8 @@ pub struct Prediction {
 ///     .unwrap();
 /// let model = Model::new(vec![gp_core::Tree::leaf(gp_core::Symbol::Var(0))], 0.0, vec![0.5]);
 /// let file = NarxModelFile { kind: ModelKind::Mggp, spec, sample_time: None,
-///     models: vec![NarxStoredModel { output: 0, model, metrics: Default::default() }],
+///     models: vec![NarxStoredModel { output: 0, model, metrics: Default::default(),
+///                                    origin: None }],
 ///     members: vec![], settings: serde_json::Value::Null, divergence_bounds: None,
 ///     divergence_factor: 10.0 };
 /// let run = NarxRun { name: "r".into(), inputs: vec![], outputs: vec![vec![4.0, 2.0, 1.0]],

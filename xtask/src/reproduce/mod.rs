@@ -16,7 +16,7 @@ use crane_model::paper::Design;
 use crane_predictor::export::{self, WeightStyle};
 use crane_predictor::{
     ArxOrders, Coupling, CraneModel, FrolsConfig, FrontMember, Identified, IdentifiedPair,
-    IdentifySettings, ModelFile, ModelKind, Output, Predictor, RunWeighting, StepMetrics,
+    IdentifySettings, ModelFile, ModelKind, Origin, Output, Predictor, RunWeighting, StepMetrics,
     StoredModel, TerminalConfig, arx_terminals, channel, evaluate, fit_arx, fit_frols_pair,
     identify, identify_pair, narx_run, narx_spec, training_bounds,
 };

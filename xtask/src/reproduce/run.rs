@@ -331,9 +331,11 @@ impl Reproduce {
                     .pair
                     .models
                     .iter()
-                    .map(|m| StoredModel {
+                    .zip([&c.pair.position, &c.pair.sway])
+                    .map(|(m, id)| StoredModel {
                         model: m.clone(),
                         metrics: Default::default(),
+                        origin: Some(id.chosen().origin),
                     })
                     .collect(),
                 settings: serde_json::to_value(&c.settings)?,
@@ -356,6 +358,7 @@ impl Reproduce {
                         .filter(|x| x.output == m.output())
                         .map(|x| (format!("test_theil_{}", x.steps), x.summary.mean.theil))
                         .collect(),
+                    origin: Some(Origin::Frols),
                 })
                 .collect(),
             settings: serde_json::to_value(&frols.config)?,
@@ -456,19 +459,24 @@ impl Reproduce {
         arx_config: &TerminalConfig,
         fits: &[OutputFit],
     ) -> Result<()> {
-        let stored = |model: &CraneModel, metrics: &[StepMetrics]| StoredModel {
-            model: model.clone(),
-            metrics: metrics
-                .iter()
-                .map(|m| (format!("test_theil_{}", m.steps), m.summary.mean.theil))
-                .collect(),
-        };
+        let stored =
+            |model: &CraneModel, metrics: &[StepMetrics], origin: Option<Origin>| StoredModel {
+                model: model.clone(),
+                metrics: metrics
+                    .iter()
+                    .map(|m| (format!("test_theil_{}", m.steps), m.summary.mean.theil))
+                    .collect(),
+                origin,
+            };
         let mggp = ModelFile {
             kind: ModelKind::Mggp,
             terminal_config: settings.terminals.clone(),
             models: fits
                 .iter()
-                .map(|f| stored(&f.identified.chosen().model, &f.mggp_metrics))
+                .map(|f| {
+                    let c = f.identified.chosen();
+                    stored(&c.model, &f.mggp_metrics, Some(c.origin))
+                })
                 .collect(),
             settings: serde_json::to_value(settings)?,
             divergence_bounds: Some(training_bounds(&settings.terminals, train)?),
@@ -480,7 +488,7 @@ impl Reproduce {
             terminal_config: arx_config.clone(),
             models: fits
                 .iter()
-                .map(|f| stored(&f.arx, &f.arx_metrics))
+                .map(|f| stored(&f.arx, &f.arx_metrics, None))
                 .collect(),
             settings: serde_json::Value::Null,
             divergence_bounds: Some(training_bounds(arx_config, train)?),

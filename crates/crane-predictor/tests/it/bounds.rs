@@ -37,6 +37,7 @@ fn sway_file(weight: f64, bounds: Option<DivergenceBounds>) -> ModelFile {
         models: vec![StoredModel {
             model: sway_model(weight),
             metrics: Default::default(),
+            origin: None,
         }],
         settings: serde_json::Value::Null,
         divergence_bounds: bounds,

@@ -216,6 +216,7 @@ fn write_sway_model(path: &Path, bias: f64, w: f64) {
         models: vec![StoredModel {
             model,
             metrics: Default::default(),
+            origin: None,
         }],
         settings: serde_json::Value::Null,
         divergence_bounds: None,

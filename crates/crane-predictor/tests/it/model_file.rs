@@ -22,6 +22,7 @@ fn file_of(models: Vec<CraneModel>) -> ModelFile {
                     ("horizon_mse".to_string(), 1.25e-6),
                     ("diverged".to_string(), f64::NAN),
                 ]),
+                origin: Some(crane_predictor::Origin::Hybrid),
             })
             .collect(),
         settings: serde_json::json!({ "population": 200, "identify": { "mggp": { "seed": 42 } } }),
@@ -127,13 +128,13 @@ fn field_of(e: &PredictorError) -> &str {
 
 #[test]
 fn bad_files_are_typed_errors_naming_the_field() {
-    let e = edited(|v| v["version"] = 4.into()).unwrap_err();
+    let e = edited(|v| v["version"] = 5.into()).unwrap_err();
     assert!(
         matches!(
             e,
             PredictorError::UnsupportedVersion {
-                found: 4,
-                supported: 3
+                found: 5,
+                supported: 4
             }
         ),
         "{e}"
@@ -185,6 +186,36 @@ fn bad_files_are_typed_errors_naming_the_field() {
     .unwrap_err();
     assert_eq!(field_of(&e), "models");
     assert!(ModelFile::from_json("{ not json").is_err());
+}
+
+/// Each model's origin round-trips from version 4; a version-3 file loads with every origin
+/// unknown (`None`), and one that has an origin is refused.
+#[test]
+fn origins_round_trip_and_older_files_have_none() {
+    use crane_predictor::Origin;
+    let mut file = file_of(vec![
+        random_model(4, Output::Position, &Symbol::FUNCTIONS),
+        random_model(5, Output::Sway, &Symbol::FUNCTIONS),
+    ]);
+    file.models[0].origin = Some(Origin::Evolved);
+    let text = file.to_json().unwrap();
+    assert!(text.contains(r#""origin": "evolved""#) && text.contains(r#""origin": "hybrid""#));
+    let back = ModelFile::from_json(&text).unwrap();
+    let origins: Vec<_> = back.models.iter().map(|m| m.origin).collect();
+    assert_eq!(origins, [Some(Origin::Evolved), Some(Origin::Hybrid)]);
+    let e = edited(|v| v["version"] = 3.into()).unwrap_err();
+    assert_eq!(field_of(&e), "origin");
+    let old = edited(|v| {
+        v["version"] = 3.into();
+        v["models"][0].as_object_mut().unwrap().remove("origin");
+    })
+    .unwrap();
+    assert_eq!(old.models[0].origin, None);
+    let e = edited(|v| v["models"][0]["origin"] = "ensemble".into()).unwrap_err();
+    assert!(
+        e.to_string().contains("`ensemble`") && e.to_string().contains("`evolved`"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -10,6 +10,9 @@ use crate::export::{self, Exportable};
 /// The width the default front table fits: a terminal of 100 columns.
 pub const TABLE_WIDTH: usize = 100;
 
+/// The width of the [`Column::origins`] column: its longest name, `evolved`.
+const ORIGIN_WIDTH: usize = 7;
+
 /// When `fit` colours its front table (`--color`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
 pub enum ColorChoice {
@@ -80,6 +83,26 @@ impl Column {
             header: header.to_string(),
             width,
             cells: values.into_iter().map(|v| v.to_string()).collect(),
+        }
+    }
+
+    /// A column of `width` characters of each member's origin
+    /// ([`mggp::narx::identify::Origin::name`]: `evolved`, `frols`, `hybrid`), headed
+    /// `origin`, so a front table says which model is the evolution's.
+    ///
+    /// # Examples
+    /// ```
+    /// use mggp::narx::identify::Origin;
+    /// use narx::cli::Column;
+    /// let c = Column::origins([Origin::Evolved, Origin::Frols]);
+    /// assert_eq!((c.header.as_str(), c.cells.as_slice()), ("origin", &["evolved".to_string(),
+    ///            "frols".to_string()][..]));
+    /// ```
+    pub fn origins(values: impl IntoIterator<Item = mggp::narx::identify::Origin>) -> Column {
+        Column {
+            header: "origin".to_string(),
+            width: ORIGIN_WIDTH,
+            cells: values.into_iter().map(|o| o.name().to_string()).collect(),
         }
     }
 

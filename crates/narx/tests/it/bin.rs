@@ -91,11 +91,25 @@ pub fn fixture(name: &str) -> PathBuf {
 }
 
 /// The JSON of `text` as a version-1 file: no `divergence_bounds` (nor the later
-/// `divergence_factor`), version 1.
+/// `divergence_factor`, nor any model's `origin`), version 1.
 pub fn as_version_1(text: &str) -> String {
     let mut v: serde_json::Value = serde_json::from_str(text).unwrap();
     v.as_object_mut().unwrap().remove("divergence_bounds");
     v.as_object_mut().unwrap().remove("divergence_factor");
+    if let Some(models) = v["models"].as_array_mut() {
+        for m in models {
+            m.as_object_mut().unwrap().remove("origin");
+        }
+    }
+    if let Some(members) = v.get_mut("members").and_then(|m| m.as_array_mut()) {
+        for m in members
+            .iter_mut()
+            .filter_map(|m| m.as_array_mut())
+            .flatten()
+        {
+            m.as_object_mut().unwrap().remove("origin");
+        }
+    }
     v["version"] = 1.into();
     serde_json::to_string_pretty(&v).unwrap()
 }

@@ -4,6 +4,7 @@
 
 use gp_core::{Symbol, Tree};
 use mggp::Model;
+use mggp::narx::identify::Origin;
 use mggp::narx::{Channel, Coupling, DivergenceBounds, NarxSpec, RunConstant};
 use narx::{MAX_LAGS_PER_CHANNEL, ModelKind, NarxModelFile, NarxStoredModel};
 use proptest::strategy::Strategy as _;
@@ -30,6 +31,7 @@ fn valid_text() -> String {
                 vec![0.5, -1.5e-3, 2.0],
             ),
             metrics: [("horizon_mse".to_string(), 0.01)].into_iter().collect(),
+            origin: Some([Origin::Evolved, Origin::Hybrid][o]),
         })
         .collect::<Vec<_>>();
     // A second member: the same genes at other weights.
@@ -83,7 +85,7 @@ fn members_are_checked_and_versioned() {
     let mut short = file.clone();
     short.members[0].pop();
     assert!(short.check().is_err());
-    let v2 = text.replace("\"version\": 4", "\"version\": 2");
+    let v2 = text.replace("\"version\": 5", "\"version\": 2");
     let e = NarxModelFile::from_json(&v2).unwrap_err().to_string();
     assert!(e.contains("added in version 3"), "{e}");
     let single = NarxModelFile {
@@ -236,6 +238,7 @@ fn the_divergence_factor_and_the_seed_are_stored_once() {
         .unwrap()
         .remove("seed");
     v["seed"] = 3.into();
+    strip_origins(&mut v);
     let old = NarxModelFile::from_json(&v.to_string()).unwrap();
     assert_eq!(
         old.divergence_factor.to_bits(),
@@ -243,7 +246,7 @@ fn the_divergence_factor_and_the_seed_are_stored_once() {
     );
     assert_eq!(old.seed(), Some(3));
     let again = old.to_json().unwrap();
-    assert!(again.contains("\"version\": 4") && again.contains("\"divergence_factor\": 10.0"));
+    assert!(again.contains("\"version\": 5") && again.contains("\"divergence_factor\": 10.0"));
     assert_eq!(NarxModelFile::from_json(&again).unwrap().seed(), Some(3));
     // A version-3 file with a factor, a version-4 one without or with a top-level seed.
     let mut bad = v.clone();
@@ -269,7 +272,7 @@ fn the_divergence_factor_and_the_seed_are_stored_once() {
     let e = NarxModelFile::from_json(&bad.to_string())
         .unwrap_err()
         .to_string();
-    assert!(e.contains("`seed`: not a field of format version 4"), "{e}");
+    assert!(e.contains("`seed`: not a field of format version 5"), "{e}");
     for factor in [
         serde_json::json!(0.0),
         serde_json::json!(-1.0),
@@ -282,6 +285,53 @@ fn the_divergence_factor_and_the_seed_are_stored_once() {
             .to_string();
         assert!(e.contains("divergence_factor"), "{e}");
     }
+}
+
+/// Removes every model's `origin` (what a build before version 5 wrote).
+fn strip_origins(v: &mut serde_json::Value) {
+    let strip = |models: &mut serde_json::Value| {
+        for m in models.as_array_mut().unwrap() {
+            m.as_object_mut().unwrap().remove("origin");
+        }
+    };
+    strip(&mut v["models"]);
+    if let Some(members) = v.get_mut("members").and_then(|m| m.as_array_mut()) {
+        members.iter_mut().for_each(strip);
+    }
+}
+
+/// Every model's origin (each member's too) round-trips from version 5; a version-4 file
+/// loads with every origin unknown (`None`), and one that has an origin is refused.
+#[test]
+fn origins_round_trip_and_older_files_have_none() {
+    let text = valid_text();
+    assert!(text.contains("\"version\": 5") && text.contains("\"origin\": \"hybrid\""));
+    let file = NarxModelFile::from_json(&text).unwrap();
+    let origins = |f: &NarxModelFile| -> Vec<Option<Origin>> {
+        f.all_members().flatten().map(|m| m.origin).collect()
+    };
+    let want = vec![Some(Origin::Evolved), Some(Origin::Hybrid)];
+    assert_eq!(origins(&file), [want.clone(), want].concat());
+    let mut none = file.clone();
+    none.models[0].origin = None;
+    let back = NarxModelFile::from_json(&none.to_json().unwrap()).unwrap();
+    assert_eq!(back.models[0].origin, None);
+    assert_eq!(back.models[1].origin, Some(Origin::Hybrid));
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["version"] = 4.into();
+    let e = NarxModelFile::from_json(&v.to_string())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("`origin`: not a field of format version 4"),
+        "{e}"
+    );
+    strip_origins(&mut v);
+    let old = NarxModelFile::from_json(&v.to_string()).unwrap();
+    assert!(origins(&old).iter().all(Option::is_none));
+    let mut bad: serde_json::Value = serde_json::from_str(&text).unwrap();
+    bad["models"][0]["origin"] = "ensemble".into();
+    assert!(NarxModelFile::from_json(&bad.to_string()).is_err());
 }
 
 /// A prediction leaves the training range times the file's factor, not the default one.
@@ -309,6 +359,7 @@ fn the_file_predicts_with_its_divergence_factor() {
             output: 0,
             model: model.clone(),
             metrics: Default::default(),
+            origin: None,
         }],
         members: vec![],
         settings: serde_json::Value::Null,

@@ -426,8 +426,8 @@ fn criterion_name(c: StopCriterion) -> String {
 
 /// The front of `r`, one member per row, the chosen one marked `*`
 /// ([`narx::cli::front_table`]): complexity, the one-step MSE (by default only without
-/// validation runs), horizon MSE, P-step Theil and, with validation runs, their horizon MSE
-/// and P-step Theil.
+/// validation runs), horizon MSE, P-step Theil, with validation runs their horizon MSE
+/// and P-step Theil, and each member's origin (evolved, FROLS or hybrid).
 fn table(r: &crane_predictor::Identified, style: TableStyle) -> String {
     let f = &r.front;
     let validation = f
@@ -502,6 +502,7 @@ fn table(r: &crane_predictor::Identified, style: TableStyle) -> String {
             ));
         }
     }
+    columns.push(Column::origins(f.iter().map(|m| m.origin)));
     let equations: Vec<String> = f
         .iter()
         .map(|m| {
@@ -633,6 +634,8 @@ mod tests {
                 let validation = members.iter().any(|m| m.2.is_some());
                 proptest::prop_assert_eq!(text.contains("val. Theil"), validation);
                 proptest::prop_assert_eq!(text.contains("1-step MSE"), !validation);
+                proptest::prop_assert!(text.lines().next().unwrap().contains(" origin"));
+                proptest::prop_assert_eq!(text.matches(" evolved ").count(), members.len());
             }
             let wide = table(&r, TableStyle { wide: true, colour: false });
             for (line, m) in wide.lines().skip(1).zip(&r.front) {

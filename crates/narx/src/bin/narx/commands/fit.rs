@@ -484,7 +484,8 @@ fn progress(spec: &NarxSpec) -> impl FnMut(&mggp::narx::identify::Progress) + '_
 }
 
 /// Each output's final front, one member per row, the chosen one marked `*`: complexity,
-/// objective, P-step Theil, free-run RMS (training and validation) and the equation.
+/// objective, P-step Theil, free-run RMS (training and validation), origin (evolved, FROLS
+/// or hybrid) and the equation.
 fn print_fronts(spec: &NarxSpec, fit: &MggpFit, style: TableStyle) {
     let (w, d) = if style.wide { (13, 5) } else { (10, 3) };
     for (o, found) in fit.system.outputs.iter().enumerate() {
@@ -504,6 +505,7 @@ fn print_fronts(spec: &NarxSpec, fit: &MggpFit, style: TableStyle) {
                 d,
                 f.iter().map(|m| m.validation_free_run_rms),
             ),
+            Column::origins(f.iter().map(|m| m.origin)),
         ];
         let equations: Vec<String> = f
             .iter()
