@@ -150,25 +150,49 @@ where
     Ok(())
 }
 
-/// Writes a Pareto front (complexity on x, error on a log y axis) to `stem.svg` and
-/// `stem.png`; `chosen` marks the selected model.
+/// How the points of a [`FrontSeries`] are drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Marker {
+    /// Filled circles joined by a line (the evolved front).
+    CirclesAndLine,
+    /// Crosses joined by a dashed-looking thin line (a selection path).
+    CrossesAndLine,
+    /// Filled squares, not joined (single candidates).
+    Squares,
+}
+
+/// One labelled set of (complexity, error) points of a front figure.
+pub struct FrontSeries<'a> {
+    /// Legend label.
+    pub label: &'a str,
+    /// The points; non-finite or non-positive errors are left out.
+    pub points: Vec<(f64, f64)>,
+    /// Colour index into the palette.
+    pub colour: usize,
+    /// How the points are drawn.
+    pub marker: Marker,
+}
+
+/// Writes a front figure (complexity on x, error on a log y axis, every series on the same
+/// axes, each in the legend) to `stem.svg` and `stem.png`; `chosen`, the chosen model's
+/// point, is circled and labelled `chosen_label`.
 pub fn pareto_front(
     stem: &Path,
     title: &str,
-    points: &[(f64, f64)],
-    chosen: Option<usize>,
+    series: &[FrontSeries<'_>],
+    chosen: Option<((f64, f64), &str)>,
     y_label: &str,
 ) -> Result<()> {
     register_font();
-    svg_and_png!(stem, (800, 500), draw_front(title, points, chosen, y_label));
+    svg_and_png!(stem, (800, 500), draw_front(title, series, chosen, y_label));
     Ok(())
 }
 
 fn draw_front<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     title: &str,
-    points: &[(f64, f64)],
-    chosen: Option<usize>,
+    series: &[FrontSeries<'_>],
+    chosen: Option<((f64, f64), &str)>,
     y_label: &str,
 ) -> Result<()>
 where
@@ -176,13 +200,18 @@ where
 {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{e:?}");
     root.fill(&WHITE).map_err(err)?;
-    let finite: Vec<(f64, f64)> = points
+    let drawable = |&(c, e): &(f64, f64)| c.is_finite() && e.is_finite() && e > 0.0;
+    let finite: Vec<Vec<(f64, f64)>> = series
         .iter()
-        .copied()
-        .filter(|&(c, e)| c.is_finite() && e.is_finite() && e > 0.0)
+        .map(|s| {
+            let mut p: Vec<(f64, f64)> = s.points.iter().copied().filter(drawable).collect();
+            p.sort_by(|a, b| a.0.total_cmp(&b.0));
+            p
+        })
         .collect();
-    let (c_lo, c_hi) = finite_range(finite.iter().map(|p| p.0));
-    let (e_lo, e_hi) = finite_range(finite.iter().map(|p| p.1));
+    let all = || finite.iter().flatten();
+    let (c_lo, c_hi) = finite_range(all().map(|p| p.0));
+    let (e_lo, e_hi) = finite_range(all().map(|p| p.1));
     let (e_lo, e_hi) = if e_lo > 0.0 {
         (e_lo, e_hi)
     } else {
@@ -205,22 +234,45 @@ where
         .y_label_formatter(&|v| format!("{v:.1e}"))
         .draw()
         .map_err(err)?;
-    let mut sorted = finite.clone();
-    sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
-    chart
-        .draw_series(LineSeries::new(sorted, PALETTE[2].stroke_width(1)))
-        .map_err(err)?;
-    chart
-        .draw_series(
-            finite
-                .iter()
-                .map(|&p| Circle::new(p, 4, PALETTE[2].filled())),
-        )
-        .map_err(err)?;
-    if let Some(&p) = chosen.and_then(|i| points.get(i))
-        && p.0.is_finite()
-        && p.1.is_finite()
-        && p.1 > 0.0
+    for (s, points) in series.iter().zip(&finite) {
+        let colour = PALETTE[s.colour % PALETTE.len()];
+        if matches!(s.marker, Marker::CirclesAndLine | Marker::CrossesAndLine) {
+            chart
+                .draw_series(LineSeries::new(points.clone(), colour.stroke_width(1)))
+                .map_err(err)?;
+        }
+        let drawn = match s.marker {
+            Marker::CirclesAndLine => chart
+                .draw_series(points.iter().map(|&p| Circle::new(p, 4, colour.filled())))
+                .map_err(err)?,
+            Marker::CrossesAndLine => chart
+                .draw_series(
+                    points
+                        .iter()
+                        .map(|&p| Cross::new(p, 4, colour.stroke_width(2))),
+                )
+                .map_err(err)?,
+            Marker::Squares => chart
+                .draw_series(points.iter().map(|&p| {
+                    EmptyElement::at(p) + Rectangle::new([(-4, -4), (4, 4)], colour.filled())
+                }))
+                .map_err(err)?,
+        };
+        let drawn = drawn.label(s.label);
+        match s.marker {
+            Marker::CirclesAndLine => {
+                drawn.legend(move |(x, y)| Circle::new((x + 10, y), 4, colour.filled()))
+            }
+            Marker::CrossesAndLine => {
+                drawn.legend(move |(x, y)| Cross::new((x + 10, y), 4, colour.stroke_width(2)))
+            }
+            Marker::Squares => drawn.legend(move |(x, y)| {
+                Rectangle::new([(x + 6, y - 4), (x + 14, y + 4)], colour.filled())
+            }),
+        };
+    }
+    if let Some((p, label)) = chosen
+        && drawable(&p)
     {
         chart
             .draw_series(std::iter::once(Circle::new(
@@ -229,15 +281,15 @@ where
                 PALETTE[1].stroke_width(3),
             )))
             .map_err(err)?
-            .label("chosen model")
+            .label(label)
             .legend(|(x, y)| Circle::new((x + 10, y), 5, PALETTE[1].stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
     }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(err)?;
     root.present().map_err(err)?;
     Ok(())
 }
@@ -299,15 +351,44 @@ mod tests {
         let svg = std::fs::read_to_string(sibling(&stem, "svg")).unwrap();
         assert!(svg.contains("10-step"));
         let front = dir.join("front");
+        let series = [
+            FrontSeries {
+                label: "evolved front",
+                points: vec![(3.0, 1e-3), (10.0, 1e-5), (f64::NAN, 1.0)],
+                colour: 2,
+                marker: Marker::CirclesAndLine,
+            },
+            FrontSeries {
+                label: "FROLS path (LS weights)",
+                points: vec![(2.0, 1e-2), (8.0, 1e-4), (20.0, 0.0)],
+                colour: 3,
+                marker: Marker::CrossesAndLine,
+            },
+            FrontSeries {
+                label: "FROLS candidate",
+                points: vec![(12.0, 2e-5)],
+                colour: 4,
+                marker: Marker::Squares,
+            },
+        ];
         pareto_front(
             &front,
             "front",
-            &[(3.0, 1e-3), (10.0, 1e-5), (f64::NAN, 1.0)],
-            Some(1),
+            &series,
+            Some(((10.0, 1e-5), "chosen model (evolved)")),
             "MSE",
         )
         .unwrap();
-        assert!(std::fs::metadata(sibling(&front, "svg")).unwrap().len() > 1000);
+        assert!(std::fs::metadata(sibling(&front, "png")).unwrap().len() > 1000);
+        let svg = std::fs::read_to_string(sibling(&front, "svg")).unwrap();
+        for label in [
+            "evolved front",
+            "FROLS path (LS weights)",
+            "FROLS candidate",
+            "chosen model (evolved)",
+        ] {
+            assert!(svg.contains(label), "{label}");
+        }
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

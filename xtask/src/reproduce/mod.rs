@@ -290,6 +290,61 @@ mod tests {
         assert_eq!(quick.fresh_seeds().len(), FRESH_SETS_QUICK);
     }
 
+    /// The quick reproduction of the simulation study, coupled pair included: REPORT.md names
+    /// the chosen models' origins and sets the evolved-only models beside them and FROLS in
+    /// every table, with their gene counts and complexities; the figures say which models
+    /// they show, the fronts carry FROLS's path; the model files store the origins.
+    #[test]
+    fn the_quick_report_shows_the_evolved_only_models_and_the_origins() {
+        let out = std::env::temp_dir().join(format!("xtask-reproduce-{}", std::process::id()));
+        let args: Vec<String> = ["--quick", "--only", "sim", "--threads", "2", "--out"]
+            .iter()
+            .map(|s| s.to_string())
+            .chain([out.display().to_string()])
+            .collect();
+        let r = Reproduce::parse(&args).unwrap();
+        r.run().unwrap();
+        let report = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
+        for needle in [
+            "| output | model | origin | genes | complexity |",
+            "| evolved only, uncoupled | evolved |",
+            "| evolved only, coupled | evolved |",
+            "| FROLS coupled | FROLS |",
+            "evolved 10 | evolved 20 | FROLS 10 | FROLS 20 |",
+            "| chosen uncoupled | ratio | beats ARX | evolved only, uncoupled | ratio | beats ARX |",
+            " evolved only, coupled | ratio | beats ARX |",
+            "| chosen uncoupled | ratio | evolved only, uncoupled | ratio | chosen coupled | ratio | evolved only, coupled | ratio | FROLS coupled | ratio |",
+            "evolved-only ratio",
+            "ARX / evolved-only mean Theil ratio",
+            "| complexity | origin | genes |",
+            "least-squares weights, not polished",
+        ] {
+            assert!(report.contains(needle), "REPORT.md lacks `{needle}`");
+        }
+        assert!(!report.contains("| MGGP 10 |") && !report.contains("MGGP uncoupled"));
+        let sim = out.join("sim");
+        let file = ModelFile::load(&sim.join("mggp.model.json")).unwrap();
+        assert!(file.models.iter().all(|m| m.origin.is_some()));
+        let frols = ModelFile::load(&sim.join("frols-coupled.model.json")).unwrap();
+        assert!(frols.models.iter().all(|m| m.origin == Some(Origin::Frols)));
+        let names: Vec<String> = std::fs::read_dir(sim.join("figures"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        for origin in file.models.iter().map(|m| m.origin.unwrap()) {
+            assert!(
+                names
+                    .iter()
+                    .any(|n| n.starts_with("fig05_chosen_") && n.contains(&format!("-{origin}"))),
+                "{names:?}"
+            );
+        }
+        let front = std::fs::read_to_string(sim.join("figures").join("front_alpha.svg")).unwrap();
+        assert!(front.contains("evolved members") && front.contains("FROLS path"));
+        assert!(front.contains("chosen model ("));
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+
     #[test]
     fn wins_counts_runs_with_a_lower_theil() {
         let metrics = |theils: &[f64]| {

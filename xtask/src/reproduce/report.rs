@@ -34,7 +34,7 @@ pub(super) fn fresh_section(
     writeln!(s, "\n### Fresh test inputs\n")?;
     writeln!(
         s,
-        "The same models, ARX and FROLS baselines on the test runs of {} more data sets of this plan \
+        "The same models (the chosen ones, whatever their origin, and the evolved-only choices), ARX and FROLS baselines on the test runs of {} more data sets of this plan \
          (data seeds `data seed + i·0x9E3779B97F4A7C15`, i = 1..{}): the paper's four test cases, each \
          set driven by its own input sequence, {} runs in all. The four test runs above share one \
          input, so that one realisation decides the tables; these show what a gap is worth. Mean \
@@ -46,55 +46,47 @@ pub(super) fn fresh_section(
     )?;
     write!(
         s,
-        "| output | steps | ARX | MGGP uncoupled | ratio | beats ARX |"
+        "| output | steps | ARX | chosen uncoupled | ratio | beats ARX | evolved only, uncoupled | ratio | beats ARX |"
     )?;
     if coupled.is_some() {
-        write!(s, " MGGP coupled | ratio | beats ARX |")?;
+        write!(
+            s,
+            " chosen coupled | ratio | beats ARX | evolved only, coupled | ratio | beats ARX |"
+        )?;
     }
     writeln!(s, " FROLS coupled | ratio | beats ARX |")?;
     writeln!(
         s,
-        "|---|---:|---:|---:|---:|---:|{}---:|---:|---:|",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|{}---:|---:|---:|",
         if coupled.is_some() {
-            "---:|---:|---:|"
+            "---:|---:|---:|---:|---:|---:|"
         } else {
             ""
         }
     )?;
+    let cell = |metrics: &[StepMetrics], arx: f64, output: Output, k: usize| {
+        let v = mean_theil(metrics, output, k);
+        format!(
+            " {} | {:.2} | {} of {} |",
+            fmt_num(v),
+            arx / v,
+            wins(metrics, &fresh.arx, output, k),
+            fresh.runs
+        )
+    };
     for fit in fits {
         for k in STEPS {
-            let arx = mean_theil(&fresh.arx, fit.output, k);
-            let unc = mean_theil(&fresh.mggp, fit.output, k);
-            write!(
-                s,
-                "| {} | {k} | {} | {} | {:.2} | {} of {} |",
-                fit.output,
-                fmt_num(arx),
-                fmt_num(unc),
-                arx / unc,
-                wins(&fresh.mggp, &fresh.arx, fit.output, k),
-                fresh.runs
-            )?;
+            let o = fit.output;
+            let arx = mean_theil(&fresh.arx, o, k);
+            write!(s, "| {o} | {k} | {} |", fmt_num(arx))?;
+            s.push_str(&cell(&fresh.mggp, arx, o, k));
+            s.push_str(&cell(&fresh.evolved, arx, o, k));
             if coupled.is_some() {
-                let cou = mean_theil(&fresh.coupled, fit.output, k);
-                write!(
-                    s,
-                    " {} | {:.2} | {} of {} |",
-                    fmt_num(cou),
-                    arx / cou,
-                    wins(&fresh.coupled, &fresh.arx, fit.output, k),
-                    fresh.runs
-                )?;
+                s.push_str(&cell(&fresh.coupled, arx, o, k));
+                s.push_str(&cell(&fresh.coupled_evolved, arx, o, k));
             }
-            let fro = mean_theil(&fresh.frols, fit.output, k);
-            writeln!(
-                s,
-                " {} | {:.2} | {} of {} |",
-                fmt_num(fro),
-                arx / fro,
-                wins(&fresh.frols, &fresh.arx, fit.output, k),
-                fresh.runs
-            )?;
+            s.push_str(&cell(&fresh.frols, arx, o, k));
+            s.push('\n');
         }
     }
     Ok(s)
@@ -165,13 +157,18 @@ pub(super) fn coupled_section(
         c.settings.terminals.output_lags,
         c.settings.identify.mggp.max_genes
     )?;
-    for (id, m) in [&c.pair.position, &c.pair.sway].iter().zip(&c.pair.models) {
+    for ((id, m), e) in [&c.pair.position, &c.pair.sway]
+        .iter()
+        .zip(&c.pair.models)
+        .zip(&c.pair.evolved)
+    {
         let tm = &id.timings;
         writeln!(
             s,
-            "**{}** — {} genes, complexity {} (evolution {:.1} s, polish {:.1} s, LM thread time \
+            "**{}** — chosen: {}, {} genes, complexity {} (evolution {:.1} s, polish {:.1} s, LM thread time \
              {:.1} s, screening thread time {:.1} s, {} scored, {} reused, {} refined):\n\n```text\n{}\n```\n",
             id.output,
+            origin_name(id.chosen().origin),
             m.genes().len(),
             m.complexity(),
             tm.evolution.as_secs_f64(),
@@ -183,6 +180,16 @@ pub(super) fn coupled_section(
             tm.refined,
             export::text(m)
         )?;
+        if id.chosen().origin != Origin::Evolved {
+            writeln!(
+                s,
+                "Evolved only (the evolved choice, jointly polished with the other output's): \
+                 {} genes, complexity {}:\n\n```text\n{}\n```\n",
+                e.genes().len(),
+                e.complexity(),
+                export::text(e)
+            )?;
+        }
     }
     writeln!(
         s,
@@ -191,27 +198,71 @@ pub(super) fn coupled_section(
     )?;
     writeln!(
         s,
-        "Mean Theil coefficient over the test runs (ratio = ARX / model; higher is better):\n\n\
-         | output | steps | ARX | MGGP uncoupled | ratio | MGGP coupled | ratio | FROLS coupled | ratio |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|"
+        "The models compared (\"evolved only\" is what the same pipeline gives with the FROLS \
+         candidate and hybrids off: each output's evolved choice, and for the coupled pair the \
+         two evolved choices polished jointly; it is the chosen model when that is evolved):\n\n\
+         | output | model | origin | genes | complexity |\n|---|---|---|---:|---:|"
+    )?;
+    for (slot, fit) in fits.iter().enumerate() {
+        let id = [&c.pair.position, &c.pair.sway][slot];
+        let rows: [(&str, String, &CraneModel); 5] = [
+            (
+                "chosen, uncoupled",
+                origin_name(fit.identified.chosen().origin),
+                &fit.identified.chosen().model,
+            ),
+            (
+                "evolved only, uncoupled",
+                origin_name(Origin::Evolved),
+                &fit.evolved().model,
+            ),
+            (
+                "chosen, coupled",
+                origin_name(id.chosen().origin),
+                &c.pair.models[slot],
+            ),
+            (
+                "evolved only, coupled",
+                origin_name(Origin::Evolved),
+                &c.pair.evolved[slot],
+            ),
+            (
+                "FROLS coupled",
+                origin_name(Origin::Frols),
+                &frols.models[slot],
+            ),
+        ];
+        for (what, origin, m) in rows {
+            writeln!(
+                s,
+                "| {} | {what} | {origin} | {} | {} |",
+                fit.output,
+                m.genes().len(),
+                m.complexity()
+            )?;
+        }
+    }
+    writeln!(
+        s,
+        "\nMean Theil coefficient over the test runs (ratio = ARX / model; higher is better):\n\n\
+         | output | steps | ARX | chosen uncoupled | ratio | evolved only, uncoupled | ratio | chosen coupled | ratio | evolved only, coupled | ratio | FROLS coupled | ratio |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     )?;
     for fit in fits {
         for k in STEPS {
-            let arx = mean_theil(&fit.arx_metrics, fit.output, k);
-            let unc = mean_theil(&fit.mggp_metrics, fit.output, k);
-            let cou = mean_theil(&c.metrics, fit.output, k);
-            let fro = mean_theil(&frols.metrics, fit.output, k);
-            writeln!(
-                s,
-                "| {} | {k} | {} | {} | {:.2} | {} | {:.2} | {} | {:.2} |",
-                fit.output,
-                fmt_num(arx),
-                fmt_num(unc),
-                arx / unc,
-                fmt_num(cou),
-                arx / cou,
-                fmt_num(fro),
-                arx / fro
-            )?;
+            let o = fit.output;
+            let arx = mean_theil(&fit.arx_metrics, o, k);
+            write!(s, "| {o} | {k} | {} |", fmt_num(arx))?;
+            for metrics in [
+                &fit.mggp_metrics,
+                &fit.evolved_metrics,
+                &c.metrics,
+                &c.evolved_metrics,
+                &frols.metrics,
+            ] {
+                let v = mean_theil(metrics, o, k);
+                write!(s, " {} | {:.2} |", fmt_num(v), arx / v)?;
+            }
+            writeln!(s)?;
         }
     }
     if study == Study::Sim {
@@ -219,8 +270,9 @@ pub(super) fn coupled_section(
             s,
             "\n**Accuracy targets** (issue #7; ratio = ARX / model of the mean Theil; the FROLS \
              columns are the degree-3 coupled polynomial NARX above, the classical baseline the \
-             targets were set against, measured here on the same runs):\n\n\
-             | setting | output | steps | required ratio | measured ratio | met | on fresh inputs | FROLS ratio | FROLS on fresh inputs |\n|---|---|---:|---:|---:|---|---:|---:|---:|"
+             targets were set against, measured here on the same runs; \"measured\" is the chosen \
+             model's, whatever its origin, \"evolved only\" the evolution's alone):\n\n\
+             | setting | output | steps | required ratio | measured ratio (chosen) | met | on fresh inputs | evolved-only ratio | evolved only on fresh inputs | FROLS ratio | FROLS on fresh inputs |\n|---|---|---:|---:|---:|---|---:|---:|---:|---:|---:|"
         )?;
         for (setting, output, k, need) in TARGETS {
             let Some(fit) = fits.iter().find(|f| f.output == output) else {
@@ -239,18 +291,35 @@ pub(super) fn coupled_section(
                 } else {
                     mean_theil(&fresh.mggp, output, k)
                 };
+            let (evolved, evolved_fresh) = if setting == "coupled" {
+                (&c.evolved_metrics, &fresh.coupled_evolved)
+            } else {
+                (&fit.evolved_metrics, &fresh.evolved)
+            };
+            let evolved_ratio = arx / mean_theil(evolved, output, k);
+            let evolved_fresh =
+                mean_theil(&fresh.arx, output, k) / mean_theil(evolved_fresh, output, k);
             let frols_ratio = arx / mean_theil(&frols.metrics, output, k);
             let frols_fresh =
                 mean_theil(&fresh.arx, output, k) / mean_theil(&fresh.frols, output, k);
             writeln!(
                 s,
                 "| {setting} | {output} | {k} | ≥ {need} | {ratio:.2} | {} | {fresh_ratio:.2} | \
-                 {frols_ratio:.2} | {frols_fresh:.2} |",
+                 {evolved_ratio:.2} | {evolved_fresh:.2} | {frols_ratio:.2} | {frols_fresh:.2} |",
                 if ratio >= need { "yes" } else { "no" }
             )?;
         }
     }
     Ok(s)
+}
+
+/// How the REPORT names a model's origin: `evolved`, `FROLS` or `FROLS hybrid`.
+pub(super) fn origin_name(origin: Origin) -> String {
+    match origin {
+        Origin::Evolved => "evolved".into(),
+        Origin::Frols => "FROLS".into(),
+        Origin::Hybrid => "FROLS hybrid".into(),
+    }
 }
 
 pub(super) fn fmt_num(v: f64) -> String {
@@ -382,8 +451,11 @@ pub(super) fn section(
         };
         writeln!(
             s,
-            "**{}** — complexity {}, training one-step MSE {}, training horizon MSE {}.\n",
+            "**{}** — chosen: {}, {} genes, complexity {}, training one-step MSE {}, training \
+             horizon MSE {}.\n",
             fit.output,
+            origin_name(chosen.origin),
+            chosen.model.genes().len(),
             chosen.complexity,
             fmt_num(chosen.one_step_mse),
             fmt_num(chosen.horizon_mse)
@@ -410,7 +482,26 @@ pub(super) fn section(
             s,
             "\nThe paper's equation: `{paper_eq}`. The structures differ (each run of GP finds its own), so the weights are listed side by side, not differenced.\n"
         )?;
-        front_table(&mut s, &fit.identified.front, fit.identified.chosen)?;
+        if fit.evolved != fit.identified.chosen {
+            let e = fit.evolved();
+            writeln!(
+                s,
+                "Evolved only (the choice among the evolved members, what the pipeline gives \
+                 with the FROLS candidate and hybrids off): {} genes, complexity {}, training \
+                 one-step MSE {}, training horizon MSE {}.\n\n```text\n{}\n```\n",
+                e.model.genes().len(),
+                e.complexity,
+                fmt_num(e.one_step_mse),
+                fmt_num(e.horizon_mse),
+                export::text(&e.model)
+            )?;
+        }
+        front_table(
+            &mut s,
+            &fit.identified.front,
+            fit.identified.chosen,
+            fit.evolved,
+        )?;
     }
 
     writeln!(s, "\n### ARX coefficients (Table {t_arx})\n")?;
@@ -468,21 +559,55 @@ pub(super) fn section(
          constants), its terms chosen by forward orthogonal regression with the error \
          reduction ratio and AIC over a path of at most {} terms ({} and {} kept, fitted in \
          {:.2} s on the training runs), least-squares weights, both outputs iterated jointly \
-         (`mggp::narx::frols`).\n",
+         (`mggp::narx::frols`). The paper's MGGP numbers stand beside the chosen model's, \
+         whatever its origin; the *evolved* columns are the evolved-only choice (ours only: \
+         what the same pipeline gives with the FROLS candidate and hybrids off, the chosen \
+         model itself when that is evolved).\n",
         frols.config.max_terms,
         frols.terms[0],
         frols.terms[1],
         frols.fit_time.as_secs_f64()
     )?;
+    writeln!(
+        s,
+        "| output | model | origin | genes | complexity |\n|---|---|---|---:|---:|"
+    )?;
+    for (slot, fit) in fits.iter().enumerate() {
+        let chosen = fit.identified.chosen();
+        let rows: [(&str, String, &CraneModel); 3] = [
+            ("chosen", origin_name(chosen.origin), &chosen.model),
+            (
+                "evolved only",
+                origin_name(Origin::Evolved),
+                &fit.evolved().model,
+            ),
+            (
+                "FROLS coupled",
+                origin_name(Origin::Frols),
+                &frols.models[slot],
+            ),
+        ];
+        for (what, origin, m) in rows {
+            writeln!(
+                s,
+                "| {} | {what} | {origin} | {} | {} |",
+                fit.output,
+                m.genes().len(),
+                m.complexity()
+            )?;
+        }
+    }
+    writeln!(s)?;
     for fit in fits {
         let stats = match fit.output {
             Output::Position => &p.statistics.x,
             Output::Sway => &p.statistics.alpha,
         };
+        let chosen_name = origin_name(fit.identified.chosen().origin);
         for (metric_name, paper_cols) in [("theil", &stats.nmse), ("R²", &stats.r2)] {
             writeln!(
                 s,
-                "**{} — {}**\n\n| case | MGGP 10 | ARX 10 | MGGP 20 | ARX 20 | FROLS 10 | FROLS 20 |\n|---|---|---|---|---|---|---|",
+                "**{} — {}**\n\n| case | chosen ({chosen_name}) 10 / paper MGGP | ARX 10 | chosen ({chosen_name}) 20 / paper MGGP | ARX 20 | evolved 10 | evolved 20 | FROLS 10 | FROLS 20 |\n|---|---|---|---|---|---|---|---|---|",
                 fit.output,
                 if metric_name == "theil" {
                     "Theil (the paper's NMSE)"
@@ -504,6 +629,9 @@ pub(super) fn section(
             };
             let frols_col =
                 |k: usize| at(&frols.metrics, fit.output, k).expect("both steps evaluated");
+            let evolved_col =
+                |k: usize| at(&fit.evolved_metrics, fit.output, k).expect("both steps evaluated");
+            let mut evolved_all: Vec<Vec<f64>> = vec![Vec::new(); STEPS.len()];
             let ncases = data.test().count();
             let mut ours_all: Vec<Vec<f64>> = vec![Vec::new(); COLUMNS.len()];
             let mut frols_all: Vec<Vec<f64>> = vec![Vec::new(); STEPS.len()];
@@ -520,6 +648,11 @@ pub(super) fn section(
                         fmt_num(theirs),
                         fmt_num(ours - theirs)
                     )?;
+                }
+                for (c, &k) in STEPS.iter().enumerate() {
+                    let v = metric(&evolved_col(k).per_run[i], metric_name);
+                    evolved_all[c].push(v);
+                    write!(row, " {} |", fmt_num(v))?;
                 }
                 for (c, &k) in STEPS.iter().enumerate() {
                     let v = metric(&frols_col(k).per_run[i], metric_name);
@@ -541,7 +674,7 @@ pub(super) fn section(
                     fmt_num(psd)
                 )?;
             }
-            for v in &frols_all {
+            for v in evolved_all.iter().chain(&frols_all) {
                 let (m, sd) = mean_std(v);
                 write!(row, " {} ± {} |", fmt_num(m), fmt_num(sd))?;
             }
@@ -571,12 +704,23 @@ pub(super) fn section(
         };
         writeln!(
             s,
-            "ARX / MGGP mean Theil ratio for {}: ours {:.2} (10 steps), {:.2} (20 steps); paper {:.2}, {:.2}.\n",
+            "ARX / chosen ({chosen_name}) mean Theil ratio for {}: {:.2} (10 steps), {:.2} (20 steps); paper's ARX / MGGP {:.2}, {:.2}.\n",
             fit.output,
             ratio(10),
             ratio(20),
             paper_ratio("10"),
             paper_ratio("20")
+        )?;
+        let evolved_ratio = |k: usize| {
+            mean_theil(&fit.arx_metrics, fit.output, k)
+                / mean_theil(&fit.evolved_metrics, fit.output, k)
+        };
+        writeln!(
+            s,
+            "ARX / evolved-only mean Theil ratio for {}: {:.2} (10 steps), {:.2} (20 steps).\n",
+            fit.output,
+            evolved_ratio(10),
+            evolved_ratio(20)
         )?;
         let frols_ratio = |k: usize| {
             mean_theil(&fit.arx_metrics, fit.output, k) / mean_theil(&frols.metrics, fit.output, k)
@@ -591,20 +735,45 @@ pub(super) fn section(
     }
     writeln!(
         s,
-        "### Figures\n\nIn `{0}/figures/`: `figNN_mggp_*` and `figNN_arx_*` are the paper's Figures {1} \
-         (10- and 20-step-ahead predictions against the measured position and sway of each \
-         test case; `extra_*` are the cases the paper shows for MGGP only), and `front_x`, \
-         `front_alpha` the Pareto fronts (chosen model circled). Each as SVG and PNG.\n",
+        "### Figures\n\nIn `{0}/figures/`: `figNN_chosen_{2}_*` and `figNN_arx_*` are the paper's \
+         Figures {1} (10- and 20-step-ahead predictions against the measured position and sway \
+         of each test case; `extra_*` are the cases the paper shows for MGGP only), the file \
+         name and title saying which model each output's panel shows (the chosen model's \
+         origin: `evolved`, `frols` or `hybrid`); {3}`front_x`, `front_alpha` the final fronts \
+         (the chosen model circled), each with FROLS's selection path on the same axes: every \
+         prefix of the FROLS candidate's path (1 to {4} terms) at its **least-squares \
+         weights, not polished** (polishing each would cost as much as polishing the front \
+         again), scored on the same training objective, beside the polished FROLS candidate \
+         and hybrids where they are in the front. Each as SVG and PNG.\n",
         study.key(),
         match study {
             Study::Sim => "5–10",
             Study::Stand => "13–18",
-        }
+        },
+        fits.iter()
+            .map(|f| format!("{}-{}", f.output.symbol(), f.identified.chosen().origin))
+            .collect::<Vec<_>>()
+            .join("_"),
+        if fits.iter().all(|f| f.evolved == f.identified.chosen) {
+            String::new()
+        } else {
+            "`figNN_evolved_*` the same figures of the evolved-only choices; ".into()
+        },
+        settings
+            .identify
+            .frols_candidate
+            .as_ref()
+            .map_or(0, |f| f.max_terms)
     )?;
     Ok(s)
 }
 
-pub(super) fn front_table(s: &mut String, front: &[FrontMember], chosen: usize) -> Result<()> {
+pub(super) fn front_table(
+    s: &mut String,
+    front: &[FrontMember],
+    chosen: usize,
+    evolved: usize,
+) -> Result<()> {
     writeln!(
         s,
         "<details><summary>Final Pareto front ({} models)</summary>\n",
@@ -612,14 +781,20 @@ pub(super) fn front_table(s: &mut String, front: &[FrontMember], chosen: usize) 
     )?;
     writeln!(
         s,
-        "| complexity | one-step MSE | horizon MSE | P-step Theil | equation |\n|---:|---:|---:|---:|---|"
+        "| complexity | origin | genes | one-step MSE | horizon MSE | P-step Theil | equation |\n|---:|---|---:|---:|---:|---:|---|"
     )?;
     for (i, m) in front.iter().enumerate() {
+        let mark = match (i == chosen, i == evolved) {
+            (true, _) => " (chosen)",
+            (false, true) => " (evolved-only choice)",
+            _ => "",
+        };
         writeln!(
             s,
-            "| {}{} | {} | {} | {} | `{}` |",
+            "| {}{mark} | {} | {} | {} | {} | {} | `{}` |",
             m.complexity,
-            if i == chosen { " (chosen)" } else { "" },
+            origin_name(m.origin),
+            m.model.genes().len(),
             fmt_num(m.one_step_mse),
             fmt_num(m.horizon_mse),
             fmt_num(m.horizon_theil),

@@ -11,7 +11,7 @@ use crane_model::{DataSet, Run};
 use super::report::{coupled_section, fresh_section, section};
 use super::*;
 use crate::paper::PaperTables;
-use crate::plot::{self, Line, Panel};
+use crate::plot::{self, FrontSeries, Line, Marker, Panel};
 
 impl Reproduce {
     /// Runs the studies and writes the results folder.
@@ -211,18 +211,31 @@ impl Reproduce {
                 &STEPS,
             )?;
             let arx_metrics = evaluate(&[&arx], &arx_config, &test, &STEPS)?;
+            let evolved = identified.evolved_index(settings.identify.selection);
+            let evolved_metrics = if evolved == identified.chosen {
+                mggp_metrics.clone()
+            } else {
+                evaluate(
+                    &[&identified.front[evolved].model],
+                    &settings.terminals,
+                    &test,
+                    &STEPS,
+                )?
+            };
             stage(
                 key,
                 &format!("evaluate {output}"),
                 &mut timings,
                 t,
-                "10 and 20 steps ahead",
+                "10 and 20 steps ahead (chosen, evolved only, ARX)",
             );
             fits.push(OutputFit {
                 output,
                 identified,
+                evolved,
                 arx,
                 mggp_metrics,
+                evolved_metrics,
                 arx_metrics,
             });
         }
@@ -275,6 +288,12 @@ impl Reproduce {
                 &test,
                 &STEPS,
             )?;
+            let evolved_metrics = evaluate(
+                &[&pair.evolved[0], &pair.evolved[1]],
+                &cs.terminals,
+                &test,
+                &STEPS,
+            )?;
             stage(
                 key,
                 "coupled MGGP (both outputs)",
@@ -286,6 +305,7 @@ impl Reproduce {
                 settings: cs,
                 pair,
                 metrics,
+                evolved_metrics,
             })
         };
 
@@ -421,8 +441,10 @@ impl Reproduce {
             seeds,
             runs: runs.len(),
             mggp: Vec::new(),
+            evolved: Vec::new(),
             arx: Vec::new(),
             coupled: Vec::new(),
+            coupled_evolved: Vec::new(),
             frols: evaluate(
                 &[&frols.models[0], &frols.models[1]],
                 &frols.terminals,
@@ -437,12 +459,24 @@ impl Reproduce {
                 &runs,
                 &STEPS,
             )?);
+            eval.evolved.extend(evaluate(
+                &[&fit.identified.front[fit.evolved].model],
+                &settings.terminals,
+                &runs,
+                &STEPS,
+            )?);
             eval.arx
                 .extend(evaluate(&[&fit.arx], arx_config, &runs, &STEPS)?);
         }
         if let Some(c) = coupled {
             eval.coupled = evaluate(
                 &[&c.pair.models[0], &c.pair.models[1]],
+                &c.settings.terminals,
+                &runs,
+                &STEPS,
+            )?;
+            eval.coupled_evolved = evaluate(
+                &[&c.pair.evolved[0], &c.pair.evolved[1]],
                 &c.settings.terminals,
                 &runs,
                 &STEPS,
@@ -508,18 +542,29 @@ impl Reproduce {
         fits: &[OutputFit],
     ) -> Result<()> {
         let (mggp_figs, arx_figs) = study.figure_numbers();
+        // The chosen models' origins, in the file names and titles: "x-evolved_alpha-frols".
+        let tag = fits
+            .iter()
+            .map(|f| format!("{}-{}", f.output.symbol(), f.identified.chosen().origin))
+            .collect::<Vec<_>>()
+            .join("_");
+        let all_evolved = fits.iter().all(|f| f.evolved == f.identified.chosen);
+        let mut kinds = vec![
+            (Shown::Chosen, mggp_terms, &mggp_figs),
+            (Shown::Arx, arx_terms, &arx_figs),
+        ];
+        if !all_evolved {
+            kinds.push((Shown::Evolved, mggp_terms, &mggp_figs));
+        }
         for (i, run) in test.iter().enumerate() {
             let case = format!("l{}_m{}", run.l, run.m);
-            for (kind, terms, numbers) in [
-                ("mggp", mggp_terms, &mggp_figs),
-                ("arx", arx_terms, &arx_figs),
-            ] {
+            for &(shown, terms, numbers) in &kinds {
                 let mut series: Vec<[Vec<f64>; 3]> = Vec::new();
                 for fit in fits {
-                    let model = if kind == "mggp" {
-                        &fit.identified.chosen().model
-                    } else {
-                        &fit.arx
+                    let model = match shown {
+                        Shown::Chosen => &fit.identified.chosen().model,
+                        Shown::Evolved => &fit.evolved().model,
+                        Shown::Arx => &fit.arx,
                     };
                     let measured = measured(run, fit.output);
                     let mut lines = [measured.clone(), Vec::new(), Vec::new()];
@@ -532,7 +577,15 @@ impl Reproduce {
                     .iter()
                     .zip(&series)
                     .map(|(fit, lines)| Panel {
-                        title: format!("{} ({})", fit.output, kind.to_uppercase()),
+                        title: match shown {
+                            Shown::Chosen => format!(
+                                "{} (chosen model: {})",
+                                fit.output,
+                                fit.identified.chosen().origin
+                            ),
+                            Shown::Evolved => format!("{} (evolved-only choice)", fit.output),
+                            Shown::Arx => format!("{} (ARX)", fit.output),
+                        },
                         y_label: match fit.output {
                             Output::Position => "x [m]",
                             Output::Sway => "α [rad]",
@@ -556,14 +609,23 @@ impl Reproduce {
                         ],
                     })
                     .collect();
+                let name = match shown {
+                    Shown::Chosen => format!("chosen_{tag}"),
+                    Shown::Evolved => "evolved".to_string(),
+                    Shown::Arx => "arx".to_string(),
+                };
                 let stem = match numbers[i] {
-                    Some(n) => dir.join(format!("fig{n:02}_{kind}_{case}")),
-                    None => dir.join(format!("extra_{kind}_{case}")),
+                    Some(n) => dir.join(format!("fig{n:02}_{name}_{case}")),
+                    None => dir.join(format!("extra_{name}_{case}")),
+                };
+                let what = match shown {
+                    Shown::Chosen => format!("chosen models ({})", tag.replace('_', ", ")),
+                    Shown::Evolved => "evolved-only models".to_string(),
+                    Shown::Arx => "ARX models".to_string(),
                 };
                 let title = format!(
-                    "{} — {} model, l = {} m, m = {} kg",
+                    "{} — {what}, l = {} m, m = {} kg",
                     study.key(),
-                    kind.to_uppercase(),
                     run.l,
                     run.m
                 );
@@ -571,17 +633,62 @@ impl Reproduce {
             }
         }
         for fit in fits {
-            let points: Vec<(f64, f64)> = fit
-                .identified
-                .front
-                .iter()
-                .map(|m| (m.complexity as f64, m.horizon_mse))
-                .collect();
+            let id = &fit.identified;
+            let point = |m: &FrontMember| (m.complexity as f64, m.horizon_mse);
+            let of = |origin: Origin| -> Vec<(f64, f64)> {
+                id.front
+                    .iter()
+                    .filter(|m| m.origin == origin)
+                    .map(point)
+                    .collect()
+            };
+            let mut series = vec![
+                FrontSeries {
+                    label: "evolved members",
+                    points: of(Origin::Evolved),
+                    colour: 2,
+                    marker: Marker::CirclesAndLine,
+                },
+                FrontSeries {
+                    label: "FROLS path, least-squares weights (not polished)",
+                    points: id.frols_path.iter().map(point).collect(),
+                    colour: 3,
+                    marker: Marker::CrossesAndLine,
+                },
+                FrontSeries {
+                    label: "FROLS candidate (polished)",
+                    points: of(Origin::Frols),
+                    colour: 4,
+                    marker: Marker::Squares,
+                },
+                FrontSeries {
+                    label: "FROLS hybrids (polished)",
+                    points: of(Origin::Hybrid),
+                    colour: 1,
+                    marker: Marker::Squares,
+                },
+            ];
+            if fit.evolved != id.chosen {
+                series.push(FrontSeries {
+                    label: "evolved-only choice",
+                    points: vec![point(fit.evolved())],
+                    colour: 0,
+                    marker: Marker::Squares,
+                });
+            }
+            series.retain(|s| !s.points.is_empty());
+            let chosen = id.chosen();
+            let chosen_label = format!("chosen model ({})", chosen.origin);
             plot::pareto_front(
                 &dir.join(format!("front_{}", fit.output.symbol())),
-                &format!("{} {}: Pareto front", study.key(), fit.output),
-                &points,
-                Some(fit.identified.chosen),
+                &format!(
+                    "{} {}: final front (chosen: {}) and FROLS's selection path",
+                    study.key(),
+                    fit.output,
+                    chosen.origin
+                ),
+                &series,
+                Some((point(chosen), chosen_label.as_str())),
                 "horizon MSE (eq. 4, training)",
             )?;
         }
@@ -589,13 +696,37 @@ impl Reproduce {
     }
 }
 
+/// Which models a time-series figure shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Shown {
+    /// The chosen models (whatever their origin).
+    Chosen,
+    /// The evolved-only choices.
+    Evolved,
+    /// The ARX baseline.
+    Arx,
+}
+
 /// One output's results.
 pub(super) struct OutputFit {
     pub(super) output: Output,
     pub(super) identified: Identified,
+    /// Index in the front of the evolved-only choice ([`Identified::evolved_index`]; the
+    /// chosen member when that is evolved).
+    pub(super) evolved: usize,
     pub(super) arx: CraneModel,
+    /// The chosen model's, on the test runs.
     pub(super) mggp_metrics: Vec<StepMetrics>,
+    /// The evolved-only choice's, on the test runs.
+    pub(super) evolved_metrics: Vec<StepMetrics>,
     pub(super) arx_metrics: Vec<StepMetrics>,
+}
+
+impl OutputFit {
+    /// The evolved-only choice.
+    pub(super) fn evolved(&self) -> &FrontMember {
+        &self.identified.front[self.evolved]
+    }
 }
 
 /// A progress callback printing a line at most every 5 s and after the last generation.
@@ -631,8 +762,12 @@ pub(super) struct FreshEval {
     pub(super) seeds: Vec<u64>,
     pub(super) runs: usize,
     pub(super) mggp: Vec<StepMetrics>,
+    /// The evolved-only uncoupled choices.
+    pub(super) evolved: Vec<StepMetrics>,
     pub(super) arx: Vec<StepMetrics>,
     pub(super) coupled: Vec<StepMetrics>,
+    /// The evolved-only coupled pair ([`IdentifiedPair::evolved`]).
+    pub(super) coupled_evolved: Vec<StepMetrics>,
     /// The FROLS coupled baseline.
     pub(super) frols: Vec<StepMetrics>,
 }
@@ -676,7 +811,10 @@ pub(super) fn fit_frols_baseline(train: &[Run], terminals: &TerminalConfig) -> R
 pub(super) struct CoupledFit {
     pub(super) settings: IdentifySettings,
     pub(super) pair: IdentifiedPair,
+    /// The chosen pair's, on the test runs.
     pub(super) metrics: Vec<StepMetrics>,
+    /// The evolved-only pair's ([`IdentifiedPair::evolved`]), on the test runs.
+    pub(super) evolved_metrics: Vec<StepMetrics>,
 }
 
 pub(super) fn stage(
