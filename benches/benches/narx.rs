@@ -7,7 +7,9 @@
 //! lags; 9 free parameters). `narx_cpu` repeats both on one thread, timed by on-CPU time.
 //! `narx_choice` times the P-step error the default choice rule computes per front member
 //! (`Predictor::k_step_metrics`, 20 steps ahead, per predicted sample) and the free-run RMS
-//! the pipeline computes for every member (`identify::free_run_rms`).
+//! the pipeline computes for every member (`identify::free_run_rms`). `narx_arx_search` times
+//! the ARX order search `select_arx` over a grid of 8 × 48 = 384 orders (na 1..8, nb 1..48)
+//! on 10 000 training and 10 000 validation samples (`Throughput::Elements` = orders).
 //!
 //! Run with `cargo bench -p benches --bench narx`.
 
@@ -362,9 +364,58 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
+/// The ARX order search of `narx fit --method arx --lags u=48 --lags y=8`: 384 orders, each
+/// fitted from one QR and simulated on the validation run.
+fn bench_arx_search(c: &mut Criterion) {
+    use mggp::narx::{ArxConfig, ArxGrid, select_arx};
+    let base = NarxSpec::new(
+        vec![Channel::new("u", [1])],
+        vec![Channel::new("y", [1])],
+        vec![],
+        Coupling::Uncoupled,
+    )
+    .unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut run = |name: &str| {
+        let n = 10_000;
+        let u: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let mut y = vec![0.0; n];
+        for k in 3..n {
+            y[k] = 1.5 * y[k - 1] - 0.7 * y[k - 2] + 0.1 * y[k - 3]
+                + u[k - 1]
+                + 0.5 * u[k - 2]
+                + 0.3 * u[k - 1].tanh()
+                + 0.01 * rng.random_range(-1.0..1.0);
+        }
+        NarxRun {
+            name: name.into(),
+            inputs: vec![u],
+            outputs: vec![y],
+            constants: vec![],
+        }
+    };
+    let (train, validation) = ([run("train")], [run("validation")]);
+    let grid = ArxGrid {
+        na: (1..=8).collect(),
+        nb: (1..=48).collect(),
+        nk: vec![1],
+    };
+    let config = ArxConfig {
+        bias: true,
+        ..ArxConfig::paper()
+    };
+    let mut g = c.benchmark_group("narx_arx_search");
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(grid.len() as u64));
+    g.bench_function("select_arx_384_orders_1e4_samples", |b| {
+        b.iter(|| black_box(select_arx(&base, &train, &validation, &grid, &config).unwrap()))
+    });
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = benches::config();
-    targets = bench, bench_coupled, bench_cpu
+    targets = bench, bench_coupled, bench_cpu, bench_arx_search
 }
 criterion_main!(benches);

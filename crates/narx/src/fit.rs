@@ -110,11 +110,13 @@ pub struct ArxFit {
     pub choice: ArxChoice,
 }
 
-/// The ARX model with bias whose orders (`na, nb ∈ 1..=4`, the delay from the
-/// specification's dead time, [`ArxGrid::around`]) give the lowest free-run error on the
-/// validation runs (the training runs when none are given), coupled when the specification
-/// is; it predicts with `divergence_factor` (the identification settings', usually
-/// [`mggp::narx::DEFAULT_DIVERGENCE_FACTOR`]).
+/// The ARX model with bias whose orders give the lowest free-run error on the validation
+/// runs (the training runs when none are given): every `na ∈ 1..=` the largest output lag
+/// and `nb ∈ 1..=` the largest input lag less the dead time plus one of `spec`, with the
+/// delay `nk` its dead time ([`ArxGrid::up_to`], searched by [`select_arx`]: one QR per
+/// output for the whole grid); of the orders within 1 % of the lowest, the fewest lags. It is
+/// coupled when the specification is and predicts with `divergence_factor` (the
+/// identification settings', usually [`mggp::narx::DEFAULT_DIVERGENCE_FACTOR`]).
 ///
 /// # Errors
 /// The ARX fit's errors; [`Error::NonFinite`] when the chosen orders' score is not finite.
@@ -138,7 +140,7 @@ pub fn arx(
         spec,
         train,
         score_on,
-        &ArxGrid::around(spec.dead_time()),
+        &ArxGrid::up_to(spec),
         &template,
     )?;
     let o = choice.config.orders;

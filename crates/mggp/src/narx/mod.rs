@@ -67,7 +67,10 @@ mod scaling;
 mod spec;
 mod tune;
 
-pub use arx::{ArxChoice, ArxConfig, ArxGrid, ArxModel, ArxOrders, fit_arx, select_arx};
+pub use arx::{
+    ArxChoice, ArxConfig, ArxGrid, ArxModel, ArxOrders, MAX_ARX_ORDERS, fit_arx, fit_arx_orders,
+    select_arx,
+};
 pub use data::{NarxRun, Regressors, RowIndex, validate_runs};
 pub use ensemble::{Ensemble, LagGrid, MAX_GRID_MEMBERS, embed_model};
 pub use error::NarxError;

@@ -4,6 +4,7 @@ mod mggp_engine;
 mod mggp_recovery;
 mod mggp_util;
 mod narx_arx;
+mod narx_arx_search;
 mod narx_frols;
 mod narx_frols_seeds;
 mod narx_partners;

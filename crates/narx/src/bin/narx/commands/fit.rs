@@ -108,7 +108,8 @@ static DEFAULTS: std::sync::LazyLock<IdentifyConfig> =
 pub enum Method {
     /// Multi-gene genetic programming.
     Mggp,
-    /// A least-squares ARX model with bias, orders na, nb in 1..4 (delay: the dead time)
+    /// A least-squares ARX model with bias, its orders searched up to the lags given: na up to
+    /// the largest output lag, nb up to the largest input lag (delay nk: the dead time),
     /// chosen by the free-run error on the validation data (the training data without).
     Arx,
     /// A polynomial NARX model over the same lags and run constants, its terms chosen by

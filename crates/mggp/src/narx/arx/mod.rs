@@ -15,6 +15,13 @@
 //! columns get weight 0). Without a bias the fit is the same solver on the data mirrored as
 //! `[X; −X]`, `[y; −y]`: by that symmetry the optimal intercept is exactly 0 and the weights
 //! minimise `‖Xθ − y‖`.
+//!
+//! [`select_arx`] chooses the orders from a grid ([`ArxGrid`]) by the free run of the data
+//! the choice is made on, with one QR per output and delay for the whole grid (`search.rs`).
+
+mod search;
+
+pub use search::{ArxChoice, ArxGrid, MAX_ARX_ORDERS, fit_arx_orders, select_arx};
 
 use gp_core::{Symbol, Tree};
 use serde::{Deserialize, Serialize};
@@ -211,133 +218,4 @@ pub fn fit_arx(
         fits.push(fit);
     }
     Ok(ArxModel { spec, models, fits })
-}
-
-/// Orders to choose an ARX model from ([`select_arx`]).
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct ArxGrid {
-    /// Candidate numbers of output lags.
-    pub na: Vec<usize>,
-    /// Candidate numbers of input lags.
-    pub nb: Vec<usize>,
-    /// Candidate input delays.
-    pub nk: Vec<usize>,
-}
-
-impl ArxGrid {
-    /// `na, nb ∈ 1..=4` with the delay `dead_time`: 16 models, the orders of most ARX studies.
-    pub fn around(dead_time: usize) -> ArxGrid {
-        ArxGrid {
-            na: (1..=4).collect(),
-            nb: (1..=4).collect(),
-            nk: vec![dead_time],
-        }
-    }
-}
-
-/// The ARX model chosen by [`select_arx`] and the score of every candidate.
-#[derive(Clone, Debug)]
-pub struct ArxChoice {
-    /// The chosen model.
-    pub model: ArxModel,
-    /// Its settings.
-    pub config: ArxConfig,
-    /// Every candidate's orders and score (the mean over outputs of the free-run RMS over the
-    /// output's standard deviation; infinity when a free run diverges), in grid order.
-    pub scores: Vec<(ArxOrders, f64)>,
-}
-
-/// Fits an ARX model for every orders of `grid` on `train` by least squares and keeps the one
-/// whose free-run simulation of `score_on` (the estimation data it is chosen on: validation
-/// runs, or the training runs themselves) has the lowest mean NRMSE over the outputs: of the
-/// candidates within 1 % of the lowest, the one with the fewest lags. Choosing by simulation rather than by the one-step error, which only falls
-/// as the orders grow, picks the orders that predict far ahead.
-///
-/// # Errors
-/// An empty grid, runs that do not fit, or [`NarxError::NoData`] when every candidate's free
-/// run diverges.
-///
-/// # Examples
-/// ```
-/// use mggp::narx::{ArxConfig, ArxGrid, Channel, Coupling, NarxRun, NarxSpec, select_arx};
-/// let base = NarxSpec::new(vec![Channel::new("u", [1])], vec![Channel::new("y", [1])],
-///                          vec![], Coupling::Uncoupled).unwrap();
-/// let u: Vec<f64> = (0..400).map(|k| ((k * 37 % 11) as f64 - 5.0) / 5.0).collect();
-/// let mut y = vec![0.0; 400];
-/// for k in 3..400 { y[k] = 1.2 * y[k-1] - 0.5 * y[k-2] + 0.1 * y[k-3] + u[k-1]; }
-/// let runs = [NarxRun { name: "r".into(), inputs: vec![u], outputs: vec![y], constants: vec![] }];
-/// let config = ArxConfig { bias: true, ..ArxConfig::paper() };
-/// let choice = select_arx(&base, &runs, &runs, &ArxGrid::around(1), &config).unwrap();
-/// assert_eq!(choice.config.orders.na, 3);
-/// assert_eq!(choice.scores.len(), 16);
-/// ```
-pub fn select_arx(
-    base: &NarxSpec,
-    train: &[NarxRun],
-    score_on: &[NarxRun],
-    grid: &ArxGrid,
-    template: &ArxConfig,
-) -> Result<ArxChoice, NarxError> {
-    if grid.na.is_empty() || grid.nb.is_empty() || grid.nk.is_empty() {
-        return Err(NarxError::InvalidConfig {
-            name: "ARX grid",
-            value: format!("{grid:?}"),
-            expected: "at least one value of na, nb and nk",
-        });
-    }
-    let spread: Vec<f64> = (0..base.outputs().len())
-        .map(|o| {
-            let var = super::metrics::variance(
-                score_on.iter().flat_map(|r| r.outputs[o].iter().copied()),
-            );
-            if var > 0.0 { var.sqrt() } else { 1.0 }
-        })
-        .collect();
-    let mut fitted = Vec::new();
-    let mut scores = Vec::new();
-    for &nk in &grid.nk {
-        for &na in &grid.na {
-            for &nb in &grid.nb {
-                let config = ArxConfig {
-                    orders: ArxOrders { na, nb, nk },
-                    ..*template
-                };
-                let model = fit_arx(base, train, &config)?;
-                let score = model
-                    .predictor()
-                    .and_then(|p| super::identify::free_run_rms(&p, score_on, 0))
-                    .map(|rms| {
-                        rms.iter().zip(&spread).map(|(r, s)| r / s).sum::<f64>() / rms.len() as f64
-                    })
-                    .ok()
-                    .filter(|s| s.is_finite())
-                    .unwrap_or(f64::INFINITY);
-                scores.push((config.orders, score));
-                fitted.push((model, config));
-            }
-        }
-    }
-    let lowest = scores.iter().map(|(_, s)| *s).fold(f64::INFINITY, f64::min);
-    if !lowest.is_finite() {
-        return Err(NarxError::NoData {
-            reason: "the free run of every ARX candidate diverges".into(),
-        });
-    }
-    // Within 1 % of the lowest (or at round-off level of an exact fit), the fewest parameters.
-    let within = lowest * (1.0 + super::identify::PARSIMONY_TOLERANCE) + 1e-12;
-    let pick = (0..scores.len())
-        .filter(|&i| scores[i].1 <= within)
-        .min_by(|&a, &b| {
-            let size = |i: usize| scores[i].0.na + scores[i].0.nb;
-            size(a)
-                .cmp(&size(b))
-                .then(scores[a].1.total_cmp(&scores[b].1))
-        })
-        .unwrap_or(0);
-    let (model, config) = fitted.swap_remove(pick);
-    Ok(ArxChoice {
-        model,
-        config,
-        scores,
-    })
 }
