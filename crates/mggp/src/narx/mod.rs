@@ -51,6 +51,11 @@
 //! assert!(per_run[0][0].r_squared > 1.0 - 1e-12); // the exact model predicts 10 steps exactly
 //! ```
 //!
+//! # Residual tests ([`residuals`])
+//! The one-step residuals of a model on runs, their autocorrelation, their cross-correlation
+//! with every input and Billings' nonlinear correlation tests, each with the 95 % band and a
+//! pass rule.
+//!
 //! The user guide is `crates/mggp/docs/narx.md`.
 
 mod arx;
@@ -63,6 +68,7 @@ pub mod identify;
 mod metrics;
 mod objective;
 mod predict;
+pub mod residuals;
 mod scaling;
 mod spec;
 mod tune;

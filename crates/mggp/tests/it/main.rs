@@ -11,6 +11,7 @@ mod narx_partners;
 mod narx_predict;
 mod narx_refine;
 mod narx_regressors;
+mod narx_residuals;
 mod narx_run_weights;
 mod narx_scaling;
 mod narx_tune;
