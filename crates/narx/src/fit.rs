@@ -136,13 +136,7 @@ pub fn arx(
     } else {
         validation
     };
-    let choice = select_arx(
-        spec,
-        train,
-        score_on,
-        &ArxGrid::up_to(spec),
-        &template,
-    )?;
+    let choice = select_arx(spec, train, score_on, &ArxGrid::up_to(spec), &template)?;
     let o = choice.config.orders;
     if let Some((_, score)) = choice.scores.iter().find(|(orders, _)| *orders == o) {
         let outputs: Vec<&str> = spec.outputs().iter().map(|c| c.name.as_str()).collect();

@@ -16,6 +16,7 @@ pub mod fit;
 mod model_file;
 mod paths;
 mod predict;
+mod resid;
 mod settings;
 mod table;
 
@@ -29,5 +30,6 @@ pub use model_file::{
 };
 pub use paths::{OutputError, check_output, same_file};
 pub use predict::{DivergedOutput, Prediction, predict};
+pub use resid::{resid, resid_table};
 pub use settings::layer_file;
 pub use table::{Columns, MAX_MAGNITUDE, read_columns};

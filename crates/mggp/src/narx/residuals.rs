@@ -28,13 +28,21 @@
 //! # The rule ([`ResidualConfig`])
 //! Under the hypothesis that the statistic is 0, `√N·φ(τ)` is approximately standard
 //! normal, so `|φ(τ)| ≤ 1.96/√N` ([`BAND_Z`], `N` the number of residual samples) at each lag
-//! with probability 95 %. A test **passes** when the fraction of its tested lags outside that
-//! band is at most [`ResidualConfig::max_outside`] (default [`DEFAULT_MAX_OUTSIDE`] = 10 %).
-//! Even white residuals put one lag in twenty outside the band, so a rule of 5 % would fail
-//! a correct model about half the time; with 10 % a correct model fails a test of 25 lags
-//! (φ_εε at `L = 25`: more than 2 outside) with probability ≈ 13 % and a test of 51 lags
-//! (more than 5 outside) ≈ 4 %, when the lags are independent. [`CorrelationTest`] also
-//! reports the largest `|φ|` beside the band, for a reader who prefers that rule.
+//! with probability 95 %. Even white residuals put one lag in twenty outside that band, so
+//! "no lag outside" would fail a correct model most of the time. A test **passes** when both
+//! - the number of its `n` tested lags outside the band is at most the critical count
+//!   [`critical_count`]`(n, α)`: the smallest `c` with `P(X > c) ≤ α` for `X ~ Binomial(n,
+//!   0.05)`, the count of white residuals, at [`ResidualConfig::significance`] `α`
+//!   (default [`DEFAULT_SIGNIFICANCE`] = 1 %: 4 of 25 lags, 7 of 51), and
+//! - no tested lag is beyond [`ResidualConfig::strong_factor`] times the band (default
+//!   [`DEFAULT_STRONG_FACTOR`] = 2, `|√N·φ| > 3.92`, probability ≈ 9·10⁻⁵ per lag for white
+//!   residuals, ≈ 0.5 % over 51 lags): a missing term often shows at one or two lags only,
+//!   but strongly (a `u·y` term in `φ_ε(εu)` at lag 0).
+//!
+//! The binomial count treats the lags as independent, which they are for white residuals
+//! and an independent input; a correct model then fails a test with probability ≈ 1–1.5 %.
+//! [`CorrelationTest`] reports the count outside and the largest `|φ|` beside the band, for
+//! a reader who prefers another rule.
 //!
 //! ```
 //! use gp_core::{Symbol, Tree};
@@ -77,23 +85,30 @@ pub const MAX_CORRELATION_LAG: usize = 10_000;
 /// The normal quantile of the 95 % band `±1.96/√N`.
 pub const BAND_Z: f64 = 1.96;
 
-/// The default largest fraction of a test's lags outside the band for the test to pass.
-pub const DEFAULT_MAX_OUTSIDE: f64 = 0.10;
+/// The default significance of the count of lags outside the band ([`critical_count`]).
+pub const DEFAULT_SIGNIFICANCE: f64 = 0.01;
+
+/// The default multiple of the band that no tested lag may exceed for the test to pass.
+pub const DEFAULT_STRONG_FACTOR: f64 = 2.0;
 
 /// Settings of the residual tests.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ResidualConfig {
     /// The largest lag `L`: lags `−L..L` (see the module docs for which each test checks).
     pub max_lag: usize,
-    /// A test passes when at most this fraction of its tested lags is outside the band.
-    pub max_outside: f64,
+    /// A test passes only when its count of lags outside the band is at most
+    /// [`critical_count`]`(tested, significance)`.
+    pub significance: f64,
+    /// A test passes only when no tested lag's `|φ|` exceeds this multiple of the band.
+    pub strong_factor: f64,
 }
 
 impl Default for ResidualConfig {
     fn default() -> ResidualConfig {
         ResidualConfig {
             max_lag: DEFAULT_MAX_LAG,
-            max_outside: DEFAULT_MAX_OUTSIDE,
+            significance: DEFAULT_SIGNIFICANCE,
+            strong_factor: DEFAULT_STRONG_FACTOR,
         }
     }
 }
@@ -102,8 +117,8 @@ impl ResidualConfig {
     /// Checks the settings.
     ///
     /// # Errors
-    /// [`NarxError::InvalidConfig`] for a lag of 0 or above [`MAX_CORRELATION_LAG`], or a
-    /// fraction outside `[0, 1]`.
+    /// [`NarxError::InvalidConfig`] for a lag of 0 or above [`MAX_CORRELATION_LAG`], a
+    /// significance outside `(0, 1)`, or a strong factor that is not finite and ≥ 1.
     pub fn validate(&self) -> Result<(), NarxError> {
         if self.max_lag == 0 || self.max_lag > MAX_CORRELATION_LAG {
             return Err(NarxError::InvalidConfig {
@@ -112,11 +127,18 @@ impl ResidualConfig {
                 expected: "from 1 to 10000",
             });
         }
-        if !(0.0..=1.0).contains(&self.max_outside) {
+        if !(self.significance > 0.0 && self.significance < 1.0) {
             return Err(NarxError::InvalidConfig {
-                name: "residual test fraction outside the band",
-                value: self.max_outside.to_string(),
-                expected: "a fraction in [0, 1]",
+                name: "residual test significance",
+                value: self.significance.to_string(),
+                expected: "a probability in (0, 1), e.g. 0.01",
+            });
+        }
+        if !(self.strong_factor.is_finite() && self.strong_factor >= 1.0) {
+            return Err(NarxError::InvalidConfig {
+                name: "residual test strong factor",
+                value: self.strong_factor.to_string(),
+                expected: "a finite multiple of the band, at least 1",
             });
         }
         Ok(())
@@ -332,7 +354,10 @@ pub struct CorrelationTest {
     pub outside: usize,
     /// The largest `|φ|` over the tested lags.
     pub max_abs: f64,
-    /// Whether at most [`ResidualConfig::max_outside`] of the tested lags are outside.
+    /// The most lags that may be outside the band ([`critical_count`]).
+    pub allowed: usize,
+    /// Whether at most `allowed` tested lags are outside the band and none beyond
+    /// [`ResidualConfig::strong_factor`] times it.
     pub passes: bool,
 }
 
@@ -543,7 +568,8 @@ fn judge(
         .collect();
     let outside = tested.iter().filter(|v| **v > band).count();
     let max_abs = tested.iter().copied().fold(0.0, f64::max);
-    let passes = outside as f64 <= config.max_outside * tested.len() as f64;
+    let allowed = critical_count(tested.len(), config.significance);
+    let passes = outside <= allowed && max_abs <= config.strong_factor * band;
     CorrelationTest {
         kind,
         output,
@@ -553,6 +579,37 @@ fn judge(
         tested: tested.len(),
         outside,
         max_abs,
+        allowed,
         passes,
     }
+}
+
+/// The smallest `c` with `P(X > c) ≤ alpha` for `X ~ Binomial(n, 0.05)`: how many of `n`
+/// independent lags of white residuals may fall outside the 95 % band before the count itself
+/// is significant at `alpha` (module docs). The probabilities are summed in log space, so
+/// any `n` works.
+///
+/// # Examples
+/// ```
+/// use mggp::narx::residuals::critical_count;
+/// assert_eq!(critical_count(25, 0.01), 4);
+/// assert_eq!(critical_count(51, 0.01), 7);
+/// assert_eq!(critical_count(0, 0.01), 0);
+/// ```
+pub fn critical_count(n: usize, alpha: f64) -> usize {
+    let p: f64 = 0.05;
+    let (lp, lq) = (p.ln(), (1.0 - p).ln());
+    // ln C(n, k) by running sums: ln C(n, k) = ln C(n, k−1) + ln(n − k + 1) − ln k.
+    let mut ln_c = 0.0;
+    let mut cdf = 0.0;
+    for c in 0..=n {
+        if c > 0 {
+            ln_c += ((n - c + 1) as f64).ln() - (c as f64).ln();
+        }
+        cdf += (ln_c + c as f64 * lp + (n - c) as f64 * lq).exp();
+        if 1.0 - cdf <= alpha {
+            return c;
+        }
+    }
+    n
 }

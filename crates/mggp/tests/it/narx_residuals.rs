@@ -135,11 +135,11 @@ fn bad_settings_and_short_data_are_errors() {
             ..ResidualConfig::default()
         },
         ResidualConfig {
-            max_outside: 1.5,
+            significance: 1.5,
             ..ResidualConfig::default()
         },
         ResidualConfig {
-            max_outside: f64::NAN,
+            significance: f64::NAN,
             ..ResidualConfig::default()
         },
     ] {

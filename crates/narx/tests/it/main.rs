@@ -5,5 +5,6 @@ mod bounds;
 mod cli;
 mod fit;
 mod model_file;
+mod resid;
 mod robust;
 mod util;

@@ -40,6 +40,9 @@ enum Command {
     Evaluate(commands::evaluate::Args),
     /// Write the k-step-ahead (or free-run) prediction of data as CSV.
     Predict(commands::predict::Args),
+    /// Residual tests of a model on data: the one-step residuals' correlations with
+    /// themselves and the inputs (linear and Billings' nonlinear tests), which pass.
+    Resid(commands::resid::Args),
     /// Print a model's equations, or its one-step function as C, Rust or Structured Text.
     Export(commands::export::Args),
 }
@@ -50,6 +53,7 @@ fn main() {
         Command::Fit(args) => commands::fit::exec(args),
         Command::Evaluate(args) => commands::evaluate::exec(args),
         Command::Predict(args) => commands::predict::exec(args),
+        Command::Resid(args) => commands::resid::exec(args),
         Command::Export(args) => commands::export::exec(args),
     });
     if let Err(e) = result {

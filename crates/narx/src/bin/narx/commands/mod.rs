@@ -4,6 +4,7 @@ pub mod evaluate;
 pub mod export;
 pub mod fit;
 pub mod predict;
+pub mod resid;
 
 use anyhow::Result;
 use narx::{DataArg, NarxModelFile};
