@@ -381,7 +381,8 @@ fn bench_arx_search(c: &mut Criterion) {
         let u: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
         let mut y = vec![0.0; n];
         for k in 3..n {
-            y[k] = 1.5 * y[k - 1] - 0.7 * y[k - 2] + 0.1 * y[k - 3]
+            y[k] = 1.5 * y[k - 1] - 0.7 * y[k - 2]
+                + 0.1 * y[k - 3]
                 + u[k - 1]
                 + 0.5 * u[k - 2]
                 + 0.3 * u[k - 1].tanh()

@@ -20,6 +20,14 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
+    /// Drawing a figure failed.
+    #[error("figure {}: {reason}", path.display())]
+    Plot {
+        /// The figure's file.
+        path: PathBuf,
+        /// What went wrong, in words.
+        reason: String,
+    },
     /// Writing a file failed or was refused (an existing target that is not a regular file).
     #[error(transparent)]
     Write(#[from] atomic_write::Error),

@@ -15,6 +15,7 @@ mod files;
 pub mod fit;
 mod model_file;
 mod paths;
+pub mod plot;
 mod predict;
 mod resid;
 mod settings;

@@ -5,6 +5,7 @@ mod bounds;
 mod cli;
 mod fit;
 mod model_file;
+mod plot;
 mod resid;
 mod robust;
 mod util;

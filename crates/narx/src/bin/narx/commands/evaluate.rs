@@ -21,6 +21,11 @@ pub struct Args {
     /// Samples at the start of each run left out of the scores (an initialisation window).
     #[arg(long, default_value_t = 0)]
     skip: usize,
+    /// Write a figure per run and output (measured against the k-step and free-run
+    /// predictions, k the largest of --steps, 1 when only `free`, and the residuals over
+    /// time) as DIR/run<i>-<output>.svg and .png (i the run's position) (DIR is created if missing).
+    #[arg(long, value_name = "DIR")]
+    plot: Option<PathBuf>,
 }
 
 /// Checks every flag before a file is read, scores the model ([`narx::evaluate`]) and prints
@@ -103,6 +108,13 @@ pub fn exec(args: Args) -> Result<()> {
         }
     }
     print!("{table}");
+    if let Some(dir) = &args.plot {
+        super::plot_dir(dir)?;
+        let k = ks.iter().flatten().copied().max().unwrap_or(1);
+        for path in narx::plot::evaluation_figures(&file, &runs, k, dir)? {
+            eprintln!("wrote {}", path.display());
+        }
+    }
     // After the table: an error is the only line of a failed command.
     super::note_without_bounds(&args.model, &file);
     Ok(())

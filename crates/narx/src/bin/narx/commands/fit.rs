@@ -216,6 +216,11 @@ pub struct Args {
     /// Model file to write (checked to be writable before the fit).
     #[arg(long)]
     out: PathBuf,
+    /// MGGP: write a figure of each output's final front (error against complexity, each
+    /// member's origin, the chosen member ringed) as DIR/front-<output>.svg and .png
+    /// (DIR is created if missing).
+    #[arg(long, value_name = "DIR")]
+    plot: Option<PathBuf>,
     /// Print the front tables in full: every column, numbers to 5 significant digits, whole
     /// equations (default: fit 100 columns, equations cut with `…`).
     #[arg(long)]
@@ -240,6 +245,11 @@ pub fn exec(args: Args) -> Result<()> {
     }
     if args.frols_candidate && !matches!(args.method, Method::Mggp) {
         bail!("--frols-candidate needs --method mggp (the candidate joins MGGP's front)");
+    }
+    if args.plot.is_some()
+        && (!matches!(args.method, Method::Mggp) || !args.ensemble_lags.is_empty())
+    {
+        bail!("--plot needs --method mggp without --ensemble-lags (it draws the one front)");
     }
     let hybrids = args.frols_hybrids.unwrap_or(0);
     if hybrids > 0 && !args.frols_candidate {
@@ -333,6 +343,12 @@ pub fn exec(args: Args) -> Result<()> {
                     Some(&mut progress(spec)),
                 )?;
                 print_fronts(spec, &fit, style);
+                if let Some(dir) = &args.plot {
+                    super::plot_dir(dir)?;
+                    for path in narx::plot::front_figures(spec, &fit.system, dir)? {
+                        eprintln!("wrote {}", path.display());
+                    }
+                }
                 fit.file
             }
             Method::Arx => {

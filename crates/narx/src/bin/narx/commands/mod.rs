@@ -28,3 +28,10 @@ pub fn note_without_bounds(path: &std::path::Path, file: &NarxModelFile) {
         narx::cli::note_without_bounds(path);
     }
 }
+
+/// Creates the figure folder `dir` (and its parents) if missing; an error names it.
+pub fn plot_dir(dir: &std::path::Path) -> Result<()> {
+    use anyhow::Context as _;
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("--plot {}: cannot create the folder", dir.display()))
+}

@@ -28,6 +28,10 @@ pub struct Args {
     /// A test also fails when one lag's |φ| is beyond this multiple of the band.
     #[arg(long = "strong-factor", default_value_t = DEFAULT_STRONG_FACTOR)]
     strong_factor: f64,
+    /// Write a figure per output (one panel per test: the correlation at each lag and the
+    /// band) as DIR/residual-tests-<output>.svg and .png (DIR is created if missing).
+    #[arg(long, value_name = "DIR")]
+    plot: Option<PathBuf>,
 }
 
 /// Checks the settings before a file is read, runs the tests ([`narx::resid`]) and prints
@@ -47,5 +51,11 @@ pub fn exec(args: Args) -> Result<()> {
         .collect::<Result<Vec<_>, _>>()?;
     let analysis = narx::resid(&file, &runs, &config)?;
     print!("{}", narx::resid_table(&file, &analysis));
+    if let Some(dir) = &args.plot {
+        super::plot_dir(dir)?;
+        for path in narx::plot::residual_figures(&file.spec, &analysis, dir)? {
+            eprintln!("wrote {}", path.display());
+        }
+    }
     Ok(())
 }
