@@ -1,7 +1,8 @@
 //! The DATA argument of the `narx` command line, `FILE[:A..B][,NAME=COLUMN|NAME=VALUE …]`:
 //! a CSV file with a header, optionally only its data rows `A..B` (0-based, end exclusive),
-//! with channel `NAME` read from column `COLUMN` (default: the column named like the channel)
-//! and run constant `NAME` set to `VALUE`.
+//! with channel `NAME` read from column `COLUMN` (default: the column named like the channel;
+//! `#K` picks the column of 0-based index `K` when no column is named so) and run constant
+//! `NAME` set to `VALUE`.
 //!
 //! [`DataArg::parse`] reads the text alone (no file is opened), so the command line can check
 //! its outputs against the data files before any work; [`DataArg::load`] then reads the run a

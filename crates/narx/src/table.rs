@@ -33,9 +33,23 @@ fn excerpt(s: &str) -> String {
     out
 }
 
+/// `Some(Ok(K))` for a name `#K` (decimal digits), `Some(Err(()))` for another name starting
+/// with `#`, `None` otherwise.
+fn column_index(name: &str) -> Option<Result<usize, ()>> {
+    let digits = name.strip_prefix('#')?;
+    Some(
+        if !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()) {
+            digits.parse::<usize>().map_err(|_| ())
+        } else {
+            Err(())
+        },
+    )
+}
+
 /// Reads the named columns of a CSV file with a header row (quoted or not, `,` separated,
 /// LF or CRLF line ends, extra columns ignored), data rows `rows` (0-based, end exclusive;
-/// all by default).
+/// all by default). A name `#K` that is no column's name picks column `K` by its 0-based
+/// index (for files whose header names only the first column of a block, `"u",,,,`).
 ///
 /// # Errors
 /// [`Error::Io`] when the file cannot be read; [`Error::Csv`] naming the
@@ -53,6 +67,10 @@ fn excerpt(s: &str) -> String {
 /// assert_eq!(c.values, vec![vec![2.0, 0.3], vec![1.5, -1.0]]);
 /// let e = narx::read_columns(&path, &["v"], None).unwrap_err();
 /// assert!(e.to_string().contains("no column `v`"), "{e}");
+/// let c = narx::read_columns(&path, &["#2", "#0"], None).unwrap();
+/// assert_eq!(c.values, vec![vec![2.0, 0.3], vec![0.0, 4.0]]);
+/// let e = narx::read_columns(&path, &["#4"], None).unwrap_err();
+/// assert!(e.to_string().contains("column #4 is out of range: the header has 4 columns"), "{e}");
 /// ```
 pub fn read_columns(
     path: &Path,
@@ -115,6 +133,30 @@ pub fn read_columns(
         let hits: Vec<usize> = (0..header.len()).filter(|&i| &header[i] == *name).collect();
         match hits.as_slice() {
             [i] => index.push(*i),
+            [] if column_index(name).is_some() => match column_index(name) {
+                Some(Ok(k)) if k < header.len() => index.push(k),
+                Some(Ok(k)) => {
+                    return Err(err(
+                        1,
+                        None,
+                        format!(
+                            "column #{k} is out of range: the header has {} columns, #0 to #{}",
+                            header.len(),
+                            header.len() - 1
+                        ),
+                    ));
+                }
+                _ => {
+                    return Err(err(
+                        1,
+                        None,
+                        format!(
+                            "column `{}`: expected #K with K a 0-based column index",
+                            excerpt(name)
+                        ),
+                    ));
+                }
+            },
             [] => {
                 let known: Vec<String> = header
                     .iter()

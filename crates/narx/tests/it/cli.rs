@@ -701,3 +701,48 @@ fn the_documented_defaults_are_the_binarys() {
     }
     assert!(checked >= 8, "only {checked} defaults compared");
 }
+
+/// `NAME=#K` picks a column by its 0-based index where the header names only the first
+/// column of a block; an index beyond the header is one clear error.
+#[test]
+fn columns_are_picked_by_index() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut text = String::from("\"u\",,\"y\",\n");
+    let (mut y, mut y2) = (0.0f64, 0.0f64);
+    for k in 0..200 {
+        let (u, u2) = ((k as f64 * 0.7).sin(), (k as f64 * 0.3).cos());
+        text += &format!("{u},{u2},{y},{y2}\n");
+        y = 0.8 * y + 0.3 * u;
+        y2 = 0.8 * y2 + 0.3 * u2;
+    }
+    let data = dir.path().join("block.csv");
+    std::fs::write(&data, text).unwrap();
+    let d = crate::util::s(&data);
+    let model = dir.path().join("m.json");
+    // The second realisation: input in unnamed column #1, output in column #3 (header "").
+    NARX.ok(&narx_fit_args(&format!("{d},u=#1,y=#3"), "arx", &model));
+    let scores = NARX.ok(&[
+        "evaluate",
+        "--model",
+        crate::util::s(&model),
+        "--data",
+        &format!("{d},u=#1,y=#3"),
+        "--steps",
+        "free",
+    ]);
+    let rms: f64 = scores
+        .lines()
+        .find_map(|l| l.strip_prefix("free-run RMS of y after 0 samples: "))
+        .expect(&scores)
+        .parse()
+        .unwrap();
+    assert!(rms < 1e-9, "{scores}");
+    NARX.fails_with(
+        &narx_fit_args(&format!("{d},u=#1,y=#4"), "arx", &model),
+        "column #4 is out of range: the header has 4 columns, #0 to #3",
+    );
+    NARX.fails_with(
+        &narx_fit_args(&format!("{d},u=#x,y=#3"), "arx", &model),
+        "expected #K with K a 0-based column index",
+    );
+}
