@@ -17,6 +17,7 @@ mod model_file;
 mod paths;
 pub mod plot;
 mod predict;
+pub mod report;
 mod resid;
 mod settings;
 mod table;

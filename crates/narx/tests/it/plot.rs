@@ -177,3 +177,101 @@ fn evaluate_fit_and_resid_write_figures_that_open() {
         "cannot create the folder",
     );
 }
+
+/// `fit --report DIR`: report.md has every section, every figure it shows exists and opens,
+/// and every figure written in DIR is named in it.
+#[test]
+fn fit_report_names_every_figure_it_shows() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = sine_data(dir.path(), "d.csv", 300, 1.0);
+    let train = format!("{}:0..200,u=u,y=y", s(&data));
+    let validation = format!("{}:200..300,u=u,y=y", s(&data));
+    for method in ["mggp", "arx"] {
+        let model = dir.path().join(format!("{method}.json"));
+        let out = dir.path().join(format!("report-{method}"));
+        NARX.ok(&narx_fit(
+            &train,
+            &[
+                "--validation",
+                &validation,
+                "--method",
+                method,
+                "--population",
+                "20",
+                "--generations",
+                "2",
+                "--out",
+                s(&model),
+                "--report",
+                s(&out),
+            ],
+        ));
+        let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+        for section in [
+            "## Data",
+            "## Settings that differ from the defaults",
+            "## Chosen equations",
+            "## Scores",
+            "## Residual tests",
+            "## Figures",
+            "$$",
+            "training data",
+            "validation data",
+        ] {
+            assert!(md.contains(section), "{method}: {section} in\n{md}");
+        }
+        assert_eq!(md.contains("## Fronts"), method == "mggp", "{md}");
+        if method == "mggp" {
+            assert!(md.contains("- `mggp.population_size` = `20`"), "{md}");
+            assert!(
+                md.contains("| evolved |"),
+                "origins in the front table:\n{md}"
+            );
+        }
+        // Every image link exists and opens.
+        let mut shown = 0;
+        for link in md.split("](").skip(1) {
+            let target = link.split(')').next().unwrap();
+            let path = out.join(target);
+            assert!(path.exists(), "{method}: {target} is shown but missing");
+            if target.ends_with(".png") {
+                let img = image::open(&path).unwrap();
+                assert!(img.width() > 100 && img.height() > 100);
+                shown += 1;
+            }
+        }
+        assert!(shown >= 3, "{method}: {shown} figures shown");
+        // Every figure written is named.
+        let mut files = Vec::new();
+        for entry in walk(&out) {
+            let rel = entry
+                .strip_prefix(&out)
+                .unwrap()
+                .to_string_lossy()
+                .replace('\\', "/");
+            if rel != "report.md" {
+                files.push(rel);
+            }
+        }
+        assert!(!files.is_empty());
+        for f in files {
+            assert!(
+                md.contains(&format!("`{f}`")),
+                "{method}: {f} is not named in the report"
+            );
+        }
+    }
+}
+
+fn walk(dir: &Path) -> Vec<std::path::PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            out.extend(walk(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out
+}

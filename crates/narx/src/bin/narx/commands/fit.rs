@@ -221,6 +221,13 @@ pub struct Args {
     /// (DIR is created if missing).
     #[arg(long, value_name = "DIR")]
     plot: Option<PathBuf>,
+    /// Write DIR/report.md: the data, the settings that differ from the defaults, the front
+    /// with origins (MGGP), the chosen equations (text and LaTeX), the scores on the training
+    /// and validation data, the residual tests (on the validation data, else the training
+    /// data) and the figures it shows, written beside it (DIR is created if missing; not
+    /// with --ensemble-lags).
+    #[arg(long, value_name = "DIR")]
+    report: Option<PathBuf>,
     /// Print the front tables in full: every column, numbers to 5 significant digits, whole
     /// equations (default: fit 100 columns, equations cut with `…`).
     #[arg(long)]
@@ -250,6 +257,9 @@ pub fn exec(args: Args) -> Result<()> {
         && (!matches!(args.method, Method::Mggp) || !args.ensemble_lags.is_empty())
     {
         bail!("--plot needs --method mggp without --ensemble-lags (it draws the one front)");
+    }
+    if args.report.is_some() && !args.ensemble_lags.is_empty() {
+        bail!("--report cannot be used with --ensemble-lags (it reports one fit)");
     }
     let hybrids = args.frols_hybrids.unwrap_or(0);
     if hybrids > 0 && !args.frols_candidate {
@@ -332,6 +342,8 @@ pub fn exec(args: Args) -> Result<()> {
         wide: args.wide,
         colour: args.color.for_stdout(),
     };
+    // The fronts a report shows (MGGP), kept from the fit.
+    let fronts = std::cell::RefCell::new(None);
     let fit = |spec: &NarxSpec| -> Result<NarxModelFile> {
         let file = match args.method {
             Method::Mggp => {
@@ -343,6 +355,9 @@ pub fn exec(args: Args) -> Result<()> {
                     Some(&mut progress(spec)),
                 )?;
                 print_fronts(spec, &fit, style);
+                if args.report.is_some() {
+                    *fronts.borrow_mut() = Some(fit.system.clone());
+                }
                 if let Some(dir) = &args.plot {
                     super::plot_dir(dir)?;
                     for path in narx::plot::front_figures(spec, &fit.system, dir)? {
@@ -423,6 +438,32 @@ pub fn exec(args: Args) -> Result<()> {
     };
     file.save(&args.out)?;
     eprintln!("wrote {}", args.out.display());
+    if let Some(dir) = &args.report {
+        super::plot_dir(dir)?;
+        let used = serde_json::to_value(&config)?;
+        let defaults = serde_json::to_value(IdentifyConfig::default())?;
+        let mut data = vec![narx::report::ReportData {
+            name: "training",
+            runs: &train,
+        }];
+        if !validation.is_empty() {
+            data.push(narx::report::ReportData {
+                name: "validation",
+                runs: &validation,
+            });
+        }
+        let system = fronts.borrow();
+        let report = narx::report::Report {
+            file: &file,
+            system: system.as_ref(),
+            data,
+            settings: narx::report::settings_diff(&defaults, &used),
+            skip: config.free_run_skip,
+        };
+        for path in narx::report::write_report(&report, dir)? {
+            eprintln!("wrote {}", path.display());
+        }
+    }
     Ok(())
 }
 
