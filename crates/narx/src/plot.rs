@@ -485,7 +485,7 @@ fn front_error(system: &IdentifiedSystem, output: usize) -> (Vec<f64>, &'static 
     } else {
         (
             front.iter().map(|m| m.horizon_mse).collect(),
-            "training objective (horizon MSE)",
+            "training objective (MSE)",
         )
     }
 }
