@@ -21,7 +21,9 @@
 use std::collections::BTreeMap;
 
 use mggp::narx::frols::{FrolsConfig, FrolsModel, fit_frols};
-use mggp::narx::identify::{IdentifiedSystem, IdentifyConfig, ProgressFn, identify_system};
+use mggp::narx::identify::{
+    IdentifiedSystem, IdentifyConfig, Objective, ProgressFn, SelectionRule, identify_system,
+};
 use mggp::narx::{
     ArxChoice, ArxConfig, ArxGrid, DivergenceBounds, LagGrid, NarxError, NarxRun, NarxSpec,
     RefineReport, embed_model, select_arx,
@@ -29,6 +31,39 @@ use mggp::narx::{
 
 use crate::error::Error;
 use crate::model_file::{ModelKind, NarxModelFile, NarxStoredModel};
+
+/// The settings for simulation-type use, scored by the free run (`narx fit --preset
+/// free-run`): what benchmarks that score the free run need, where the defaults (the horizon
+/// objective, P = 20, the P-step choice) were set on crane data. Over
+/// [`IdentifyConfig::default()`]: the functions `add, sub, mul, aq, sqrt`, the free-run
+/// objective, the parsimonious free-run choice, and the FROLS candidate
+/// (`FrolsConfig::default()`) joining the final front: docs/CLI.md's first recipe, 0.343 V
+/// free-run test RMS on Cascaded Tanks with lags `u = 1..5`, `y = 1..2`.
+///
+/// # Examples
+/// ```
+/// use mggp::narx::identify::{IdentifyConfig, Objective};
+/// let c = narx::fit::free_run_preset();
+/// assert_eq!(c.objective, Objective::FreeRun);
+/// assert!(c.frols_candidate.is_some());
+/// assert_eq!(c.mggp, IdentifyConfig::default().mggp);
+/// ```
+pub fn free_run_preset() -> IdentifyConfig {
+    use gp_core::Symbol;
+    IdentifyConfig {
+        functions: vec![
+            Symbol::Add,
+            Symbol::Sub,
+            Symbol::Mul,
+            Symbol::Aq,
+            Symbol::Sqrt,
+        ],
+        objective: Objective::FreeRun,
+        selection: SelectionRule::ParsimoniousFreeRun,
+        frols_candidate: Some(FrolsConfig::default()),
+        ..IdentifyConfig::default()
+    }
+}
 
 /// The result of [`mggp()`].
 #[derive(Clone, Debug)]

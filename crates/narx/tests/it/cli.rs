@@ -746,3 +746,54 @@ fn columns_are_picked_by_index() {
         "expected #K with K a 0-based column index",
     );
 }
+
+/// `--preset free-run` is the documented free-run recipe's flags: the same model file.
+#[test]
+fn the_free_run_preset_is_the_documented_recipe() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = fixture("cascaded-tanks/dataBenchmark.csv");
+    let train = format!("{}:0..400,u=uEst,y=yEst", crate::util::s(&d));
+    let (a, b) = (dir.path().join("a.json"), dir.path().join("b.json"));
+    let budget = [
+        "--population",
+        "16",
+        "--generations",
+        "2",
+        "--lags",
+        "u=1..3",
+    ];
+    let mut preset = vec!["--preset", "free-run", "--out", crate::util::s(&a)];
+    preset.extend(budget);
+    NARX.ok(&narx_fit(&train, &preset));
+    let mut flags = vec![
+        "--functions",
+        "add,sub,mul,aq,sqrt",
+        "--objective",
+        "free-run",
+        "--choose",
+        "free-run",
+        "--frols-candidate",
+        "--out",
+        crate::util::s(&b),
+    ];
+    flags.extend(budget);
+    NARX.ok(&narx_fit(&train, &flags));
+    assert_eq!(
+        std::fs::read_to_string(&a).unwrap(),
+        std::fs::read_to_string(&b).unwrap()
+    );
+    NARX.fails_with(
+        &narx_fit(
+            &train,
+            &[
+                "--preset",
+                "free-run",
+                "--method",
+                "arx",
+                "--out",
+                crate::util::s(&a),
+            ],
+        ),
+        "--preset needs --method mggp",
+    );
+}

@@ -117,6 +117,15 @@ pub enum Method {
     Frols,
 }
 
+/// A named set of settings under the settings file and the flags.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Preset {
+    /// For benchmarks that score the free run (`narx::fit::free_run_preset`): functions
+    /// add,sub,mul,aq,sqrt, --objective free-run, --choose free-run under the settings file
+    /// and the flags, and --frols-candidate as the flag.
+    FreeRun,
+}
+
 /// The arguments of `narx fit`.
 #[derive(clap::Args)]
 pub struct Args {
@@ -185,8 +194,12 @@ pub struct Args {
     generations: Option<usize>,
     #[arg(long, help = with_default("Master seed of the evolution", DEFAULTS.mggp.seed))]
     seed: Option<u64>,
+    /// Settings under the settings file and the flags (default: the defaults alone).
+    #[arg(long, value_enum)]
+    preset: Option<Preset>,
     /// Settings JSON (an `IdentifyConfig`, any subset of its fields), layered over the
-    /// defaults; the flags given are layered over it (default: the defaults alone).
+    /// defaults (or the --preset); the flags given are layered over it (default: the
+    /// defaults alone).
     #[arg(long)]
     settings: Option<PathBuf>,
     /// MGGP, a least-squares ARX or a FROLS polynomial NARX over the same lags.
@@ -240,7 +253,12 @@ pub struct Args {
 /// Checks every flag, then the output against every input (before any file is read), reads
 /// the runs, fits, prints the fronts and the stored models, and writes the file.
 pub fn exec(args: Args) -> Result<()> {
-    let uses_frols = matches!(args.method, Method::Frols) || args.frols_candidate;
+    // The free-run preset includes the FROLS candidate, as the flag does.
+    let frols_candidate = args.frols_candidate || args.preset == Some(Preset::FreeRun);
+    if args.preset.is_some() && !matches!(args.method, Method::Mggp) {
+        bail!("--preset needs --method mggp (it sets the evolution's settings)");
+    }
+    let uses_frols = matches!(args.method, Method::Frols) || frols_candidate;
     if args.polish && !matches!(args.method, Method::Frols) {
         bail!("--polish needs --method frols (MGGP's front is always polished)");
     }
@@ -250,7 +268,7 @@ pub fn exec(args: Args) -> Result<()> {
              --simulation-window need --method frols or --frols-candidate"
         );
     }
-    if args.frols_candidate && !matches!(args.method, Method::Mggp) {
+    if frols_candidate && !matches!(args.method, Method::Mggp) {
         bail!("--frols-candidate needs --method mggp (the candidate joins MGGP's front)");
     }
     if args.plot.is_some()
@@ -262,7 +280,7 @@ pub fn exec(args: Args) -> Result<()> {
         bail!("--report cannot be used with --ensemble-lags (it reports one fit)");
     }
     let hybrids = args.frols_hybrids.unwrap_or(0);
-    if hybrids > 0 && !args.frols_candidate {
+    if hybrids > 0 && !frols_candidate {
         bail!("--frols-hybrids {hybrids} needs --frols-candidate");
     }
     if hybrids > MAX_HYBRIDS {
@@ -470,9 +488,13 @@ pub fn exec(args: Args) -> Result<()> {
 /// The identification settings by the one layering rule of both command lines: the
 /// defaults, the settings file's fields over them, the flags given over both; then checked.
 fn settings(args: &Args, frols: &mggp::narx::frols::FrolsConfig) -> Result<IdentifyConfig> {
-    let mut config = match &args.settings {
-        Some(path) => narx::layer_file(&IdentifyConfig::default(), path)?,
+    let base = match args.preset {
+        Some(Preset::FreeRun) => narx::fit::free_run_preset(),
         None => IdentifyConfig::default(),
+    };
+    let mut config = match &args.settings {
+        Some(path) => narx::layer_file(&base, path)?,
+        None => base,
     };
     if let Some(v) = args.population {
         config.mggp.population_size = v;
@@ -504,7 +526,9 @@ fn settings(args: &Args, frols: &mggp::narx::frols::FrolsConfig) -> Result<Ident
     if let Some(skip) = args.skip {
         config.free_run_skip = skip;
     }
-    if args.frols_candidate {
+    // The preset's FROLS candidate acts as the flag: over the settings file, with the FROLS
+    // flags given.
+    if args.frols_candidate || args.preset == Some(Preset::FreeRun) {
         config.frols_candidate = Some(frols.clone());
     }
     if let Some(n) = args.frols_hybrids {
