@@ -21,7 +21,9 @@
 use std::collections::BTreeMap;
 
 use mggp::narx::frols::{FrolsConfig, FrolsModel, fit_frols};
-use mggp::narx::identify::{IdentifiedSystem, IdentifyConfig, Origin, ProgressFn, identify_system};
+use mggp::narx::identify::{
+    IdentifiedSystem, IdentifyConfig, Objective, Origin, ProgressFn, SelectionRule, identify_system,
+};
 use mggp::narx::{
     ArxChoice, ArxConfig, ArxGrid, DivergenceBounds, LagGrid, NarxError, NarxRun, NarxSpec,
     RefineReport, embed_model, select_arx,
@@ -29,6 +31,39 @@ use mggp::narx::{
 
 use crate::error::Error;
 use crate::model_file::{ModelKind, NarxModelFile, NarxStoredModel};
+
+/// The settings for simulation-type use, scored by the free run (`narx fit --preset
+/// free-run`): what benchmarks that score the free run need, where the defaults (the horizon
+/// objective, P = 20, the P-step choice) were set on crane data. Over
+/// [`IdentifyConfig::default()`]: the functions `add, sub, mul, aq, sqrt`, the free-run
+/// objective, the parsimonious free-run choice, and the FROLS candidate
+/// (`FrolsConfig::default()`) joining the final front: docs/CLI.md's first recipe, 0.343 V
+/// free-run test RMS on Cascaded Tanks with lags `u = 1..5`, `y = 1..2`.
+///
+/// # Examples
+/// ```
+/// use mggp::narx::identify::{IdentifyConfig, Objective};
+/// let c = narx::fit::free_run_preset();
+/// assert_eq!(c.objective, Objective::FreeRun);
+/// assert!(c.frols_candidate.is_some());
+/// assert_eq!(c.mggp, IdentifyConfig::default().mggp);
+/// ```
+pub fn free_run_preset() -> IdentifyConfig {
+    use gp_core::Symbol;
+    IdentifyConfig {
+        functions: vec![
+            Symbol::Add,
+            Symbol::Sub,
+            Symbol::Mul,
+            Symbol::Aq,
+            Symbol::Sqrt,
+        ],
+        objective: Objective::FreeRun,
+        selection: SelectionRule::ParsimoniousFreeRun,
+        frols_candidate: Some(FrolsConfig::default()),
+        ..IdentifyConfig::default()
+    }
+}
 
 /// The result of [`mggp()`].
 #[derive(Clone, Debug)]
@@ -111,11 +146,13 @@ pub struct ArxFit {
     pub choice: ArxChoice,
 }
 
-/// The ARX model with bias whose orders (`na, nb ∈ 1..=4`, the delay from the
-/// specification's dead time, [`ArxGrid::around`]) give the lowest free-run error on the
-/// validation runs (the training runs when none are given), coupled when the specification
-/// is; it predicts with `divergence_factor` (the identification settings', usually
-/// [`mggp::narx::DEFAULT_DIVERGENCE_FACTOR`]).
+/// The ARX model with bias whose orders give the lowest free-run error on the validation
+/// runs (the training runs when none are given): every `na ∈ 1..=` the largest output lag
+/// and `nb ∈ 1..=` the largest input lag less the dead time plus one of `spec`, with the
+/// delay `nk` its dead time ([`ArxGrid::up_to`], searched by [`select_arx`]: one QR per
+/// output for the whole grid); of the orders within 1 % of the lowest, the fewest lags. It is
+/// coupled when the specification is and predicts with `divergence_factor` (the
+/// identification settings', usually [`mggp::narx::DEFAULT_DIVERGENCE_FACTOR`]).
 ///
 /// # Errors
 /// The ARX fit's errors; [`Error::NonFinite`] when the chosen orders' score is not finite.
@@ -135,13 +172,7 @@ pub fn arx(
     } else {
         validation
     };
-    let choice = select_arx(
-        spec,
-        train,
-        score_on,
-        &ArxGrid::around(spec.dead_time()),
-        &template,
-    )?;
+    let choice = select_arx(spec, train, score_on, &ArxGrid::up_to(spec), &template)?;
     let o = choice.config.orders;
     if let Some((_, score)) = choice.scores.iter().find(|(orders, _)| *orders == o) {
         let outputs: Vec<&str> = spec.outputs().iter().map(|c| c.name.as_str()).collect();

@@ -15,7 +15,10 @@ mod files;
 pub mod fit;
 mod model_file;
 mod paths;
+pub mod plot;
 mod predict;
+pub mod report;
+mod resid;
 mod settings;
 mod table;
 
@@ -29,5 +32,6 @@ pub use model_file::{
 };
 pub use paths::{OutputError, check_output, same_file};
 pub use predict::{DivergedOutput, Prediction, predict};
+pub use resid::{resid, resid_table};
 pub use settings::layer_file;
 pub use table::{Columns, MAX_MAGNITUDE, read_columns};

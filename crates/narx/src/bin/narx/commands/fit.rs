@@ -108,12 +108,22 @@ static DEFAULTS: std::sync::LazyLock<IdentifyConfig> =
 pub enum Method {
     /// Multi-gene genetic programming.
     Mggp,
-    /// A least-squares ARX model with bias, orders na, nb in 1..4 (delay: the dead time)
+    /// A least-squares ARX model with bias, its orders searched up to the lags given: na up to
+    /// the largest output lag, nb up to the largest input lag (delay nk: the dead time),
     /// chosen by the free-run error on the validation data (the training data without).
     Arx,
     /// A polynomial NARX model over the same lags and run constants, its terms chosen by
     /// forward orthogonal regression with the error reduction ratio (FROLS).
     Frols,
+}
+
+/// A named set of settings under the settings file and the flags.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Preset {
+    /// For benchmarks that score the free run (`narx::fit::free_run_preset`): functions
+    /// add,sub,mul,aq,sqrt, --objective free-run, --choose free-run under the settings file
+    /// and the flags, and --frols-candidate as the flag.
+    FreeRun,
 }
 
 /// The arguments of `narx fit`.
@@ -184,8 +194,12 @@ pub struct Args {
     generations: Option<usize>,
     #[arg(long, help = with_default("Master seed of the evolution", DEFAULTS.mggp.seed))]
     seed: Option<u64>,
+    /// Settings under the settings file and the flags (default: the defaults alone).
+    #[arg(long, value_enum)]
+    preset: Option<Preset>,
     /// Settings JSON (an `IdentifyConfig`, any subset of its fields), layered over the
-    /// defaults; the flags given are layered over it (default: the defaults alone).
+    /// defaults (or the --preset); the flags given are layered over it (default: the
+    /// defaults alone).
     #[arg(long)]
     settings: Option<PathBuf>,
     /// MGGP, a least-squares ARX or a FROLS polynomial NARX over the same lags.
@@ -215,6 +229,18 @@ pub struct Args {
     /// Model file to write (checked to be writable before the fit).
     #[arg(long)]
     out: PathBuf,
+    /// MGGP: write a figure of each output's final front (error against complexity, each
+    /// member's origin, the chosen member ringed) as DIR/front-<output>.svg and .png
+    /// (DIR is created if missing).
+    #[arg(long, value_name = "DIR")]
+    plot: Option<PathBuf>,
+    /// Write DIR/report.md: the data, the settings that differ from the defaults, the front
+    /// with origins (MGGP), the chosen equations (text and LaTeX), the scores on the training
+    /// and validation data, the residual tests (on the validation data, else the training
+    /// data) and the figures it shows, written beside it (DIR is created if missing; not
+    /// with --ensemble-lags).
+    #[arg(long, value_name = "DIR")]
+    report: Option<PathBuf>,
     /// Print the front tables in full: every column, numbers to 5 significant digits, whole
     /// equations (default: fit 100 columns, equations cut with `…`).
     #[arg(long)]
@@ -227,7 +253,12 @@ pub struct Args {
 /// Checks every flag, then the output against every input (before any file is read), reads
 /// the runs, fits, prints the fronts and the stored models, and writes the file.
 pub fn exec(args: Args) -> Result<()> {
-    let uses_frols = matches!(args.method, Method::Frols) || args.frols_candidate;
+    // The free-run preset includes the FROLS candidate, as the flag does.
+    let frols_candidate = args.frols_candidate || args.preset == Some(Preset::FreeRun);
+    if args.preset.is_some() && !matches!(args.method, Method::Mggp) {
+        bail!("--preset needs --method mggp (it sets the evolution's settings)");
+    }
+    let uses_frols = matches!(args.method, Method::Frols) || frols_candidate;
     if args.polish && !matches!(args.method, Method::Frols) {
         bail!("--polish needs --method frols (MGGP's front is always polished)");
     }
@@ -237,11 +268,19 @@ pub fn exec(args: Args) -> Result<()> {
              --simulation-window need --method frols or --frols-candidate"
         );
     }
-    if args.frols_candidate && !matches!(args.method, Method::Mggp) {
+    if frols_candidate && !matches!(args.method, Method::Mggp) {
         bail!("--frols-candidate needs --method mggp (the candidate joins MGGP's front)");
     }
+    if args.plot.is_some()
+        && (!matches!(args.method, Method::Mggp) || !args.ensemble_lags.is_empty())
+    {
+        bail!("--plot needs --method mggp without --ensemble-lags (it draws the one front)");
+    }
+    if args.report.is_some() && !args.ensemble_lags.is_empty() {
+        bail!("--report cannot be used with --ensemble-lags (it reports one fit)");
+    }
     let hybrids = args.frols_hybrids.unwrap_or(0);
-    if hybrids > 0 && !args.frols_candidate {
+    if hybrids > 0 && !frols_candidate {
         bail!("--frols-hybrids {hybrids} needs --frols-candidate");
     }
     if hybrids > MAX_HYBRIDS {
@@ -321,6 +360,8 @@ pub fn exec(args: Args) -> Result<()> {
         wide: args.wide,
         colour: args.color.for_stdout(),
     };
+    // The fronts a report shows (MGGP), kept from the fit.
+    let fronts = std::cell::RefCell::new(None);
     let fit = |spec: &NarxSpec| -> Result<NarxModelFile> {
         let file = match args.method {
             Method::Mggp => {
@@ -332,6 +373,15 @@ pub fn exec(args: Args) -> Result<()> {
                     Some(&mut progress(spec)),
                 )?;
                 print_fronts(spec, &fit, style);
+                if args.report.is_some() {
+                    *fronts.borrow_mut() = Some(fit.system.clone());
+                }
+                if let Some(dir) = &args.plot {
+                    super::plot_dir(dir)?;
+                    for path in narx::plot::front_figures(spec, &fit.system, dir)? {
+                        eprintln!("wrote {}", path.display());
+                    }
+                }
                 fit.file
             }
             Method::Arx => {
@@ -406,15 +456,45 @@ pub fn exec(args: Args) -> Result<()> {
     };
     file.save(&args.out)?;
     eprintln!("wrote {}", args.out.display());
+    if let Some(dir) = &args.report {
+        super::plot_dir(dir)?;
+        let used = serde_json::to_value(&config)?;
+        let defaults = serde_json::to_value(IdentifyConfig::default())?;
+        let mut data = vec![narx::report::ReportData {
+            name: "training",
+            runs: &train,
+        }];
+        if !validation.is_empty() {
+            data.push(narx::report::ReportData {
+                name: "validation",
+                runs: &validation,
+            });
+        }
+        let system = fronts.borrow();
+        let report = narx::report::Report {
+            file: &file,
+            system: system.as_ref(),
+            data,
+            settings: narx::report::settings_diff(&defaults, &used),
+            skip: config.free_run_skip,
+        };
+        for path in narx::report::write_report(&report, dir)? {
+            eprintln!("wrote {}", path.display());
+        }
+    }
     Ok(())
 }
 
 /// The identification settings by the one layering rule of both command lines: the
 /// defaults, the settings file's fields over them, the flags given over both; then checked.
 fn settings(args: &Args, frols: &mggp::narx::frols::FrolsConfig) -> Result<IdentifyConfig> {
-    let mut config = match &args.settings {
-        Some(path) => narx::layer_file(&IdentifyConfig::default(), path)?,
+    let base = match args.preset {
+        Some(Preset::FreeRun) => narx::fit::free_run_preset(),
         None => IdentifyConfig::default(),
+    };
+    let mut config = match &args.settings {
+        Some(path) => narx::layer_file(&base, path)?,
+        None => base,
     };
     if let Some(v) = args.population {
         config.mggp.population_size = v;
@@ -446,7 +526,9 @@ fn settings(args: &Args, frols: &mggp::narx::frols::FrolsConfig) -> Result<Ident
     if let Some(skip) = args.skip {
         config.free_run_skip = skip;
     }
-    if args.frols_candidate {
+    // The preset's FROLS candidate acts as the flag: over the settings file, with the FROLS
+    // flags given.
+    if args.frols_candidate || args.preset == Some(Preset::FreeRun) {
         config.frols_candidate = Some(frols.clone());
     }
     if let Some(n) = args.frols_hybrids {

@@ -4,6 +4,7 @@ pub mod evaluate;
 pub mod export;
 pub mod fit;
 pub mod predict;
+pub mod resid;
 
 use anyhow::Result;
 use narx::{DataArg, NarxModelFile};
@@ -26,4 +27,11 @@ pub fn note_without_bounds(path: &std::path::Path, file: &NarxModelFile) {
     if file.divergence_bounds.is_none() {
         narx::cli::note_without_bounds(path);
     }
+}
+
+/// Creates the figure folder `dir` (and its parents) if missing; an error names it.
+pub fn plot_dir(dir: &std::path::Path) -> Result<()> {
+    use anyhow::Context as _;
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("--plot {}: cannot create the folder", dir.display()))
 }
