@@ -251,7 +251,7 @@ fn scored(name: &str, measured: &[f64], predicted: &[f64]) -> String {
 /// let g = |v| gp_core::Tree::leaf(gp_core::Symbol::Var(v));
 /// let file = NarxModelFile { kind: ModelKind::Mggp, spec, sample_time: Some(0.1),
 ///     models: vec![NarxStoredModel { output: 0, model: Model::new(vec![g(0), g(1)], 0.0,
-///     vec![1.0, 0.5]), metrics: Default::default() }], members: vec![],
+///     vec![1.0, 0.5]), metrics: Default::default(), origin: None }], members: vec![],
 ///     settings: serde_json::Value::Null, divergence_bounds: None, divergence_factor: 10.0 };
 /// let u: Vec<f64> = (0..100).map(|k| (k as f64 * 0.3).sin()).collect();
 /// let mut y = vec![0.0; 100];

@@ -29,7 +29,8 @@ use crate::model_file::NarxModelFile;
 /// let g = |v| gp_core::Tree::leaf(gp_core::Symbol::Var(v));
 /// let model = Model::new(vec![g(0), g(1)], 0.0, vec![1.0, 0.5]);
 /// let file = NarxModelFile { kind: ModelKind::Mggp, spec, sample_time: None,
-///     models: vec![NarxStoredModel { output: 0, model, metrics: Default::default() }],
+///     models: vec![NarxStoredModel { output: 0, model, metrics: Default::default(),
+///                                    origin: None }],
 ///     members: vec![], settings: serde_json::Value::Null, divergence_bounds: None,
 ///     divergence_factor: 10.0 };
 /// let u: Vec<f64> = (0..400).map(|k| ((k * 7919 % 1013) as f64 / 1013.0) - 0.5).collect();
