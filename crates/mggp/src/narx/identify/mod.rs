@@ -55,15 +55,14 @@ mod config;
 mod linear;
 mod scoring;
 mod seeds;
+mod steps;
 mod system;
 mod weighting;
 
-use std::ops::ControlFlow;
 use std::time::{Duration, Instant};
 
 use gp_core::{Symbol, Tree};
 use nlls::LevenbergMarquardt;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 pub use choice::{
@@ -71,22 +70,19 @@ pub use choice::{
 };
 pub use config::*;
 pub use linear::{linear_individuals, linear_model};
-use scoring::Scoring;
 pub use scoring::*;
 pub use seeds::{model_individuals, packed_genes};
 pub use system::{IdentifiedSystem, identify_system};
 pub use weighting::{MIN_EFFECTIVE_RUNS, RunWeighting, reference_arx_orders, run_weights};
 
-use crate::engine::{Control, Dataset, GenerationStats, PhaseTimes};
+use crate::engine::PhaseTimes;
 use crate::model::Model;
 use crate::narx::data::{NarxRun, Regressors, validate_runs};
 use crate::narx::error::NarxError;
 use crate::narx::fitness::{HorizonFitness, RefineFilter};
-use crate::narx::frols::fit_frols_output;
-use crate::narx::metrics::mse;
+use crate::narx::predict::DivergenceBounds;
 #[cfg(doc)]
 use crate::narx::predict::Predictor;
-use crate::narx::predict::{DivergenceBounds, StartSelection};
 use crate::narx::scaling::{ChannelScales, Scaling};
 use crate::narx::spec::{Coupling, NarxSpec};
 
@@ -343,7 +339,7 @@ impl<'a> Identification<'a> {
             config,
             partners,
             extra,
-            mut progress,
+            progress,
         } = self;
         config.validate()?;
         validate_runs(spec, train)?;
@@ -369,228 +365,48 @@ impl<'a> Identification<'a> {
         check_partners(spec, output, &partners)?;
         // Runs other than the training runs are judged against the training range.
         let divergence_bounds = DivergenceBounds::from_runs(spec, train)?;
-        let checked = config.mggp.validate()?;
         let regressors = Regressors::build(spec, output, train)?;
-        let mut ps = spec
-            .regressors(output)
-            .primitive_set()
-            .with_functions(&config.functions);
-        if let Some(constants) = &config.constants {
-            ps = ps.with_constants(constants.clone());
-        }
-        let columns = regressors.column_refs();
-        let lm = config
-            .solver
-            .solver()
-            .with_max_iterations(config.lm_iterations.max(1));
-        let refine_limit = if config.lm_iterations == 0 {
-            0
-        } else {
-            config.refine_per_generation
-        };
         let train_weights = config.run_weights(spec, train, train, &[output], true)?;
-        let fitness = HorizonFitness::new(
+        let setting = Setting {
             spec,
             train,
             output,
-            config.objective_on(spec, train, config.horizon.starts, train_weights.clone()),
-        )
-        .with_solver(lm)
-        .with_filter(config.filter)
-        .with_refine_limit(refine_limit)
-        .with_partners(partners.clone())
-        .with_constant_tuning(config.tune_constants == ConstantTuning::Always)
-        .with_refine_order(config.refine_order);
-        // The horizon objective must be buildable at all (runs long enough for the lags and
-        // the horizon): fail before the evolution, not with a front of infinities after it.
-        fitness.objective(&probe())?;
-        let generations = config.mggp.generations;
-        let t0 = Instant::now();
-        let mut reused = 0;
-        let mut observer = |s: &GenerationStats<'_>| {
-            reused = s.total_counts.reused;
-            if let Some(p) = progress.as_mut() {
-                p(&Progress {
-                    output,
-                    generation: s.generation,
-                    generations,
-                    best_error: s.best_error,
-                    front_size: s.front.len(),
-                });
-            }
-            ControlFlow::Continue(())
-        };
-        let mut seeds = match config.initial_models {
-            InitialModels::Random => Vec::new(),
-            InitialModels::Linear => linear_individuals(spec, output, config.mggp.max_genes)?,
-        };
-        seeds.extend(extra.into_iter().filter(|s| !s.is_empty()));
-        let result = crate::engine::run_seeded(
-            &checked,
-            &ps,
-            Dataset {
-                columns: &columns,
-                target: regressors.target(),
-            },
-            &fitness,
-            Control {
-                cancel: None,
-                observer: Some(&mut observer),
-            },
-            &seeds,
-        )?;
-        let evolution = t0.elapsed();
-
-        // Polish and score the front.
-        let t1 = Instant::now();
-        let polish = polisher(spec, train, output, config, &train_weights, &partners);
-        let val_weights = config.run_weights(spec, train, validation, &[output], false)?;
-        let validate = (!validation.is_empty()).then(|| {
-            HorizonFitness::new(
-                spec,
-                validation,
-                output,
-                config.objective_on(spec, validation, StartSelection::All, val_weights),
-            )
-            .with_partners(partners.clone())
-            .with_divergence_bounds(divergence_bounds.clone())
-        });
-        // The members with the lowest evolution error are polished (ties to the simpler).
-        let mut by_error: Vec<usize> = (0..result.front.len()).collect();
-        by_error.sort_by(|&a, &b| {
-            result.front[a]
-                .error
-                .total_cmp(&result.front[b].error)
-                .then(a.cmp(&b))
-        });
-        let mut polish_this = vec![false; result.front.len()];
-        for &i in by_error.iter().take(config.polish_members) {
-            polish_this[i] = true;
-        }
-        let scores = Scoring {
-            spec,
-            output,
+            config,
             partners: &partners,
-            horizon: config.horizon.horizon,
-            skip: config.free_run_skip,
+            regressors: &regressors,
+            train_weights: &train_weights,
         };
-        let member = |model: Model, horizon_mse: f64, origin: Origin| -> FrontMember {
-            let one_step = model.predict(&columns);
-            FrontMember {
-                complexity: model.complexity(),
-                one_step_mse: mse(regressors.target(), &one_step),
-                horizon_mse,
-                validation_horizon_mse: validate.as_ref().map(|v| v.screen(&model)),
-                horizon_theil: scores.p_step(train, None, &model),
-                validation_horizon_theil: (!validation.is_empty())
-                    .then(|| scores.p_step(validation, Some(&divergence_bounds), &model)),
-                free_run_rms: scores.free_run(train, None, &model),
-                validation_free_run_rms: (!validation.is_empty())
-                    .then(|| scores.free_run(validation, Some(&divergence_bounds), &model)),
-                model,
-                origin,
-            }
+
+        let evolved = steps::evolve(&setting, extra, progress)?;
+
+        let t1 = Instant::now();
+        let judge = steps::Judge::new(&setting, validation, &divergence_bounds)?;
+        let polish = polisher(spec, train, output, config, &train_weights, &partners);
+        let mut front =
+            steps::polish_front(&evolved.result, &polish, &judge, config.polish_members);
+        let frols_path = match &config.frols_candidate {
+            Some(frols) => steps::add_frols(&setting, frols, &polish, &judge, &mut front)?,
+            None => Vec::new(),
         };
-        let mut frols_path = Vec::new();
-        let mut front: Vec<FrontMember> = result
-            .front
-            .par_iter()
-            .zip(&polish_this)
-            .map(|(m, &go)| {
-                let (horizon_mse, model) = if go {
-                    polish.score(&m.model, 0.0)
-                } else {
-                    (polish.screen(&m.model), m.model.clone())
-                };
-                member(model, horizon_mse, Origin::Evolved)
-            })
-            .collect();
-        if let Some(frols) = &config.frols_candidate {
-            // The classical identifier's model, polished like the front, competes in the
-            // choice unless a simpler member is at least as accurate.
-            let fitted = fit_frols_output(spec, train, output, &frols.validate()?)?;
-            frols_path = fitted
-                .path_models(spec, train)?
-                .into_par_iter()
-                .map(|m| {
-                    let horizon_mse = polish.screen(&m);
-                    member(m, horizon_mse, Origin::Frols)
-                })
-                .collect();
-            // Hybrids: the FROLS terms with the genes of the most accurate evolved members.
-            let mut evolved: Vec<usize> = (0..front.len())
-                .filter(|&i| front[i].horizon_mse.is_finite())
-                .collect();
-            evolved.sort_by(|&a, &b| {
-                front[a]
-                    .horizon_mse
-                    .total_cmp(&front[b].horizon_mse)
-                    .then(a.cmp(&b))
-            });
-            let mut starts = vec![(Origin::Frols, fitted.model().clone())];
-            for &i in evolved.iter().take(config.frols_hybrids) {
-                starts.push((
-                    Origin::Hybrid,
-                    hybrid_model(
-                        fitted.model(),
-                        &front[i].model,
-                        &columns,
-                        regressors.target(),
-                    ),
-                ));
-            }
-            let scored: Vec<(Origin, (f64, Model))> = starts
-                .par_iter()
-                .map(|(origin, m)| (*origin, polish.score(m, 0.0)))
-                .collect();
-            for (origin, (horizon_mse, model)) in scored {
-                let complexity = model.complexity();
-                let dominated = front
-                    .iter()
-                    .any(|m| m.complexity <= complexity && m.horizon_mse <= horizon_mse);
-                if horizon_mse.is_finite() && !dominated {
-                    front.push(member(model, horizon_mse, origin));
-                }
-            }
-        }
-        front.sort_by(|a, b| {
-            a.complexity
-                .cmp(&b.complexity)
-                .then(a.horizon_mse.total_cmp(&b.horizon_mse))
-        });
-        if front.is_empty() {
-            return Err(NarxError::NoData {
-                reason: "the evolution produced no model".into(),
-            });
-        }
-        let chosen = choose(&front, config.selection);
-        if !front[chosen].horizon_mse.is_finite() {
-            return Err(NarxError::NoData {
-                reason: format!(
-                    "every model of the front diverges on the training runs (objective {}); \
-                     the data may need scaling, more samples than the lags and horizon, or \
-                     another terminal set",
-                    front[chosen].horizon_mse
-                ),
-            });
-        }
+        let chosen = steps::sort_and_choose(&mut front, config.selection)?;
         let polish_time = t1.elapsed();
-        let report = fitness.report();
+
+        let report = evolved.report;
         Ok(Identified {
             output,
             front,
             chosen,
             partners,
-            generations: result.generations,
+            generations: evolved.result.generations,
             timings: Timings {
-                evolution,
+                evolution: evolved.time,
                 polish: polish_time,
                 lm_thread_time: report.refinement,
                 horizon_thread_time: report.screening,
                 candidates: report.evaluated,
-                reused,
+                reused: evolved.reused,
                 refined: report.refined,
-                phases: result.times,
+                phases: evolved.result.times,
             },
             divergence_bounds,
             frols_path,
@@ -821,6 +637,18 @@ fn check_partners(
 /// the objective once and learn whether the runs fit.
 fn probe() -> Model {
     Model::new(vec![Tree::leaf(Symbol::Var(0))], 0.0, vec![0.0])
+}
+
+/// What every step of [`Identification::run`] reads: the problem, the settings, the
+/// partners and the training regressors.
+struct Setting<'s> {
+    spec: &'s NarxSpec,
+    train: &'s [NarxRun],
+    output: usize,
+    config: &'s IdentifyConfig,
+    partners: &'s [(usize, Model)],
+    regressors: &'s Regressors,
+    train_weights: &'s Option<Vec<f64>>,
 }
 
 #[cfg(test)]
