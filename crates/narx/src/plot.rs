@@ -213,10 +213,13 @@ fn draw_panels<DB: DrawingBackend>(
 }
 
 /// A legend label `name (FIT f %, RMS r)` of the finite predictions of `measured`.
-fn scored(name: &str, measured: &[f64], predicted: &[f64]) -> String {
-    let (y, p): (Vec<f64>, Vec<f64>) = measured
+/// The legend of a prediction: FIT % and RMS over its samples at times `≥ skip` (`first` is
+/// the time of `predicted[0]`), saying from which sample when that drops any.
+fn scored(name: &str, measured: &[f64], predicted: &[f64], first: usize, skip: usize) -> String {
+    let drop = skip.saturating_sub(first).min(predicted.len());
+    let (y, p): (Vec<f64>, Vec<f64>) = measured[drop.min(measured.len())..]
         .iter()
-        .zip(predicted)
+        .zip(&predicted[drop..])
         .filter(|(_, p)| p.is_finite())
         .map(|(a, b)| (*a, *b))
         .unzip();
@@ -224,8 +227,13 @@ fn scored(name: &str, measured: &[f64], predicted: &[f64]) -> String {
         return format!("{name} (diverged)");
     }
     let m = Metrics::of(&y, &p);
+    let from = if drop > 0 {
+        format!(" from sample {skip}")
+    } else {
+        String::new()
+    };
     format!(
-        "{name} (FIT {:.1} %, RMS {:.4})",
+        "{name} (FIT {:.1} %, RMS {:.4}{from})",
         m.fit_percent,
         m.mse.sqrt()
     )
@@ -234,7 +242,8 @@ fn scored(name: &str, measured: &[f64], predicted: &[f64]) -> String {
 /// For every run and every output of `file`: a figure `DIR/run<i>-<output>.{svg,png}` (`i`
 /// the run's 1-based position in `runs`, its name in the title) with
 /// the measured output against its `k`-step and free-run predictions (legend: FIT % and RMS
-/// over the run's predicted samples) and, below, both residuals over time; the time axis is
+/// over the run's predicted samples from sample `skip` on, as `narx evaluate --skip` scores
+/// them) and, below, both residuals over time; the time axis is
 /// in seconds when the file has a sample time, in samples otherwise. Returns the paths
 /// written, SVG then PNG per figure.
 ///
@@ -258,7 +267,7 @@ fn scored(name: &str, measured: &[f64], predicted: &[f64]) -> String {
 /// for k in 1..100 { y[k] = 0.5 * y[k - 1] + u[k - 1]; }
 /// let run = NarxRun { name: "r".into(), inputs: vec![u], outputs: vec![y], constants: vec![] };
 /// let dir = tempfile::tempdir().unwrap();
-/// let written = narx::plot::evaluation_figures(&file, &[run], 10, dir.path()).unwrap();
+/// let written = narx::plot::evaluation_figures(&file, &[run], 10, 0, dir.path()).unwrap();
 /// assert_eq!(written.len(), 2);
 /// assert!(written[1].ends_with("run1-y.png"));
 /// ```
@@ -266,6 +275,7 @@ pub fn evaluation_figures(
     file: &NarxModelFile,
     runs: &[NarxRun],
     k: usize,
+    skip: usize,
     dir: &Path,
 ) -> Result<Vec<PathBuf>, Error> {
     register_font();
@@ -309,12 +319,24 @@ pub fn evaluation_figures(
                             colour: BLACK_,
                         },
                         Line {
-                            label: scored(&k_label, ahead.measured(run, slot), ka),
+                            label: scored(
+                                &k_label,
+                                ahead.measured(run, slot),
+                                ka,
+                                ahead.first,
+                                skip,
+                            ),
                             points: at(ahead.first, ka),
                             colour: RED_,
                         },
                         Line {
-                            label: scored("free run", free.measured(run, slot), fr),
+                            label: scored(
+                                "free run",
+                                free.measured(run, slot),
+                                fr,
+                                free.first,
+                                skip,
+                            ),
                             points: at(free.first, fr),
                             colour: BLUE_,
                         },
@@ -610,4 +632,24 @@ pub fn front_figures(
         written.extend(write(&stem, &figure)?);
     }
     Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::scored;
+
+    /// The legend scores the samples `narx evaluate --skip` scores: from `skip` on, counted
+    /// from the time of the first prediction, and says so.
+    #[test]
+    fn legend_scores_from_the_skip() {
+        let measured = [0.0, 0.0, 1.0, 2.0, 3.0];
+        let predicted = [5.0, 5.0, 1.0, 2.0, 4.0];
+        // Predictions start at time 1: skip 3 drops the first two.
+        let tail = scored("free run", &measured, &predicted, 1, 3);
+        assert!(tail.ends_with("RMS 0.5774 from sample 3)"), "{tail}");
+        // A skip before the first prediction drops nothing and is not mentioned.
+        let all = scored("free run", &measured, &predicted, 1, 0);
+        assert!(all.ends_with("RMS 3.1937)"), "{all}");
+        assert_eq!(scored("x", &measured, &predicted, 3, 2), all.replace("free run", "x"));
+    }
 }

@@ -244,7 +244,7 @@ pub fn write_report(report: &Report<'_>, dir: &Path) -> Result<Vec<PathBuf>, Err
             path: sub.clone(),
             source,
         })?;
-        let figs = crate::plot::evaluation_figures(file, d.runs, 10, &sub)?;
+        let figs = crate::plot::evaluation_figures(file, d.runs, 10, 0, &sub)?;
         for (p, run) in figs
             .iter()
             .filter(|p| p.extension().is_some_and(|e| e == "png"))

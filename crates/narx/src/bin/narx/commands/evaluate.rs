@@ -111,7 +111,7 @@ pub fn exec(args: Args) -> Result<()> {
     if let Some(dir) = &args.plot {
         super::plot_dir(dir)?;
         let k = ks.iter().flatten().copied().max().unwrap_or(1);
-        for path in narx::plot::evaluation_figures(&file, &runs, k, dir)? {
+        for path in narx::plot::evaluation_figures(&file, &runs, k, args.skip, dir)? {
             eprintln!("wrote {}", path.display());
         }
     }
