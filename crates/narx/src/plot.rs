@@ -650,6 +650,9 @@ mod tests {
         // A skip before the first prediction drops nothing and is not mentioned.
         let all = scored("free run", &measured, &predicted, 1, 0);
         assert!(all.ends_with("RMS 3.1937)"), "{all}");
-        assert_eq!(scored("x", &measured, &predicted, 3, 2), all.replace("free run", "x"));
+        assert_eq!(
+            scored("x", &measured, &predicted, 3, 2),
+            all.replace("free run", "x")
+        );
     }
 }
