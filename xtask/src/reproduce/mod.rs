@@ -295,7 +295,7 @@ mod tests {
     /// every table, with their gene counts and complexities; the figures say which models
     /// they show, the fronts carry FROLS's path; the model files store the origins.
     #[test]
-    fn the_quick_report_shows_the_evolved_only_models_and_the_origins() {
+    fn the_quick_report_shows_the_evolved_only_models_the_origins_and_both_frols_baselines() {
         let out = std::env::temp_dir().join(format!("xtask-reproduce-{}", std::process::id()));
         let args: Vec<String> = ["--quick", "--only", "sim", "--threads", "2", "--out"]
             .iter()
@@ -310,6 +310,10 @@ mod tests {
             "| evolved only, uncoupled | evolved |",
             "| evolved only, coupled | evolved |",
             "| FROLS coupled | FROLS |",
+            "| FROLS uncoupled | FROLS |",
+            "FROLS 20 | FROLS uncoupled 10 | FROLS uncoupled 20 |",
+            " FROLS coupled | ratio | beats ARX | FROLS uncoupled | ratio | beats ARX |",
+            "ARX / FROLS uncoupled mean Theil ratio",
             "evolved 10 | evolved 20 | FROLS 10 | FROLS 20 |",
             "| chosen uncoupled | ratio | beats ARX | evolved only, uncoupled | ratio | beats ARX |",
             " evolved only, coupled | ratio | beats ARX |",

@@ -54,10 +54,13 @@ pub(super) fn fresh_section(
             " chosen coupled | ratio | beats ARX | evolved only, coupled | ratio | beats ARX |"
         )?;
     }
-    writeln!(s, " FROLS coupled | ratio | beats ARX |")?;
     writeln!(
         s,
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|{}---:|---:|---:|",
+        " FROLS coupled | ratio | beats ARX | FROLS uncoupled | ratio | beats ARX |"
+    )?;
+    writeln!(
+        s,
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|{}---:|---:|---:|---:|---:|---:|",
         if coupled.is_some() {
             "---:|---:|---:|---:|---:|---:|"
         } else {
@@ -86,6 +89,7 @@ pub(super) fn fresh_section(
                 s.push_str(&cell(&fresh.coupled_evolved, arx, o, k));
             }
             s.push_str(&cell(&fresh.frols, arx, o, k));
+            s.push_str(&cell(&fresh.frols_uncoupled, arx, o, k));
             s.push('\n');
         }
     }
@@ -232,7 +236,14 @@ pub(super) fn coupled_section(
                 &frols.models[slot],
             ),
         ];
-        for (what, origin, m) in rows {
+        let unc = frols.uncoupled.as_ref().map(|u| {
+            (
+                "FROLS uncoupled",
+                origin_name(Origin::Frols),
+                &u.models[slot],
+            )
+        });
+        for (what, origin, m) in rows.into_iter().chain(unc) {
             writeln!(
                 s,
                 "| {} | {what} | {origin} | {} | {} |",
@@ -562,11 +573,19 @@ pub(super) fn section(
          (`mggp::narx::frols`). The paper's MGGP numbers stand beside the chosen model's, \
          whatever its origin; the *evolved* columns are the evolved-only choice (ours only: \
          what the same pipeline gives with the FROLS candidate and hybrids off, the chosen \
-         model itself when that is evolved).\n",
+         model itself when that is evolved). The *FROLS uncoupled* columns are the same \
+         identifier over the settings' own regressors, each output's lags alone (the \
+         uncoupled MGGP models' regressors{}).\n",
         frols.config.max_terms,
         frols.terms[0],
         frols.terms[1],
-        frols.fit_time.as_secs_f64()
+        frols.fit_time.as_secs_f64(),
+        frols.uncoupled.as_ref().map_or(String::new(), |u| format!(
+            "; {} and {} terms kept, {:.2} s",
+            u.terms[0],
+            u.terms[1],
+            u.fit_time.as_secs_f64()
+        ))
     )?;
     writeln!(
         s,
@@ -587,7 +606,14 @@ pub(super) fn section(
                 &frols.models[slot],
             ),
         ];
-        for (what, origin, m) in rows {
+        let unc = frols.uncoupled.as_ref().map(|u| {
+            (
+                "FROLS uncoupled",
+                origin_name(Origin::Frols),
+                &u.models[slot],
+            )
+        });
+        for (what, origin, m) in rows.into_iter().chain(unc) {
             writeln!(
                 s,
                 "| {} | {what} | {origin} | {} | {} |",
@@ -607,7 +633,7 @@ pub(super) fn section(
         for (metric_name, paper_cols) in [("theil", &stats.nmse), ("R²", &stats.r2)] {
             writeln!(
                 s,
-                "**{} — {}**\n\n| case | chosen ({chosen_name}) 10 / paper MGGP | ARX 10 | chosen ({chosen_name}) 20 / paper MGGP | ARX 20 | evolved 10 | evolved 20 | FROLS 10 | FROLS 20 |\n|---|---|---|---|---|---|---|---|---|",
+                "**{} — {}**\n\n| case | chosen ({chosen_name}) 10 / paper MGGP | ARX 10 | chosen ({chosen_name}) 20 / paper MGGP | ARX 20 | evolved 10 | evolved 20 | FROLS 10 | FROLS 20 | FROLS uncoupled 10 | FROLS uncoupled 20 |\n|---|---|---|---|---|---|---|---|---|---|---|",
                 fit.output,
                 if metric_name == "theil" {
                     "Theil (the paper's NMSE)"
@@ -629,12 +655,16 @@ pub(super) fn section(
             };
             let frols_col =
                 |k: usize| at(&frols.metrics, fit.output, k).expect("both steps evaluated");
+            // Without an uncoupled baseline its columns read NaN.
+            let unc_metrics: &[StepMetrics] = frols.uncoupled.as_ref().map_or(&[], |u| &u.metrics);
+            let unc_col = |k: usize| at(unc_metrics, fit.output, k);
             let evolved_col =
                 |k: usize| at(&fit.evolved_metrics, fit.output, k).expect("both steps evaluated");
             let mut evolved_all: Vec<Vec<f64>> = vec![Vec::new(); STEPS.len()];
             let ncases = data.test().count();
             let mut ours_all: Vec<Vec<f64>> = vec![Vec::new(); COLUMNS.len()];
             let mut frols_all: Vec<Vec<f64>> = vec![Vec::new(); STEPS.len()];
+            let mut unc_all: Vec<Vec<f64>> = vec![Vec::new(); STEPS.len()];
             for (i, run) in data.test().enumerate() {
                 let mut row = format!("| l = {} m, m = {} kg |", run.l, run.m);
                 for (c, col) in COLUMNS.iter().enumerate() {
@@ -659,6 +689,11 @@ pub(super) fn section(
                     frols_all[c].push(v);
                     write!(row, " {} |", fmt_num(v))?;
                 }
+                for (c, &k) in STEPS.iter().enumerate() {
+                    let v = unc_col(k).map_or(f64::NAN, |m| metric(&m.per_run[i], metric_name));
+                    unc_all[c].push(v);
+                    write!(row, " {} |", fmt_num(v))?;
+                }
                 writeln!(s, "{row}")?;
             }
             let mut row = String::from("| mean ± std |");
@@ -674,7 +709,7 @@ pub(super) fn section(
                     fmt_num(psd)
                 )?;
             }
-            for v in evolved_all.iter().chain(&frols_all) {
+            for v in evolved_all.iter().chain(&frols_all).chain(&unc_all) {
                 let (m, sd) = mean_std(v);
                 write!(row, " {} ± {} |", fmt_num(m), fmt_num(sd))?;
             }
@@ -732,6 +767,18 @@ pub(super) fn section(
             frols_ratio(10),
             frols_ratio(20)
         )?;
+        if let Some(u) = &frols.uncoupled {
+            let unc_ratio = |k: usize| {
+                mean_theil(&fit.arx_metrics, fit.output, k) / mean_theil(&u.metrics, fit.output, k)
+            };
+            writeln!(
+                s,
+                "ARX / FROLS uncoupled mean Theil ratio for {}: {:.2} (10 steps), {:.2} (20 steps).\n",
+                fit.output,
+                unc_ratio(10),
+                unc_ratio(20)
+            )?;
+        }
     }
     writeln!(
         s,

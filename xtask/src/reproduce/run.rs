@@ -272,6 +272,33 @@ impl Reproduce {
             t,
             "10 and 20 steps ahead",
         );
+        let t = Instant::now();
+        let unc = fit_frols_baseline_with(&train, &settings.terminals, Coupling::Uncoupled)
+            .with_context(|| format!("fitting the {key} uncoupled FROLS models"))?;
+        let unc = FrolsFit {
+            metrics: evaluate(
+                &[&unc.models[0], &unc.models[1]],
+                &unc.terminals,
+                &test,
+                &STEPS,
+            )?,
+            fit_time: t.elapsed(),
+            ..unc
+        };
+        stage(
+            key,
+            "FROLS uncoupled (both outputs)",
+            &mut timings,
+            t,
+            &format!(
+                "over the uncoupled regressors: {} and {} terms kept",
+                unc.terms[0], unc.terms[1]
+            ),
+        );
+        let frols = FrolsFit {
+            uncoupled: Some(Box::new(unc)),
+            ..frols
+        };
 
         let coupled = if self.no_coupled {
             None
@@ -451,6 +478,10 @@ impl Reproduce {
                 &runs,
                 &STEPS,
             )?,
+            frols_uncoupled: match &frols.uncoupled {
+                Some(u) => evaluate(&[&u.models[0], &u.models[1]], &u.terminals, &runs, &STEPS)?,
+                None => Vec::new(),
+            },
         };
         for fit in fits {
             eval.mggp.extend(evaluate(
@@ -770,6 +801,8 @@ pub(super) struct FreshEval {
     pub(super) coupled_evolved: Vec<StepMetrics>,
     /// The FROLS coupled baseline.
     pub(super) frols: Vec<StepMetrics>,
+    /// The FROLS baseline over the uncoupled regressors (empty when not fitted).
+    pub(super) frols_uncoupled: Vec<StepMetrics>,
 }
 
 /// The FROLS baseline of one study: a degree-3 polynomial NARX model of each output over the
@@ -785,14 +818,26 @@ pub(super) struct FrolsFit {
     /// On the study's test runs.
     pub(super) metrics: Vec<StepMetrics>,
     pub(super) fit_time: Duration,
+    /// The same baseline over the study's own, uncoupled regressors (each output's model sees
+    /// only its own output's lags, as the uncoupled MGGP models do), when fitted.
+    pub(super) uncoupled: Option<Box<FrolsFit>>,
 }
 
 /// Fits the FROLS baseline on the training runs with the default settings (degree 3, AIC
 /// over a path of at most 30 terms, constant candidate) over `terminals`' regressors made
 /// coupled, and wraps its models as [`CraneModel`]s so the same evaluation code scores it.
 pub(super) fn fit_frols_baseline(train: &[Run], terminals: &TerminalConfig) -> Result<FrolsFit> {
+    fit_frols_baseline_with(train, terminals, Coupling::Coupled)
+}
+
+/// [`fit_frols_baseline`] over `terminals`' regressors with the given coupling.
+pub(super) fn fit_frols_baseline_with(
+    train: &[Run],
+    terminals: &TerminalConfig,
+    coupling: Coupling,
+) -> Result<FrolsFit> {
     let mut terminals = terminals.clone();
-    terminals.coupling = Coupling::Coupled;
+    terminals.coupling = coupling;
     let config = FrolsConfig::default();
     let models = fit_frols_pair(train, &terminals, &config)?;
     let terms = [0, 1].map(|i| models[i].genes().len() + usize::from(models[i].bias() != 0.0));
@@ -804,6 +849,7 @@ pub(super) fn fit_frols_baseline(train: &[Run], terminals: &TerminalConfig) -> R
         terms,
         metrics: Vec::new(),
         fit_time: Duration::ZERO,
+        uncoupled: None,
     })
 }
 
