@@ -746,37 +746,24 @@ pub(super) fn section(
             paper_ratio("10"),
             paper_ratio("20")
         )?;
-        let evolved_ratio = |k: usize| {
-            mean_theil(&fit.arx_metrics, fit.output, k)
-                / mean_theil(&fit.evolved_metrics, fit.output, k)
-        };
-        writeln!(
-            s,
-            "ARX / evolved-only mean Theil ratio for {}: {:.2} (10 steps), {:.2} (20 steps).\n",
-            fit.output,
-            evolved_ratio(10),
-            evolved_ratio(20)
-        )?;
-        let frols_ratio = |k: usize| {
-            mean_theil(&fit.arx_metrics, fit.output, k) / mean_theil(&frols.metrics, fit.output, k)
-        };
-        writeln!(
-            s,
-            "ARX / FROLS mean Theil ratio for {}: {:.2} (10 steps), {:.2} (20 steps).\n",
-            fit.output,
-            frols_ratio(10),
-            frols_ratio(20)
-        )?;
+        // ARX's mean Theil over each baseline's, at both horizons.
+        let mut baselines: Vec<(&str, &[StepMetrics])> = vec![
+            ("evolved-only", &fit.evolved_metrics),
+            ("FROLS", &frols.metrics),
+        ];
         if let Some(u) = &frols.uncoupled {
-            let unc_ratio = |k: usize| {
-                mean_theil(&fit.arx_metrics, fit.output, k) / mean_theil(&u.metrics, fit.output, k)
+            baselines.push(("FROLS uncoupled", &u.metrics));
+        }
+        for (name, metrics) in baselines {
+            let r = |k: usize| {
+                mean_theil(&fit.arx_metrics, fit.output, k) / mean_theil(metrics, fit.output, k)
             };
             writeln!(
                 s,
-                "ARX / FROLS uncoupled mean Theil ratio for {}: {:.2} (10 steps), {:.2} (20 steps).\n",
+                "ARX / {name} mean Theil ratio for {}: {:.2} (10 steps), {:.2} (20 steps).\n",
                 fit.output,
-                unc_ratio(10),
-                unc_ratio(20)
+                r(10),
+                r(20)
             )?;
         }
     }
