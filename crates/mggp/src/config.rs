@@ -86,7 +86,21 @@ pub struct MggpConfig {
     /// The coefficient local search of every new individual's constants
     /// ([`LocalSearch`]; off by default).
     pub local_search: LocalSearch,
+    /// Bytes the gene output columns may take at most (default
+    /// [`DEFAULT_GENE_COLUMN_BUDGET`], 1 GiB). While the worst case, every gene of the
+    /// parents and the offspring a distinct column of the whole record
+    /// (`2 · population_size · max_genes · rows · 8` bytes), fits, the engine keeps each gene's
+    /// column for the run and evaluates only the genes no individual holds yet; beyond it, the
+    /// genes are evaluated block by block of rows, every generation, and least squares
+    /// accumulates the blocks, so memory does not grow with the record. The results are the
+    /// same bits either way: only time and memory differ.
+    pub gene_column_budget: usize,
 }
+
+/// Default of [`MggpConfig::gene_column_budget`]: 1 GiB, which keeps the columns of a
+/// default run (population 200, 8 genes) up to about 40,000 rows — every crane data set of
+/// the paper's size and Cascaded Tanks — and evaluates longer records block by block.
+pub const DEFAULT_GENE_COLUMN_BUDGET: usize = 1 << 30;
 
 impl Default for MggpConfig {
     fn default() -> Self {
@@ -108,6 +122,7 @@ impl Default for MggpConfig {
             complexity: ComplexityMeasure::Nodes,
             seed: 1,
             local_search: LocalSearch::default(),
+            gene_column_budget: DEFAULT_GENE_COLUMN_BUDGET,
         }
     }
 }
@@ -128,6 +143,25 @@ impl CheckedConfig {
     /// Probability of low-level (subtree) crossover: what the other events leave.
     pub fn low_level_crossover(&self) -> f64 {
         self.low_level
+    }
+
+    /// Whether a run on `rows` training rows keeps every gene's output column
+    /// ([`MggpConfig::gene_column_budget`]) rather than evaluating genes block by block.
+    ///
+    /// # Examples
+    /// ```
+    /// use mggp::MggpConfig;
+    /// let checked = MggpConfig::default().validate().unwrap();
+    /// assert!(checked.keeps_gene_columns(24_000));
+    /// assert!(!checked.keeps_gene_columns(1_000_000));
+    /// ```
+    pub fn keeps_gene_columns(&self, rows: usize) -> bool {
+        let c = &self.config;
+        let bytes = (2 * c.population_size as u128)
+            * c.max_genes as u128
+            * rows as u128
+            * std::mem::size_of::<f64>() as u128;
+        bytes <= c.gene_column_budget as u128
     }
 
     /// The size and depth limits of offspring genes.

@@ -1,7 +1,7 @@
 //! Pluggable fitness: what the engine minimises besides complexity.
 //!
 //! For every new individual the engine evaluates its genes on the training columns (through
-//! the population-wide gene cache), fits the weights by [`least_squares`](crate::least_squares),
+//! the population-wide gene cache, or block by block on long records), fits the weights by [`least_squares`](crate::least_squares),
 //! removes the genes that got weight 0, and hands the result to a [`Fitness`]. The fitness
 //! returns the error objective and, optionally, refined parameters (the crane predictor
 //! replaces the one-step error by the horizon error of eq. 4 and refines the weights by LM).
@@ -17,10 +17,12 @@ use crate::weights::LsFit;
 pub struct Candidate<'a> {
     /// The genes (duplicates and zero-weight genes already removed; at least one).
     pub genes: &'a [Tree],
-    /// The output column of each gene on the training data, aligned with `genes` (cached and
-    /// shared across the population: do not expect them to be freshly allocated).
-    pub gene_outputs: &'a [&'a [f64]],
-    /// The least-squares fit of the target on `gene_outputs` (aligned with `genes`).
+    /// The training columns the genes read (variable `i` is `columns[i]`). The engine keeps
+    /// no gene outputs for a fitness to read (on a long record it never holds a whole one,
+    /// see [`crate::MggpConfig::gene_column_budget`]): a fitness that needs them evaluates
+    /// the genes on these columns ([`gp_core::eval::evaluate`]).
+    pub columns: &'a [&'a [f64]],
+    /// The least-squares fit of the target on the genes' outputs (aligned with `genes`).
     pub fit: &'a LsFit,
     /// The training target.
     pub target: &'a [f64],

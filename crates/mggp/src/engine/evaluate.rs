@@ -13,7 +13,7 @@ use super::{Dataset, EvaluationCounts, Individual, PhaseTimes};
 use crate::config::{CheckedConfig, ComplexityMeasure};
 use crate::fitness::{Candidate, Evaluation, Fitness};
 use crate::local_search::{self, Subset};
-use crate::weights::{LsFit, least_squares};
+use crate::weights::{BlockLeastSquares, LsFit, least_squares};
 
 /// A gene and its output column.
 pub(super) type Entry<'t> = (&'t Tree, Arc<[f64]>);
@@ -71,6 +71,10 @@ pub(super) struct Context<'c> {
     pub(super) config: &'c CheckedConfig,
     pub(super) data: Dataset<'c>,
     pub(super) subset: Option<&'c Subset>,
+    /// Whether individuals keep their genes' whole columns
+    /// ([`CheckedConfig::keeps_gene_columns`]); otherwise they keep none and genes are
+    /// evaluated block by block.
+    pub(super) keep_columns: bool,
 }
 
 /// Evaluates new individuals: an individual whose gene list equals a parent's (or an
@@ -87,7 +91,6 @@ pub(super) fn evaluate_all<F: Fitness>(
 ) -> (Vec<Individual>, EvaluationCounts) {
     let data = ctx.data;
     let t0 = Instant::now();
-    let rows = data.target.len();
     let mut counts = EvaluationCounts::default();
 
     // Unchanged individuals (reproduction, or crossover that gave back a parent).
@@ -119,6 +122,64 @@ pub(super) fn evaluate_all<F: Fitness>(
         }
     }
 
+    let prepared: Vec<(Prepared, u64)> = if ctx.keep_columns {
+        prepare_from_cache(&fresh_genes, population, ctx, &mut counts)
+    } else {
+        prepare_by_blocks(&fresh_genes, ctx, &mut counts)
+    };
+    counts.node_evaluations += prepared.iter().map(|(_, n)| n).sum::<u64>();
+    let prepared: Vec<Prepared> = prepared.into_iter().map(|(p, _)| p).collect();
+    let candidates: Vec<Candidate<'_>> = prepared
+        .iter()
+        .map(|p| Candidate {
+            genes: &p.genes,
+            columns: data.columns,
+            fit: &p.fit,
+            target: data.target,
+        })
+        .collect();
+    times.one_step += t0.elapsed();
+    let t0 = Instant::now();
+    let evaluations = fitness.evaluate_batch(&candidates);
+    times.fitness += t0.elapsed();
+    assert_eq!(
+        evaluations.len(),
+        candidates.len(),
+        "Fitness::evaluate_batch returned {} evaluations for {} candidates",
+        evaluations.len(),
+        candidates.len()
+    );
+    drop(candidates);
+    let finished: Vec<(Individual, u64)> = prepared
+        .into_par_iter()
+        .zip(evaluations)
+        .map_init(Evaluator::new, |eval, (p, ev)| finish(p, ev, ctx, eval))
+        .collect();
+    counts.node_evaluations += finished.iter().map(|(_, n)| n).sum::<u64>();
+    let fresh: Vec<Individual> = finished.into_iter().map(|(i, _)| i).collect();
+    let individuals: Vec<Individual> = sources
+        .iter()
+        .map(|s| match *s {
+            Source::Parent(i) => population[i].clone(),
+            Source::New(i) => fresh[i].clone(),
+        })
+        .collect();
+    counts.individuals = fresh.len();
+    (individuals, counts)
+}
+
+/// Least squares of the new individuals from whole gene columns: the genes nobody in
+/// `population` holds are evaluated once each on every row, the others come from the cache;
+/// then the local search (when on). Returns each individual with the node evaluations spent
+/// on its tuned genes.
+fn prepare_from_cache(
+    fresh_genes: &[Vec<Tree>],
+    population: &[Individual],
+    ctx: &Context<'_>,
+    counts: &mut EvaluationCounts,
+) -> Vec<(Prepared, u64)> {
+    let data = ctx.data;
+    let rows = data.target.len();
     let mut cache = GeneCache::default();
     for ind in population {
         for (g, o) in ind.genes.iter().zip(&ind.outputs) {
@@ -131,7 +192,7 @@ pub(super) fn evaluate_all<F: Fitness>(
     // The genes nobody holds, each once, in a deterministic order.
     let mut todo: Vec<&Tree> = Vec::new();
     let mut todo_index: HashMap<u64, Vec<usize>> = HashMap::new();
-    for ind in &fresh_genes {
+    for ind in fresh_genes {
         for g in ind {
             let h = g.structural_hash();
             let pending = todo_index
@@ -158,7 +219,7 @@ pub(super) fn evaluate_all<F: Fitness>(
     for (t, o) in todo.iter().zip(computed) {
         cache.insert(t.structural_hash(), t, o);
     }
-    let prepared: Vec<(Prepared, u64)> = fresh_genes
+    fresh_genes
         .par_iter()
         .map_init(Evaluator::new, |ev, g| {
             let outputs: Vec<Arc<[f64]>> = g
@@ -177,62 +238,194 @@ pub(super) fn evaluate_all<F: Fitness>(
                 None => (drawn, 0),
             }
         })
-        .collect();
-    counts.node_evaluations += prepared.iter().map(|(_, n)| n).sum::<u64>();
-    let prepared: Vec<Prepared> = prepared.into_iter().map(|(p, _)| p).collect();
-    let refs: Vec<Vec<&[f64]>> = prepared
+        .collect()
+}
+
+/// Rows per block when genes are evaluated block by block: the block columns of a whole
+/// population (at most `population_size · max_genes` genes, 1,600 by default) take
+/// 1,600 · 4,096 · 8 bytes = 52 MB, whatever the record's length.
+pub(super) const GENE_BLOCK_ROWS: usize = 4096;
+
+/// Least squares of the new individuals without whole gene columns: every distinct gene
+/// of theirs is evaluated block by block of [`GENE_BLOCK_ROWS`] rows and each
+/// individual's [`BlockLeastSquares`] accumulates its genes' blocks, which gives the bits
+/// of [`least_squares`] on whole columns; then the local search (when on), whose tuned
+/// genes are fitted by blocks in the same way. The individuals hold no columns.
+fn prepare_by_blocks(
+    fresh_genes: &[Vec<Tree>],
+    ctx: &Context<'_>,
+    counts: &mut EvaluationCounts,
+) -> Vec<(Prepared, u64)> {
+    let data = ctx.data;
+    let lists: Vec<&[Tree]> = fresh_genes.iter().map(Vec::as_slice).collect();
+    let (fits, work) = fit_by_blocks(&lists, data);
+    counts.gene_evaluations = distinct_genes(&lists);
+    counts.cache_hits = lists.iter().map(|g| g.len()).sum::<usize>() - counts.gene_evaluations;
+    counts.node_evaluations = work;
+    let drawn: Vec<Prepared> = fresh_genes
         .iter()
-        .map(|p| p.outputs.iter().map(|o| &o[..]).collect())
+        .zip(fits)
+        .map(|(g, fit)| prune(g.clone(), Vec::new(), fit))
         .collect();
-    let candidates: Vec<Candidate<'_>> = prepared
-        .iter()
-        .zip(&refs)
-        .map(|(p, r)| Candidate {
-            genes: &p.genes,
-            gene_outputs: r,
-            fit: &p.fit,
-            target: data.target,
+    let Some(subset) = ctx.subset else {
+        return drawn.into_iter().map(|p| (p, 0)).collect();
+    };
+    let settings = &ctx.config.config().local_search;
+    let tuned: Vec<Option<Vec<Tree>>> = drawn
+        .par_iter()
+        .map(|p| {
+            if local_search::has_constants(&p.genes) {
+                local_search::tune(&p.genes, &p.fit, subset, settings)
+            } else {
+                None
+            }
         })
         .collect();
-    times.one_step += t0.elapsed();
-    let t0 = Instant::now();
-    let evaluations = fitness.evaluate_batch(&candidates);
-    times.fitness += t0.elapsed();
-    assert_eq!(
-        evaluations.len(),
-        candidates.len(),
-        "Fitness::evaluate_batch returned {} evaluations for {} candidates",
-        evaluations.len(),
-        candidates.len()
-    );
-    drop(candidates);
-    drop(refs);
-    let finished: Vec<(Individual, u64)> = prepared
-        .into_par_iter()
-        .zip(evaluations)
-        .map_init(Evaluator::new, |eval, (p, ev)| finish(p, ev, ctx, eval))
-        .collect();
-    counts.node_evaluations += finished.iter().map(|(_, n)| n).sum::<u64>();
-    let fresh: Vec<Individual> = finished.into_iter().map(|(i, _)| i).collect();
-    let individuals: Vec<Individual> = sources
+    let tuned_lists: Vec<&[Tree]> = tuned.iter().flatten().map(Vec::as_slice).collect();
+    let (tuned_fits, work) = fit_by_blocks(&tuned_lists, data);
+    counts.node_evaluations += work;
+    let mut tuned_fits = tuned_fits.into_iter();
+    drawn
+        .into_iter()
+        .zip(tuned)
+        .map(|(drawn, tuned)| {
+            let Some(genes) = tuned else {
+                return (drawn, 0);
+            };
+            let fit = tuned_fits.next().expect("one fit per tuned individual");
+            let candidate = prune(genes, Vec::new(), fit);
+            // The tuned genes' work is counted once, in the block pass above.
+            if candidate.fit.mse < drawn.fit.mse {
+                (candidate, 0)
+            } else {
+                (drawn, 0)
+            }
+        })
+        .collect()
+}
+
+/// The number of structurally distinct genes in `lists`.
+fn distinct_genes(lists: &[&[Tree]]) -> usize {
+    let mut seen: HashMap<u64, Vec<&Tree>> = HashMap::new();
+    let mut n = 0;
+    for g in lists.iter().flat_map(|l| l.iter()) {
+        let v = seen.entry(g.structural_hash()).or_default();
+        if !v.iter().any(|t| t.same_as(g)) {
+            v.push(g);
+            n += 1;
+        }
+    }
+    n
+}
+
+/// The least-squares fit of each gene list in `lists` on the training rows, computed block
+/// by block (see [`prepare_by_blocks`]); the second value counts the node evaluations.
+/// A list whose gene turns out non-finite somewhere is pushed again without that gene
+/// ([`BlockLeastSquares::finish`]), in a further pass over the rows of the lists that need
+/// one.
+pub(super) fn fit_by_blocks(lists: &[&[Tree]], data: Dataset<'_>) -> (Vec<LsFit>, u64) {
+    let rows = data.target.len();
+    // The distinct genes, in first-seen order, and each list's genes as pool indices.
+    let mut pool: Vec<&Tree> = Vec::new();
+    let mut index: HashMap<u64, Vec<usize>> = HashMap::new();
+    let slots: Vec<Vec<usize>> = lists
         .iter()
-        .map(|s| match *s {
-            Source::Parent(i) => population[i].clone(),
-            Source::New(i) => fresh[i].clone(),
+        .map(|genes| {
+            genes
+                .iter()
+                .map(|g| {
+                    let v = index.entry(g.structural_hash()).or_default();
+                    match v.iter().copied().find(|&p| pool[p].same_as(g)) {
+                        Some(p) => p,
+                        None => {
+                            v.push(pool.len());
+                            pool.push(g);
+                            pool.len() - 1
+                        }
+                    }
+                })
+                .collect()
         })
         .collect();
-    counts.individuals = fresh.len();
-    (individuals, counts)
+    let mut fits: Vec<Option<LsFit>> = vec![None; lists.len()];
+    let mut pending: Vec<(usize, BlockLeastSquares)> = lists
+        .iter()
+        .enumerate()
+        .map(|(i, g)| (i, BlockLeastSquares::new(g.len())))
+        .collect();
+    let mut work = 0u64;
+    while !pending.is_empty() {
+        // The genes some pending list still reads, and where each one's block goes.
+        let mut place = vec![usize::MAX; pool.len()];
+        let mut needed: Vec<usize> = Vec::new();
+        for (i, ls) in &pending {
+            for (j, &p) in slots[*i].iter().enumerate() {
+                if ls.uses(j) && place[p] == usize::MAX {
+                    place[p] = needed.len();
+                    needed.push(p);
+                }
+            }
+        }
+        work += needed
+            .iter()
+            .map(|&p| (pool[p].len() * rows) as u64)
+            .sum::<u64>();
+        let mut blocks: Vec<Vec<f64>> = vec![vec![0.0; GENE_BLOCK_ROWS.min(rows)]; needed.len()];
+        for lo in (0..rows).step_by(GENE_BLOCK_ROWS) {
+            let hi = (lo + GENE_BLOCK_ROWS).min(rows);
+            let len = hi - lo;
+            let columns: Vec<&[f64]> = data.columns.iter().map(|c| &c[lo..hi]).collect();
+            blocks
+                .par_iter_mut()
+                .zip(&needed)
+                .for_each_init(Evaluator::new, |ev, (out, &p)| {
+                    ev.eval_into(pool[p], &columns, &mut out[..len]);
+                });
+            let y = &data.target[lo..hi];
+            pending.par_iter_mut().for_each(|(i, ls)| {
+                let gene_blocks: Vec<&[f64]> = slots[*i]
+                    .iter()
+                    .enumerate()
+                    .map(|(j, &p)| {
+                        if ls.uses(j) {
+                            &blocks[place[p]][..len]
+                        } else {
+                            &[][..]
+                        }
+                    })
+                    .collect();
+                ls.push_rows(&gene_blocks, y);
+            });
+        }
+        pending.retain_mut(|(i, ls)| match ls.finish() {
+            Some(fit) => {
+                fits[*i] = Some(fit);
+                false
+            }
+            None => true,
+        });
+    }
+    let fits = fits
+        .into_iter()
+        .map(|f| f.expect("every list is fitted"))
+        .collect();
+    (fits, work)
 }
 
 /// Least squares and removal of zero-weight genes.
-pub(super) fn prepare(
+pub(super) fn prepare(genes: Vec<Tree>, outputs: Vec<Arc<[f64]>>, data: Dataset<'_>) -> Prepared {
+    let refs: Vec<&[f64]> = outputs.iter().map(|o| &o[..]).collect();
+    let fit = least_squares(&refs, data.target);
+    prune(genes, outputs, fit)
+}
+
+/// Removal of the genes `fit` gave no weight (with their columns, when `outputs` holds
+/// them; empty when the individual keeps none).
+pub(super) fn prune(
     mut genes: Vec<Tree>,
     mut outputs: Vec<Arc<[f64]>>,
-    data: Dataset<'_>,
+    mut fit: LsFit,
 ) -> Prepared {
-    let refs: Vec<&[f64]> = outputs.iter().map(|o| &o[..]).collect();
-    let mut fit = least_squares(&refs, data.target);
     // Genes without weight (constant, non-finite or collinear outputs) are removed: the model
     // is the same with a lower complexity. One gene always stays.
     if !fit.dropped.is_empty() {
@@ -244,7 +437,9 @@ pub(super) fn prepare(
                 .collect()
         };
         genes = keep.iter().map(|&i| genes[i].clone()).collect();
-        outputs = keep.iter().map(|&i| Arc::clone(&outputs[i])).collect();
+        if !outputs.is_empty() {
+            outputs = keep.iter().map(|&i| Arc::clone(&outputs[i])).collect();
+        }
         fit = LsFit {
             weights: keep.iter().map(|&i| fit.weights[i]).collect(),
             dropped: if fit.rank == 0 { vec![0] } else { Vec::new() },
@@ -354,10 +549,12 @@ pub(super) fn finish(
             let rows = ctx.data.target.len();
             for (i, t) in tuned.into_iter().enumerate() {
                 if !t.same_as(&genes[i]) {
-                    work += (t.len() * rows) as u64;
-                    let mut out = vec![0.0; rows];
-                    eval.eval_into(&t, ctx.data.columns, &mut out);
-                    outputs[i] = Arc::from(out);
+                    if ctx.keep_columns {
+                        work += (t.len() * rows) as u64;
+                        let mut out = vec![0.0; rows];
+                        eval.eval_into(&t, ctx.data.columns, &mut out);
+                        outputs[i] = Arc::from(out);
+                    }
                     genes[i] = t;
                 }
             }
@@ -381,4 +578,79 @@ pub(super) fn finish(
         },
         work,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use gp_core::Symbol;
+    use proptest::prelude::*;
+
+    use super::*;
+
+    fn tree(postfix: &[Symbol]) -> Tree {
+        Tree::from_postfix(postfix).unwrap()
+    }
+
+    /// Genes of every kind least squares meets: plain, product, constant, collinear with
+    /// another, reading a column with non-finite entries, and one that overflows.
+    fn genes() -> Vec<Tree> {
+        use Symbol::*;
+        vec![
+            tree(&[Var(0)]),
+            tree(&[Var(0), Var(1), Mul]),
+            tree(&[Const(2.0)]),
+            tree(&[Var(0), Var(0), Add]),
+            tree(&[Var(2), Var(1), Sub]),
+            tree(&[Var(1), Var(1), Var(1), Mul, Mul]),
+            tree(&[Var(3), Var(3), Mul]),
+            tree(&[Var(1), Var(0), Aq]),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+        /// Fitting gene lists block by block gives, for every list, the bits of
+        /// [`least_squares`] on whole columns, whatever the rows, the lists and the
+        /// non-finite entries (one restart per poisoned gene).
+        #[test]
+        fn block_fits_are_the_whole_column_fits(
+            rows in 1usize..(2 * GENE_BLOCK_ROWS + 300),
+            lists in proptest::collection::vec(
+                proptest::collection::vec(0usize..8, 1..6), 1..6),
+            bad_row in any::<prop::sample::Index>(),
+            seed in 0u64..1000,
+        ) {
+            let wave = |k: f64| -> Vec<f64> {
+                (0..rows).map(|i| ((i as f64 + seed as f64) * k).sin()).collect()
+            };
+            let x0 = wave(0.011);
+            let x1 = wave(0.37);
+            let mut x2 = wave(0.05);
+            x2[bad_row.index(rows)] = f64::NAN;
+            let x3: Vec<f64> = (0..rows).map(|i| if i % 3 == 0 { 1e200 } else { 1.0 }).collect();
+            let y: Vec<f64> = x0.iter().zip(&x1).map(|(a, b)| a - 0.5 * a * b + b * b).collect();
+            let columns: Vec<&[f64]> = vec![&x0, &x1, &x2, &x3];
+            let data = Dataset { columns: &columns, target: &y };
+            let pool = genes();
+            let trees: Vec<Vec<Tree>> = lists
+                .iter()
+                .map(|l| l.iter().map(|&g| pool[g].clone()).collect())
+                .collect();
+            let refs: Vec<&[Tree]> = trees.iter().map(Vec::as_slice).collect();
+            let (fits, _) = fit_by_blocks(&refs, data);
+            for (genes, fit) in trees.iter().zip(&fits) {
+                let outs: Vec<Vec<f64>> =
+                    genes.iter().map(|g| gp_core::eval::evaluate(g, &columns)).collect();
+                let cols: Vec<&[f64]> = outs.iter().map(Vec::as_slice).collect();
+                let whole = least_squares(&cols, &y);
+                prop_assert_eq!(fit.bias.to_bits(), whole.bias.to_bits());
+                prop_assert_eq!(fit.mse.to_bits(), whole.mse.to_bits());
+                prop_assert_eq!(&fit.dropped, &whole.dropped);
+                prop_assert_eq!(fit.rank, whole.rank);
+                for (a, b) in fit.weights.iter().zip(&whole.weights) {
+                    prop_assert_eq!(a.to_bits(), b.to_bits());
+                }
+            }
+        }
+    }
 }

@@ -16,6 +16,15 @@
 //! whose whole gene list equals a parent's (or an earlier sibling's) is not evaluated at all:
 //! it is the same model, so it takes that evaluation (counted in
 //! [`EvaluationCounts::reused`]).
+//!
+//! # Long records
+//! The cache holds up to `2 · population_size · max_genes` whole columns. When that could
+//! exceed [`crate::MggpConfig::gene_column_budget`], individuals keep no columns: each
+//! generation evaluates the new individuals' distinct genes block by block of rows and
+//! accumulates each individual's least squares over the blocks
+//! ([`crate::BlockLeastSquares`]), so memory stays bounded whatever the record's length. The
+//! fits, and so the whole run, are the same bits as with the cache; the genes the parents
+//! already held are evaluated again, which is the time the cache saves.
 
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
@@ -226,6 +235,7 @@ impl<'a, F: Fitness> Engine<'a, F> {
             config,
             data,
             subset: subset.as_ref(),
+            keep_columns: config.keeps_gene_columns(data.target.len()),
         };
         let (pop, counts) = evaluate_all(genes, &[], &ctx, fitness, &mut times);
         Ok(Engine {
@@ -268,6 +278,7 @@ impl<'a, F: Fitness> Engine<'a, F> {
             config,
             data: self.data,
             subset: self.subset.as_ref(),
+            keep_columns: config.keeps_gene_columns(self.data.target.len()),
         };
         let (children, counts) = evaluate_all(offspring, pop, &ctx, self.fitness, &mut self.times);
         let t0 = Instant::now();

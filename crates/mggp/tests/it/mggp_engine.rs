@@ -185,13 +185,18 @@ impl Fitness for ShiftedMae {
         }
         let bias = c.fit.bias + 0.25;
         let n = c.target.len();
+        let outputs: Vec<Vec<f64>> = c
+            .genes
+            .iter()
+            .map(|g| gp_core::eval::evaluate(g, c.columns))
+            .collect();
         let mae = (0..n)
             .map(|r| {
                 let yhat: f64 = bias
                     + c.fit
                         .weights
                         .iter()
-                        .zip(c.gene_outputs)
+                        .zip(&outputs)
                         .map(|(w, g)| w * g[r])
                         .sum::<f64>();
                 (c.target[r] - yhat).abs()
@@ -613,4 +618,71 @@ fn genes_a_fitness_returns_replace_the_candidates() {
         constants.iter().all(|&c| c.to_bits() == 1.0_f64.to_bits()),
         "{constants:?}"
     );
+}
+
+/// A record of several gene blocks (9,000 rows) whose third column holds an infinity and a
+/// NaN, so genes reading it are dropped by the least squares' restart.
+fn long_record() -> (Vec<Vec<f64>>, Vec<f64>) {
+    let n = 9000;
+    let x0: Vec<f64> = (0..n)
+        .map(|i| ((i * 37 % 101) as f64) / 50.0 - 1.0)
+        .collect();
+    let x1: Vec<f64> = (0..n).map(|i| (i as f64 * 0.013).sin()).collect();
+    let mut x2: Vec<f64> = (0..n).map(|i| (i as f64 * 0.007).cos()).collect();
+    x2[5000] = f64::INFINITY;
+    x2[8100] = f64::NAN;
+    let y = x0
+        .iter()
+        .zip(&x1)
+        .map(|(a, b)| a * b + 0.3 * a - b * b * b)
+        .collect();
+    (vec![x0, x1, x2], y)
+}
+
+/// Genes evaluated block by block, the individuals keeping no columns
+/// (`gene_column_budget: 0`), give the run the whole-column cache gives, bit for bit: the
+/// fronts, their errors and parameters, with and without the coefficient local search.
+#[test]
+fn block_evaluation_gives_the_runs_of_the_gene_cache() {
+    let (cols, y) = long_record();
+    let refs: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
+    let data = Dataset {
+        columns: &refs,
+        target: &y,
+    };
+    let ps = PrimitiveSet::new(["a", "b", "c"]).with_constants(gp_core::ConstantSpec {
+        weight: 0.5,
+        low: -1.0,
+        high: 1.0,
+    });
+    for local_search in [0, 3] {
+        let config = |budget: usize| MggpConfig {
+            population_size: 40,
+            generations: 6,
+            seed: 5,
+            gene_column_budget: budget,
+            local_search: mggp::LocalSearch {
+                iterations: local_search,
+                max_rows: 700,
+            },
+            ..MggpConfig::default()
+        };
+        let cached = config(mggp::DEFAULT_GENE_COLUMN_BUDGET).validate().unwrap();
+        let blocked = config(0).validate().unwrap();
+        assert!(cached.keeps_gene_columns(y.len()) && !blocked.keeps_gene_columns(y.len()));
+        let a = symbolic_regression(&cached, &ps, data).unwrap();
+        let b = symbolic_regression(&blocked, &ps, data).unwrap();
+        assert!(!a.front.is_empty());
+        assert_eq!(
+            fingerprint(&a),
+            fingerprint(&b),
+            "local search {local_search}"
+        );
+        let infix = |r: &MggpResult| -> Vec<String> {
+            r.front.iter().map(|m| m.model.to_infix(&ps)).collect()
+        };
+        assert_eq!(infix(&a), infix(&b));
+        // The cache evaluates fewer genes: only those no parent holds.
+        assert!(a.counts.node_evaluations < b.counts.node_evaluations);
+    }
 }
