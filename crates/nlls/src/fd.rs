@@ -228,7 +228,7 @@ fn all_finite(v: &[f64]) -> bool {
 /// One column `j` of the Jacobian; `point` holds a copy of the base parameters on entry;
 /// steps are relative to `max(|pⱼ|, floor)`. Returns the number of residual evaluations.
 #[allow(clippy::too_many_arguments)]
-fn fd_column<P>(
+pub(crate) fn fd_column<P>(
     problem: &P,
     point: &mut [f64],
     j: usize,

@@ -60,7 +60,7 @@ pub use fd::{
 pub use lm::{
     Damping, LevenbergMarquardt, MAX_DAMPING, Method, Report, Termination, Tolerances, Workspace,
 };
-pub use problem::{FnProblem, LeastSquaresProblem};
+pub use problem::{FnProblem, LeastSquaresProblem, RowBlockProblem};
 pub use stats::{RANK_TOLERANCE, Statistics, statistics, statistics_from_jacobian};
 
 /// The README's examples, compiled and run as doctests.

@@ -31,6 +31,64 @@ pub trait LeastSquaresProblem {
     }
 }
 
+/// A least-squares problem too tall to hold its Jacobian: its residual rows come in blocks,
+/// each computed on its own (with its Jacobian rows), so
+/// [`LevenbergMarquardt::minimize_blocks`](crate::LevenbergMarquardt::minimize_blocks)
+/// keeps one block per thread and the `(n+1) × (n+1)` triangles instead of the `m × n`
+/// Jacobian and the `m` residuals: memory independent of `m`.
+///
+/// Block `b` holds `block_rows(b)` rows; the blocks in order are the residual vector. A
+/// block must be a deterministic function of the parameters.
+///
+/// # Examples
+/// ```
+/// use nlls::{LevenbergMarquardt, RowBlockProblem};
+/// // Fitting y = a·x + b to 10,000 points, in blocks of 1,000 rows.
+/// struct Line;
+/// impl RowBlockProblem for Line {
+///     fn num_params(&self) -> usize { 2 }
+///     fn num_blocks(&self) -> usize { 10 }
+///     fn block_rows(&self, _: usize) -> usize { 1000 }
+///     fn block(&self, p: &[f64], b: usize, res: &mut [f64], jac: Option<&mut [f64]>) -> bool {
+///         let x = |i: usize| (b * 1000 + i) as f64 / 1e4;
+///         for (i, r) in res.iter_mut().enumerate() {
+///             *r = p[0] * x(i) + p[1] - (3.0 * x(i) - 1.0);
+///         }
+///         if let Some(j) = jac {
+///             for i in 0..1000 { j[i] = x(i); j[1000 + i] = 1.0; }
+///         }
+///         true
+///     }
+/// }
+/// let mut p = [0.0, 0.0];
+/// LevenbergMarquardt::nielsen_v1().minimize_blocks(&Line, &mut p)?;
+/// assert!((p[0] - 3.0).abs() < 1e-9 && (p[1] + 1.0).abs() < 1e-9);
+/// # Ok::<(), nlls::NllsError>(())
+/// ```
+pub trait RowBlockProblem: Sync {
+    /// Number of parameters `n`.
+    fn num_params(&self) -> usize;
+
+    /// Number of row blocks.
+    fn num_blocks(&self) -> usize;
+
+    /// Rows of block `block`.
+    fn block_rows(&self, block: usize) -> usize;
+
+    /// Writes block `block`'s residuals at `params` into `residuals` (`block_rows` long)
+    /// and, when `jac` is given, its Jacobian rows `∂rᵢ/∂pⱼ`, column-major
+    /// `block_rows × n` (`jac[j·rows + i]`). Returns whether `jac` was written; `false`
+    /// lets the solver use finite differences of the block's residuals. Non-finite entries
+    /// are allowed, as for [`LeastSquaresProblem`].
+    fn block(
+        &self,
+        params: &[f64],
+        block: usize,
+        residuals: &mut [f64],
+        jac: Option<&mut [f64]>,
+    ) -> bool;
+}
+
 /// Adapts a closure `Fn(&[f64], &mut [f64])` into a [`LeastSquaresProblem`] (Jacobian by
 /// finite differences).
 ///

@@ -54,7 +54,7 @@
 //! segmentation or thread count, so the Jacobian is bitwise reproducible.
 //! [`JacobianMode::FiniteDifference`] leaves the Jacobian to `nlls` (the paper's choice).
 
-use nlls::{LeastSquaresProblem, LevenbergMarquardt};
+use nlls::{LeastSquaresProblem, LevenbergMarquardt, RowBlockProblem};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -214,7 +214,7 @@ impl<'a> HorizonObjective<'a> {
     /// use gp_core::{Symbol, Tree};
     /// use mggp::Model;
     /// use mggp::narx::{refine, Channel, Coupling, HorizonConfig, HorizonObjective, NarxRun, NarxSpec};
-    /// use nlls::{LeastSquaresProblem, LevenbergMarquardt};
+    /// use nlls::{LeastSquaresProblem, LevenbergMarquardt, RowBlockProblem};
     /// let spec = NarxSpec::new(vec![Channel::new("u", [1])],
     ///                          vec![Channel::new("x", [1]), Channel::new("a", [1])],
     ///                          vec![], Coupling::Coupled).unwrap();
@@ -602,31 +602,21 @@ impl LeastSquaresProblem for HorizonObjective<'_> {
     fn residuals(&self, params: &[f64], out: &mut [f64]) {
         self.check_params(params);
         let m = self.recursion.slots.len();
-        let nt = self.scored;
         let p = self.config.horizon;
-        let chunks = split_by_segments(out, self.starts.segments(), p * nt);
+        let chunks = split_by_segments(out, self.starts.segments(), p * self.scored);
         let work = |w: &mut Worker, seg: &Segment, chunk: &mut [f64]| {
-            let run = &self.runs[seg.run];
-            // Predictions of every slot (partners included), then the scored ones' errors.
             let (ws, pred) = w.split(seg.len * p * m);
-            self.recursion
-                .run_segment(ws, run, *seg, p, params, &self.bounds, pred, None);
-            let pred = &w.pred[..seg.len * p * m];
-            for h in 0..p {
-                let scales = &self.run_scales[seg.run];
-                for (t, (slot, &k)) in self.recursion.slots.iter().zip(scales).enumerate() {
-                    let y = &run.outputs[slot.output][seg.first + h..];
-                    let from = (h * m + t) * seg.len;
-                    let at = (h * nt + t) * seg.len;
-                    for ((r, yv), pv) in chunk[at..at + seg.len]
-                        .iter_mut()
-                        .zip(y)
-                        .zip(&pred[from..from + seg.len])
-                    {
-                        *r = k * (pv - yv);
-                    }
-                }
-            }
+            self.recursion.run_segment(
+                ws,
+                &self.runs[seg.run],
+                *seg,
+                p,
+                params,
+                &self.bounds,
+                pred,
+                None,
+            );
+            self.segment_residuals(seg, &w.pred[..seg.len * p * m], chunk);
         };
         self.map_segments(chunks, work);
     }
@@ -641,6 +631,104 @@ impl LeastSquaresProblem for HorizonObjective<'_> {
         }
     }
 }
+
+impl HorizonObjective<'_> {
+    /// The scored models' residuals of segment `seg` from its predictions `pred` (every
+    /// slot's, as the recursion writes them), in the layout of
+    /// [`LeastSquaresProblem::residuals`].
+    fn segment_residuals(&self, seg: &Segment, pred: &[f64], chunk: &mut [f64]) {
+        let m = self.recursion.slots.len();
+        let nt = self.scored;
+        let run = &self.runs[seg.run];
+        let scales = &self.run_scales[seg.run];
+        for h in 0..self.config.horizon {
+            for (t, (slot, &k)) in self.recursion.slots.iter().zip(scales).enumerate() {
+                let y = &run.outputs[slot.output][seg.first + h..];
+                let from = (h * m + t) * seg.len;
+                let at = (h * nt + t) * seg.len;
+                for ((r, yv), pv) in chunk[at..at + seg.len]
+                    .iter_mut()
+                    .zip(y)
+                    .zip(&pred[from..from + seg.len])
+                {
+                    *r = k * (pv - yv);
+                }
+            }
+        }
+    }
+}
+
+/// The objective by row blocks, one start segment per block: what
+/// [`LevenbergMarquardt::minimize_blocks`] solves without holding the Jacobian
+/// ([`refine_joint`] uses it above [`STREAMED_JACOBIAN_BYTES`]). The blocks in order are the
+/// residuals of [`LeastSquaresProblem::residuals`], bit for bit, and their Jacobian rows
+/// those of [`HorizonObjective::exact_jacobian`].
+impl RowBlockProblem for HorizonObjective<'_> {
+    fn num_params(&self) -> usize {
+        self.recursion.num_params
+    }
+
+    fn num_blocks(&self) -> usize {
+        self.starts.segments().len()
+    }
+
+    fn block_rows(&self, block: usize) -> usize {
+        self.starts.segments()[block].len * self.config.horizon * self.scored
+    }
+
+    fn block(
+        &self,
+        params: &[f64],
+        block: usize,
+        residuals: &mut [f64],
+        jac: Option<&mut [f64]>,
+    ) -> bool {
+        self.check_params(params);
+        let m = self.recursion.slots.len();
+        let p = self.config.horizon;
+        let seg = &self.starts.segments()[block];
+        let rows = self.block_rows(block);
+        let exact = self.config.jacobian == JacobianMode::Exact;
+        WORKER.with_borrow_mut(|w| {
+            let (ws, pred) = w.split(seg.len * p * m);
+            let sens = match jac {
+                Some(jac) if exact => Some(jac.chunks_mut(rows).collect::<Vec<_>>()),
+                _ => None,
+            };
+            let written = sens.is_some();
+            let mut cols = sens.unwrap_or_default();
+            self.recursion.run_segment(
+                ws,
+                &self.runs[seg.run],
+                *seg,
+                p,
+                params,
+                &self.bounds,
+                pred,
+                written.then(|| SensOut {
+                    cols: &mut cols,
+                    scales: &self.run_scales[seg.run],
+                }),
+            );
+            self.segment_residuals(seg, &w.pred[..seg.len * p * m], residuals);
+            written
+        })
+    }
+}
+
+thread_local! {
+    /// Each thread's buffers for [`RowBlockProblem::block`], which the solver calls one
+    /// block at a time.
+    static WORKER: std::cell::RefCell<Worker> = std::cell::RefCell::default();
+}
+
+/// Jacobians larger than this (`num_residuals · num_params · 8` bytes) are never stored:
+/// [`refine_joint`] solves them by row blocks ([`LevenbergMarquardt::minimize_blocks`],
+/// with the Nielsen iteration, the pipeline's; Moré's trust region keeps the whole one),
+/// in the memory of a few start segments. Below, the whole Jacobian (the crane data sets'
+/// sizes: 480,000 rows of a few dozen parameters) keeps the faster solve of
+/// [`LevenbergMarquardt::minimize`], bit for bit as before.
+pub const STREAMED_JACOBIAN_BYTES: usize = 256 << 20;
 
 /// What [`refine`] did.
 #[derive(Clone, Debug)]
@@ -731,9 +819,18 @@ pub fn refine_joint(
         ));
     }
     let mut params = start.clone();
-    let report = lm
-        .minimize(objective, &mut params)
-        .map_err(|e| NarxError::Solver(e.to_string()))?;
+    let jacobian_bytes = (objective.num_residuals() as u128)
+        * (LeastSquaresProblem::num_params(objective) as u128)
+        * std::mem::size_of::<f64>() as u128;
+    // Moré's trust region needs the Jacobian's columns: it always gets the whole one.
+    let report = if jacobian_bytes > STREAMED_JACOBIAN_BYTES as u128
+        && lm.method() == nlls::Method::Nielsen
+    {
+        lm.minimize_blocks(objective, &mut params)
+    } else {
+        lm.minimize(objective, &mut params)
+    }
+    .map_err(|e| NarxError::Solver(e.to_string()))?;
     let mut final_cost = objective.cost(&params);
     if final_cost.is_nan() || final_cost > initial_cost {
         params = start;

@@ -118,7 +118,7 @@ fn horizon_fitness_scores_by_eq4_and_refines_filtered_candidates() {
     let ls = mggp::least_squares(&refs, reg.target());
     let cand = Candidate {
         genes: &genes,
-        gene_outputs: &refs,
+        columns: &cols,
         fit: &ls,
         target: reg.target(),
     };
@@ -138,4 +138,60 @@ fn horizon_fitness_scores_by_eq4_and_refines_filtered_candidates() {
         .with_filter(RefineFilter::OneStepNmseBelow(1e-9))
         .evaluate(&cand);
     assert!((strict.error - at_ls).abs() <= 1e-15 * at_ls);
+}
+
+/// The objective by row blocks (one start segment per block) is its residual vector and its
+/// exact Jacobian, bit for bit, and LM by blocks reaches the minimum of the whole solve.
+#[test]
+fn the_objective_by_row_blocks_is_its_residuals_and_jacobian() {
+    use nlls::{LeastSquaresProblem, RowBlockProblem};
+    let (spec, runs) = data(0.05);
+    let start = Model::new(genes(), 0.0, vec![0.6, -0.1, 0.4]);
+    let config = HorizonConfig {
+        block_len: 16,
+        ..HorizonConfig::default()
+    };
+    let obj = HorizonObjective::new(&spec, &runs, 0, &start, &config).unwrap();
+    let params = start.parameters();
+    let (m, n) = (obj.num_residuals(), LeastSquaresProblem::num_params(&obj));
+    let mut r = vec![0.0; m];
+    obj.residuals(&params, &mut r);
+    let mut jac = vec![0.0; m * n];
+    obj.exact_jacobian(&params, &mut jac);
+    assert!(RowBlockProblem::num_blocks(&obj) > 3);
+    let mut row = 0;
+    for b in 0..RowBlockProblem::num_blocks(&obj) {
+        let rows = obj.block_rows(b);
+        let mut rb = vec![0.0; rows];
+        let mut jb = vec![0.0; rows * n];
+        assert!(obj.block(&params, b, &mut rb, Some(&mut jb)));
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&rb), bits(&r[row..row + rows]));
+        for c in 0..n {
+            assert_eq!(
+                bits(&jb[c * rows..(c + 1) * rows]),
+                bits(&jac[c * m + row..c * m + row + rows])
+            );
+        }
+        let mut alone = vec![0.0; rows];
+        assert!(!obj.block(&params, b, &mut alone, None));
+        assert_eq!(bits(&alone), bits(&rb));
+        row += rows;
+    }
+    assert_eq!(row, m);
+    let lm = LevenbergMarquardt::nielsen_v1();
+    let mut whole = params.clone();
+    let a = lm.minimize(&obj, &mut whole).unwrap();
+    let mut blocks = params.clone();
+    let b = lm.minimize_blocks(&obj, &mut blocks).unwrap();
+    assert!(b.final_cost < b.initial_cost);
+    assert!(
+        (a.final_cost - b.final_cost).abs() <= 1e-9 * a.final_cost,
+        "{} against {}",
+        a.final_cost,
+        b.final_cost
+    );
+    for (x, y) in whole.iter().zip(&blocks) {
+        assert!((x - y).abs() < 1e-6, "{whole:?} against {blocks:?}");
+    }
 }

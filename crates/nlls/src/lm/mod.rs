@@ -32,6 +32,7 @@ use crate::problem::check_dimensions;
 use crate::stats::statistics_from_jacobian;
 use crate::{LeastSquaresProblem, NllsError};
 
+mod blocked;
 mod options;
 #[cfg(test)]
 mod tests;
@@ -146,6 +147,17 @@ impl LevenbergMarquardt {
             tolerances: Tolerances::NIELSEN_V1,
             ..Self::default()
         }
+    }
+
+    /// How λ is chosen.
+    ///
+    /// # Examples
+    /// ```
+    /// use nlls::{LevenbergMarquardt, Method};
+    /// assert_eq!(LevenbergMarquardt::nielsen_v1().method(), Method::Nielsen);
+    /// ```
+    pub fn method(&self) -> Method {
+        self.method
     }
 
     /// How λ is chosen ([`Method::TrustRegion`] by default).
@@ -354,7 +366,7 @@ impl LevenbergMarquardt {
             cost_history,
         };
         let termination = match self.method {
-            Method::Nielsen => self.nielsen(problem, ws, &mut run, parallel),
+            Method::Nielsen => self.nielsen(&mut Whole(problem), ws, &mut run, parallel),
             Method::TrustRegion => crate::trust::run(self, problem, ws, &mut run, parallel),
         };
         let Run {
@@ -396,16 +408,13 @@ impl LevenbergMarquardt {
 
     /// Nielsen's damping update (the iteration of versions before the trust region:
     /// [`LevenbergMarquardt::nielsen_v1`]).
-    fn nielsen<P>(
+    fn nielsen(
         &self,
-        problem: &P,
+        rows: &mut impl Rows,
         ws: &mut Workspace,
         run: &mut Run,
         parallel: bool,
-    ) -> Termination
-    where
-        P: LeastSquaresProblem + Sync + ?Sized,
-    {
+    ) -> Termination {
         let tol = self.tolerances;
         let mut cost = run.cost;
         let mut nfev = run.nfev;
@@ -450,14 +459,13 @@ impl LevenbergMarquardt {
                 } else {
                     fd_kind
                 };
-                let (evaluations, fd) = ws.evaluate_jacobian(problem, kind, parallel, floor);
+                let (evaluations, fd) = rows.factor(ws, kind, parallel, floor);
                 by_fd = fd;
                 nfev += evaluations;
                 run.fd_evaluations += evaluations;
                 may_retry = by_fd && !retry_jacobian;
                 retry_jacobian = false;
                 njev += 1;
-                ws.factor_jacobian();
                 let r_norm = (2.0 * cost).sqrt();
                 let mut scaled_gradient = 0.0f64;
                 for (g, &c) in ws.g.iter().zip(&ws.col_norm) {
@@ -513,13 +521,8 @@ impl LevenbergMarquardt {
                 for ((xn, &x), &h) in ws.x_new.iter_mut().zip(&ws.x).zip(&ws.h) {
                     *xn = x + h;
                 }
-                problem.residuals(&ws.x_new, &mut ws.r_new);
+                let cost_new = rows.trial_cost(ws);
                 nfev += 1;
-                let cost_new = if ws.r_new.iter().all(|v| v.is_finite()) {
-                    half_squared_norm(&ws.r_new)
-                } else {
-                    f64::NAN
-                };
                 let mut small = false;
                 if cost_new.is_finite() {
                     let predicted = ws.predicted_reduction(lambda);
@@ -528,7 +531,7 @@ impl LevenbergMarquardt {
                     if actual > 0.0 && predicted > 0.0 {
                         let rho = actual / predicted;
                         std::mem::swap(&mut ws.x, &mut ws.x_new);
-                        std::mem::swap(&mut ws.r, &mut ws.r_new);
+                        rows.accept(ws);
                         cost = cost_new;
                         lambda *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
                         // Keep λ positive: λ = 0 with a rank-deficient J is singular.
@@ -594,6 +597,61 @@ impl LevenbergMarquardt {
         run.damping = lambda;
         run.cost_history = cost_history;
         termination
+    }
+}
+
+/// Where the Nielsen iteration gets its residuals and its factored Jacobian: a whole
+/// problem ([`Whole`]: the `m × n` Jacobian and the residual vectors in the workspace) or
+/// one by row blocks (`blocked::Blocks`: nothing of size `m` kept).
+pub(super) trait Rows {
+    /// The Jacobian at `ws.x` (of kind `kind` when by finite differences, steps at least
+    /// `floor`), factored: `ws.col_norm`, `ws.rfac` and `ws.g`. Returns the residual
+    /// evaluations made and whether finite differences were used.
+    fn factor(
+        &mut self,
+        ws: &mut Workspace,
+        kind: FiniteDifference,
+        parallel: bool,
+        floor: f64,
+    ) -> (usize, bool);
+
+    /// The cost `½‖r‖²` at `ws.x_new`, NaN when a residual is not finite.
+    fn trial_cost(&mut self, ws: &mut Workspace) -> f64;
+
+    /// The trial point was accepted (`ws.x` now holds it).
+    fn accept(&mut self, ws: &mut Workspace);
+}
+
+/// A [`LeastSquaresProblem`] as a whole: its Jacobian and residuals live in the workspace.
+pub(super) struct Whole<'p, P: ?Sized>(pub(super) &'p P);
+
+impl<P> Rows for Whole<'_, P>
+where
+    P: LeastSquaresProblem + Sync + ?Sized,
+{
+    fn factor(
+        &mut self,
+        ws: &mut Workspace,
+        kind: FiniteDifference,
+        parallel: bool,
+        floor: f64,
+    ) -> (usize, bool) {
+        let done = ws.evaluate_jacobian(self.0, kind, parallel, floor);
+        ws.factor_jacobian();
+        done
+    }
+
+    fn trial_cost(&mut self, ws: &mut Workspace) -> f64 {
+        self.0.residuals(&ws.x_new, &mut ws.r_new);
+        if ws.r_new.iter().all(|v| v.is_finite()) {
+            half_squared_norm(&ws.r_new)
+        } else {
+            f64::NAN
+        }
+    }
+
+    fn accept(&mut self, ws: &mut Workspace) {
+        std::mem::swap(&mut ws.r, &mut ws.r_new);
     }
 }
 

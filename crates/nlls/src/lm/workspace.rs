@@ -90,6 +90,15 @@ impl Workspace {
         }
     }
 
+    /// Buffers for a problem of `num_residuals` rows given by row blocks: nothing of the
+    /// rows' size (no residual vectors, no Jacobian, no finite-difference scratch).
+    pub(super) fn for_blocks(num_residuals: usize, num_params: usize) -> Self {
+        let mut ws = Workspace::new(0, num_params);
+        ws.m = num_residuals;
+        ws.k = num_residuals.min(num_params);
+        ws
+    }
+
     /// The Jacobian at `x` into `jac`: analytic when the problem provides a finite one,
     /// otherwise by finite differences around `(x, r)`. Returns the residual evaluations
     /// made and whether finite differences were used.
@@ -128,7 +137,7 @@ impl Workspace {
 
     /// [`Self::factor_jacobian`] by `blocks` row blocks, or whole.
     pub(super) fn factor_jacobian_by(&mut self, blocks: Option<usize>) {
-        let (m, n, k) = (self.m, self.n, self.k);
+        let (m, n) = (self.m, self.n);
         for (c, col) in self.col_norm.iter_mut().zip(self.jac.chunks_exact(m)) {
             *c = linalg::dot(col, col).sqrt();
         }
@@ -148,6 +157,12 @@ impl Workspace {
                 self.rfac.copy_from_slice(self.triangle.finish());
             }
         }
+        self.gradient_from_triangle();
+    }
+
+    /// The gradient `g = Jᵀr = Rᵀ(Qᵀr)` from the triangle in `rfac`.
+    pub(super) fn gradient_from_triangle(&mut self) {
+        let (n, k) = (self.n, self.k);
         let w = n + 1;
         for (j, g) in self.g.iter_mut().enumerate() {
             let rows = (j + 1).min(k);
