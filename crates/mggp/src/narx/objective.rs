@@ -400,6 +400,12 @@ impl<'a> HorizonObjective<'a> {
         }
     }
 
+    /// Number of parameters (the free models' biases and weights): what both solver traits
+    /// the objective implements call `num_params`, without the need to name one.
+    pub fn num_params(&self) -> usize {
+        self.recursion.num_params
+    }
+
     /// Number of starts `N_s`.
     pub fn num_starts(&self) -> usize {
         self.starts.len()

@@ -153,7 +153,7 @@ fn the_objective_by_row_blocks_is_its_residuals_and_jacobian() {
     };
     let obj = HorizonObjective::new(&spec, &runs, 0, &start, &config).unwrap();
     let params = start.parameters();
-    let (m, n) = (obj.num_residuals(), LeastSquaresProblem::num_params(&obj));
+    let (m, n) = (obj.num_residuals(), obj.num_params());
     let mut r = vec![0.0; m];
     obj.residuals(&params, &mut r);
     let mut jac = vec![0.0; m * n];
