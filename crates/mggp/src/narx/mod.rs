@@ -85,7 +85,8 @@ pub use metrics::{
     Metrics, MetricsSummary, fit_percent, mse, normalized_mse, r_squared, theil_inequality,
 };
 pub use objective::{
-    HorizonConfig, HorizonObjective, JacobianMode, RefineReport, refine, refine_joint,
+    HorizonConfig, HorizonObjective, JacobianMode, RefineReport, STREAMED_RESIDUALS, refine,
+    refine_joint,
 };
 pub use predict::{
     DEFAULT_BLOCK_LEN, DEFAULT_DIVERGENCE_FACTOR, DivergenceBounds, HorizonPrediction,

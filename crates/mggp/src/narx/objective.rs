@@ -666,7 +666,7 @@ impl HorizonObjective<'_> {
 
 /// The objective by row blocks, one start segment per block: what
 /// [`LevenbergMarquardt::minimize_blocks`] solves without holding the Jacobian
-/// ([`refine_joint`] uses it above [`STREAMED_JACOBIAN_BYTES`]). The blocks in order are the
+/// ([`refine_joint`] uses it above [`STREAMED_RESIDUALS`]). The blocks in order are the
 /// residuals of [`LeastSquaresProblem::residuals`], bit for bit, and their Jacobian rows
 /// those of [`HorizonObjective::exact_jacobian`].
 impl RowBlockProblem for HorizonObjective<'_> {
@@ -728,13 +728,15 @@ thread_local! {
     static WORKER: std::cell::RefCell<Worker> = std::cell::RefCell::default();
 }
 
-/// Jacobians larger than this (`num_residuals · num_params · 8` bytes) are never stored:
-/// [`refine_joint`] solves them by row blocks ([`LevenbergMarquardt::minimize_blocks`],
-/// with the Nielsen iteration, the pipeline's; Moré's trust region keeps the whole one),
-/// in the memory of a few start segments. Below, the whole Jacobian (the crane data sets'
-/// sizes: 480,000 rows of a few dozen parameters) keeps the faster solve of
-/// [`LevenbergMarquardt::minimize`], bit for bit as before.
-pub const STREAMED_JACOBIAN_BYTES: usize = 256 << 20;
+/// Objectives with more residuals than this never store their Jacobian: [`refine_joint`]
+/// solves them by row blocks ([`LevenbergMarquardt::minimize_blocks`], with the Nielsen
+/// iteration, the pipeline's; Moré's trust region keeps the whole one), in the memory of a
+/// few start segments (a record of 10⁵ samples at `P = 20` has 2·10⁶ residuals, whose
+/// Jacobian of 7 parameters would take 112 MB per solve in flight). Up to it — every crane
+/// data set of the paper's size, up to a coupled pair's joint polish of 960,000 residuals —
+/// the whole Jacobian keeps the solve of [`LevenbergMarquardt::minimize`], bit for bit as
+/// before.
+pub const STREAMED_RESIDUALS: usize = 1 << 20;
 
 /// What [`refine`] did.
 #[derive(Clone, Debug)]
@@ -825,18 +827,14 @@ pub fn refine_joint(
         ));
     }
     let mut params = start.clone();
-    let jacobian_bytes = (objective.num_residuals() as u128)
-        * (LeastSquaresProblem::num_params(objective) as u128)
-        * std::mem::size_of::<f64>() as u128;
     // Moré's trust region needs the Jacobian's columns: it always gets the whole one.
-    let report = if jacobian_bytes > STREAMED_JACOBIAN_BYTES as u128
-        && lm.method() == nlls::Method::Nielsen
-    {
-        lm.minimize_blocks(objective, &mut params)
-    } else {
-        lm.minimize(objective, &mut params)
-    }
-    .map_err(|e| NarxError::Solver(e.to_string()))?;
+    let report =
+        if objective.num_residuals() > STREAMED_RESIDUALS && lm.method() == nlls::Method::Nielsen {
+            lm.minimize_blocks(objective, &mut params)
+        } else {
+            lm.minimize(objective, &mut params)
+        }
+        .map_err(|e| NarxError::Solver(e.to_string()))?;
     let mut final_cost = objective.cost(&params);
     if final_cost.is_nan() || final_cost > initial_cost {
         params = start;
