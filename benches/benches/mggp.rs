@@ -1,7 +1,9 @@
 //! Benchmark of `mggp`: one generation of the GP engine — 200 offspring made by tournament
 //! and variation, their genes evaluated through the gene cache, least squares and fitness
 //! for each, and NSGA-II environmental selection — on 12 000 rows and 14 terminals (the
-//! size of the paper's simulation terminal set), with `+ − × aq`.
+//! size of the paper's simulation terminal set), with `+ − × aq`; and the same generation
+//! with no gene columns kept (`_blocks`: genes evaluated block by block, as on a record
+//! beyond `MggpConfig::gene_column_budget`).
 //!
 //! Also least squares alone at the paper's size (24 000 rows, 8 genes), per row, in wall-clock
 //! time and in on-CPU time at every level of `linalg`'s kernels.
@@ -88,6 +90,24 @@ fn bench(c: &mut Criterion) {
     group.bench_function("generation_200_offspring_12000_rows_14_terminals", |b| {
         b.iter(|| black_box(engine.step()))
     });
+    // The same run with no gene columns kept (what a record beyond
+    // `gene_column_budget` gets): every new individual's genes evaluated block by block,
+    // each generation. The fronts are the same bits; the difference is the time the cache
+    // saves.
+    let blocked_config = MggpConfig {
+        gene_column_budget: 0,
+        ..config.config().clone()
+    }
+    .validate()
+    .expect("valid");
+    let mut blocked = Engine::new(&blocked_config, &ps, data, &OneStepMse).expect("valid inputs");
+    for _ in 0..5 {
+        blocked.step();
+    }
+    group.bench_function(
+        "generation_200_offspring_12000_rows_14_terminals_blocks",
+        |b| b.iter(|| black_box(blocked.step())),
+    );
     group.finish();
 
     // Least squares alone, at the paper's size: 24 000 rows (12 runs of 2000 samples), 8
