@@ -414,7 +414,7 @@ fn dot4(p: &[f64], x: [&[f64]; 4]) -> [f64; 4] {
     out
 }
 /// `Σ aᵢbᵢ` with eight independent partial sums (vectorisable, fixed order).
-pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     let mut s = [0.0f64; 8];
     let ca = a.chunks_exact(8);
     let cb = b.chunks_exact(8);
@@ -433,7 +433,7 @@ pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// `y ← y + a·x`.
-pub(super) fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
+pub(crate) fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
     for (v, u) in y.iter_mut().zip(x) {
         *v += a * u;
     }

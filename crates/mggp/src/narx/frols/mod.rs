@@ -134,7 +134,8 @@ use super::objective::{HorizonConfig, HorizonObjective, RefineReport, refine, re
 use super::predict::Predictor;
 use super::spec::{Coupling, NarxSpec};
 use crate::model::Model;
-use candidates::{CandidateSet, axpy, dot};
+use candidates::CandidateSet;
+pub(crate) use candidates::{axpy, dot};
 use select::select;
 use simulation::select_by_simulation;
 

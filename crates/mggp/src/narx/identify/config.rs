@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::choice::SelectionRule;
 use super::weighting::{RunWeighting, run_weights};
 #[cfg(doc)]
-use super::{Identification, linear_individuals, model_individuals};
+use super::{Identification, linear_individuals, model_individuals, select_genes};
 use crate::config::MggpConfig;
 use crate::narx::data::NarxRun;
 use crate::narx::error::NarxError;
@@ -90,6 +90,79 @@ pub enum InitialModels {
     /// linear floor. The default, as it costs one or two slots of the population.
     #[default]
     Linear,
+}
+
+/// Where the genes of the gene pool come from ([`GenePool::source`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PoolSource {
+    /// The genes of the evolution's final front.
+    FinalFront,
+    /// The genes of the front of every generation (the initial population's too): genes the
+    /// evolution found and later lost stay in the pool.
+    #[default]
+    EveryFront,
+}
+
+/// Gene selection by orthogonal least squares over the evolved gene pool
+/// ([`IdentifyConfig::gene_pool`], [`select_genes`]): after the evolution, the distinct genes
+/// of its fronts are pooled, at most [`GenePool::max_genes`] of them chosen by forward
+/// orthogonal least squares on the error reduction ratio of the one-step fit, and the
+/// models of that selection path polished like the front's members; each joins the front,
+/// with origin [`Origin::Evolved`](super::Origin::Evolved) (all its genes come from the
+/// evolution), unless a member at most as complex is at least as accurate.
+///
+/// # Examples
+/// ```
+/// use mggp::narx::identify::{GenePool, IdentifyConfig, PoolSource};
+/// let config: IdentifyConfig =
+///     serde_json::from_str(r#"{"gene_pool": {"source": "final_front"}}"#).unwrap();
+/// let pool = config.gene_pool.as_ref().unwrap();
+/// assert_eq!(pool.source, PoolSource::FinalFront);
+/// assert_eq!(pool.max_genes_of(&config), config.mggp.max_genes);
+/// assert!(config.validate().is_ok());
+/// ```
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GenePool {
+    /// Genes of a selected model at most; 0 (the default) for `mggp.max_genes`, the
+    /// evolution's own limit.
+    pub max_genes: usize,
+    /// Distinct genes in the pool at most (default [`GenePool::DEFAULT_MAX_POOL`]): those of
+    /// the lowest error of a front individual that held them, then the smaller. The pool's
+    /// one-step columns are held in memory, `8·rows` bytes per gene (190 MB for 1,000 genes
+    /// over 24,000 rows).
+    pub max_pool: usize,
+    /// Which fronts the genes come from.
+    pub source: PoolSource,
+    /// Whether every prefix of the selection path (the first 1, 2, … genes chosen) is a
+    /// candidate, each polished (default), or only the whole path.
+    pub prefixes: bool,
+}
+
+impl GenePool {
+    /// The default [`GenePool::max_pool`].
+    pub const DEFAULT_MAX_POOL: usize = 1000;
+
+    /// The genes of a selected model at most under `config`.
+    pub fn max_genes_of(&self, config: &IdentifyConfig) -> usize {
+        if self.max_genes == 0 {
+            config.mggp.max_genes
+        } else {
+            self.max_genes
+        }
+    }
+}
+
+impl Default for GenePool {
+    fn default() -> Self {
+        GenePool {
+            max_genes: 0,
+            max_pool: GenePool::DEFAULT_MAX_POOL,
+            source: PoolSource::default(),
+            prefixes: true,
+        }
+    }
 }
 
 /// Settings of an identification: one home for each value (the RNG seed is
@@ -176,6 +249,11 @@ pub struct IdentifyConfig {
     /// gene-limited individual cannot hold, the evolved genes what no monomial expresses
     /// (saturations, quotients). Default 0; each costs one more polish.
     pub frols_hybrids: usize,
+    /// When set, gene selection by orthogonal least squares over the evolved gene pool
+    /// ([`GenePool`]): models made of the most useful genes the evolution found, whichever
+    /// individuals held them, join the front after the polish. Default `None` (not measured
+    /// to pay: `docs/bench-records/2026-12-24-gene-pool-selection.md`).
+    pub gene_pool: Option<GenePool>,
     /// How the runs' errors are weighed, per output: entry `j` for output `j`, the last entry
     /// for the outputs beyond; empty means [`RunWeighting::Pooled`] for all.
     pub run_weighting: Vec<RunWeighting>,
@@ -207,6 +285,7 @@ impl Default for IdentifyConfig {
             initial_models: InitialModels::default(),
             frols_candidate: None,
             frols_hybrids: 0,
+            gene_pool: None,
             run_weighting: Vec::new(),
             free_run_skip: 0,
         }
@@ -244,6 +323,22 @@ impl IdentifyConfig {
                 expected: "0 unless `frols_candidate` is set (a hybrid fuses the FROLS model \
                            with evolved genes)",
             });
+        }
+        if let Some(pool) = &self.gene_pool {
+            if pool.max_pool == 0 {
+                return Err(NarxError::InvalidConfig {
+                    name: "gene_pool.max_pool",
+                    value: pool.max_pool.to_string(),
+                    expected: "at least 1 gene",
+                });
+            }
+            if pool.max_genes > crate::config::MAX_GENES {
+                return Err(NarxError::InvalidConfig {
+                    name: "gene_pool.max_genes",
+                    value: pool.max_genes.to_string(),
+                    expected: "at most 1024 (0 for `mggp.max_genes`)",
+                });
+            }
         }
         self.filter.validate()
     }

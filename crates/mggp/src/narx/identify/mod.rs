@@ -53,6 +53,7 @@
 mod choice;
 mod config;
 mod linear;
+mod pool;
 mod scoring;
 mod seeds;
 mod steps;
@@ -70,6 +71,7 @@ pub use choice::{
 };
 pub use config::*;
 pub use linear::{linear_individuals, linear_model};
+pub use pool::{GeneSelection, select_genes};
 pub use scoring::*;
 pub use seeds::{model_individuals, packed_genes};
 pub use system::{IdentifiedSystem, identify_system};
@@ -195,6 +197,20 @@ pub struct Timings {
     /// Wall time per phase of the evolution (one-step least squares, fitness, selection,
     /// variation).
     pub phases: PhaseTimes,
+    /// The gene pool step ([`IdentifyConfig::gene_pool`]; zeros without it).
+    pub gene_pool: GenePoolTimings,
+}
+
+/// What the gene pool step ([`IdentifyConfig::gene_pool`]) did and cost.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct GenePoolTimings {
+    /// Distinct genes met on the fronts (before [`GenePool::max_pool`] caps the pool).
+    pub genes: usize,
+    /// Models of the selection path that joined the front.
+    pub members: usize,
+    /// Wall time of the selection, the polish of its models and their scores (part of
+    /// [`Timings::polish`]).
+    pub time: Duration,
 }
 
 /// The result of an [`Identification`].
@@ -384,6 +400,13 @@ impl<'a> Identification<'a> {
         let polish = polisher(spec, train, output, config, &train_weights, &partners);
         let mut front =
             steps::polish_front(&evolved.result, &polish, &judge, config.polish_members);
+        let t_pool = Instant::now();
+        let pool_members = steps::add_pool(&setting, &evolved.pool, &polish, &judge, &mut front);
+        let gene_pool = GenePoolTimings {
+            genes: evolved.pool.len(),
+            members: pool_members,
+            time: t_pool.elapsed(),
+        };
         let frols_path = match &config.frols_candidate {
             Some(frols) => steps::add_frols(&setting, frols, &polish, &judge, &mut front)?,
             None => Vec::new(),
@@ -407,6 +430,7 @@ impl<'a> Identification<'a> {
                 reused: evolved.reused,
                 refined: report.refined,
                 phases: evolved.result.times,
+                gene_pool,
             },
             divergence_bounds,
             frols_path,

@@ -9,11 +9,12 @@ use gp_core::Tree;
 use rayon::prelude::*;
 
 use super::choice::{SelectionRule, choose};
-use super::config::{ConstantTuning, InitialModels};
+use super::config::{ConstantTuning, InitialModels, PoolSource};
 use super::linear::linear_individuals;
+use super::pool::{GenePoolCollector, pool_models};
 use super::scoring::Scoring;
 use super::{FrontMember, Origin, Progress, ProgressFn, Setting, hybrid_model, probe};
-use crate::engine::{Control, Dataset, GenerationStats, MggpResult};
+use crate::engine::{Control, Dataset, Engine, GenerationStats, MggpResult};
 use crate::model::Model;
 use crate::narx::data::NarxRun;
 use crate::narx::error::NarxError;
@@ -25,6 +26,9 @@ use crate::narx::predict::{DivergenceBounds, StartSelection};
 /// What the evolution leaves: the final front and what it cost.
 pub(super) struct Evolved {
     pub(super) result: MggpResult,
+    /// With [`IdentifyConfig::gene_pool`](super::IdentifyConfig::gene_pool): the genes of the
+    /// fronts it names ([`GenePoolCollector`]); empty otherwise.
+    pub(super) pool: GenePoolCollector,
     pub(super) time: Duration,
     /// Offspring that reused a parent's or sibling's evaluation.
     pub(super) reused: usize,
@@ -100,23 +104,47 @@ pub(super) fn evolve(
         InitialModels::Linear => linear_individuals(s.spec, s.output, config.mggp.max_genes)?,
     };
     seeds.extend(extra.into_iter().filter(|g| !g.is_empty()));
-    let result = crate::engine::run_seeded(
-        &checked,
-        &ps,
-        Dataset {
-            columns: &columns,
-            target: s.regressors.target(),
-        },
-        &fitness,
-        Control {
-            cancel: None,
-            observer: Some(&mut observer),
-        },
-        &seeds,
-    )?;
+    let data = Dataset {
+        columns: &columns,
+        target: s.regressors.target(),
+    };
+    let mut pool = GenePoolCollector::default();
+    let result = match config.gene_pool.as_ref().map(|p| p.source) {
+        // `run_seeded`'s loop, one generation at a time, to see every generation's front.
+        Some(PoolSource::EveryFront) => {
+            let mut engine = Engine::with_seeds(&checked, &ps, data, &fitness, &seeds)?;
+            let stopped_early = loop {
+                let stop = engine.observe(|st| observer(st)).is_break();
+                pool.add_front(&engine.front());
+                if stop || engine.generation() == generations {
+                    break engine.generation() < generations;
+                }
+                engine.step();
+            };
+            engine.into_result(stopped_early)
+        }
+        source => {
+            let result = crate::engine::run_seeded(
+                &checked,
+                &ps,
+                data,
+                &fitness,
+                Control {
+                    cancel: None,
+                    observer: Some(&mut observer),
+                },
+                &seeds,
+            )?;
+            if source == Some(PoolSource::FinalFront) {
+                pool.add_front(&result.front);
+            }
+            result
+        }
+    };
     let time = t0.elapsed();
     Ok(Evolved {
         result,
+        pool,
         time,
         reused,
         report: fitness.report(),
@@ -223,6 +251,44 @@ pub(super) fn polish_front(
             judge.member(model, horizon_mse, Origin::Evolved)
         })
         .collect()
+}
+
+/// Step 2b ([`IdentifyConfig::gene_pool`](super::IdentifyConfig::gene_pool)): the models of
+/// the selection path over the evolved gene pool ([`pool_models`]), polished like the front,
+/// join it (origin evolved) unless a member at most as complex is at least as accurate.
+/// Returns how many joined.
+pub(super) fn add_pool(
+    s: &Setting<'_>,
+    pool: &GenePoolCollector,
+    polish: &HorizonFitness<'_>,
+    judge: &Judge<'_>,
+    front: &mut Vec<FrontMember>,
+) -> usize {
+    let Some(settings) = &s.config.gene_pool else {
+        return 0;
+    };
+    let genes = pool.pool(settings.max_pool);
+    let columns = s.regressors.column_refs();
+    let models = pool_models(
+        &genes,
+        &columns,
+        s.regressors.target(),
+        settings.max_genes_of(s.config),
+        settings.prefixes,
+    );
+    let scored: Vec<(f64, Model)> = models.par_iter().map(|m| polish.score(m, 0.0)).collect();
+    let mut joined = 0;
+    for (horizon_mse, model) in scored {
+        let complexity = model.complexity();
+        let dominated = front
+            .iter()
+            .any(|m| m.complexity <= complexity && m.horizon_mse <= horizon_mse);
+        if horizon_mse.is_finite() && !dominated {
+            front.push(judge.member(model, horizon_mse, Origin::Evolved));
+            joined += 1;
+        }
+    }
+    joined
 }
 
 /// Step 3: the classical identifier's model and its hybrids with the most accurate evolved

@@ -85,3 +85,109 @@ fn validation_runs_are_scored_with_the_training_bounds() {
         assert_eq!(got.to_bits(), theil.to_bits(), "{got} vs {theil}");
     }
 }
+
+/// The gene pool leaves the evolution as it was: every member of the front without the
+/// pool is in the front with it (same genes, same weights to the bit); the pool's members
+/// are evolved, at most `max_genes` genes, drawn from the fronts' genes; and the result is
+/// the same on a second run.
+#[test]
+fn gene_pool_adds_members_and_changes_nothing_else() {
+    let spec = NarxSpec::new(
+        vec![Channel::new("u", [1, 2])],
+        vec![Channel::new("y", [1, 2])],
+        vec![],
+        Coupling::Uncoupled,
+    )
+    .unwrap();
+    let run = |phase: usize| {
+        let u: Vec<f64> = (0..150)
+            .map(|k| ((((k + phase) * 37 % 17) as f64) - 8.0) / 8.0)
+            .collect();
+        let mut y = vec![0.0; 150];
+        for k in 2..150 {
+            y[k] = 0.5 * y[k - 1] - 0.2 * y[k - 2]
+                + 0.4 * u[k - 1] * u[k - 2]
+                + 0.3 * u[k - 1] * y[k - 1];
+        }
+        NarxRun {
+            name: format!("run{phase}"),
+            inputs: vec![u],
+            outputs: vec![y],
+            constants: vec![],
+        }
+    };
+    let train = [run(0), run(5)];
+    let mut base = IdentifyConfig::default();
+    base.mggp.population_size = 24;
+    base.mggp.generations = 4;
+    base.mggp.max_genes = 3;
+    base.horizon.horizon = 5;
+    let without = Identification::new(&spec, &train, 0, &base).run().unwrap();
+    for source in [PoolSource::EveryFront, PoolSource::FinalFront] {
+        let config = IdentifyConfig {
+            gene_pool: Some(GenePool {
+                source,
+                ..GenePool::default()
+            }),
+            ..base.clone()
+        };
+        let with = Identification::new(&spec, &train, 0, &config)
+            .run()
+            .unwrap();
+        let bits = |m: &Model| {
+            m.parameters()
+                .iter()
+                .map(|p| p.to_bits())
+                .collect::<Vec<_>>()
+        };
+        for a in &without.front {
+            assert!(
+                with.front
+                    .iter()
+                    .any(|b| b.model.genes() == a.model.genes() && bits(&b.model) == bits(&a.model)),
+                "{source:?}: a member without the pool is missing"
+            );
+        }
+        assert!(with.timings.gene_pool.genes > 0);
+        assert_eq!(
+            with.front.len(),
+            without.front.len() + with.timings.gene_pool.members
+        );
+        for m in &with.front {
+            assert_eq!(m.origin, Origin::Evolved);
+            assert!(m.model.genes().len() <= 3);
+        }
+        let again = Identification::new(&spec, &train, 0, &config)
+            .run()
+            .unwrap();
+        assert_eq!(again.front.len(), with.front.len());
+        for (a, b) in again.front.iter().zip(&with.front) {
+            assert_eq!(a.model.genes(), b.model.genes());
+            assert_eq!(bits(&a.model), bits(&b.model));
+        }
+        assert_eq!(again.chosen, with.chosen);
+    }
+}
+
+#[test]
+fn gene_pool_settings_are_checked() {
+    let mut config = IdentifyConfig {
+        gene_pool: Some(GenePool {
+            max_pool: 0,
+            ..GenePool::default()
+        }),
+        ..IdentifyConfig::default()
+    };
+    assert!(config.validate().is_err());
+    config.gene_pool = Some(GenePool {
+        max_genes: 2000,
+        ..GenePool::default()
+    });
+    assert!(config.validate().is_err());
+    config.gene_pool = Some(GenePool::default());
+    assert!(config.validate().is_ok());
+    let json = serde_json::to_string(&config).unwrap();
+    let back: IdentifyConfig = serde_json::from_str(&json).unwrap();
+    assert_eq!(back, config);
+    assert!(serde_json::from_str::<GenePool>(r#"{"max_pol": 3}"#).is_err());
+}
