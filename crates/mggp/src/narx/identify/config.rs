@@ -100,8 +100,31 @@ pub enum PoolSource {
     FinalFront,
     /// The genes of the front of every generation (the initial population's too): genes the
     /// evolution found and later lost stay in the pool.
-    #[default]
     EveryFront,
+    /// The genes of every candidate the evolution scored, each with the lowest error of a
+    /// candidate that held it: the whole search, not only what survived selection.
+    #[default]
+    Candidates,
+}
+
+/// How the gene pool's selection path picks its next gene ([`GenePool::score`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PoolScore {
+    /// The error reduction ratio of the one-step fit ([`select_genes`]): one dot product per
+    /// gene and step.
+    #[default]
+    Err,
+    /// The evolution's objective (its starts) of the model the gene would make with those
+    /// chosen so far, at their one-step least-squares weights: one objective evaluation per
+    /// gene and step, like the evolution's screening of a candidate.
+    Objective,
+    /// Not a path: from the genes of the most accurate evolved member (lowest polished
+    /// objective, at most `max_genes` genes), each pass makes the one exchange of a gene for a
+    /// pool gene (or, below `max_genes`, the one addition) that lowers the evolution's
+    /// objective at one-step least-squares weights the most, for at most
+    /// [`GenePool::passes`] passes; one objective evaluation per gene, position and pass.
+    Exchange,
 }
 
 /// Gene selection by orthogonal least squares over the evolved gene pool
@@ -135,6 +158,10 @@ pub struct GenePool {
     pub max_pool: usize,
     /// Which fronts the genes come from.
     pub source: PoolSource,
+    /// How the path picks its next gene.
+    pub score: PoolScore,
+    /// Passes of [`PoolScore::Exchange`] at most (default 8).
+    pub passes: usize,
     /// Whether every prefix of the selection path (the first 1, 2, … genes chosen) is a
     /// candidate, each polished (default), or only the whole path.
     pub prefixes: bool,
@@ -160,6 +187,8 @@ impl Default for GenePool {
             max_genes: 0,
             max_pool: GenePool::DEFAULT_MAX_POOL,
             source: PoolSource::default(),
+            score: PoolScore::default(),
+            passes: 8,
             prefixes: true,
         }
     }

@@ -23,11 +23,13 @@
 //! [`IdentifyConfig::gene_pool`]: super::IdentifyConfig::gene_pool
 
 use std::collections::HashMap;
+use std::sync::Mutex;
 
-use gp_core::Tree;
+use gp_core::{Symbol, Tree};
 use rayon::prelude::*;
 
 use crate::engine::FrontModel;
+use crate::fitness::{Candidate, Evaluation, Fitness};
 use crate::model::Model;
 use crate::narx::frols::{DEPENDENCE_RTOL, EXACT_FIT_RTOL, axpy, dot};
 use crate::weights::least_squares;
@@ -185,10 +187,174 @@ pub fn select_genes(columns: &[&[f64]], target: &[f64], max_genes: usize) -> Gen
     selection
 }
 
-/// The models of the selection path over `pool`: the genes [`select_genes`] picks from the
-/// pool's columns on `columns` (a [`crate::narx::Regressors`]' column references) against
-/// `target`, at most `max_genes`; for each prefix of the path (every prefix with `prefixes`,
-/// else the whole path only) a model with the one-step least-squares bias and weights
+/// How [`pool_models`] picks the next gene of the path.
+#[derive(Clone, Copy)]
+pub(crate) enum PathScore<'s> {
+    /// The error reduction ratio of the one-step fit ([`select_genes`]).
+    Err,
+    /// The smallest score of the model the gene would make with those chosen so far, at
+    /// their one-step least-squares weights ([`select_by_score`]).
+    Model(&'s (dyn Fn(&Model) -> f64 + Sync)),
+    /// [`exchange_genes`] from these genes (appended to the pool where they are not in it),
+    /// this many passes, by this score.
+    Exchange(&'s [Tree], usize, &'s (dyn Fn(&Model) -> f64 + Sync)),
+}
+
+/// Forward selection of at most `max_genes` of `columns` by a score of the whole model: each
+/// step, every column not chosen yet is tried with the chosen ones, the bias and weights
+/// from one-step least squares ([`least_squares`]) on `target`, and the column whose model
+/// has the smallest `score` is taken (ties: the lower index); a column least squares drops
+/// (non-finite, constant, dependent on the chosen ones) is not tried. The path stops when no
+/// column gives a finite score below the current model's. Returns the chosen indices in the
+/// order chosen, with the score after each step. Columns are tried in parallel; every score
+/// is computed by one thread, so the path does not depend on the thread count.
+///
+/// With the horizon objective as the score this is the forward part of simulation-error
+/// selection (Piroddi & Spinelli 2003) over evolved genes instead of monomials.
+///
+/// # Panics
+/// If a column's length differs from `target`'s, or `genes` and `columns` differ in length.
+#[track_caller]
+pub(crate) fn select_by_score(
+    genes: &[Tree],
+    columns: &[&[f64]],
+    target: &[f64],
+    max_genes: usize,
+    score: &(dyn Fn(&Model) -> f64 + Sync),
+) -> (Vec<usize>, Vec<f64>) {
+    assert_eq!(
+        genes.len(),
+        columns.len(),
+        "select_by_score: one column per gene"
+    );
+    let mut chosen: Vec<usize> = Vec::new();
+    let mut scores: Vec<f64> = Vec::new();
+    let mut current = f64::INFINITY;
+    while chosen.len() < max_genes.min(columns.len()) {
+        let tried: Vec<f64> = (0..columns.len())
+            .into_par_iter()
+            .map(|j| {
+                if chosen.contains(&j) {
+                    return f64::INFINITY;
+                }
+                let mut cols: Vec<&[f64]> = chosen.iter().map(|&i| columns[i]).collect();
+                cols.push(columns[j]);
+                let fit = least_squares(&cols, target);
+                if fit.dropped.contains(&chosen.len()) {
+                    return f64::INFINITY;
+                }
+                let mut g: Vec<Tree> = chosen.iter().map(|&i| genes[i].clone()).collect();
+                g.push(genes[j].clone());
+                let s = score(&Model::new(g, fit.bias, fit.weights));
+                if s.is_nan() { f64::INFINITY } else { s }
+            })
+            .collect();
+        let mut best: Option<(usize, f64)> = None;
+        for (j, &s) in tried.iter().enumerate() {
+            if best.is_none_or(|(_, b)| s < b) {
+                best = Some((j, s));
+            }
+        }
+        match best {
+            Some((j, s)) if s.is_finite() && s < current => {
+                chosen.push(j);
+                scores.push(s);
+                current = s;
+            }
+            _ => break,
+        }
+    }
+    (chosen, scores)
+}
+
+/// Gene exchange from `start` (indices into `genes` and `columns`): each pass tries every
+/// exchange of one gene of the current set for one of `columns` not in it, and while the set
+/// has fewer than `max_genes` genes every addition, each model with its one-step
+/// least-squares bias and weights on `target`; the move of smallest `score` is made (ties:
+/// the earlier position, then the lower index) if it is below the current set's. Stops after
+/// `passes` passes or when no move improves (a Fedorov-style exchange, with the model's score
+/// instead of a design criterion). Returns the final set and its score, never above the
+/// start's. A move whose new column least squares drops is not tried; moves are scored in
+/// parallel, each by one thread, so the result does not depend on the thread count.
+///
+/// # Panics
+/// If a column's length differs from `target`'s, or `genes` and `columns` differ in length.
+#[track_caller]
+pub(crate) fn exchange_genes(
+    start: &[usize],
+    genes: &[Tree],
+    columns: &[&[f64]],
+    target: &[f64],
+    max_genes: usize,
+    passes: usize,
+    score: &(dyn Fn(&Model) -> f64 + Sync),
+) -> (Vec<usize>, f64) {
+    assert_eq!(
+        genes.len(),
+        columns.len(),
+        "exchange_genes: one column per gene"
+    );
+    let model_score = |set: &[usize], fresh: Option<usize>| -> f64 {
+        let cols: Vec<&[f64]> = set.iter().map(|&i| columns[i]).collect();
+        let fit = least_squares(&cols, target);
+        if fresh.is_some_and(|p| fit.dropped.contains(&p)) {
+            return f64::INFINITY;
+        }
+        let g: Vec<Tree> = set.iter().map(|&i| genes[i].clone()).collect();
+        let s = score(&Model::new(g, fit.bias, fit.weights));
+        if s.is_nan() { f64::INFINITY } else { s }
+    };
+    let mut set = start.to_vec();
+    let mut current = model_score(&set, None);
+    for _ in 0..passes {
+        // (position, gene): position `set.len()` adds the gene.
+        let slots = if set.len() < max_genes {
+            set.len() + 1
+        } else {
+            set.len()
+        };
+        let moves: Vec<(usize, usize)> = (0..slots)
+            .flat_map(|p| (0..columns.len()).map(move |j| (p, j)))
+            .filter(|(_, j)| !set.contains(j))
+            .collect();
+        let scores: Vec<f64> = moves
+            .par_iter()
+            .map(|&(p, j)| {
+                let mut next = set.clone();
+                if p == next.len() {
+                    next.push(j);
+                } else {
+                    next[p] = j;
+                }
+                model_score(&next, Some(p))
+            })
+            .collect();
+        let mut best: Option<(usize, f64)> = None;
+        for (m, &s) in scores.iter().enumerate() {
+            if best.is_none_or(|(_, b)| s < b) {
+                best = Some((m, s));
+            }
+        }
+        match best {
+            Some((m, s)) if s < current => {
+                let (p, j) = moves[m];
+                if p == set.len() {
+                    set.push(j);
+                } else {
+                    set[p] = j;
+                }
+                current = s;
+            }
+            _ => break,
+        }
+    }
+    (set, current)
+}
+
+/// The models of the selection path over `pool`: the genes `path` picks from the pool's
+/// columns on `columns` (a [`crate::narx::Regressors`]' column references) against `target`,
+/// at most `max_genes`; for each prefix of the path (every prefix with `prefixes`, else the
+/// whole path only) a model with the one-step least-squares bias and weights
 /// ([`least_squares`]), by increasing number of genes. Empty when no gene can be chosen.
 pub(crate) fn pool_models(
     pool: &[Tree],
@@ -196,25 +362,106 @@ pub(crate) fn pool_models(
     target: &[f64],
     max_genes: usize,
     prefixes: bool,
+    path: PathScore<'_>,
 ) -> Vec<Model> {
+    let mut pool = pool.to_vec();
+    let mut start = Vec::new();
+    if let PathScore::Exchange(genes, _, _) = path {
+        for g in genes {
+            let i = match pool.iter().position(|p| p.same_as(g)) {
+                Some(i) => i,
+                None => {
+                    pool.push(g.clone());
+                    pool.len() - 1
+                }
+            };
+            if !start.contains(&i) {
+                start.push(i);
+            }
+        }
+    }
+    let pool = pool.as_slice();
     let values: Vec<Vec<f64>> = pool
         .par_iter()
         .map(|g| gp_core::evaluate(g, columns))
         .collect();
     let refs: Vec<&[f64]> = values.iter().map(Vec::as_slice).collect();
-    let selection = select_genes(&refs, target, max_genes);
-    let k = selection.chosen.len();
+    let (chosen, prefixes) = match path {
+        PathScore::Err => (select_genes(&refs, target, max_genes).chosen, prefixes),
+        PathScore::Model(score) => (
+            select_by_score(pool, &refs, target, max_genes, score).0,
+            prefixes,
+        ),
+        // The exchange's set is one model, not a path.
+        PathScore::Exchange(_, passes, score) => (
+            exchange_genes(&start, pool, &refs, target, max_genes, passes, score).0,
+            false,
+        ),
+    };
+    let k = chosen.len();
     let sizes = if prefixes { 1..=k } else { k..=k };
     sizes
         .filter(|&size| size > 0)
         .map(|size| {
-            let chosen = &selection.chosen[..size];
+            let chosen = &chosen[..size];
             let cols: Vec<&[f64]> = chosen.iter().map(|&j| refs[j]).collect();
             let fit = least_squares(&cols, target);
             let genes = chosen.iter().map(|&j| pool[j].clone()).collect();
             Model::new(genes, fit.bias, fit.weights)
         })
         .collect()
+}
+
+/// A [`Fitness`] that scores as `inner` does and shows the genes of every candidate, with
+/// its error, to a [`GenePoolCollector`] ([`PoolSource::Candidates`]): in the order of each
+/// batch, which the engine makes in slot order, so the pool does not depend on scheduling.
+///
+/// [`PoolSource::Candidates`]: super::PoolSource::Candidates
+pub(crate) struct PoolingFitness<'f, F> {
+    inner: &'f F,
+    collector: Mutex<GenePoolCollector>,
+}
+
+impl<'f, F: Fitness> PoolingFitness<'f, F> {
+    pub(crate) fn new(inner: &'f F) -> Self {
+        PoolingFitness {
+            inner,
+            collector: Mutex::new(GenePoolCollector::default()),
+        }
+    }
+
+    pub(crate) fn into_collector(self) -> GenePoolCollector {
+        self.collector
+            .into_inner()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+}
+
+impl<F: Fitness> Fitness for PoolingFitness<'_, F> {
+    fn evaluate(&self, candidate: &Candidate<'_>) -> Evaluation {
+        self.evaluate_batch(std::slice::from_ref(candidate))
+            .pop()
+            .expect("one evaluation per candidate")
+    }
+
+    fn evaluate_batch(&self, candidates: &[Candidate<'_>]) -> Vec<Evaluation> {
+        let evaluations = self.inner.evaluate_batch(candidates);
+        let mut collector = self
+            .collector
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        for (c, e) in candidates.iter().zip(&evaluations) {
+            let error = if e.error.is_finite() {
+                e.error
+            } else {
+                f64::INFINITY
+            };
+            for g in e.genes.as_deref().unwrap_or(c.genes) {
+                collector.add(g, error);
+            }
+        }
+        evaluations
+    }
 }
 
 /// The distinct genes of the models it is shown, each with the lowest error of a model that
@@ -261,7 +508,8 @@ impl GenePoolCollector {
     }
 
     /// At most `max_pool` genes, by the lowest error of a model that held them, then fewer
-    /// nodes, then the structural hash, then the order first met.
+    /// nodes, then the symbols in postfix order (a total order on distinct genes: the pool
+    /// does not depend on the order the genes were met in).
     pub(crate) fn pool(&self, max_pool: usize) -> Vec<Tree> {
         let mut order: Vec<usize> = (0..self.genes.len()).collect();
         order.sort_by(|&a, &b| {
@@ -269,7 +517,11 @@ impl GenePoolCollector {
             let (gb, eb) = &self.genes[b];
             ea.total_cmp(eb)
                 .then(ga.len().cmp(&gb.len()))
-                .then(ga.structural_hash().cmp(&gb.structural_hash()))
+                .then_with(|| {
+                    ga.symbols()
+                        .map(symbol_key)
+                        .cmp(gb.symbols().map(symbol_key))
+                })
                 .then(a.cmp(&b))
         });
         order
@@ -280,6 +532,22 @@ impl GenePoolCollector {
     }
 }
 
+/// A total order on symbols: functions in [`Symbol::FUNCTIONS`] order, then variables by
+/// index, then constants by bit pattern.
+fn symbol_key(s: Symbol) -> (u8, u64) {
+    match s {
+        Symbol::Var(v) => (u8::MAX - 1, u64::from(v)),
+        Symbol::Const(c) => (u8::MAX, c.to_bits()),
+        f => (
+            Symbol::FUNCTIONS
+                .iter()
+                .position(|&g| g == f)
+                .map_or(u8::MAX - 2, |i| i as u8),
+            0,
+        ),
+    }
+}
+
 fn centred(v: &[f64]) -> Vec<f64> {
     let mean = v.iter().sum::<f64>() / v.len() as f64;
     v.iter().map(|x| x - mean).collect()
@@ -287,7 +555,6 @@ fn centred(v: &[f64]) -> Vec<f64> {
 
 #[cfg(test)]
 mod tests {
-    use gp_core::Symbol;
     use proptest::prelude::*;
 
     use super::*;
@@ -390,12 +657,12 @@ mod tests {
             .map(|k| 1.0 + cols[0][k] * cols[1][k] + 0.2 * cols[2][k])
             .collect();
         let pool = [var(0), var(1), var(2), mul(&var(0), &var(1))];
-        let all = pool_models(&pool, &refs, &y, 3, true);
+        let all = pool_models(&pool, &refs, &y, 3, true, PathScore::Err);
         assert_eq!(all.len(), 2); // exact after two genes
         assert_eq!(all[0].genes(), [mul(&var(0), &var(1))]);
         assert_eq!(all[1].genes()[1], var(2));
         assert!((all[1].bias() - 1.0).abs() < 1e-9);
-        let last = pool_models(&pool, &refs, &y, 3, false);
+        let last = pool_models(&pool, &refs, &y, 3, false, PathScore::Err);
         assert_eq!(last.len(), 1);
         assert_eq!(last[0].genes(), all[1].genes());
     }
@@ -466,6 +733,82 @@ mod tests {
             prop_assert_eq!(back, s.chosen);
         }
 
+        /// Selection by a model score (here the one-step MSE, so least squares is the
+        /// oracle): at most `max_genes` distinct genes, scores strictly decreasing along the
+        /// path, the first pick the best single gene, the same path on a second call.
+        #[test]
+        fn selection_by_score_invariants(
+            seeds in proptest::collection::btree_set(0u64..1000, 2..7),
+            max_genes in 1usize..5,
+        ) {
+            let seeds: Vec<u64> = seeds.into_iter().collect();
+            let n = 30;
+            let cols = data(&seeds, n);
+            let refs: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
+            let y: Vec<f64> = (0..n)
+                .map(|k| refs[0][k] + 0.5 * refs[1][k] * refs[0][k] - 0.2 * refs[1][k])
+                .collect();
+            let genes: Vec<Tree> = (0..refs.len() as u16).map(var).collect();
+            let score = |m: &Model| {
+                let p = m.predict(&refs);
+                p.iter().zip(&y).map(|(a, b)| (a - b) * (a - b)).sum::<f64>() / n as f64
+            };
+            let (chosen, scores) = select_by_score(&genes, &refs, &y, max_genes, &score);
+            prop_assert!(!chosen.is_empty() && chosen.len() <= max_genes);
+            prop_assert_eq!(chosen.len(), scores.len());
+            for w in scores.windows(2) {
+                prop_assert!(w[1] < w[0]);
+            }
+            let mut distinct = chosen.clone();
+            distinct.sort_unstable();
+            distinct.dedup();
+            prop_assert_eq!(distinct.len(), chosen.len());
+            let best = (0..refs.len())
+                .map(|j| ls_mse(&refs, &[j], &y))
+                .fold(f64::INFINITY, f64::min);
+            prop_assert!(scores[0] <= best * (1.0 + 1e-9) + 1e-15);
+            prop_assert_eq!(select_by_score(&genes, &refs, &y, max_genes, &score), (chosen, scores));
+        }
+
+        /// Gene exchange with the one-step MSE as the score: the result is never worse than
+        /// the individual it starts from (the invariant of the brief: never worse than the
+        /// best individual's model built from the same pool), at most `max_genes` distinct
+        /// genes, deterministic.
+        #[test]
+        fn exchange_never_worse_than_its_start(
+            seeds in proptest::collection::btree_set(0u64..1000, 3..8),
+            start_len in 1usize..4,
+            max_genes in 3usize..5,
+            passes in 0usize..4,
+        ) {
+            let seeds: Vec<u64> = seeds.into_iter().collect();
+            let n = 30;
+            let cols = data(&seeds, n);
+            let refs: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
+            let y: Vec<f64> = (0..n)
+                .map(|k| refs[refs.len() - 1][k] - refs[1][k] * refs[0][k] + 0.3 * refs[2][k])
+                .collect();
+            let genes: Vec<Tree> = (0..refs.len() as u16).map(var).collect();
+            let score = |m: &Model| {
+                let p = m.predict(&refs);
+                p.iter().zip(&y).map(|(a, b)| (a - b) * (a - b)).sum::<f64>() / n as f64
+            };
+            let start: Vec<usize> = (0..start_len.min(refs.len())).collect();
+            let before = ls_mse(&refs, &start, &y);
+            let (set, after) = exchange_genes(&start, &genes, &refs, &y, max_genes, passes, &score);
+            prop_assert!(after <= before * (1.0 + 1e-9) + 1e-15, "{} > {}", after, before);
+            prop_assert!((ls_mse(&refs, &set, &y) - after).abs() <= 1e-9 * before + 1e-15);
+            prop_assert!(set.len() <= max_genes.max(start.len()));
+            let mut distinct = set.clone();
+            distinct.sort_unstable();
+            distinct.dedup();
+            prop_assert_eq!(distinct.len(), set.len());
+            prop_assert_eq!(
+                exchange_genes(&start, &genes, &refs, &y, max_genes, passes, &score),
+                (set, after)
+            );
+        }
+
         /// The pool model's one-step MSE is never above that of the best model made of any
         /// single gene of the pool, at most `max_genes` genes, and every longer prefix of
         /// the path is at least as accurate as the shorter one.
@@ -481,7 +824,7 @@ mod tests {
             let vars: Vec<Tree> = (0..refs.len() as u16).map(var).collect();
             let mut pool = vars.clone();
             pool.push(mul(&vars[1], &vars[1]));
-            let models = pool_models(&pool, &refs, &y, max_genes, true);
+            let models = pool_models(&pool, &refs, &y, max_genes, true, PathScore::Err);
             prop_assert!(!models.is_empty());
             let last = models.last().unwrap();
             prop_assert!(last.genes().len() <= max_genes);

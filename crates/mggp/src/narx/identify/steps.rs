@@ -9,9 +9,9 @@ use gp_core::Tree;
 use rayon::prelude::*;
 
 use super::choice::{SelectionRule, choose};
-use super::config::{ConstantTuning, InitialModels, PoolSource};
+use super::config::{ConstantTuning, InitialModels, PoolScore, PoolSource};
 use super::linear::linear_individuals;
-use super::pool::{GenePoolCollector, pool_models};
+use super::pool::{GenePoolCollector, PathScore, PoolingFitness, pool_models};
 use super::scoring::Scoring;
 use super::{FrontMember, Origin, Progress, ProgressFn, Setting, hybrid_model, probe};
 use crate::engine::{Control, Dataset, Engine, GenerationStats, MggpResult};
@@ -110,6 +110,22 @@ pub(super) fn evolve(
     };
     let mut pool = GenePoolCollector::default();
     let result = match config.gene_pool.as_ref().map(|p| p.source) {
+        Some(PoolSource::Candidates) => {
+            let pooling = PoolingFitness::new(&fitness);
+            let result = crate::engine::run_seeded(
+                &checked,
+                &ps,
+                data,
+                &pooling,
+                Control {
+                    cancel: None,
+                    observer: Some(&mut observer),
+                },
+                &seeds,
+            )?;
+            pool = pooling.into_collector();
+            result
+        }
         // `run_seeded`'s loop, one generation at a time, to see every generation's front.
         Some(PoolSource::EveryFront) => {
             let mut engine = Engine::with_seeds(&checked, &ps, data, &fitness, &seeds)?;
@@ -269,12 +285,45 @@ pub(super) fn add_pool(
     };
     let genes = pool.pool(settings.max_pool);
     let columns = s.regressors.column_refs();
+    let config = s.config;
+    // The evolution's objective, on its starts, without refinement.
+    let screening = HorizonFitness::new(
+        s.spec,
+        s.train,
+        s.output,
+        config.objective_on(
+            s.spec,
+            s.train,
+            config.horizon.starts,
+            s.train_weights.clone(),
+        ),
+    )
+    .with_partners(s.partners.to_vec());
+    let score = |m: &Model| screening.screen(m);
+    let max_genes = settings.max_genes_of(config);
+    // The most accurate evolved member within the gene limit (ties: the simpler).
+    let start: Vec<Tree> = front
+        .iter()
+        .filter(|m| m.origin == Origin::Evolved && m.model.genes().len() <= max_genes)
+        .min_by(|a, b| {
+            a.horizon_mse
+                .total_cmp(&b.horizon_mse)
+                .then(a.complexity.cmp(&b.complexity))
+        })
+        .map(|m| m.model.genes().to_vec())
+        .unwrap_or_default();
+    let path = match settings.score {
+        PoolScore::Err => PathScore::Err,
+        PoolScore::Objective => PathScore::Model(&score),
+        PoolScore::Exchange => PathScore::Exchange(&start, settings.passes, &score),
+    };
     let models = pool_models(
         &genes,
         &columns,
         s.regressors.target(),
-        settings.max_genes_of(s.config),
+        max_genes,
         settings.prefixes,
+        path,
     );
     let scored: Vec<(f64, Model)> = models.par_iter().map(|m| polish.score(m, 0.0)).collect();
     let mut joined = 0;

@@ -123,10 +123,18 @@ fn gene_pool_adds_members_and_changes_nothing_else() {
     base.mggp.max_genes = 3;
     base.horizon.horizon = 5;
     let without = Identification::new(&spec, &train, 0, &base).run().unwrap();
-    for source in [PoolSource::EveryFront, PoolSource::FinalFront] {
+    let settings = [
+        (PoolSource::Candidates, PoolScore::Err),
+        (PoolSource::EveryFront, PoolScore::Err),
+        (PoolSource::FinalFront, PoolScore::Objective),
+        (PoolSource::Candidates, PoolScore::Exchange),
+    ];
+    for (source, score) in settings {
         let config = IdentifyConfig {
             gene_pool: Some(GenePool {
                 source,
+                score,
+                passes: 2,
                 ..GenePool::default()
             }),
             ..base.clone()
