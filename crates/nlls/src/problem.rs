@@ -169,6 +169,12 @@ where
     P: LeastSquaresProblem + ?Sized,
 {
     let (m, n) = (problem.num_residuals(), problem.num_params());
+    check_sizes(m, n, params)?;
+    Ok((m, n))
+}
+
+/// [`check_dimensions`] for `m` residuals and `n` parameters, whatever gives them.
+pub(crate) fn check_sizes(m: usize, n: usize, params: &[f64]) -> Result<(), NllsError> {
     if n == 0 {
         return Err(NllsError::Empty { what: "parameter" });
     }
@@ -187,5 +193,5 @@ where
             value: params[index],
         });
     }
-    Ok((m, n))
+    Ok(())
 }

@@ -17,6 +17,7 @@ use rayon::prelude::*;
 use super::options::{Report, Run};
 use super::{LevenbergMarquardt, Method, Rows, Workspace};
 use crate::fd::{AUTO_PARALLEL_MIN_SECONDS, FiniteDifference, Parallelism, fd_column};
+use crate::problem::check_sizes;
 use crate::{LeastSquaresProblem, NllsError, RowBlockProblem};
 
 impl LevenbergMarquardt {
@@ -54,24 +55,7 @@ impl LevenbergMarquardt {
         let m: usize = (0..problem.num_blocks())
             .map(|b| problem.block_rows(b))
             .sum();
-        if n == 0 {
-            return Err(NllsError::Empty { what: "parameter" });
-        }
-        if m == 0 {
-            return Err(NllsError::Empty { what: "residual" });
-        }
-        if params.len() != n {
-            return Err(NllsError::ParameterCount {
-                expected: n,
-                found: params.len(),
-            });
-        }
-        if let Some(index) = params.iter().position(|p| !p.is_finite()) {
-            return Err(NllsError::NonFiniteParameter {
-                index,
-                value: params[index],
-            });
-        }
+        check_sizes(m, n, params)?;
         let mut ws = Workspace::for_blocks(m, n);
         ws.x.copy_from_slice(params);
         let mut rows = Blocks::new(problem);
