@@ -37,6 +37,24 @@ pub(super) struct Evolved {
 }
 
 /// Step 1: MGGP with the horizon fitness, from the linear and the given initial individuals.
+/// The horizon fitness of the evolution's objective on its starts, with the partners, before
+/// its refinement settings: what the evolution scores by and the gene pool screens with.
+fn evolution_fitness<'s>(s: &Setting<'s>) -> HorizonFitness<'s> {
+    let config = s.config;
+    HorizonFitness::new(
+        s.spec,
+        s.train,
+        s.output,
+        config.objective_on(
+            s.spec,
+            s.train,
+            config.horizon.starts,
+            s.train_weights.clone(),
+        ),
+    )
+    .with_partners(s.partners.to_vec())
+}
+
 pub(super) fn evolve(
     s: &Setting<'_>,
     extra: Vec<Vec<Tree>>,
@@ -62,23 +80,12 @@ pub(super) fn evolve(
     } else {
         config.refine_per_generation
     };
-    let fitness = HorizonFitness::new(
-        s.spec,
-        s.train,
-        s.output,
-        config.objective_on(
-            s.spec,
-            s.train,
-            config.horizon.starts,
-            s.train_weights.clone(),
-        ),
-    )
-    .with_solver(lm)
-    .with_filter(config.filter)
-    .with_refine_limit(refine_limit)
-    .with_partners(s.partners.to_vec())
-    .with_constant_tuning(config.tune_constants == ConstantTuning::Always)
-    .with_refine_order(config.refine_order);
+    let fitness = evolution_fitness(s)
+        .with_solver(lm)
+        .with_filter(config.filter)
+        .with_refine_limit(refine_limit)
+        .with_constant_tuning(config.tune_constants == ConstantTuning::Always)
+        .with_refine_order(config.refine_order);
     // The horizon objective must be buildable at all (runs long enough for the lags and
     // the horizon): fail before the evolution, not with a front of infinities after it.
     fitness.objective(&probe())?;
@@ -287,18 +294,7 @@ pub(super) fn add_pool(
     let columns = s.regressors.column_refs();
     let config = s.config;
     // The evolution's objective, on its starts, without refinement.
-    let screening = HorizonFitness::new(
-        s.spec,
-        s.train,
-        s.output,
-        config.objective_on(
-            s.spec,
-            s.train,
-            config.horizon.starts,
-            s.train_weights.clone(),
-        ),
-    )
-    .with_partners(s.partners.to_vec());
+    let screening = evolution_fitness(s);
     let score = |m: &Model| screening.screen(m);
     let max_genes = settings.max_genes_of(config);
     // The most accurate evolved member within the gene limit (ties: the simpler).
