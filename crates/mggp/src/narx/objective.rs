@@ -490,10 +490,7 @@ impl<'a> HorizonObjective<'a> {
         let p = self.config.horizon;
         let work = |w: &mut Worker, seg: &Segment, (): ()| {
             let run = &self.runs[seg.run];
-            let (ws, pred) = w.split(seg.len * p * m);
-            self.recursion
-                .run_segment(ws, run, *seg, p, params, &self.bounds, pred, None);
-            let pred = &w.pred[..seg.len * p * m];
+            let pred = self.predict_segment(w, seg, params, None);
             let mut sums = vec![0.0; m];
             let rho = self.run_factors[seg.run] * self.run_factors[seg.run];
             for h in 0..p {
@@ -532,7 +529,6 @@ impl<'a> HorizonObjective<'a> {
     #[track_caller]
     pub fn exact_jacobian(&self, params: &[f64], jac: &mut [f64]) {
         self.check_params(params);
-        let m = self.recursion.slots.len();
         let p = self.config.horizon;
         let rows = self.num_residuals();
         assert_eq!(
@@ -555,21 +551,7 @@ impl<'a> HorizonObjective<'a> {
             }
         }
         let work = |w: &mut Worker, seg: &Segment, mut cols: Vec<&mut [f64]>| {
-            let (ws, pred) = w.split(seg.len * p * m);
-            let sens = SensOut {
-                cols: &mut cols,
-                scales: &self.run_scales[seg.run],
-            };
-            self.recursion.run_segment(
-                ws,
-                &self.runs[seg.run],
-                *seg,
-                p,
-                params,
-                &self.bounds,
-                pred,
-                Some(sens),
-            );
+            self.predict_segment(w, seg, params, Some(&mut cols));
         };
         self.map_segments(pieces, work);
     }
@@ -607,22 +589,11 @@ impl LeastSquaresProblem for HorizonObjective<'_> {
     /// start `i`. NaN for a diverged prediction.
     fn residuals(&self, params: &[f64], out: &mut [f64]) {
         self.check_params(params);
-        let m = self.recursion.slots.len();
         let p = self.config.horizon;
         let chunks = split_by_segments(out, self.starts.segments(), p * self.scored);
         let work = |w: &mut Worker, seg: &Segment, chunk: &mut [f64]| {
-            let (ws, pred) = w.split(seg.len * p * m);
-            self.recursion.run_segment(
-                ws,
-                &self.runs[seg.run],
-                *seg,
-                p,
-                params,
-                &self.bounds,
-                pred,
-                None,
-            );
-            self.segment_residuals(seg, &w.pred[..seg.len * p * m], chunk);
+            let pred = self.predict_segment(w, seg, params, None);
+            self.segment_residuals(seg, pred, chunk);
         };
         self.map_segments(chunks, work);
     }
@@ -639,6 +610,34 @@ impl LeastSquaresProblem for HorizonObjective<'_> {
 }
 
 impl HorizonObjective<'_> {
+    /// Runs the recursion over segment `seg` in `w`'s buffers and returns every slot's
+    /// predictions; with `sens`, the scaled sensitivities go into its columns (one per free
+    /// parameter, the segment's rows).
+    fn predict_segment<'w>(
+        &self,
+        w: &'w mut Worker,
+        seg: &Segment,
+        params: &[f64],
+        sens: Option<&mut Vec<&mut [f64]>>,
+    ) -> &'w [f64] {
+        let len = seg.len * self.config.horizon * self.recursion.slots.len();
+        let (ws, pred) = w.split(len);
+        self.recursion.run_segment(
+            ws,
+            &self.runs[seg.run],
+            *seg,
+            self.config.horizon,
+            params,
+            &self.bounds,
+            pred,
+            sens.map(|cols| SensOut {
+                cols,
+                scales: &self.run_scales[seg.run],
+            }),
+        );
+        &w.pred[..len]
+    }
+
     /// The scored models' residuals of segment `seg` from its predictions `pred` (every
     /// slot's, as the recursion writes them), in the layout of
     /// [`LeastSquaresProblem::residuals`].
@@ -690,33 +689,17 @@ impl RowBlockProblem for HorizonObjective<'_> {
         jac: Option<&mut [f64]>,
     ) -> bool {
         self.check_params(params);
-        let m = self.recursion.slots.len();
-        let p = self.config.horizon;
         let seg = &self.starts.segments()[block];
         let rows = self.block_rows(block);
         let exact = self.config.jacobian == JacobianMode::Exact;
         WORKER.with_borrow_mut(|w| {
-            let (ws, pred) = w.split(seg.len * p * m);
-            let sens = match jac {
+            let mut cols = match jac {
                 Some(jac) if exact => Some(jac.chunks_mut(rows).collect::<Vec<_>>()),
                 _ => None,
             };
-            let written = sens.is_some();
-            let mut cols = sens.unwrap_or_default();
-            self.recursion.run_segment(
-                ws,
-                &self.runs[seg.run],
-                *seg,
-                p,
-                params,
-                &self.bounds,
-                pred,
-                written.then(|| SensOut {
-                    cols: &mut cols,
-                    scales: &self.run_scales[seg.run],
-                }),
-            );
-            self.segment_residuals(seg, &w.pred[..seg.len * p * m], residuals);
+            let written = cols.is_some();
+            let pred = self.predict_segment(w, seg, params, cols.as_mut());
+            self.segment_residuals(seg, pred, residuals);
             written
         })
     }
