@@ -209,7 +209,7 @@ pub(super) fn coupled_section(
     )?;
     for (slot, fit) in fits.iter().enumerate() {
         let id = [&c.pair.position, &c.pair.sway][slot];
-        let rows: [(&str, String, &CraneModel); 5] = [
+        let rows: [(&str, String, &CraneModel); 4] = [
             (
                 "chosen, uncoupled",
                 origin_name(fit.identified.chosen().origin),
@@ -230,28 +230,8 @@ pub(super) fn coupled_section(
                 origin_name(Origin::Evolved),
                 &c.pair.evolved[slot],
             ),
-            (
-                "FROLS coupled",
-                origin_name(Origin::Frols),
-                &frols.models[slot],
-            ),
         ];
-        let unc = frols.uncoupled.as_ref().map(|u| {
-            (
-                "FROLS uncoupled",
-                origin_name(Origin::Frols),
-                &u.models[slot],
-            )
-        });
-        for (what, origin, m) in rows.into_iter().chain(unc) {
-            writeln!(
-                s,
-                "| {} | {what} | {origin} | {} | {} |",
-                fit.output,
-                m.genes().len(),
-                m.complexity()
-            )?;
-        }
+        model_rows(&mut s, fit.output, rows, frols, slot)?;
     }
     writeln!(
         s,
@@ -325,6 +305,33 @@ pub(super) fn coupled_section(
 }
 
 /// How the REPORT names a model's origin: `evolved`, `FROLS` or `FROLS hybrid`.
+/// Rows of a models table for output `output`: `rows`, then both FROLS baselines' models
+/// of this output (`slot`).
+fn model_rows<'m>(
+    s: &mut String,
+    output: impl std::fmt::Display,
+    rows: impl IntoIterator<Item = (&'m str, String, &'m CraneModel)>,
+    frols: &'m FrolsFit,
+    slot: usize,
+) -> std::fmt::Result {
+    let baselines = std::iter::once(("FROLS coupled", &frols.models[slot])).chain(
+        frols
+            .uncoupled
+            .as_ref()
+            .map(|u| ("FROLS uncoupled", &u.models[slot])),
+    );
+    let baselines = baselines.map(|(what, m)| (what, origin_name(Origin::Frols), m));
+    for (what, origin, m) in rows.into_iter().chain(baselines) {
+        writeln!(
+            s,
+            "| {output} | {what} | {origin} | {} | {} |",
+            m.genes().len(),
+            m.complexity()
+        )?;
+    }
+    Ok(())
+}
+
 pub(super) fn origin_name(origin: Origin) -> String {
     match origin {
         Origin::Evolved => "evolved".into(),
@@ -593,35 +600,15 @@ pub(super) fn section(
     )?;
     for (slot, fit) in fits.iter().enumerate() {
         let chosen = fit.identified.chosen();
-        let rows: [(&str, String, &CraneModel); 3] = [
+        let rows: [(&str, String, &CraneModel); 2] = [
             ("chosen", origin_name(chosen.origin), &chosen.model),
             (
                 "evolved only",
                 origin_name(Origin::Evolved),
                 &fit.evolved().model,
             ),
-            (
-                "FROLS coupled",
-                origin_name(Origin::Frols),
-                &frols.models[slot],
-            ),
         ];
-        let unc = frols.uncoupled.as_ref().map(|u| {
-            (
-                "FROLS uncoupled",
-                origin_name(Origin::Frols),
-                &u.models[slot],
-            )
-        });
-        for (what, origin, m) in rows.into_iter().chain(unc) {
-            writeln!(
-                s,
-                "| {} | {what} | {origin} | {} | {} |",
-                fit.output,
-                m.genes().len(),
-                m.complexity()
-            )?;
-        }
+        model_rows(&mut s, fit.output, rows, frols, slot)?;
     }
     writeln!(s)?;
     for fit in fits {
