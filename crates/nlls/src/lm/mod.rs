@@ -264,21 +264,18 @@ impl LevenbergMarquardt {
                 });
             }
         }
-        let tau = self.initial_damping;
-        if !(tau > 0.0 && tau.is_finite()) {
-            return Err(NllsError::InvalidSetting {
-                name: "initial_damping",
-                value: tau,
-                expected: "finite and > 0",
-            });
-        }
-        let factor = self.step_bound;
-        if !(factor > 0.0 && factor.is_finite()) {
-            return Err(NllsError::InvalidSetting {
-                name: "initial_step_bound",
-                value: factor,
-                expected: "finite and > 0",
-            });
+        let positive = [
+            ("initial_damping", self.initial_damping),
+            ("initial_step_bound", self.step_bound),
+        ];
+        for (name, value) in positive {
+            if !(value > 0.0 && value.is_finite()) {
+                return Err(NllsError::InvalidSetting {
+                    name,
+                    value,
+                    expected: "finite and > 0",
+                });
+            }
         }
         Ok(())
     }
