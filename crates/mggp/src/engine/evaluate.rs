@@ -258,8 +258,8 @@ fn prepare_by_blocks(
 ) -> Vec<(Prepared, u64)> {
     let data = ctx.data;
     let lists: Vec<&[Tree]> = fresh_genes.iter().map(Vec::as_slice).collect();
-    let (fits, work) = fit_by_blocks(&lists, data);
-    counts.gene_evaluations = distinct_genes(&lists);
+    let (fits, work, distinct) = fit_by_blocks(&lists, data);
+    counts.gene_evaluations = distinct;
     counts.cache_hits = lists.iter().map(|g| g.len()).sum::<usize>() - counts.gene_evaluations;
     counts.node_evaluations = work;
     let drawn: Vec<Prepared> = fresh_genes
@@ -282,7 +282,7 @@ fn prepare_by_blocks(
         })
         .collect();
     let tuned_lists: Vec<&[Tree]> = tuned.iter().flatten().map(Vec::as_slice).collect();
-    let (tuned_fits, work) = fit_by_blocks(&tuned_lists, data);
+    let (tuned_fits, work, _) = fit_by_blocks(&tuned_lists, data);
     counts.node_evaluations += work;
     let mut tuned_fits = tuned_fits.into_iter();
     drawn
@@ -304,26 +304,13 @@ fn prepare_by_blocks(
         .collect()
 }
 
-/// The number of structurally distinct genes in `lists`.
-fn distinct_genes(lists: &[&[Tree]]) -> usize {
-    let mut seen: HashMap<u64, Vec<&Tree>> = HashMap::new();
-    let mut n = 0;
-    for g in lists.iter().flat_map(|l| l.iter()) {
-        let v = seen.entry(g.structural_hash()).or_default();
-        if !v.iter().any(|t| t.same_as(g)) {
-            v.push(g);
-            n += 1;
-        }
-    }
-    n
-}
-
 /// The least-squares fit of each gene list in `lists` on the training rows, computed block
-/// by block (see [`prepare_by_blocks`]); the second value counts the node evaluations.
+/// by block (see [`prepare_by_blocks`]), the node evaluations it took, and the number of
+/// structurally distinct genes in `lists`.
 /// A list whose gene turns out non-finite somewhere is pushed again without that gene
 /// ([`BlockLeastSquares::finish`]), in a further pass over the rows of the lists that need
 /// one.
-pub(super) fn fit_by_blocks(lists: &[&[Tree]], data: Dataset<'_>) -> (Vec<LsFit>, u64) {
+pub(super) fn fit_by_blocks(lists: &[&[Tree]], data: Dataset<'_>) -> (Vec<LsFit>, u64, usize) {
     let rows = data.target.len();
     // The distinct genes, in first-seen order, and each list's genes as pool indices.
     let mut pool: Vec<&Tree> = Vec::new();
@@ -409,7 +396,7 @@ pub(super) fn fit_by_blocks(lists: &[&[Tree]], data: Dataset<'_>) -> (Vec<LsFit>
         .into_iter()
         .map(|f| f.expect("every list is fitted"))
         .collect();
-    (fits, work)
+    (fits, work, pool.len())
 }
 
 /// Least squares and removal of zero-weight genes.
@@ -637,7 +624,7 @@ mod tests {
                 .map(|l| l.iter().map(|&g| pool[g].clone()).collect())
                 .collect();
             let refs: Vec<&[Tree]> = trees.iter().map(Vec::as_slice).collect();
-            let (fits, _) = fit_by_blocks(&refs, data);
+            let (fits, _, _) = fit_by_blocks(&refs, data);
             for (genes, fit) in trees.iter().zip(&fits) {
                 let outs: Vec<Vec<f64>> =
                     genes.iter().map(|g| gp_core::eval::evaluate(g, &columns)).collect();
