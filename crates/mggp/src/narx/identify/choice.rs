@@ -7,7 +7,12 @@ use super::{FrontMember, Origin};
 /// How one model is chosen from the final front.
 ///
 /// Every rule reads the validation errors of the members when validation runs were given, the
-/// training errors otherwise; non-finite errors never win while a finite one exists.
+/// training errors otherwise; non-finite errors never win while a finite one exists. Before
+/// any rule, a member whose prediction diverges where another member's does not (any of its
+/// scores infinite or NaN, training or validation, that is finite for some other member) is
+/// left out while a member remains whose every score is finite: such a model free-runs
+/// through the training record but blows up from other starts, and did on the test record
+/// of Cascaded Tanks (a FROLS hybrid with weights of −233 and −798, chosen by its free run).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SelectionRule {
@@ -72,12 +77,49 @@ pub const HORIZON_MSE_PARSIMONY_TOLERANCE: f64 = 0.02;
 /// assert_eq!(choose(&front, SelectionRule::LowestValidationError), 2);
 /// ```
 pub fn choose<M>(front: &[FrontMember<M>], rule: SelectionRule) -> usize {
+    let scores = |m: &FrontMember<M>| {
+        [
+            Some(m.horizon_mse),
+            Some(m.horizon_theil),
+            Some(m.free_run_rms),
+            m.validation_horizon_mse,
+            m.validation_horizon_theil,
+            m.validation_free_run_rms,
+        ]
+    };
+    // The scores some member has finite: diverging there is a flaw, not the data's lot.
+    let mut attainable = [false; 6];
+    for m in front {
+        for (a, s) in attainable.iter_mut().zip(scores(m)) {
+            *a |= s.is_some_and(f64::is_finite);
+        }
+    }
+    let sound: Vec<usize> = (0..front.len())
+        .filter(|&i| {
+            scores(&front[i])
+                .iter()
+                .zip(attainable)
+                .all(|(s, a)| !a || s.is_some_and(f64::is_finite))
+        })
+        .collect();
+    let members: Vec<usize> = if sound.is_empty() {
+        (0..front.len()).collect()
+    } else {
+        sound
+    };
+    choose_among(front, &members, rule)
+}
+
+/// [`choose`] among `members` (indices into `front`, not empty unless `front` is).
+fn choose_among<M>(front: &[FrontMember<M>], members: &[usize], rule: SelectionRule) -> usize {
     let finite = |e: f64| if e.is_finite() { e } else { f64::INFINITY };
     let mse = |m: &FrontMember<M>| finite(m.validation_horizon_mse.unwrap_or(m.horizon_mse));
     let theil = |m: &FrontMember<M>| finite(m.validation_horizon_theil.unwrap_or(m.horizon_theil));
     let free = |m: &FrontMember<M>| finite(m.validation_free_run_rms.unwrap_or(m.free_run_rms));
     let lowest = |key: &dyn Fn(&FrontMember<M>) -> f64| {
-        (0..front.len())
+        members
+            .iter()
+            .copied()
             .min_by(|&a, &b| {
                 key(&front[a])
                     .total_cmp(&key(&front[b]))
@@ -90,7 +132,9 @@ pub fn choose<M>(front: &[FrontMember<M>], rule: SelectionRule) -> usize {
         if !best.is_finite() {
             return None;
         }
-        (0..front.len())
+        members
+            .iter()
+            .copied()
             .filter(|&i| key(&front[i]) <= best * (1.0 + tolerance))
             .min_by(|&a, &b| {
                 front[a]
@@ -116,15 +160,17 @@ pub fn choose<M>(front: &[FrontMember<M>], rule: SelectionRule) -> usize {
             parsimonious(&mse, HORIZON_MSE_PARSIMONY_TOLERANCE).unwrap_or_else(|| lowest(&mse))
         }
         SelectionRule::Knee => {
-            let members: Vec<usize> = (0..front.len())
+            let finite_members: Vec<usize> = members
+                .iter()
+                .copied()
                 .filter(|&i| front[i].horizon_mse.is_finite())
                 .collect();
-            let points: Vec<[f64; 2]> = members
+            let points: Vec<[f64; 2]> = finite_members
                 .iter()
                 .map(|&i| [front[i].horizon_mse, front[i].complexity as f64])
                 .collect();
             match pareto::knee_point_2d(&points) {
-                Some(k) => members[k],
+                Some(k) => finite_members[k],
                 None => lowest(&|m: &FrontMember<M>| finite(m.horizon_mse)),
             }
         }
@@ -179,4 +225,88 @@ pub fn partner_index<M: Clone>(
     }
     let members: Vec<FrontMember<M>> = evolved.iter().map(|&i| front[i].clone()).collect();
     evolved[choose(&members, rule)]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Model;
+    use gp_core::{Symbol, Tree};
+    use proptest::prelude::*;
+
+    fn member(complexity: usize, theil: f64, free: f64) -> FrontMember<Model> {
+        FrontMember {
+            model: Model::new(vec![Tree::leaf(Symbol::Var(0))], 0.0, vec![1.0]),
+            complexity,
+            one_step_mse: 0.0,
+            horizon_mse: theil * theil,
+            validation_horizon_mse: None,
+            horizon_theil: theil,
+            validation_horizon_theil: None,
+            free_run_rms: free,
+            validation_free_run_rms: None,
+            origin: Origin::Evolved,
+        }
+    }
+
+    const RULES: [SelectionRule; 5] = [
+        SelectionRule::Parsimonious,
+        SelectionRule::ParsimoniousHorizonMse,
+        SelectionRule::ParsimoniousFreeRun,
+        SelectionRule::LowestValidationError,
+        SelectionRule::Knee,
+    ];
+
+    #[test]
+    fn a_member_that_diverges_where_others_do_not_is_never_chosen() {
+        // The lowest free run, but its P-step prediction diverges on some start.
+        let front = [
+            member(3, 0.05, 0.50),
+            member(9, 0.04, 0.30),
+            member(20, f64::INFINITY, 0.10),
+        ];
+        assert_eq!(choose(&front, SelectionRule::ParsimoniousFreeRun), 1);
+        // A NaN validation score counts too.
+        let mut front = front;
+        front[1].validation_free_run_rms = Some(f64::NAN);
+        front[0].validation_free_run_rms = Some(0.6);
+        assert_eq!(choose(&front, SelectionRule::ParsimoniousFreeRun), 0);
+    }
+
+    #[test]
+    fn a_score_no_member_has_finite_is_ignored() {
+        // Runs shorter than the horizon: every P-step score is infinite, the free runs decide.
+        let front = [member(3, f64::INFINITY, 0.5), member(9, f64::INFINITY, 0.3)];
+        assert_eq!(choose(&front, SelectionRule::ParsimoniousFreeRun), 1);
+        // Every member diverging somewhere still gives a choice, by the rule alone.
+        let front = [member(3, f64::INFINITY, 0.5), member(9, 0.1, f64::INFINITY)];
+        assert_eq!(choose(&front, SelectionRule::ParsimoniousFreeRun), 0);
+        assert_eq!(choose(&front, SelectionRule::Parsimonious), 1);
+    }
+
+    proptest! {
+        /// Whatever the rule, the choice is a member whose every score is finite when one
+        /// exists, and always an index of the front.
+        #[test]
+        fn the_choice_is_sound_when_a_sound_member_exists(
+            scores in prop::collection::vec(
+                (1usize..40, prop::option::of(1e-3f64..1.0), prop::option::of(1e-3f64..1.0)),
+                1..12,
+            ),
+        ) {
+            let front: Vec<FrontMember<Model>> = scores
+                .iter()
+                .map(|&(c, t, f)| member(c, t.unwrap_or(f64::INFINITY), f.unwrap_or(f64::NAN)))
+                .collect();
+            let any_sound = scores.iter().any(|(_, t, f)| t.is_some() && f.is_some());
+            for rule in RULES {
+                let i = choose(&front, rule);
+                prop_assert!(i < front.len());
+                if any_sound {
+                    prop_assert!(front[i].horizon_theil.is_finite(), "{rule:?}");
+                    prop_assert!(front[i].free_run_rms.is_finite(), "{rule:?}");
+                }
+            }
+        }
+    }
 }
