@@ -15,7 +15,8 @@ use mggp::Model;
 use mggp::narx::frols::FrolsConfig;
 use mggp::narx::identify::{self as generic, Identification, IdentifyConfig};
 use mggp::narx::{
-    ArxConfig, ArxOrders, MetricsSummary, Predictor, RefineFilter, StartSelection, Term,
+    ArxConfig, ArxOrders, MetricsSummary, Predictor, RefineFilter, RefineOrder, StartSelection,
+    Term,
 };
 use serde::{Deserialize, Serialize};
 
@@ -77,10 +78,16 @@ impl IdentifySettings {
     ///   steps 29.8 / 30.2, against 38.7–43.0 / 48.1–52.9 pooled). *Sway:* the reference
     ///   ARX predicts sway 20–40 times worse than the models found, so it is no yardstick.
     pub fn simulation() -> IdentifySettings {
-        // The paper's GP settings, P = 20, the LM budget during evolution and the number of
-        // members polished are `IdentifyConfig::default()`'s (their one home); the preset
-        // sets only what differs.
+        // The paper's GP settings, P = 20 and the number of members polished are
+        // `IdentifyConfig::default()`'s (their one home); the preset sets only what differs.
+        // The LM budget during evolution stays the one the crane tables and the coupled
+        // pair's time were measured with: 4 candidates of each generation, lowest screened
+        // error first, 10 iterations each (the generic default's 40 of 5, set on Cascaded
+        // Tanks, was not measured on the crane).
         let mut identify = IdentifyConfig {
+            refine_per_generation: 4,
+            refine_order: RefineOrder::Screened,
+            lm_iterations: 10,
             filter: RefineFilter::OneStepNmseBelow(1e-3),
             polish_iterations: 20,
             frols_candidate: Some(FrolsConfig::default()),

@@ -103,13 +103,17 @@ impl std::fmt::Display for RefineFilter {
 #[serde(rename_all = "snake_case")]
 pub enum RefineOrder {
     /// The lowest objective at the least-squares weights first (ties to the earlier).
-    #[default]
     Screened,
     /// The lowest one-step least-squares MSE first (ties to the lower screened objective):
     /// the structures that fit the data best, whatever their weights do when iterated. An
     /// iterated objective at one-step weights hides what LM can make of a structure — the
     /// FROLS model of Cascaded Tanks free-runs at 0.45 V with its least-squares weights and
-    /// at 0.13 V once refined —, and the one-step fit is a better guess of it.
+    /// at 0.13 V once refined —, and the one-step fit is a better guess of it. The default:
+    /// on Cascaded Tanks (free-run objective, 40 refinements of 5 iterations per
+    /// generation) it lowers the evolved model's median test RMS over seeds 1–10 from
+    /// 0.527 V to 0.421 V, where the screened order with the same budget stays at 0.54 V
+    /// (`docs/bench-records/2026-12-24-refine-budget.md`).
+    #[default]
     OneStep,
 }
 

@@ -199,9 +199,9 @@ impl Default for GenePool {
 /// `polish_iterations`).
 ///
 /// The defaults assume nothing about the data: the paper's GP settings (Table 2), the
-/// horizon objective with `P = 20` on every start, at most four LM refinements per
-/// generation without a one-step filter, pooled runs, the choice by the P-step error. Crane
-/// presets live in `crane-predictor`.
+/// horizon objective with `P = 20` on every start, LM refinements of 5 iterations for the 40
+/// candidates of each generation with the best one-step fit, without a one-step filter,
+/// pooled runs, the choice by the P-step error. Crane presets live in `crane-predictor`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct IdentifyConfig {
@@ -235,14 +235,19 @@ pub struct IdentifyConfig {
     /// would switch LM off without a word on noisier data.
     pub filter: RefineFilter,
     /// At most this many new candidates per generation are refined by LM: those that pass
-    /// the filter with the lowest error under their least-squares weights (ties to the
-    /// earlier). `usize::MAX` refines every candidate that passes (the paper).
+    /// the filter, first in the [`IdentifyConfig::refine_order`]. `usize::MAX` refines every
+    /// candidate that passes (the paper). Default 40 (a fifth of the paper's population),
+    /// with [`IdentifyConfig::lm_iterations`] 5: on Cascaded Tanks this budget gave a median
+    /// evolved test RMS of 0.421 V over seeds 1–10, 4 refinements of 10 iterations 0.527 V,
+    /// 20 of 10 about the same as 40 of 5, and 80 of 3 or 50 of 10 no better, at 2–3× the
+    /// base's time (`docs/bench-records/2026-12-24-refine-budget.md`).
     pub refine_per_generation: usize,
     /// Which candidates of a generation are refined first ([`RefineOrder`]).
     pub refine_order: RefineOrder,
     /// The LM solver of the horizon refinement.
     pub solver: HorizonSolver,
     /// LM iterations per candidate during evolution (0: no refinement during evolution).
+    /// Default 5 (see [`IdentifyConfig::refine_per_generation`]).
     pub lm_iterations: usize,
     /// LM iterations of the final polish (0 skips the polish). Default 50: on Cascaded Tanks
     /// the free-run polish of a 30-term model stops at an objective 6 % above its converged
@@ -304,10 +309,10 @@ impl Default for IdentifyConfig {
             horizon: HorizonConfig::default(),
             polish_starts: StartSelection::All,
             filter: RefineFilter::Always,
-            refine_per_generation: 4,
+            refine_per_generation: 40,
             refine_order: RefineOrder::default(),
             solver: HorizonSolver::default(),
-            lm_iterations: 10,
+            lm_iterations: 5,
             polish_iterations: 50,
             polish_members: 6,
             selection: SelectionRule::default(),
