@@ -82,8 +82,9 @@ impl IdentifySettings {
         // `IdentifyConfig::default()`'s (their one home); the preset sets only what differs.
         // The LM budget during evolution stays the one the crane tables and the coupled
         // pair's time were measured with: 4 candidates of each generation, lowest screened
-        // error first, 10 iterations each (the generic default's 40 of 5, set on Cascaded
-        // Tanks, was not measured on the crane).
+        // error first, 10 iterations each. The generic default's 40 of 5, set on Cascaded
+        // Tanks, lowers the evolved-only sway Theil by only 1 % / 5 % (10 / 20 steps, mean of
+        // seeds 1–5) for 3.5× the fit's time (docs/bench-records/2026-12-24-refine-budget.md).
         let mut identify = IdentifyConfig {
             refine_per_generation: 4,
             refine_order: RefineOrder::Screened,
