@@ -74,34 +74,10 @@ impl LevenbergMarquardt {
             }
         };
         rows.parallel = parallel;
-        let mut cost_history = Vec::new();
-        if self.cost_history {
-            cost_history.reserve_exact(self.max_iterations.min(1 << 16) + 1);
-            cost_history.push(cost);
-        }
-        let mut run = Run {
-            cost,
-            nfev: 1,
-            fd_evaluations: 0,
-            njev: 0,
-            iterations: 0,
-            damping: 0.0,
-            cost_history,
-        };
+        let mut run = Run::start(cost, self.cost_history, self.max_iterations);
         let termination = self.nielsen(&mut rows, &mut ws, &mut run, parallel);
         params.copy_from_slice(&ws.x);
-        Ok(Report {
-            termination,
-            iterations: run.iterations,
-            step_evaluations: run.nfev - run.fd_evaluations,
-            residual_evaluations: run.nfev,
-            jacobian_evaluations: run.njev,
-            initial_cost: cost,
-            final_cost: run.cost,
-            damping: run.damping,
-            statistics: None,
-            cost_history: run.cost_history,
-        })
+        Ok(run.into_report(termination, cost, None))
     }
 }
 

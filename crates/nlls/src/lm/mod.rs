@@ -321,7 +321,6 @@ impl LevenbergMarquardt {
         let clock = Instant::now();
         problem.residuals(&ws.x, &mut ws.r);
         let residual_seconds = clock.elapsed().as_secs_f64();
-        let nfev = 1;
         if let Some(index) = ws.r.iter().position(|v| !v.is_finite()) {
             return Err(NllsError::NonFiniteStart {
                 index,
@@ -337,12 +336,6 @@ impl LevenbergMarquardt {
                 value: ws.r[index],
             });
         }
-        let initial_cost = cost;
-        let mut cost_history = Vec::new();
-        if self.cost_history {
-            cost_history.reserve_exact(self.max_iterations.min(1 << 16) + 1);
-            cost_history.push(cost);
-        }
         let parallel = match self.parallelism {
             Parallelism::Parallel => true,
             Parallelism::Sequential => false,
@@ -353,54 +346,28 @@ impl LevenbergMarquardt {
             }
         };
 
-        let mut run = Run {
-            cost,
-            nfev,
-            fd_evaluations: 0,
-            njev: 0,
-            iterations: 0,
-            damping: 0.0,
-            cost_history,
-        };
+        let mut run = Run::start(cost, self.cost_history, self.max_iterations);
         let termination = match self.method {
             Method::Nielsen => self.nielsen(&mut Whole(problem), ws, &mut run, parallel),
             Method::TrustRegion => crate::trust::run(self, problem, ws, &mut run, parallel),
         };
-        let Run {
-            cost,
-            mut nfev,
-            fd_evaluations,
-            mut njev,
-            iterations,
-            damping: lambda,
-            cost_history,
-        } = run;
-        let step_evaluations = nfev - fd_evaluations;
 
         params.copy_from_slice(&ws.x);
         let statistics = if self.statistics {
             // Central differences: the rank decision needs a more accurate Jacobian than
-            // the forward one that is good enough for steps.
-            nfev += ws
+            // the forward one that is good enough for steps. They count as residual
+            // evaluations, not as steps.
+            let evaluations = ws
                 .evaluate_jacobian(problem, FiniteDifference::Central, parallel, 0.0)
                 .0;
-            njev += 1;
-            statistics_from_jacobian(&ws.jac, m, n, 2.0 * cost).ok()
+            run.nfev += evaluations;
+            run.fd_evaluations += evaluations;
+            run.njev += 1;
+            statistics_from_jacobian(&ws.jac, m, n, 2.0 * run.cost).ok()
         } else {
             None
         };
-        Ok(Report {
-            termination,
-            iterations,
-            step_evaluations,
-            residual_evaluations: nfev,
-            jacobian_evaluations: njev,
-            initial_cost,
-            final_cost: cost,
-            damping: lambda,
-            statistics,
-            cost_history,
-        })
+        Ok(run.into_report(termination, cost, statistics))
     }
 
     /// Nielsen's damping update (the iteration of versions before the trust region:

@@ -148,6 +148,48 @@ pub(crate) struct Run {
     pub cost_history: Vec<f64>,
 }
 
+impl Run {
+    /// A run at the start point of cost `cost`, after its one residual evaluation; with
+    /// `history`, room for the costs of `max_iterations` iterations.
+    pub(crate) fn start(cost: f64, history: bool, max_iterations: usize) -> Run {
+        let mut cost_history = Vec::new();
+        if history {
+            cost_history.reserve_exact(max_iterations.min(1 << 16) + 1);
+            cost_history.push(cost);
+        }
+        Run {
+            cost,
+            nfev: 1,
+            fd_evaluations: 0,
+            njev: 0,
+            iterations: 0,
+            damping: 0.0,
+            cost_history,
+        }
+    }
+
+    /// The report of the finished run.
+    pub(crate) fn into_report(
+        self,
+        termination: Termination,
+        initial_cost: f64,
+        statistics: Option<Statistics>,
+    ) -> Report {
+        Report {
+            termination,
+            iterations: self.iterations,
+            step_evaluations: self.nfev - self.fd_evaluations,
+            residual_evaluations: self.nfev,
+            jacobian_evaluations: self.njev,
+            initial_cost,
+            final_cost: self.cost,
+            damping: self.damping,
+            statistics,
+            cost_history: self.cost_history,
+        }
+    }
+}
+
 /// What a solve did.
 #[derive(Clone, Debug)]
 #[non_exhaustive]
