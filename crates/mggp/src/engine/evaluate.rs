@@ -122,13 +122,11 @@ pub(super) fn evaluate_all<F: Fitness>(
         }
     }
 
-    let prepared: Vec<(Prepared, u64)> = if ctx.keep_columns {
+    let prepared: Vec<Prepared> = if ctx.keep_columns {
         prepare_from_cache(&fresh_genes, population, ctx, &mut counts)
     } else {
         prepare_by_blocks(&fresh_genes, ctx, &mut counts)
     };
-    counts.node_evaluations += prepared.iter().map(|(_, n)| n).sum::<u64>();
-    let prepared: Vec<Prepared> = prepared.into_iter().map(|(p, _)| p).collect();
     let candidates: Vec<Candidate<'_>> = prepared
         .iter()
         .map(|p| Candidate {
@@ -170,14 +168,13 @@ pub(super) fn evaluate_all<F: Fitness>(
 
 /// Least squares of the new individuals from whole gene columns: the genes nobody in
 /// `population` holds are evaluated once each on every row, the others come from the cache;
-/// then the local search (when on). Returns each individual with the node evaluations spent
-/// on its tuned genes.
+/// then the local search (when on). Its node evaluations go into `counts`.
 fn prepare_from_cache(
     fresh_genes: &[Vec<Tree>],
     population: &[Individual],
     ctx: &Context<'_>,
     counts: &mut EvaluationCounts,
-) -> Vec<(Prepared, u64)> {
+) -> Vec<Prepared> {
     let data = ctx.data;
     let rows = data.target.len();
     let mut cache = GeneCache::default();
@@ -219,7 +216,7 @@ fn prepare_from_cache(
     for (t, o) in todo.iter().zip(computed) {
         cache.insert(t.structural_hash(), t, o);
     }
-    fresh_genes
+    let prepared: Vec<(Prepared, u64)> = fresh_genes
         .par_iter()
         .map_init(Evaluator::new, |ev, g| {
             let outputs: Vec<Arc<[f64]>> = g
@@ -238,7 +235,9 @@ fn prepare_from_cache(
                 None => (drawn, 0),
             }
         })
-        .collect()
+        .collect();
+    counts.node_evaluations += prepared.iter().map(|(_, n)| n).sum::<u64>();
+    prepared.into_iter().map(|(p, _)| p).collect()
 }
 
 /// Rows per block when genes are evaluated block by block: the block columns of a whole
@@ -250,25 +249,26 @@ pub(super) const GENE_BLOCK_ROWS: usize = 4096;
 /// of theirs is evaluated block by block of [`GENE_BLOCK_ROWS`] rows and each
 /// individual's [`BlockLeastSquares`] accumulates its genes' blocks, which gives the bits
 /// of [`least_squares`] on whole columns; then the local search (when on), whose tuned
-/// genes are fitted by blocks in the same way. The individuals hold no columns.
+/// genes are fitted by blocks in the same way. The individuals hold no columns; the node
+/// evaluations go into `counts`.
 fn prepare_by_blocks(
     fresh_genes: &[Vec<Tree>],
     ctx: &Context<'_>,
     counts: &mut EvaluationCounts,
-) -> Vec<(Prepared, u64)> {
+) -> Vec<Prepared> {
     let data = ctx.data;
     let lists: Vec<&[Tree]> = fresh_genes.iter().map(Vec::as_slice).collect();
     let (fits, work, distinct) = fit_by_blocks(&lists, data);
     counts.gene_evaluations = distinct;
     counts.cache_hits = lists.iter().map(|g| g.len()).sum::<usize>() - counts.gene_evaluations;
-    counts.node_evaluations = work;
+    counts.node_evaluations += work;
     let drawn: Vec<Prepared> = fresh_genes
         .iter()
         .zip(fits)
         .map(|(g, fit)| prune(g.clone(), Vec::new(), fit))
         .collect();
     let Some(subset) = ctx.subset else {
-        return drawn.into_iter().map(|p| (p, 0)).collect();
+        return drawn;
     };
     let settings = &ctx.config.config().local_search;
     let tuned: Vec<Option<Vec<Tree>>> = drawn
@@ -290,15 +290,14 @@ fn prepare_by_blocks(
         .zip(tuned)
         .map(|(drawn, tuned)| {
             let Some(genes) = tuned else {
-                return (drawn, 0);
+                return drawn;
             };
             let fit = tuned_fits.next().expect("one fit per tuned individual");
             let candidate = prune(genes, Vec::new(), fit);
-            // The tuned genes' work is counted once, in the block pass above.
             if candidate.fit.mse < drawn.fit.mse {
-                (candidate, 0)
+                candidate
             } else {
-                (drawn, 0)
+                drawn
             }
         })
         .collect()
