@@ -8,8 +8,9 @@
 //! new candidates ([`Fitness::evaluate_batch`]):
 //! 1. every candidate is scored by the horizon objective at its least-squares weights;
 //! 2. of the candidates that pass the [`RefineFilter`] and whose score is finite, the
-//!    [`HorizonFitness::with_refine_limit`] best by that score (ties to the earlier) are
-//!    refined by LM on the same objective, and score the refined MSE.
+//!    first [`HorizonFitness::with_refine_limit`] in the [`RefineOrder`] (by default the
+//!    lowest one-step MSE, else that score; ties to the earlier) are refined by LM on the
+//!    same objective, and score the refined MSE.
 //!
 //! The choice depends only on the batch (its candidates and their order), never on thread
 //! scheduling, so runs stay reproducible. Unchanged individuals are never re-evaluated (the

@@ -36,7 +36,6 @@ pub(super) struct Evolved {
     pub(super) report: FitnessReport,
 }
 
-/// Step 1: MGGP with the horizon fitness, from the linear and the given initial individuals.
 /// The horizon fitness of the evolution's objective on its starts, with the partners, before
 /// its refinement settings: what the evolution scores by and the gene pool screens with.
 fn evolution_fitness<'s>(s: &Setting<'s>) -> HorizonFitness<'s> {
@@ -55,6 +54,7 @@ fn evolution_fitness<'s>(s: &Setting<'s>) -> HorizonFitness<'s> {
     .with_partners(s.partners.to_vec())
 }
 
+/// Step 1: MGGP with the horizon fitness, from the linear and the given initial individuals.
 pub(super) fn evolve(
     s: &Setting<'_>,
     extra: Vec<Vec<Tree>>,
