@@ -95,6 +95,75 @@ pub struct MggpConfig {
     /// accumulates the blocks, so memory does not grow with the record. The results are the
     /// same bits either way: only time and memory differ.
     pub gene_column_budget: usize,
+    /// The population's split into islands with migration ([`Islands`]; one island, the
+    /// paper's panmictic population, by default).
+    pub islands: Islands,
+}
+
+/// Deterministic islands: the population is split into `count` islands of (nearly) equal
+/// size, each with its own tournaments and its own NSGA-II environmental selection, and every
+/// `interval` generations each island sends copies of its `migrants` most accurate
+/// individuals to the next island of a ring, where they replace the last by the crowded
+/// order (never the members that island sends itself). Offspring are still evaluated together, so the per-generation budgets of a fitness
+/// (such as the LM refinements of `mggp::narx`) stay those of the whole population.
+///
+/// Why: in one panmictic population the front's few accurate structures take over the
+/// tournaments within tens of generations, and seeds end far apart because each run commits
+/// early to one family of structures. Islands keep several families alive and exchange their
+/// best (the scheme of PySR's populations; Whitley et al., "The island model genetic
+/// algorithm", 1999).
+///
+/// # Examples
+/// ```
+/// use mggp::{Islands, MggpConfig};
+/// let config = MggpConfig {
+///     islands: Islands { count: 4, interval: 10, migrants: 2 },
+///     ..MggpConfig::default()
+/// };
+/// assert!(config.validate().is_ok());
+/// assert_eq!(config.islands.sizes(200), vec![50; 4]);
+/// let bad = MggpConfig { islands: Islands { count: 150, ..Islands::default() }, ..MggpConfig::default() };
+/// assert!(bad.validate().is_err()); // islands of fewer than 2 individuals
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Islands {
+    /// Number of islands (1: no islands).
+    pub count: usize,
+    /// Generations between migrations (0: the islands never exchange individuals).
+    pub interval: usize,
+    /// Individuals each island sends at a migration; at most half the smallest island (an
+    /// island keeps the members it sends, and the newcomers replace others).
+    pub migrants: usize,
+}
+
+impl Default for Islands {
+    fn default() -> Self {
+        Islands {
+            count: 1,
+            interval: 10,
+            migrants: 2,
+        }
+    }
+}
+
+impl Islands {
+    /// The sizes of the islands of a population of `population` individuals: as equal as
+    /// they can be, the larger first.
+    pub fn sizes(&self, population: usize) -> Vec<usize> {
+        let k = self.count.max(1);
+        (0..k)
+            .map(|j| population / k + usize::from(j < population % k))
+            .collect()
+    }
+
+    /// Whether the islands exchange individuals after generation `generation`.
+    pub fn migrates_after(&self, generation: usize) -> bool {
+        self.count > 1
+            && self.interval > 0
+            && self.migrants > 0
+            && generation.is_multiple_of(self.interval)
+    }
 }
 
 /// Default of [`MggpConfig::gene_column_budget`]: 1 GiB, which keeps the columns of a
@@ -123,6 +192,7 @@ impl Default for MggpConfig {
             seed: 1,
             local_search: LocalSearch::default(),
             gene_column_budget: DEFAULT_GENE_COLUMN_BUDGET,
+            islands: Islands::default(),
         }
     }
 }
@@ -246,6 +316,21 @@ impl MggpConfig {
             if v == 0 {
                 return bad(field, v.to_string(), "at least 1");
             }
+        }
+        if c.islands.count == 0 || c.islands.count > c.population_size / 2 {
+            return bad(
+                "islands.count",
+                c.islands.count.to_string(),
+                "in 1..=population_size/2 (islands of at least 2 individuals)",
+            );
+        }
+        let smallest = c.population_size / c.islands.count;
+        if c.islands.count > 1 && 2 * c.islands.migrants > smallest {
+            return bad(
+                "islands.migrants",
+                c.islands.migrants.to_string(),
+                "at most half the individuals of the smallest island",
+            );
         }
         if c.max_depth < c.init_max_depth {
             return bad(

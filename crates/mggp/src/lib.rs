@@ -38,8 +38,8 @@ pub mod variation;
 mod weights;
 
 pub use config::{
-    CheckedConfig, ComplexityMeasure, DEFAULT_GENE_COLUMN_BUDGET, MAX_DEPTH, MAX_GENE_SIZE,
-    MAX_GENERATIONS, MAX_GENES, MAX_POPULATION, MggpConfig,
+    CheckedConfig, ComplexityMeasure, DEFAULT_GENE_COLUMN_BUDGET, Islands, MAX_DEPTH,
+    MAX_GENE_SIZE, MAX_GENERATIONS, MAX_GENES, MAX_POPULATION, MggpConfig,
 };
 pub use engine::{
     Control, Dataset, Engine, EvaluationCounts, FrontModel, GenerationStats, MggpResult, Observer,

@@ -26,6 +26,7 @@
 //! fits, and so the whole run, are the same bits as with the cache; the genes the parents
 //! already held are evaluated again, which is the time the cache saves.
 
+use std::ops::Range;
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use std::time::Instant;
@@ -183,7 +184,10 @@ pub struct Engine<'a, F> {
     fitness: &'a F,
     /// The rows of the coefficient local search (`None` when it is off).
     subset: Option<Subset>,
+    /// The whole population, island after island.
     pop: Vec<Individual>,
+    /// The slots of each island in `pop` (one range over all of it without islands).
+    islands: Vec<Range<usize>>,
     generation: usize,
     counts: EvaluationCounts,
     total: EvaluationCounts,
@@ -221,10 +225,12 @@ impl<'a, F: Fitness> Engine<'a, F> {
         let c = config.config();
         check_seeds(seeds, ps, config)?;
         // Random slots keep their streams, so adding seeds does not change the others.
+        let islands = island_ranges(config);
+        let seed_at = seed_slots(&islands, seeds.len());
         let genes: Vec<Vec<Tree>> = (0..c.population_size as u64)
             .into_par_iter()
-            .map(|slot| match seeds.get(slot as usize) {
-                Some(seed) => seed.clone(),
+            .map(|slot| match seed_at[slot as usize] {
+                Some(i) => seeds[i].clone(),
                 None => random_individual(&mut stream(c.seed, &[0, slot]), ps, config),
             })
             .collect();
@@ -245,6 +251,7 @@ impl<'a, F: Fitness> Engine<'a, F> {
             fitness,
             subset,
             pop,
+            islands,
             generation: 0,
             counts,
             total: counts,
@@ -262,16 +269,42 @@ impl<'a, F: Fitness> Engine<'a, F> {
     pub fn step(&mut self) -> EvaluationCounts {
         let c = self.config.config();
         let t0 = Instant::now();
-        let objs: Vec<[f64; 2]> = self.pop.iter().map(Individual::objectives).collect();
-        let ranking = rank_and_crowding(&objs);
+        let rankings: Vec<Ranking> = self
+            .islands
+            .iter()
+            .map(|r| {
+                let objs: Vec<[f64; 2]> = self.pop[r.clone()]
+                    .iter()
+                    .map(Individual::objectives)
+                    .collect();
+                rank_and_crowding(&objs)
+            })
+            .collect();
+        // The island of each slot: offspring slot `s` is bred in the island that holds slot `s`.
+        let island_of: Vec<usize> = self
+            .islands
+            .iter()
+            .enumerate()
+            .flat_map(|(j, r)| std::iter::repeat_n(j, r.len()))
+            .collect();
         self.times.selection += t0.elapsed();
         let t0 = Instant::now();
         self.generation += 1;
         let g = self.generation as u64;
-        let (pop, ps, config) = (&self.pop, self.ps, self.config);
+        let (pop, ps, config, islands) = (&self.pop, self.ps, self.config, &self.islands);
         let offspring: Vec<Vec<Tree>> = (0..c.population_size as u64)
             .into_par_iter()
-            .map(|slot| make_offspring(&mut stream(c.seed, &[g, slot]), pop, &ranking, ps, config))
+            .map(|slot| {
+                let j = island_of[slot as usize];
+                let parents = &pop[islands[j].clone()];
+                make_offspring(
+                    &mut stream(c.seed, &[g, slot]),
+                    parents,
+                    &rankings[j],
+                    ps,
+                    config,
+                )
+            })
             .collect();
         self.times.variation += t0.elapsed();
         let ctx = Context {
@@ -284,14 +317,30 @@ impl<'a, F: Fitness> Engine<'a, F> {
         let t0 = Instant::now();
         self.counts = counts;
         self.total += counts;
-        let mut all = std::mem::take(&mut self.pop);
-        all.extend(children);
-        let keep = environmental_selection(&selection_objectives(&all), c.population_size);
-        let mut slots: Vec<Option<Individual>> = all.into_iter().map(Some).collect();
-        self.pop = keep
-            .iter()
-            .map(|&i| slots[i].take().expect("indices are distinct"))
+        let mut parents: Vec<Option<Individual>> = std::mem::take(&mut self.pop)
+            .into_iter()
+            .map(Some)
             .collect();
+        let mut children: Vec<Option<Individual>> = children.into_iter().map(Some).collect();
+        let mut next = Vec::with_capacity(c.population_size);
+        for r in &self.islands {
+            // Parents first: `selection_objectives` keeps the first of identical vectors.
+            let mut all: Vec<Individual> = parents[r.clone()]
+                .iter_mut()
+                .chain(children[r.clone()].iter_mut())
+                .map(|slot| slot.take().expect("each slot is taken once"))
+                .collect();
+            let keep = environmental_selection(&selection_objectives(&all), r.len());
+            let mut slots: Vec<Option<Individual>> = all.drain(..).map(Some).collect();
+            next.extend(
+                keep.iter()
+                    .map(|&i| slots[i].take().expect("indices are distinct")),
+            );
+        }
+        self.pop = next;
+        if c.islands.migrates_after(self.generation) {
+            migrate(&mut self.pop, &self.islands, c.islands.migrants);
+        }
         self.times.selection += t0.elapsed();
         counts
     }
@@ -417,6 +466,88 @@ fn make_offspring<R: rand::Rng + ?Sized>(
     vary(rng, event, &pop[a].genes, &pop[b].genes, ps, config)
 }
 
+/// The slots of each island in the population, in order.
+fn island_ranges(config: &CheckedConfig) -> Vec<Range<usize>> {
+    let c = config.config();
+    let mut start = 0;
+    c.islands
+        .sizes(c.population_size)
+        .into_iter()
+        .map(|n| {
+            start += n;
+            start - n..start
+        })
+        .collect()
+}
+
+/// Which seed each slot of the initial population holds: seed `i` goes to island
+/// `i mod count`, at the island's next free slot, so every island starts from the given
+/// models (with one island, seed `i` is slot `i`). Slots keep their random streams either way.
+fn seed_slots(islands: &[Range<usize>], seeds: usize) -> Vec<Option<usize>> {
+    let total = islands.last().map_or(0, |r| r.end);
+    let mut at = vec![None; total];
+    let mut next: Vec<usize> = islands.iter().map(|r| r.start).collect();
+    let mut island = 0;
+    for i in 0..seeds {
+        // A full island passes its turn (seeds never outnumber the population).
+        while next[island] == islands[island].end {
+            island = (island + 1) % islands.len();
+        }
+        at[next[island]] = Some(i);
+        next[island] += 1;
+        island = (island + 1) % islands.len();
+    }
+    at
+}
+
+/// One migration along the ring: island `j` sends copies of its `migrants` most accurate
+/// individuals (lowest error, then lowest complexity, distinct objective vectors, finite) to
+/// island `j + 1`, where they replace the last by the crowded order among those the
+/// receiving island does not send itself (so an island never loses its most accurate
+/// members). The emigrants are chosen before any island changes, so the result does not
+/// depend on the order of the islands.
+fn migrate(pop: &mut [Individual], islands: &[Range<usize>], migrants: usize) {
+    let senders: Vec<Vec<usize>> = islands
+        .iter()
+        .map(|r| {
+            let island = &pop[r.clone()];
+            let mut order: Vec<usize> = (0..island.len())
+                .filter(|&i| island[i].error.is_finite())
+                .collect();
+            order.sort_by(|&a, &b| {
+                let (oa, ob) = (island[a].objectives(), island[b].objectives());
+                oa[0]
+                    .total_cmp(&ob[0])
+                    .then(oa[1].total_cmp(&ob[1]))
+                    .then(a.cmp(&b))
+            });
+            // Bitwise, as `selection_objectives` tells copies apart.
+            let bits = |i: usize| island[i].objectives().map(f64::to_bits);
+            order.dedup_by(|a, b| bits(*a) == bits(*b));
+            order.truncate(migrants);
+            order
+        })
+        .collect();
+    let emigrants: Vec<Vec<Individual>> = islands
+        .iter()
+        .zip(&senders)
+        .map(|(r, send)| send.iter().map(|&i| pop[r.start + i].clone()).collect())
+        .collect();
+    for (j, r) in islands.iter().enumerate() {
+        let from = &emigrants[(j + islands.len() - 1) % islands.len()];
+        let island = &mut pop[r.clone()];
+        let objs: Vec<[f64; 2]> = island.iter().map(Individual::objectives).collect();
+        let ranking = rank_and_crowding(&objs);
+        let mut order: Vec<usize> = (0..island.len())
+            .filter(|i| !senders[j].contains(i))
+            .collect();
+        order.sort_by(|&a, &b| ranking.crowded_cmp(a, b).then(a.cmp(&b)));
+        for (slot, ind) in order.into_iter().rev().zip(from) {
+            island[slot] = ind.clone();
+        }
+    }
+}
+
 /// `[error, complexity]` of the non-dominated points, by increasing complexity, one per
 /// distinct vector.
 fn front_points(objs: &[[f64; 2]]) -> Vec<[f64; 2]> {
@@ -446,4 +577,155 @@ fn final_front(pop: &[Individual]) -> Vec<FrontModel> {
             complexity: pop[i].complexity,
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use gp_core::Symbol;
+    use proptest::prelude::*;
+
+    use super::*;
+    use crate::config::Islands;
+
+    fn individual(error: f64, complexity: usize) -> Individual {
+        Individual {
+            genes: vec![Tree::leaf(Symbol::Var(0))],
+            outputs: Vec::new(),
+            bias: 0.0,
+            weights: vec![1.0],
+            error,
+            complexity,
+        }
+    }
+
+    fn ranges(sizes: &[usize]) -> Vec<Range<usize>> {
+        let mut start = 0;
+        sizes
+            .iter()
+            .map(|&n| {
+                start += n;
+                start - n..start
+            })
+            .collect()
+    }
+
+    #[test]
+    fn one_island_keeps_every_seed_at_its_slot() {
+        let at = seed_slots(&ranges(&[6]), 3);
+        assert_eq!(at, vec![Some(0), Some(1), Some(2), None, None, None]);
+    }
+
+    #[test]
+    fn seeds_are_dealt_to_the_islands_in_turn() {
+        // Islands 0..3, 3..5, 5..7; five seeds: one per island, then again, then island 0.
+        let at = seed_slots(&ranges(&[3, 2, 2]), 5);
+        assert_eq!(
+            at,
+            vec![Some(0), Some(3), None, Some(1), Some(4), Some(2), None]
+        );
+        // A full island passes its turn; every seed still finds a slot.
+        let at = seed_slots(&ranges(&[3, 2, 2]), 7);
+        let mut placed: Vec<usize> = at.iter().flatten().copied().collect();
+        placed.sort_unstable();
+        assert_eq!(placed, (0..7).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn migration_sends_the_most_accurate_and_replaces_the_last() {
+        // Island 0: errors 5, 1, 3 (complexity 1, 2, 3); island 1: errors 4, 2, 9 with 9 the
+        // most complex and least accurate (dominated, so last by the crowded order).
+        let mut pop = vec![
+            individual(5.0, 1),
+            individual(1.0, 2),
+            individual(3.0, 3),
+            individual(4.0, 1),
+            individual(2.0, 2),
+            individual(9.0, 3),
+        ];
+        migrate(&mut pop, &ranges(&[3, 3]), 1);
+        // Island 1's dominated member is replaced by island 0's most accurate.
+        let island1: Vec<[f64; 2]> = pop[3..].iter().map(Individual::objectives).collect();
+        assert_eq!(island1, vec![[4.0, 1.0], [2.0, 2.0], [1.0, 2.0]]);
+        // Island 0 received island 1's most accurate (error 2) in place of its dominated
+        // member (error 3 at complexity 3).
+        let island0: Vec<[f64; 2]> = pop[..3].iter().map(Individual::objectives).collect();
+        assert_eq!(island0, vec![[5.0, 1.0], [1.0, 2.0], [2.0, 2.0]]);
+    }
+
+    #[test]
+    fn diverged_individuals_never_migrate() {
+        let mut pop = vec![
+            individual(f64::INFINITY, 1),
+            individual(f64::INFINITY, 2),
+            individual(4.0, 1),
+            individual(2.0, 2),
+        ];
+        migrate(&mut pop, &ranges(&[2, 2]), 1);
+        // Nothing finite to send from island 0: island 1 is unchanged.
+        let objs = |p: &[Individual]| p.iter().map(Individual::objectives).collect::<Vec<_>>();
+        assert_eq!(objs(&pop[2..]), vec![[4.0, 1.0], [2.0, 2.0]]);
+        // Island 0 got island 1's best.
+        assert!(objs(&pop[..2]).contains(&[2.0, 2.0]));
+    }
+
+    proptest! {
+        #[test]
+        fn island_sizes_split_the_population(population in 2usize..500, count in 1usize..40) {
+            let islands = Islands { count, ..Islands::default() };
+            let sizes = islands.sizes(population);
+            prop_assert_eq!(sizes.len(), count);
+            prop_assert_eq!(sizes.iter().sum::<usize>(), population);
+            let (lo, hi) = (sizes.iter().min().unwrap(), sizes.iter().max().unwrap());
+            prop_assert!(hi - lo <= 1);
+            prop_assert!(sizes.windows(2).all(|w| w[0] >= w[1]));
+        }
+
+        #[test]
+        fn seeds_fill_distinct_slots_and_reach_every_island(
+            sizes in prop::collection::vec(1usize..6, 1..6),
+            seeds in 0usize..30,
+        ) {
+            let islands = ranges(&sizes);
+            let total: usize = sizes.iter().sum();
+            let seeds = seeds.min(total);
+            let at = seed_slots(&islands, seeds);
+            let mut placed: Vec<usize> = at.iter().flatten().copied().collect();
+            placed.sort_unstable();
+            prop_assert_eq!(placed, (0..seeds).collect::<Vec<_>>());
+            // While seeds last, no island is left without one.
+            if seeds >= islands.len() {
+                for r in &islands {
+                    prop_assert!(at[r.clone()].iter().any(Option::is_some));
+                }
+            }
+        }
+
+        #[test]
+        fn migration_keeps_island_sizes_and_only_moves_members(
+            errors in prop::collection::vec((0.0f64..10.0, 1usize..20), 6..40),
+            count in 2usize..4,
+            migrants in 1usize..4,
+        ) {
+            let mut pop: Vec<Individual> =
+                errors.iter().map(|&(e, c)| individual(e, c)).collect();
+            let before: Vec<[f64; 2]> = pop.iter().map(Individual::objectives).collect();
+            let islands = ranges(&Islands { count, ..Islands::default() }.sizes(pop.len()));
+            prop_assume!(islands.iter().all(|r| 2 * migrants <= r.len()));
+            migrate(&mut pop, &islands, migrants);
+            prop_assert_eq!(pop.len(), before.len());
+            // Every individual after the migration existed before it.
+            for ind in &pop {
+                prop_assert!(before.contains(&ind.objectives()));
+            }
+            // Each island's most accurate member is at least as accurate as before.
+            for (j, r) in islands.iter().enumerate() {
+                let best = |v: &[[f64; 2]]| v.iter().map(|o| o[0]).fold(f64::INFINITY, f64::min);
+                let now: Vec<[f64; 2]> = pop[r.clone()].iter().map(Individual::objectives).collect();
+                let prev = &before[r.clone()];
+                let src = &before[islands[(j + count - 1) % count].clone()];
+                prop_assert!(best(&now) <= best(prev));
+                prop_assert!(best(&now) <= best(src));
+            }
+        }
+    }
 }

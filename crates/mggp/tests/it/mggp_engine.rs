@@ -686,3 +686,86 @@ fn block_evaluation_gives_the_runs_of_the_gene_cache() {
         assert!(a.counts.node_evaluations < b.counts.node_evaluations);
     }
 }
+
+fn islands(count: usize, interval: usize, seed: u64) -> MggpConfig {
+    MggpConfig {
+        islands: mggp::Islands {
+            count,
+            interval,
+            migrants: 2,
+        },
+        ..small(seed)
+    }
+}
+
+#[test]
+fn islands_give_the_same_front_at_any_thread_count() {
+    let p = problem();
+    let config = islands(3, 4, 42).validate().unwrap();
+    let runs: Vec<MggpResult> = [1, 2, 8]
+        .iter()
+        .map(|&t| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .unwrap();
+            pool.install(|| with_data(&p, |d| symbolic_regression(&config, &p.ps, d)).unwrap())
+        })
+        .collect();
+    let first = fingerprint(&runs[0]);
+    assert!(!first.is_empty());
+    for r in &runs[1..] {
+        assert_eq!(fingerprint(r), first);
+        assert_eq!(r.counts, runs[0].counts);
+    }
+    // Islands are another search than one population of the same size and seed.
+    let one = with_data(&p, |d| {
+        symbolic_regression(&small(42).validate().unwrap(), &p.ps, d)
+    })
+    .unwrap();
+    assert_ne!(fingerprint(&one), first);
+}
+
+#[test]
+fn islands_with_migration_solve_an_exact_problem_and_migration_matters() {
+    // x0·x1 − 0.5·x1 is two genes of the paper's function set: every island setting finds it.
+    let p = Problem::new(2, 100, -2.0, 2.0, |x| x[0] * x[1] - 0.5 * x[1]);
+    let run_with = |interval: usize| {
+        let config = MggpConfig {
+            generations: 20,
+            ..islands(4, interval, 3)
+        };
+        with_data(&p, |d| {
+            symbolic_regression(&config.validate().unwrap(), &p.ps, d)
+        })
+        .unwrap()
+    };
+    let migrating = run_with(2);
+    assert!(migrating.best().unwrap().error < 1e-20);
+    // Without migration the islands never meet, so the run differs.
+    let isolated = run_with(0);
+    assert_ne!(fingerprint(&isolated), fingerprint(&migrating));
+    // The front is non-dominated over all islands together.
+    for (a, b) in migrating.front.iter().zip(&migrating.front[1..]) {
+        assert!(a.complexity < b.complexity && a.error > b.error);
+    }
+}
+
+#[test]
+fn island_settings_are_checked() {
+    let field = |c: MggpConfig| match c.validate().unwrap_err() {
+        MggpError::InvalidConfig { field, .. } => field,
+        e => panic!("unexpected {e:?}"),
+    };
+    assert_eq!(field(islands(0, 10, 1)), "islands.count");
+    assert_eq!(field(islands(31, 10, 1)), "islands.count"); // 60 / 31 < 2 each
+    // Islands of 4 (60 / 15) cannot send 3 and keep them.
+    let mut c = islands(15, 10, 1);
+    c.islands.migrants = 3;
+    assert_eq!(field(c), "islands.migrants");
+    // Islands of 2 can send 1.
+    let mut c = islands(30, 10, 1);
+    assert_eq!(field(c.clone()), "islands.migrants");
+    c.islands.migrants = 1;
+    assert!(c.validate().is_ok());
+}
