@@ -500,7 +500,11 @@ mod tests {
                 .collect();
             let ynorm = y.iter().map(|v| v * v).sum::<f64>().sqrt();
             let diff = ours.iter().zip(&theirs).map(|(p, q)| (p - q) * (p - q)).sum::<f64>().sqrt();
-            prop_assert!(diff <= 1e-9 * ynorm, "diff {diff} at eps 1e{log_eps}");
+            // Two backward-stable solvers agree on the fitted values to about machine
+            // precision times the condition number, which the chain of columns puts near
+            // 1/eps (a fixed 1e-9 failed at eps ≈ 1e-7 by a factor of 1.3).
+            let bound = 1e-12 + 64.0 * f64::EPSILON / 10f64.powf(log_eps);
+            prop_assert!(diff <= bound * ynorm, "diff {diff} at eps 1e{log_eps}, bound {bound}");
             if log_eps > -5.0 {
                 prop_assert_eq!(fit.rank, n);
             }
