@@ -20,35 +20,53 @@ pub const MAX_NODES: usize = u32::MAX as usize;
 ///
 /// The protected and analytic functions are total: every finite input gives a finite output
 /// (see [`crate::eval`] for the exact definitions and their sources).
+///
+/// Serialised in snake_case (`"add"`, `{"var": 0}`, `{"const": 1.5}`); the capitalised names
+/// (`"Add"`, `{"Var": 0}`) are read too.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Symbol {
     /// `a + b`.
+    #[serde(alias = "Add")]
     Add,
     /// `a − b`.
+    #[serde(alias = "Sub")]
     Sub,
     /// `a × b`.
+    #[serde(alias = "Mul")]
     Mul,
     /// Analytic quotient `aq(a, b) = a / sqrt(b² + 1e-4)` (eq. 10 of the paper).
+    #[serde(alias = "Aq")]
     Aq,
     /// `−a`.
+    #[serde(alias = "Neg")]
     Neg,
     /// `a²`.
+    #[serde(alias = "Square")]
     Square,
     /// Protected square root `sqrt(|a|)`.
+    #[serde(alias = "Sqrt")]
     Sqrt,
     /// `sin(a)`.
+    #[serde(alias = "Sin")]
     Sin,
     /// `cos(a)`.
+    #[serde(alias = "Cos")]
     Cos,
     /// `tanh(a)`.
+    #[serde(alias = "Tanh")]
     Tanh,
     /// Protected exponential (argument clamped, see [`crate::eval`]).
+    #[serde(alias = "Exp")]
     Exp,
     /// Protected natural logarithm (of `|a|`, see [`crate::eval`]).
+    #[serde(alias = "Log")]
     Log,
     /// The variable (data column) with this index into the primitive set's variables.
+    #[serde(alias = "Var")]
     Var(u16),
     /// A numeric constant.
+    #[serde(alias = "Const")]
     Const(f64),
 }
 

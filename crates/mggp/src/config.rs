@@ -19,13 +19,18 @@ pub const MAX_GENE_SIZE: usize = 100_000;
 pub const MAX_DEPTH: usize = 1000;
 
 /// How the complexity objective is measured.
+///
+/// Written `"nodes"` / `"expressional"` (the capitalised names are read too).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum ComplexityMeasure {
     /// Total node count of the genes (the paper's objective).
     #[default]
+    #[serde(alias = "Nodes")]
     Nodes,
     /// Expressional complexity: the sum of the node counts of every subtree of every gene
     /// (see [`crate::Model::expressional_complexity`]).
+    #[serde(alias = "Expressional")]
     Expressional,
 }
 

@@ -51,8 +51,11 @@ fn json_form_is_a_postfix_symbol_array() {
     let tree = t(&[Symbol::Var(0), Symbol::Const(-2.5), Symbol::Aq, Symbol::Neg]);
     assert_eq!(
         serde_json::to_string(&tree).unwrap(),
-        r#"[{"Var":0},{"Const":-2.5},"Aq","Neg"]"#
+        r#"[{"var":0},{"const":-2.5},"aq","neg"]"#
     );
+    // The capitalised names written before the settings' spellings were unified still load.
+    let old: Tree = serde_json::from_str(r#"[{"Var":0},{"Const":-2.5},"Aq","Neg"]"#).unwrap();
+    assert!(old.same_as(&tree));
 }
 
 /// Each malformed input is rejected with a message containing the given text.
@@ -86,7 +89,7 @@ fn non_finite_constants_do_not_survive_json() {
     // as a constant. Trees meant for JSON files should hold finite constants only.
     for c in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
         let json = serde_json::to_string(&t(&[Symbol::Const(c)])).unwrap();
-        assert_eq!(json, r#"[{"Const":null}]"#);
+        assert_eq!(json, r#"[{"const":null}]"#);
         assert!(serde_json::from_str::<Tree>(&json).is_err());
     }
 }

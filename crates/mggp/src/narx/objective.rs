@@ -69,13 +69,18 @@ use super::spec::NarxSpec;
 use crate::model::Model;
 
 /// How [`HorizonObjective`] provides its Jacobian to `nlls`.
+///
+/// Written `"exact"` / `"finite_difference"` (the capitalised names are read too).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum JacobianMode {
     /// Exact forward sensitivities through the recursion (see the module docs); the default,
     /// being several times faster than finite differences (see `crates/mggp/docs/narx.md`).
     #[default]
+    #[serde(alias = "Exact")]
     Exact,
     /// Finite differences computed by the solver (the paper's method).
+    #[serde(alias = "FiniteDifference")]
     FiniteDifference,
 }
 

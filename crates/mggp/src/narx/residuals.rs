@@ -279,18 +279,26 @@ pub fn cross_correlation(a: &[&[f64]], b: &[&[f64]], lags: RangeInclusive<isize>
 }
 
 /// Which correlation a [`CorrelationTest`] is (module docs' table).
+///
+/// Written in snake_case, e.g. `"input_residual"` (the capitalised names are read too).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum CorrelationKind {
     /// `φ_εε(τ)`, the residual's autocorrelation; tested at `τ = 1..L`.
+    #[serde(alias = "Autocorrelation")]
     Autocorrelation,
     /// `φ_uε(τ)`, input against residual; tested at `τ = −L..L`.
+    #[serde(alias = "InputResidual")]
     InputResidual,
     /// `φ_u²'ε(τ)`, the centred squared input against the residual; `τ = −L..L`.
+    #[serde(alias = "SquaredInputResidual")]
     SquaredInputResidual,
     /// `φ_u²'ε²(τ)`, the centred squared input against the squared residual; `τ = −L..L`.
+    #[serde(alias = "SquaredInputSquaredResidual")]
     SquaredInputSquaredResidual,
     /// `φ_ε(εu)(τ) = E[ε(t) ε(t−1−τ) u(t−1−τ)]` normalised; `τ = 0..L−1`.
+    #[serde(alias = "ResidualProduct")]
     ResidualProduct,
 }
 

@@ -96,9 +96,14 @@ pub enum Coupling {
 }
 
 /// One regressor (terminal) of a model.
+///
+/// Written `{"input": {…}}`, `{"output": {…}}`, `{"constant": {…}}` (the capitalised names are
+/// read too).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Term {
     /// Input channel `channel` at time `k − lag`.
+    #[serde(alias = "Input")]
     Input {
         /// Index of the input channel.
         channel: usize,
@@ -107,6 +112,7 @@ pub enum Term {
     },
     /// Output channel `channel` at time `k − lag` (`lag ≥ 1`): measured in one-step
     /// prediction, fed back from the model's own predictions when iterated.
+    #[serde(alias = "Output")]
     Output {
         /// Index of the output channel.
         channel: usize,
@@ -114,6 +120,7 @@ pub enum Term {
         lag: usize,
     },
     /// Run constant `index`.
+    #[serde(alias = "Constant")]
     Constant {
         /// Index of the run constant.
         index: usize,

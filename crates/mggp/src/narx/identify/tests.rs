@@ -1,4 +1,5 @@
 use super::*;
+use crate::narx::JacobianMode;
 use crate::narx::metrics::MetricsSummary;
 use crate::narx::predict::Predictor;
 use crate::narx::spec::Channel;
@@ -198,4 +199,49 @@ fn gene_pool_settings_are_checked() {
     let back: IdentifyConfig = serde_json::from_str(&json).unwrap();
     assert_eq!(back, config);
     assert!(serde_json::from_str::<GenePool>(r#"{"max_pol": 3}"#).is_err());
+}
+
+/// Every settings enum is written in snake_case, and the capitalised names that model files
+/// and settings held before the spellings were unified still load to the same values.
+#[test]
+fn settings_spellings_are_snake_case_and_old_spellings_load() {
+    let new = r#"{"functions": ["add", "aq", "sqrt"], "polish_starts": "first",
+                  "mggp": {"complexity": "expressional"}}"#;
+    let old = r#"{"functions": ["Add", "Aq", "Sqrt"], "polish_starts": "First",
+                  "mggp": {"complexity": "Expressional"}}"#;
+    let a: IdentifyConfig = serde_json::from_str(new).unwrap();
+    let b: IdentifyConfig = serde_json::from_str(old).unwrap();
+    assert_eq!(a, b);
+    assert_eq!(
+        a.functions,
+        vec![
+            gp_core::Symbol::Add,
+            gp_core::Symbol::Aq,
+            gp_core::Symbol::Sqrt
+        ]
+    );
+    assert_eq!(a.mggp.complexity, crate::ComplexityMeasure::Expressional);
+    let written = serde_json::to_value(&a).unwrap();
+    assert_eq!(
+        written["functions"],
+        serde_json::json!(["add", "aq", "sqrt"])
+    );
+    assert_eq!(written["polish_starts"], "first");
+    assert_eq!(written["horizon"]["jacobian"], "exact");
+    assert_eq!(written["horizon"]["starts"], "all");
+    for (text, mode) in [
+        (r#""finite_difference""#, JacobianMode::FiniteDifference),
+        (r#""FiniteDifference""#, JacobianMode::FiniteDifference),
+        (r#""Exact""#, JacobianMode::Exact),
+    ] {
+        assert_eq!(serde_json::from_str::<JacobianMode>(text).unwrap(), mode);
+    }
+    assert_eq!(written["mggp"]["complexity"], "expressional");
+    let sub: crate::narx::StartSelection =
+        serde_json::from_str(r#"{"Subsample": {"segment_len": 4, "fraction": 0.5, "seed": 3}}"#)
+            .unwrap();
+    assert_eq!(
+        serde_json::to_value(sub).unwrap(),
+        serde_json::json!({"subsample": {"segment_len": 4, "fraction": 0.5, "seed": 3}})
+    );
 }

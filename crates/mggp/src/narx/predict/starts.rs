@@ -24,10 +24,14 @@ pub struct Segment {
 }
 
 /// Which start times a horizon prediction or objective uses.
+///
+/// Written `"all"`, `{"subsample": {…}}`, `"first"` (the capitalised names are read too).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum StartSelection {
     /// Every start `s` with `max_lag ≤ s ≤ n − P` in every run (eq. 4).
     #[default]
+    #[serde(alias = "All")]
     All,
     /// A deterministic subsample: the starts are cut into segments of `segment_len`
     /// consecutive starts, and `ceil(fraction · segments)` of them (at least one) are drawn
@@ -35,6 +39,7 @@ pub enum StartSelection {
     /// (the workspace's one derivation of streams, with a tag of its own), then kept in time
     /// order.
     /// Contiguous segments keep the evaluation batched and copy-free.
+    #[serde(alias = "Subsample")]
     Subsample {
         /// Starts per segment (≥ 1).
         segment_len: usize,
@@ -45,6 +50,7 @@ pub enum StartSelection {
     },
     /// The first start of every run (`s = max_lag`) only: with the horizon `P = n − max_lag`
     /// of the shortest run, a free-run simulation of every run (truncated to the shortest).
+    #[serde(alias = "First")]
     First,
 }
 
