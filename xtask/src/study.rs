@@ -8,10 +8,14 @@
 //! what `narx fit` runs (`narx::fit::mggp`, `narx::fit::frols`, `narx::fit::arx`; scores by
 //! `narx::evaluate`), with the settings of `docs/CLI.md`'s Cascaded Tanks example: lags
 //! `u(k-1..5)`, `y(k-1..2)`, `+ − × aq sqrt`, the free-run objective and choice, the polished
-//! FROLS model as a candidate. It replaces the study driver `crates/mggp/examples/
+//! FROLS model as a candidate. Each seed's record line gives the chosen model (its origin:
+//! evolved, FROLS or hybrid) and the *evolved-only* model beside it, the member the same rule
+//! chooses among the evolved ones (what the pipeline chooses with the candidate off). It
+//! replaces the study driver `crates/mggp/examples/
 //! cascaded_tanks.rs` (its own parser, CSV reader, metrics and hand-assembled loop; at commit
 //! 89c0dd5), whose records say so.
 
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -21,6 +25,31 @@ use mggp::narx::frols::{FrolsConfig, StopCriterion, TermScore};
 use mggp::narx::identify::{IdentifyConfig, Objective, SelectionRule};
 use mggp::narx::{Channel, Coupling, NarxRun, NarxSpec};
 use narx::{DataArg, NarxModelFile};
+
+/// One seed's line of the record.
+struct Row {
+    seed: u64,
+    rms: f64,
+    complexity: usize,
+    origin: String,
+    evolved_rms: f64,
+    evolved_genes: usize,
+    evolved_complexity: usize,
+    time: std::time::Duration,
+}
+
+/// The median and the largest of `values` (at least one).
+fn median_max(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let mut sorted: Vec<f64> = values.collect();
+    sorted.sort_by(f64::total_cmp);
+    let n = sorted.len();
+    let median = if n % 2 == 1 {
+        sorted[n / 2]
+    } else {
+        0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
+    };
+    (median, sorted[n - 1])
+}
 
 /// The first test sample scored: samples before it initialise the free run.
 const INIT_WINDOW: usize = 50;
@@ -115,19 +144,38 @@ impl Study {
             let found = &fit.system.outputs[0];
             let chosen = found.chosen();
             let rms = score(&fit.file)?;
-            let file = self.out.join(format!("mggp-seed-{seed}.model.json"));
-            fit.file.save(&file)?;
+            fit.file
+                .save(&self.out.join(format!("mggp-seed-{seed}.model.json")))?;
+            // The member the same pipeline chooses with the FROLS candidate off: the evolution
+            // and the evolved members' polish do not depend on the candidate, which joins the
+            // front after them.
+            let evolved = found.evolved_choice(c.selection);
+            let mut evolved_file = fit.file.clone();
+            evolved_file.models[0].model = evolved.model.clone();
+            evolved_file.models[0].origin = Some(evolved.origin);
+            evolved_file.models[0].metrics = BTreeMap::from([
+                ("free_run_rms".to_string(), evolved.free_run_rms),
+                ("horizon_mse".to_string(), evolved.horizon_mse),
+                ("horizon_theil".to_string(), evolved.horizon_theil),
+            ]);
+            let evolved_rms = score(&evolved_file)?;
+            evolved_file.save(&self.out.join(format!("evolved-seed-{seed}.model.json")))?;
             eprintln!(
-                "[cascaded-tanks] seed {seed}: test free-run RMS {rms:.4} V ({:.1} s)",
+                "[cascaded-tanks] seed {seed}: test free-run RMS {rms:.4} V ({}), evolved only \
+                 {evolved_rms:.4} V ({:.1} s)",
+                chosen.origin,
                 t.elapsed().as_secs_f64()
             );
-            rows.push((
+            rows.push(Row {
                 seed,
                 rms,
-                chosen.complexity,
-                format!("{:?}", chosen.origin),
-                t.elapsed(),
-            ));
+                complexity: chosen.complexity,
+                origin: chosen.origin.to_string(),
+                evolved_rms,
+                evolved_genes: evolved.model.genes().len(),
+                evolved_complexity: evolved.complexity,
+                time: t.elapsed(),
+            });
         }
         let t = Instant::now();
         let frols = narx::fit::frols(
@@ -181,27 +229,33 @@ impl Study {
         )?;
         writeln!(
             r,
-            "| seed | test free-run RMS (V) | chosen complexity | chosen member | wall time (s) |\n|---:|---:|---:|---|---:|"
+            "| seed | chosen: test free-run RMS (V) | complexity | origin | evolved only: test \
+             free-run RMS (V) | genes | complexity | wall time (s) |\n\
+             |---:|---:|---:|---|---:|---:|---:|---:|"
         )?;
-        for (seed, rms, complexity, origin, time) in &rows {
+        for row in &rows {
             writeln!(
                 r,
-                "| {seed} | {rms:.4} | {complexity} | {origin} | {:.1} |",
-                time.as_secs_f64()
+                "| {} | {:.4} | {} | {} | {:.4} | {} | {} | {:.1} |",
+                row.seed,
+                row.rms,
+                row.complexity,
+                row.origin,
+                row.evolved_rms,
+                row.evolved_genes,
+                row.evolved_complexity,
+                row.time.as_secs_f64()
             )?;
         }
-        let mut sorted: Vec<f64> = rows.iter().map(|r| r.1).collect();
-        sorted.sort_by(f64::total_cmp);
-        let n = sorted.len();
-        let median = if n % 2 == 1 {
-            sorted[n / 2]
-        } else {
-            0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
-        };
+        let (median, max) = median_max(rows.iter().map(|r| r.rms));
+        let (evolved_median, evolved_max) = median_max(rows.iter().map(|r| r.evolved_rms));
         writeln!(
             r,
-            "\nMedian {median:.4} V, max {:.4} V over {n} seed(s).\n",
-            sorted[n - 1]
+            "\nChosen: median {median:.4} V, max {max:.4} V over {} seed(s). Evolved only (the \
+             member chosen among the evolved ones by the same rule, what the pipeline chooses \
+             with the FROLS candidate off): median {evolved_median:.4} V, max \
+             {evolved_max:.4} V.\n",
+            rows.len()
         )?;
         writeln!(
             r,
@@ -215,7 +269,8 @@ impl Study {
         )?;
         writeln!(
             r,
-            "Total wall time {:.1} s. Model files: `mggp-seed-N.model.json` beside this record.",
+            "Total wall time {:.1} s. Model files: `mggp-seed-N.model.json` (chosen) and \
+             `evolved-seed-N.model.json` (evolved only) beside this record.",
             started.elapsed().as_secs_f64()
         )?;
         let path = self.out.join("RECORD.md");
@@ -290,6 +345,12 @@ fn cpu_model() -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn median_and_max_of_odd_and_even_counts() {
+        assert_eq!(median_max([0.4, 0.1, 0.3].into_iter()), (0.3, 0.4));
+        assert_eq!(median_max([0.4, 0.1, 0.3, 0.2].into_iter()), (0.25, 0.4));
+    }
 
     #[test]
     fn arguments_parse_and_bad_ones_are_refused() {
