@@ -38,10 +38,12 @@ fn fingerprint(r: &MggpResult) -> Vec<(u64, usize, Vec<u64>)> {
         .collect()
 }
 
-#[test]
-fn same_front_at_one_two_and_eight_threads() {
-    let p = problem();
-    let config = small(42).validate().unwrap();
+/// Runs `config` on rayon pools of 1, 2 and 8 threads, checks that the fronts (bit for bit,
+/// and as JSON) and the counts are the same, and returns the front's fingerprint.
+fn same_run_at_one_two_and_eight_threads(
+    p: &Problem,
+    config: &mggp::CheckedConfig,
+) -> Vec<(u64, usize, Vec<u64>)> {
     let runs: Vec<MggpResult> = [1, 2, 8]
         .iter()
         .map(|&t| {
@@ -49,7 +51,7 @@ fn same_front_at_one_two_and_eight_threads() {
                 .num_threads(t)
                 .build()
                 .unwrap();
-            pool.install(|| with_data(&p, |d| symbolic_regression(&config, &p.ps, d)).unwrap())
+            pool.install(|| with_data(p, |d| symbolic_regression(config, &p.ps, d)).unwrap())
         })
         .collect();
     let first = fingerprint(&runs[0]);
@@ -60,6 +62,13 @@ fn same_front_at_one_two_and_eight_threads() {
         let json = |r: &MggpResult| serde_json::to_string(&r.front).unwrap();
         assert_eq!(json(r), json(&runs[0]));
     }
+    first
+}
+
+#[test]
+fn same_front_at_one_two_and_eight_threads() {
+    let p = problem();
+    let first = same_run_at_one_two_and_eight_threads(&p, &small(42).validate().unwrap());
     // A different seed gives a different run.
     let other = small(43).validate().unwrap();
     let r = with_data(&p, |d| symbolic_regression(&other, &p.ps, d)).unwrap();
@@ -701,23 +710,7 @@ fn islands(count: usize, interval: usize, seed: u64) -> MggpConfig {
 #[test]
 fn islands_give_the_same_front_at_any_thread_count() {
     let p = problem();
-    let config = islands(3, 4, 42).validate().unwrap();
-    let runs: Vec<MggpResult> = [1, 2, 8]
-        .iter()
-        .map(|&t| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(t)
-                .build()
-                .unwrap();
-            pool.install(|| with_data(&p, |d| symbolic_regression(&config, &p.ps, d)).unwrap())
-        })
-        .collect();
-    let first = fingerprint(&runs[0]);
-    assert!(!first.is_empty());
-    for r in &runs[1..] {
-        assert_eq!(fingerprint(r), first);
-        assert_eq!(r.counts, runs[0].counts);
-    }
+    let first = same_run_at_one_two_and_eight_threads(&p, &islands(3, 4, 42).validate().unwrap());
     // Islands are another search than one population of the same size and seed.
     let one = with_data(&p, |d| {
         symbolic_regression(&small(42).validate().unwrap(), &p.ps, d)
