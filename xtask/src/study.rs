@@ -15,7 +15,6 @@
 //! cascaded_tanks.rs` (its own parser, CSV reader, metrics and hand-assembled loop; at commit
 //! 89c0dd5), whose records say so.
 
-use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -151,13 +150,7 @@ impl Study {
             // front after them.
             let evolved = found.evolved_choice(c.selection);
             let mut evolved_file = fit.file.clone();
-            evolved_file.models[0].model = evolved.model.clone();
-            evolved_file.models[0].origin = Some(evolved.origin);
-            evolved_file.models[0].metrics = BTreeMap::from([
-                ("free_run_rms".to_string(), evolved.free_run_rms),
-                ("horizon_mse".to_string(), evolved.horizon_mse),
-                ("horizon_theil".to_string(), evolved.horizon_theil),
-            ]);
+            evolved_file.models[0] = narx::fit::stored_member(0, evolved, evolved.model.clone());
             let evolved_rms = score(&evolved_file)?;
             evolved_file.save(&self.out.join(format!("evolved-seed-{seed}.model.json")))?;
             eprintln!(

@@ -20,9 +20,11 @@
 
 use std::collections::BTreeMap;
 
+use mggp::Model;
 use mggp::narx::frols::{FrolsConfig, FrolsModel, fit_frols};
 use mggp::narx::identify::{
-    IdentifiedSystem, IdentifyConfig, Objective, Origin, ProgressFn, SelectionRule, identify_system,
+    FrontMember, IdentifiedSystem, IdentifyConfig, Objective, Origin, ProgressFn, SelectionRule,
+    identify_system,
 };
 use mggp::narx::{
     ArxChoice, ArxConfig, ArxGrid, DivergenceBounds, LagGrid, NarxError, NarxRun, NarxSpec,
@@ -101,19 +103,7 @@ pub fn mggp(
                 ("objective", c.horizon_mse),
             ],
         )?;
-        let mut metrics = BTreeMap::new();
-        metrics.insert("horizon_mse".into(), c.horizon_mse);
-        metrics.insert("horizon_theil".into(), c.horizon_theil);
-        metrics.insert("free_run_rms".into(), c.free_run_rms);
-        if let Some(v) = c.validation_free_run_rms {
-            metrics.insert("validation_free_run_rms".into(), v);
-        }
-        models.push(NarxStoredModel {
-            output: o,
-            model: model.clone(),
-            metrics,
-            origin: Some(c.origin),
-        });
+        models.push(stored_member(o, c, model.clone()));
     }
     // Every output was identified on the same training runs, so every output's bounds are
     // those of `DivergenceBounds::from_runs(spec, train)`.
@@ -135,6 +125,41 @@ pub fn mggp(
         divergence_factor: config.horizon.divergence_factor,
     };
     Ok(MggpFit { file, system })
+}
+
+/// The model file entry of front member `member` of output `output`: `model` (the member's
+/// own, or its jointly refined form in a coupled system) with the member's training metrics
+/// and origin, as [`mggp()`] stores the chosen member.
+///
+/// # Examples
+/// ```
+/// use gp_core::{Symbol, Tree};
+/// use mggp::Model;
+/// use mggp::narx::identify::{FrontMember, Origin};
+/// let model = Model::new(vec![Tree::leaf(Symbol::Var(0))], 0.0, vec![1.0]);
+/// let member = FrontMember {
+///     model: model.clone(), complexity: 1, one_step_mse: 0.1, horizon_mse: 0.2,
+///     validation_horizon_mse: None, horizon_theil: 0.3, validation_horizon_theil: None,
+///     free_run_rms: 0.4, validation_free_run_rms: Some(0.5), origin: Origin::Evolved,
+/// };
+/// let stored = narx::fit::stored_member(0, &member, model);
+/// assert_eq!(stored.origin, Some(Origin::Evolved));
+/// assert_eq!(stored.metrics["validation_free_run_rms"], 0.5);
+/// ```
+pub fn stored_member(output: usize, member: &FrontMember, model: Model) -> NarxStoredModel {
+    let mut metrics = BTreeMap::new();
+    metrics.insert("horizon_mse".into(), member.horizon_mse);
+    metrics.insert("horizon_theil".into(), member.horizon_theil);
+    metrics.insert("free_run_rms".into(), member.free_run_rms);
+    if let Some(v) = member.validation_free_run_rms {
+        metrics.insert("validation_free_run_rms".into(), v);
+    }
+    NarxStoredModel {
+        output,
+        model,
+        metrics,
+        origin: Some(member.origin),
+    }
 }
 
 /// The result of [`arx`].
