@@ -280,13 +280,6 @@ impl<'a, F: Fitness> Engine<'a, F> {
                 rank_and_crowding(&objs)
             })
             .collect();
-        // The island of each slot: offspring slot `s` is bred in the island that holds slot `s`.
-        let island_of: Vec<usize> = self
-            .islands
-            .iter()
-            .enumerate()
-            .flat_map(|(j, r)| std::iter::repeat_n(j, r.len()))
-            .collect();
         self.times.selection += t0.elapsed();
         let t0 = Instant::now();
         self.generation += 1;
@@ -295,7 +288,8 @@ impl<'a, F: Fitness> Engine<'a, F> {
         let offspring: Vec<Vec<Tree>> = (0..c.population_size as u64)
             .into_par_iter()
             .map(|slot| {
-                let j = island_of[slot as usize];
+                // Offspring slot `s` is bred in the island that holds slot `s`.
+                let j = islands.partition_point(|r| r.end <= slot as usize);
                 let parents = &pop[islands[j].clone()];
                 make_offspring(
                     &mut stream(c.seed, &[g, slot]),
@@ -317,21 +311,19 @@ impl<'a, F: Fitness> Engine<'a, F> {
         let t0 = Instant::now();
         self.counts = counts;
         self.total += counts;
-        let mut parents: Vec<Option<Individual>> = std::mem::take(&mut self.pop)
-            .into_iter()
-            .map(Some)
-            .collect();
-        let mut children: Vec<Option<Individual>> = children.into_iter().map(Some).collect();
+        // Islands are contiguous and in order, in the parents and the children alike.
+        let mut parents = std::mem::take(&mut self.pop).into_iter();
+        let mut children = children.into_iter();
         let mut next = Vec::with_capacity(c.population_size);
         for r in &self.islands {
             // Parents first: `selection_objectives` keeps the first of identical vectors.
-            let mut all: Vec<Individual> = parents[r.clone()]
-                .iter_mut()
-                .chain(children[r.clone()].iter_mut())
-                .map(|slot| slot.take().expect("each slot is taken once"))
+            let all: Vec<Individual> = parents
+                .by_ref()
+                .take(r.len())
+                .chain(children.by_ref().take(r.len()))
                 .collect();
             let keep = environmental_selection(&selection_objectives(&all), r.len());
-            let mut slots: Vec<Option<Individual>> = all.drain(..).map(Some).collect();
+            let mut slots: Vec<Option<Individual>> = all.into_iter().map(Some).collect();
             next.extend(
                 keep.iter()
                     .map(|&i| slots[i].take().expect("indices are distinct")),
@@ -469,11 +461,15 @@ fn make_offspring<R: rand::Rng + ?Sized>(
 /// The slots of each island in the population, in order.
 fn island_ranges(config: &CheckedConfig) -> Vec<Range<usize>> {
     let c = config.config();
+    consecutive_ranges(&c.islands.sizes(c.population_size))
+}
+
+/// Consecutive ranges of the given lengths, from 0.
+fn consecutive_ranges(sizes: &[usize]) -> Vec<Range<usize>> {
     let mut start = 0;
-    c.islands
-        .sizes(c.population_size)
-        .into_iter()
-        .map(|n| {
+    sizes
+        .iter()
+        .map(|&n| {
             start += n;
             start - n..start
         })
@@ -598,33 +594,22 @@ mod tests {
         }
     }
 
-    fn ranges(sizes: &[usize]) -> Vec<Range<usize>> {
-        let mut start = 0;
-        sizes
-            .iter()
-            .map(|&n| {
-                start += n;
-                start - n..start
-            })
-            .collect()
-    }
-
     #[test]
     fn one_island_keeps_every_seed_at_its_slot() {
-        let at = seed_slots(&ranges(&[6]), 3);
+        let at = seed_slots(&consecutive_ranges(&[6]), 3);
         assert_eq!(at, vec![Some(0), Some(1), Some(2), None, None, None]);
     }
 
     #[test]
     fn seeds_are_dealt_to_the_islands_in_turn() {
         // Islands 0..3, 3..5, 5..7; five seeds: one per island, then again, then island 0.
-        let at = seed_slots(&ranges(&[3, 2, 2]), 5);
+        let at = seed_slots(&consecutive_ranges(&[3, 2, 2]), 5);
         assert_eq!(
             at,
             vec![Some(0), Some(3), None, Some(1), Some(4), Some(2), None]
         );
         // A full island passes its turn; every seed still finds a slot.
-        let at = seed_slots(&ranges(&[3, 2, 2]), 7);
+        let at = seed_slots(&consecutive_ranges(&[3, 2, 2]), 7);
         let mut placed: Vec<usize> = at.iter().flatten().copied().collect();
         placed.sort_unstable();
         assert_eq!(placed, (0..7).collect::<Vec<_>>());
@@ -642,7 +627,7 @@ mod tests {
             individual(2.0, 2),
             individual(9.0, 3),
         ];
-        migrate(&mut pop, &ranges(&[3, 3]), 1);
+        migrate(&mut pop, &consecutive_ranges(&[3, 3]), 1);
         // Island 1's dominated member is replaced by island 0's most accurate.
         let island1: Vec<[f64; 2]> = pop[3..].iter().map(Individual::objectives).collect();
         assert_eq!(island1, vec![[4.0, 1.0], [2.0, 2.0], [1.0, 2.0]]);
@@ -660,7 +645,7 @@ mod tests {
             individual(4.0, 1),
             individual(2.0, 2),
         ];
-        migrate(&mut pop, &ranges(&[2, 2]), 1);
+        migrate(&mut pop, &consecutive_ranges(&[2, 2]), 1);
         // Nothing finite to send from island 0: island 1 is unchanged.
         let objs = |p: &[Individual]| p.iter().map(Individual::objectives).collect::<Vec<_>>();
         assert_eq!(objs(&pop[2..]), vec![[4.0, 1.0], [2.0, 2.0]]);
@@ -685,7 +670,7 @@ mod tests {
             sizes in prop::collection::vec(1usize..6, 1..6),
             seeds in 0usize..30,
         ) {
-            let islands = ranges(&sizes);
+            let islands = consecutive_ranges(&sizes);
             let total: usize = sizes.iter().sum();
             let seeds = seeds.min(total);
             let at = seed_slots(&islands, seeds);
@@ -709,7 +694,7 @@ mod tests {
             let mut pop: Vec<Individual> =
                 errors.iter().map(|&(e, c)| individual(e, c)).collect();
             let before: Vec<[f64; 2]> = pop.iter().map(Individual::objectives).collect();
-            let islands = ranges(&Islands { count, ..Islands::default() }.sizes(pop.len()));
+            let islands = consecutive_ranges(&Islands { count, ..Islands::default() }.sizes(pop.len()));
             prop_assume!(islands.iter().all(|r| 2 * migrants <= r.len()));
             migrate(&mut pop, &islands, migrants);
             prop_assert_eq!(pop.len(), before.len());
