@@ -69,6 +69,11 @@ pub struct MggpConfig {
     pub max_gene_size: usize,
     /// Tournament size on NSGA-II rank then crowding (paper: 8).
     pub tournament_size: usize,
+    /// Share of the parents chosen by ε-lexicase selection over the per-case errors the
+    /// fitness reports ([`crate::fitness::Evaluation::cases`]) instead of by tournament; the
+    /// rest, and every parent of a generation whose individuals report no cases, by
+    /// tournament. Default 0: the paper's tournaments only.
+    pub lexicase: f64,
     /// Probability of high-level crossover: genes are exchanged between two parents
     /// (paper: 0.2).
     pub high_level_crossover: f64,
@@ -187,6 +192,7 @@ impl Default for MggpConfig {
             max_depth: 7,
             max_gene_size: 31,
             tournament_size: 8,
+            lexicase: 0.0,
             high_level_crossover: 0.2,
             mutation: 0.14,
             gene_addition: 0.0,
@@ -363,6 +369,9 @@ impl MggpConfig {
             if !(p.is_finite() && (0.0..=1.0).contains(&p)) {
                 return bad(field, p.to_string(), "a probability in [0, 1]");
             }
+        }
+        if !(c.lexicase.is_finite() && (0.0..=1.0).contains(&c.lexicase)) {
+            return bad("lexicase", c.lexicase.to_string(), "a share in [0, 1]");
         }
         let sum: f64 = probs.iter().map(|(_, p)| p).sum();
         // A little slack for decimal sums like 0.2 + 0.14 + 0.66.

@@ -42,6 +42,11 @@ pub struct Evaluation {
     /// same genes with tuned constants), one per gene of [`Candidate::genes`]; `None` keeps
     /// the candidate's genes. The engine evaluates replaced genes on the training rows again.
     pub genes: Option<Vec<Tree>>,
+    /// The error on each of the fitness's cases (for instance one per training run, or per
+    /// window of a record), for ε-lexicase parent selection
+    /// ([`crate::MggpConfig::lexicase`]); lower is better, non-finite is the worst. Empty (the
+    /// default) when the fitness has no cases: such individuals are chosen by tournament.
+    pub cases: Vec<f64>,
 }
 
 impl Evaluation {
@@ -57,6 +62,7 @@ impl Evaluation {
             bias,
             weights,
             genes: None,
+            cases: Vec::new(),
         }
     }
 }

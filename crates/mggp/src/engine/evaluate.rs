@@ -561,6 +561,7 @@ pub(super) fn finish(
             weights: ev.weights,
             error,
             complexity,
+            cases: ev.cases,
         },
         work,
     )

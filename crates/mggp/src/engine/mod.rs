@@ -54,6 +54,8 @@ struct Individual {
     weights: Vec<f64>,
     error: f64,
     complexity: usize,
+    /// The fitness's per-case errors (empty when it has none).
+    cases: Vec<f64>,
 }
 
 impl Individual {
@@ -67,6 +69,7 @@ impl Individual {
 }
 
 mod evaluate;
+mod lexicase;
 mod stats;
 
 use evaluate::*;
@@ -280,6 +283,20 @@ impl<'a, F: Fitness> Engine<'a, F> {
                 rank_and_crowding(&objs)
             })
             .collect();
+        // The ε of each island's cases, once per generation (none: tournaments only).
+        let epsilons: Vec<Vec<f64>> = self
+            .islands
+            .iter()
+            .map(|r| {
+                if c.lexicase > 0.0 {
+                    let cases: Vec<&[f64]> =
+                        self.pop[r.clone()].iter().map(|i| &i.cases[..]).collect();
+                    lexicase::case_epsilons(&cases)
+                } else {
+                    Vec::new()
+                }
+            })
+            .collect();
         self.times.selection += t0.elapsed();
         let t0 = Instant::now();
         self.generation += 1;
@@ -293,8 +310,11 @@ impl<'a, F: Fitness> Engine<'a, F> {
                 let parents = &pop[islands[j].clone()];
                 make_offspring(
                     &mut stream(c.seed, &[g, slot]),
-                    parents,
-                    &rankings[j],
+                    Parents {
+                        pop: parents,
+                        ranking: &rankings[j],
+                        epsilons: &epsilons[j],
+                    },
                     ps,
                     config,
                 )
@@ -440,21 +460,45 @@ fn selection_objectives(all: &[Individual]) -> Vec<[f64; 2]> {
         .collect()
 }
 
+/// What parent selection sees of one island.
+struct Parents<'p> {
+    pop: &'p [Individual],
+    ranking: &'p Ranking,
+    /// The ε of each case ([`lexicase::case_epsilons`]); empty: tournaments only.
+    epsilons: &'p [f64],
+}
+
+impl Parents<'_> {
+    /// One parent: by ε-lexicase with probability `config.lexicase` (when the island has
+    /// cases), else by the crowded tournament. No draw is spent on the choice when lexicase
+    /// is off, so such runs keep their streams.
+    fn pick<R: rand::Rng + ?Sized>(&self, rng: &mut R, config: &CheckedConfig) -> usize {
+        use rand::RngExt;
+        let c = config.config();
+        if c.lexicase > 0.0 && !self.epsilons.is_empty() && rng.random_bool(c.lexicase) {
+            let cases: Vec<&[f64]> = self.pop.iter().map(|i| &i.cases[..]).collect();
+            if let Some(i) = lexicase::select(rng, &cases, self.epsilons) {
+                return i;
+            }
+        }
+        crowded_tournament(rng, self.ranking, c.tournament_size)
+    }
+}
+
 fn make_offspring<R: rand::Rng + ?Sized>(
     rng: &mut R,
-    pop: &[Individual],
-    ranking: &Ranking,
+    parents: Parents<'_>,
     ps: &PrimitiveSet,
     config: &CheckedConfig,
 ) -> Vec<Tree> {
-    let k = config.config().tournament_size;
     let event = draw_event(rng, config);
-    let a = crowded_tournament(rng, ranking, k);
+    let a = parents.pick(rng, config);
     let b = if event.needs_two_parents() {
-        crowded_tournament(rng, ranking, k)
+        parents.pick(rng, config)
     } else {
         a
     };
+    let pop = parents.pop;
     vary(rng, event, &pop[a].genes, &pop[b].genes, ps, config)
 }
 
@@ -591,6 +635,7 @@ mod tests {
             weights: vec![1.0],
             error,
             complexity,
+            cases: Vec::new(),
         }
     }
 

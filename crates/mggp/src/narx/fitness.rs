@@ -183,6 +183,8 @@ pub struct HorizonFitness<'a> {
     tune_constants: bool,
     /// Which candidates are refined first.
     refine_order: RefineOrder,
+    /// Windows per run of the per-case errors reported for ε-lexicase selection; 0: none.
+    case_windows: usize,
     counters: Counters,
 }
 
@@ -203,6 +205,7 @@ impl<'a> HorizonFitness<'a> {
             divergence_bounds: None,
             tune_constants: false,
             refine_order: RefineOrder::default(),
+            case_windows: 0,
             counters: Counters::default(),
         }
     }
@@ -237,6 +240,15 @@ impl<'a> HorizonFitness<'a> {
     /// Which candidates of a batch are refined first (see [`RefineOrder`]).
     pub fn with_refine_order(mut self, order: RefineOrder) -> Self {
         self.refine_order = order;
+        self
+    }
+
+    /// Reports per-case errors with every finite evaluation
+    /// ([`crate::fitness::Evaluation::cases`], for ε-lexicase selection): the error of the
+    /// final weights in each of `windows` windows of time of each run
+    /// ([`HorizonObjective::case_errors`]). 0 (the default): no cases.
+    pub fn with_cases(mut self, windows: usize) -> Self {
+        self.case_windows = windows;
         self
     }
 
@@ -352,6 +364,23 @@ fn one_step_nmse(c: &Candidate<'_>, target_variance: f64) -> f64 {
     }
 }
 
+impl HorizonFitness<'_> {
+    /// `ev` with its per-case errors, when cases are on and its error is finite.
+    fn with_case_errors(&self, mut ev: Evaluation, genes: &[Tree]) -> Evaluation {
+        if self.case_windows > 0 && ev.error.is_finite() {
+            let genes = ev.genes.clone().unwrap_or_else(|| genes.to_vec());
+            let m = Model::new(genes, ev.bias, ev.weights.clone());
+            let t0 = Instant::now();
+            ev.cases = self
+                .objective(&m)
+                .map(|o| o.case_errors(&m.parameters(), self.case_windows))
+                .unwrap_or_default();
+            add_time(&self.counters.screening_nanos, t0);
+        }
+        ev
+    }
+}
+
 fn model_of(c: &Candidate<'_>) -> Model {
     Model::new(c.genes.to_vec(), c.fit.bias, c.fit.weights.clone())
 }
@@ -374,7 +403,7 @@ impl Fitness for HorizonFitness<'_> {
             &model_of(c),
             one_step_nmse(c, variance(c.target.iter().copied())),
         );
-        evaluation(error, &m, c.genes)
+        self.with_case_errors(evaluation(error, &m, c.genes), c.genes)
     }
 
     fn evaluate_batch(&self, candidates: &[Candidate<'_>]) -> Vec<Evaluation> {
@@ -416,6 +445,13 @@ impl Fitness for HorizonFitness<'_> {
             if let Some((e, m)) = r {
                 out[i] = evaluation(e, &m, candidates[i].genes);
             }
+        }
+        if self.case_windows > 0 {
+            out = out
+                .into_par_iter()
+                .zip(candidates)
+                .map(|(ev, c)| self.with_case_errors(ev, c.genes))
+                .collect();
         }
         out
     }

@@ -477,6 +477,59 @@ impl<'a> HorizonObjective<'a> {
             .collect()
     }
 
+    /// The MSE of the free model's predictions (the first model's) that land in each of
+    /// `windows` equal windows of time of each run, over every start and horizon of the
+    /// objective, indexed `run · windows + window`, without run weights: the cases of
+    /// ε-lexicase selection ([`crate::MggpConfig::lexicase`]). `+∞` for a window with a
+    /// diverged prediction; 0 for a window no prediction lands in (the same for every
+    /// model, so it separates none). `windows = 0` counts as 1.
+    ///
+    /// # Panics
+    /// If `params.len() != num_params()`.
+    #[track_caller]
+    pub fn case_errors(&self, params: &[f64], windows: usize) -> Vec<f64> {
+        self.check_params(params);
+        let windows = windows.max(1);
+        let m = self.recursion.slots.len();
+        let p = self.config.horizon;
+        let output = self.recursion.slots[0].output;
+        let work = |w: &mut Worker, seg: &Segment, (): ()| {
+            let run = &self.runs[seg.run];
+            let n = run.len();
+            let y = &run.outputs[output];
+            let pred = self.predict_segment(w, seg, params, None);
+            let mut sums = vec![(0.0, 0usize); windows];
+            for h in 0..p {
+                let at = h * m * seg.len;
+                for (i, &v) in pred[at..at + seg.len].iter().enumerate() {
+                    let t = seg.first + h + i;
+                    let e = v - y[t];
+                    let cell = &mut sums[t * windows / n];
+                    cell.0 += e * e;
+                    cell.1 += 1;
+                }
+            }
+            (seg.run, sums)
+        };
+        let parts = self.map_segments(vec![(); self.starts.segments().len()], work);
+        // Summed in segment order: identical at any thread count.
+        let mut total = vec![(0.0, 0usize); self.runs.len() * windows];
+        for (run, sums) in parts {
+            for (cell, (s, c)) in total[run * windows..].iter_mut().zip(sums) {
+                cell.0 += s;
+                cell.1 += c;
+            }
+        }
+        total
+            .into_iter()
+            .map(|(s, c)| match c {
+                0 => 0.0,
+                _ if (s / c as f64).is_finite() => s / c as f64,
+                _ => f64::INFINITY,
+            })
+            .collect()
+    }
+
     #[track_caller]
     fn check_params(&self, params: &[f64]) {
         assert_eq!(

@@ -762,3 +762,100 @@ fn island_settings_are_checked() {
     c.islands.migrants = 1;
     assert!(c.validate().is_ok());
 }
+
+/// The one-step MSE, with the mean squared residual of each of 10 blocks of rows as cases.
+struct RowBlockCases;
+
+impl Fitness for RowBlockCases {
+    fn evaluate(&self, c: &Candidate<'_>) -> Evaluation {
+        let outputs: Vec<Vec<f64>> = c
+            .genes
+            .iter()
+            .map(|g| gp_core::eval::evaluate(g, c.columns))
+            .collect();
+        let n = c.target.len();
+        let mut sums = [(0.0f64, 0usize); 10];
+        for (k, y) in c.target.iter().enumerate() {
+            let yhat = c.fit.bias
+                + outputs
+                    .iter()
+                    .zip(&c.fit.weights)
+                    .map(|(o, w)| w * o[k])
+                    .sum::<f64>();
+            let cell = &mut sums[k * 10 / n];
+            cell.0 += (yhat - y) * (yhat - y);
+            cell.1 += 1;
+        }
+        Evaluation {
+            cases: sums.iter().map(|(s, c)| s / *c as f64).collect(),
+            ..Evaluation::from_fit(c.fit, c.fit.mse)
+        }
+    }
+}
+
+fn run_with_cases(p: &Problem, config: &MggpConfig, threads: usize) -> MggpResult {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    let config = config.validate().unwrap();
+    pool.install(|| {
+        with_data(p, |d| {
+            run(&config, &p.ps, d, &RowBlockCases, Control::default())
+        })
+    })
+    .unwrap()
+}
+
+#[test]
+fn lexicase_runs_are_the_same_at_any_thread_count_and_unused_cases_change_nothing() {
+    let p = problem();
+    let lex = MggpConfig {
+        lexicase: 0.5,
+        ..small(42)
+    };
+    let first = run_with_cases(&p, &lex, 1);
+    for t in [2, 8] {
+        let r = run_with_cases(&p, &lex, t);
+        assert_eq!(fingerprint(&r), fingerprint(&first));
+        assert_eq!(r.counts, first.counts);
+    }
+    // With lexicase off, a fitness's cases change nothing: the same run as without them.
+    let off = run_with_cases(&p, &small(42), 2);
+    let plain = with_data(&p, |d| {
+        symbolic_regression(&small(42).validate().unwrap(), &p.ps, d)
+    })
+    .unwrap();
+    assert_eq!(fingerprint(&off), fingerprint(&plain));
+    // And lexicase is another search.
+    assert_ne!(fingerprint(&first), fingerprint(&off));
+}
+
+#[test]
+fn lexicase_selection_solves_an_exact_problem() {
+    let p = Problem::new(2, 100, -2.0, 2.0, |x| x[0] * x[1] - 0.5 * x[1]);
+    let config = MggpConfig {
+        lexicase: 1.0,
+        generations: 20,
+        ..small(3)
+    };
+    let r = run_with_cases(&p, &config, 2);
+    assert!(r.best().unwrap().error < 1e-20);
+    for (a, b) in r.front.iter().zip(&r.front[1..]) {
+        assert!(a.complexity < b.complexity && a.error > b.error);
+    }
+}
+
+#[test]
+fn the_lexicase_share_is_checked() {
+    for bad in [-0.1, 1.5, f64::NAN, f64::INFINITY] {
+        let c = MggpConfig {
+            lexicase: bad,
+            ..small(1)
+        };
+        match c.validate().unwrap_err() {
+            MggpError::InvalidConfig { field, .. } => assert_eq!(field, "lexicase"),
+            e => panic!("unexpected {e:?}"),
+        }
+    }
+}

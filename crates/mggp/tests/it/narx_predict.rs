@@ -106,6 +106,52 @@ proptest! {
         prop_assert!(close(half, cost, 1e-10) || (!half.is_finite() && cost.is_infinite()));
     }
 
+    /// The per-case errors (lexicase's cases) equal the naive loop's MSE of the first
+    /// model's predictions in each window of time of each run.
+    #[test]
+    fn case_errors_equal_naive_window_means(
+        seed in any::<u64>(),
+        coupled in any::<bool>(),
+        p in 1usize..5,
+        windows in 0usize..5,
+        lens in proptest::collection::vec(6usize..25, 1..4),
+    ) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let coupling = if coupled { Coupling::Coupled } else { Coupling::Uncoupled };
+        let spec = spec(coupling, vec![0, 1], vec![1, 2]);
+        let runs: Vec<NarxRun> = lens.iter().enumerate()
+            .map(|(i, &n)| random_run(&mut rng, &spec, &format!("r{i}"), n)).collect();
+        let m0 = random_model(&mut rng, spec.regressors(0).len(), 3, 4);
+        let m1 = random_model(&mut rng, spec.regressors(1).len(), 2, 3);
+        let models: Vec<(usize, &Model)> = if coupled { vec![(0, &m0), (1, &m1)] } else { vec![(1, &m1)] };
+        let config = HorizonConfig { horizon: p, ..HorizonConfig::default() };
+        let obj = HorizonObjective::joint(&spec, &runs, &models, &config).unwrap();
+        let w = windows.max(1);
+        let mut sums = vec![(0.0f64, 0usize); runs.len() * w];
+        for (ri, run) in runs.iter().enumerate() {
+            for s in 2..=run.len() - p {
+                let naive = naive_horizons(&spec, &models, &runs, run, s, p);
+                for h in 1..=p {
+                    let t = s + h - 1;
+                    let e = naive[h - 1][0] - run.outputs[models[0].0][t];
+                    let cell = &mut sums[ri * w + t * w / run.len()];
+                    cell.0 += e * e;
+                    cell.1 += 1;
+                }
+            }
+        }
+        let got = obj.case_errors(obj.initial_parameters(), windows);
+        prop_assert_eq!(got.len(), runs.len() * w);
+        for (g, (s, c)) in got.iter().zip(sums) {
+            let want = if c == 0 { 0.0 } else { s / c as f64 };
+            if want.is_finite() {
+                prop_assert!(close(*g, want, 1e-10), "{} vs {}", g, want);
+            } else {
+                prop_assert!(*g == f64::INFINITY);
+            }
+        }
+    }
+
     /// The exact Jacobian by forward sensitivities agrees with central differences.
     #[test]
     fn exact_jacobian_matches_finite_differences(

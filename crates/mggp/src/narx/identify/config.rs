@@ -23,6 +23,9 @@ use crate::narx::spec::NarxSpec;
 /// most samples in `crane-model`).
 pub const MAX_HORIZON: usize = 10_000_000;
 
+/// Largest [`IdentifyConfig::case_windows`] [`IdentifyConfig::validate`] accepts.
+pub const MAX_CASE_WINDOWS: usize = 100_000;
+
 /// The error objective of the evolution and the polish.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -244,6 +247,12 @@ pub struct IdentifyConfig {
     pub refine_per_generation: usize,
     /// Which candidates of a generation are refined first ([`RefineOrder`]).
     pub refine_order: RefineOrder,
+    /// The cases of ε-lexicase selection, when `mggp.lexicase` is above 0: the error
+    /// objective's MSE in each of `case_windows` equal windows of time of each training run
+    /// ([`HorizonObjective::case_errors`](crate::narx::HorizonObjective::case_errors)), so a
+    /// parent can win by predicting one run, or one stretch of a single record, best.
+    /// Default 1: one case per run. At least 1.
+    pub case_windows: usize,
     /// The LM solver of the horizon refinement.
     pub solver: HorizonSolver,
     /// LM iterations per candidate during evolution (0: no refinement during evolution).
@@ -311,6 +320,7 @@ impl Default for IdentifyConfig {
             filter: RefineFilter::Always,
             refine_per_generation: 40,
             refine_order: RefineOrder::default(),
+            case_windows: 1,
             solver: HorizonSolver::default(),
             lm_iterations: 5,
             polish_iterations: 50,
@@ -345,6 +355,13 @@ impl IdentifyConfig {
                 name: "functions",
                 value: format!("{:?}", self.functions),
                 expected: "at least one function symbol (no variables or constants)",
+            });
+        }
+        if self.case_windows == 0 || self.case_windows > MAX_CASE_WINDOWS {
+            return Err(NarxError::InvalidConfig {
+                name: "case_windows",
+                value: self.case_windows.to_string(),
+                expected: "in 1..=100000",
             });
         }
         if let Some(frols) = &self.frols_candidate {

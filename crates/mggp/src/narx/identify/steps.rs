@@ -85,7 +85,12 @@ pub(super) fn evolve(
         .with_filter(config.filter)
         .with_refine_limit(refine_limit)
         .with_constant_tuning(config.tune_constants == ConstantTuning::Always)
-        .with_refine_order(config.refine_order);
+        .with_refine_order(config.refine_order)
+        .with_cases(if config.mggp.lexicase > 0.0 {
+            config.case_windows
+        } else {
+            0
+        });
     // The horizon objective must be buildable at all (runs long enough for the lags and
     // the horizon): fail before the evolution, not with a front of infinities after it.
     fitness.objective(&probe())?;

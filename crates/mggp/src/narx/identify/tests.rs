@@ -178,6 +178,68 @@ fn gene_pool_adds_members_and_changes_nothing_else() {
     }
 }
 
+/// ε-lexicase selection over the runs and windows of the objective: the run is another
+/// search than the tournaments' and is the same at 1 and 3 threads.
+#[test]
+fn lexicase_over_windows_of_the_runs_is_deterministic() {
+    let spec = NarxSpec::new(
+        vec![Channel::new("u", [1, 2])],
+        vec![Channel::new("y", [1, 2])],
+        vec![],
+        Coupling::Uncoupled,
+    )
+    .unwrap();
+    let run = |phase: usize| {
+        let u: Vec<f64> = (0..120)
+            .map(|k| ((((k + phase) * 37 % 17) as f64) - 8.0) / 8.0)
+            .collect();
+        let mut y = vec![0.0; 120];
+        for k in 2..120 {
+            y[k] = 0.5 * y[k - 1] - 0.2 * y[k - 2] + 0.4 * u[k - 1] * u[k - 2];
+        }
+        NarxRun {
+            name: format!("run{phase}"),
+            inputs: vec![u],
+            outputs: vec![y],
+            constants: vec![],
+        }
+    };
+    let train = [run(0), run(5)];
+    let mut base = IdentifyConfig::default();
+    base.mggp.population_size = 24;
+    base.mggp.generations = 4;
+    base.mggp.max_genes = 3;
+    base.horizon.horizon = 5;
+    let lex = IdentifyConfig {
+        case_windows: 3,
+        mggp: crate::MggpConfig {
+            lexicase: 1.0,
+            ..base.mggp.clone()
+        },
+        ..base.clone()
+    };
+    let at = |threads: usize, config: &IdentifyConfig| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| Identification::new(&spec, &train, 0, config).run().unwrap())
+    };
+    let key = |r: &Identified| {
+        r.front
+            .iter()
+            .map(|m| (m.complexity, m.horizon_mse.to_bits()))
+            .collect::<Vec<_>>()
+    };
+    let one = at(1, &lex);
+    assert_eq!(key(&at(3, &lex)), key(&one));
+    assert_ne!(key(&at(1, &base)), key(&one));
+    assert!(one.front.iter().any(|m| m.horizon_mse.is_finite()));
+    let mut bad = lex.clone();
+    bad.case_windows = 0;
+    assert!(bad.validate().is_err());
+}
+
 #[test]
 fn gene_pool_settings_are_checked() {
     let mut config = IdentifyConfig {
