@@ -323,6 +323,25 @@ impl<'a> HorizonFitness<'a> {
         cost
     }
 
+    /// [`HorizonFitness::screen`] and, with cases on, the per-case errors of the same
+    /// prediction pass (empty when cases are off or the model diverges).
+    fn screen_with_cases(&self, model: &Model) -> (f64, Vec<f64>) {
+        if self.case_windows == 0 {
+            return (self.screen(model), Vec::new());
+        }
+        let t0 = Instant::now();
+        let out = self
+            .objective(model)
+            .map_or((f64::INFINITY, Vec::new()), |o| {
+                o.cost_and_cases(&model.parameters(), self.case_windows)
+            });
+        add_time(&self.counters.screening_nanos, t0);
+        match out {
+            (c, cases) if c.is_finite() => (c, cases),
+            (c, _) => (c, Vec::new()),
+        }
+    }
+
     /// LM refinement from the model's weights: `(error, refined model)`, `None` when no
     /// objective can be built or the solver rejects it.
     fn refine(&self, model: &Model) -> Option<(f64, Model)> {
@@ -411,7 +430,8 @@ impl Fitness for HorizonFitness<'_> {
             .evaluated
             .fetch_add(candidates.len(), Ordering::Relaxed);
         let models: Vec<Model> = candidates.iter().map(model_of).collect();
-        let screened: Vec<f64> = models.par_iter().map(|m| self.screen(m)).collect();
+        let (screened, mut cases): (Vec<f64>, Vec<Vec<f64>>) =
+            models.par_iter().map(|m| self.screen_with_cases(m)).unzip();
         // The engine gives every candidate the same target: its variance is computed once.
         let shared = candidates
             .first()
@@ -438,20 +458,25 @@ impl Fitness for HorizonFitness<'_> {
             .iter()
             .zip(&screened)
             .zip(candidates)
-            .map(|((m, &e), c)| evaluation(e, m, c.genes))
+            .zip(cases.iter_mut())
+            .map(|(((m, &e), c), cases)| Evaluation {
+                cases: std::mem::take(cases),
+                ..evaluation(e, m, c.genes)
+            })
             .collect();
-        for (&i, r) in order.iter().zip(refined) {
-            // A failed refinement keeps the least-squares evaluation.
-            if let Some((e, m)) = r {
-                out[i] = evaluation(e, &m, candidates[i].genes);
-            }
-        }
-        if self.case_windows > 0 {
-            out = out
-                .into_par_iter()
-                .zip(candidates)
-                .map(|(ev, c)| self.with_case_errors(ev, c.genes))
-                .collect();
+        let refined: Vec<(usize, Evaluation)> = order
+            .iter()
+            .zip(refined)
+            .filter_map(|(&i, r)| r.map(|(e, m)| (i, evaluation(e, &m, candidates[i].genes))))
+            .collect();
+        // A failed refinement keeps the least-squares evaluation; a refined one gets the
+        // cases of its new weights.
+        let refined: Vec<(usize, Evaluation)> = refined
+            .into_par_iter()
+            .map(|(i, ev)| (i, self.with_case_errors(ev, candidates[i].genes)))
+            .collect();
+        for (i, ev) in refined {
+            out[i] = ev;
         }
         out
     }

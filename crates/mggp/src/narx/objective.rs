@@ -450,7 +450,21 @@ impl<'a> HorizonObjective<'a> {
     /// If `params.len() != num_params()`.
     #[track_caller]
     pub fn cost(&self, params: &[f64]) -> f64 {
-        let per = self.sum_squares(params);
+        self.cost_of(&self.sum_squares(params, 0).0)
+    }
+
+    /// [`HorizonObjective::cost`] and [`HorizonObjective::case_errors`] from one prediction
+    /// pass: the same cost to the bit, the same cases.
+    ///
+    /// # Panics
+    /// If `params.len() != num_params()`.
+    #[track_caller]
+    pub fn cost_and_cases(&self, params: &[f64], windows: usize) -> (f64, Vec<f64>) {
+        let (per, cells) = self.sum_squares(params, windows.max(1));
+        (self.cost_of(&per), window_means(cells))
+    }
+
+    fn cost_of(&self, per: &[f64]) -> f64 {
         let c: f64 = per
             .iter()
             .zip(&self.scales)
@@ -468,7 +482,8 @@ impl<'a> HorizonObjective<'a> {
     #[track_caller]
     pub fn mse_per_output(&self, params: &[f64]) -> Vec<f64> {
         let n = self.denominator;
-        self.sum_squares(params)
+        self.sum_squares(params, 0)
+            .0
             .into_iter()
             .map(|s| {
                 let v = s / n;
@@ -488,46 +503,7 @@ impl<'a> HorizonObjective<'a> {
     /// If `params.len() != num_params()`.
     #[track_caller]
     pub fn case_errors(&self, params: &[f64], windows: usize) -> Vec<f64> {
-        self.check_params(params);
-        let windows = windows.max(1);
-        let m = self.recursion.slots.len();
-        let p = self.config.horizon;
-        let output = self.recursion.slots[0].output;
-        let work = |w: &mut Worker, seg: &Segment, (): ()| {
-            let run = &self.runs[seg.run];
-            let n = run.len();
-            let y = &run.outputs[output];
-            let pred = self.predict_segment(w, seg, params, None);
-            let mut sums = vec![(0.0, 0usize); windows];
-            for h in 0..p {
-                let at = h * m * seg.len;
-                for (i, &v) in pred[at..at + seg.len].iter().enumerate() {
-                    let t = seg.first + h + i;
-                    let e = v - y[t];
-                    let cell = &mut sums[t * windows / n];
-                    cell.0 += e * e;
-                    cell.1 += 1;
-                }
-            }
-            (seg.run, sums)
-        };
-        let parts = self.map_segments(vec![(); self.starts.segments().len()], work);
-        // Summed in segment order: identical at any thread count.
-        let mut total = vec![(0.0, 0usize); self.runs.len() * windows];
-        for (run, sums) in parts {
-            for (cell, (s, c)) in total[run * windows..].iter_mut().zip(sums) {
-                cell.0 += s;
-                cell.1 += c;
-            }
-        }
-        total
-            .into_iter()
-            .map(|(s, c)| match c {
-                0 => 0.0,
-                _ if (s / c as f64).is_finite() => s / c as f64,
-                _ => f64::INFINITY,
-            })
-            .collect()
+        window_means(self.sum_squares(params, windows.max(1)).1)
     }
 
     #[track_caller]
@@ -541,8 +517,10 @@ impl<'a> HorizonObjective<'a> {
         );
     }
 
-    /// Per model: Σ ρ_r e² over every start and horizon (NaN when diverged).
-    fn sum_squares(&self, params: &[f64]) -> Vec<f64> {
+    /// Per model: Σ ρ_r e² over every start and horizon (NaN when diverged); and, for
+    /// `windows > 0`, the first model's unweighted `(Σ e², count)` in each of `windows`
+    /// windows of time of each run, indexed `run · windows + window` (empty for 0).
+    fn sum_squares(&self, params: &[f64], windows: usize) -> (Vec<f64>, Vec<(f64, usize)>) {
         self.check_params(params);
         let m = self.recursion.slots.len();
         let p = self.config.horizon;
@@ -563,17 +541,36 @@ impl<'a> HorizonObjective<'a> {
                             .sum::<f64>();
                 }
             }
-            sums
+            let mut cells = vec![(0.0, 0usize); windows];
+            if windows > 0 {
+                let n = run.len();
+                let y = &run.outputs[self.recursion.slots[0].output];
+                for h in 0..p {
+                    let at = h * m * seg.len;
+                    for (i, &v) in pred[at..at + seg.len].iter().enumerate() {
+                        let t = seg.first + h + i;
+                        let cell = &mut cells[t * windows / n];
+                        cell.0 += (v - y[t]) * (v - y[t]);
+                        cell.1 += 1;
+                    }
+                }
+            }
+            (sums, seg.run, cells)
         };
         let parts = self.map_segments(vec![(); self.starts.segments().len()], work);
         // Summed in segment order: identical at any thread count.
         let mut total = vec![0.0; m];
-        for part in parts {
+        let mut cells = vec![(0.0, 0usize); self.runs.len() * windows];
+        for (part, run, part_cells) in parts {
             for (t, v) in total.iter_mut().zip(part) {
                 *t += v;
             }
+            for (cell, (s, c)) in cells[run * windows..].iter_mut().zip(part_cells) {
+                cell.0 += s;
+                cell.1 += c;
+            }
         }
-        total
+        (total, cells)
     }
 
     /// The exact Jacobian (column-major, `num_residuals × num_params`), whatever
@@ -894,4 +891,17 @@ pub fn refine_joint(
             lm: Some(report),
         },
     ))
+}
+
+/// The mean of each window's `(Σ e², count)`: `+∞` where it is not finite, 0 where no
+/// prediction landed.
+fn window_means(cells: Vec<(f64, usize)>) -> Vec<f64> {
+    cells
+        .into_iter()
+        .map(|(s, c)| match c {
+            0 => 0.0,
+            _ if (s / c as f64).is_finite() => s / c as f64,
+            _ => f64::INFINITY,
+        })
+        .collect()
 }

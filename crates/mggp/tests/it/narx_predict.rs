@@ -142,6 +142,11 @@ proptest! {
         }
         let got = obj.case_errors(obj.initial_parameters(), windows);
         prop_assert_eq!(got.len(), runs.len() * w);
+        // One pass gives both, the cost to the bit.
+        let (cost, cases) = obj.cost_and_cases(obj.initial_parameters(), windows);
+        prop_assert_eq!(cost.to_bits(), obj.cost(obj.initial_parameters()).to_bits());
+        prop_assert_eq!(cases.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                        got.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
         for (g, (s, c)) in got.iter().zip(sums) {
             let want = if c == 0 { 0.0 } else { s / c as f64 };
             if want.is_finite() {
