@@ -87,12 +87,9 @@ fn validation_runs_are_scored_with_the_training_bounds() {
     }
 }
 
-/// The gene pool leaves the evolution as it was: every member of the front without the
-/// pool is in the front with it (same genes, same weights to the bit); the pool's members
-/// are evolved, at most `max_genes` genes, drawn from the fronts' genes; and the result is
-/// the same on a second run.
-#[test]
-fn gene_pool_adds_members_and_changes_nothing_else() {
+/// Two runs of a second-order nonlinear system of one input and one output, and a tiny
+/// budget (24 individuals, 4 generations, 3 genes, horizon 5) for pipeline tests.
+fn two_runs_and_a_tiny_budget() -> (NarxSpec, [NarxRun; 2], IdentifyConfig) {
     let spec = NarxSpec::new(
         vec![Channel::new("u", [1, 2])],
         vec![Channel::new("y", [1, 2])],
@@ -117,12 +114,21 @@ fn gene_pool_adds_members_and_changes_nothing_else() {
             constants: vec![],
         }
     };
-    let train = [run(0), run(5)];
     let mut base = IdentifyConfig::default();
     base.mggp.population_size = 24;
     base.mggp.generations = 4;
     base.mggp.max_genes = 3;
     base.horizon.horizon = 5;
+    (spec, [run(0), run(5)], base)
+}
+
+/// The gene pool leaves the evolution as it was: every member of the front without the
+/// pool is in the front with it (same genes, same weights to the bit); the pool's members
+/// are evolved, at most `max_genes` genes, drawn from the fronts' genes; and the result is
+/// the same on a second run.
+#[test]
+fn gene_pool_adds_members_and_changes_nothing_else() {
+    let (spec, train, base) = two_runs_and_a_tiny_budget();
     let without = Identification::new(&spec, &train, 0, &base).run().unwrap();
     let settings = [
         (PoolSource::Candidates, PoolScore::Err),
@@ -182,34 +188,7 @@ fn gene_pool_adds_members_and_changes_nothing_else() {
 /// search than the tournaments' and is the same at 1 and 3 threads.
 #[test]
 fn lexicase_over_windows_of_the_runs_is_deterministic() {
-    let spec = NarxSpec::new(
-        vec![Channel::new("u", [1, 2])],
-        vec![Channel::new("y", [1, 2])],
-        vec![],
-        Coupling::Uncoupled,
-    )
-    .unwrap();
-    let run = |phase: usize| {
-        let u: Vec<f64> = (0..120)
-            .map(|k| ((((k + phase) * 37 % 17) as f64) - 8.0) / 8.0)
-            .collect();
-        let mut y = vec![0.0; 120];
-        for k in 2..120 {
-            y[k] = 0.5 * y[k - 1] - 0.2 * y[k - 2] + 0.4 * u[k - 1] * u[k - 2];
-        }
-        NarxRun {
-            name: format!("run{phase}"),
-            inputs: vec![u],
-            outputs: vec![y],
-            constants: vec![],
-        }
-    };
-    let train = [run(0), run(5)];
-    let mut base = IdentifyConfig::default();
-    base.mggp.population_size = 24;
-    base.mggp.generations = 4;
-    base.mggp.max_genes = 3;
-    base.horizon.horizon = 5;
+    let (spec, train, base) = two_runs_and_a_tiny_budget();
     let lex = IdentifyConfig {
         case_windows: 3,
         mggp: crate::MggpConfig {
