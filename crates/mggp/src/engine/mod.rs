@@ -283,17 +283,18 @@ impl<'a, F: Fitness> Engine<'a, F> {
                 rank_and_crowding(&objs)
             })
             .collect();
-        // The ε of each island's cases, once per generation (none: tournaments only).
-        let epsilons: Vec<Vec<f64>> = self
+        // Each island's cases and their ε, once per generation (none: tournaments only).
+        let cases: Vec<IslandCases<'_>> = self
             .islands
             .iter()
             .map(|r| {
                 if c.lexicase > 0.0 {
                     let cases: Vec<&[f64]> =
                         self.pop[r.clone()].iter().map(|i| &i.cases[..]).collect();
-                    lexicase::case_epsilons(&cases)
+                    let epsilons = lexicase::case_epsilons(&cases);
+                    IslandCases { cases, epsilons }
                 } else {
-                    Vec::new()
+                    IslandCases::default()
                 }
             })
             .collect();
@@ -313,7 +314,7 @@ impl<'a, F: Fitness> Engine<'a, F> {
                     Parents {
                         pop: parents,
                         ranking: &rankings[j],
-                        epsilons: &epsilons[j],
+                        cases: &cases[j],
                     },
                     ps,
                     config,
@@ -460,12 +461,19 @@ fn selection_objectives(all: &[Individual]) -> Vec<[f64; 2]> {
         .collect()
 }
 
+/// One island's per-case errors, one slice per individual, and the ε of each case
+/// ([`lexicase::case_epsilons`]); no ε: tournaments only.
+#[derive(Default)]
+struct IslandCases<'p> {
+    cases: Vec<&'p [f64]>,
+    epsilons: Vec<f64>,
+}
+
 /// What parent selection sees of one island.
 struct Parents<'p> {
     pop: &'p [Individual],
     ranking: &'p Ranking,
-    /// The ε of each case ([`lexicase::case_epsilons`]); empty: tournaments only.
-    epsilons: &'p [f64],
+    cases: &'p IslandCases<'p>,
 }
 
 impl Parents<'_> {
@@ -475,11 +483,13 @@ impl Parents<'_> {
     fn pick<R: rand::Rng + ?Sized>(&self, rng: &mut R, config: &CheckedConfig) -> usize {
         use rand::RngExt;
         let c = config.config();
-        if c.lexicase > 0.0 && !self.epsilons.is_empty() && rng.random_bool(c.lexicase) {
-            let cases: Vec<&[f64]> = self.pop.iter().map(|i| &i.cases[..]).collect();
-            if let Some(i) = lexicase::select(rng, &cases, self.epsilons) {
-                return i;
-            }
+        let IslandCases { cases, epsilons } = self.cases;
+        if c.lexicase > 0.0
+            && !epsilons.is_empty()
+            && rng.random_bool(c.lexicase)
+            && let Some(i) = lexicase::select(rng, cases, epsilons)
+        {
+            return i;
         }
         crowded_tournament(rng, self.ranking, c.tournament_size)
     }

@@ -342,6 +342,21 @@ impl<'a> HorizonFitness<'a> {
         }
     }
 
+    /// `ev` with its per-case errors, when cases are on and its error is finite.
+    fn with_case_errors(&self, mut ev: Evaluation, genes: &[Tree]) -> Evaluation {
+        if self.case_windows > 0 && ev.error.is_finite() {
+            let genes = ev.genes.clone().unwrap_or_else(|| genes.to_vec());
+            let m = Model::new(genes, ev.bias, ev.weights.clone());
+            let t0 = Instant::now();
+            ev.cases = self
+                .objective(&m)
+                .map(|o| o.case_errors(&m.parameters(), self.case_windows))
+                .unwrap_or_default();
+            add_time(&self.counters.screening_nanos, t0);
+        }
+        ev
+    }
+
     /// LM refinement from the model's weights: `(error, refined model)`, `None` when no
     /// objective can be built or the solver rejects it.
     fn refine(&self, model: &Model) -> Option<(f64, Model)> {
@@ -380,23 +395,6 @@ fn one_step_nmse(c: &Candidate<'_>, target_variance: f64) -> f64 {
         c.fit.mse / target_variance
     } else {
         f64::INFINITY
-    }
-}
-
-impl HorizonFitness<'_> {
-    /// `ev` with its per-case errors, when cases are on and its error is finite.
-    fn with_case_errors(&self, mut ev: Evaluation, genes: &[Tree]) -> Evaluation {
-        if self.case_windows > 0 && ev.error.is_finite() {
-            let genes = ev.genes.clone().unwrap_or_else(|| genes.to_vec());
-            let m = Model::new(genes, ev.bias, ev.weights.clone());
-            let t0 = Instant::now();
-            ev.cases = self
-                .objective(&m)
-                .map(|o| o.case_errors(&m.parameters(), self.case_windows))
-                .unwrap_or_default();
-            add_time(&self.counters.screening_nanos, t0);
-        }
-        ev
     }
 }
 
@@ -452,8 +450,15 @@ impl Fitness for HorizonFitness<'_> {
             order.sort_by(|&a, &b| candidates[a].fit.mse.total_cmp(&candidates[b].fit.mse));
         }
         order.truncate(self.refine_limit);
-        let refined: Vec<Option<(f64, Model)>> =
-            order.par_iter().map(|&i| self.refine(&models[i])).collect();
+        // A refined candidate gets the cases of its new weights.
+        let refined: Vec<Option<Evaluation>> = order
+            .par_iter()
+            .map(|&i| {
+                let genes = candidates[i].genes;
+                self.refine(&models[i])
+                    .map(|(e, m)| self.with_case_errors(evaluation(e, &m, genes), genes))
+            })
+            .collect();
         let mut out: Vec<Evaluation> = models
             .iter()
             .zip(&screened)
@@ -464,19 +469,11 @@ impl Fitness for HorizonFitness<'_> {
                 ..evaluation(e, m, c.genes)
             })
             .collect();
-        let refined: Vec<(usize, Evaluation)> = order
-            .iter()
-            .zip(refined)
-            .filter_map(|(&i, r)| r.map(|(e, m)| (i, evaluation(e, &m, candidates[i].genes))))
-            .collect();
-        // A failed refinement keeps the least-squares evaluation; a refined one gets the
-        // cases of its new weights.
-        let refined: Vec<(usize, Evaluation)> = refined
-            .into_par_iter()
-            .map(|(i, ev)| (i, self.with_case_errors(ev, candidates[i].genes)))
-            .collect();
-        for (i, ev) in refined {
-            out[i] = ev;
+        for (&i, r) in order.iter().zip(refined) {
+            // A failed refinement keeps the least-squares evaluation.
+            if let Some(ev) = r {
+                out[i] = ev;
+            }
         }
         out
     }

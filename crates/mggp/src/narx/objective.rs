@@ -549,8 +549,9 @@ impl<'a> HorizonObjective<'a> {
                     let at = h * m * seg.len;
                     for (i, &v) in pred[at..at + seg.len].iter().enumerate() {
                         let t = seg.first + h + i;
+                        let e = v - y[t];
                         let cell = &mut cells[t * windows / n];
-                        cell.0 += (v - y[t]) * (v - y[t]);
+                        cell.0 += e * e;
                         cell.1 += 1;
                     }
                 }
