@@ -65,6 +65,12 @@ impl IdentifySettings {
     ///   variance (a plain ARX already reaches about `1e-6` for position and `1e-4` for
     ///   sway), at most four per generation;
     /// * the linear and the physics individuals join the initial population;
+    /// * parents are chosen by ε-lexicase (`mggp.lexicase` 1) over the horizon MSE in 4
+    ///   windows of time of each training run (`case_windows`), and the coupled pair's first
+    ///   position pass, which only partners sway's evolution, runs half the generations
+    ///   (`partner_budget`): the evolved-only coupled sway model then beats coupled FROLS in
+    ///   every cell on seeds 1 and 3 of the maximin design, in about the pair's earlier time
+    ///   (`docs/bench-records/2026-12-25-lexicase-presets.md`);
     /// * the polished degree-3 FROLS model joins the final front as a candidate
     ///   (`frols_candidate`): without it coupled sway lost to FROLS by 12–14 % at the paper's
     ///   budget (`docs/bench-records/2026-12-17-frols-candidate.md`), and so does one hybrid
@@ -94,8 +100,11 @@ impl IdentifySettings {
             frols_candidate: Some(FrolsConfig::default()),
             frols_hybrids: 1,
             run_weighting: vec![RunWeighting::Auto, RunWeighting::Pooled],
+            case_windows: 4,
+            partner_budget: 0.5,
             ..IdentifyConfig::default()
         };
+        identify.mggp.lexicase = 1.0;
         identify.horizon.starts = StartSelection::Subsample {
             segment_len: 50,
             fraction: 0.1,

@@ -235,10 +235,13 @@ fn coupled_pair_feeds_back_both_outputs_and_is_deterministic() {
     }
     // Sway was scored with a first position model (itself scored with the linear sway
     // model, and identified without the FROLS candidate and its hybrids: that pass only
-    // provides a partner), the final position front with the chosen sway model.
+    // provides a partner, and run for the presets' share of the generations), the final
+    // position front with the chosen sway model.
     let mut partner_settings = settings.clone();
     partner_settings.identify.frols_candidate = None;
     partner_settings.identify.frols_hybrids = 0;
+    partner_settings.identify.mggp.generations = settings.identify.partner_generations();
+    assert!(partner_settings.identify.mggp.generations < settings.identify.mggp.generations);
     let first =
         crane_predictor::identify(&train[..4], &[], Output::Position, &partner_settings, None)
             .unwrap();

@@ -390,3 +390,35 @@ fn partner_cost_differs_from_the_uncoupled_view_and_bad_setups_are_errors() {
     assert_eq!(same.len(), 1);
     assert!(report.final_cost <= report.initial_cost);
 }
+
+/// `partner_budget` shortens only the passes that serve as partners: the earlier position
+/// pass runs its share of the generations, the final passes all of them, and a share
+/// outside (0, 1] is a settings error naming the field.
+#[test]
+fn partner_passes_run_their_own_generations() {
+    use mggp::narx::identify::{IdentifyConfig, identify_system};
+    let (spec, runs) = coupled_system();
+    let mut config = IdentifyConfig::default();
+    config.mggp.population_size = 16;
+    config.mggp.generations = 4;
+    config.horizon.horizon = 5;
+    config.partner_budget = 0.5;
+    let system = identify_system(&spec, &runs, &[], &config, &[], None).unwrap();
+    assert_eq!(system.earlier.len(), 1);
+    assert_eq!(system.earlier[0].output, 0);
+    assert_eq!(system.earlier[0].generations, 2);
+    assert!(system.outputs.iter().all(|o| o.generations == 4));
+    // The final position pass had the sway model of the final sway pass as its partner.
+    assert_eq!(
+        system.outputs[0].partners[0].1.genes(),
+        system.outputs[1]
+            .evolved_choice(config.selection)
+            .model
+            .genes()
+    );
+    for bad in [0.0, -0.5, 1.5, f64::NAN] {
+        config.partner_budget = bad;
+        let err = identify_system(&spec, &runs, &[], &config, &[], None).unwrap_err();
+        assert!(err.to_string().contains("partner_budget"), "{bad}: {err}");
+    }
+}

@@ -253,6 +253,14 @@ pub struct IdentifyConfig {
     /// parent can win by predicting one run, or one stretch of a single record, best.
     /// Default 1: one case per run. At least 1.
     pub case_windows: usize,
+    /// The share of `mggp.generations` that a coupled system's earlier passes run, the ones
+    /// that only provide a partner for the next output's evolution
+    /// ([`identify_system`](super::identify_system)): `⌈share · generations⌉`, at least one.
+    /// Default 1, the final passes' budget. The crane presets set ½: on the coupled crane
+    /// pair with ε-lexicase parents, a partner pass of 50 generations instead of 100 gave
+    /// final models as accurate or more in 3 seeds of 3, for 0.7× the pair's time
+    /// (`docs/bench-records/2026-12-25-lexicase-presets.md`). In (0, 1].
+    pub partner_budget: f64,
     /// The LM solver of the horizon refinement.
     pub solver: HorizonSolver,
     /// LM iterations per candidate during evolution (0: no refinement during evolution).
@@ -321,6 +329,7 @@ impl Default for IdentifyConfig {
             refine_per_generation: 40,
             refine_order: RefineOrder::default(),
             case_windows: 1,
+            partner_budget: 1.0,
             solver: HorizonSolver::default(),
             lm_iterations: 5,
             polish_iterations: 50,
@@ -364,6 +373,13 @@ impl IdentifyConfig {
                 expected: "in 1..=100000",
             });
         }
+        if !(self.partner_budget > 0.0 && self.partner_budget <= 1.0) {
+            return Err(NarxError::InvalidConfig {
+                name: "partner_budget",
+                value: self.partner_budget.to_string(),
+                expected: "in (0, 1]: the share of `mggp.generations` of a partner pass",
+            });
+        }
         if let Some(frols) = &self.frols_candidate {
             frols.validate()?;
         }
@@ -392,6 +408,23 @@ impl IdentifyConfig {
             }
         }
         self.filter.validate()
+    }
+
+    /// The generations of a coupled system's earlier (partner) passes:
+    /// `⌈partner_budget · mggp.generations⌉`, at least 1.
+    ///
+    /// # Examples
+    /// ```
+    /// use mggp::narx::identify::IdentifyConfig;
+    /// let mut config = IdentifyConfig::default();
+    /// config.mggp.generations = 100;
+    /// config.partner_budget = 0.5;
+    /// assert_eq!(config.partner_generations(), 50);
+    /// config.partner_budget = 0.001;
+    /// assert_eq!(config.partner_generations(), 1);
+    /// ```
+    pub fn partner_generations(&self) -> usize {
+        ((self.partner_budget * self.mggp.generations as f64).ceil() as usize).max(1)
     }
 
     /// The run weighting of output `output`'s model.

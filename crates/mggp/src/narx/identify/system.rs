@@ -48,7 +48,8 @@ pub struct IdentifiedSystem {
 /// only, and a later identification takes as partner the output's evolved choice
 /// ([`Identified::evolved_choice`]) even when a candidate was chosen: a partner of 30-odd genes
 /// makes the next evolution's predictions several times dearer. The joint refinement then
-/// pairs the chosen members.
+/// pairs the chosen members. The earlier passes run a share of the generations,
+/// [`IdentifyConfig::partner_budget`].
 ///
 /// `initial` gives more individuals for the initial population of output `j` at index `j`
 /// (may be shorter than the outputs).
@@ -91,6 +92,7 @@ pub fn identify_system(
             f(p);
         }
     };
+    config.validate()?;
     let n = spec.outputs().len();
     let extra = |o: usize| initial.get(o).cloned().unwrap_or_default();
     // An earlier pass only provides partners: without the FROLS candidate and its hybrids,
@@ -99,6 +101,7 @@ pub fn identify_system(
     let mut partner_config = config.clone();
     partner_config.frols_candidate = None;
     partner_config.frols_hybrids = 0;
+    partner_config.mggp.generations = config.partner_generations();
     let identify = |o: usize,
                     partners: Option<Vec<(usize, Model)>>,
                     final_pass: bool,
