@@ -66,10 +66,11 @@ impl IdentifySettings {
     ///   sway), at most four per generation;
     /// * the linear and the physics individuals join the initial population;
     /// * parents are chosen by ε-lexicase (`mggp.lexicase` 1) over the horizon MSE in 4
-    ///   windows of time of each training run (`case_windows`), and the coupled pair's first
-    ///   position pass, which only partners sway's evolution, runs half the generations
-    ///   (`partner_budget`): the evolved-only coupled sway model then beats coupled FROLS in
-    ///   every cell on seeds 1 and 3 of the maximin design, in about the pair's earlier time
+    ///   windows of time of each training run (`case_windows`), and the coupled pair's two
+    ///   position passes run half the generations each: the first only partners sway's
+    ///   evolution (`partner_budget`), the second starts from the final sway partner
+    ///   (`repeat_budget`). The evolved-only coupled sway model then beats coupled FROLS in
+    ///   every cell on seeds 1 and 3 of the maximin design
     ///   (`docs/bench-records/2026-12-25-lexicase-presets.md`);
     /// * the polished degree-3 FROLS model joins the final front as a candidate
     ///   (`frols_candidate`): without it coupled sway lost to FROLS by 12–14 % at the paper's
@@ -102,6 +103,7 @@ impl IdentifySettings {
             run_weighting: vec![RunWeighting::Auto, RunWeighting::Pooled],
             case_windows: 4,
             partner_budget: 0.5,
+            repeat_budget: 0.5,
             ..IdentifyConfig::default()
         };
         identify.mggp.lexicase = 1.0;

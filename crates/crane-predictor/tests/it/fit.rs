@@ -114,3 +114,31 @@ fn files_are_predicted_and_scored_side_by_side() {
         );
     }
 }
+
+/// `fixtures/settings/crane-thorough.json`, the documented recipe for more accurate sway
+/// models at about three times the time, layers over both presets, keeps their lexicase
+/// parents, and fits.
+#[test]
+fn the_thorough_settings_file_layers_over_the_presets_and_fits() {
+    use mggp::narx::RefineOrder;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/settings/crane-thorough.json");
+    for preset in [IdentifySettings::simulation(), IdentifySettings::stand()] {
+        let s = narx::layer_file(&preset, &path).unwrap();
+        s.validate().unwrap();
+        assert_eq!(s.identify.refine_order, RefineOrder::OneStep);
+        assert_eq!(s.identify.mggp.lag_expansion, 0.1);
+        assert_eq!(s.identify.mggp.local_search.iterations, 10);
+        assert_eq!(s.identify.mggp.lexicase, preset.identify.mggp.lexicase);
+        assert_eq!(s.terminals, preset.terminals);
+    }
+    let mut s = narx::layer_file(&IdentifySettings::simulation(), &path).unwrap();
+    s.identify.mggp.population_size = 16;
+    s.identify.mggp.generations = 2;
+    s.identify.horizon.horizon = 5;
+    s.identify.frols_candidate = None;
+    s.identify.frols_hybrids = 0;
+    let train: Vec<Run> = data().train().take(3).cloned().collect();
+    let fit = fit_model_file(&train, &[], &[Output::Sway], &s, &FitMethod::Mggp, None).unwrap();
+    assert_eq!(fit.file.outputs(), [Output::Sway]);
+}

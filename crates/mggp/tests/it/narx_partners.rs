@@ -391,11 +391,12 @@ fn partner_cost_differs_from_the_uncoupled_view_and_bad_setups_are_errors() {
     assert!(report.final_cost <= report.initial_cost);
 }
 
-/// `partner_budget` shortens only the passes that serve as partners: the earlier position
-/// pass runs its share of the generations, the final passes all of them, and a share
+/// `partner_budget` shortens only the passes that serve as partners and `repeat_budget`
+/// only the final pass of an output identified before: the earlier position pass, the final
+/// position pass and the sway pass each run their own share of the generations, and a share
 /// outside (0, 1] is a settings error naming the field.
 #[test]
-fn partner_passes_run_their_own_generations() {
+fn partner_and_repeated_passes_run_their_own_generations() {
     use mggp::narx::identify::{IdentifyConfig, identify_system};
     let (spec, runs) = coupled_system();
     let mut config = IdentifyConfig::default();
@@ -408,6 +409,11 @@ fn partner_passes_run_their_own_generations() {
     assert_eq!(system.earlier[0].output, 0);
     assert_eq!(system.earlier[0].generations, 2);
     assert!(system.outputs.iter().all(|o| o.generations == 4));
+    config.repeat_budget = 0.75;
+    let system = identify_system(&spec, &runs, &[], &config, &[], None).unwrap();
+    assert_eq!(system.earlier[0].generations, 2);
+    assert_eq!(system.outputs[0].generations, 3);
+    assert_eq!(system.outputs[1].generations, 4);
     // The final position pass had the sway model of the final sway pass as its partner.
     assert_eq!(
         system.outputs[0].partners[0].1.genes(),
@@ -417,8 +423,13 @@ fn partner_passes_run_their_own_generations() {
             .genes()
     );
     for bad in [0.0, -0.5, 1.5, f64::NAN] {
-        config.partner_budget = bad;
-        let err = identify_system(&spec, &runs, &[], &config, &[], None).unwrap_err();
+        let mut c = config.clone();
+        c.partner_budget = bad;
+        let err = identify_system(&spec, &runs, &[], &c, &[], None).unwrap_err();
         assert!(err.to_string().contains("partner_budget"), "{bad}: {err}");
+        let mut c = config.clone();
+        c.repeat_budget = bad;
+        let err = identify_system(&spec, &runs, &[], &c, &[], None).unwrap_err();
+        assert!(err.to_string().contains("repeat_budget"), "{bad}: {err}");
     }
 }

@@ -261,6 +261,13 @@ pub struct IdentifyConfig {
     /// final models as accurate or more in 3 seeds of 3, for 0.7× the pair's time
     /// (`docs/bench-records/2026-12-25-lexicase-presets.md`). In (0, 1].
     pub partner_budget: f64,
+    /// The share of `mggp.generations` that the final pass of an output identified a second
+    /// time runs (coupled systems: every output but the last, then with the final partners),
+    /// `⌈share · generations⌉`, at least one. Default 1. The crane presets set ½: on the
+    /// coupled crane pair it left the evolved-only sway model as it was (seeds 1–3) and the
+    /// position model 6–10× more accurate than FROLS, for about 15 s less
+    /// (`docs/bench-records/2026-12-25-lexicase-presets.md`). In (0, 1].
+    pub repeat_budget: f64,
     /// The LM solver of the horizon refinement.
     pub solver: HorizonSolver,
     /// LM iterations per candidate during evolution (0: no refinement during evolution).
@@ -330,6 +337,7 @@ impl Default for IdentifyConfig {
             refine_order: RefineOrder::default(),
             case_windows: 1,
             partner_budget: 1.0,
+            repeat_budget: 1.0,
             solver: HorizonSolver::default(),
             lm_iterations: 5,
             polish_iterations: 50,
@@ -380,6 +388,13 @@ impl IdentifyConfig {
                 expected: "in (0, 1]: the share of `mggp.generations` of a partner pass",
             });
         }
+        if !(self.repeat_budget > 0.0 && self.repeat_budget <= 1.0) {
+            return Err(NarxError::InvalidConfig {
+                name: "repeat_budget",
+                value: self.repeat_budget.to_string(),
+                expected: "in (0, 1]: the share of `mggp.generations` of a repeated pass",
+            });
+        }
         if let Some(frols) = &self.frols_candidate {
             frols.validate()?;
         }
@@ -424,7 +439,17 @@ impl IdentifyConfig {
     /// assert_eq!(config.partner_generations(), 1);
     /// ```
     pub fn partner_generations(&self) -> usize {
-        ((self.partner_budget * self.mggp.generations as f64).ceil() as usize).max(1)
+        self.share_of_generations(self.partner_budget)
+    }
+
+    /// The generations of a coupled system's repeated final passes:
+    /// `⌈repeat_budget · mggp.generations⌉`, at least 1.
+    pub fn repeat_generations(&self) -> usize {
+        self.share_of_generations(self.repeat_budget)
+    }
+
+    fn share_of_generations(&self, share: f64) -> usize {
+        ((share * self.mggp.generations as f64).ceil() as usize).max(1)
     }
 
     /// The run weighting of output `output`'s model.

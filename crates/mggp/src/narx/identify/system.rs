@@ -49,7 +49,8 @@ pub struct IdentifiedSystem {
 /// ([`Identified::evolved_choice`]) even when a candidate was chosen: a partner of 30-odd genes
 /// makes the next evolution's predictions several times dearer. The joint refinement then
 /// pairs the chosen members. The earlier passes run a share of the generations,
-/// [`IdentifyConfig::partner_budget`].
+/// [`IdentifyConfig::partner_budget`], and the final pass of an output identified before a
+/// share of its own, [`IdentifyConfig::repeat_budget`].
 ///
 /// `initial` gives more individuals for the initial population of output `j` at index `j`
 /// (may be shorter than the outputs).
@@ -102,12 +103,19 @@ pub fn identify_system(
     partner_config.frols_candidate = None;
     partner_config.frols_hybrids = 0;
     partner_config.mggp.generations = config.partner_generations();
+    // An output identified a second time starts with good partners; its own budget.
+    let mut repeat_config = config.clone();
+    repeat_config.mggp.generations = config.repeat_generations();
     let identify = |o: usize,
                     partners: Option<Vec<(usize, Model)>>,
-                    final_pass: bool,
+                    (final_pass, repeated): (bool, bool),
                     report: &mut dyn FnMut(&Progress)|
      -> Result<Identified, NarxError> {
-        let config = if final_pass { config } else { &partner_config };
+        let config = match (final_pass, repeated) {
+            (false, _) => &partner_config,
+            (true, true) => &repeat_config,
+            (true, false) => config,
+        };
         let mut id = Identification::new(spec, train, o, config)
             .validation(validation)
             .initial_individuals(extra(o))
@@ -119,7 +127,7 @@ pub fn identify_system(
     };
     if spec.coupling() == Coupling::Uncoupled {
         let outputs = (0..n)
-            .map(|o| identify(o, None, true, &mut report))
+            .map(|o| identify(o, None, (true, false), &mut report))
             .collect::<Result<Vec<_>, _>>()?;
         let models = outputs.iter().map(|i| i.chosen().model.clone()).collect();
         let evolved = outputs
@@ -153,7 +161,13 @@ pub fn identify_system(
     let order: Vec<usize> = (0..n).chain(0..n.saturating_sub(1)).collect();
     for (i, &o) in order.iter().enumerate() {
         let final_pass = !order[i + 1..].contains(&o);
-        let id = identify(o, Some(partners_of(o, &latest)?), final_pass, &mut report)?;
+        let repeated = order[..i].contains(&o);
+        let id = identify(
+            o,
+            Some(partners_of(o, &latest)?),
+            (final_pass, repeated),
+            &mut report,
+        )?;
         latest[o] = Some(id.evolved_choice(config.selection).model.clone());
         if let Some(previous) = last[o].replace(id) {
             earlier.push(previous);
