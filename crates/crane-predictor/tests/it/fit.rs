@@ -127,9 +127,12 @@ fn the_thorough_settings_file_layers_over_the_presets_and_fits() {
         let s = narx::layer_file(&preset, &path).unwrap();
         s.validate().unwrap();
         assert_eq!(s.identify.refine_order, RefineOrder::OneStep);
-        assert_eq!(s.identify.mggp.lag_expansion, 0.1);
+        assert_eq!(s.identify.mggp.lag_expansion.to_bits(), 0.1f64.to_bits());
         assert_eq!(s.identify.mggp.local_search.iterations, 10);
-        assert_eq!(s.identify.mggp.lexicase, preset.identify.mggp.lexicase);
+        assert_eq!(
+            s.identify.mggp.lexicase.to_bits(),
+            preset.identify.mggp.lexicase.to_bits()
+        );
         assert_eq!(s.terminals, preset.terminals);
     }
     let mut s = narx::layer_file(&IdentifySettings::simulation(), &path).unwrap();
