@@ -69,8 +69,8 @@ impl IdentifySettings {
     ///   windows of time of each training run (`case_windows`), and the coupled pair's two
     ///   position passes run half the generations each: the first only partners sway's
     ///   evolution (`partner_budget`), the second starts from the final sway partner
-    ///   (`repeat_budget`). The evolved-only coupled sway model then beats coupled FROLS in
-    ///   every cell on seeds 1 and 3 of the maximin design
+    ///   (`repeat_budget`). The evolved-only coupled pair then beats coupled FROLS in every
+    ///   cell on seeds 1, 3 and 5 of five on the maximin design
     ///   (`docs/bench-records/2026-12-25-lexicase-presets.md`);
     /// * the polished degree-3 FROLS model joins the final front as a candidate
     ///   (`frols_candidate`): without it coupled sway lost to FROLS by 12–14 % at the paper's
