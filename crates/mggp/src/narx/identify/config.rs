@@ -265,8 +265,9 @@ pub struct IdentifyConfig {
     /// time runs (coupled systems: every output but the last, then with the final partners),
     /// `⌈share · generations⌉`, at least one. Default 1. The crane presets set ½: on the
     /// coupled crane pair it left the evolved-only sway model as it was (seeds 1–3) and the
-    /// position model 6–10× more accurate than FROLS, for about 15 s less
-    /// (`docs/bench-records/2026-12-25-lexicase-presets.md`). In (0, 1].
+    /// position model 6–11× more accurate than FROLS, and brought the full preset's pair
+    /// from 123 s to 110 s on seed 1 (`docs/bench-records/2026-12-25-lexicase-presets.md`).
+    /// In (0, 1].
     pub repeat_budget: f64,
     /// The LM solver of the horizon refinement.
     pub solver: HorizonSolver,
@@ -381,19 +382,17 @@ impl IdentifyConfig {
                 expected: "in 1..=100000",
             });
         }
-        if !(self.partner_budget > 0.0 && self.partner_budget <= 1.0) {
-            return Err(NarxError::InvalidConfig {
-                name: "partner_budget",
-                value: self.partner_budget.to_string(),
-                expected: "in (0, 1]: the share of `mggp.generations` of a partner pass",
-            });
-        }
-        if !(self.repeat_budget > 0.0 && self.repeat_budget <= 1.0) {
-            return Err(NarxError::InvalidConfig {
-                name: "repeat_budget",
-                value: self.repeat_budget.to_string(),
-                expected: "in (0, 1]: the share of `mggp.generations` of a repeated pass",
-            });
+        for (name, share) in [
+            ("partner_budget", self.partner_budget),
+            ("repeat_budget", self.repeat_budget),
+        ] {
+            if !(share > 0.0 && share <= 1.0) {
+                return Err(NarxError::InvalidConfig {
+                    name,
+                    value: share.to_string(),
+                    expected: "in (0, 1]: a share of `mggp.generations`",
+                });
+            }
         }
         if let Some(frols) = &self.frols_candidate {
             frols.validate()?;

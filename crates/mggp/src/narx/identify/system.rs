@@ -108,14 +108,9 @@ pub fn identify_system(
     repeat_config.mggp.generations = config.repeat_generations();
     let identify = |o: usize,
                     partners: Option<Vec<(usize, Model)>>,
-                    (final_pass, repeated): (bool, bool),
+                    config: &IdentifyConfig,
                     report: &mut dyn FnMut(&Progress)|
      -> Result<Identified, NarxError> {
-        let config = match (final_pass, repeated) {
-            (false, _) => &partner_config,
-            (true, true) => &repeat_config,
-            (true, false) => config,
-        };
         let mut id = Identification::new(spec, train, o, config)
             .validation(validation)
             .initial_individuals(extra(o))
@@ -127,7 +122,7 @@ pub fn identify_system(
     };
     if spec.coupling() == Coupling::Uncoupled {
         let outputs = (0..n)
-            .map(|o| identify(o, None, (true, false), &mut report))
+            .map(|o| identify(o, None, config, &mut report))
             .collect::<Result<Vec<_>, _>>()?;
         let models = outputs.iter().map(|i| i.chosen().model.clone()).collect();
         let evolved = outputs
@@ -160,14 +155,14 @@ pub fn identify_system(
     let mut earlier = Vec::new();
     let order: Vec<usize> = (0..n).chain(0..n.saturating_sub(1)).collect();
     for (i, &o) in order.iter().enumerate() {
-        let final_pass = !order[i + 1..].contains(&o);
-        let repeated = order[..i].contains(&o);
-        let id = identify(
-            o,
-            Some(partners_of(o, &latest)?),
-            (final_pass, repeated),
-            &mut report,
-        )?;
+        let pass_config = if order[i + 1..].contains(&o) {
+            &partner_config
+        } else if order[..i].contains(&o) {
+            &repeat_config
+        } else {
+            config
+        };
+        let id = identify(o, Some(partners_of(o, &latest)?), pass_config, &mut report)?;
         latest[o] = Some(id.evolved_choice(config.selection).model.clone());
         if let Some(previous) = last[o].replace(id) {
             earlier.push(previous);
