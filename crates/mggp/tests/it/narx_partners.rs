@@ -433,3 +433,81 @@ fn partner_and_repeated_passes_run_their_own_generations() {
         assert!(err.to_string().contains("repeat_budget"), "{bad}: {err}");
     }
 }
+
+/// Per-output settings reach their output's passes alone: a coupled system whose sway entry
+/// turns on the coefficient levers gives, pass for pass, the fronts of the passes run with
+/// the resolved configs (`for_output`), the position passes those of the shared settings;
+/// a bad entry is an error that names the field and the entry.
+#[test]
+fn per_output_settings_reach_their_output_alone() {
+    use mggp::LocalSearch;
+    use mggp::narx::RefineOrder;
+    use mggp::narx::identify::{Identification, IdentifyConfig, OutputSettings, identify_system};
+    let (spec, runs) = coupled_system();
+    let mut shared = IdentifyConfig::default();
+    shared.mggp.population_size = 16;
+    shared.mggp.generations = 3;
+    shared.horizon.horizon = 5;
+    shared.refine_order = RefineOrder::Screened;
+    let mut config = shared.clone();
+    config.outputs = vec![
+        OutputSettings::default(),
+        OutputSettings {
+            refine_order: Some(RefineOrder::OneStep),
+            lag_expansion: Some(0.3),
+            local_search: Some(LocalSearch {
+                iterations: 3,
+                max_rows: 64,
+            }),
+        },
+    ];
+    let system = identify_system(&spec, &runs, &[], &config, &[], None).unwrap();
+    let [first, position, sway] = [&system.earlier[0], &system.outputs[0], &system.outputs[1]];
+    // The sway pass, rerun alone with its resolved settings and the same partner.
+    let own = config.for_output(1);
+    assert_eq!(own.mggp.lag_expansion.to_bits(), 0.3f64.to_bits());
+    assert_eq!(own.refine_order, RefineOrder::OneStep);
+    let alone = Identification::new(&spec, &runs, 1, &own)
+        .partners(sway.partners.clone())
+        .run()
+        .unwrap();
+    let genes = |id: &mggp::narx::identify::Identified| -> Vec<_> {
+        id.front.iter().map(|m| m.model.genes().to_vec()).collect()
+    };
+    assert_eq!(genes(&alone), genes(sway));
+    // The same pass under the shared settings is another search.
+    let shared_sway = Identification::new(&spec, &runs, 1, &shared)
+        .partners(sway.partners.clone())
+        .run()
+        .unwrap();
+    assert_ne!(genes(&shared_sway), genes(sway));
+    // Both position passes ran with the shared settings.
+    for pass in [first, position] {
+        let rerun = Identification::new(&spec, &runs, 0, &shared)
+            .partners(pass.partners.clone())
+            .run()
+            .unwrap();
+        assert_eq!(genes(&rerun), genes(pass));
+    }
+    // A bad entry names the field and the entry.
+    let mut bad = config.clone();
+    bad.outputs[1].lag_expansion = Some(1.5);
+    let err = identify_system(&spec, &runs, &[], &bad, &[], None).unwrap_err();
+    let text = err.to_string();
+    assert!(
+        text.contains("lag_expansion") && text.contains("outputs[1]"),
+        "{text}"
+    );
+    let mut bad = config.clone();
+    bad.outputs[0].local_search = Some(LocalSearch {
+        iterations: 2,
+        max_rows: 0,
+    });
+    let text = identify_system(&spec, &runs, &[], &bad, &[], None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        text.contains("local_search.max_rows") && text.contains("outputs[0]"),
+        "{text}"
+    );
+}

@@ -10,6 +10,7 @@ use super::weighting::{RunWeighting, run_weights};
 #[cfg(doc)]
 use super::{Identification, linear_individuals, model_individuals, select_genes};
 use crate::config::MggpConfig;
+use crate::local_search::LocalSearch;
 use crate::narx::data::NarxRun;
 use crate::narx::error::NarxError;
 use crate::narx::fitness::{RefineFilter, RefineOrder};
@@ -197,6 +198,44 @@ impl Default for GenePool {
     }
 }
 
+/// Settings of one output's identifications that differ from the shared ones
+/// ([`IdentifyConfig::outputs`]): each field given replaces the shared value for that output
+/// alone, each field left out (`None`) keeps it. For the levers that pay on one output and
+/// cost on another: on the crane's coupled pair, the coefficient levers for sway alone gave
+/// an evolved-only sway model 17–25 % more accurate than coupled FROLS on two seeds, where
+/// for both outputs they cost twice the time
+/// (`docs/bench-records/2026-12-25-physics-cubic.md`).
+///
+/// # Examples
+/// ```
+/// use mggp::LocalSearch;
+/// use mggp::narx::RefineOrder;
+/// use mggp::narx::identify::{IdentifyConfig, OutputSettings};
+/// let mut config = IdentifyConfig::default();
+/// config.outputs = vec![
+///     OutputSettings::default(),
+///     OutputSettings {
+///         lag_expansion: Some(0.1),
+///         local_search: Some(LocalSearch { iterations: 10, max_rows: 1024 }),
+///         ..OutputSettings::default()
+///     },
+/// ];
+/// assert_eq!(config.for_output(0).mggp.lag_expansion, 0.0);
+/// assert_eq!(config.for_output(1).mggp.lag_expansion, 0.1);
+/// assert_eq!(config.for_output(1).refine_order, RefineOrder::OneStep); // the shared value
+/// assert!(config.for_output(1).outputs.is_empty());
+/// ```
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OutputSettings {
+    /// [`IdentifyConfig::refine_order`] of this output.
+    pub refine_order: Option<RefineOrder>,
+    /// [`MggpConfig::lag_expansion`] of this output.
+    pub lag_expansion: Option<f64>,
+    /// [`MggpConfig::local_search`] of this output.
+    pub local_search: Option<LocalSearch>,
+}
+
 /// Settings of an identification: one home for each value (the RNG seed is
 /// `mggp.seed`, the horizon `horizon.horizon`, the LM budgets `lm_iterations` and
 /// `polish_iterations`).
@@ -316,10 +355,40 @@ pub struct IdentifyConfig {
     /// How the runs' errors are weighed, per output: entry `j` for output `j`, the last entry
     /// for the outputs beyond; empty means [`RunWeighting::Pooled`] for all.
     pub run_weighting: Vec<RunWeighting>,
+    /// Settings that differ per output: entry `j` for output `j`'s identifications
+    /// ([`IdentifyConfig::for_output`]); the outputs beyond take the shared settings. Empty by
+    /// default.
+    pub outputs: Vec<OutputSettings>,
     /// Samples at the start of every run skipped by the free-run RMS of the front (an
     /// initialisation window, counted from the run's first sample; the largest lag is always
     /// skipped).
     pub free_run_skip: usize,
+}
+
+/// `error` of the settings of `outputs[output]`, saying which entry it comes from.
+fn in_output_entry(error: NarxError, output: usize) -> NarxError {
+    let entry = |value: String| format!("{value} (in `outputs[{output}]`)");
+    match error {
+        NarxError::InvalidConfig {
+            name,
+            value,
+            expected,
+        } => NarxError::InvalidConfig {
+            name,
+            value: entry(value),
+            expected,
+        },
+        NarxError::Engine(crate::error::MggpError::InvalidConfig {
+            field,
+            value,
+            expected,
+        }) => NarxError::Engine(crate::error::MggpError::InvalidConfig {
+            field,
+            value: entry(value),
+            expected,
+        }),
+        other => other,
+    }
 }
 
 impl Default for IdentifyConfig {
@@ -349,6 +418,7 @@ impl Default for IdentifyConfig {
             frols_hybrids: 0,
             gene_pool: None,
             run_weighting: Vec::new(),
+            outputs: Vec::new(),
             free_run_skip: 0,
         }
     }
@@ -421,7 +491,32 @@ impl IdentifyConfig {
                 });
             }
         }
-        self.filter.validate()
+        self.filter.validate()?;
+        for output in 0..self.outputs.len() {
+            self.for_output(output)
+                .validate()
+                .map_err(|e| in_output_entry(e, output))?;
+        }
+        Ok(())
+    }
+
+    /// The settings of output `output`'s identifications: these, with the fields of
+    /// `outputs[output]` in place of the shared ones, and no per-output entries.
+    pub fn for_output(&self, output: usize) -> IdentifyConfig {
+        let mut config = self.clone();
+        config.outputs = Vec::new();
+        if let Some(o) = self.outputs.get(output) {
+            if let Some(order) = o.refine_order {
+                config.refine_order = order;
+            }
+            if let Some(share) = o.lag_expansion {
+                config.mggp.lag_expansion = share;
+            }
+            if let Some(search) = o.local_search {
+                config.mggp.local_search = search;
+            }
+        }
+        config
     }
 
     /// The generations of a coupled system's earlier (partner) passes:

@@ -358,6 +358,22 @@ impl<'a> Identification<'a> {
             progress,
         } = self;
         config.validate()?;
+        if !config.outputs.is_empty() {
+            // This output's own settings, resolved once: every step below reads one config.
+            let own = config.for_output(output);
+            let progress = progress.map(|p| -> &mut dyn FnMut(&Progress) { p });
+            return Identification {
+                spec,
+                train,
+                validation,
+                output,
+                config: &own,
+                partners,
+                extra,
+                progress,
+            }
+            .run();
+        }
         validate_runs(spec, train)?;
         if !validation.is_empty() {
             validate_runs(spec, validation)?;
