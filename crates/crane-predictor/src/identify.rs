@@ -13,7 +13,7 @@ use crane_model::Run;
 use gp_core::{Symbol, Tree};
 use mggp::Model;
 use mggp::narx::frols::FrolsConfig;
-use mggp::narx::identify::{self as generic, Identification, IdentifyConfig};
+use mggp::narx::identify::{self as generic, Identification, IdentifyConfig, OutputSettings};
 use mggp::narx::{
     ArxConfig, ArxOrders, MetricsSummary, Predictor, RefineFilter, RefineOrder, StartSelection,
     Term,
@@ -104,6 +104,7 @@ impl IdentifySettings {
             case_windows: 4,
             partner_budget: 0.5,
             repeat_budget: 0.5,
+            outputs: vec![OutputSettings::default(), sway_levers()],
             ..IdentifyConfig::default()
         };
         identify.mggp.lexicase = 1.0;
@@ -172,6 +173,25 @@ impl IdentifySettings {
         } else {
             vec![genes]
         })
+    }
+}
+
+/// The coefficient levers of the presets' sway identifications: candidates refined in the
+/// order of their one-step fit, lag expansion (a lag becomes a filter over its channel's
+/// lags, probability 0.1 per offspring) and LM on every constant of each new individual (5
+/// iterations on at most 512 rows). With them the evolution tunes the filters over the sway
+/// and input lags scaled by `1/l` that the pendulum's equation holds
+/// (`docs/bench-records/2026-12-25-physics-cubic.md`). 10 iterations on 2,048 rows, the
+/// local search's default, fitted seed 1's coupled sway model better still but cost the
+/// pair 11 % more time and made its position model worse.
+fn sway_levers() -> OutputSettings {
+    OutputSettings {
+        refine_order: Some(RefineOrder::OneStep),
+        lag_expansion: Some(0.1),
+        local_search: Some(mggp::LocalSearch {
+            iterations: 5,
+            max_rows: 512,
+        }),
     }
 }
 
@@ -294,15 +314,20 @@ pub fn linear_model(
     CraneModel::from_model(output, terminals.terminals(output), model)
 }
 
-/// An individual for the initial population from the linearised equations of motion (eqs. 7–9 with small angles),
-/// discretised by central differences at `k − 1`:
+/// An individual for the initial population from the equations of motion (eqs. 7–9),
+/// linearised but for the sway's cubic term and discretised by central differences at
+/// `k − 1`:
 ///
 /// * trolley: `M ẍ = u − F_fr + m g α` gives the genes `x(k-1)`, `x(k-2)`, `u(k-d)`,
 ///   `u(k-d-1)` (`d` the smallest input lag), `m·α(k-1)` when coupled, and the smoothed
 ///   Coulomb friction `aq(Δx, Δx)` with `Δx = x(k-1) − x(k-2)`;
 /// * rope: `l α̈ = −g α − ẍ` gives `α(k-1)`, `α(k-2)`, `α(k-1)/l`, `ẍ/l` as
 ///   `(x(k-1) − 2x(k-2) + x(k-3))/l` when coupled, otherwise `u(k-d)/l` and `m·α(k-1)/l`,
-///   and `α(k-3)`.
+///   and `α(k-3)`; and, from the large-angle `g sin α ≈ g (α − α³/6)`, the gene
+///   `α(k-1)³/l` (weight about `g·ts²/6`). With it the search starts in the pendulum's basin:
+///   on the coupled pair the evolved-only sway error at 20 steps was 6.30–6.68 ×10⁻³ over
+///   five seeds, where without it one seed in five ended at 9.45 ×10⁻³
+///   (`docs/bench-records/2026-12-25-physics-cubic.md`).
 ///
 /// Only genes whose terminals are in the set are kept, at most `max_genes`; the weights
 /// (`2`, `ts²/M`, …) are left to least squares.
@@ -392,6 +417,15 @@ pub fn physics_individual(
             vec![inv_l, u(d), Some(Symbol::Mul)],
             vec![inv_l, m, Some(Symbol::Mul), y(a, 1), Some(Symbol::Mul)],
             vec![y(a, 3)],
+            vec![
+                inv_l,
+                y(a, 1),
+                y(a, 1),
+                Some(Symbol::Mul),
+                y(a, 1),
+                Some(Symbol::Mul),
+                Some(Symbol::Mul),
+            ],
         ],
     };
     let trees = genes

@@ -132,6 +132,50 @@ pub(super) fn candidates_phrase(c: &crane_predictor::IdentifyConfig) -> String {
     }
 }
 
+/// The evolution's settings beyond the paper's: parent selection, the coupled passes' budgets
+/// and the settings that differ per output.
+pub(super) fn evolution_phrase(c: &crane_predictor::IdentifyConfig) -> String {
+    let parents = if c.mggp.lexicase > 0.0 {
+        format!(
+            "{} of the parents by ε-lexicase over {} window(s) of each training run",
+            c.mggp.lexicase, c.case_windows
+        )
+    } else {
+        "parents by crowded tournaments".into()
+    };
+    let outputs = ["position", "sway"]
+        .iter()
+        .zip(&c.outputs)
+        .filter(|(_, o)| **o != crane_predictor::OutputSettings::default())
+        .map(|(name, o)| {
+            let mut parts = Vec::new();
+            if let Some(order) = o.refine_order {
+                parts.push(format!("refine order {order:?}"));
+            }
+            if let Some(share) = o.lag_expansion {
+                parts.push(format!("lag expansion {share}"));
+            }
+            if let Some(l) = o.local_search {
+                parts.push(format!(
+                    "local search on every constant ({} iterations on at most {} rows)",
+                    l.iterations, l.max_rows
+                ));
+            }
+            format!("{name}: {}", parts.join(", "))
+        })
+        .collect::<Vec<_>>();
+    let outputs = if outputs.is_empty() {
+        String::new()
+    } else {
+        format!("; per output, {}", outputs.join("; "))
+    };
+    format!(
+        "{parents}; coupled passes: the partner pass {} and the repeated pass {} of the \
+         generations{outputs}",
+        c.partner_budget, c.repeat_budget
+    )
+}
+
 /// The REPORT.md part on the coupled models and, for the simulation, the accuracy targets.
 pub(super) fn coupled_section(
     study: Study,
@@ -396,7 +440,7 @@ pub(super) fn section(
          crossover {}, mutation {}, horizon P = {}, input lags {:?}, output lags {:?}, \
          {:?}, LM iterations {} during evolution (for at most {} candidates per generation, \
          filter: {}) and {} in the final polish, Jacobian {:?}, run weighting {:?}, choice \
-         rule {:?} (`docs/METHOD.md` §3), {}, seed {}.\n",
+         rule {:?} (`docs/METHOD.md` §3), {}, {}, seed {}.\n",
         settings.identify.mggp.population_size,
         settings.identify.mggp.generations,
         settings.identify.mggp.max_genes,
@@ -415,6 +459,7 @@ pub(super) fn section(
         settings.identify.run_weighting,
         settings.identify.selection,
         candidates_phrase(&settings.identify),
+        evolution_phrase(&settings.identify),
         opts.seed
     )?;
 

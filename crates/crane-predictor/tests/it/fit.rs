@@ -129,6 +129,9 @@ fn the_thorough_settings_file_layers_over_the_presets_and_fits() {
         assert_eq!(s.identify.refine_order, RefineOrder::OneStep);
         assert_eq!(s.identify.mggp.lag_expansion.to_bits(), 0.1f64.to_bits());
         assert_eq!(s.identify.mggp.local_search.iterations, 10);
+        // Both outputs take the thorough levers: no per-output entry of the preset is left.
+        assert!(s.identify.outputs.is_empty());
+        assert_eq!(s.identify.for_output(1).mggp.local_search.max_rows, 2048);
         assert_eq!(
             s.identify.mggp.lexicase.to_bits(),
             preset.identify.mggp.lexicase.to_bits()

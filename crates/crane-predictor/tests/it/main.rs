@@ -8,6 +8,7 @@ mod common;
 mod export;
 mod fit;
 mod model_file;
+mod physics;
 mod pipeline;
 mod realtime;
 mod util;
