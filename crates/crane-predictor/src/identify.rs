@@ -69,9 +69,15 @@ impl IdentifySettings {
     ///   windows of time of each training run (`case_windows`), and the coupled pair's two
     ///   position passes run half the generations each: the first only partners sway's
     ///   evolution (`partner_budget`), the second starts from the final sway partner
-    ///   (`repeat_budget`). The evolved-only coupled pair then beats coupled FROLS in every
-    ///   cell on seeds 1, 3 and 5 of five on the maximin design
-    ///   (`docs/bench-records/2026-12-25-lexicase-presets.md`);
+    ///   (`repeat_budget`) (`docs/bench-records/2026-12-25-lexicase-presets.md`);
+    /// * sway's identifications alone (`outputs[1]`) run the coefficient levers: one-step
+    ///   refine order, lag expansion 0.1 and a local search of 5 LM iterations on at most 512
+    ///   rows over every constant. With the cubic gene of the [`physics_individual`], the
+    ///   evolved-only coupled pair (8 genes each) then beats coupled FROLS in every cell on
+    ///   seeds 1–3 of the maximin design and on the plain design, and the uncoupled
+    ///   evolved-only sway error falls from 0.0107 / 0.0089 to 0.0058 / 0.0071 (Theil at
+    ///   10 / 20 steps, seeds 1–3; FROLS 0.0055 / 0.0066), for up to 1.2× the pair's time
+    ///   (`docs/bench-records/2026-12-25-physics-cubic.md`);
     /// * the polished degree-3 FROLS model joins the final front as a candidate
     ///   (`frols_candidate`): without it coupled sway lost to FROLS by 12–14 % at the paper's
     ///   budget (`docs/bench-records/2026-12-17-frols-candidate.md`), and so does one hybrid
