@@ -188,8 +188,9 @@ impl IdentifySettings {
 /// iterations on at most 512 rows). With them the evolution tunes the filters over the sway
 /// and input lags scaled by `1/l` that the pendulum's equation holds
 /// (`docs/bench-records/2026-12-25-physics-cubic.md`). 10 iterations on 2,048 rows, the
-/// local search's default, fitted seed 1's coupled sway model better still but cost the
-/// pair 11 % more time and made its position model worse.
+/// local search's default, fitted seed 1's coupled sway model better still, but on seed 1
+/// the full preset's pair took 11 % longer and its chosen position model was 1.7–1.9× less
+/// accurate.
 fn sway_levers() -> OutputSettings {
     OutputSettings {
         refine_order: Some(RefineOrder::OneStep),

@@ -202,8 +202,8 @@ impl Default for GenePool {
 /// ([`IdentifyConfig::outputs`]): each field given replaces the shared value for that output
 /// alone, each field left out (`None`) keeps it. For the levers that pay on one output and
 /// cost on another: on the crane's coupled pair, the coefficient levers for sway alone gave
-/// an evolved-only sway model 17–25 % more accurate than coupled FROLS on two seeds, where
-/// for both outputs they cost twice the time
+/// an evolved-only sway model 9–25 % more accurate than coupled FROLS on two seeds, where
+/// for both outputs they had cost twice the time
 /// (`docs/bench-records/2026-12-25-physics-cubic.md`).
 ///
 /// # Examples
