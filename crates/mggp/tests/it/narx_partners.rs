@@ -437,7 +437,7 @@ fn partner_and_repeated_passes_run_their_own_generations() {
 /// Per-output settings reach their output's passes alone: a coupled system whose sway entry
 /// turns on the coefficient levers gives, pass for pass, the fronts of the passes run with
 /// the resolved configs (`for_output`), the position passes those of the shared settings;
-/// a bad entry is an error that names the field and the entry.
+/// a bad entry is an error that names the field and the entry, and so is one entry too many.
 #[test]
 fn per_output_settings_reach_their_output_alone() {
     use mggp::LocalSearch;
@@ -508,6 +508,16 @@ fn per_output_settings_reach_their_output_alone() {
         .to_string();
     assert!(
         text.contains("local_search.max_rows") && text.contains("outputs[0]"),
+        "{text}"
+    );
+    // An entry for an output the system does not have is an error, not ignored.
+    let mut bad = config.clone();
+    bad.outputs.push(OutputSettings::default());
+    let text = identify_system(&spec, &runs, &[], &bad, &[], None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        text.contains("outputs") && text.contains("3 entries"),
         "{text}"
     );
 }

@@ -356,8 +356,8 @@ pub struct IdentifyConfig {
     /// for the outputs beyond; empty means [`RunWeighting::Pooled`] for all.
     pub run_weighting: Vec<RunWeighting>,
     /// Settings that differ per output: entry `j` for output `j`'s identifications
-    /// ([`IdentifyConfig::for_output`]); the outputs beyond take the shared settings. Empty by
-    /// default.
+    /// ([`IdentifyConfig::for_output`]); the outputs beyond take the shared settings, and more
+    /// entries than outputs is an error. Empty by default.
     pub outputs: Vec<OutputSettings>,
     /// Samples at the start of every run skipped by the free-run RMS of the front (an
     /// initialisation window, counted from the run's first sample; the largest lag is always

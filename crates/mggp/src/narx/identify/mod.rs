@@ -358,6 +358,17 @@ impl<'a> Identification<'a> {
             progress,
         } = self;
         config.validate()?;
+        if config.outputs.len() > spec.outputs().len() {
+            return Err(NarxError::InvalidConfig {
+                name: "outputs",
+                value: format!(
+                    "{} entries for {} output(s)",
+                    config.outputs.len(),
+                    spec.outputs().len()
+                ),
+                expected: "at most one entry per output of the specification",
+            });
+        }
         if !config.outputs.is_empty() {
             // This output's own settings, resolved once: every step below reads one config.
             let own = config.for_output(output);
