@@ -143,7 +143,7 @@ pub(super) fn evolution_phrase(c: &crane_predictor::IdentifyConfig) -> String {
     } else {
         "parents by crowded tournaments".into()
     };
-    let outputs = ["position", "sway"]
+    let outputs = crane_predictor::Output::ALL
         .iter()
         .zip(&c.outputs)
         .filter(|(_, o)| **o != crane_predictor::OutputSettings::default())

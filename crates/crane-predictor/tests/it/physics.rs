@@ -2,16 +2,17 @@
 //! simulated runs, its sway genes take the weights of the discretised pendulum.
 
 use crane_model::paper::SimulationPlan;
-use crane_predictor::{GRAVITY, Output, TerminalConfig};
+use crane_predictor::{Coupling, GRAVITY, Output, TerminalConfig};
 use crane_predictor::{channel, narx_runs, narx_spec, physics_individual};
 use gp_core::{Symbol, Tree};
 use mggp::least_squares;
 use mggp::narx::{Regressors, Term};
 
-/// The least-squares weights of the sway physics individual on the simulation plan, with
-/// the index of each gene in the individual.
+/// The sway physics individual's genes, their least-squares weights on the simulation plan
+/// (in the same order), and the plan's sample time.
 fn fitted_sway_individual(terminals: &TerminalConfig) -> (Vec<Tree>, Vec<f64>, f64) {
-    let set = SimulationPlan::default().generate(1).unwrap();
+    let plan = SimulationPlan::default();
+    let set = plan.generate(1).unwrap();
     let train: Vec<_> = set.train().cloned().collect();
     let spec = narx_spec(terminals).unwrap();
     let runs = narx_runs(&train, terminals).unwrap();
@@ -21,8 +22,7 @@ fn fitted_sway_individual(terminals: &TerminalConfig) -> (Vec<Tree>, Vec<f64>, f
     let values: Vec<Vec<f64>> = genes.iter().map(|g| gp_core::evaluate(g, &cols)).collect();
     let value_cols: Vec<&[f64]> = values.iter().map(Vec::as_slice).collect();
     let fit = least_squares(&value_cols, regressors.target());
-    let ts = SimulationPlan::default().ts;
-    (genes, fit.weights, ts)
+    (genes, fit.weights, plan.ts)
 }
 
 /// The postfix program of `α(k-1)·(1/l)` and `α(k-1)³·(1/l)` over `terminals`' sway layout.
@@ -46,10 +46,7 @@ fn sway_gene(terminals: &TerminalConfig, cubic: bool) -> Tree {
 
 #[test]
 fn the_sway_individual_fits_the_pendulum_constants() {
-    for coupling in [
-        crane_predictor::Coupling::Uncoupled,
-        crane_predictor::Coupling::Coupled,
-    ] {
+    for coupling in [Coupling::Uncoupled, Coupling::Coupled] {
         let terminals = TerminalConfig {
             coupling,
             ..TerminalConfig::simulation()

@@ -391,18 +391,24 @@ fn partner_cost_differs_from_the_uncoupled_view_and_bad_setups_are_errors() {
     assert!(report.final_cost <= report.initial_cost);
 }
 
+/// A coupled system's identification small enough for a test: population 16, horizon 5.
+fn small_config(generations: usize) -> mggp::narx::identify::IdentifyConfig {
+    let mut config = mggp::narx::identify::IdentifyConfig::default();
+    config.mggp.population_size = 16;
+    config.mggp.generations = generations;
+    config.horizon.horizon = 5;
+    config
+}
+
 /// `partner_budget` shortens only the passes that serve as partners and `repeat_budget`
 /// only the final pass of an output identified before: the earlier position pass, the final
 /// position pass and the sway pass each run their own share of the generations, and a share
 /// outside (0, 1] is a settings error naming the field.
 #[test]
 fn partner_and_repeated_passes_run_their_own_generations() {
-    use mggp::narx::identify::{IdentifyConfig, identify_system};
+    use mggp::narx::identify::identify_system;
     let (spec, runs) = coupled_system();
-    let mut config = IdentifyConfig::default();
-    config.mggp.population_size = 16;
-    config.mggp.generations = 4;
-    config.horizon.horizon = 5;
+    let mut config = small_config(4);
     config.partner_budget = 0.5;
     let system = identify_system(&spec, &runs, &[], &config, &[], None).unwrap();
     assert_eq!(system.earlier.len(), 1);
@@ -442,12 +448,9 @@ fn partner_and_repeated_passes_run_their_own_generations() {
 fn per_output_settings_reach_their_output_alone() {
     use mggp::LocalSearch;
     use mggp::narx::RefineOrder;
-    use mggp::narx::identify::{Identification, IdentifyConfig, OutputSettings, identify_system};
+    use mggp::narx::identify::{Identification, OutputSettings, identify_system};
     let (spec, runs) = coupled_system();
-    let mut shared = IdentifyConfig::default();
-    shared.mggp.population_size = 16;
-    shared.mggp.generations = 3;
-    shared.horizon.horizon = 5;
+    let mut shared = small_config(3);
     shared.refine_order = RefineOrder::Screened;
     let mut config = shared.clone();
     config.outputs = vec![
