@@ -11,6 +11,11 @@
 //! the ARX order search `select_arx` over a grid of 8 × 48 = 384 orders (na 1..8, nb 1..48)
 //! on 10 000 training and 10 000 validation samples (`Throughput::Elements` = orders).
 //!
+//! `narx_constants` times the Jacobian `tune_constants` solves with, for the 8-gene model
+//! with two filter genes of 2 constants each appended (10 genes, 11 outer parameters, 4
+//! constants): exact for every column, against the central differences of the constants'
+//! columns it replaced (`Throughput::Elements` = constants' columns).
+//!
 //! Run with `cargo bench -p benches --bench narx`.
 
 use std::hint::black_box;
@@ -414,9 +419,98 @@ fn bench_arx_search(c: &mut Criterion) {
     g.finish();
 }
 
+/// The bench model with two filter genes appended, `y1 + c·y2 + c·y3` and
+/// `u1 + c·u2 + c·u3` times a run constant, at small weights.
+fn model_with_constants() -> Model {
+    use Symbol::{Add, Const, Mul, Var};
+    let filter = |vars: [u16; 3], c: [f64; 2]| {
+        Tree::from_postfix(&[
+            Var(vars[0]),
+            Const(c[0]),
+            Var(vars[1]),
+            Mul,
+            Add,
+            Const(c[1]),
+            Var(vars[2]),
+            Mul,
+            Add,
+        ])
+        .unwrap()
+    };
+    let base = model();
+    let mut genes = base.genes().to_vec();
+    genes.push(filter([5, 6, 7], [-0.9, 0.05]));
+    let inputs = filter([0, 1, 2], [0.5, -0.25]);
+    genes.push(
+        Tree::from_postfix(&[inputs.symbols().collect::<Vec<_>>(), vec![Var(10), Mul]].concat())
+            .unwrap(),
+    );
+    let mut weights = base.weights().to_vec();
+    weights.extend([1e-3, 1e-3]);
+    Model::new(genes, base.bias(), weights)
+}
+
+fn bench_constants(c: &mut Criterion) {
+    let spec = spec();
+    let runs = runs();
+    let model = model_with_constants();
+    let config = HorizonConfig::default();
+    let obj = HorizonObjective::new(&spec, &runs, 0, &model, &config).unwrap();
+    let x = model.parameters();
+    assert!(obj.cost(&x).is_finite(), "the bench model must not diverge");
+    let sites: Vec<(usize, usize)> = model
+        .genes()
+        .iter()
+        .enumerate()
+        .flat_map(|(g, t)| {
+            t.symbols()
+                .enumerate()
+                .filter(|(_, s)| matches!(s, Symbol::Const(_)))
+                .map(move |(i, _)| (g, i))
+        })
+        .collect();
+    let (m, n, q) = (obj.num_residuals(), obj.num_params(), sites.len());
+    let mut g = c.benchmark_group("narx_constants");
+    g.throughput(Throughput::Elements(q as u64));
+    let mut jac = vec![0.0; m * (n + q)];
+    g.bench_function(format!("exact_jacobian_{n}_params_{q}_constants"), |b| {
+        b.iter(|| obj.exact_jacobian_with_constants(black_box(&x), &sites, &mut jac))
+    });
+    // What tune_constants did before: each constant's column by central differences, the
+    // model rebuilt at each step.
+    let at = |cs: &[f64], out: &mut [f64]| {
+        let mut genes = model.genes().to_vec();
+        for (&(g, i), &v) in sites.iter().zip(cs) {
+            genes[g] = genes[g].with_symbol(i, Symbol::Const(v));
+        }
+        let m = Model::new(genes, model.bias(), model.weights().to_vec());
+        HorizonObjective::new(&spec, &runs, 0, &m, &config)
+            .unwrap()
+            .residuals(&x, out);
+    };
+    let inner = nlls::FnProblem::new(q, m, at);
+    let c0 = model.inner_constants();
+    let mut r0 = vec![0.0; m];
+    obj.residuals(&x, &mut r0);
+    let mut cols = vec![0.0; m * q];
+    g.bench_function(format!("central_difference_columns_{q}_constants"), |b| {
+        b.iter(|| {
+            finite_difference_jacobian(
+                &inner,
+                black_box(&c0),
+                &r0,
+                FiniteDifference::Central,
+                Parallelism::Sequential,
+                &mut cols,
+            )
+        })
+    });
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = benches::config();
-    targets = bench, bench_coupled, bench_cpu, bench_arx_search
+    targets = bench, bench_coupled, bench_cpu, bench_arx_search, bench_constants
 }
 criterion_main!(benches);

@@ -62,8 +62,8 @@ use super::data::{NarxRun, validate_runs};
 use super::error::NarxError;
 use super::metrics::variance;
 use super::predict::{
-    DEFAULT_BLOCK_LEN, DEFAULT_DIVERGENCE_FACTOR, DivergenceBounds, Recursion, Segment, SensOut,
-    StartSelection, Starts, Workspace, split_by_segments,
+    ConstantSites, DEFAULT_BLOCK_LEN, DEFAULT_DIVERGENCE_FACTOR, DivergenceBounds, Recursion,
+    Segment, SensOut, StartSelection, Starts, Workspace, split_by_segments,
 };
 use super::spec::NarxSpec;
 use crate::model::Model;
@@ -526,7 +526,7 @@ impl<'a> HorizonObjective<'a> {
         let p = self.config.horizon;
         let work = |w: &mut Worker, seg: &Segment, (): ()| {
             let run = &self.runs[seg.run];
-            let pred = self.predict_segment(w, seg, params, None);
+            let pred = self.predict_segment(w, seg, params, None, None);
             let mut sums = vec![0.0; m];
             let rho = self.run_factors[seg.run] * self.run_factors[seg.run];
             for h in 0..p {
@@ -584,18 +584,61 @@ impl<'a> HorizonObjective<'a> {
     /// If `params.len() != num_params()` or `jac.len()` is not `num_residuals · num_params`.
     #[track_caller]
     pub fn exact_jacobian(&self, params: &[f64], jac: &mut [f64]) {
+        self.jacobian_columns(params, None, jac);
+    }
+
+    /// As [`HorizonObjective::exact_jacobian`], followed by one column per constant of
+    /// `sites` (`(gene, node)` of a [`gp_core::Symbol::Const`] of the first scored model's
+    /// genes): `∂r/∂c`, exact, from gp-core's forward mode through the recursion
+    /// ([`crate::narx::tune_constants`] solves with it).
+    ///
+    /// # Panics
+    /// As [`HorizonObjective::exact_jacobian`], with `jac` of `num_residuals · (num_params +
+    /// sites.len())` entries; or if the first model's parameters are not free, or a site is
+    /// not a constant node of its gene.
+    #[track_caller]
+    pub fn exact_jacobian_with_constants(
+        &self,
+        params: &[f64],
+        sites: &[(usize, usize)],
+        jac: &mut [f64],
+    ) {
+        let slot = &self.recursion.slots[0];
+        assert!(
+            slot.free_offset().is_some(),
+            "the first model's parameters are fixed"
+        );
+        for &(g, node) in sites {
+            assert!(
+                matches!(
+                    slot.genes[g].nodes()[node].symbol(),
+                    gp_core::Symbol::Const(_)
+                ),
+                "node {node} of gene {g} is not a constant"
+            );
+        }
+        let sites = ConstantSites {
+            slot: 0,
+            sites: sites.to_vec(),
+        };
+        self.jacobian_columns(params, Some(&sites), jac);
+    }
+
+    #[track_caller]
+    fn jacobian_columns(&self, params: &[f64], constants: Option<&ConstantSites>, jac: &mut [f64]) {
         self.check_params(params);
         let p = self.config.horizon;
         let rows = self.num_residuals();
+        let columns = self.recursion.num_params + constants.map_or(0, |c| c.sites.len());
         assert_eq!(
             jac.len(),
-            rows * self.recursion.num_params,
+            rows * columns,
             "Jacobian buffer has the wrong length"
         );
         let segments = self.starts.segments();
         // Per segment, its rows of every column.
         let mut pieces: Vec<Vec<&mut [f64]>> = (0..segments.len())
-            .map(|_| Vec::with_capacity(self.recursion.num_params))
+            .map(|_| Vec::with_capacity(columns))
             .collect();
         for column in jac.chunks_mut(rows) {
             for (piece, chunk) in
@@ -607,7 +650,7 @@ impl<'a> HorizonObjective<'a> {
             }
         }
         let work = |w: &mut Worker, seg: &Segment, mut cols: Vec<&mut [f64]>| {
-            self.predict_segment(w, seg, params, Some(&mut cols));
+            self.predict_segment(w, seg, params, Some(&mut cols), constants);
         };
         self.map_segments(pieces, work);
     }
@@ -648,7 +691,7 @@ impl LeastSquaresProblem for HorizonObjective<'_> {
         let p = self.config.horizon;
         let chunks = split_by_segments(out, self.starts.segments(), p * self.scored);
         let work = |w: &mut Worker, seg: &Segment, chunk: &mut [f64]| {
-            let pred = self.predict_segment(w, seg, params, None);
+            let pred = self.predict_segment(w, seg, params, None, None);
             self.segment_residuals(seg, pred, chunk);
         };
         self.map_segments(chunks, work);
@@ -675,6 +718,7 @@ impl HorizonObjective<'_> {
         seg: &Segment,
         params: &[f64],
         sens: Option<&mut Vec<&mut [f64]>>,
+        constants: Option<&ConstantSites>,
     ) -> &'w [f64] {
         let len = seg.len * self.config.horizon * self.recursion.slots.len();
         let (ws, pred) = w.split(len);
@@ -689,6 +733,7 @@ impl HorizonObjective<'_> {
             sens.map(|cols| SensOut {
                 cols,
                 scales: &self.run_scales[seg.run],
+                constants,
             }),
         );
         &w.pred[..len]
@@ -754,7 +799,7 @@ impl RowBlockProblem for HorizonObjective<'_> {
                 _ => None,
             };
             let written = cols.is_some();
-            let pred = self.predict_segment(w, seg, params, cols.as_mut());
+            let pred = self.predict_segment(w, seg, params, cols.as_mut(), None);
             self.segment_residuals(seg, pred, residuals);
             written
         })

@@ -9,12 +9,16 @@
 //! the one [`HorizonFitness::objective`] builds (eq. 4 over its runs, with its partners and
 //! divergence bounds), so its cost is the `J` that [`refine`](super::refine) minimises.
 //!
-//! **Jacobian.** The columns of the outer parameters are the objective's exact sensitivities
-//! ([`HorizonObjective::exact_jacobian`]); those of the inner constants are central finite
-//! differences from `nlls` ([`nlls::finite_difference_jacobian`], steps relative to each
-//! constant, one-sided where a side diverges): exact sensitivities through the recursion exist
-//! for the outer weights only. With [`JacobianMode::FiniteDifference`](super::JacobianMode)
-//! in the fitness's configuration every column is left to the solver.
+//! **Jacobian.** Every column is exact ([`HorizonObjective::exact_jacobian_with_constants`]):
+//! a constant's sensitivity runs through the recursion like a weight's, with the direct term
+//! `θ_g ∂G_g/∂c` from gp-core's forward mode
+//! ([`gp_core::eval::Evaluator::eval_with_derivatives`]). The columns agree with central
+//! differences (a property test); they replaced them because each central-difference column
+//! cost two objective evaluations per constant and iteration: on the crane's uncoupled sway,
+//! a polish that tunes the constants fell from 13.4 s to 4.0 s with the same model
+//! (`docs/bench-records/2026-12-25-exact-constant-sensitivities.md`). With
+//! [`JacobianMode::FiniteDifference`](super::JacobianMode) in the fitness's configuration
+//! every column is left to the solver.
 //!
 //! **Never worse.** The result's cost is at most the start's: a start whose prediction
 //! diverges (`+∞`), a solver that ends higher or at NaN, all return the start unchanged. A
@@ -22,10 +26,7 @@
 //! [`super`].
 
 use gp_core::{Symbol, Tree};
-use nlls::{
-    FiniteDifference, FnProblem, LeastSquaresProblem, LevenbergMarquardt, Parallelism,
-    finite_difference_jacobian,
-};
+use nlls::{LeastSquaresProblem, LevenbergMarquardt};
 
 use super::error::NarxError;
 use super::fitness::HorizonFitness;
@@ -121,11 +122,19 @@ impl LeastSquaresProblem for TuneProblem<'_, '_> {
         let Ok(objective) = self.fitness.objective(&model) else {
             return false;
         };
-        let (outer_cols, inner_cols) = jac.split_at_mut(self.rows * self.outer);
-        objective.exact_jacobian(&params[..self.outer], outer_cols);
-        if self.sites.is_empty() {
-            return true;
-        }
+        objective.exact_jacobian_with_constants(&params[..self.outer], &self.sites, jac);
+        true
+    }
+}
+
+impl TuneProblem<'_, '_> {
+    /// The inner constants' Jacobian columns by central differences of the residuals (the
+    /// reference the exact columns are tested against).
+    #[cfg(test)]
+    fn finite_difference_columns(&self, params: &[f64], inner_cols: &mut [f64]) {
+        use nlls::{FiniteDifference, FnProblem, Parallelism, finite_difference_jacobian};
+        let model = self.model_at(params);
+        let objective = self.fitness.objective(&model).unwrap();
         let outer = &params[..self.outer];
         let inner = FnProblem::new(self.sites.len(), self.rows, |c: &[f64], out: &mut [f64]| {
             let mut full = outer.to_vec();
@@ -145,7 +154,6 @@ impl LeastSquaresProblem for TuneProblem<'_, '_> {
             Parallelism::Sequential,
             inner_cols,
         );
-        true
     }
 }
 
@@ -449,6 +457,127 @@ mod tests {
         let (tuned, report) = tune_constants(&fitness, &start, &lm()).unwrap();
         assert!(report.final_cost < 1e-14, "{report:?}");
         assert!((tuned.inner_constants()[0] - 2.0).abs() < 1e-4);
+    }
+
+    /// The problem `tune_constants` solves for `model` on `fitness`, its parameters, and its
+    /// Jacobian: the exact one, and the same with the constants' columns by central
+    /// differences.
+    fn both_jacobians(fitness: &HorizonFitness<'_>, model: &Model) -> (Vec<f64>, Vec<f64>, usize) {
+        let rows = fitness.objective(model).unwrap().num_residuals();
+        let problem = TuneProblem {
+            fitness,
+            template: model,
+            sites: constant_sites(model),
+            outer: model.genes().len() + 1,
+            rows,
+            exact: true,
+        };
+        let mut params = model.parameters();
+        params.extend(model.inner_constants());
+        let mut exact = vec![0.0; rows * params.len()];
+        assert!(problem.jacobian(&params, &mut exact));
+        let mut reference = exact.clone();
+        problem.finite_difference_columns(&params, &mut reference[rows * problem.outer..]);
+        (exact, reference, rows)
+    }
+
+    /// Every column agrees with central differences to `tol` of the column's largest entry.
+    fn assert_columns_agree(exact: &[f64], reference: &[f64], rows: usize, tol: f64) {
+        for (j, (e, r)) in exact.chunks(rows).zip(reference.chunks(rows)).enumerate() {
+            let scale = r.iter().fold(1e-12f64, |a, v| a.max(v.abs()));
+            for (i, (a, b)) in e.iter().zip(r).enumerate() {
+                assert!(
+                    (a - b).abs() <= tol * scale,
+                    "column {j}, row {i}: exact {a}, central differences {b} (scale {scale})"
+                );
+            }
+        }
+    }
+
+    /// Genes with constants that reach the prediction through the fed-back output as well.
+    fn recursive_model(c: [f64; 3], w: [f64; 3]) -> Model {
+        let spec = spec();
+        let ps = spec.regressors(0).primitive_set();
+        let parse = |t: &str| gp_core::text::parse_infix(t, &ps).unwrap();
+        let genes = vec![
+            parse(&format!("y(k-1) * {} + u(k-1)", c[0])),
+            parse(&format!("sqrt(u(k-1) + {})", c[1])),
+            parse(&format!("aq(y(k-1), {}) * u(k-1)", c[2])),
+        ];
+        Model::new(genes, 0.05, w.to_vec())
+    }
+
+    #[test]
+    fn exact_constant_columns_match_central_differences_with_a_partner() {
+        // y0(k) = 0.4 y0(k−1) + 0.3 y1(k−1) + u(k−1); y1(k) = 0.5 y1(k−1) + 0.2 y0(k−1).
+        let spec = NarxSpec::new(
+            vec![Channel::new("u", [1])],
+            vec![Channel::new("a", [1]), Channel::new("b", [1])],
+            vec![],
+            Coupling::Coupled,
+        )
+        .unwrap();
+        let n = 120;
+        let u: Vec<f64> = (0..n).map(|k| ((k * 5 % 9) as f64) * 0.1 - 0.3).collect();
+        let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+        for k in 1..n {
+            a[k] = 0.4 * a[k - 1] + 0.3 * b[k - 1] + u[k - 1];
+            b[k] = 0.5 * b[k - 1] + 0.2 * a[k - 1];
+        }
+        let runs = vec![NarxRun {
+            name: "pair".into(),
+            inputs: vec![u],
+            outputs: vec![a, b],
+            constants: vec![],
+        }];
+        let ps = |o: usize| spec.regressors(o).primitive_set();
+        let parse = |o: usize, t: &str| gp_core::text::parse_infix(t, &ps(o)).unwrap();
+        let model = Model::new(
+            vec![
+                parse(0, "a(k-1) * 0.7 + b(k-1)"),
+                parse(0, "aq(u(k-1), b(k-1) + 1.5)"),
+            ],
+            0.01,
+            vec![0.6, 0.8],
+        );
+        let partner = Model::new(
+            vec![parse(1, "b(k-1)"), parse(1, "a(k-1)")],
+            0.0,
+            vec![0.5, 0.2],
+        );
+        let config = HorizonConfig {
+            horizon: 8,
+            ..HorizonConfig::default()
+        };
+        let fitness =
+            HorizonFitness::new(&spec, &runs, 0, config).with_partners(vec![(1, partner)]);
+        let (exact, reference, rows) = both_jacobians(&fitness, &model);
+        assert_columns_agree(&exact, &reference, rows, 1e-6);
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+
+        /// The constants' exact columns are the central differences' (to their truncation
+        /// error), through the recursion and at every horizon.
+        #[test]
+        fn exact_constant_columns_match_central_differences(
+            c0 in -0.9f64..0.9,
+            c1 in 1.0f64..3.0,
+            c2 in 0.2f64..2.0,
+            w in prop::array::uniform3(-0.5f64..0.5),
+            horizon in 1usize..12,
+        ) {
+            let runs = sqrt_runs(90);
+            let spec = spec();
+            let fitness = HorizonFitness::new(&spec, &runs, 0, HorizonConfig {
+                horizon,
+                ..HorizonConfig::default()
+            });
+            let model = recursive_model([c0, c1, c2], w);
+            let (exact, reference, rows) = both_jacobians(&fitness, &model);
+            assert_columns_agree(&exact, &reference, rows, 1e-5);
+        }
     }
 
     proptest! {

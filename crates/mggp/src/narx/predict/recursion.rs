@@ -2,7 +2,7 @@
 //! forward sensitivities for the horizon objective's Jacobian.
 
 use gp_core::Tree;
-use gp_core::eval::Evaluator;
+use gp_core::eval::{Evaluator, Wrt};
 use rayon::prelude::*;
 
 use super::bounds::{measured_range, range_floor};
@@ -97,6 +97,21 @@ pub(crate) struct Workspace {
     partner_sens: Vec<f64>,
     vars: Vec<u16>,
     active: Vec<usize>,
+    /// Forward-mode targets and derivatives of a gene holding tuned constants.
+    wrt: Vec<Wrt>,
+    dout: Vec<f64>,
+    /// `θ_g ∂G_g/∂c_q` per tuned constant `q` of the current slot, `[q][i]`.
+    cdir: Vec<f64>,
+}
+
+/// The numeric constants inside one slot's genes that get sensitivity columns of their own
+/// after the free `[bias, weights…]` ones ([`SensOut::constants`]).
+#[derive(Clone, Debug)]
+pub(crate) struct ConstantSites {
+    /// The slot whose genes hold the constants.
+    pub(crate) slot: usize,
+    /// `(gene, node)` of each constant, in column order.
+    pub(crate) sites: Vec<(usize, usize)>,
 }
 
 /// Where [`Recursion::run_segment`] writes the sensitivities: this segment's rows of every
@@ -107,6 +122,10 @@ pub(crate) struct SensOut<'s, 'j> {
     pub(crate) cols: &'s mut [&'j mut [f64]],
     /// The residual scale of each scored slot.
     pub(crate) scales: &'s [f64],
+    /// Constants inside the genes whose columns follow those of the free parameters in
+    /// `cols`: `∂ŷ/∂c` flows through the recursion like a weight's, its direct term
+    /// `θ_g ∂G_g/∂c` from gp-core's forward mode.
+    pub(crate) constants: Option<&'s ConstantSites>,
 }
 
 /// The direct term `k ∂_direct` of a sensitivity: a constant (the bias's `k`, or 0) or `k`
@@ -376,6 +395,8 @@ impl<'a> Recursion<'a> {
         let len = seg.len;
         let m_slots = self.slots.len();
         let np = self.num_params;
+        let constants = sens.as_ref().and_then(|s| s.constants);
+        let np_all = np + constants.map_or(0, |c| c.sites.len());
         debug_assert_eq!(pred.len(), horizon * m_slots * len);
         let Workspace {
             ev,
@@ -385,6 +406,9 @@ impl<'a> Recursion<'a> {
             partner_sens,
             vars,
             active,
+            wrt,
+            dout,
+            cdir,
         } = ws;
         consts.clear();
         for &c in &run.constants {
@@ -404,9 +428,12 @@ impl<'a> Recursion<'a> {
         let scored = sens.as_ref().map_or(0, |s| s.scales.len());
         let partners = m_slots - scored;
         if let Some(s) = &sens {
-            debug_assert_eq!(s.cols.len(), np);
+            debug_assert_eq!(s.cols.len(), np_all);
             debug_assert!(s.cols.iter().all(|c| c.len() == horizon * scored * len));
-            grow(partner_sens, np * horizon * partners * len);
+            grow(partner_sens, np_all * horizon * partners * len);
+        }
+        if let Some(c) = constants {
+            grow(cdir, c.sites.len() * len);
         }
         let scales: &[f64] = sens.as_ref().map_or(&[], |s| s.scales);
         let scale_of = |slot: usize| if slot < scored { scales[slot] } else { 1.0 };
@@ -457,13 +484,43 @@ impl<'a> Recursion<'a> {
                 }
                 let c = &mut coef[..active.len() * len];
                 c.fill(0.0);
+                let own = constants.filter(|cs| cs.slot == m);
                 for (g, tree) in slot.genes.iter().enumerate() {
                     let go = &mut gout[g * len..(g + 1) * len];
                     let w = p[g + 1];
                     let fed = slot.gene_feedback[g]
                         .iter()
                         .any(|&f| slot.feedback[f].lag <= h);
-                    if sens.is_some() && fed {
+                    let tuned = own.filter(|cs| cs.sites.iter().any(|&(sg, _)| sg == g));
+                    if let Some(cs) = tuned {
+                        // Forward mode by the active fed-back variables and this gene's
+                        // constants at once.
+                        wrt.clear();
+                        wrt.extend(vars.iter().map(|&v| Wrt::Var(v)));
+                        wrt.extend(
+                            cs.sites
+                                .iter()
+                                .filter(|&&(sg, _)| sg == g)
+                                .map(|&(_, node)| Wrt::Const(node)),
+                        );
+                        grow(dout, wrt.len() * len);
+                        let d = &mut dout[..wrt.len() * len];
+                        ev.eval_with_derivatives(tree, &cols, wrt, go, d);
+                        for (cj, dj) in c.chunks_mut(len).zip(d.chunks(len)) {
+                            for (a, b) in cj.iter_mut().zip(dj) {
+                                *a += w * b;
+                            }
+                        }
+                        // The constants' derivatives follow the variables', in site order.
+                        let mut by_constant = d.chunks(len).skip(vars.len());
+                        for (q, _) in cs.sites.iter().enumerate().filter(|(_, s)| s.0 == g) {
+                            let dst = &mut cdir[q * len..(q + 1) * len];
+                            let src = by_constant.next().expect("one column per constant");
+                            for (a, b) in dst.iter_mut().zip(src) {
+                                *a = w * b;
+                            }
+                        }
+                    } else if sens.is_some() && fed {
                         // c_f += w_g ∂G_g/∂φ_f for every active f, in one reverse sweep.
                         ev.eval_add_gradient(tree, &cols, w, vars, go, c);
                     } else {
@@ -495,7 +552,7 @@ impl<'a> Recursion<'a> {
                 }
                 let ng = slot.genes.len();
                 let y = &cur[m * len..(m + 1) * len];
-                for q in 0..np {
+                for q in 0..np_all {
                     let col = &mut *out.cols[q];
                     let (past_s, cur_s) = col.split_at_mut(h * scored * len);
                     let pq = &mut partner_sens
@@ -507,7 +564,12 @@ impl<'a> Recursion<'a> {
                         &mut cur_p[(m - scored) * len..(m - scored + 1) * len]
                     };
                     let rel = slot.free_offset().map_or(usize::MAX, |o| q.wrapping_sub(o));
-                    let direct = if rel == 0 {
+                    let direct = if q >= np {
+                        match own {
+                            Some(_) => Direct::Scaled(k, &cdir[(q - np) * len..(q - np + 1) * len]),
+                            None => Direct::Fill(0.0),
+                        }
+                    } else if rel == 0 {
                         Direct::Fill(k)
                     } else if rel <= ng {
                         Direct::Scaled(k, &gout[(rel - 1) * len..rel * len])
