@@ -199,6 +199,7 @@ fn sway_levers() -> OutputSettings {
             iterations: 5,
             max_rows: 512,
         }),
+        tune_constants: None,
     }
 }
 

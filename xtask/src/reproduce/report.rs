@@ -161,6 +161,9 @@ pub(super) fn evolution_phrase(c: &crane_predictor::IdentifyConfig) -> String {
                     l.iterations, l.max_rows
                 ));
             }
+            if let Some(tuning) = o.tune_constants {
+                parts.push(format!("constants tuned by LM: {tuning:?}"));
+            }
             format!("{name}: {}", parts.join(", "))
         })
         .collect::<Vec<_>>();

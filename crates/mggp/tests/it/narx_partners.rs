@@ -448,7 +448,7 @@ fn partner_and_repeated_passes_run_their_own_generations() {
 fn per_output_settings_reach_their_output_alone() {
     use mggp::LocalSearch;
     use mggp::narx::RefineOrder;
-    use mggp::narx::identify::{Identification, OutputSettings, identify_system};
+    use mggp::narx::identify::{ConstantTuning, Identification, OutputSettings, identify_system};
     let (spec, runs) = coupled_system();
     let mut shared = small_config(3);
     shared.refine_order = RefineOrder::Screened;
@@ -462,6 +462,7 @@ fn per_output_settings_reach_their_output_alone() {
                 iterations: 3,
                 max_rows: 64,
             }),
+            tune_constants: Some(ConstantTuning::Polish),
         },
     ];
     let system = identify_system(&spec, &runs, &[], &config, &[], None).unwrap();
@@ -470,6 +471,8 @@ fn per_output_settings_reach_their_output_alone() {
     let own = config.for_output(1);
     assert_eq!(own.mggp.lag_expansion.to_bits(), 0.3f64.to_bits());
     assert_eq!(own.refine_order, RefineOrder::OneStep);
+    assert_eq!(own.tune_constants, ConstantTuning::Polish);
+    assert_eq!(config.for_output(0).tune_constants, ConstantTuning::Off);
     let alone = Identification::new(&spec, &runs, 1, &own)
         .partners(sway.partners.clone())
         .run()

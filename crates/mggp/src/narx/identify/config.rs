@@ -234,6 +234,8 @@ pub struct OutputSettings {
     pub lag_expansion: Option<f64>,
     /// [`MggpConfig::local_search`] of this output.
     pub local_search: Option<LocalSearch>,
+    /// [`IdentifyConfig::tune_constants`] of this output.
+    pub tune_constants: Option<ConstantTuning>,
 }
 
 /// Settings of an identification: one home for each value (the RNG seed is
@@ -256,9 +258,8 @@ pub struct IdentifyConfig {
     /// constants are tuned before it is scored.
     pub constants: Option<ConstantSpec>,
     /// Which LM refinements also tune the numeric constants inside the genes, on the
-    /// objective itself ([`crate::narx::tune_constants`]; central differences for the
-    /// constants, so each costs about two objective evaluations per constant and iteration).
-    /// Default [`ConstantTuning::Off`].
+    /// objective itself ([`crate::narx::tune_constants`], with exact sensitivities for the
+    /// constants as for the weights). Default [`ConstantTuning::Off`].
     pub tune_constants: ConstantTuning,
     /// How the channels are scaled for the search ([`Scaling`]): the models and scores of
     /// the result are always in the units of the data given. Default [`Scaling::None`].
@@ -514,6 +515,9 @@ impl IdentifyConfig {
             }
             if let Some(search) = o.local_search {
                 config.mggp.local_search = search;
+            }
+            if let Some(tuning) = o.tune_constants {
+                config.tune_constants = tuning;
             }
         }
         config
