@@ -46,6 +46,7 @@ mod identify;
 mod import;
 mod model;
 mod model_file;
+mod physics;
 mod realtime;
 mod runs;
 mod score;
@@ -59,7 +60,7 @@ pub use identify::{
     MIN_EFFECTIVE_RUNS, Objective, Origin, PARSIMONY_TOLERANCE, Progress, RunWeighting,
     SelectionRule, StepMetrics, Timings, arx_terminal_config, arx_terminals, choose, evaluate,
     evaluate_with_bounds, fit_arx, fit_arx_pair, fit_frols_pair, identify, identify_pair,
-    identify_with_partner, linear_model, physics_individual, run_weights,
+    identify_with_partner, linear_model, run_weights,
 };
 pub use import::{
     CsvImport, DEFAULT_TS_TOLERANCE, MAX_TS_TOLERANCE, SampleTime, TS_DIGITS, import_csv,
@@ -69,6 +70,7 @@ pub use model_file::{
     FORMAT, FORMAT_VERSION, ModelFile, ModelKind, OLDEST_FORMAT_VERSION, StoredModel,
     training_bounds,
 };
+pub use physics::physics_individual;
 pub use realtime::{History, RealtimePredictor};
 pub use runs::{GRAVITY, channel, narx_run, narx_runs, narx_spec, run_constants};
 pub use score::{FileScore, evaluate_files, predict_files};
