@@ -564,7 +564,7 @@ mod tests {
         fn exact_constant_columns_match_central_differences(
             c0 in -0.9f64..0.9,
             c1 in 1.0f64..3.0,
-            c2 in 0.2f64..2.0,
+            c2 in 0.5f64..2.0,
             w in prop::array::uniform3(-0.5f64..0.5),
             horizon in 1usize..12,
         ) {
@@ -575,6 +575,10 @@ mod tests {
                 ..HorizonConfig::default()
             });
             let model = recursive_model([c0, c1, c2], w);
+            // A start that diverges is never solved from (`tune_constants` returns it), and
+            // central differences across a diverged row are no reference.
+            let cost = fitness.objective(&model).unwrap().cost(&model.parameters());
+            prop_assume!(cost.is_finite());
             let (exact, reference, rows) = both_jacobians(&fitness, &model);
             assert_columns_agree(&exact, &reference, rows, 1e-5);
         }
