@@ -458,17 +458,7 @@ fn bench_constants(c: &mut Criterion) {
     let obj = HorizonObjective::new(&spec, &runs, 0, &model, &config).unwrap();
     let x = model.parameters();
     assert!(obj.cost(&x).is_finite(), "the bench model must not diverge");
-    let sites: Vec<(usize, usize)> = model
-        .genes()
-        .iter()
-        .enumerate()
-        .flat_map(|(g, t)| {
-            t.symbols()
-                .enumerate()
-                .filter(|(_, s)| matches!(s, Symbol::Const(_)))
-                .map(move |(i, _)| (g, i))
-        })
-        .collect();
+    let sites = model.constant_sites();
     let (m, n, q) = (obj.num_residuals(), obj.num_params(), sites.len());
     let mut g = c.benchmark_group("narx_constants");
     g.throughput(Throughput::Elements(q as u64));

@@ -31,6 +31,7 @@ use gp_core::{Symbol, Tree};
 use nlls::{LeastSquaresProblem, LevenbergMarquardt, Parallelism};
 use serde::{Deserialize, Serialize};
 
+use crate::model::constant_sites;
 use crate::weights::LsFit;
 
 /// Settings of the coefficient local search: every new individual's constants tuned with its
@@ -104,19 +105,6 @@ impl Subset {
 
 /// Where a constant sits: gene index, node index within the gene.
 type Site = (usize, usize);
-
-fn constant_sites(genes: &[Tree]) -> Vec<Site> {
-    genes
-        .iter()
-        .enumerate()
-        .flat_map(|(g, tree)| {
-            tree.symbols()
-                .enumerate()
-                .filter(|(_, s)| matches!(s, Symbol::Const(_)))
-                .map(move |(i, _)| (g, i))
-        })
-        .collect()
-}
 
 /// Whether any gene holds a constant.
 pub(crate) fn has_constants(genes: &[Tree]) -> bool {

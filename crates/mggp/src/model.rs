@@ -150,6 +150,22 @@ impl Model {
             .collect()
     }
 
+    /// Where each of [`Model::inner_constants`] sits: `(gene, node)`, gene after gene, each
+    /// gene's in postfix order (the `sites` of
+    /// [`crate::narx::HorizonObjective::exact_jacobian_with_constants`]).
+    ///
+    /// # Examples
+    /// ```
+    /// use gp_core::{Symbol, Tree};
+    /// use mggp::Model;
+    /// let gene = Tree::from_postfix(&[Symbol::Var(0), Symbol::Const(2.5), Symbol::Add]).unwrap();
+    /// let m = Model::new(vec![Tree::leaf(Symbol::Var(1)), gene], 0.0, vec![1.0, 1.0]);
+    /// assert_eq!(m.constant_sites(), vec![(1, 1)]);
+    /// ```
+    pub fn constant_sites(&self) -> Vec<(usize, usize)> {
+        constant_sites(&self.genes)
+    }
+
     /// Total node count of the genes: the complexity objective of the paper (§3).
     pub fn complexity(&self) -> usize {
         self.genes.iter().map(Tree::len).sum()
@@ -261,6 +277,20 @@ fn latex_number(v: f64, ps: &PrimitiveSet) -> String {
 /// Sum of subtree sizes over every node of a tree.
 fn expressional_complexity(tree: &Tree) -> usize {
     tree.nodes().iter().map(|n| n.len()).sum()
+}
+
+/// Every `Const` node of `genes`: `(gene, node)`, gene after gene, in postfix order.
+pub(crate) fn constant_sites(genes: &[Tree]) -> Vec<(usize, usize)> {
+    genes
+        .iter()
+        .enumerate()
+        .flat_map(|(g, tree)| {
+            tree.symbols()
+                .enumerate()
+                .filter(|(_, s)| matches!(s, Symbol::Const(_)))
+                .map(move |(i, _)| (g, i))
+        })
+        .collect()
 }
 
 #[cfg(test)]

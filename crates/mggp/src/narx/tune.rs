@@ -49,21 +49,6 @@ pub struct TuneReport {
 /// Where a constant sits: gene index and node index within the gene.
 type Site = (usize, usize);
 
-/// Every `Const` node of `model`'s genes, gene after gene, in postfix order.
-fn constant_sites(model: &Model) -> Vec<Site> {
-    model
-        .genes()
-        .iter()
-        .enumerate()
-        .flat_map(|(g, tree)| {
-            tree.symbols()
-                .enumerate()
-                .filter(|(_, s)| matches!(s, Symbol::Const(_)))
-                .map(move |(i, _)| (g, i))
-        })
-        .collect()
-}
-
 /// The least-squares problem over `[bias, w…, c…]`: each evaluation puts the constants into
 /// the genes and evaluates the fitness's objective for that model.
 struct TuneProblem<'f, 'a> {
@@ -209,7 +194,7 @@ pub fn tune_constants(
     let problem = TuneProblem {
         fitness,
         template: model,
-        sites: constant_sites(model),
+        sites: model.constant_sites(),
         outer: model.genes().len() + 1,
         rows: objective.num_residuals(),
         exact: objective.config().jacobian == JacobianMode::Exact,
@@ -467,7 +452,7 @@ mod tests {
         let problem = TuneProblem {
             fitness,
             template: model,
-            sites: constant_sites(model),
+            sites: model.constant_sites(),
             outer: model.genes().len() + 1,
             rows,
             exact: true,
