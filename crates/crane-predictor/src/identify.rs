@@ -13,7 +13,9 @@ use crane_model::Run;
 use gp_core::Tree;
 use mggp::Model;
 use mggp::narx::frols::FrolsConfig;
-use mggp::narx::identify::{self as generic, Identification, IdentifyConfig, OutputSettings};
+use mggp::narx::identify::{
+    self as generic, ConstantTuning, Identification, IdentifyConfig, OutputSettings,
+};
 use mggp::narx::{
     ArxConfig, ArxOrders, MetricsSummary, Predictor, RefineFilter, RefineOrder, StartSelection,
 };
@@ -46,6 +48,12 @@ pub struct IdentifySettings {
     pub identify: IdentifyConfig,
     /// Whether the [`physics_individual`] joins the initial population (beyond the paper).
     pub physics_individual: bool,
+    /// The per-output settings of uncoupled identifications, in place of
+    /// `identify.outputs` when not empty ([`IdentifySettings::pipeline`]): an uncoupled
+    /// model must rebuild the trolley's motion from the input lags, through the filters the
+    /// lag expansion creates, where a coupled one reads it from the position lags. Empty:
+    /// `identify.outputs` for both couplings.
+    pub uncoupled_outputs: Vec<OutputSettings>,
 }
 
 impl Default for IdentifySettings {
@@ -78,6 +86,12 @@ impl IdentifySettings {
     ///   evolved-only sway error falls from 0.0107 / 0.0089 to 0.0058 / 0.0071 (Theil at
     ///   10 / 20 steps, seeds 1–3; FROLS 0.0055 / 0.0066), for up to 1.2× the pair's time
     ///   (`docs/bench-records/2026-12-25-physics-cubic.md`);
+    /// * uncoupled, sway's constants are also tuned on the horizon objective in the final
+    ///   polish (`uncoupled_outputs`): the evolved-only sway error fell on every one of
+    ///   seeds 1–5 at 10 steps and on four at 20 steps, from 0.00570 / 0.00690 to
+    ///   0.00555 / 0.00676 (means), for 2.8 s more on seed 1's 29 s fit. On the coupled
+    ///   pair the same tuning made seed 2 lose to coupled FROLS by 0.2–0.8 %, so coupled
+    ///   sway stays untuned (`docs/bench-records/2026-12-25-exact-constant-sensitivities.md`);
     /// * the polished degree-3 FROLS model joins the final front as a candidate
     ///   (`frols_candidate`): without it coupled sway lost to FROLS by 12–14 % at the paper's
     ///   budget (`docs/bench-records/2026-12-17-frols-candidate.md`), and so does one hybrid
@@ -123,6 +137,13 @@ impl IdentifySettings {
             terminals: TerminalConfig::simulation(),
             identify,
             physics_individual: true,
+            uncoupled_outputs: vec![
+                OutputSettings::default(),
+                OutputSettings {
+                    tune_constants: Some(ConstantTuning::Polish),
+                    ..sway_levers()
+                },
+            ],
         }
     }
 
@@ -158,6 +179,26 @@ impl IdentifySettings {
         self.identify.run_weighting = vec![weighting];
     }
 
+    /// The pipeline's settings for the terminal set's coupling: `identify`, with
+    /// `uncoupled_outputs` in place of its per-output entries when the terminal set is
+    /// uncoupled and `uncoupled_outputs` is not empty.
+    ///
+    /// # Examples
+    /// ```
+    /// use crane_predictor::{ConstantTuning, Coupling, IdentifySettings};
+    /// let mut settings = IdentifySettings::simulation();
+    /// assert_eq!(settings.pipeline().for_output(1).tune_constants, ConstantTuning::Polish);
+    /// settings.terminals.coupling = Coupling::Coupled;
+    /// assert_eq!(settings.pipeline().for_output(1).tune_constants, ConstantTuning::Off);
+    /// ```
+    pub fn pipeline(&self) -> IdentifyConfig {
+        let mut config = self.identify.clone();
+        if self.terminals.coupling == Coupling::Uncoupled && !self.uncoupled_outputs.is_empty() {
+            config.outputs = self.uncoupled_outputs.clone();
+        }
+        config
+    }
+
     /// Checks the settings.
     ///
     /// # Errors
@@ -165,6 +206,7 @@ impl IdentifySettings {
     pub fn validate(&self) -> Result<(), PredictorError> {
         self.terminals.validate()?;
         self.identify.validate()?;
+        self.pipeline().validate()?;
         Ok(())
     }
 
@@ -375,7 +417,8 @@ pub fn identify_with_partner(
     let partners = partner
         .map(|p| vec![(channel(p.output()), p.model().clone())])
         .unwrap_or_default();
-    let mut id = Identification::new(&spec, &runs, channel(output), &settings.identify)
+    let config = settings.pipeline();
+    let mut id = Identification::new(&spec, &runs, channel(output), &config)
         .validation(&val_runs)
         .partners(partners)
         .initial_individuals(settings.individuals(output)?);
@@ -473,7 +516,7 @@ pub fn identify_pair(
         &spec,
         &runs,
         &val_runs,
-        &settings.identify,
+        &settings.pipeline(),
         &initial,
         progress,
     )?;

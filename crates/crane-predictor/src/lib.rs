@@ -85,7 +85,7 @@ pub use narx::{DivergedOutput, Prediction};
 // The types of `mggp` the signatures above use, so that the façade needs no other crate.
 pub use mggp::Model;
 pub use mggp::narx::frols::FrolsConfig;
-pub use mggp::narx::identify::{IdentifyConfig, OutputSettings};
+pub use mggp::narx::identify::{ConstantTuning, IdentifyConfig, OutputSettings};
 pub use mggp::narx::{
     ArxConfig, ArxOrders, DivergenceBounds, Metrics, MetricsSummary, NarxRun, NarxSpec,
     OutputBounds, PredictedSeries, Predictor,

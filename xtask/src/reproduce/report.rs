@@ -143,9 +143,39 @@ pub(super) fn evolution_phrase(c: &crane_predictor::IdentifyConfig) -> String {
     } else {
         "parents by crowded tournaments".into()
     };
-    let outputs = crane_predictor::Output::ALL
+    let outputs = outputs_phrase(&c.outputs);
+    let outputs = if outputs.is_empty() {
+        String::new()
+    } else {
+        format!("; per output, {outputs}")
+    };
+    format!(
+        "{parents}; coupled passes: the partner pass {} and the repeated pass {} of the \
+         generations{outputs}",
+        c.partner_budget, c.repeat_budget
+    )
+}
+
+/// The per-output settings of uncoupled fits, when the settings give their own
+/// (`IdentifySettings::uncoupled_outputs`).
+fn uncoupled_phrase(settings: &crane_predictor::IdentifySettings) -> String {
+    if settings.uncoupled_outputs.is_empty() {
+        return String::new();
+    }
+    let outputs = outputs_phrase(&settings.uncoupled_outputs);
+    if outputs.is_empty() {
+        "; uncoupled fits: no per-output settings".into()
+    } else {
+        format!("; uncoupled fits, per output, {outputs}")
+    }
+}
+
+/// The per-output settings that differ from the shared ones, output by output (empty when
+/// none does).
+pub(super) fn outputs_phrase(outputs: &[crane_predictor::OutputSettings]) -> String {
+    crane_predictor::Output::ALL
         .iter()
-        .zip(&c.outputs)
+        .zip(outputs)
         .filter(|(_, o)| **o != crane_predictor::OutputSettings::default())
         .map(|(name, o)| {
             let mut parts = Vec::new();
@@ -166,17 +196,8 @@ pub(super) fn evolution_phrase(c: &crane_predictor::IdentifyConfig) -> String {
             }
             format!("{name}: {}", parts.join(", "))
         })
-        .collect::<Vec<_>>();
-    let outputs = if outputs.is_empty() {
-        String::new()
-    } else {
-        format!("; per output, {}", outputs.join("; "))
-    };
-    format!(
-        "{parents}; coupled passes: the partner pass {} and the repeated pass {} of the \
-         generations{outputs}",
-        c.partner_budget, c.repeat_budget
-    )
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 /// The REPORT.md part on the coupled models and, for the simulation, the accuracy targets.
@@ -462,7 +483,7 @@ pub(super) fn section(
         settings.identify.run_weighting,
         settings.identify.selection,
         candidates_phrase(&settings.identify),
-        evolution_phrase(&settings.identify),
+        evolution_phrase(&settings.identify) + &uncoupled_phrase(settings),
         opts.seed
     )?;
 

@@ -115,6 +115,35 @@ fn files_are_predicted_and_scored_side_by_side() {
     }
 }
 
+/// The presets tune sway's constants in the polish of uncoupled fits alone; both couplings
+/// keep the sway levers and leave position alone.
+#[test]
+fn the_presets_tune_sway_constants_only_when_uncoupled() {
+    use crane_predictor::{ConstantTuning, Coupling};
+    use mggp::narx::RefineOrder;
+    for mut s in [IdentifySettings::simulation(), IdentifySettings::stand()] {
+        for (coupling, sway_tuning) in [
+            (Coupling::Uncoupled, ConstantTuning::Polish),
+            (Coupling::Coupled, ConstantTuning::Off),
+        ] {
+            s.terminals.coupling = coupling;
+            let config = s.pipeline();
+            assert_eq!(config.for_output(1).tune_constants, sway_tuning);
+            assert_eq!(config.for_output(1).refine_order, RefineOrder::OneStep);
+            assert_eq!(config.for_output(0).tune_constants, ConstantTuning::Off);
+            assert_eq!(config.for_output(0).refine_order, RefineOrder::Screened);
+        }
+    }
+    // A bad uncoupled entry is an error of the settings, naming the entry.
+    let mut s = IdentifySettings::simulation();
+    s.uncoupled_outputs[1].lag_expansion = Some(2.0);
+    let err = s.validate().unwrap_err().to_string();
+    assert!(
+        err.contains("outputs[1]") && err.contains("lag_expansion"),
+        "{err}"
+    );
+}
+
 /// `fixtures/settings/crane-thorough.json`, the documented recipe for more accurate sway
 /// models at about three times the time, layers over both presets, keeps their lexicase
 /// parents, and fits.
@@ -129,8 +158,11 @@ fn the_thorough_settings_file_layers_over_the_presets_and_fits() {
         assert_eq!(s.identify.refine_order, RefineOrder::OneStep);
         assert_eq!(s.identify.mggp.lag_expansion.to_bits(), 0.1f64.to_bits());
         assert_eq!(s.identify.mggp.local_search.iterations, 10);
-        // Both outputs take the thorough levers: no per-output entry of the preset is left.
+        // Both outputs take the thorough levers, coupled or not: no per-output entry of the
+        // preset is left.
         assert!(s.identify.outputs.is_empty());
+        assert!(s.uncoupled_outputs.is_empty());
+        assert_eq!(s.pipeline(), s.identify);
         assert_eq!(s.identify.for_output(1).mggp.local_search.max_rows, 2048);
         assert_eq!(
             s.identify.mggp.lexicase.to_bits(),
