@@ -192,11 +192,19 @@ impl IdentifySettings {
     /// assert_eq!(settings.pipeline().for_output(1).tune_constants, ConstantTuning::Off);
     /// ```
     pub fn pipeline(&self) -> IdentifyConfig {
-        let mut config = self.identify.clone();
         if self.terminals.coupling == Coupling::Uncoupled && !self.uncoupled_outputs.is_empty() {
-            config.outputs = self.uncoupled_outputs.clone();
+            self.uncoupled_pipeline()
+        } else {
+            self.identify.clone()
         }
-        config
+    }
+
+    /// `identify` with `uncoupled_outputs` as its per-output entries.
+    fn uncoupled_pipeline(&self) -> IdentifyConfig {
+        IdentifyConfig {
+            outputs: self.uncoupled_outputs.clone(),
+            ..self.identify.clone()
+        }
     }
 
     /// Checks the settings.
@@ -206,7 +214,14 @@ impl IdentifySettings {
     pub fn validate(&self) -> Result<(), PredictorError> {
         self.terminals.validate()?;
         self.identify.validate()?;
-        self.pipeline().validate()?;
+        // Checked whatever the coupling: `--coupled` may be flipped over the same file.
+        if !self.uncoupled_outputs.is_empty() {
+            self.uncoupled_pipeline()
+                .validate()
+                .map_err(|e| PredictorError::InvalidSettings {
+                    reason: format!("uncoupled_outputs: {e}"),
+                })?;
+        }
         Ok(())
     }
 

@@ -31,7 +31,7 @@ use gp_core::{Symbol, Tree};
 use nlls::{LeastSquaresProblem, LevenbergMarquardt, Parallelism};
 use serde::{Deserialize, Serialize};
 
-use crate::model::constant_sites;
+use crate::model::{Site, constant_sites};
 use crate::weights::LsFit;
 
 /// Settings of the coefficient local search: every new individual's constants tuned with its
@@ -102,9 +102,6 @@ impl Subset {
         }
     }
 }
-
-/// Where a constant sits: gene index, node index within the gene.
-type Site = (usize, usize);
 
 /// Whether any gene holds a constant.
 pub(crate) fn has_constants(genes: &[Tree]) -> bool {

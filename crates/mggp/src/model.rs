@@ -279,8 +279,11 @@ fn expressional_complexity(tree: &Tree) -> usize {
     tree.nodes().iter().map(|n| n.len()).sum()
 }
 
+/// Where a constant sits: gene index, node index (postfix) within the gene.
+pub(crate) type Site = (usize, usize);
+
 /// Every `Const` node of `genes`: `(gene, node)`, gene after gene, in postfix order.
-pub(crate) fn constant_sites(genes: &[Tree]) -> Vec<(usize, usize)> {
+pub(crate) fn constant_sites(genes: &[Tree]) -> Vec<Site> {
     genes
         .iter()
         .enumerate()

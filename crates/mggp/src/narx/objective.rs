@@ -617,15 +617,18 @@ impl<'a> HorizonObjective<'a> {
                 "node {node} of gene {g} is not a constant"
             );
         }
-        let sites = ConstantSites {
-            slot: 0,
-            sites: sites.to_vec(),
-        };
-        self.jacobian_columns(params, Some(&sites), jac);
+        let sites = ConstantSites { slot: 0, sites };
+        self.jacobian_columns(params, Some(sites), jac);
     }
 
+    /// The exact Jacobian's columns: the free parameters', then one per constant site.
     #[track_caller]
-    fn jacobian_columns(&self, params: &[f64], constants: Option<&ConstantSites>, jac: &mut [f64]) {
+    fn jacobian_columns(
+        &self,
+        params: &[f64],
+        constants: Option<ConstantSites<'_>>,
+        jac: &mut [f64],
+    ) {
         self.check_params(params);
         let p = self.config.horizon;
         let rows = self.num_residuals();
@@ -718,7 +721,7 @@ impl HorizonObjective<'_> {
         seg: &Segment,
         params: &[f64],
         sens: Option<&mut Vec<&mut [f64]>>,
-        constants: Option<&ConstantSites>,
+        constants: Option<ConstantSites<'_>>,
     ) -> &'w [f64] {
         let len = seg.len * self.config.horizon * self.recursion.slots.len();
         let (ws, pred) = w.split(len);

@@ -31,7 +31,7 @@ use nlls::{LeastSquaresProblem, LevenbergMarquardt};
 use super::error::NarxError;
 use super::fitness::HorizonFitness;
 use super::objective::{HorizonObjective, JacobianMode};
-use crate::model::Model;
+use crate::model::{Model, Site};
 
 /// What [`tune_constants`] did.
 #[derive(Clone, Debug)]
@@ -45,9 +45,6 @@ pub struct TuneReport {
     /// The solver's report; `None` when the start diverged and LM was not run.
     pub lm: Option<nlls::Report>,
 }
-
-/// Where a constant sits: gene index and node index within the gene.
-type Site = (usize, usize);
 
 /// The least-squares problem over `[bias, w…, c…]`: each evaluation puts the constants into
 /// the genes and evaluates the fitness's objective for that model.

@@ -7,6 +7,7 @@ use rayon::prelude::*;
 
 use super::bounds::{measured_range, range_floor};
 use super::{DivergenceBounds, Segment, Starts};
+use crate::model::Site;
 use crate::narx::data::NarxRun;
 use crate::narx::error::NarxError;
 use crate::narx::spec::{NarxSpec, RegressorSpec, Term};
@@ -106,12 +107,12 @@ pub(crate) struct Workspace {
 
 /// The numeric constants inside one slot's genes that get sensitivity columns of their own
 /// after the free `[bias, weights…]` ones ([`SensOut::constants`]).
-#[derive(Clone, Debug)]
-pub(crate) struct ConstantSites {
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ConstantSites<'c> {
     /// The slot whose genes hold the constants.
     pub(crate) slot: usize,
     /// `(gene, node)` of each constant, in column order.
-    pub(crate) sites: Vec<(usize, usize)>,
+    pub(crate) sites: &'c [Site],
 }
 
 /// Where [`Recursion::run_segment`] writes the sensitivities: this segment's rows of every
@@ -125,7 +126,7 @@ pub(crate) struct SensOut<'s, 'j> {
     /// Constants inside the genes whose columns follow those of the free parameters in
     /// `cols`: `∂ŷ/∂c` flows through the recursion like a weight's, its direct term
     /// `θ_g ∂G_g/∂c` from gp-core's forward mode.
-    pub(crate) constants: Option<&'s ConstantSites>,
+    pub(crate) constants: Option<ConstantSites<'s>>,
 }
 
 /// The direct term `k ∂_direct` of a sensitivity: a constant (the bias's `k`, or 0) or `k`
